@@ -1,0 +1,10 @@
+# exclone::core — mesh, geometry, spatial index, RBF, transforms, marker
+# types and file I/O. Depends on Eigen and the standard library only.
+exclone_add_library(NAME core
+  SRCS
+    src/atomic_file.cpp
+    src/log.cpp
+    src/markers.cpp
+  PUBLIC_LINK_LIBS Eigen3::Eigen
+  PRIVATE_LINK_LIBS Threads::Threads
+)
