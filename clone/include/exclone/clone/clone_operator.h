@@ -1,0 +1,175 @@
+// Expression cloning (Noh & Neumann 2001, §2) as a precomputed linear
+// operator: built once for a source and a target face, it maps any source
+// motion (displacements from the source neutral) to target motion with one
+// sparse product per frame.
+//
+//   CloneOperator op = CloneOperator::Build(source, source_landmarks,
+//                                           target, target_landmarks);
+//   Vertices target_motion = op.ApplyMotion(source_motion);  // per frame
+//
+// Build runs: landmark matching → lip contact lines (§2.3, eq. 19) → RBF
+// morph (§2.1.1) → cylindrical projection onto the target (§2.1.2) →
+// temporary lip alignment → projection of the target vertices onto the
+// deformed source (eq. 18) → direction and magnitude adjustment (§2.2) →
+// assembly of m_t = Σ_k b_k T_k m_k (eqs 16–18) as a sparse matrix.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/SparseCore>
+
+#include "exclone/clone/cylindrical_projection.h"
+#include "exclone/clone/landmarks.h"
+#include "exclone/clone/lip_contact_line.h"
+#include "exclone/clone/motion_adjustment.h"
+#include "exclone/clone/rbf_morph.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_topology.h"
+
+namespace exclone::clone {
+
+/// How each target vertex finds its source triangle (eq. 18).
+enum class ReverseProjection {
+  kCylindrical,   ///< the paper: the §2.1.2 ray projection, reversed
+  kClosestPoint,  ///< closest point on the deformed source (naive baseline)
+};
+
+struct CloneOptions {
+  RbfMorphOptions morph;
+  CylindricalProjectionOptions projection;
+  MotionAdjustmentOptions adjustment;
+  LipOptions lips;
+  /// Project the morphed source onto the target (§2.1.2). false: the
+  /// deformed source is the morph alone.
+  bool project_source = true;
+  ReverseProjection reverse = ReverseProjection::kCylindrical;
+  /// Handle the lip contact line (§2.3) when it is found on both meshes.
+  bool use_lip_contact_line = true;
+  /// Landmark names that give the mouth corners (subject's right, left);
+  /// used to find an open mouth slit and to order the lip lines.
+  std::string lip_corner_right = "mouth_corner_right";
+  std::string lip_corner_left = "mouth_corner_left";
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+/// The naive transfer the issue measures against: a multiquadric warp with
+/// an affine term interpolating the landmarks (λ = 0), no projection of the
+/// source, closest point from each target vertex to the warped source, and
+/// the unadjusted motion copied with barycentric weights; no lip handling.
+CloneOptions NaiveBaselineOptions();
+
+struct CloneSummary {
+  int num_source_vertices = 0;
+  int num_target_vertices = 0;
+  int num_landmarks = 0;             ///< matched by name
+  int num_lip_correspondences = 0;   ///< added by eq. 19
+  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();  ///< RBF λ per x, y, z
+  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();     ///< RBF GCV per x, y, z
+  Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
+  double max_landmark_residual = 0;  ///< of the morph, mesh units
+  int forward_ray_hits = 0;          ///< morphed source → target
+  int forward_misses = 0;            ///< rays missed: closest point used
+  int forward_far_hits = 0;          ///< hits rejected: closest point used
+  int reverse_ray_hits = 0;          ///< target → deformed source
+  int reverse_misses = 0;
+  int reverse_far_hits = 0;
+  std::string source_lips = "none";  ///< "none", "duplicated", "open_slit"
+  std::string target_lips = "none";
+  int lip_flipped_before = 0;  ///< triangles flipped by the lip alignment
+  int lip_flipped_after = 0;   ///< still flipped after propagation
+  int lip_propagation_rings = 0;
+  MotionAdjustmentSummary adjustment;
+  std::size_t nonzeros = 0;
+  std::vector<std::string> warnings;  ///< also sent to LogWarning
+  // Wall-clock seconds per stage.
+  double seconds_morph = 0, seconds_projection = 0, seconds_lips = 0,
+         seconds_reverse = 0, seconds_adjustment = 0, seconds_assembly = 0,
+         seconds_total = 0;
+
+  /// A few lines for a terminal.
+  std::string BriefReport() const;
+};
+
+class CloneOperator {
+ public:
+  /// 3·#target × 3·#source; row 3i+a is coordinate a of target vertex i,
+  /// column 3j+c coordinate c of source vertex j.
+  using Matrix = Eigen::SparseMatrix<float, Eigen::RowMajor, int>;
+
+  CloneOperator() = default;
+
+  /// Builds the operator.
+  /// \param source, target neutral meshes (mesh units; each its own).
+  /// \param source_landmarks, target_landmarks matched by name (≥ 4).
+  /// \throws InvalidInputError for mismatched landmark names (listed), too
+  ///         few, duplicated or coplanar landmarks, non-finite or faceless
+  ///         meshes, invalid options; SolverError for a singular morph.
+  ///         Defects that still allow a result (non-manifold or unoriented
+  ///         target, rays that miss) are counted in the summary.
+  static CloneOperator Build(const Mesh& source,
+                             const LandmarkSet& source_landmarks,
+                             const Mesh& target,
+                             const LandmarkSet& target_landmarks,
+                             const CloneOptions& options = {},
+                             CloneSummary* summary = nullptr);
+
+  int num_source_vertices() const { return static_cast<int>(source_neutral_.rows()); }
+  int num_target_vertices() const { return static_cast<int>(target_neutral_.rows()); }
+  const Matrix& matrix() const { return matrix_; }
+  const Vertices& source_neutral() const { return source_neutral_; }
+  const Vertices& target_neutral() const { return target_neutral_; }
+
+  /// Target motion (#target×3) for a source motion (#source×3, displacements
+  /// from the source neutral).
+  /// \throws InvalidInputError if the row count differs.
+  Vertices ApplyMotion(const Vertices& source_motion) const;
+  /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
+  /// (xyz interleaved, float). The hot path: one sparse product.
+  void Apply(const float* source_motion, float* target_motion) const;
+  /// Clones an animation of absolute source positions (#V_source per frame)
+  /// into absolute target positions: target_neutral + M·(frame − source_neutral).
+  /// \throws InvalidInputError if the vertex count differs.
+  Animation ApplyAnimation(const Animation& source) const;
+
+  /// Saves to a binary file (atomically): magic "EXCLONEOP1", sizes, the
+  /// CSR matrix (float), both neutrals (double).
+  void Save(const std::filesystem::path& path) const;
+  /// \throws IoError naming the file on a wrong magic, truncation or
+  ///         inconsistent sizes/indices.
+  static CloneOperator Load(const std::filesystem::path& path);
+
+  // What the build found, for inspection and tests (empty after Load).
+  /// Per target vertex: its enclosing source triangle and weights (eq. 18).
+  const std::vector<SurfacePoint>& target_bindings() const { return bindings_; }
+  /// Per source vertex: T = S·R (eq. 16).
+  const std::vector<Mat3>& transforms() const { return transforms_; }
+  /// The source after the morph and the projection (#source×3).
+  const Vertices& deformed_source() const { return deformed_source_; }
+  /// The lip lines and labels (+1 upper, −1 lower, 0 neither) per mesh.
+  const LipLines& source_lips() const { return source_lips_; }
+  const LipLines& target_lips() const { return target_lips_; }
+  const std::vector<int>& source_lip_labels() const { return source_labels_; }
+  const std::vector<int>& target_lip_labels() const { return target_labels_; }
+
+ private:
+  Matrix matrix_;
+  Vertices source_neutral_, target_neutral_;
+  std::vector<SurfacePoint> bindings_;
+  std::vector<Mat3> transforms_;
+  Vertices deformed_source_;
+  LipLines source_lips_, target_lips_;
+  std::vector<int> source_labels_, target_labels_;
+  friend class CloneBuilder;
+};
+
+/// Builds the sparse operator from bindings and transforms (eqs 17–18):
+/// rows 3i..3i+2 = Σ_k b_k T_{v_k} at columns of source vertex v_k.
+CloneOperator::Matrix AssembleCloneMatrix(
+    const MeshTopology& source_topology,
+    const std::vector<SurfacePoint>& target_bindings,
+    const std::vector<Mat3>& transforms);
+
+}  // namespace exclone::clone

@@ -1,0 +1,97 @@
+// RBF volume morph of the source face onto the target (Noh & Neumann 2001,
+// §2.1.1, eqs 1–9): Hardy multiquadrics centred on the source landmarks,
+// h_j(x) = sqrt(‖x − x_j‖² + s_j²), s_j = distance from x_j to the nearest
+// other centre, trained once per output coordinate by ridge regression with
+// λ re-estimated by generalised cross-validation (Orr 1996).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "exclone/core/types.h"
+
+namespace exclone::clone {
+
+struct RbfMorphOptions {
+  /// Re-estimate λ per coordinate by GCV (eq. 5) until GCV changes by less
+  /// than gcv_tolerance (the paper: 1e-6). false: use `lambda` as given.
+  bool estimate_lambda = true;
+  /// Fixed λ (estimate_lambda = false) or the start of the GCV iteration.
+  /// Units: those of HᵀH (mesh units²). 0 with estimate_lambda = false is
+  /// exact interpolation.
+  double lambda = 1e-2;
+  double gcv_tolerance = 1e-6;
+  int gcv_max_iterations = 500;
+  /// Add an affine term a0 + A·x fitted by least squares alongside the
+  /// multiquadrics (not in the paper; makes the morph reproduce any affine
+  /// map of the landmarks exactly). The GCV then acts on the part of the
+  /// targets orthogonal to the affine functions.
+  bool affine = false;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+struct RbfMorphSummary {
+  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();  ///< final λ per x, y, z
+  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();  ///< final GCV per x, y, z
+  Eigen::Vector3i iterations = Eigen::Vector3i::Zero();
+  /// max over landmarks of ‖f(x_i) − y_i‖ (mesh units): 0 for interpolation.
+  double max_landmark_residual = 0;
+};
+
+/// GCV ridge regression of one target column (eqs 4–9). H is n×m, y n.
+/// `projector` (n×k, orthonormal columns, may be empty) restricts the
+/// regression to the subspace it spans (used for the affine term).
+struct GcvRegression {
+  double lambda = 0;
+  double gcv = 0;
+  int iterations = 0;
+  Eigen::VectorXd weights;  ///< m
+};
+GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
+                       const RbfMorphOptions& options);
+/// The GCV value (eq. 4) of ridge regression of y on H at a given λ, by the
+/// direct matrix formulas (no eigen-decomposition): for tests and checks.
+double GcvDirect(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
+                 double lambda);
+
+/// Checks that landmark points can train a morph: at least 4, finite, no two
+/// closer than 1e-9 of their spread, not all (nearly) in one plane.
+/// \param what "source" or "target", for the message.
+/// \throws InvalidInputError naming the offending landmarks.
+void CheckLandmarkGeometry(const Vertices& points,
+                           const std::vector<std::string>& names,
+                           const std::string& what);
+
+/// The trained morph x ↦ f(x) (source frame → target frame).
+class RbfMorph {
+ public:
+  /// Trains on landmark pairs (#n×3 each).
+  /// \throws InvalidInputError for fewer than 4 pairs, non-finite values,
+  ///         mismatched sizes, invalid options or duplicated centres
+  ///         (s_j = 0); SolverError when the system is singular (e.g.
+  ///         coplanar centres with the affine term).
+  /// \param names optional landmark names for error messages (empty or n).
+  static RbfMorph Fit(const Vertices& source_points,
+                      const Vertices& target_points,
+                      const RbfMorphOptions& options = {},
+                      RbfMorphSummary* summary = nullptr,
+                      const std::vector<std::string>& names = {});
+
+  /// Morphed positions (#p×3) of source-frame points (#p×3).
+  Vertices Apply(const Vertices& points) const;
+  Vec3 Apply(const Vec3& p) const;
+
+  const Vertices& centres() const { return centres_; }
+  const Eigen::VectorXd& shapes() const { return shapes_; }
+
+ private:
+  Vertices centres_;
+  Eigen::VectorXd shapes_;
+  Eigen::MatrixXd weights_;  ///< n×3
+  Eigen::Matrix<double, 4, 3> affine_ = Eigen::Matrix<double, 4, 3>::Zero();
+};
+
+}  // namespace exclone::clone

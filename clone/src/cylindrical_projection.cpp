@@ -1,0 +1,150 @@
+// §2.1.2 Cylindrical projection, eq. 10 (Noh & Neumann 2001).
+//
+// A ray perpendicular to the vertical centre line through each point is
+// intersected with the surface's triangles; the barycentric test of eq. 10
+// accepts hits within 0.005 of the triangle. The paper keeps "the first
+// intersection found"; we keep the nearest one along the line (both
+// directions), which is the same choice made deterministic. The paper's
+// O(n·m) search is replaced by the core AabbTree.
+//
+// Fallback (not in the paper, which reports no misses): a point whose ray
+// misses (at the mouth slit, the eye openings, the neck cut, or a point on
+// the axis) takes the closest surface point instead. It is counted, never
+// dropped.
+#include "exclone/clone/cylindrical_projection.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+
+namespace exclone::clone {
+namespace {
+
+Vec3 ClampBarycentric(const Vec3& b) {
+  Vec3 c = b.cwiseMax(0.0);
+  const double s = c.sum();
+  return s > 0 ? Vec3(c / s) : Vec3(1.0 / 3, 1.0 / 3, 1.0 / 3);
+}
+
+}  // namespace
+
+bool CylindricalProjectionOptions::Check(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!axis_direction.allFinite() || axis_direction.norm() < 1e-12) {
+    return fail("axis_direction must be finite and non-zero");
+  }
+  if (!axis_point.allFinite()) return fail("axis_point must be finite");
+  if (!(barycentric_tolerance >= 0) || barycentric_tolerance > 0.5) {
+    return fail("barycentric_tolerance must be in [0, 0.5]");
+  }
+  if (!(max_hit_distance_ratio >= 1)) {
+    return fail("max_hit_distance_ratio must be >= 1 (or infinity)");
+  }
+  if (!(max_hit_distance_floor >= 0)) {
+    return fail("max_hit_distance_floor must be >= 0");
+  }
+  return true;
+}
+
+ProjectionSurface::ProjectionSurface(const MeshTopology& topology,
+                                     const Vertices& positions,
+                                     const std::vector<char>& allowed) {
+  if (allowed.empty()) {
+    tree_ = AabbTree(topology, positions);
+    return;
+  }
+  const Triangles& all = topology.triangles();
+  std::vector<int> keep;
+  for (int t = 0; t < all.rows(); ++t) {
+    if (allowed[t]) keep.push_back(t);
+  }
+  Triangles tris(static_cast<Eigen::Index>(keep.size()), 3);
+  for (std::size_t i = 0; i < keep.size(); ++i) tris.row(i) = all.row(keep[i]);
+  map_ = keep;
+  sub_ = std::make_unique<MeshTopology>(
+      MeshTopology::FromTriangles(topology.num_vertices(), tris));
+  tree_ = AabbTree(*sub_, positions);
+}
+
+ProjectionAxis MakeAxis(const CylindricalProjectionOptions& options,
+                        const Vertices& mesh_positions) {
+  ProjectionAxis axis;
+  axis.direction = options.axis_direction.normalized();
+  axis.point = options.axis_through_centroid ? Centroid(mesh_positions)
+                                             : options.axis_point;
+  return axis;
+}
+
+ProjectionResult ProjectCylindrical(const Vertices& points,
+                                    const std::vector<int>& which,
+                                    const ProjectionSurface& surface,
+                                    const ProjectionAxis& axis,
+                                    const CylindricalProjectionOptions& options) {
+  if (surface.num_triangles() == 0) {
+    throw InvalidInputError("cylindrical projection: empty surface");
+  }
+  ProjectionResult result;
+  result.points.resize(points.rows());
+  result.positions = points;
+  const Vec3 a = axis.direction.normalized();
+  RayOptions ray;
+  ray.both_directions = true;
+  ray.barycentric_tolerance = options.barycentric_tolerance;
+  for (int i : which) {
+    const Vec3 p = points.row(i).transpose();
+    if (!p.allFinite()) {
+      throw InvalidInputError("cylindrical projection: point " +
+                              std::to_string(i) + " is not finite");
+    }
+    Vec3 radial = p - axis.point;
+    radial -= radial.dot(a) * a;
+    std::optional<RayHit> hit;
+    if (radial.norm() > 1e-12) hit = surface.tree().Raycast(p, radial, ray);
+    bool use_closest = !hit.has_value();
+    std::optional<ClosestPointHit> closest;
+    if (hit && std::isfinite(options.max_hit_distance_ratio)) {
+      closest = surface.tree().ClosestPoint(p);
+      const double hit_dist = (hit->point - p).norm();
+      const double limit =
+          std::max(options.max_hit_distance_ratio *
+                       std::sqrt(closest->squared_distance),
+                   options.max_hit_distance_floor);
+      if (hit_dist > limit) {
+        use_closest = true;
+        ++result.num_far_hits;
+      }
+    } else if (!hit) {
+      ++result.num_misses;
+    }
+    SurfacePoint sp;
+    if (use_closest) {
+      if (!closest) closest = surface.tree().ClosestPoint(p);
+      sp.triangle = surface.FullTriangle(closest->triangle);
+      sp.barycentric = ClampBarycentric(closest->barycentric);
+      result.positions.row(i) = closest->point.transpose();
+    } else {
+      ++result.num_ray_hits;
+      sp.triangle = surface.FullTriangle(hit->triangle);
+      sp.barycentric = ClampBarycentric(hit->barycentric);
+      result.positions.row(i) = hit->point.transpose();
+    }
+    result.points[i] = sp;
+  }
+  return result;
+}
+
+ProjectionResult ProjectCylindrical(const Vertices& points,
+                                    const ProjectionSurface& surface,
+                                    const ProjectionAxis& axis,
+                                    const CylindricalProjectionOptions& options) {
+  std::vector<int> all(points.rows());
+  for (int i = 0; i < static_cast<int>(all.size()); ++i) all[i] = i;
+  return ProjectCylindrical(points, all, surface, axis, options);
+}
+
+}  // namespace exclone::clone

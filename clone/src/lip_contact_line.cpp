@@ -1,0 +1,351 @@
+// §2.3 Lip contact line, eq. 19 (Noh & Neumann 2001).
+//
+// The paper's meshes close the mouth with duplicated vertices; open-slit
+// meshes (ICT, MakeHuman's open variant) have a mouth boundary loop instead,
+// whose two halves between the corners are the upper and lower lip lines.
+// Both lines are parametrised by normalised arc length from corner to
+// corner; eq. 19 interpolates a polyline at a parameter. The target's lines
+// are moved onto the deformed source's only while the enclosing source
+// triangles are found; the same displacement spreads ring by ring while any
+// triangle is flipped.
+#include "exclone/clone/lip_contact_line.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+
+namespace exclone::clone {
+namespace {
+
+std::vector<double> ArcLengthParameters(const Vertices& p,
+                                        const std::vector<int>& line) {
+  std::vector<double> s(line.size(), 0.0);
+  for (std::size_t i = 1; i < line.size(); ++i) {
+    s[i] = s[i - 1] + (p.row(line[i]) - p.row(line[i - 1])).norm();
+  }
+  const double total = s.empty() ? 0.0 : s.back();
+  for (double& v : s) v = total > 0 ? v / total : 0.0;
+  return s;
+}
+
+int NearestVertex(const Vertices& p, const std::vector<int>& among,
+                  const Vec3& q, double* distance = nullptr) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int v : among) {
+    const double d = (p.row(v).transpose() - q).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = v;
+    }
+  }
+  if (distance) *distance = std::sqrt(best_d);
+  return best;
+}
+
+double MeanUp(const Vertices& p, const std::vector<int>& line, const Vec3& up) {
+  double s = 0;
+  for (int v : line) s += p.row(v).dot(up.transpose());
+  return line.empty() ? 0.0 : s / static_cast<double>(line.size());
+}
+
+bool FindDuplicated(const Mesh& mesh, const std::optional<Vec3>& cr,
+                    const std::optional<Vec3>& cl, const LipOptions& o,
+                    LipLines* out) {
+  const Vertices& p = mesh.positions;
+  auto groups = DuplicateVertexGroups(p, o.duplicate_tolerance);
+  if (groups.empty()) return false;
+  Vec3 axis = Vec3::UnitX(), origin = Vec3::Zero();
+  double width = 0;
+  if (cr && cl) {
+    origin = *cr;
+    axis = *cl - *cr;
+    width = axis.norm();
+    if (width > 0) axis /= width;
+  }
+  struct G {
+    double key;
+    int upper, lower;
+  };
+  std::vector<G> kept;
+  for (const auto& g : groups) {
+    const Vec3 q = p.row(g.front().value()).transpose();
+    if (width > 0) {
+      const double t = (q - origin).dot(axis);
+      const double off = (q - origin - t * axis).norm();
+      if (t < -0.1 * width || t > 1.1 * width || off > 0.3 * width) continue;
+    }
+    // The paper: neighbours above → upper lip vertex, below → lower.
+    int upper = -1, lower = -1;
+    double hi = -1e300, lo = 1e300;
+    for (VertexId v : g) {
+      double sum = 0;
+      int k = 0;
+      for (int u : mesh.topology.VertexNeighbors(v)) {
+        sum += (p.row(u) - p.row(v.value())).dot(o.up.transpose());
+        ++k;
+      }
+      const double m = k ? sum / k : 0.0;
+      if (m > hi) {
+        hi = m;
+        upper = v.value();
+      }
+      if (m < lo) {
+        lo = m;
+        lower = v.value();
+      }
+    }
+    if (upper == lower) continue;
+    kept.push_back({(q - origin).dot(axis), upper, lower});
+  }
+  if (kept.size() < 2) return false;
+  std::sort(kept.begin(), kept.end(),
+            [](const G& a, const G& b) { return a.key < b.key; });
+  LipLines lines;
+  lines.kind = LipLines::Kind::kDuplicated;
+  for (const G& g : kept) {
+    lines.upper.push_back(g.upper);
+    lines.lower.push_back(g.lower);
+    lines.duplicate_groups.push_back({g.upper, g.lower});
+  }
+  lines.corner_right = lines.upper.front();
+  lines.corner_left = lines.upper.back();
+  lines.upper_param = ArcLengthParameters(p, lines.upper);
+  lines.lower_param = ArcLengthParameters(p, lines.lower);
+  *out = std::move(lines);
+  return true;
+}
+
+bool FindOpenSlit(const Mesh& mesh, const Vec3& cr, const Vec3& cl,
+                  const LipOptions& o, LipLines* out) {
+  const Vertices& p = mesh.positions;
+  const double width = (cl - cr).norm();
+  const auto loops = mesh.topology.BoundaryLoops();
+  int best = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (std::size_t l = 0; l < loops.size(); ++l) {
+    std::vector<int> ids;
+    for (VertexId v : loops[l]) ids.push_back(v.value());
+    double dr, dl;
+    NearestVertex(p, ids, cr, &dr);
+    NearestVertex(p, ids, cl, &dl);
+    if (dr + dl < best_cost) {
+      best_cost = dr + dl;
+      best = static_cast<int>(l);
+    }
+  }
+  // The slit must pass near both corners (within a quarter mouth width).
+  if (best < 0 || best_cost > 0.5 * width) return false;
+  std::vector<int> loop;
+  for (VertexId v : loops[best]) loop.push_back(v.value());
+  const int r = NearestVertex(p, loop, cr), l = NearestVertex(p, loop, cl);
+  if (r == l) return false;
+  const int n = static_cast<int>(loop.size());
+  const int ir = static_cast<int>(std::find(loop.begin(), loop.end(), r) - loop.begin());
+  std::vector<int> forward{r}, backward{r};
+  for (int k = 1; k < n; ++k) {
+    const int v = loop[(ir + k) % n];
+    forward.push_back(v);
+    if (v == l) break;
+  }
+  for (int k = 1; k < n; ++k) {
+    const int v = loop[(ir - k + n) % n];
+    backward.push_back(v);
+    if (v == l) break;
+  }
+  LipLines lines;
+  lines.kind = LipLines::Kind::kOpenSlit;
+  const bool forward_up = MeanUp(p, forward, o.up) >= MeanUp(p, backward, o.up);
+  lines.upper = forward_up ? forward : backward;
+  lines.lower = forward_up ? backward : forward;
+  lines.corner_right = r;
+  lines.corner_left = l;
+  lines.upper_param = ArcLengthParameters(p, lines.upper);
+  lines.lower_param = ArcLengthParameters(p, lines.lower);
+  *out = std::move(lines);
+  return true;
+}
+
+}  // namespace
+
+bool LipOptions::Check(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(duplicate_tolerance >= 0)) return fail("duplicate_tolerance < 0");
+  if (!(lip_region_radius > 0)) return fail("lip_region_radius must be > 0");
+  if (max_propagation_rings < 0) return fail("max_propagation_rings < 0");
+  if (!up.allFinite() || up.norm() < 1e-12) return fail("up must be non-zero");
+  return true;
+}
+
+LipLines FindLipLines(const Mesh& mesh, const std::optional<Vec3>& corner_right,
+                      const std::optional<Vec3>& corner_left,
+                      const LipOptions& options) {
+  LipLines lines;
+  if (mesh.topology.empty()) return lines;
+  if (FindDuplicated(mesh, corner_right, corner_left, options, &lines)) {
+    return lines;
+  }
+  if (corner_right && corner_left &&
+      FindOpenSlit(mesh, *corner_right, *corner_left, options, &lines)) {
+    return lines;
+  }
+  return LipLines{};
+}
+
+Vec3 PointAtParameter(const Vertices& positions, const std::vector<int>& line,
+                      const std::vector<double>& param, double s) {
+  if (line.empty()) throw InvalidInputError("PointAtParameter: empty line");
+  if (s <= param.front()) return positions.row(line.front()).transpose();
+  if (s >= param.back()) return positions.row(line.back()).transpose();
+  const auto it = std::upper_bound(param.begin(), param.end(), s);
+  const std::size_t n1 = static_cast<std::size_t>(it - param.begin());
+  const std::size_t n0 = n1 - 1;
+  const double tn = param[n0], tn1 = param[n1];
+  const double span = tn1 - tn;
+  if (!(span > 0)) return positions.row(line[n0]).transpose();
+  // (19): c = 3D(t_{n+1})·(s − t_n)/(t_{n+1} − t_n)
+  //         + 3D(t_n)·(t_{n+1} − s)/(t_{n+1} − t_n)
+  return (positions.row(line[n1]).transpose() * (s - tn) +
+          positions.row(line[n0]).transpose() * (tn1 - s)) /
+         span;
+}
+
+std::vector<int> LabelLipRegions(const Mesh& mesh, const LipLines& lines,
+                                 const LipOptions& options) {
+  const int n = mesh.num_vertices();
+  std::vector<int> label(n, 0);
+  if (!lines.found()) return label;
+  const Vertices& p = mesh.positions;
+  const double width =
+      (p.row(lines.corner_left) - p.row(lines.corner_right)).norm();
+  const double radius = options.lip_region_radius * width;
+  // Two Dijkstra runs over the edges (one per lip), bounded by the radius.
+  auto distances = [&](const std::vector<int>& seeds) {
+    std::vector<double> d(n, std::numeric_limits<double>::infinity());
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> q;
+    for (int v : seeds) {
+      if (v == lines.corner_left || v == lines.corner_right) continue;
+      d[v] = 0;
+      q.push({0.0, v});
+    }
+    while (!q.empty()) {
+      const auto [dv, v] = q.top();
+      q.pop();
+      if (dv > d[v] || dv > radius) continue;
+      for (int u : mesh.topology.VertexNeighbors(VertexId(v))) {
+        const double du = dv + (p.row(u) - p.row(v)).norm();
+        if (du < d[u] && du <= radius) {
+          d[u] = du;
+          q.push({du, u});
+        }
+      }
+    }
+    return d;
+  };
+  const std::vector<double> du = distances(lines.upper);
+  const std::vector<double> dl = distances(lines.lower);
+  for (int v = 0; v < n; ++v) {
+    if (du[v] <= radius && du[v] < dl[v]) label[v] = 1;
+    if (dl[v] <= radius && dl[v] < du[v]) label[v] = -1;
+  }
+  for (int v : lines.upper) label[v] = 1;
+  for (int v : lines.lower) label[v] = -1;
+  label[lines.corner_left] = 0;
+  label[lines.corner_right] = 0;
+  if (lines.kind == LipLines::Kind::kDuplicated) {
+    // Corner groups: both members are at the mouth corner.
+    for (int v : lines.duplicate_groups.front()) label[v] = 0;
+    for (int v : lines.duplicate_groups.back()) label[v] = 0;
+  }
+  return label;
+}
+
+int CountFlippedTriangles(const MeshTopology& topology, const Vertices& before,
+                          const Vertices& after) {
+  const Triangles& t = topology.triangles();
+  int flipped = 0;
+  for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    auto normal = [&](const Vertices& p) {
+      const Vec3 a = p.row(t(i, 0)).transpose();
+      return Vec3((p.row(t(i, 1)).transpose() - a)
+                      .cross(p.row(t(i, 2)).transpose() - a));
+    };
+    if (normal(before).dot(normal(after)) < 0) ++flipped;
+  }
+  return flipped;
+}
+
+Vertices AlignLipLines(const Mesh& target, const LipLines& target_lines,
+                       const Vertices& onto_positions,
+                       const LipLines& onto_lines, const LipOptions& options,
+                       LipAlignmentSummary* summary) {
+  LipAlignmentSummary s;
+  const int n = target.num_vertices();
+  Vertices moved = target.positions;
+  if (!target_lines.found() || !onto_lines.found()) {
+    if (summary) *summary = s;
+    return moved;
+  }
+  Vertices d = Vertices::Zero(n, 3);
+  std::vector<char> in(n, 0);
+  auto place = [&](const std::vector<int>& line, const std::vector<double>& t,
+                   const std::vector<int>& onto, const std::vector<double>& so) {
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const Vec3 c = PointAtParameter(onto_positions, onto, so, t[i]);  // (19)
+      d.row(line[i]) = c.transpose() - target.positions.row(line[i]);
+      in[line[i]] = 1;
+    }
+  };
+  place(target_lines.upper, target_lines.upper_param, onto_lines.upper,
+        onto_lines.upper_param);
+  place(target_lines.lower, target_lines.lower_param, onto_lines.lower,
+        onto_lines.lower_param);
+  moved = target.positions + d;
+  s.flipped_before = CountFlippedTriangles(target.topology, target.positions, moved);
+  s.flipped_after = s.flipped_before;
+  std::vector<int> frontier;
+  for (int v = 0; v < n; ++v) {
+    if (in[v]) frontier.push_back(v);
+  }
+  while (s.flipped_after > 0 && s.rings < options.max_propagation_rings) {
+    // The next ring takes the mean displacement of its moved neighbours.
+    std::vector<int> next;
+    for (int v : frontier) {
+      for (int u : target.topology.VertexNeighbors(VertexId(v))) {
+        if (!in[u]) {
+          in[u] = 2;  // pending
+          next.push_back(u);
+        }
+      }
+    }
+    if (next.empty()) break;
+    for (int u : next) {
+      Vec3 sum = Vec3::Zero();
+      int k = 0;
+      for (int w : target.topology.VertexNeighbors(VertexId(u))) {
+        if (in[w] == 1) {
+          sum += d.row(w).transpose();
+          ++k;
+        }
+      }
+      if (k) d.row(u) = (sum / k).transpose();
+    }
+    for (int u : next) in[u] = 1;
+    frontier = next;
+    ++s.rings;
+    moved = target.positions + d;
+    s.flipped_after = CountFlippedTriangles(target.topology, target.positions, moved);
+  }
+  if (summary) *summary = s;
+  return moved;
+}
+
+}  // namespace exclone::clone

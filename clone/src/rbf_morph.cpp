@@ -1,0 +1,285 @@
+// §2.1.1 RBF volume morph, eqs 1–9 (Noh & Neumann 2001; Orr 1996 for the
+// ridge regression and its GCV re-estimation). See
+// ../shared/paper/EQUATIONS.md for the equations written out.
+//
+// f(x) = Σ_j w_j h_j(x) (1) with Hardy multiquadrics h_j(x) =
+// sqrt(‖x − x_j‖² + s_j²) (2), s_j = min_{i≠j} ‖x_i − x_j‖ (3). One ridge
+// regression per output coordinate: w = (HᵀH + λI)⁻¹Hᵀy, λ re-estimated by
+// eq. 5 from the eigen-decomposition of HHᵀ (eqs 6–9) until GCV (eq. 4)
+// changes by less than 1e-6.
+#include "exclone/clone/rbf_morph.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include "exclone/core/errors.h"
+
+namespace exclone::clone {
+namespace {
+
+std::string LandmarkName(const std::vector<std::string>& names, int i) {
+  if (i < static_cast<int>(names.size())) return "\"" + names[i] + "\"";
+  return "#" + std::to_string(i);
+}
+
+Eigen::VectorXd HardyShapes(const Vertices& c) {
+  const int n = static_cast<int>(c.rows());
+  Eigen::VectorXd s(n);
+  for (int j = 0; j < n; ++j) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      if (i != j) best = std::min(best, (c.row(i) - c.row(j)).squaredNorm());
+    }
+    s[j] = std::sqrt(best);
+  }
+  return s;
+}
+
+// The GCV quantities of eqs 6–9 at λ from the spectrum u of HHᵀ and the
+// projections z of the targets on its eigenvectors.
+struct GcvTerms {
+  double eta = 0, ete = 0, wAw = 0, n_minus_gamma = 0, gcv = 0;
+};
+GcvTerms EvaluateGcv(const Eigen::VectorXd& u, const Eigen::VectorXd& z,
+                     double lambda) {
+  GcvTerms t;
+  for (Eigen::Index i = 0; i < u.size(); ++i) {
+    const double d = u[i] + lambda;
+    const double z2 = z[i] * z[i];
+    t.eta += u[i] / (d * d);                       // (6)
+    t.ete += lambda * lambda * z2 / (d * d);       // (7)
+    t.wAw += u[i] * z2 / (d * d * d);              // (8)
+    t.n_minus_gamma += lambda / d;                 // (9)
+  }
+  const double n = static_cast<double>(u.size());
+  t.gcv = n * t.ete / (t.n_minus_gamma * t.n_minus_gamma);  // (4)
+  return t;
+}
+
+}  // namespace
+
+bool RbfMorphOptions::Check(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(lambda >= 0) || !std::isfinite(lambda)) {
+    return fail("lambda must be finite and >= 0");
+  }
+  if (estimate_lambda && !(lambda > 0)) {
+    return fail("the GCV iteration needs a starting lambda > 0");
+  }
+  if (!(gcv_tolerance > 0)) return fail("gcv_tolerance must be > 0");
+  if (gcv_max_iterations < 1) return fail("gcv_max_iterations must be >= 1");
+  return true;
+}
+
+GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
+                       const RbfMorphOptions& options) {
+  GcvRegression r;
+  // HHᵀ is n×n symmetric positive semi-definite; its eigenvalues are those of
+  // HᵀH (plus zeros), which is all eqs 6–9 need.
+  const Eigen::MatrixXd HHt = H * H.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(HHt);
+  if (eig.info() != Eigen::Success) {
+    throw SolverError("RBF morph: eigen-decomposition of HH^T failed");
+  }
+  const Eigen::VectorXd u = eig.eigenvalues().cwiseMax(0.0);
+  const Eigen::MatrixXd& U = eig.eigenvectors();
+  const Eigen::VectorXd z = U.transpose() * y;
+  const double u_max = std::max(u.maxCoeff(), 1e-300);
+  const double lambda_min = 1e-14 * u_max, lambda_max = 1e14 * u_max;
+
+  double lambda = options.lambda;
+  int it = 0;
+  if (options.estimate_lambda) {
+    lambda = std::clamp(lambda, lambda_min, lambda_max);
+    double gcv = EvaluateGcv(u, z, lambda).gcv;
+    for (it = 1; it <= options.gcv_max_iterations; ++it) {
+      const GcvTerms t = EvaluateGcv(u, z, lambda);
+      if (!(t.wAw > 0) || !(t.n_minus_gamma > 0)) break;  // y ⟂ range(H)
+      // (5): λ = η eᵀe / ((n − γ) wᵀA⁻¹w)
+      const double next = std::clamp(
+          t.eta * t.ete / (t.n_minus_gamma * t.wAw), lambda_min, lambda_max);
+      const double next_gcv = EvaluateGcv(u, z, next).gcv;
+      lambda = next;
+      const bool converged = std::abs(next_gcv - gcv) < options.gcv_tolerance;
+      gcv = next_gcv;
+      if (converged) break;
+    }
+    r.gcv = gcv;
+  } else {
+    r.gcv = lambda > 0 ? EvaluateGcv(u, z, lambda).gcv
+                       : std::numeric_limits<double>::quiet_NaN();
+  }
+  r.lambda = lambda;
+  r.iterations = std::min(it, options.gcv_max_iterations);
+  // w = (HᵀH + λI)⁻¹Hᵀy = Hᵀ(HHᵀ + λI)⁻¹y; at λ = 0 the pseudo-inverse.
+  Eigen::VectorXd coef(u.size());
+  for (Eigen::Index i = 0; i < u.size(); ++i) {
+    const double d = u[i] + lambda;
+    coef[i] = d > 1e-14 * u_max ? z[i] / d : 0.0;
+  }
+  r.weights = H.transpose() * (U * coef);
+  return r;
+}
+
+double GcvDirect(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
+                 double lambda) {
+  const Eigen::Index n = H.rows(), m = H.cols();
+  const Eigen::MatrixXd A =
+      H.transpose() * H + lambda * Eigen::MatrixXd::Identity(m, m);
+  const Eigen::MatrixXd A_inv = A.inverse();
+  const Eigen::VectorXd w = A_inv * H.transpose() * y;
+  const Eigen::VectorXd e = y - H * w;
+  const double gamma = static_cast<double>(m) - lambda * A_inv.trace();
+  const double dof = static_cast<double>(n) - gamma;
+  return static_cast<double>(n) * e.squaredNorm() / (dof * dof);
+}
+
+void CheckLandmarkGeometry(const Vertices& points,
+                           const std::vector<std::string>& names,
+                           const std::string& what) {
+  const int n = static_cast<int>(points.rows());
+  if (n < 4) {
+    throw InvalidInputError("RBF morph: " + std::to_string(n) + " " + what +
+                            " landmarks; at least 4 are needed");
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!points.row(i).allFinite()) {
+      throw InvalidInputError("RBF morph: " + what + " landmark " +
+                              LandmarkName(names, i) + " is not finite");
+    }
+  }
+  const Eigen::RowVector3d mean = points.colwise().mean();
+  const Eigen::MatrixXd centred = points.rowwise() - mean;
+  const double spread = std::sqrt(centred.rowwise().squaredNorm().maxCoeff());
+  if (!(spread > 0)) {
+    throw InvalidInputError("RBF morph: all " + what +
+                            " landmarks are at one point");
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      if ((points.row(i) - points.row(j)).norm() <= 1e-9 * spread) {
+        throw InvalidInputError("RBF morph: " + what + " landmarks " +
+                                LandmarkName(names, i) + " and " +
+                                LandmarkName(names, j) +
+                                " are at the same place (singular system)");
+      }
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (sv[2] <= 1e-6 * sv[0]) {
+    throw InvalidInputError(
+        "RBF morph: the " + what +
+        " landmarks lie in one plane (or on one line): a volume morph needs "
+        "landmarks spread in 3D (singular system)");
+  }
+}
+
+RbfMorph RbfMorph::Fit(const Vertices& source_points,
+                       const Vertices& target_points,
+                       const RbfMorphOptions& options,
+                       RbfMorphSummary* summary,
+                       const std::vector<std::string>& names) {
+  std::string why;
+  if (!options.Check(&why)) {
+    throw InvalidInputError("RBF morph options: " + why);
+  }
+  if (source_points.rows() != target_points.rows()) {
+    throw InvalidInputError("RBF morph: " +
+                            std::to_string(source_points.rows()) +
+                            " source landmarks vs " +
+                            std::to_string(target_points.rows()) + " target");
+  }
+  CheckLandmarkGeometry(source_points, names, "source");
+  CheckLandmarkGeometry(target_points, names, "target");
+
+  RbfMorph morph;
+  const int n = static_cast<int>(source_points.rows());
+  morph.centres_ = source_points;
+  morph.shapes_ = HardyShapes(source_points);
+  Eigen::MatrixXd H(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double r2 = (source_points.row(i) - source_points.row(j)).squaredNorm();
+      H(i, j) = std::sqrt(r2 + morph.shapes_[j] * morph.shapes_[j]);
+    }
+  }
+
+  // The affine term: y = Hw + Pa. Projecting onto the orthogonal complement
+  // Q of P's columns removes a, leaving a ridge regression of Qᵀy on QᵀH
+  // (the same eqs 4–9 with n − 4 samples); a is then the least-squares fit
+  // of the residual.
+  Eigen::MatrixXd P(n, 4);
+  P.col(0).setOnes();
+  P.rightCols(3) = source_points;
+  Eigen::MatrixXd Q;
+  Eigen::HouseholderQR<Eigen::MatrixXd> p_qr;
+  if (options.affine) {
+    if (n < 5) {
+      throw InvalidInputError(
+          "RBF morph: the affine term needs at least 5 landmarks");
+    }
+    p_qr.compute(P);
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> rank_check(P);
+    if (rank_check.rank() < 4) {
+      throw SolverError(
+          "RBF morph: the source landmarks are coplanar: the affine term is "
+          "singular");
+    }
+    const Eigen::MatrixXd full_q = p_qr.householderQ();
+    Q = full_q.rightCols(n - 4);
+  }
+  const Eigen::MatrixXd H_fit = options.affine ? Eigen::MatrixXd(Q.transpose() * H) : H;
+
+  morph.weights_.resize(n, 3);
+  RbfMorphSummary s;
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::VectorXd y = target_points.col(c);
+    const Eigen::VectorXd y_fit = options.affine ? Eigen::VectorXd(Q.transpose() * y) : y;
+    const GcvRegression r = RidgeGcv(H_fit, y_fit, options);
+    if (!r.weights.allFinite()) {
+      throw SolverError("RBF morph: the regression for coordinate " +
+                        std::to_string(c) + " is singular");
+    }
+    morph.weights_.col(c) = r.weights;
+    if (options.affine) {
+      const Eigen::VectorXd rest = y - H * r.weights;
+      morph.affine_.col(c) = p_qr.solve(rest);
+    }
+    s.lambda[c] = r.lambda;
+    s.gcv[c] = r.gcv;
+    s.iterations[c] = r.iterations;
+  }
+  const Vertices fitted = morph.Apply(source_points);
+  s.max_landmark_residual = (fitted - target_points).rowwise().norm().maxCoeff();
+  if (summary) *summary = s;
+  return morph;
+}
+
+Vec3 RbfMorph::Apply(const Vec3& p) const {
+  Vec3 out = affine_.row(0).transpose() + affine_.bottomRows(3).transpose() * p;
+  for (Eigen::Index j = 0; j < centres_.rows(); ++j) {
+    const double r2 = (p - centres_.row(j).transpose()).squaredNorm();
+    out += std::sqrt(r2 + shapes_[j] * shapes_[j]) * weights_.row(j).transpose();
+  }
+  return out;
+}
+
+Vertices RbfMorph::Apply(const Vertices& points) const {
+  Vertices out(points.rows(), 3);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    out.row(i) = Apply(Vec3(points.row(i).transpose())).transpose();
+  }
+  return out;
+}
+
+}  // namespace exclone::clone
