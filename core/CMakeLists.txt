@@ -2,9 +2,15 @@
 # types and file I/O. Depends on Eigen and the standard library only.
 exclone_add_library(NAME core
   SRCS
+    src/aabb_tree.cpp
     src/atomic_file.cpp
+    src/geometry.cpp
     src/log.cpp
     src/markers.cpp
+    src/mesh_topology.cpp
+    src/rbf.cpp
+    src/transform.cpp
+    src/validation.cpp
   PUBLIC_LINK_LIBS Eigen3::Eigen
   PRIVATE_LINK_LIBS Threads::Threads
 )

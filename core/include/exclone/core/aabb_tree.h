@@ -4,8 +4,11 @@
 // for new positions of the same topology (deformed frames) in O(T).
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"

@@ -12,6 +12,7 @@
 //    complement), so GCV acts on the non-affine residual.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
