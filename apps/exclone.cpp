@@ -64,6 +64,18 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // A group word alone ("exclone synth") lists its subcommands.
+  bool group = false;
+  for (const auto& c : exclone::cli::Commands()) {
+    if (c.name.rfind(std::string(argv[1]) + " ", 0) == 0) {
+      if (!group) std::cout << "exclone " << argv[1] << " subcommands:\n";
+      group = true;
+      std::string name = c.name;
+      name.resize(20, ' ');
+      std::cout << "  " << name << c.description << "\n";
+    }
+  }
+  if (group) return 0;
   std::cerr << "exclone: unknown command '" << argv[1]
             << "' (exclone --help lists the commands)\n";
   return 2;
