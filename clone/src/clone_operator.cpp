@@ -474,7 +474,7 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
   Animation out;
   out.frame_rate = source.frame_rate;
   out.start_frame = source.start_frame;
-  out.Resize(source.num_frames(), num_target_vertices());
+  out.frames.setZero(source.num_frames(), 3 * num_target_vertices());
   const Eigen::VectorXf s0 =
       Eigen::Map<const Eigen::VectorXd>(source_neutral_.data(),
                                         source_neutral_.size())

@@ -1,0 +1,327 @@
+#include "exclone/clone/clone_operator.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "exclone/core/errors.h"
+#include "test_heads.h"
+#include "test_support.h"
+
+namespace exclone::clone {
+namespace {
+
+// A smooth motion field over the head (mesh units ~0.1–0.5).
+Vertices SmoothMotion(const Vertices& p) {
+  Vertices m(p.rows(), 3);
+  for (int i = 0; i < p.rows(); ++i) {
+    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
+    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
+                                  0.1 + 0.05 * std::sin(0.4 * z));
+  }
+  return m;
+}
+
+CloneOptions WithAffine() {
+  CloneOptions o;
+  o.morph.affine = true;
+  return o;
+}
+
+Mesh Transformed(const Mesh& m, const Eigen::Matrix3d& A, const Vec3& t) {
+  Mesh out = m;
+  out.positions = (m.positions * A.transpose()).rowwise() + t.transpose();
+  return out;
+}
+
+TEST(CloneOperator, SelfCloneReproducesTheMotion) {
+  const test::TestHead head = test::MakeTestHead(20, 28, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  CloneSummary s;
+  const CloneOperator op =
+      CloneOperator::Build(head.mesh, lm, head.mesh, lm, WithAffine(), &s);
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  // float operator: relative rounding ~1e-7 of motions ~0.3.
+  EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 1e-5));
+  EXPECT_EQ(s.forward_misses, 0);
+  EXPECT_EQ(s.num_target_vertices, head.mesh.num_vertices());
+}
+
+// Target = a rotated and uniformly scaled copy of the source. The
+// direction adjustment must rotate the motion and the magnitude adjustment
+// scale it: target motion = s·Rot·m exactly (up to float rounding).
+TEST(CloneOperator, RotatedScaledTargetGetsRotatedScaledMotion) {
+  const test::TestHead head = test::MakeTestHead(20, 28, false);
+  const Eigen::Matrix3d rot =
+      Eigen::AngleAxisd(0.4, Vec3(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  const double scale = 1.7;
+  const Eigen::Matrix3d A = scale * rot;
+  const Vec3 t(3, -2, 1);
+  const Mesh target = Transformed(head.mesh, A, t);
+  const CloneOperator op = CloneOperator::Build(
+      head.mesh, test::TestHeadLandmarks(head.mesh), target,
+      test::TestHeadLandmarks(target, A, t), WithAffine());
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices expected = m * A.transpose();
+  EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), expected, 2e-5));
+  for (const Mat3& T : op.transforms()) {
+    ASSERT_TRUE(test::MatrixNear(T, A, 1e-6));
+  }
+  // Without the adjustments the motion is copied unchanged: wrong by A − I.
+  CloneOptions plain = WithAffine();
+  plain.adjustment.adjust_direction = false;
+  plain.adjustment.adjust_magnitude = false;
+  const CloneOperator copy = CloneOperator::Build(
+      head.mesh, test::TestHeadLandmarks(head.mesh), target,
+      test::TestHeadLandmarks(target, A, t), plain);
+  EXPECT_TRUE(test::MatrixNear(copy.ApplyMotion(m), m, 2e-5));
+}
+
+// An anisotropic scale: T = S·R is an approximation of the local linear map;
+// it must still be much closer to A·m than the unadjusted copy.
+TEST(CloneOperator, AnisotropicTargetIsFollowedByTheAdjustments) {
+  const test::TestHead head = test::MakeTestHead(24, 32, false);
+  const Eigen::Matrix3d A =
+      Eigen::AngleAxisd(12.0 * M_PI / 180, Vec3::UnitY()).toRotationMatrix() *
+      Eigen::Vector3d(1.3, 0.85, 1.15).asDiagonal();
+  const Vec3 t(3, -2, 1);
+  const Mesh target = Transformed(head.mesh, A, t);
+  const LandmarkSet sl = test::TestHeadLandmarks(head.mesh);
+  const LandmarkSet tl = test::TestHeadLandmarks(target, A, t);
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices expected = m * A.transpose();
+  auto rms = [&](const Vertices& got) {
+    return std::sqrt((got - expected).rowwise().squaredNorm().mean());
+  };
+  const double adjusted =
+      rms(CloneOperator::Build(head.mesh, sl, target, tl, WithAffine())
+              .ApplyMotion(m));
+  CloneOptions plain = WithAffine();
+  plain.adjustment.adjust_direction = false;
+  plain.adjustment.adjust_magnitude = false;
+  const double copied =
+      rms(CloneOperator::Build(head.mesh, sl, target, tl, plain).ApplyMotion(m));
+  const double motion_rms = std::sqrt(expected.rowwise().squaredNorm().mean());
+  EXPECT_LT(adjusted, 0.4 * copied) << "adjusted " << adjusted << " copied "
+                                    << copied << " motion " << motion_rms;
+}
+
+TEST(CloneOperator, ApplyEqualsThePerVertexFormula) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  CloneOptions o;  // the paper's defaults: pure multiquadrics, GCV λ
+  CloneSummary s;
+  const CloneOperator op =
+      CloneOperator::Build(src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+                           test::TestHeadLandmarks(dst.mesh, L), o, &s);
+  EXPECT_GT(s.lambda.minCoeff(), 0);
+  EXPECT_GT(s.gcv.minCoeff(), 0);
+  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices got = op.ApplyMotion(m);
+  const Triangles& tris = src.mesh.topology.triangles();
+  ASSERT_EQ(op.target_bindings().size(), static_cast<std::size_t>(dst.mesh.num_vertices()));
+  Vertices expected(dst.mesh.num_vertices(), 3);
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const SurfacePoint& b = op.target_bindings()[i];
+    ASSERT_TRUE(b.triangle.is_valid());
+    ASSERT_NEAR(b.barycentric.sum(), 1.0, 1e-12);
+    Vec3 mt = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(b.triangle.value(), k);
+      mt += b.barycentric[k] * (op.transforms()[v] * m.row(v).transpose());
+    }
+    expected.row(i) = mt.transpose();
+  }
+  EXPECT_TRUE(test::MatrixNear(got, expected, 1e-5));
+  // And the saved operator applies the same.
+  const auto path = test::CreateTestDir() / "op.bin";
+  op.Save(path);
+  const CloneOperator back = CloneOperator::Load(path);
+  EXPECT_TRUE(test::MatrixNear(back.ApplyMotion(m), got, 0));
+  EXPECT_TRUE(test::MatrixNear(back.target_neutral(), dst.mesh.positions, 0));
+}
+
+TEST(CloneOperator, AnimationIsClonedFrameByFrame) {
+  const test::TestHead head = test::MakeTestHead(16, 20, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  const Vec3 t(1, 2, 3);
+  const Mesh target = Transformed(head.mesh, Eigen::Matrix3d::Identity(), t);
+  const CloneOperator op = CloneOperator::Build(
+      head.mesh, lm, target,
+      test::TestHeadLandmarks(target, Eigen::Matrix3d::Identity(), t),
+      WithAffine());
+  Animation a;
+  // (Animation's own helpers live in core I/O; set the frames directly.)
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  a.frames.resize(3, 3 * head.mesh.num_vertices());
+  for (int f = 0; f < 3; ++f) {
+    const Vertices frame = head.mesh.positions + f * m;
+    a.frames.row(f) = Eigen::Map<const Eigen::RowVectorXd>(frame.data(), frame.size()).cast<float>();
+  }
+  const Animation out = op.ApplyAnimation(a);
+  ASSERT_EQ(out.num_frames(), 3);
+  for (int f = 0; f < 3; ++f) {
+    const Vertices want = target.positions + f * m;
+    EXPECT_TRUE(test::MatrixNear(
+        out.frames.row(f),
+        Eigen::Map<const Eigen::RowVectorXd>(want.data(), want.size()), 1e-4));
+  }
+  Animation wrong;
+  wrong.frames.setZero(2, 3 * (head.mesh.num_vertices() + 1));
+  EXPECT_THROW(op.ApplyAnimation(wrong), InvalidInputError);
+  EXPECT_THROW(op.ApplyMotion(Vertices::Zero(5, 3)), InvalidInputError);
+}
+
+TEST(CloneOperator, LoadRejectsDamagedFiles) {
+  const test::TestHead head = test::MakeTestHead(10, 12, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  const CloneOperator op = CloneOperator::Build(head.mesh, lm, head.mesh, lm);
+  const auto dir = test::CreateTestDir();
+  op.Save(dir / "op.bin");
+  std::string bytes;
+  {
+    std::ifstream in(dir / "op.bin", std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  auto write = [&](const std::string& name, const std::string& data) {
+    std::ofstream out(dir / name, std::ios::binary);
+    out << data;
+    return dir / name;
+  };
+  EXPECT_THROW(CloneOperator::Load(write("short.bin", bytes.substr(0, bytes.size() / 2))), IoError);
+  std::string bad_magic = bytes;
+  bad_magic[0] = 'X';
+  EXPECT_THROW(CloneOperator::Load(write("magic.bin", bad_magic)), IoError);
+  EXPECT_THROW(CloneOperator::Load(write("long.bin", bytes + "xx")), IoError);
+  EXPECT_THROW(CloneOperator::Load(dir / "missing.bin"), IoError);
+}
+
+void ExpectInvalid(const std::function<void()>& f, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one mentioning '" << needle << "'";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(CloneOperator, BadInputsGiveClearErrors) {
+  const test::TestHead head = test::MakeTestHead(16, 20, false);
+  const Mesh& mesh = head.mesh;
+  const LandmarkSet lm = test::TestHeadLandmarks(mesh);
+  // Names that differ.
+  LandmarkSet renamed = lm;
+  renamed.landmarks[3].name = "ear_tip";
+  ExpectInvalid([&] { CloneOperator::Build(mesh, lm, mesh, renamed); },
+                "only in source: p3; only in target: ear_tip");
+  // Fewer than 4.
+  const LandmarkSet few = LandmarksFromVertices(mesh, {1, 50, 120});
+  ExpectInvalid([&] { CloneOperator::Build(mesh, few, mesh, few); },
+                "at least 4");
+  // Two names at one place.
+  const LandmarkSet dup =
+      LandmarksFromVertices(mesh, {1, 50, 120, 200, 50}, {"a", "b", "c", "d", "e"});
+  ExpectInvalid([&] { CloneOperator::Build(mesh, dup, mesh, dup); },
+                "\"b\" and \"e\"");
+  // All on the equator ring: coplanar.
+  std::vector<int> ring;
+  for (int j = 0; j < head.sectors; j += 3) ring.push_back(head.Id(head.rings / 2, j + head.sectors / 4));
+  const LandmarkSet flat = LandmarksFromVertices(mesh, ring);
+  ExpectInvalid([&] { CloneOperator::Build(mesh, flat, mesh, flat); }, "one plane");
+  // NaN in the target.
+  Mesh nan = mesh;
+  nan.positions(7, 1) = std::nan("");
+  ExpectInvalid([&] { CloneOperator::Build(mesh, lm, nan, lm); },
+                "target mesh: vertex 7 is not finite");
+  // Positions that do not match the topology.
+  Mesh short_mesh = mesh;
+  short_mesh.positions.conservativeResize(mesh.num_vertices() - 1, 3);
+  ExpectInvalid([&] { CloneOperator::Build(short_mesh, lm, mesh, lm); },
+                "source mesh");
+  // Invalid options.
+  CloneOptions bad;
+  bad.projection.barycentric_tolerance = -1;
+  ExpectInvalid([&] { CloneOperator::Build(mesh, lm, mesh, lm, bad); },
+                "barycentric_tolerance");
+}
+
+// §2.3 on a closed mouth (duplicated vertices): the source and a differently
+// tessellated, differently proportioned target. Upper-lip target vertices
+// must never be driven by lower-lip source vertices and vice versa, and a
+// jaw-opening motion (lower lip down, upper lip still) must arrive that way.
+TEST(CloneOperator, LipsStaySeparatedOnAClosedMouth) {
+  const test::TestHead src = test::MakeTestHead(24, 32, true, 4);
+  const test::TestHead dst = test::MakeTestHead(30, 40, true, 5, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  CloneSummary s;
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh, L), CloneOptions{}, &s);
+  ASSERT_EQ(s.source_lips, "duplicated");
+  ASSERT_EQ(s.target_lips, "duplicated");
+  EXPECT_GT(s.num_lip_correspondences, 0);
+
+  // Independent truth from the construction of the heads.
+  auto side = [](const test::TestHead& h, int v) {
+    // +1 upper lip, −1 lower lip, 0 elsewhere (mouth interior only).
+    if (v >= h.num_original_vertices) return -1;  // a lower-lip copy
+    if (v == 0 || v == h.num_original_vertices - 1) return 0;
+    const int i = 1 + (v - 1) / h.sectors, j = (v - 1) % h.sectors;
+    if (std::abs(h.SignedSector(j)) > h.mouth_half_width - 1) return 0;
+    if (i >= h.mouth_ring - 1 && i <= h.mouth_ring) return 1;
+    if (i > h.mouth_ring && i <= h.mouth_ring + 2) return -1;
+    return 0;
+  };
+  const auto& M = op.matrix();
+  int checked = 0;
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const int ts = side(dst, i);
+    if (ts == 0) continue;
+    for (CloneOperator::Matrix::InnerIterator it(M, 3 * i); it; ++it) {
+      const int v = it.col() / 3;
+      ASSERT_NE(side(src, v), -ts)
+          << "target " << (ts > 0 ? "upper" : "lower") << "-lip vertex " << i
+          << " is driven by source vertex " << v << " of the other lip";
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+
+  // Jaw open: the lower lip (copies and the rings below) moves down.
+  Vertices m = Vertices::Zero(src.mesh.num_vertices(), 3);
+  for (int v = 0; v < src.mesh.num_vertices(); ++v) {
+    const Vec3 p = src.mesh.positions.row(v).transpose();
+    const bool lower = v >= src.num_original_vertices || (p.y() < -1e-9 && p.z() > 0);
+    if (lower) m(v, 1) = -0.5;
+  }
+  const Vertices mt = op.ApplyMotion(m);
+  for (int j = -(dst.mouth_half_width - 2); j <= dst.mouth_half_width - 2; ++j) {
+    const int upper = dst.Id(dst.mouth_ring, j);
+    EXPECT_LT(mt.row(upper).norm(), 0.05) << "upper lip vertex " << upper;
+  }
+  for (int v = dst.num_original_vertices; v < dst.mesh.num_vertices(); ++v) {
+    if (std::abs(dst.mesh.positions(v, 0)) > 0.5 * std::abs(dst.mesh.positions(
+            dst.Id(dst.mouth_ring, dst.mouth_half_width), 0))) {
+      continue;  // near the corners the motion fades
+    }
+    EXPECT_LT(mt(v, 1), -0.3) << "lower lip vertex " << v;
+  }
+}
+
+TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
+  const test::TestHead head = test::MakeTestHead(16, 20, false);
+  const Eigen::Matrix3d A = 2.0 * Eigen::Matrix3d::Identity();
+  const Mesh target = Transformed(head.mesh, A, Vec3::Zero());
+  const CloneOperator op = CloneOperator::Build(
+      head.mesh, test::TestHeadLandmarks(head.mesh), target,
+      test::TestHeadLandmarks(target, A), NaiveBaselineOptions());
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 2e-5));
+}
+
+}  // namespace
+}  // namespace exclone::clone

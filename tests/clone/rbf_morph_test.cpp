@@ -1,0 +1,159 @@
+#include "exclone/clone/rbf_morph.h"
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Cholesky>
+#include <gtest/gtest.h>
+
+#include "exclone/core/errors.h"
+#include "test_support.h"
+
+namespace exclone::clone {
+namespace {
+
+Vertices RandomPoints(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-5, 5);
+  Vertices p(n, 3);
+  for (int i = 0; i < n; ++i) p.row(i) = Eigen::RowVector3d(u(rng), u(rng), u(rng));
+  return p;
+}
+
+Vertices SmoothWarp(const Vertices& p) {
+  Vertices q(p.rows(), 3);
+  for (int i = 0; i < p.rows(); ++i) {
+    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
+    q.row(i) = Eigen::RowVector3d(1.1 * x + 0.3 * std::sin(0.4 * y),
+                                  0.9 * y + 0.2 * std::cos(0.3 * z),
+                                  z + 0.1 * x * y / 5);
+  }
+  return q;
+}
+
+TEST(RbfMorph, InterpolatesLandmarksExactlyAtZeroLambda) {
+  const Vertices src = RandomPoints(25, 1);
+  const Vertices dst = SmoothWarp(src);
+  for (bool affine : {false, true}) {
+    RbfMorphOptions o;
+    o.estimate_lambda = false;
+    o.lambda = 0.0;
+    o.affine = affine;
+    RbfMorphSummary s;
+    const RbfMorph m = RbfMorph::Fit(src, dst, o, &s);
+    // Interpolation: only rounding error is left (coordinates ~5 units).
+    EXPECT_LT(s.max_landmark_residual, 1e-8) << "affine " << affine;
+    EXPECT_TRUE(test::MatrixNear(m.Apply(src), dst, 1e-8));
+  }
+}
+
+TEST(RbfMorph, HardyShapesAreNearestCentreDistances) {
+  Vertices c(4, 3);
+  c << 0, 0, 0, 1, 0, 0, 0, 3, 0, 0, 0, 7;
+  const RbfMorph m = RbfMorph::Fit(c, c, RbfMorphOptions{});
+  EXPECT_NEAR(m.shapes()[0], 1.0, 1e-15);
+  EXPECT_NEAR(m.shapes()[1], 1.0, 1e-15);
+  EXPECT_NEAR(m.shapes()[2], 3.0, 1e-15);
+  EXPECT_NEAR(m.shapes()[3], 7.0, 1e-15);  // (0,0,7) is nearest to (0,0,0)
+}
+
+TEST(RbfMorph, AffineTermReproducesAnAffineMapExactly) {
+  const Vertices src = RandomPoints(20, 2);
+  Eigen::Matrix3d A;
+  A << 1.2, 0.1, 0, -0.2, 0.9, 0.3, 0.05, 0, 1.1;
+  const Eigen::RowVector3d t(3, -2, 1);
+  const Vertices dst = (src * A.transpose()).rowwise() + t;
+  RbfMorphOptions o;
+  o.affine = true;  // λ by GCV: the affine part is exact whatever λ is
+  const RbfMorph m = RbfMorph::Fit(src, dst, o);
+  const Vertices probe = RandomPoints(50, 3);
+  const Vertices expected = (probe * A.transpose()).rowwise() + t;
+  EXPECT_TRUE(test::MatrixNear(m.Apply(probe), expected, 1e-9));
+}
+
+// The GCV iteration (eqs 5–9, eigen-decomposition) must end at the minimum
+// of GCV as computed directly from its definition (eq. 4, matrix inverses)
+// over a fine grid of λ.
+TEST(RbfMorph, GcvIterationFindsTheBruteForceMinimum) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.5);
+  const int n = 40;
+  const Vertices x = RandomPoints(n, 4);
+  Eigen::MatrixXd H(n, n);
+  Eigen::VectorXd s(n);
+  for (int j = 0; j < n; ++j) {
+    double best = 1e300;
+    for (int i = 0; i < n; ++i) {
+      if (i != j) best = std::min(best, (x.row(i) - x.row(j)).norm());
+    }
+    s[j] = best;
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      H(i, j) = std::sqrt((x.row(i) - x.row(j)).squaredNorm() + s[j] * s[j]);
+    }
+  }
+  Eigen::VectorXd y(n);
+  for (int i = 0; i < n; ++i) y[i] = 0.2 * x(i, 0) + noise(rng);
+
+  RbfMorphOptions o;
+  o.lambda = 1.0;
+  const GcvRegression r = RidgeGcv(H, y, o);
+  // The eigen formulas agree with the direct definition at the result.
+  EXPECT_NEAR(r.gcv, GcvDirect(H, y, r.lambda), 1e-9 * r.gcv);
+  double best_gcv = 1e300, best_lambda = 0;
+  for (double e = -8; e <= 6; e += 0.01) {
+    const double g = GcvDirect(H, y, std::pow(10.0, e));
+    if (g < best_gcv) {
+      best_gcv = g;
+      best_lambda = std::pow(10.0, e);
+    }
+  }
+  ASSERT_GT(best_lambda, 1e-7) << "the test problem needs an interior minimum";
+  ASSERT_LT(best_lambda, 1e5);
+  // Not worse than the grid minimum (beyond the convergence tolerance) and
+  // at the same λ to within the grid resolution (a factor 10^0.01) plus the
+  // flatness of GCV near its minimum.
+  EXPECT_LE(r.gcv, best_gcv + 1e-6);
+  EXPECT_NEAR(std::log10(r.lambda), std::log10(best_lambda), 0.1);
+  // The weights are the ridge solution at that λ.
+  const Eigen::VectorXd w =
+      (H.transpose() * H + r.lambda * Eigen::MatrixXd::Identity(n, n))
+          .ldlt()
+          .solve(H.transpose() * y);
+  EXPECT_TRUE(test::MatrixNear(r.weights, w, 1e-8 * w.norm()));
+}
+
+TEST(RbfMorph, BadLandmarksGiveClearErrors) {
+  Vertices three = RandomPoints(3, 5);
+  EXPECT_THROW(RbfMorph::Fit(three, three), InvalidInputError);
+  Vertices dup = RandomPoints(6, 6);
+  dup.row(4) = dup.row(1);
+  try {
+    RbfMorph::Fit(dup, dup, {}, nullptr, {"a", "b", "c", "d", "e", "f"});
+    FAIL() << "no error for duplicated landmarks";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("\"b\" and \"e\""), std::string::npos)
+        << e.what();
+  }
+  Vertices flat = RandomPoints(10, 8);
+  flat.col(2).setConstant(1.5);
+  try {
+    RbfMorph::Fit(flat, flat);
+    FAIL() << "no error for coplanar landmarks";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("one plane"), std::string::npos);
+  }
+  Vertices nan = RandomPoints(6, 9);
+  nan(2, 1) = std::nan("");
+  EXPECT_THROW(RbfMorph::Fit(nan, RandomPoints(6, 9)), InvalidInputError);
+  EXPECT_THROW(RbfMorph::Fit(RandomPoints(6, 9), RandomPoints(7, 9)),
+               InvalidInputError);
+  RbfMorphOptions bad;
+  bad.lambda = -1;
+  EXPECT_THROW(RbfMorph::Fit(RandomPoints(6, 1), RandomPoints(6, 2), bad),
+               InvalidInputError);
+}
+
+}  // namespace
+}  // namespace exclone::clone
