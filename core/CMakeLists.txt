@@ -2,9 +2,13 @@
 # types and file I/O. Depends on Eigen and the standard library only.
 exclone_add_library(NAME core
   SRCS
+    src/animation.cpp
     src/atomic_file.cpp
     src/log.cpp
     src/markers.cpp
+    src/mesh_io.cpp
+    src/obj_io.cpp
+    src/ply_io.cpp
   PUBLIC_LINK_LIBS Eigen3::Eigen
   PRIVATE_LINK_LIBS Threads::Threads
 )

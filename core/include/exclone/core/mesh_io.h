@@ -32,7 +32,9 @@ Vertices ReadObjPositions(const std::filesystem::path& path,
                           int expected_vertices = -1);
 
 struct ObjWriteOptions {
-  int precision = 7;          ///< significant digits of coordinates
+  /// Significant digits of coordinates; ≤ 0 writes the shortest text that
+  /// reads back to exactly the same double.
+  int precision = 7;
   bool write_faces = true;    ///< false: `v` lines only (blendshape style)
   std::string header;         ///< written as `# ` comment lines first
 };
