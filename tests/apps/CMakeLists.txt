@@ -1,0 +1,4 @@
+exclone_add_test(NAME apps
+  SRCS
+    cli_test.cpp
+  LINK_LIBS exclone_cli)
