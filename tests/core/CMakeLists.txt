@@ -5,6 +5,7 @@ exclone_add_test(NAME core
     geometry_test.cpp
     io_shared_data_test.cpp
     io_test.cpp
+    topology_shared_data_test.cpp
     markers_test.cpp
     mesh_topology_test.cpp
     rbf_test.cpp
