@@ -3,11 +3,15 @@
 exclone_add_library(NAME core
   SRCS
     src/aabb_tree.cpp
+    src/animation.cpp
     src/atomic_file.cpp
     src/geometry.cpp
     src/log.cpp
     src/markers.cpp
+    src/mesh_io.cpp
     src/mesh_topology.cpp
+    src/obj_io.cpp
+    src/ply_io.cpp
     src/rbf.cpp
     src/transform.cpp
     src/validation.cpp

@@ -5,3 +5,4 @@ target_compile_features(exclone_test_support PUBLIC cxx_std_17)
 
 add_subdirectory(core)
 add_subdirectory(clone)
+add_subdirectory(apps)
