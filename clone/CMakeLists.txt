@@ -10,6 +10,7 @@ exclone_add_library(NAME clone
     src/lip_contact_line.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
+    src/clone_job.cpp
   PUBLIC_LINK_LIBS exclone::core
   PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json
 )

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <sstream>
 
+#include <Eigen/QR>
+
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -82,6 +84,14 @@ bool CloneOptions::Check(std::string* why) const {
   }
   if (!adjustment.Check(&w)) {
     if (why) *why = "adjustment: " + w;
+    return false;
+  }
+  if (jacobian_smoothing_passes < 0) {
+    if (why) *why = "jacobian_smoothing_passes must be >= 0";
+    return false;
+  }
+  if (lip_point_stride < 1) {
+    if (why) *why = "lip_point_stride must be >= 1";
     return false;
   }
   if (!lips.Check(&w)) {
@@ -245,7 +255,7 @@ class CloneBuilder {
     }
     const LipLines& sl = op_.source_lips_;
     const LipLines& tl = op_.target_lips_;
-    if (sl.found() && tl.found()) {
+    if (sl.found() && tl.found() && o_.lip_points_in_morph) {
       const Box3 box = BoundingBox(source_.positions);
       const double eps = 1e-6 * box.diagonal().norm();
       auto add = [&](int v, const Vec3& c, const std::string& name) {
@@ -260,7 +270,8 @@ class CloneBuilder {
       };
       const Vertices& tp = target_.positions;
       const bool merged = sl.kind == LipLines::Kind::kDuplicated;
-      for (std::size_t i = 0; i < sl.upper.size(); ++i) {
+      const std::size_t stride = static_cast<std::size_t>(o_.lip_point_stride);
+      for (std::size_t i = 0; i < sl.upper.size(); i += stride) {
         Vec3 c = PointAtParameter(tp, tl.upper, tl.upper_param, sl.upper_param[i]);
         if (merged) {
           // One contact line on the source: the middle of the target's lips.
@@ -270,7 +281,7 @@ class CloneBuilder {
         add(sl.upper[i], c, "lip_upper_" + std::to_string(i));
       }
       if (!merged) {
-        for (std::size_t i = 0; i < sl.lower.size(); ++i) {
+        for (std::size_t i = 0; i < sl.lower.size(); i += stride) {
           add(sl.lower[i],
               PointAtParameter(tp, tl.lower, tl.lower_param, sl.lower_param[i]),
               "lip_lower_" + std::to_string(i));
@@ -283,7 +294,8 @@ class CloneBuilder {
       D.row(i) = dst[i].transpose();
     }
     RbfMorphSummary ms;
-    const RbfMorph morph = RbfMorph::Fit(S, D, o_.morph, &ms, names);
+    morph_ = RbfMorph::Fit(S, D, o_.morph, &ms, names);
+    const RbfMorph& morph = morph_;
     s_.lambda = ms.lambda;
     s_.gcv = ms.gcv;
     s_.gcv_iterations = ms.iterations;
@@ -397,10 +409,53 @@ class CloneBuilder {
       for (VertexId v : g) ids.push_back(v.value());
       shared.push_back(ids);
     }
-    op_.transforms_ =
-        ComputeMotionTransforms(source_.topology, source_.positions,
-                                op_.deformed_source_, shared, o_.adjustment,
-                                &s_.adjustment);
+    if (o_.estimator != AdjustmentEstimator::kFramesAndBoxes) {
+      const int n = source_.num_vertices();
+      op_.transforms_.assign(n, Mat3::Identity());
+      std::vector<Mat3> J(n);
+      if (o_.estimator == AdjustmentEstimator::kGlobalAffine) {
+        // Least squares [A | t] over the landmark pairs.
+        const int m = static_cast<int>(pairs_.source.rows());
+        Eigen::MatrixXd P(m, 4);
+        P.col(0).setOnes();
+        P.rightCols(3) = pairs_.source;
+        const Eigen::MatrixXd X = P.colPivHouseholderQr().solve(
+            Eigen::MatrixXd(pairs_.target));
+        const Mat3 A = X.bottomRows(3).transpose();
+        std::fill(J.begin(), J.end(), A);
+      } else {
+        for (int v = 0; v < n; ++v) {
+          J[v] = morph_.Jacobian(source_.positions.row(v).transpose());
+        }
+      }
+      for (int pass = 0; pass < o_.jacobian_smoothing_passes; ++pass) {
+        std::vector<Mat3> next = J;
+        for (int v = 0; v < n; ++v) {
+          const IndexRange ring = source_.topology.VertexNeighbors(VertexId(v));
+          for (int u : ring) next[v] += J[u];
+          next[v] /= static_cast<double>(ring.size() + 1);
+        }
+        J.swap(next);
+      }
+      for (int v = 0; v < n; ++v) {
+        Mat3 stretch;
+        const Mat3 R = PolarRotation(J[v], &stretch);
+        Mat3 T = Mat3::Identity();
+        if (o_.adjustment.adjust_magnitude) T = stretch;
+        if (o_.adjustment.adjust_direction) T = T * R;
+        op_.transforms_[v] = T;
+      }
+      // Duplicates share the first member's transform (they coincide, so
+      // the Jacobian is the same anyway).
+      for (const auto& g : shared) {
+        for (int v : g) op_.transforms_[v] = op_.transforms_[g.front()];
+      }
+    } else {
+      op_.transforms_ =
+          ComputeMotionTransforms(source_.topology, source_.positions,
+                                  op_.deformed_source_, shared, o_.adjustment,
+                                  &s_.adjustment);
+    }
     s_.seconds_adjustment = Seconds(start);
   }
 
@@ -421,6 +476,7 @@ class CloneBuilder {
   const CloneOptions& o_;
   CloneSummary& s_;
   LandmarkPairs pairs_;
+  RbfMorph morph_;
   Vertices morphed_;
   CloneOperator op_;
 };

@@ -54,6 +54,7 @@ bool CylindricalProjectionOptions::Check(std::string* why) const {
 ProjectionSurface::ProjectionSurface(const MeshTopology& topology,
                                      const Vertices& positions,
                                      const std::vector<char>& allowed) {
+  diagonal_ = BoundingBox(positions).diagonal().norm();
   if (allowed.empty()) {
     tree_ = AabbTree(topology, positions);
     return;
@@ -113,7 +114,7 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
       const double limit =
           std::max(options.max_hit_distance_ratio *
                        std::sqrt(closest->squared_distance),
-                   options.max_hit_distance_floor);
+                   options.max_hit_distance_floor * surface.diagonal());
       if (hit_dist > limit) {
         use_closest = true;
         ++result.num_far_hits;

@@ -112,6 +112,40 @@ bool FindDuplicated(const Mesh& mesh, const std::optional<Vec3>& cr,
     lines.lower.push_back(g.lower);
     lines.duplicate_groups.push_back({g.upper, g.lower});
   }
+  // The mouth corners are usually single vertices where the two lips meet,
+  // just beyond the last duplicated pair: a common neighbour of both members
+  // that lies further out along the mouth axis.
+  std::vector<char> grouped(p.rows(), 0);
+  for (const auto& g : groups) {
+    for (VertexId v : g) grouped[v.value()] = 1;
+  }
+  auto corner_beyond = [&](const G& end, double direction) {
+    int best = -1;
+    double best_key = end.key;
+    for (int u : mesh.topology.VertexNeighbors(VertexId(end.upper))) {
+      if (grouped[u]) continue;
+      bool shared = false;
+      for (int w : mesh.topology.VertexNeighbors(VertexId(end.lower))) {
+        shared |= (w == u);
+      }
+      const double key = (p.row(u).transpose() - origin).dot(axis);
+      if (shared && direction * (key - best_key) > 0) {
+        best = u;
+        best_key = key;
+      }
+    }
+    return best;
+  };
+  const int right = corner_beyond(kept.front(), -1.0);
+  const int left = corner_beyond(kept.back(), 1.0);
+  if (right >= 0) {
+    lines.upper.insert(lines.upper.begin(), right);
+    lines.lower.insert(lines.lower.begin(), right);
+  }
+  if (left >= 0) {
+    lines.upper.push_back(left);
+    lines.lower.push_back(left);
+  }
   lines.corner_right = lines.upper.front();
   lines.corner_left = lines.upper.back();
   lines.upper_param = ArcLengthParameters(p, lines.upper);
@@ -260,11 +294,6 @@ std::vector<int> LabelLipRegions(const Mesh& mesh, const LipLines& lines,
   for (int v : lines.lower) label[v] = -1;
   label[lines.corner_left] = 0;
   label[lines.corner_right] = 0;
-  if (lines.kind == LipLines::Kind::kDuplicated) {
-    // Corner groups: both members are at the mouth corner.
-    for (int v : lines.duplicate_groups.front()) label[v] = 0;
-    for (int v : lines.duplicate_groups.back()) label[v] = 0;
-  }
   return label;
 }
 

@@ -20,6 +20,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <Eigen/SVD>
+
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 
@@ -178,6 +180,19 @@ bool MotionAdjustmentOptions::Check(std::string* why) const {
   if (!(outlier_sigmas > 0)) return fail("outlier_sigmas must be > 0");
   if (scale_smoothing_passes < 0) return fail("scale_smoothing_passes < 0");
   return true;
+}
+
+Mat3 PolarRotation(const Mat3& J, Mat3* stretch) {
+  Eigen::JacobiSVD<Mat3> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 U = svd.matrixU();
+  const Mat3 V = svd.matrixV();
+  Vec3 sigma = svd.singularValues();
+  if ((U * V.transpose()).determinant() < 0) {
+    U.col(2) *= -1;
+    sigma[2] *= -1;
+  }
+  if (stretch) *stretch = U * sigma.asDiagonal() * U.transpose();
+  return U * V.transpose();
 }
 
 Mat3 LocalFrame(const Vec3& normal, const Vec3& edge) {

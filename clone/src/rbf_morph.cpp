@@ -274,6 +274,17 @@ Vec3 RbfMorph::Apply(const Vec3& p) const {
   return out;
 }
 
+Mat3 RbfMorph::Jacobian(const Vec3& p) const {
+  // ∂/∂x sqrt(‖x − x_j‖² + s_j²) = (x − x_j)ᵀ / h_j(x).
+  Mat3 J = affine_.bottomRows(3).transpose();
+  for (Eigen::Index j = 0; j < centres_.rows(); ++j) {
+    const Vec3 d = p - centres_.row(j).transpose();
+    const double h = std::sqrt(d.squaredNorm() + shapes_[j] * shapes_[j]);
+    if (h > 0) J += weights_.row(j).transpose() * (d / h).transpose();
+  }
+  return J;
+}
+
 Vertices RbfMorph::Apply(const Vertices& points) const {
   Vertices out(points.rows(), 3);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {

@@ -5,4 +5,5 @@ exclone_add_test(NAME clone
     rbf_morph_test.cpp
     clone_operator_test.cpp
     evaluate_test.cpp
+    ict_clone_test.cpp
   LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)

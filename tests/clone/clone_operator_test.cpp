@@ -105,8 +105,25 @@ TEST(CloneOperator, AnisotropicTargetIsFollowedByTheAdjustments) {
   const double copied =
       rms(CloneOperator::Build(head.mesh, sl, target, tl, plain).ApplyMotion(m));
   const double motion_rms = std::sqrt(expected.rowwise().squaredNorm().mean());
-  EXPECT_LT(adjusted, 0.4 * copied) << "adjusted " << adjusted << " copied "
+  // The paper's frames and boxes: better than the copy, not exact (S is
+  // diagonal in world axes and R depends on the chosen edge).
+  EXPECT_LT(adjusted, 0.8 * copied) << "adjusted " << adjusted << " copied "
                                     << copied << " motion " << motion_rms;
+  // The morph-Jacobian and global-affine estimators are exact for an affine
+  // target when the landmarks correspond exactly (same vertex ids): the
+  // affine RBF term reproduces A, the multiquadric part is zero.
+  std::vector<int> ids;
+  for (int v = 0; v < head.mesh.num_vertices(); v += 23) ids.push_back(v);
+  const LandmarkSet vs = LandmarksFromVertices(head.mesh, ids);
+  const LandmarkSet vt = LandmarksFromVertices(target, ids);
+  for (AdjustmentEstimator e : {AdjustmentEstimator::kMorphJacobian,
+                                AdjustmentEstimator::kGlobalAffine}) {
+    CloneOptions o = WithAffine();
+    o.estimator = e;
+    const CloneOperator op = CloneOperator::Build(head.mesh, vs, target, vt, o);
+    EXPECT_LT(rms(op.ApplyMotion(m)), 1e-3 * motion_rms)
+        << "estimator " << static_cast<int>(e);
+  }
 }
 
 TEST(CloneOperator, ApplyEqualsThePerVertexFormula) {

@@ -36,10 +36,33 @@ enum class ReverseProjection {
   kClosestPoint,  ///< closest point on the deformed source (naive baseline)
 };
 
+/// How the per-vertex transforms T of eq. 16 are estimated.
+enum class AdjustmentEstimator {
+  /// The paper (§2.2): local frames from normals and an incident edge of the
+  /// source and the deformed source (R), local bounding-box ratios (S).
+  kFramesAndBoxes,
+  /// T = the Jacobian of the RBF morph at the source vertex (a volume morph
+  /// carries the local frame and scale of the whole neighbourhood, normal
+  /// direction included), split as T = S·R by polar decomposition (R the
+  /// closest rotation: the direction adjustment; S the symmetric stretch:
+  /// the magnitude adjustment). Not in the paper; exact for affine targets.
+  kMorphJacobian,
+  /// One T for every vertex: the linear part of the least-squares affine
+  /// map from the source to the target landmarks (split by polar
+  /// decomposition as above). Follows a global rotation and anisotropic
+  /// scale of the target and nothing local. Not in the paper.
+  kGlobalAffine,
+};
+
 struct CloneOptions {
   RbfMorphOptions morph;
   CylindricalProjectionOptions projection;
   MotionAdjustmentOptions adjustment;
+  AdjustmentEstimator estimator = AdjustmentEstimator::kFramesAndBoxes;
+  /// kMorphJacobian: passes of 1-ring averaging of the Jacobians over the
+  /// source mesh before the polar split (the RBF's Jacobian varies at the
+  /// scale of the landmark spacing; the paper smooths its factors too).
+  int jacobian_smoothing_passes = 0;
   LipOptions lips;
   /// Project the morphed source onto the target (§2.1.2). false: the
   /// deformed source is the morph alone.
@@ -47,6 +70,10 @@ struct CloneOptions {
   ReverseProjection reverse = ReverseProjection::kCylindrical;
   /// Handle the lip contact line (§2.3) when it is found on both meshes.
   bool use_lip_contact_line = true;
+  /// Add the lip lines' points to the RBF correspondences (eq. 19). Every
+  /// lip_point_stride-th source lip vertex is used (1: all, the paper).
+  bool lip_points_in_morph = true;
+  int lip_point_stride = 1;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";

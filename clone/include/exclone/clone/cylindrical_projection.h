@@ -36,11 +36,14 @@ struct CylindricalProjectionOptions {
   double barycentric_tolerance = 0.005;
   /// Fallback rule: when the ray along the radial line misses, or its nearest
   /// hit is farther than max(max_hit_distance_ratio × the closest-point
-  /// distance, max_hit_distance_floor), the closest surface point is used
-  /// instead and counted in `misses` / `far_hits`. Infinity keeps every ray
-  /// hit (the paper's rule).
-  double max_hit_distance_ratio = std::numeric_limits<double>::infinity();
-  double max_hit_distance_floor = 0.0;  ///< mesh units
+  /// distance, max_hit_distance_floor × the surface's bounding-box
+  /// diagonal), the closest surface point is used instead and counted in
+  /// `misses` / `far_hits`. Where the surface runs nearly along the ray (the
+  /// top of the head, ears, lip and eyelid rims) a radial ray grazes past the
+  /// nearby surface and hits a far part of the head; this rule keeps such
+  /// points local. Infinity keeps every ray hit (the paper's rule).
+  double max_hit_distance_ratio = 4.0;
+  double max_hit_distance_floor = 0.01;  ///< fraction of the box diagonal
 
   bool Check(std::string* why = nullptr) const;
 };
@@ -61,11 +64,14 @@ class ProjectionSurface {
     return map_.empty() ? t : TriangleId(map_[t.value()]);
   }
   int num_triangles() const { return tree_.num_triangles(); }
+  /// Bounding-box diagonal of the surface's vertices (mesh units).
+  double diagonal() const { return diagonal_; }
 
  private:
   AabbTree tree_;
   std::vector<int> map_;
   std::unique_ptr<MeshTopology> sub_;
+  double diagonal_ = 0;
 };
 
 struct ProjectionResult {

@@ -56,6 +56,12 @@ std::vector<Mat3> ComputeMotionTransforms(
     const MotionAdjustmentOptions& options,
     MotionAdjustmentSummary* summary = nullptr);
 
+/// The direction/magnitude split of a linear map (the alternative
+/// estimator kMorphJacobian): J = P·R with R the closest rotation (polar
+/// decomposition, det R = +1) and P = sqrt(J·Jᵀ) symmetric. Returns R; P in
+/// *stretch if given.
+Mat3 PolarRotation(const Mat3& J, Mat3* stretch = nullptr);
+
 /// The local frame of one vertex as columns [X Y Z] (world axes): X the
 /// smoothed normal, Y the projection of the given neighbour edge onto the
 /// tangent plane, Z = X × Y (§2.2.1). Exposed for tests.

@@ -83,6 +83,8 @@ class RbfMorph {
   /// Morphed positions (#p×3) of source-frame points (#p×3).
   Vertices Apply(const Vertices& points) const;
   Vec3 Apply(const Vec3& p) const;
+  /// The Jacobian ∂f/∂x at p (3×3; row = output coordinate).
+  Mat3 Jacobian(const Vec3& p) const;
 
   const Vertices& centres() const { return centres_; }
   const Eigen::VectorXd& shapes() const { return shapes_; }

@@ -1,0 +1,108 @@
+// exclone clone: expression cloning (Noh & Neumann 2001) of blendshapes or
+// a PC2 animation from a source face onto a target face, or applying a
+// saved cloning operator.
+#include <iostream>
+
+#include "cli_support.h"
+#include "command_registry.h"
+#include "exclone/clone/clone_job.h"
+
+namespace exclone::cli {
+namespace {
+
+int RunClone(int argc, char** argv) {
+  CLI::App app(
+      "Clone blendshapes or an animation from a source face onto a target "
+      "face (Noh & Neumann 2001), writing one OBJ per blendshape or a PC2, "
+      "plus summary.json");
+  clone::CloneJobOptions o;
+  std::string source, source_lm, target, target_lm, op, shapes, anim, out,
+      save;
+  bool affine = false, naive = false, no_lips = false, no_projection = false,
+       no_direction = false, no_magnitude = false, closest = false;
+  double lambda = -1;
+  std::vector<double> axis_point, axis_direction;
+  app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
+  app.add_option("--source-landmarks", source_lm, "source landmarks (JSON)");
+  app.add_option("--target", target, "target neutral mesh (OBJ/PLY)");
+  app.add_option("--target-landmarks", target_lm, "target landmarks (JSON)");
+  app.add_option("--operator", op, "apply this saved operator instead of building one");
+  app.add_option("--blendshapes", shapes,
+                 "folder of source blendshape OBJs (source vertex order)");
+  app.add_option("--animation", anim, "PC2 animation of the source");
+  app.add_option("--out", out, "output folder")->required();
+  app.add_option("--save-operator", save, "save the built operator here");
+  app.add_option("--frame-rate", o.frame_rate, "frame rate recorded for PC2 input");
+  app.add_flag("--affine", affine,
+               "add an affine term to the RBF morph (reproduces affine maps; "
+               "not in the paper)");
+  app.add_option("--lambda", lambda,
+                 "fixed ridge lambda instead of the GCV estimate (0: interpolate)");
+  app.add_flag("--naive", naive,
+               "the naive baseline: affine RBF warp, closest point, "
+               "unadjusted motion");
+  app.add_flag("--no-lips", no_lips, "skip the lip contact line handling");
+  app.add_flag("--no-projection", no_projection,
+               "do not project the morphed source onto the target");
+  app.add_flag("--closest-point", closest,
+               "bind target vertices by closest point, not by the cylindrical "
+               "projection");
+  app.add_flag("--no-direction", no_direction, "skip the direction adjustment");
+  app.add_flag("--no-magnitude", no_magnitude, "skip the magnitude adjustment");
+  app.add_option("--axis-point", axis_point, "projection axis point x y z")
+      ->expected(3);
+  app.add_option("--axis-direction", axis_direction,
+                 "projection axis direction x y z (default 0 1 0)")
+      ->expected(3);
+  if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
+
+  o.source = source;
+  o.source_landmarks = source_lm;
+  o.target = target;
+  o.target_landmarks = target_lm;
+  o.operator_path = op;
+  o.blendshapes = shapes;
+  o.animation = anim;
+  o.out = out;
+  o.save_operator = save;
+  if (naive) o.clone = clone::NaiveBaselineOptions();
+  if (affine) o.clone.morph.affine = true;
+  if (lambda >= 0) {
+    o.clone.morph.estimate_lambda = false;
+    o.clone.morph.lambda = lambda;
+  }
+  if (no_lips) o.clone.use_lip_contact_line = false;
+  if (no_projection) o.clone.project_source = false;
+  if (closest) o.clone.reverse = clone::ReverseProjection::kClosestPoint;
+  if (no_direction) o.clone.adjustment.adjust_direction = false;
+  if (no_magnitude) o.clone.adjustment.adjust_magnitude = false;
+  if (!axis_point.empty()) {
+    o.clone.projection.axis_through_centroid = false;
+    o.clone.projection.axis_point = Vec3(axis_point[0], axis_point[1], axis_point[2]);
+  }
+  if (!axis_direction.empty()) {
+    o.clone.projection.axis_direction =
+        Vec3(axis_direction[0], axis_direction[1], axis_direction[2]);
+  }
+  std::string why;
+  if (!o.Check(&why)) {
+    std::cerr << "exclone clone: " << why << "\n";
+    return 2;
+  }
+  ProgressBar bar("clone");
+  const clone::CloneJobResult r = clone::RunCloneJob(o, bar.Callback());
+  bar.Finish();
+  if (o.operator_path.empty()) std::cout << r.summary.BriefReport();
+  std::cout << "wrote " << r.num_outputs
+            << (o.blendshapes.empty() ? " frames" : " blendshapes") << " to "
+            << o.out.string() << " in " << r.seconds_apply << " s; summary "
+            << r.summary_path.string() << "\n";
+  return 0;
+}
+
+EXCLONE_REGISTER_COMMAND("clone",
+                         "clone blendshapes or a PC2 animation onto a new face",
+                         RunClone);
+
+}  // namespace
+}  // namespace exclone::cli

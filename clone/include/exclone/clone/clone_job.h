@@ -1,0 +1,65 @@
+// File-level cloning jobs behind `exclone clone` and `exclone evaluate`:
+// read meshes, landmarks, blendshapes or PC2 animations, build or load a
+// CloneOperator, write the results and a summary.json. The CLI only parses
+// arguments and calls these (STYLE.md §14).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "exclone/clone/clone_operator.h"
+#include "exclone/clone/evaluate.h"
+#include "exclone/core/progress.h"
+
+namespace exclone::clone {
+
+struct CloneJobOptions {
+  // Build mode: all four inputs. Operator mode: operator_path instead.
+  std::filesystem::path source;            ///< source neutral mesh
+  std::filesystem::path source_landmarks;  ///< JSON (landmarks.h)
+  std::filesystem::path target;            ///< target neutral mesh
+  std::filesystem::path target_landmarks;
+  std::filesystem::path operator_path;     ///< a saved operator to apply
+  // Exactly one input motion.
+  std::filesystem::path blendshapes;  ///< folder of OBJs in the source order
+  std::filesystem::path animation;    ///< PC2 of absolute source positions
+  std::filesystem::path out;           ///< output folder (created)
+  std::filesystem::path save_operator;  ///< optional: where to save it
+  double frame_rate = 30.0;  ///< recorded for PC2 input (PC2 has none)
+  CloneOptions clone;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+struct CloneJobResult {
+  CloneSummary summary;     ///< empty counts in operator mode
+  int num_outputs = 0;      ///< blendshapes or frames written
+  double seconds_apply = 0;  ///< applying the operator to all inputs
+  int flipped_triangles_max = 0;  ///< largest count over the outputs
+  std::filesystem::path summary_path;
+};
+
+/// Runs the job and writes <out>/<blendshape>.obj (target topology) or
+/// <out>/<animation stem>.pc2, plus <out>/summary.json.
+/// \throws InvalidInputError / IoError naming the file or the option.
+CloneJobResult RunCloneJob(const CloneJobOptions& options,
+                           const ProgressCallback& progress = {});
+
+struct EvaluateJobOptions {
+  std::filesystem::path result;     ///< folder of result OBJs
+  std::filesystem::path reference;  ///< folder of reference OBJs (same names)
+  std::filesystem::path mesh;       ///< the target neutral (faces optional)
+  EvaluationOptions evaluation;
+};
+
+/// Scores every reference OBJ against the result OBJ of the same name.
+/// \throws IoError naming the missing or malformed files.
+EvaluationReport RunEvaluateJob(const EvaluateJobOptions& options);
+
+/// The report as JSON text (per expression and means).
+std::string EvaluationReportJson(const EvaluationReport& report);
+/// The summary as JSON text (what summary.json holds).
+std::string CloneSummaryJson(const CloneJobResult& result);
+
+}  // namespace exclone::clone

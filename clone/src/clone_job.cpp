@@ -1,0 +1,215 @@
+// The file-level jobs of `exclone clone` / `exclone evaluate`.
+#include "exclone/clone/clone_job.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <nlohmann/json.hpp>
+
+#include "exclone/core/animation.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
+namespace exclone::clone {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+nlohmann::json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+std::vector<fs::path> ObjFiles(const fs::path& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) {
+    throw IoError(folder.string() + ": not a folder");
+  }
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(folder)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (e.is_regular_file() && ext == ".obj") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+bool CloneJobOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  const bool build = !source.empty() || !target.empty() ||
+                     !source_landmarks.empty() || !target_landmarks.empty();
+  if (build && !operator_path.empty()) {
+    return fail("give either --operator or the source/target meshes and "
+                "landmarks, not both");
+  }
+  if (!build && operator_path.empty()) {
+    return fail("give --source, --source-landmarks, --target and "
+                "--target-landmarks (or --operator)");
+  }
+  if (build && (source.empty() || target.empty() || source_landmarks.empty() ||
+                target_landmarks.empty())) {
+    return fail("building an operator needs --source, --source-landmarks, "
+                "--target and --target-landmarks");
+  }
+  if (blendshapes.empty() == animation.empty()) {
+    return fail("give exactly one of --blendshapes and --animation");
+  }
+  if (!operator_path.empty() && !blendshapes.empty()) {
+    return fail("a saved operator applies to --animation only (blendshape "
+                "output needs the target's faces)");
+  }
+  if (out.empty()) return fail("--out is required");
+  if (!(frame_rate > 0)) return fail("frame rate must be > 0");
+  std::string w;
+  if (!clone.Check(&w)) return fail(w);
+  return true;
+}
+
+CloneJobResult RunCloneJob(const CloneJobOptions& o,
+                           const ProgressCallback& progress) {
+  std::string why;
+  if (!o.Check(&why)) throw InvalidInputError("clone: " + why);
+  CloneJobResult result;
+  CloneOperator op;
+  Mesh source, target;
+  if (o.operator_path.empty()) {
+    source = ReadMesh(o.source);
+    target = ReadMesh(o.target);
+    const LandmarkSet sl = ReadLandmarks(o.source_landmarks, source);
+    const LandmarkSet tl = ReadLandmarks(o.target_landmarks, target);
+    op = CloneOperator::Build(source, sl, target, tl, o.clone, &result.summary);
+    if (!o.save_operator.empty()) op.Save(o.save_operator);
+  } else {
+    op = CloneOperator::Load(o.operator_path);
+  }
+  fs::create_directories(o.out);
+  const auto start = Clock::now();
+  if (!o.blendshapes.empty()) {
+    const BlendshapeSet shapes = ReadBlendshapeFolder(o.blendshapes, source.positions);
+    BlendshapeSet cloned;
+    for (int i = 0; i < shapes.size(); ++i) {
+      cloned.names.push_back(shapes.names[i]);
+      cloned.deltas.push_back(op.ApplyMotion(shapes.deltas[i]));
+      if (progress && !progress({"clone blendshapes", std::size_t(i + 1),
+                                 std::size_t(shapes.size())})) {
+        throw InvalidInputError("clone: cancelled");
+      }
+    }
+    result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
+    for (const Vertices& d : cloned.deltas) {
+      result.flipped_triangles_max = std::max(
+          result.flipped_triangles_max,
+          CountFlippedTriangles(target.topology, target.positions,
+                                target.positions + d));
+    }
+    WriteBlendshapeFolder(o.out, target.topology, target.positions, cloned);
+    result.num_outputs = cloned.size();
+  } else {
+    const Animation anim = ReadPc2(o.animation, o.frame_rate);
+    const Animation cloned = op.ApplyAnimation(anim);
+    result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
+    WritePc2(o.out / (o.animation.stem().string() + ".pc2"), cloned);
+    result.num_outputs = cloned.num_frames();
+  }
+  result.summary_path = o.out / "summary.json";
+  const std::string json = CloneSummaryJson(result);
+  WriteFileAtomically(result.summary_path,
+                      [&](std::ostream& os) { os << json; }, false);
+  return result;
+}
+
+std::string CloneSummaryJson(const CloneJobResult& r) {
+  const CloneSummary& s = r.summary;
+  nlohmann::json j;
+  j["source_vertices"] = s.num_source_vertices;
+  j["target_vertices"] = s.num_target_vertices;
+  j["landmarks"] = s.num_landmarks;
+  j["lip_correspondences"] = s.num_lip_correspondences;
+  j["rbf"] = {{"lambda", Vec(s.lambda)},
+              {"gcv", Vec(s.gcv)},
+              {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),
+                                  s.gcv_iterations.z()}},
+              {"max_landmark_residual", s.max_landmark_residual}};
+  j["projection"] = {{"forward_ray_hits", s.forward_ray_hits},
+                     {"forward_misses", s.forward_misses},
+                     {"forward_far_hits", s.forward_far_hits},
+                     {"reverse_ray_hits", s.reverse_ray_hits},
+                     {"reverse_misses", s.reverse_misses},
+                     {"reverse_far_hits", s.reverse_far_hits}};
+  j["lips"] = {{"source", s.source_lips},
+               {"target", s.target_lips},
+               {"flipped_before", s.lip_flipped_before},
+               {"flipped_after", s.lip_flipped_after},
+               {"flips_fixed", s.lip_flipped_before - s.lip_flipped_after},
+               {"propagation_rings", s.lip_propagation_rings}};
+  j["adjustment"] = {{"outlier_factors", s.adjustment.num_outlier_factors},
+                     {"degenerate_boxes", s.adjustment.num_degenerate_boxes},
+                     {"degenerate_frames", s.adjustment.num_degenerate_frames},
+                     {"mean_scale", Vec(s.adjustment.mean_scale)}};
+  j["operator_nonzeros"] = s.nonzeros;
+  j["outputs"] = r.num_outputs;
+  j["flipped_triangles_in_outputs_max"] = r.flipped_triangles_max;
+  j["warnings"] = s.warnings;
+  j["seconds"] = {{"morph", s.seconds_morph},
+                  {"projection", s.seconds_projection},
+                  {"lips", s.seconds_lips},
+                  {"reverse_projection", s.seconds_reverse},
+                  {"adjustment", s.seconds_adjustment},
+                  {"assembly", s.seconds_assembly},
+                  {"build_total", s.seconds_total},
+                  {"apply", r.seconds_apply}};
+  return j.dump(2) + "\n";
+}
+
+EvaluationReport RunEvaluateJob(const EvaluateJobOptions& o) {
+  const Mesh mesh = ReadMesh(o.mesh);
+  const int n = mesh.num_vertices();
+  std::vector<ExpressionError> errors;
+  std::vector<std::string> missing;
+  for (const fs::path& ref : ObjFiles(o.reference)) {
+    const fs::path res = o.result / ref.filename();
+    if (!fs::exists(res)) {
+      missing.push_back(ref.filename().string());
+      continue;
+    }
+    errors.push_back(EvaluateExpression(mesh.positions, ReadObjPositions(ref, n),
+                                        ReadObjPositions(res, n), o.evaluation,
+                                        ref.stem().string()));
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < missing.size() && i < 10; ++i) {
+      list += (i ? ", " : "") + missing[i];
+    }
+    throw IoError(o.result.string() + ": no result for " +
+                  std::to_string(missing.size()) + " reference file(s): " + list);
+  }
+  if (errors.empty()) {
+    throw IoError(o.reference.string() + ": no reference OBJ files");
+  }
+  return Summarise(std::move(errors));
+}
+
+std::string EvaluationReportJson(const EvaluationReport& r) {
+  nlohmann::json j;
+  j["mean_eq20_percent"] = r.mean_percent_of_motion;
+  j["mean_eq21_percent"] = Vec(r.mean_percent_of_face);
+  auto& list = j["expressions"] = nlohmann::json::array();
+  for (const ExpressionError& e : r.expressions) {
+    list.push_back({{"name", e.name},
+                    {"eq20_percent", e.percent_of_motion},
+                    {"eq21_percent", Vec(e.percent_of_face)},
+                    {"moving_vertices", e.num_moving},
+                    {"max_reference_motion", e.max_reference_motion},
+                    {"max_position_error", e.max_position_error},
+                    {"rms_position_error", e.rms_position_error}});
+  }
+  return j.dump(2) + "\n";
+}
+
+}  // namespace exclone::clone
