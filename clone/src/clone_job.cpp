@@ -155,7 +155,8 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
   j["outputs"] = r.num_outputs;
   j["flipped_triangles_in_outputs_max"] = r.flipped_triangles_max;
   j["warnings"] = s.warnings;
-  j["seconds"] = {{"morph", s.seconds_morph},
+  j["seconds"] = {{"validation", s.seconds_validation},
+                  {"morph", s.seconds_morph},
                   {"projection", s.seconds_projection},
                   {"lips", s.seconds_lips},
                   {"reverse_projection", s.seconds_reverse},

@@ -4,6 +4,8 @@
 // adjustment, assembly. Each phase lives in the file named after its section.
 #include "exclone/clone/clone_operator.h"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -56,16 +58,21 @@ void CheckMesh(const Mesh& mesh, const std::string& what) {
   }
 }
 
-// Allowed triangles for points of lip label `side`: no triangle that has a
-// vertex of the other lip.
+// Allowed triangles for points of lip label `side`: the triangles of the
+// mouth region (a vertex labelled either lip) without any vertex of the
+// other lip. Lip-labelled points lie near the mouth, so the region is all
+// they need, and the trees over it stay small.
 std::vector<char> AllowedTriangles(const MeshTopology& topo,
                                    const std::vector<int>& labels, int side) {
   const Triangles& t = topo.triangles();
-  std::vector<char> ok(t.rows(), 1);
+  std::vector<char> ok(t.rows(), 0);
   for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    bool in_region = false, other = false;
     for (int k = 0; k < 3; ++k) {
-      if (labels[t(i, k)] == -side) ok[i] = 0;
+      in_region |= labels[t(i, k)] != 0;
+      other |= labels[t(i, k)] == -side;
     }
+    ok[i] = in_region && !other;
   }
   return ok;
 }
@@ -133,7 +140,7 @@ std::string CloneSummary::BriefReport() const {
      << ", mean scale " << adjustment.mean_scale.transpose() << "\n"
      << "time " << seconds_total << " s (morph " << seconds_morph
      << ", projection " << seconds_projection << ", lips " << seconds_lips
-     << ", reverse " << seconds_reverse << ", adjustment "
+     << ", validation " << seconds_validation << ", reverse " << seconds_reverse << ", adjustment "
      << seconds_adjustment << ", assembly " << seconds_assembly << ")\n";
   return os.str();
 }
@@ -145,26 +152,52 @@ CloneOperator::Matrix AssembleCloneMatrix(
   const int nt = static_cast<int>(target_bindings.size());
   const int ns = source_topology.num_vertices();
   const Triangles& tris = source_topology.triangles();
-  CloneOperator::Matrix m(3 * nt, 3 * ns);
-  m.reserve(Eigen::VectorXi::Constant(3 * nt, 9));
+  // The CSR arrays are filled directly: row 3i+a holds, for each vertex v_k
+  // of the bound triangle (sorted, weights of repeated vertices merged),
+  // the three entries b_k·T_k(a, 0..2) (eqs 17–18).
+  std::vector<int> outer(3 * static_cast<std::size_t>(nt) + 1, 0);
+  std::vector<int> inner;
+  std::vector<float> values;
+  inner.reserve(27 * static_cast<std::size_t>(nt));
+  values.reserve(27 * static_cast<std::size_t>(nt));
   for (int i = 0; i < nt; ++i) {
     const SurfacePoint& sp = target_bindings[i];
-    if (!sp.triangle.is_valid()) continue;  // unbound: no motion
-    // Σ_k b_k T_k (eqs 17–18), merging repeated vertices.
-    for (int a = 0; a < 3; ++a) {
+    std::array<std::pair<int, double>, 3> vb{};
+    int count = 0;
+    if (sp.triangle.is_valid()) {  // unbound vertices get no motion
       for (int k = 0; k < 3; ++k) {
         const int v = tris(sp.triangle.value(), k);
         const double b = sp.barycentric[k];
         if (b == 0.0) continue;
-        for (int c = 0; c < 3; ++c) {
-          m.insert(3 * i + a, 3 * v + c) =
-              static_cast<float>(b * transforms[v](a, c));
+        bool merged = false;
+        for (int q = 0; q < count; ++q) {
+          if (vb[q].first == v) {
+            vb[q].second += b;
+            merged = true;
+          }
+        }
+        if (!merged) vb[count++] = {v, b};
+      }
+      for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
+        for (int y = x + 1; y < count; ++y) {
+          if (vb[y].first < vb[x].first) std::swap(vb[x], vb[y]);
         }
       }
     }
+    for (int a = 0; a < 3; ++a) {
+      for (int q = 0; q < count; ++q) {
+        const auto [v, b] = vb[q];
+        for (int c = 0; c < 3; ++c) {
+          inner.push_back(3 * v + c);
+          values.push_back(static_cast<float>(b * transforms[v](a, c)));
+        }
+      }
+      outer[3 * i + a + 1] = static_cast<int>(inner.size());
+    }
   }
-  m.makeCompressed();
-  return m;
+  return Eigen::Map<const CloneOperator::Matrix>(
+      3 * nt, 3 * ns, static_cast<Eigen::Index>(inner.size()), outer.data(),
+      inner.data(), values.data());
 }
 
 class CloneBuilder {
@@ -201,7 +234,9 @@ class CloneBuilder {
     s_.num_landmarks = static_cast<int>(pairs_.names.size());
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
+    const auto start = Clock::now();
     const ValidationReport report = ValidateMesh(target_.topology, target_.positions);
+    s_.seconds_validation = Seconds(start);
     if (!report.non_manifold_edges.empty()) {
       Warn("target mesh has " + std::to_string(report.non_manifold_edges.size()) +
            " non-manifold edges");

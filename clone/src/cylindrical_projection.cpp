@@ -108,13 +108,17 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
     if (radial.norm() > 1e-12) hit = surface.tree().Raycast(p, radial, ray);
     bool use_closest = !hit.has_value();
     std::optional<ClosestPointHit> closest;
-    if (hit && std::isfinite(options.max_hit_distance_ratio)) {
+    const double floor = options.max_hit_distance_floor * surface.diagonal();
+    // Hits within the floor distance are always kept: no closest-point
+    // query is needed for them (most points).
+    if (hit && std::isfinite(options.max_hit_distance_ratio) &&
+        (hit->point - p).norm() > floor) {
       closest = surface.tree().ClosestPoint(p);
       const double hit_dist = (hit->point - p).norm();
       const double limit =
           std::max(options.max_hit_distance_ratio *
                        std::sqrt(closest->squared_distance),
-                   options.max_hit_distance_floor * surface.diagonal());
+                   floor);
       if (hit_dist > limit) {
         use_closest = true;
         ++result.num_far_hits;

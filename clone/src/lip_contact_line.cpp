@@ -338,7 +338,23 @@ Vertices AlignLipLines(const Mesh& target, const LipLines& target_lines,
   place(target_lines.lower, target_lines.lower_param, onto_lines.lower,
         onto_lines.lower_param);
   moved = target.positions + d;
-  s.flipped_before = CountFlippedTriangles(target.topology, target.positions, moved);
+  // Only triangles with a moved vertex can flip: count over those.
+  const Triangles& tris = target.topology.triangles();
+  auto count_flips = [&]() {
+    int flipped = 0;
+    for (Eigen::Index i = 0; i < tris.rows(); ++i) {
+      if (!in[tris(i, 0)] && !in[tris(i, 1)] && !in[tris(i, 2)]) continue;
+      const Vec3 a0 = target.positions.row(tris(i, 0)).transpose();
+      const Vec3 n0 = (target.positions.row(tris(i, 1)).transpose() - a0)
+                          .cross(target.positions.row(tris(i, 2)).transpose() - a0);
+      const Vec3 a1 = moved.row(tris(i, 0)).transpose();
+      const Vec3 n1 = (moved.row(tris(i, 1)).transpose() - a1)
+                          .cross(moved.row(tris(i, 2)).transpose() - a1);
+      if (n0.dot(n1) < 0) ++flipped;
+    }
+    return flipped;
+  };
+  s.flipped_before = count_flips();
   s.flipped_after = s.flipped_before;
   std::vector<int> frontier;
   for (int v = 0; v < n; ++v) {
@@ -371,7 +387,7 @@ Vertices AlignLipLines(const Mesh& target, const LipLines& target_lines,
     frontier = next;
     ++s.rings;
     moved = target.positions + d;
-    s.flipped_after = CountFlippedTriangles(target.topology, target.positions, moved);
+    s.flipped_after = count_flips();
   }
   if (summary) *summary = s;
   return moved;

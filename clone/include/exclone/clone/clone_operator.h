@@ -112,7 +112,7 @@ struct CloneSummary {
   std::size_t nonzeros = 0;
   std::vector<std::string> warnings;  ///< also sent to LogWarning
   // Wall-clock seconds per stage.
-  double seconds_morph = 0, seconds_projection = 0, seconds_lips = 0,
+  double seconds_validation = 0, seconds_morph = 0, seconds_projection = 0, seconds_lips = 0,
          seconds_reverse = 0, seconds_adjustment = 0, seconds_assembly = 0,
          seconds_total = 0;
 
