@@ -21,6 +21,9 @@ int RunClone(int argc, char** argv) {
   bool affine = false, naive = false, no_lips = false, no_projection = false,
        no_direction = false, no_magnitude = false, closest = false;
   double lambda = -1;
+  std::string estimator = "paper";
+  bool no_lip_points = false, gcv = false;
+  int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
   app.add_option("--source-landmarks", source_lm, "source landmarks (JSON)");
@@ -36,12 +39,27 @@ int RunClone(int argc, char** argv) {
   app.add_flag("--affine", affine,
                "add an affine term to the RBF morph (reproduces affine maps; "
                "not in the paper)");
+  double rbf_shape = -1;
+  app.add_option("--rbf-shape", rbf_shape,
+                 "constant Hardy shape s (mesh units); default: each centre's "
+                 "nearest-centre distance (the paper)");
   app.add_option("--lambda", lambda,
                  "fixed ridge lambda instead of the GCV estimate (0: interpolate)");
+  app.add_flag("--gcv", gcv, "estimate lambda by GCV (the default; use with --naive)");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
                "unadjusted motion");
   app.add_flag("--no-lips", no_lips, "skip the lip contact line handling");
+  app.add_flag("--no-lip-points", no_lip_points,
+               "keep the lip handling but do not add the lip lines to the RBF "
+               "correspondences");
+  app.add_option("--estimator", estimator,
+                 "motion adjustment: paper (frames + boxes, eqs 11-16), "
+                 "jacobian (polar split of the RBF morph's Jacobian) or "
+                 "global-affine (landmark affine fit)")
+      ->check(CLI::IsMember({"paper", "jacobian", "global-affine"}));
+  app.add_option("--jacobian-smoothing", jacobian_smoothing,
+                 "1-ring smoothing passes of the Jacobians (--estimator jacobian)");
   app.add_flag("--no-projection", no_projection,
                "do not project the morphed source onto the target");
   app.add_flag("--closest-point", closest,
@@ -66,12 +84,24 @@ int RunClone(int argc, char** argv) {
   o.out = out;
   o.save_operator = save;
   if (naive) o.clone = clone::NaiveBaselineOptions();
+  o.clone.morph.shape = rbf_shape;
   if (affine) o.clone.morph.affine = true;
+  if (gcv) {
+    o.clone.morph.estimate_lambda = true;
+    o.clone.morph.lambda = 1e-2;
+  }
   if (lambda >= 0) {
     o.clone.morph.estimate_lambda = false;
     o.clone.morph.lambda = lambda;
   }
   if (no_lips) o.clone.use_lip_contact_line = false;
+  if (no_lip_points) o.clone.lip_points_in_morph = false;
+  if (estimator == "jacobian") {
+    o.clone.estimator = clone::AdjustmentEstimator::kMorphJacobian;
+  } else if (estimator == "global-affine") {
+    o.clone.estimator = clone::AdjustmentEstimator::kGlobalAffine;
+  }
+  o.clone.jacobian_smoothing_passes = jacobian_smoothing;
   if (no_projection) o.clone.project_source = false;
   if (closest) o.clone.reverse = clone::ReverseProjection::kClosestPoint;
   if (no_direction) o.clone.adjustment.adjust_direction = false;

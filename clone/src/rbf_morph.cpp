@@ -76,6 +76,7 @@ bool RbfMorphOptions::Check(std::string* why) const {
     return fail("the GCV iteration needs a starting lambda > 0");
   }
   if (!(gcv_tolerance > 0)) return fail("gcv_tolerance must be > 0");
+  if (!std::isfinite(shape)) return fail("shape must be finite");
   if (gcv_max_iterations < 1) return fail("gcv_max_iterations must be >= 1");
   return true;
 }
@@ -205,7 +206,9 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
   RbfMorph morph;
   const int n = static_cast<int>(source_points.rows());
   morph.centres_ = source_points;
-  morph.shapes_ = HardyShapes(source_points);
+  morph.shapes_ = options.shape > 0
+                      ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, options.shape))
+                      : HardyShapes(source_points);
   Eigen::MatrixXd H(n, n);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {

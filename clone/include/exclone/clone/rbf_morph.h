@@ -29,6 +29,9 @@ struct RbfMorphOptions {
   /// map of the landmarks exactly). The GCV then acts on the part of the
   /// targets orthogonal to the affine functions.
   bool affine = false;
+  /// Hardy shape s_j: ≤ 0 → the distance to the nearest other centre (the
+  /// paper's eq. 3); > 0 → this constant for every centre (mesh units).
+  double shape = -1.0;
 
   bool Check(std::string* why = nullptr) const;
 };
