@@ -52,7 +52,7 @@ class ObjParser {
 
   void Run();
 
-  std::vector<double> positions;  // 3 per vertex
+  Vertices positions;  // #V×3 (rows counted before parsing)
   std::vector<int> offsets{0};
   std::vector<int> indices;
 
@@ -77,7 +77,35 @@ class ObjParser {
   std::vector<int> corners_;
 };
 
+// Counts `v` and `f` statements so the outputs are allocated once at their
+// final size: fresh allocations, not parsing, dominate the read time on
+// machines where page faults are slow (virtual machines).
+void CountStatements(std::string_view data, Eigen::Index* num_v,
+                     std::size_t* num_f) {
+  *num_v = 0;
+  *num_f = 0;
+  const char* p = data.data();
+  const char* const end = p + data.size();
+  while (p < end) {
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    if (end - p >= 2 && IsBlank(p[1])) {
+      *num_v += p[0] == 'v';
+      *num_f += p[0] == 'f';
+    }
+    const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+    p = nl ? static_cast<const char*>(nl) + 1 : end;
+  }
+}
+
 void ObjParser::Run() {
+  Eigen::Index num_v;
+  std::size_t num_f;
+  CountStatements(data_, &num_v, &num_f);
+  positions.resize(num_v, 3);
+  if (!positions_only_) {
+    offsets.reserve(num_f + 1);
+    indices.reserve(4 * num_f);  // exact for quad meshes
+  }
   const char* p = data_.data();
   const char* const end = p + data_.size();
   int line_no = 0;
@@ -115,6 +143,8 @@ void ObjParser::Run() {
     }
     Statement(line);
   }
+  // The count is off only if a continuation line starts with "v ".
+  positions.conservativeResize(v_.count, 3);
   CheckForwardReferences(v_);
   CheckForwardReferences(vt_);
   CheckForwardReferences(vn_);
@@ -138,6 +168,9 @@ void ObjParser::Statement(std::string_view line) {
 }
 
 void ObjParser::ParseVertex(std::string_view rest) {
+  if (v_.count >= positions.rows()) {
+    positions.conservativeResize(2 * v_.count + 1, 3);
+  }
   for (int k = 0; k < 3; ++k) {
     const std::string_view token = NextToken(&rest);
     if (token.empty()) {
@@ -147,7 +180,7 @@ void ObjParser::ParseVertex(std::string_view rest) {
     if (!ParseDouble(token, &value)) {
       Fail("bad coordinate " + Quote(token) + " (not a finite number)");
     }
-    positions.push_back(value);
+    positions(v_.count, k) = value;
   }
   // An optional w and vertex colours may follow; they are not used.
   ++v_.count;
@@ -226,16 +259,11 @@ void ObjParser::ParseFace(std::string_view rest) {
   offsets.push_back(static_cast<int>(indices.size()));
 }
 
-Vertices ToVertices(const std::vector<double>& xyz) {
-  const Eigen::Index n = static_cast<Eigen::Index>(xyz.size() / 3);
-  return Eigen::Map<const Vertices>(xyz.data(), n, 3);
-}
-
 Mesh ParseObjBuffer(std::string_view data, const std::string& name) {
   ObjParser parser(data, name, /*positions_only=*/false);
   parser.Run();
   Mesh mesh;
-  mesh.positions = ToVertices(parser.positions);
+  mesh.positions = std::move(parser.positions);
   const int n = static_cast<int>(mesh.positions.rows());
   try {
     mesh.topology = MeshTopology(n, std::move(parser.offsets),
@@ -265,12 +293,12 @@ Vertices ReadObjPositions(const std::filesystem::path& path,
   const std::string data = ReadFileToString(path);
   ObjParser parser(data, path.string(), /*positions_only=*/true);
   parser.Run();
-  const long long n = static_cast<long long>(parser.positions.size() / 3);
+  const long long n = parser.positions.rows();
   if (expected_vertices >= 0 && n != expected_vertices) {
     throw IoError(path.string() + ": has " + std::to_string(n) +
                   " vertices, expected " + std::to_string(expected_vertices));
   }
-  return ToVertices(parser.positions);
+  return std::move(parser.positions);
 }
 
 void WriteObj(const std::filesystem::path& path, const MeshTopology& topology,
