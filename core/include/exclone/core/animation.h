@@ -37,15 +37,26 @@ struct Animation {
 
 /// Reads a PC2 file ("POINTCACHE2\0", version 1, #points, start frame,
 /// sample rate, #samples, then float32 xyz little-endian).
-/// \param frame_rate frames per second to record (PC2 does not store it).
+/// \param frame_rate frames per second of the scene (PC2 does not store
+///        it). PC2's "sample rate" is the number of scene frames between
+///        samples, so the result's frame_rate is frame_rate / sample rate
+///        (equal to frame_rate for files written by WritePc2 or Blender at
+///        the default step of 1).
 /// \throws IoError naming the file if the header is wrong, counts are
-///         negative or larger than the file, or the data is truncated.
+///         negative or do not match the file size exactly (checked before
+///         allocating), or a coordinate is not finite (with its byte
+///         offset). InvalidInputError if frame_rate is not positive.
 Animation ReadPc2(const std::filesystem::path& path, double frame_rate = 30.0);
 /// Writes a PC2 file atomically (sample rate 1 frame per sample).
+/// \throws InvalidInputError if frames has a column count that is not a
+///         multiple of 3 or a non-finite value.
 void WritePc2(const std::filesystem::path& path, const Animation& animation);
 
 /// Writes frame f of the animation as <folder>/<prefix><f, 4 digits>.obj
-/// with the given topology's faces, each atomically.
+/// with the given topology's faces (none if it is empty), each atomically,
+/// with 9 significant digits (the float values read back exactly).
+/// \throws InvalidInputError if a non-empty topology's vertex count differs
+///         from the animation's.
 void WriteObjSequence(const std::filesystem::path& folder,
                       const std::string& prefix, const MeshTopology& topology,
                       const Animation& animation);
@@ -60,19 +71,24 @@ struct BlendshapeSet {
   /// Index of the named shape or -1.
   int Find(const std::string& name) const;
   /// neutral + Σ weights[i]·deltas[i]. \pre weights.size() == size()
+  /// \throws InvalidInputError on a size mismatch or a non-finite weight.
   Vertices Combine(const Vertices& neutral,
                    const std::vector<double>& weights) const;
 };
 
-/// Reads every *.obj in `folder` (sorted by name) as positions in the
-/// neutral's vertex order; names are the file stems.
+/// Reads every *.obj in `folder` (sorted by name; other files are ignored)
+/// as positions in the neutral's vertex order (ReadObjPositions); names are
+/// the file stems, deltas = positions − neutral.
 /// \throws IoError naming the file whose vertex count differs from the
 ///         neutral's or that is malformed; InvalidInputError if the folder
 ///         holds no OBJ.
 BlendshapeSet ReadBlendshapeFolder(const std::filesystem::path& folder,
                                    const Vertices& neutral);
 
-/// Writes <folder>/<name>.obj = neutral + delta, with the topology's faces.
+/// Writes <folder>/<name>.obj = neutral + delta, with the topology's faces
+/// (none if it is empty), each atomically, with the shortest exact text.
+/// \throws InvalidInputError if a name is empty, repeated or not a plain
+///         file name, or a shape's vertex count differs from the neutral's.
 void WriteBlendshapeFolder(const std::filesystem::path& folder,
                            const MeshTopology& topology, const Vertices& neutral,
                            const BlendshapeSet& shapes);
