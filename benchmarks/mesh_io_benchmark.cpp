@@ -4,12 +4,12 @@
 // ICT-sized animation.
 //
 //   build/benchmarks/mesh_io_benchmark --benchmark_format=json
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_io.h"
 
 #include <benchmark/benchmark.h>
 
@@ -19,8 +19,8 @@ namespace fs = std::filesystem;
 
 fs::path SharedData(const std::string& relative) {
   const char* env = std::getenv("EXCLONE_SHARED_DATA");
-  const fs::path dir = env && *env ? fs::path(env)
-                                   : fs::path(EXCLONE_SHARED_DATA_DEFAULT);
+  const fs::path dir =
+      env && *env ? fs::path(env) : fs::path(EXCLONE_SHARED_DATA_DEFAULT);
   return dir / relative;
 }
 

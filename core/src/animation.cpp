@@ -1,6 +1,10 @@
 // Animations (PC2 point caches, OBJ sequences) and blendshape sets.
 #include "exclone/core/animation.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -10,9 +14,6 @@
 #include <limits>
 #include <system_error>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
 #include "io_util.h"
 
 namespace exclone {
@@ -72,10 +73,9 @@ void Animation::SetFrame(int f, const Vertices& positions) {
                             ")");
   }
   if (positions.rows() != num_vertices()) {
-    throw InvalidInputError("Animation::SetFrame: " +
-                            std::to_string(positions.rows()) +
-                            " positions for " +
-                            std::to_string(num_vertices()) + " vertices");
+    throw InvalidInputError(
+        "Animation::SetFrame: " + std::to_string(positions.rows()) +
+        " positions for " + std::to_string(num_vertices()) + " vertices");
   }
   using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
   Eigen::Map<FloatRows>(frames.row(f).data(), num_vertices(), 3) =
@@ -138,11 +138,10 @@ Animation ReadPc2(const fs::path& path, double frame_rate) {
     const double needed = 12.0 * num_points * double(num_samples);
     char needed_text[32];
     std::snprintf(needed_text, sizeof(needed_text), "%.0f", needed);
-    throw IoError(name + ": header says " + std::to_string(num_points) +
-                  " points x " + std::to_string(num_samples) +
-                  " samples, which needs " + needed_text +
-                  " bytes of point data, but the file has " +
-                  std::to_string(data_bytes));
+    throw IoError(
+        name + ": header says " + std::to_string(num_points) + " points x " +
+        std::to_string(num_samples) + " samples, which needs " + needed_text +
+        " bytes of point data, but the file has " + std::to_string(data_bytes));
   }
   Animation animation;
   // PC2's "sample rate" is the number of scene frames between samples.
@@ -150,9 +149,8 @@ Animation ReadPc2(const fs::path& path, double frame_rate) {
   animation.start_frame = start_frame;
   animation.Resize(num_samples, num_points);
   const std::size_t n = static_cast<std::size_t>(animation.frames.size());
-  if (n > 0 &&
-      !in.read(reinterpret_cast<char*>(animation.frames.data()),
-               static_cast<std::streamsize>(n * sizeof(float)))) {
+  if (n > 0 && !in.read(reinterpret_cast<char*>(animation.frames.data()),
+                        static_cast<std::streamsize>(n * sizeof(float)))) {
     throw IoError(name + ": short read of the point data");
   }
   SwapFloatsIfBigEndianHost(animation.frames.data(), n);
@@ -214,14 +212,16 @@ void WritePc2(const fs::path& path, const Animation& animation) {
   });
 }
 
-void WriteObjSequence(const fs::path& folder, const std::string& prefix,
+void WriteObjSequence(const fs::path& folder,
+                      const std::string& prefix,
                       const MeshTopology& topology,
                       const Animation& animation) {
-  if (!topology.empty() && topology.num_vertices() != animation.num_vertices()) {
-    throw InvalidInputError(
-        folder.string() + ": animation has " +
-        std::to_string(animation.num_vertices()) +
-        " vertices but the topology " + std::to_string(topology.num_vertices()));
+  if (!topology.empty() &&
+      topology.num_vertices() != animation.num_vertices()) {
+    throw InvalidInputError(folder.string() + ": animation has " +
+                            std::to_string(animation.num_vertices()) +
+                            " vertices but the topology " +
+                            std::to_string(topology.num_vertices()));
   }
   ObjWriteOptions options;
   options.precision = 9;  // enough digits to read back the same float
@@ -230,8 +230,8 @@ void WriteObjSequence(const fs::path& folder, const std::string& prefix,
     std::snprintf(number, sizeof(number), "%04d", f);
     options.header = "frame " + std::to_string(f) + " of " +
                      std::to_string(animation.num_frames());
-    WriteObj(folder / (prefix + number + ".obj"), topology,
-             animation.Frame(f), options);
+    WriteObj(folder / (prefix + number + ".obj"), topology, animation.Frame(f),
+             options);
   }
 }
 
@@ -244,16 +244,15 @@ Vertices BlendshapeSet::Combine(const Vertices& neutral,
                                 const std::vector<double>& weights) const {
   if (static_cast<int>(weights.size()) != size() ||
       deltas.size() != names.size()) {
-    throw InvalidInputError("BlendshapeSet::Combine: " +
-                            std::to_string(weights.size()) +
-                            " weights for " + std::to_string(size()) +
-                            " shapes");
+    throw InvalidInputError(
+        "BlendshapeSet::Combine: " + std::to_string(weights.size()) +
+        " weights for " + std::to_string(size()) + " shapes");
   }
   Vertices result = neutral;
   for (int i = 0; i < size(); ++i) {
     if (!std::isfinite(weights[i])) {
-      throw InvalidInputError("BlendshapeSet::Combine: weight of '" +
-                              names[i] + "' is not finite");
+      throw InvalidInputError("BlendshapeSet::Combine: weight of '" + names[i] +
+                              "' is not finite");
     }
     if (deltas[i].rows() != neutral.rows()) {
       throw InvalidInputError("BlendshapeSet::Combine: shape '" + names[i] +
@@ -293,8 +292,7 @@ BlendshapeSet ReadBlendshapeFolder(const fs::path& folder,
   set.names.reserve(files.size());
   set.deltas.reserve(files.size());
   for (const fs::path& file : files) {
-    Vertices shape =
-        ReadObjPositions(file, static_cast<int>(neutral.rows()));
+    Vertices shape = ReadObjPositions(file, static_cast<int>(neutral.rows()));
     shape -= neutral;
     set.names.push_back(file.stem().string());
     set.deltas.push_back(std::move(shape));
@@ -307,10 +305,9 @@ void WriteBlendshapeFolder(const fs::path& folder,
                            const Vertices& neutral,
                            const BlendshapeSet& shapes) {
   if (shapes.deltas.size() != shapes.names.size()) {
-    throw InvalidInputError(folder.string() + ": " +
-                            std::to_string(shapes.names.size()) +
-                            " names for " +
-                            std::to_string(shapes.deltas.size()) + " shapes");
+    throw InvalidInputError(
+        folder.string() + ": " + std::to_string(shapes.names.size()) +
+        " names for " + std::to_string(shapes.deltas.size()) + " shapes");
   }
   std::vector<std::string> sorted = shapes.names;
   std::sort(sorted.begin(), sorted.end());
@@ -328,11 +325,10 @@ void WriteBlendshapeFolder(const fs::path& folder,
   }
   for (int i = 0; i < shapes.size(); ++i) {
     if (shapes.deltas[i].rows() != neutral.rows()) {
-      throw InvalidInputError(folder.string() + ": shape '" + shapes.names[i] +
-                              "' has " +
-                              std::to_string(shapes.deltas[i].rows()) +
-                              " vertices, the neutral " +
-                              std::to_string(neutral.rows()));
+      throw InvalidInputError(
+          folder.string() + ": shape '" + shapes.names[i] + "' has " +
+          std::to_string(shapes.deltas[i].rows()) + " vertices, the neutral " +
+          std::to_string(neutral.rows()));
     }
   }
   ObjWriteOptions options;
@@ -341,8 +337,7 @@ void WriteBlendshapeFolder(const fs::path& folder,
     options.header = "blendshape '" + shapes.names[i] +
                      "' (full positions, neutral's vertex order)";
     const Vertices positions = neutral + shapes.deltas[i];
-    WriteObj(folder / (shapes.names[i] + ".obj"), topology, positions,
-             options);
+    WriteObj(folder / (shapes.names[i] + ".obj"), topology, positions, options);
   }
 }
 

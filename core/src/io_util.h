@@ -69,11 +69,10 @@ inline bool ParseInt(std::string_view token, long long* value) {
 template <typename T>
 void AppendNumber(std::string* out, T v, int precision) {
   char buf[64];
-  const auto result =
-      precision > 0
-          ? std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general,
-                          precision)
-          : std::to_chars(buf, buf + sizeof(buf), v);
+  const auto result = precision > 0
+                          ? std::to_chars(buf, buf + sizeof(buf), v,
+                                          std::chars_format::general, precision)
+                          : std::to_chars(buf, buf + sizeof(buf), v);
   out->append(buf, result.ptr);
 }
 

@@ -1,6 +1,8 @@
 // ReadMesh / WriteMesh: choose the OBJ or PLY reader/writer by extension.
-#include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
+
+#include "exclone/core/errors.h"
+
 #include "io_util.h"
 
 namespace exclone {

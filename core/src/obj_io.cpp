@@ -5,15 +5,16 @@
 // a few milliseconds (benchmarks/mesh_io_benchmark.cpp). Vertex identity is
 // kept: the i-th `v` line is vertex i; `vt`/`vn` are only counted so the
 // corner indices that refer to them can be checked.
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cstring>
 #include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
 #include "io_util.h"
 
 namespace exclone {
@@ -80,7 +81,8 @@ class ObjParser {
 // Counts `v` and `f` statements so the outputs are allocated once at their
 // final size: fresh allocations, not parsing, dominate the read time on
 // machines where page faults are slow (virtual machines).
-void CountStatements(std::string_view data, Eigen::Index* num_v,
+void CountStatements(std::string_view data,
+                     Eigen::Index* num_v,
                      std::size_t* num_f) {
   *num_v = 0;
   *num_f = 0;
@@ -214,8 +216,8 @@ void ObjParser::CheckForwardReferences(const IndexSpace& space) const {
   if (space.max_forward > space.count) {
     throw IoError(name_ + ":" + std::to_string(space.max_forward_line) + ": " +
                   space.what + " index " + std::to_string(space.max_forward) +
-                  " out of range (the file has " +
-                  std::to_string(space.count) + ")");
+                  " out of range (the file has " + std::to_string(space.count) +
+                  ")");
   }
 }
 
@@ -252,7 +254,7 @@ void ObjParser::ParseFace(std::string_view rest) {
   // MeshTopology rejects polygons that repeat a vertex; catching it here
   // lets the message name the line.
   if (io_detail::HasRepeat(corners_.data(),
-                          corners_.data() + corners_.size())) {
+                           corners_.data() + corners_.size())) {
     Fail("face repeats a vertex");
   }
   indices.insert(indices.end(), corners_.begin(), corners_.end());
@@ -266,8 +268,8 @@ Mesh ParseObjBuffer(std::string_view data, const std::string& name) {
   mesh.positions = std::move(parser.positions);
   const int n = static_cast<int>(mesh.positions.rows());
   try {
-    mesh.topology = MeshTopology(n, std::move(parser.offsets),
-                                 std::move(parser.indices));
+    mesh.topology =
+        MeshTopology(n, std::move(parser.offsets), std::move(parser.indices));
   } catch (const InvalidInputError& e) {
     throw IoError(name + ": " + e.what());
   }
@@ -301,8 +303,10 @@ Vertices ReadObjPositions(const std::filesystem::path& path,
   return std::move(parser.positions);
 }
 
-void WriteObj(const std::filesystem::path& path, const MeshTopology& topology,
-              const Vertices& positions, const ObjWriteOptions& options) {
+void WriteObj(const std::filesystem::path& path,
+              const MeshTopology& topology,
+              const Vertices& positions,
+              const ObjWriteOptions& options) {
   const bool faces = options.write_faces && !topology.empty();
   if (faces && positions.rows() != topology.num_vertices()) {
     throw InvalidInputError(

@@ -6,16 +6,18 @@
 // other property and element is read past. Counts from the header are
 // checked against the bytes left before anything is allocated, so a lying
 // header cannot make us allocate more than the file justifies.
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
 #include "io_util.h"
 
 namespace exclone {
@@ -26,8 +28,16 @@ using io_detail::ParseDouble;
 using io_detail::ParseInt;
 using io_detail::Quote;
 
-enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32,
-                     kFloat32, kFloat64 };
+enum class PlyType {
+  kInt8,
+  kUint8,
+  kInt16,
+  kUint16,
+  kInt32,
+  kUint32,
+  kFloat32,
+  kFloat64
+};
 
 bool ParsePlyType(std::string_view s, PlyType* t) {
   struct Name {
@@ -35,13 +45,13 @@ bool ParsePlyType(std::string_view s, PlyType* t) {
     PlyType type;
   };
   static const Name kNames[] = {
-      {"char", PlyType::kInt8},     {"int8", PlyType::kInt8},
-      {"uchar", PlyType::kUint8},   {"uint8", PlyType::kUint8},
-      {"short", PlyType::kInt16},   {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16}, {"uint16", PlyType::kUint16},
-      {"int", PlyType::kInt32},     {"int32", PlyType::kInt32},
-      {"uint", PlyType::kUint32},   {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32}, {"float32", PlyType::kFloat32},
+      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},
+      {"uchar", PlyType::kUint8},    {"uint8", PlyType::kUint8},
+      {"short", PlyType::kInt16},    {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},
+      {"int", PlyType::kInt32},      {"int32", PlyType::kInt32},
+      {"uint", PlyType::kUint32},    {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32},
       {"double", PlyType::kFloat64}, {"float64", PlyType::kFloat64}};
   for (const Name& n : kNames) {
     if (s == n.name) {
@@ -262,10 +272,8 @@ void PlyReader::CheckCountFits(const PlyElement& e) {
   }
 }
 
-std::string_view PlyReader::NextAsciiToken(const PlyElement& e,
-                                           long long row) {
-  while (pos_ < data_.size() &&
-         (IsBlank(data_[pos_]) || data_[pos_] == '\n')) {
+std::string_view PlyReader::NextAsciiToken(const PlyElement& e, long long row) {
+  while (pos_ < data_.size() && (IsBlank(data_[pos_]) || data_[pos_] == '\n')) {
     if (data_[pos_] == '\n') ++line_;
     ++pos_;
   }
@@ -281,8 +289,7 @@ std::string_view PlyReader::NextAsciiToken(const PlyElement& e,
   return data_.substr(start, pos_ - start);
 }
 
-double PlyReader::ReadScalar(PlyType type, const PlyElement& e,
-                             long long row) {
+double PlyReader::ReadScalar(PlyType type, const PlyElement& e, long long row) {
   if (format_ == PlyFormat::kAscii) {
     const std::string_view token = NextAsciiToken(e, row);
     if (IsInteger(type)) {
@@ -340,7 +347,8 @@ double PlyReader::ReadScalar(PlyType type, const PlyElement& e,
   return 0.0;
 }
 
-long long PlyReader::ReadInteger(PlyType type, const PlyElement& e,
+long long PlyReader::ReadInteger(PlyType type,
+                                 const PlyElement& e,
                                  long long row) {
   const double v = ReadScalar(type, e, row);
   // Float index types are allowed if they hold whole numbers.
@@ -415,7 +423,8 @@ void PlyReader::ReadElement(const PlyElement& e) {
           format_ == PlyFormat::kAscii ? 1 : SizeOf(prop.type);
       if (static_cast<unsigned long long>(n) > left / min_item) {
         BodyFail("list of " + std::to_string(n) + " items in " +
-                 RowName(e, row) + " runs past the end of the file (truncated file?)");
+                 RowName(e, row) +
+                 " runs past the end of the file (truncated file?)");
       }
       if (i != face_list) {
         for (long long k = 0; k < n; ++k) ReadScalar(prop.type, e, row);
@@ -496,8 +505,17 @@ Mesh ReadPly(const std::filesystem::path& path) {
   return PlyReader(data, path.string()).Read();
 }
 
-void WritePly(const std::filesystem::path& path, const Mesh& mesh,
-              PlyFormat format, bool double_precision) {
+Mesh ReadPly(std::istream& in, const std::string& name) {
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw IoError(name + ": read error");
+  return PlyReader(buffer.str(), name).Read();
+}
+
+void WritePly(const std::filesystem::path& path,
+              const Mesh& mesh,
+              PlyFormat format,
+              bool double_precision) {
   const MeshTopology& topology = mesh.topology;
   const Vertices& positions = mesh.positions;
   if (!topology.empty() && positions.rows() != topology.num_vertices()) {

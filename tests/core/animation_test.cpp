@@ -1,6 +1,10 @@
 // Animation, PC2 point caches, OBJ sequences and blendshape folders.
 #include "exclone/core/animation.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -9,13 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
-
-#include <gtest/gtest.h>
-
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone {
 namespace {
@@ -39,8 +38,11 @@ std::string Bytes(T v) {  // the test host is little-endian, like PC2
 // A PC2 header built by hand from the format description (12-byte
 // signature, int32 version, int32 points, float start, float rate, int32
 // samples).
-std::string Pc2Header(std::int32_t points, float start, float rate,
-                      std::int32_t samples, std::int32_t version = 1) {
+std::string Pc2Header(std::int32_t points,
+                      float start,
+                      float rate,
+                      std::int32_t samples,
+                      std::int32_t version = 1) {
   return std::string("POINTCACHE2\0", 12) + Bytes(version) + Bytes(points) +
          Bytes(start) + Bytes(rate) + Bytes(samples);
 }
@@ -173,8 +175,8 @@ TEST(Pc2, LyingOrBrokenHeadersAreRefused) {
 TEST(Pc2, NonFiniteDataNamesTheOffset) {
   const fs::path dir = CreateTestDir();
   std::string data = Pc2Header(2, 0, 1, 1);
-  for (float v : {1.f, 2.f, 3.f, 4.f, std::numeric_limits<float>::quiet_NaN(),
-                  6.f}) {
+  for (float v :
+       {1.f, 2.f, 3.f, 4.f, std::numeric_limits<float>::quiet_NaN(), 6.f}) {
     data += Bytes(v);
   }
   WriteBytes(dir / "nan.pc2", data);
@@ -192,6 +194,31 @@ TEST(Pc2, WriterRejectsBadAnimationsAndLeavesNoFile) {
   b.frames.setZero();
   EXPECT_THROW(WritePc2(dir / "b.pc2", b), InvalidInputError);
   EXPECT_TRUE(fs::is_empty(dir));
+}
+
+TEST(Pc2, MutatedFilesReadOrThrowIoError) {
+  const fs::path dir = CreateTestDir();
+  WritePc2(dir / "good.pc2", RandomAnimation(3, 4));
+  const std::string good = ReadFileToString(dir / "good.pc2");
+  int failures = 0;
+  auto attempt = [&](const std::string& bytes) {
+    WriteBytes(dir / "m.pc2", bytes);
+    try {
+      ReadPc2(dir / "m.pc2");
+    } catch (const IoError&) {
+      ++failures;
+    }
+  };
+  for (std::size_t n = 0; n < good.size(); n += 13) attempt(good.substr(0, n));
+  // Every header byte set to a few values (counts, rates, version).
+  for (std::size_t at = 0; at < 32; ++at) {
+    for (const char v : {'\0', '\xff'}) {
+      std::string bytes = good;
+      bytes[at] = v;
+      attempt(bytes);
+    }
+  }
+  EXPECT_GT(failures, 0);
 }
 
 std::vector<std::vector<int>> Polygons(const MeshTopology& t) {
@@ -220,8 +247,9 @@ TEST(ObjSequence, WritesOneFilePerFrameWithTheTopology) {
         MatrixNear(m.positions.cast<float>().cast<double>(), a.Frame(f), 0.0));
   }
   EXPECT_FALSE(fs::exists(dir / "seq" / "frame_0003.obj"));
-  EXPECT_THROW(WriteObjSequence(dir / "x", "f", topology, RandomAnimation(1, 4)),
-               InvalidInputError);
+  EXPECT_THROW(
+      WriteObjSequence(dir / "x", "f", topology, RandomAnimation(1, 4)),
+      InvalidInputError);
 }
 
 BlendshapeSet TwoShapes(int vertices) {
@@ -240,14 +268,13 @@ TEST(Blendshapes, FindAndCombine) {
   const Vertices combined = set.Combine(neutral, {0.5, -2.0});
   for (int v = 0; v < 4; ++v) {
     for (int k = 0; k < 3; ++k) {
-      const double expected = neutral(v, k) + 0.5 * set.deltas[0](v, k) -
-                              2.0 * set.deltas[1](v, k);
+      const double expected =
+          neutral(v, k) + 0.5 * set.deltas[0](v, k) - 2.0 * set.deltas[1](v, k);
       EXPECT_NEAR(combined(v, k), expected, 1e-15);
     }
   }
   EXPECT_THROW(set.Combine(neutral, {1.0}), InvalidInputError);
-  EXPECT_THROW(set.Combine(neutral.topRows(3), {1.0, 1.0}),
-               InvalidInputError);
+  EXPECT_THROW(set.Combine(neutral.topRows(3), {1.0, 1.0}), InvalidInputError);
   EXPECT_THROW(
       set.Combine(neutral, {std::numeric_limits<double>::quiet_NaN(), 0.0}),
       InvalidInputError);
@@ -281,8 +308,7 @@ TEST(Blendshapes, FolderReaderChecksCounts) {
                 {"b.obj", "has 2 vertices, expected 3"});
   fs::create_directories(dir / "empty");
   WriteBytes(dir / "empty" / "readme.txt", "nothing\n");
-  EXPECT_THROW(ReadBlendshapeFolder(dir / "empty", neutral),
-               InvalidInputError);
+  EXPECT_THROW(ReadBlendshapeFolder(dir / "empty", neutral), InvalidInputError);
   ExpectIoError([&] { ReadBlendshapeFolder(dir / "nowhere", neutral); },
                 {"nowhere"});
 }

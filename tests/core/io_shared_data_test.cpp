@@ -2,19 +2,18 @@
 // counts stated in the data READMEs, vertex order of the ICT expression
 // files against the neutral (via the per-shape maximum displacement that
 // expressions/STATS.tsv records), and a PLY round trip of a real mesh.
+#include "exclone/core/animation.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
 
-#include "exclone/core/animation.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
-
-#include <gtest/gtest.h>
-
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone {
 namespace {
@@ -111,8 +110,7 @@ TEST_F(IctData, ExpressionFileMatchesTheNeutralVertexOrder) {
 
 TEST_F(IctData, BlendshapeFolderHas55ShapesMatchingStats) {
   const fs::path folder = SharedData("faces/ict_facekit/expressions");
-  const BlendshapeSet set =
-      ReadBlendshapeFolder(folder, neutral_->positions);
+  const BlendshapeSet set = ReadBlendshapeFolder(folder, neutral_->positions);
   ASSERT_EQ(set.size(), 55);
   EXPECT_TRUE(std::is_sorted(set.names.begin(), set.names.end()));
   EXPECT_GE(set.Find("jawOpen"), 0);
@@ -173,14 +171,16 @@ TEST(SharedMeshes, CountsMatchTheReadmes) {
   const MeshCounts meshes[] = {
       {"faces/makehuman_hm08/head_closed_mouth.obj", 4326, {{4, 4304}}},
       {"faces/makehuman_hm08/head_open_mouth.obj", 3870, {{4, 3830}}},
-      {"faces/mediapipe_canonical_face/canonical_face_model.obj", 468,
+      {"faces/mediapipe_canonical_face/canonical_face_model.obj",
+       468,
        {{3, 898}}},
       {"faces/mediapipe_canonical_face/canonical_face_open_mouth_eyes.obj",
        468,
        {{3, 852}}},
       {"faces/suzanne/suzanne_original.obj", 507, {{3, 32}, {4, 468}}},
       {"faces/suzanne/suzanne_head_only.obj", 441, {{3, 16}, {4, 420}}},
-      {"faces/lee_perry_smith_head/lee_perry_smith_head.obj", 8844,
+      {"faces/lee_perry_smith_head/lee_perry_smith_head.obj",
+       8844,
        {{4, 8842}}},
       {"faces/demosthenes/demosthenes-low-res.obj", 8394, {{3, 16719}}},
   };

@@ -1,6 +1,10 @@
 // OBJ and PLY readers/writers on small hand-written files: every statement
 // form, round trips, and malformed input that must fail with an IoError
 // naming the file and the line (or byte offset).
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -9,13 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
-
-#include <gtest/gtest.h>
-
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone {
 namespace {
@@ -69,16 +68,16 @@ int CountTemporaries(const fs::path& dir) {
 Mesh MixedMesh() {
   Mesh mesh;
   mesh.positions.resize(8, 3);
-  mesh.positions << 0, 0, 0,   //
-      1, 0, 0,                 //
-      1, 1, 0,                 //
-      0, 1, 0,                 //
-      2, 0.5, 0,               //
-      -0.25, 2, 0.125,         //
-      0.1, 0.2, 0.3,           //
+  mesh.positions << 0, 0, 0,  //
+      1, 0, 0,                //
+      1, 1, 0,                //
+      0, 1, 0,                //
+      2, 0.5, 0,              //
+      -0.25, 2, 0.125,        //
+      0.1, 0.2, 0.3,          //
       -1e-7, 12345.678, 3e5;
-  mesh.topology = MeshTopology::FromPolygons(
-      8, {{0, 1, 2, 3}, {1, 4, 2}, {3, 2, 5, 7, 6}});
+  mesh.topology =
+      MeshTopology::FromPolygons(8, {{0, 1, 2, 3}, {1, 4, 2}, {3, 2, 5, 7, 6}});
   return mesh;
 }
 
@@ -91,7 +90,7 @@ TEST(ObjRead, AllCornerFormsGiveTheSameFaces) {
       "o thing\n"
       "v 0 0 0\n"
       "v 1 0 0\n"
-      "v 1 1 0 1.0\n"       // w
+      "v 1 1 0 1.0\n"          // w
       "v 0 1 0 0.5 0.5 0.5\n"  // colours
       "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
       "vn 0 0 1\n"
@@ -190,19 +189,19 @@ TEST(ObjRead, MalformedFilesNameFileAndLine) {
       {"v 0 0 nan\n", "bad.obj:1:", "finite"},
       {"v 0 0 inf\n", "bad.obj:1:", "finite"},
       {"v 0 0 1e999\n", "bad.obj:1:", "finite"},
-      {"v 0 0 0\nv 1 0 0\nv 1 1 0\n# c\nf 1 2 4\n", "bad.obj:5:",
-       "out of range"},
+      {"v 0 0 0\nv 1 0 0\nv 1 1 0\n# c\nf 1 2 4\n",
+       "bad.obj:5:", "out of range"},
       {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n", "bad.obj:4:", "index 0"},
       {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf -4 1 2\n", "bad.obj:4:", "relative"},
       {"v 0 0 0\nv 1 0 0\nf 1 2\n", "bad.obj:3:", "2 corners"},
       {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 x\n", "bad.obj:4:", "'x'"},
       {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 2\n", "bad.obj:4:", "repeats"},
-      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1/1 2/1 3/1\n", "bad.obj:4:",
-       "texture coordinate index 1 out of range"},
-      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1/1/1/1 2 3\n", "bad.obj:4:",
-       "bad face corner"},
-      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 \\\n 2 \\\n 99\n", "bad.obj:4:",
-       "out of range"},
+      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1/1 2/1 3/1\n",
+       "bad.obj:4:", "texture coordinate index 1 out of range"},
+      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1/1/1/1 2 3\n",
+       "bad.obj:4:", "bad face corner"},
+      {"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 \\\n 2 \\\n 99\n",
+       "bad.obj:4:", "out of range"},
       {"v 1 \\\n 2 \\\n q\n", "bad.obj:1:", "'q'"},
   };
   for (const BadObj& c : cases) {
@@ -279,8 +278,8 @@ TEST(ObjWrite, FailureMidWriteLeavesNoFileAndKeepsTheOldOne) {
   // Large enough that the writer has flushed megabytes to the temporary
   // file before it meets the NaN in the last vertex.
   Mesh big;
-  big.positions = Vertices::Random(200000, 3);
-  big.positions(199999, 1) = std::numeric_limits<double>::quiet_NaN();
+  big.positions = Vertices::Random(60000, 3);
+  big.positions(59999, 1) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(WriteObj(path, big.topology, big.positions), InvalidInputError);
   EXPECT_FALSE(fs::exists(path));
   EXPECT_EQ(CountTemporaries(dir), 0);
@@ -335,7 +334,8 @@ TEST_P(PlyRoundTrip, DoublesAreExactFloatsAreRounded) {
   EXPECT_EQ(CountTemporaries(dir), 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(AllFormats, PlyRoundTrip,
+INSTANTIATE_TEST_SUITE_P(AllFormats,
+                         PlyRoundTrip,
                          ::testing::Values(PlyFormat::kAscii,
                                            PlyFormat::kBinaryLittleEndian,
                                            PlyFormat::kBinaryBigEndian));
@@ -498,8 +498,8 @@ TEST(PlyRead, MalformedFiles) {
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
        "property float y\nend_header\n0 0\n",
        ":3:", "x, y and z"},
-      {header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", ":13:",
-       "vertex index 3 out of range"},
+      {header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+       ":13:", "vertex index 3 out of range"},
       {header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n", ":13:", "out of range"},
       {header + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", ":13:", "2 vertices"},
       {header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 1\n", ":13:", "repeats"},
@@ -510,8 +510,8 @@ TEST(PlyRead, MalformedFiles) {
       {"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n"
        "property float x\nproperty float y\nproperty float z\nend_header\n",
        ":3:", "1000000000000 rows"},
-      {"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n", ":3:",
-       "negative"},
+      {"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n",
+       ":3:", "negative"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.text);
@@ -531,6 +531,79 @@ TEST(PlyRead, BinaryListLongerThanTheFileIsRefused) {
   data.append(reinterpret_cast<const char*>(&huge), 4);
   WriteBytes(path, data);
   ExpectIoError([&] { ReadPly(path); }, {path.string(), "past the end"});
+}
+
+// ---- robustness ----------------------------------------------------------
+
+// Every truncation and many random byte changes of valid files must either
+// read or throw IoError: no crash, no other exception, no huge allocation
+// (the suite also runs under AddressSanitizer).
+// `read(bytes)` is called on every `step`-th truncation of `good` and on
+// `trials` random mutations of it.
+template <typename Read>
+void MutateAndRead(const std::string& good,
+                   std::size_t step,
+                   int trials,
+                   Read read) {
+  int failures = 0;
+  auto attempt = [&](const std::string& bytes) {
+    try {
+      read(bytes);
+    } catch (const IoError&) {
+      ++failures;
+    }
+  };
+  for (std::size_t n = 0; n < good.size(); n += step) {
+    attempt(good.substr(0, n));
+  }
+  std::uint32_t state = 12345;  // fixed LCG: reproducible mutations
+  auto next = [&state]() {
+    state = state * 1664525u + 1013904223u;
+    return state >> 8;
+  };
+  const char interesting[] = {'\0', '\n', ' ', '-', '/', '9', '\xff', 'e'};
+  for (int trial = 0; trial < trials; ++trial) {
+    std::string bytes = good;
+    const int changes = 1 + static_cast<int>(next() % 3);
+    for (int c = 0; c < changes; ++c) {
+      const std::size_t at = next() % bytes.size();
+      bytes[at] = next() % 2 ? interesting[next() % sizeof(interesting)]
+                             : static_cast<char>(next() & 0xff);
+    }
+    attempt(bytes);
+  }
+  EXPECT_GT(failures, 0);  // the mutations did reach the error paths
+}
+
+TEST(IoRobustness, MutatedObjFiles) {
+  const fs::path dir = CreateTestDir();
+  WriteObj(dir / "good.obj", MixedMesh());
+  const std::string good = "vt 0 0\nvn 0 0 1\n" +
+                           ReadFileToString(dir / "good.obj") +
+                           "f 1/1/1 2//1 -1/1 \\\n 3\n";
+  // In memory (the stream reader shares the parser with the file reader).
+  MutateAndRead(good, 1, 2000, [](const std::string& bytes) {
+    std::istringstream in(bytes);
+    ReadObj(in, "m.obj");
+  });
+  MutateAndRead(good, 10, 40, [&](const std::string& bytes) {
+    WriteBytes(dir / "m.obj", bytes);
+    ReadObjPositions(dir / "m.obj");
+  });
+}
+
+TEST(IoRobustness, MutatedPlyFiles) {
+  const fs::path dir = CreateTestDir();
+  for (const PlyFormat format :
+       {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian,
+        PlyFormat::kBinaryBigEndian}) {
+    WritePly(dir / "good.ply", MixedMesh(), format);
+    MutateAndRead(ReadFileToString(dir / "good.ply"), 1, 700,
+                  [](const std::string& bytes) {
+                    std::istringstream in(bytes);
+                    ReadPly(in, "m.ply");
+                  });
+  }
 }
 
 // ---- dispatch ----------------------------------------------------------

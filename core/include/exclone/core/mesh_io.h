@@ -67,6 +67,8 @@ enum class PlyFormat { kAscii, kBinaryLittleEndian, kBinaryBigEndian };
 ///         truncated files, indices out of range, faces with fewer than 3
 ///         vertices or a repeated vertex, non-finite coordinates.
 Mesh ReadPly(const std::filesystem::path& path);
+/// Same from a (binary-mode) stream; `name` is used in error messages.
+Mesh ReadPly(std::istream& in, const std::string& name);
 
 /// Writes x, y, z as float (or double with `double_precision`) and faces as
 /// `list uchar int vertex_indices`, atomically. ASCII numbers are written
