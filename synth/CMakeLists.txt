@@ -4,6 +4,7 @@
 exclone_add_library(NAME synth
   SRCS
     src/expressions.cpp
+    src/head_export.cpp
     src/head_model.cpp
     src/landmarks.cpp
     src/procedural_head.cpp

@@ -41,9 +41,28 @@ double Step(double x) {
 }
 
 Vec3 CornerPosition(const StyleParams& sp, double sign) {
+  // Cached per style: the corners are needed for every point of three
+  // expressions.
+  struct Corners {
+    const StyleParams* style;
+    Vec3 left, right;
+  };
+  static const std::vector<Corners> kCorners = [] {
+    std::vector<Corners> all;
+    for (HeadStyle s : {HeadStyle::kHuman, HeadStyle::kBigEars,
+                        HeadStyle::kWideMouth, HeadStyle::kLongSnout}) {
+      const StyleParams& p = internal::Params(s);
+      const Eigen::Vector3d m = MouthParameters(s);
+      all.push_back({&p, internal::SurfacePoint(p, m[1], m[2]),
+                     internal::SurfacePoint(p, m[0], m[2])});
+    }
+    return all;
+  }();
+  for (const Corners& c : kCorners) {
+    if (c.style == &sp) return sign > 0 ? c.left : c.right;
+  }
   const double u = internal::UFromTheta(sign * sp.mouth_half_theta);
-  const double v = internal::VFromElevation(sp.mouth_e);
-  return internal::SurfacePoint(sp, u, v);
+  return internal::SurfacePoint(sp, u, internal::VFromElevation(sp.mouth_e));
 }
 
 // Jaw weight J ∈ [0, 1]. With S(e) the vertical step across the contact line
@@ -52,14 +71,17 @@ Vec3 CornerPosition(const StyleParams& sp, double sign) {
 // On the line mid-mouth the upper copy stays (0) and the lower copy follows
 // the jaw (1); at the corners and beyond both equal S, so the field is
 // continuous there. A lateral and a neck mask keep the back of the head and
-// the base of the neck still.
+// the throat still.
 double JawWeight(const StyleParams& sp, const Point& q) {
   const double s = Step((sp.mouth_e - q.e) / 0.07);
   const double x = q.theta / sp.mouth_half_theta;
   const double m = std::abs(x) < 1 ? (1 - x * x) * (1 - x * x) : 0.0;
   const double j = q.side > 0 ? s * (1 - m) : 1 - (1 - s) * (1 - m);
   const double lateral = 1 - internal::SmoothStep(0.9, 1.5, std::abs(q.theta));
-  const double neck = internal::SmoothStep(-12.5, -9.5, q.p.y());
+  // The skin under the chin follows the jaw; the throat and the neck below
+  // it do not (elevations from the head centre: chin ≈ −0.85 rad, throat
+  // ≈ −1.1 rad).
+  const double neck = internal::SmoothStep(-1.2, -0.92, q.e);
   return j * lateral * neck;
 }
 
@@ -195,6 +217,8 @@ Point MakePoint(const StyleParams& sp, const Vec2& uv, int side) {
 }
 
 }  // namespace
+
+JawRotation JawOpenRotation() { return {kJawPivot, kJawAngle}; }
 
 int FindExpression(const std::string& name) {
   const auto& names = ExpressionNames();

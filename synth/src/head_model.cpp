@@ -93,7 +93,9 @@ const StyleParams& Params(HeadStyle style) {
   static const StyleParams kLongSnout = [] {
     StyleParams p;
     p.snout = 4.5;
-    p.nose_amp = 1.6;
+    p.chin_amp = 1.8;
+    p.sulcus_amp = 0.8;
+    p.nose_amp = 2.2;
     p.head_half_width = 7.0;
     return p;
   }();
@@ -153,9 +155,15 @@ double Radius(const StyleParams& p, double theta, double e) {
   double r = CraniumRadius(p, d);
   r += 1.7 * Bump(theta, e, 0, -0.55, 0.55, 0.28);
   r += 2.2 * Bump(theta, e, 0, -0.88, 0.48, 0.16);
-  r += 0.4 * Bump(theta, e, 0, -0.86, 0.15, 0.08);
+  r += p.chin_amp * Bump(theta, e, 0, -0.84, 0.16, 0.085);
   // Snout of the long-snout style: nose and mouth pushed forward.
-  r += p.snout * Bump(theta, e, 0, -0.33, 0.30, 0.22);
+  // Its lower half reaches further down (one-sided width), so the lower jaw
+  // comes forward with the upper one and keeps a chin.
+  {
+    const double de = e + 0.32;
+    r += p.snout * Gauss(AngleDiff(theta, 0) / 0.30) *
+         Gauss(de / (de > 0 ? 0.22 : 0.40));
+  }
   // The neck cylinder only exists below the head: fade it out for rays
   // pointing up, where it would otherwise reach far above the cranium.
   r = SmoothMax(r, NeckRadius(d) * SmoothStep(0.1, -0.3, d.y()), 1.2);
@@ -205,7 +213,7 @@ double Radius(const StyleParams& p, double theta, double e) {
     r += 1.15 * p.lip_amp * m * Gauss((de + 0.04) / 0.032);
     r -= 0.3 * m * Gauss(de / 0.012);
     r -= 0.12 * Gauss(theta / 0.03) * Bump(0, e, 0, p.mouth_e + 0.1, 1, 0.04);
-    r -= 0.35 * Bump(theta, e, 0, p.mouth_e - 0.16, 0.2, 0.035);
+    r -= p.sulcus_amp * Bump(theta, e, 0, p.mouth_e - 0.16, 0.2, 0.035);
   }
 
   // Ears.

@@ -21,6 +21,8 @@ struct StyleParams {
   double mouth_half_theta = 0.255; ///< azimuth of the corners
   double lip_amp = 0.45;           ///< lip fullness
   double snout = 0.0;              ///< extra forward muzzle (cm)
+  double chin_amp = 0.9;           ///< chin prominence (cm)
+  double sulcus_amp = 0.35;        ///< depth of the fold under the lower lip
   double nose_amp = 2.3;           ///< nose protrusion at the tip (cm)
   double nose_tip_e = -0.12;
 };

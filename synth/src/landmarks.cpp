@@ -105,8 +105,8 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
   te[5] = Along(Line(top, Vec2(0.36, 0.20)), sp, false);             // eye_socket_left
   te[6] = Along(Line(top, Vec2(-0.36, 0.20)), sp, false);            // eye_socket_right
   te[7] = Along(Line(tip, Vec2(0, em)), sp, false);                  // nose_bottom
-  te[8] = Along(Line(tip, Vec2(0.15, tip_e - 0.16)), sp, false);     // nose_bottom_left
-  te[9] = Along(Line(tip, Vec2(-0.15, tip_e - 0.16)), sp, false);    // nose_bottom_right
+  te[8] = Along(Line(tip, Vec2(0.3, tip_e - 0.10)), sp, false);      // nose_bottom_left
+  te[9] = Along(Line(tip, Vec2(-0.3, tip_e - 0.10)), sp, false);     // nose_bottom_right
   te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);                // lip_top
   {
     // lip_bottom: the first minimum of z after the lower lip's maximum.

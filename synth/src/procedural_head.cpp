@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "exclone/core/errors.h"
 #include "exclone/synth/expressions.h"
 #include "head_model.h"
@@ -37,6 +39,19 @@ std::vector<double> Lines(int count, double offset, double spacing,
     snapped->push_back(i);
   }
   return lines;
+}
+
+// Smallest interior angle of triangle (a, b, c), radians.
+double MinAngle(const Vertices& x, int a, int b, int c) {
+  const int ids[3] = {a, b, c};
+  double smallest = 3.2;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 p = x.row(ids[k]);
+    const Vec3 e1 = Vec3(x.row(ids[(k + 1) % 3])) - p;
+    const Vec3 e2 = Vec3(x.row(ids[(k + 2) % 3])) - p;
+    smallest = std::min(smallest, std::atan2(e1.cross(e2).norm(), e1.dot(e2)));
+  }
+  return smallest;
 }
 
 struct Grid {
@@ -158,6 +173,13 @@ SynthHead MakeHead(const HeadOptions& options) {
   head.mouth_corner_left = VertexId(id(g.mouth_row, g.corner_left));
   head.mouth_corner_right = VertexId(id(g.mouth_row, g.corner_right));
 
+  const int n = static_cast<int>(head.parameters.size());
+  head.mesh.positions.resize(n, 3);
+  for (int v = 0; v < n; ++v) {
+    head.mesh.positions.row(v) =
+        HeadSurfacePoint(options.style, head.parameters[v]).transpose();
+  }
+
   // Faces of the band between rows i and i+1: A(i, j) B(i+1, j) C(i+1, j+1)
   // D(i, j+1) is counter-clockwise seen from outside (u runs toward +X and
   // v downward on the face). Faces below the mouth row use the lower copies.
@@ -171,7 +193,19 @@ SynthHead MakeHead(const HeadOptions& options) {
       };
       const int a = top(j), d = top(j + 1);
       const int b = id(i + 1, j), c = id(i + 1, j + 1);
-      const bool split_ac = Uniform01(rng) < 0.5;
+      bool split_ac = Uniform01(rng) < 0.5;
+      if (jittered && i > 0) {
+        // A random diagonal, unless it makes a sliver (smallest angle under
+        // 20°) and the other diagonal is better: slivers have unstable
+        // normals, which no test mesh should have.
+        const double ac = std::min(MinAngle(head.mesh.positions, a, b, c),
+                                   MinAngle(head.mesh.positions, a, c, d));
+        const double bd = std::min(MinAngle(head.mesh.positions, a, b, d),
+                                   MinAngle(head.mesh.positions, b, c, d));
+        constexpr double kSliver = 20.0 * 3.14159265358979 / 180.0;
+        if (split_ac && ac < kSliver && bd > ac) split_ac = false;
+        if (!split_ac && bd < kSliver && ac > bd) split_ac = true;
+      }
       if (i == 0) {
         polygons.push_back({a, b, c});
       } else if (!jittered) {
@@ -186,12 +220,6 @@ SynthHead MakeHead(const HeadOptions& options) {
     }
   }
 
-  const int n = static_cast<int>(head.parameters.size());
-  head.mesh.positions.resize(n, 3);
-  for (int v = 0; v < n; ++v) {
-    head.mesh.positions.row(v) =
-        HeadSurfacePoint(options.style, head.parameters[v]).transpose();
-  }
   head.mesh.topology = MeshTopology::FromPolygons(n, polygons);
 
   for (const std::string& name : ExpressionNames()) {

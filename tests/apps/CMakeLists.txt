@@ -1,4 +1,5 @@
 exclone_add_test(NAME apps
   SRCS
     cli_test.cpp
+    synth_head_cli_test.cpp
   LINK_LIBS exclone_cli)

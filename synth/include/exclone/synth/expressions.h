@@ -44,6 +44,17 @@ inline const std::vector<std::string>& ExpressionNames() {
   return kNames;
 }
 
+/// The rigid motion jaw_open applies, scaled per point by a weight in
+/// [0, 1] (1 on the lower lip, chin and jaw; 0 on the upper lip, the throat
+/// and the back of the head): a rotation by `angle` (radians, right-handed
+/// about +X, so the chin goes down and back) about the X-parallel axis
+/// through `pivot` (cm), the same for every style.
+struct JawRotation {
+  Vec3 pivot;
+  double angle = 0;
+};
+JawRotation JawOpenRotation();
+
 /// Index of an expression in ExpressionNames(), or -1.
 int FindExpression(const std::string& name);
 
