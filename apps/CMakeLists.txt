@@ -3,6 +3,7 @@
 add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
+  commands/demo.cpp
   commands/info.cpp
   commands/synth_head.cpp
 )
