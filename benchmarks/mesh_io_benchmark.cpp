@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -40,6 +41,29 @@ void BM_ReadIctNeutralObj(benchmark::State& state) {
                           static_cast<int64_t>(fs::file_size(kNeutral)));
 }
 BENCHMARK(BM_ReadIctNeutralObj)->Unit(benchmark::kMillisecond);
+
+// The topology part of BM_ReadIctNeutralObj (adjacency, edges, boundary
+// bookkeeping built by MeshTopology), so the parse time is the difference.
+void BM_BuildIctNeutralTopology(benchmark::State& state) {
+  if (!fs::exists(kNeutral)) {
+    state.SkipWithError("shared data absent (set EXCLONE_SHARED_DATA)");
+    return;
+  }
+  const Mesh mesh = ReadObj(kNeutral);
+  std::vector<int> offsets{0};
+  std::vector<int> indices;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    for (const int v : mesh.topology.FaceVertices(FaceId(f))) {
+      indices.push_back(v);
+    }
+    offsets.push_back(static_cast<int>(indices.size()));
+  }
+  for (auto _ : state) {
+    MeshTopology topology(mesh.num_vertices(), offsets, indices);
+    benchmark::DoNotOptimize(topology.edges().data());
+  }
+}
+BENCHMARK(BM_BuildIctNeutralTopology)->Unit(benchmark::kMillisecond);
 
 void BM_ReadIctExpressionPositions(benchmark::State& state) {
   const fs::path file = kExpressions / "jawOpen.obj";
