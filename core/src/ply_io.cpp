@@ -400,7 +400,9 @@ void PlyReader::ReadElement(const PlyElement& e) {
     }
     offsets_.reserve(static_cast<std::size_t>(e.count) + 1);
   }
-  for (long long row = 0; row < e.count; ++row) {
+  // Rows without properties hold no data; don't spin over a huge count.
+  const long long rows = e.properties.empty() ? 0 : e.count;
+  for (long long row = 0; row < rows; ++row) {
     for (int i = 0; i < static_cast<int>(e.properties.size()); ++i) {
       const PlyProperty& prop = e.properties[i];
       if (!prop.is_list) {

@@ -520,6 +520,17 @@ TEST(PlyRead, MalformedFiles) {
   }
 }
 
+TEST(PlyRead, ElementsWithoutPropertiesDoNotSpin) {
+  const fs::path dir = CreateTestDir();
+  const fs::path path = dir / "empty_rows.ply";
+  WriteBytes(path,
+             "ply\nformat binary_little_endian 1.0\n"
+             "element nothing 1000000000000000000\n"
+             "element vertex 0\nproperty float x\nproperty float y\n"
+             "property float z\nend_header\n");
+  EXPECT_EQ(ReadPly(path).num_vertices(), 0);
+}
+
 TEST(PlyRead, BinaryListLongerThanTheFileIsRefused) {
   const fs::path dir = CreateTestDir();
   const fs::path path = dir / "list.ply";
