@@ -5,5 +5,10 @@ exclone_add_library(NAME capture
     src/c3d_parameters.cpp
     src/c3d_reader.cpp
     src/c3d_writer.cpp
+    src/csv.cpp
+    src/gap_filling.cpp
+    src/recording_io.cpp
+    src/text_util.cpp
+    src/trc.cpp
   PUBLIC_LINK_LIBS exclone::core
 )

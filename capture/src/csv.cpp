@@ -1,0 +1,392 @@
+// CSV marker tables: header-driven reader (one-row `<label>_x` headers and
+// Vicon-style two-row headers) and our own writer.
+#include "exclone/capture/csv.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+#include "text_util.h"
+
+namespace exclone::capture {
+namespace {
+
+using internal::FormatNumber;
+using internal::Lower;
+using internal::ParseNumber;
+using internal::Trim;
+
+[[noreturn]] void Fail(const std::string& name, std::size_t line,
+                       const std::string& what) {
+  throw IoError(name + ":" + std::to_string(line) + ": " + what);
+}
+
+struct MarkerColumns {
+  std::string label;
+  std::size_t x = 0;  // column of x; y and z follow
+};
+
+// "<base>_x" / ".x" / " x" / ":x" (any case) → base and axis 0..2.
+bool SplitAxis(const std::string& name, std::string* base, int* axis) {
+  if (name.size() < 3) return false;
+  const char a = static_cast<char>(std::tolower(
+      static_cast<unsigned char>(name.back())));
+  const char sep = name[name.size() - 2];
+  if (a < 'x' || a > 'z') return false;
+  if (sep != '_' && sep != '.' && sep != ' ' && sep != ':') return false;
+  *base = Trim(name.substr(0, name.size() - 2));
+  *axis = a - 'x';
+  return !base->empty();
+}
+
+std::vector<MarkerColumns> OneRowMarkers(const std::vector<std::string>& h) {
+  std::vector<MarkerColumns> out;
+  for (std::size_t j = 0; j + 2 < h.size(); ++j) {
+    std::string b0, b1, b2;
+    int a0, a1, a2;
+    if (SplitAxis(h[j], &b0, &a0) && a0 == 0 &&
+        SplitAxis(h[j + 1], &b1, &a1) && a1 == 1 &&
+        SplitAxis(h[j + 2], &b2, &a2) && a2 == 2 && b0 == b1 && b1 == b2) {
+      out.push_back({b0, j});
+      j += 2;
+    }
+  }
+  return out;
+}
+
+std::vector<MarkerColumns> TwoRowMarkers(const std::vector<std::string>& h,
+                                         const std::vector<std::string>& c) {
+  std::vector<MarkerColumns> out;
+  std::string current;
+  for (std::size_t j = 0; j < c.size(); ++j) {
+    if (j < h.size() && !h[j].empty()) current = h[j];
+    if (j + 2 < c.size() && Lower(c[j]) == "x" && Lower(c[j + 1]) == "y" &&
+        Lower(c[j + 2]) == "z") {
+      std::string label = j < h.size() && !h[j].empty() ? h[j] : current;
+      if (label.empty()) label = "marker" + std::to_string(out.size() + 1);
+      out.push_back({label, j});
+      j += 2;
+    }
+  }
+  return out;
+}
+
+bool IsFrameName(const std::string& s) {
+  const std::string l = Lower(s);
+  return l == "frame" || l == "frame#" || l == "frames" ||
+         l == "frame number" || l == "frame_number";
+}
+bool IsTimeName(const std::string& s) {
+  const std::string l = Lower(s);
+  return l == "time" || l == "time (s)" || l == "time(s)" || l == "t" ||
+         l == "seconds" || l == "time_s";
+}
+
+char DetectSeparator(std::string_view line) {
+  const std::size_t commas = std::count(line.begin(), line.end(), ',');
+  const std::size_t semis = std::count(line.begin(), line.end(), ';');
+  const std::size_t tabs = std::count(line.begin(), line.end(), '\t');
+  if (semis > commas && semis >= tabs) return ';';
+  if (tabs > commas && tabs > semis) return '\t';
+  return ',';
+}
+
+std::vector<std::string> TrimmedFields(std::string_view line, char sep) {
+  std::vector<std::string> f = internal::SplitFields(line, sep, true);
+  for (std::string& s : f) s = Trim(s);
+  return f;
+}
+
+// Snaps a rate derived from a time column to 6 decimals when it is that
+// close, so 100 Hz written as times k/100 reads back as exactly 100.
+double SnapRate(double r) {
+  const double s = std::round(r * 1e6) / 1e6;
+  return std::abs(s - r) <= 1e-9 * std::abs(r) ? s : r;
+}
+
+}  // namespace
+
+bool CsvReadOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& w) {
+    if (why) *why = w;
+    return false;
+  };
+  if (separator == '"' || separator == '\n' || separator == '\r')
+    return fail("separator cannot be a quote or a line break");
+  if (!units.empty() && !internal::UnitToMm(units))
+    return fail("unknown units '" + units + "' (mm, cm, dm, m, in, ft)");
+  if (!(scale_to_mm >= 0) || !std::isfinite(scale_to_mm))
+    return fail("scale_to_mm must be >= 0");
+  if (!(frame_rate >= 0) || !std::isfinite(frame_rate))
+    return fail("frame_rate must be >= 0");
+  return true;
+}
+
+MarkerSequence ParseCsv(std::string_view text, const std::string& name,
+                        const CsvReadOptions& options,
+                        std::vector<std::string>* warnings) {
+  std::string why;
+  if (!options.Check(&why)) throw InvalidInputError("CSV options: " + why);
+  std::vector<std::string> local_warnings;
+  auto warn = [&](const std::string& w) {
+    local_warnings.push_back(name + ": " + w);
+  };
+  const std::vector<std::string_view> lines = internal::SplitLines(text);
+  std::size_t i = 0;
+  auto skip_blank = [&] {
+    while (i < lines.size() && Trim(lines[i]).empty()) ++i;
+  };
+  skip_blank();
+  if (i >= lines.size()) Fail(name, 1, "empty file");
+  // Vicon Nexus export: "Trajectories", then the frame rate.
+  double file_rate = 0.0;
+  {
+    const char sep0 = options.separator ? options.separator
+                                        : DetectSeparator(lines[i]);
+    const std::vector<std::string> f = TrimmedFields(lines[i], sep0);
+    if (!f.empty() && Lower(f[0]) == "trajectories") {
+      ++i;
+      skip_blank();
+      if (i < lines.size()) {
+        const std::vector<std::string> r = TrimmedFields(lines[i], sep0);
+        if (!r.empty()) {
+          if (auto v = ParseNumber(r[0])) {
+            file_rate = *v;
+            ++i;
+            skip_blank();
+          }
+        }
+      }
+    }
+  }
+  if (i >= lines.size()) Fail(name, i, "no header row");
+  const char sep =
+      options.separator ? options.separator : DetectSeparator(lines[i]);
+  const std::size_t header_line = i;
+  const std::vector<std::string> header = TrimmedFields(lines[i], sep);
+  std::vector<MarkerColumns> markers = OneRowMarkers(header);
+  std::vector<std::string> names = header;  // for frame/time columns
+  std::size_t data_begin = i + 1;
+  std::string file_units;
+  if (markers.empty() && i + 1 < lines.size()) {
+    const std::vector<std::string> comp = TrimmedFields(lines[i + 1], sep);
+    markers = TwoRowMarkers(header, comp);
+    if (!markers.empty()) {
+      // Frame/Time names may sit on either header row.
+      names.resize(std::max(names.size(), comp.size()));
+      for (std::size_t j = 0; j < comp.size(); ++j)
+        if (names[j].empty() || IsFrameName(comp[j]) || IsTimeName(comp[j]))
+          names[j] = comp[j];
+      data_begin = i + 2;
+      // Optional units row ("mm" under each coordinate).
+      std::size_t u = data_begin;
+      while (u < lines.size() && Trim(lines[u]).empty()) ++u;
+      if (u < lines.size()) {
+        const std::vector<std::string> row = TrimmedFields(lines[u], sep);
+        const std::size_t x = markers[0].x;
+        if (x < row.size() && !row[x].empty() && !ParseNumber(row[x])) {
+          file_units = row[x];
+          data_begin = u + 1;
+        }
+      }
+    }
+  }
+  if (markers.empty()) {
+    Fail(name, header_line + 1,
+         "no marker columns (expected <label>_x,<label>_y,<label>_z or a "
+         "two-row label / X,Y,Z header)");
+  }
+  std::vector<std::string> labels;
+  for (const MarkerColumns& mc : markers) labels.push_back(mc.label);
+  if (internal::MakeUnique(&labels)) warn("duplicate labels renamed");
+
+  std::size_t frame_col = std::string::npos, time_col = std::string::npos;
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    if (frame_col == std::string::npos && IsFrameName(names[j])) frame_col = j;
+    if (time_col == std::string::npos && IsTimeName(names[j])) time_col = j;
+  }
+
+  double to_mm = 1.0;
+  std::string units = "mm";
+  if (options.scale_to_mm > 0) {
+    to_mm = options.scale_to_mm;
+    units = "scale " + FormatNumber(options.scale_to_mm);
+  } else if (!options.units.empty()) {
+    to_mm = *internal::UnitToMm(options.units);
+    units = options.units;
+  } else if (!file_units.empty()) {
+    if (auto f = internal::UnitToMm(file_units)) {
+      to_mm = *f;
+      units = file_units;
+    } else {
+      warn("unknown units '" + file_units + "'; values left as stored");
+      units = file_units;
+    }
+  }
+
+  std::vector<std::size_t> rows;
+  for (std::size_t r = data_begin; r < lines.size(); ++r)
+    if (!Trim(lines[r]).empty()) rows.push_back(r);
+  const int m = static_cast<int>(labels.size());
+  if (static_cast<double>(rows.size()) * m >
+      std::max(double(1 << 20), 2.0 * text.size())) {
+    Fail(name, header_line + 1,
+         std::to_string(m) + " markers × " + std::to_string(rows.size()) +
+             " rows is more than the file can hold");
+  }
+  std::vector<std::string> missing;
+  for (const std::string& t : options.missing_tokens)
+    missing.push_back(Lower(Trim(t)));
+  auto is_missing = [&](const std::string& cell) {
+    if (cell.empty()) return true;
+    const std::string l = Lower(cell);
+    return std::find(missing.begin(), missing.end(), l) != missing.end();
+  };
+
+  MarkerSequence seq;
+  seq.labels = labels;
+  seq.Allocate(static_cast<int>(rows.size()));
+  double t_first = 0, t_last = 0;
+  std::int64_t f_first = 0, f_last = 0;
+  bool have_times = time_col != std::string::npos && !rows.empty();
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const std::size_t line_no = rows[r] + 1;
+    const std::vector<std::string> f = TrimmedFields(lines[rows[r]], sep);
+    auto cell_number = [&](std::size_t col) -> std::optional<double> {
+      auto v = ParseNumber(f[col]);
+      if (!v) {
+        Fail(name, line_no,
+             "column " + std::to_string(col + 1) + ": '" + f[col] +
+                 "' is neither a number nor a missing value");
+      }
+      return v;
+    };
+    if (frame_col < f.size() && !f[frame_col].empty()) {
+      const double fr = *cell_number(frame_col);
+      const std::int64_t fi =
+          std::isfinite(fr) && std::abs(fr) < 9e15 ? std::llround(fr) : 0;
+      if (r == 0) f_first = fi;
+      f_last = fi;
+    }
+    if (have_times) {
+      if (time_col < f.size() && !f[time_col].empty()) {
+        const double t = *cell_number(time_col);
+        if (r == 0) t_first = t;
+        t_last = t;
+      } else {
+        have_times = false;
+      }
+    }
+    for (int k = 0; k < m; ++k) {
+      double xyz[3] = {0, 0, 0};
+      bool ok = true;
+      for (int c = 0; c < 3; ++c) {
+        const std::size_t col = markers[k].x + c;
+        if (col >= f.size() || is_missing(f[col])) {
+          ok = false;
+          continue;
+        }
+        xyz[c] = *cell_number(col) * to_mm;
+        if (!std::isfinite(xyz[c])) ok = false;
+      }
+      if (ok) {
+        seq.SetPosition(static_cast<int>(r), MarkerId(k),
+                        Vec3(xyz[0], xyz[1], xyz[2]));
+        seq.residuals(r, k) = 0.0f;
+      }
+    }
+  }
+  seq.first_frame = frame_col != std::string::npos && !rows.empty() ? f_first : 1;
+  if (frame_col != std::string::npos && rows.size() > 1 &&
+      f_last - f_first + 1 != static_cast<std::int64_t>(rows.size())) {
+    warn("frame numbers " + std::to_string(f_first) + ".." +
+         std::to_string(f_last) + " do not match the " +
+         std::to_string(rows.size()) + " rows; rows are taken as "
+         "consecutive frames");
+  }
+  if (options.frame_rate > 0) {
+    seq.frame_rate = options.frame_rate;
+  } else if (file_rate > 0 && std::isfinite(file_rate)) {
+    seq.frame_rate = file_rate;
+  } else if (have_times && rows.size() > 1 && t_last > t_first &&
+             std::isfinite(t_last - t_first)) {
+    seq.frame_rate = SnapRate((rows.size() - 1) / (t_last - t_first));
+  } else {
+    warn("frame rate unknown (no rate line or time column); set "
+         "CsvReadOptions::frame_rate");
+  }
+  seq.metadata["format"] = "csv";
+  seq.metadata["units"] = units;
+  for (const std::string& w : local_warnings) LogWarning(w);
+  if (warnings)
+    warnings->insert(warnings->end(), local_warnings.begin(),
+                     local_warnings.end());
+  return seq;
+}
+
+MarkerSequence ReadCsv(const std::filesystem::path& path,
+                       const CsvReadOptions& options,
+                       std::vector<std::string>* warnings) {
+  const std::string text = ReadFileToString(path);
+  return ParseCsv(text, path.string(), options, warnings);
+}
+
+namespace {
+std::string QuoteIfNeeded(const std::string& s) {
+  if (s.find_first_of(",\"\r\n") == std::string::npos && Trim(s) == s)
+    return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+}  // namespace
+
+std::string EncodeCsv(const MarkerSequence& seq) {
+  std::string why;
+  if (!seq.Check(&why))
+    throw InvalidInputError("cannot write CSV: invalid marker sequence: " + why);
+  for (const std::string& l : seq.labels) {
+    if (l.find_first_of("\r\n") != std::string::npos || Trim(l) != l ||
+        l.empty())
+      throw InvalidInputError("cannot write CSV: label '" + l +
+                              "' is empty, holds line breaks or surrounding "
+                              "blanks");
+  }
+  const int m = seq.num_markers();
+  const int n = seq.num_frames();
+  std::string out = "frame,time";
+  for (const std::string& l : seq.labels) {
+    for (const char* axis : {"_x", "_y", "_z"})
+      out += "," + QuoteIfNeeded(l + axis);
+  }
+  out += '\n';
+  for (int f = 0; f < n; ++f) {
+    out += std::to_string(seq.first_frame + f);
+    out += ',';
+    out += FormatNumber(seq.Time(f));
+    for (int k = 0; k < m; ++k) {
+      if (seq.valid(f, k)) {
+        for (int c = 0; c < 3; ++c) {
+          out += ',';
+          out += FormatNumber(seq.positions(f, 3 * k + c));
+        }
+      } else {
+        out += ",,,";
+      }
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+void WriteCsv(const std::filesystem::path& path, const MarkerSequence& seq) {
+  const std::string text = EncodeCsv(seq);
+  WriteFileAtomically(path, [&](std::ostream& os) { os << text; });
+}
+
+}  // namespace exclone::capture
