@@ -255,8 +255,9 @@ C3dGroup& GroupById(C3dParameters* params, int id) {
 // Walks the records from `begin` up to `end` (exclusive).
 void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
                   const std::string& name, C3dParameters* params,
+                  std::vector<C3dParameter>* pending_out,
                   std::vector<std::string>* warnings) {
-  std::vector<C3dParameter> pending;
+  std::vector<C3dParameter>& pending = *pending_out;
   std::string previous = "(first record)";
   std::size_t i = begin;
   while (i + 2 <= end) {
@@ -400,15 +401,12 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
     }
     i = next;
   }
-  for (C3dParameter& p : pending) {
-    GroupById(params, p.group_id).parameters.push_back(std::move(p));
-  }
 }
 
 }  // namespace
 
 C3dFile ParseC3dParameters(const std::uint8_t* data, std::size_t size,
-                           const std::string& name) {
+                           const std::string& name, bool recover) {
   C3dFile file;
   file.path = name;
   file.file_size = size;
@@ -451,7 +449,18 @@ C3dFile ParseC3dParameters(const std::uint8_t* data, std::size_t size,
   std::size_t end = size;
   const std::size_t ds = file.header.data_start;
   if (ds > parameter_block) end = std::min(size, (ds - 1) * kBlockSize);
-  ParseRecords(v, p0 + 4, end, name, &file.parameters, &file.warnings);
+  std::vector<C3dParameter> pending;
+  try {
+    ParseRecords(v, p0 + 4, end, name, &file.parameters, &pending,
+                 &file.warnings);
+  } catch (const IoError& e) {
+    if (!recover) throw;
+    file.warnings.push_back(std::string(e.what()) +
+                            "; keeping the records before it");
+  }
+  for (C3dParameter& p : pending) {
+    GroupById(&file.parameters, p.group_id).parameters.push_back(std::move(p));
+  }
   return file;
 }
 

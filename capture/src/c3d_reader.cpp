@@ -623,7 +623,7 @@ C3dRecording ParseC3d(const std::uint8_t* data, std::size_t size,
                       const std::string& name,
                       const C3dReadOptions& options) {
   C3dRecording rec;
-  rec.file = ParseC3dParameters(data, size, name);
+  rec.file = ParseC3dParameters(data, size, name, options.recover_parameters);
   C3dFile& f = rec.file;
   ResolveLayout(&f);
   MarkerSequence& seq = rec.sequence;
@@ -640,6 +640,38 @@ C3dRecording ParseC3d(const std::uint8_t* data, std::size_t size,
   FillMetadata(f, &seq);
   for (const std::string& w : f.warnings) LogWarning(w);
   return rec;
+}
+
+C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data, std::size_t size,
+                                  const C3dFile& file, std::int64_t frame,
+                                  int point) {
+  const std::size_t elem = file.float_storage ? 4 : 2;
+  const std::size_t frame_bytes =
+      (static_cast<std::size_t>(file.num_points) * 4 +
+       static_cast<std::size_t>(file.analog_channels) *
+           file.analog_samples_per_frame) * elem;
+  if (frame < 0 || point < 0 || point >= file.num_points ||
+      frame >= file.frames) {
+    throw InvalidInputError("ReadC3dPointRecord: frame " +
+                            std::to_string(frame) + " point " +
+                            std::to_string(point) + " out of range");
+  }
+  const std::size_t at = file.data_offset + frame * frame_bytes +
+                         static_cast<std::size_t>(point) * 4 * elem;
+  if (at + 4 * elem > size)
+    throw InvalidInputError("ReadC3dPointRecord: sample past the data");
+  const std::uint8_t* p = data + at;
+  float v[4];
+  for (int c = 0; c < 4; ++c) {
+    if (file.float_storage) {
+      v[c] = internal::DecodeFloat(p + 4 * c, file.processor);
+    } else {
+      v[c] = file.processor == C3dProcessor::kMips ? BigInt::Get(p + 2 * c)
+                                                    : LittleInt::Get(p + 2 * c);
+    }
+  }
+  const double k = file.float_storage ? 1.0 : file.point_scale;
+  return {v[0] * k, v[1] * k, v[2] * k, v[3]};
 }
 
 C3dRecording ReadC3d(const std::filesystem::path& path,

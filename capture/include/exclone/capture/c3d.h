@@ -158,6 +158,9 @@ struct C3dReadOptions {
   bool read_analog = true;
   /// Convert POINT:UNITS to millimetres (off: values as stored).
   bool convert_units = true;
+  /// On a corrupt parameter record, keep the records before it, warn and go
+  /// on (off, the default: throw IoError). For salvaging damaged files.
+  bool recover_parameters = false;
 
   bool Check(std::string* why = nullptr) const;
 };
@@ -187,10 +190,29 @@ C3dRecording ParseC3d(const std::uint8_t* data,
                       const C3dReadOptions& options = {});
 
 /// Reads the header and parameter section only (for inspection).
-/// \throws IoError as ReadC3d.
+/// \throws IoError as ReadC3d (unless `recover_parameters`).
 C3dFile ParseC3dParameters(const std::uint8_t* data,
                            std::size_t size,
-                           const std::string& name);
+                           const std::string& name,
+                           bool recover_parameters = false);
+
+/// One point sample exactly as stored: x, y, z multiplied by POINT:SCALE
+/// for integer files (as stored for float files), in the file's units, and
+/// the raw 4th word (as a signed int16 for integer files, the stored float
+/// otherwise).
+struct C3dPointRecord {
+  double x = 0, y = 0, z = 0;
+  double word4 = 0;
+};
+
+/// Decodes point `point` of frame `frame` (0-based) of `file`, whose bytes
+/// are `data`. \pre frame < file.frames, point < file.num_points.
+/// \throws InvalidInputError if the sample lies outside the data.
+C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data,
+                                  std::size_t size,
+                                  const C3dFile& file,
+                                  std::int64_t frame,
+                                  int point);
 
 struct C3dWriteOptions {
   /// Software name stored in MANUFACTURER:SOFTWARE.

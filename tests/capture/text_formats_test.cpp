@@ -1,0 +1,251 @@
+// TRC and CSV readers and writers.
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "exclone/capture/csv.h"
+#include "exclone/capture/trc.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "test_support.h"
+
+namespace exclone::capture {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Random positions with awkward doubles (not representable in few digits).
+MarkerSequence RandomSequence(std::vector<std::string> labels, int frames,
+                              double rate) {
+  MarkerSequence s;
+  s.labels = std::move(labels);
+  s.frame_rate = rate;
+  s.first_frame = 12;
+  s.Allocate(frames);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-2000, 2000);
+  for (int f = 0; f < frames; ++f)
+    for (int k = 0; k < s.num_markers(); ++k) {
+      if ((3 * f + k) % 5 == 1) continue;
+      s.SetPosition(f, MarkerId(k), Vec3(u(rng), u(rng) * 1e-7, u(rng) * 1e9));
+      s.residuals(f, k) = 0.0f;
+    }
+  return s;
+}
+
+// Bitwise equality of positions where valid, and equal masks.
+void ExpectExactlyEqual(const MarkerSequence& b, const MarkerSequence& a) {
+  ASSERT_EQ(b.num_frames(), a.num_frames());
+  ASSERT_EQ(b.labels, a.labels);
+  EXPECT_EQ(b.first_frame, a.first_frame);
+  EXPECT_EQ(b.frame_rate, a.frame_rate);
+  EXPECT_TRUE((b.valid.array() == a.valid.array()).all());
+  for (int f = 0; f < a.num_frames(); ++f)
+    for (int k = 0; k < a.num_markers(); ++k)
+      if (a.valid(f, k)) {
+        for (int c = 0; c < 3; ++c)
+          ASSERT_EQ(b.positions(f, 3 * k + c), a.positions(f, 3 * k + c))
+              << f << " " << k << " " << c;
+      }
+  std::string why;
+  EXPECT_TRUE(b.Check(&why)) << why;
+}
+
+TEST(Trc, ReadsMotekTPose) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  std::vector<std::string> warnings;
+  const MarkerSequence s =
+      ReadTrc(test::SharedData("mocap/trc/btk_MOTEK_T.trc"), {}, &warnings);
+  EXPECT_TRUE(warnings.empty());
+  EXPECT_EQ(s.num_markers(), 41);
+  EXPECT_EQ(s.num_frames(), 89);
+  EXPECT_EQ(s.frame_rate, 30);
+  EXPECT_EQ(s.first_frame, 1);
+  EXPECT_EQ(s.labels[0], "RFHD");
+  EXPECT_EQ(s.labels[40], "LFHD");
+  // Row 1 of the file: RFHD = -336.42437 1639.63722 -22.06800.
+  EXPECT_EQ(s.positions(0, 0), -336.42437);
+  EXPECT_EQ(s.positions(0, 2), -22.06800);
+}
+
+TEST(Trc, RoundTripsExactly) {
+  const MarkerSequence a = RandomSequence({"A", "B b", "c:d"}, 40, 59.94);
+  ExpectExactlyEqual(ParseTrc(EncodeTrc(a), "mem"), a);
+  const fs::path p = test::CreateTestDir() / "a.trc";
+  WriteTrc(p, a);
+  ExpectExactlyEqual(ReadTrc(p), a);
+}
+
+TEST(Trc, ConvertsUnitsAndReportsLies) {
+  const std::string text =
+      "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "50\t50\t3\t2\tm\n"
+      "Frame#\tTime\tP\t\t\tQ\t\t\n"
+      "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"
+      "\n"
+      "5\t0\t1\t2\t3\t\t\t\n"
+      "6\t0.02\t0.5\t0.25\t0.125\t1\t1\t1\n";
+  std::vector<std::string> warnings;
+  const MarkerSequence s = ParseTrc(text, "x.trc", {}, &warnings);
+  EXPECT_EQ(s.num_frames(), 2);
+  EXPECT_EQ(s.first_frame, 5);
+  EXPECT_EQ(s.frame_rate, 50);
+  EXPECT_EQ(s.positions(0, 0), 1000);
+  EXPECT_EQ(s.positions(1, 2), 125);
+  EXPECT_FALSE(s.IsValid(0, MarkerId(1)));
+  EXPECT_TRUE(s.IsValid(1, MarkerId(1)));
+  ASSERT_EQ(warnings.size(), 1u);  // NumFrames 3 vs 2 rows
+  EXPECT_NE(warnings[0].find("NumFrames"), std::string::npos);
+}
+
+TEST(Trc, MalformedInputGivesErrorsWithLine) {
+  EXPECT_THROW(ParseTrc("", "x.trc"), IoError);
+  EXPECT_THROW(ParseTrc("hello\n", "x.trc"), IoError);
+  const std::string head =
+      "PathFileType\t4\n"
+      "DataRate\n50\n"
+      "Frame#\tTime\tP\n"
+      "\t\tX1\tY1\tZ1\n";
+  try {
+    ParseTrc(head + "1\t0\tabc\t2\t3\n", "x.trc");
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.trc:6"), std::string::npos)
+        << e.what();
+  }
+  // A label row claiming a million markers over few rows is bounded.
+  std::string huge = "PathFileType\t4\nDataRate\n50\nFrame#\tTime";
+  for (int i = 0; i < 100000; ++i) huge += "\tm" + std::to_string(i);
+  huge += "\n\n";
+  for (int i = 0; i < 100; ++i) huge += "1\n";
+  EXPECT_THROW(ParseTrc(huge, "x.trc"), IoError);
+}
+
+TEST(Csv, ReadsBlenderFaceWithSemicolonsAndNA) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  CsvReadOptions options;
+  // mm = BU × 8 / glue-dot diameter (subject 1: 0.04328 BU).
+  options.scale_to_mm = 8.0 / 0.04328;
+  options.frame_rate = 25;
+  std::vector<std::string> warnings;
+  const fs::path path = test::SharedData("mocap/csv/blenderFace_Subject_01.csv");
+  const MarkerSequence s = ReadCsv(path, options, &warnings);
+  EXPECT_TRUE(warnings.empty());
+  EXPECT_EQ(s.num_markers(), 16);
+  EXPECT_EQ(s.num_frames(), 1714);
+  EXPECT_EQ(s.labels[0], "CL7");
+  EXPECT_EQ(s.labels[15], "BR2");
+  EXPECT_EQ(s.frame_rate, 25);
+  EXPECT_FALSE(s.IsValid(0, MarkerId(0)));  // row 1 is all NA
+  // Independent count: rows whose CL7_x cell (2nd field) is not NA.
+  const std::string text = ReadFileToString(path);
+  int not_na = 0;
+  for (std::size_t i = text.find('\n'); i != std::string::npos && i + 1 < text.size();
+       i = text.find('\n', i + 1)) {
+    const std::size_t c = text.find(';', i + 1);
+    if (text.compare(c + 1, 2, "NA") != 0) ++not_na;
+  }
+  EXPECT_EQ(s.ValidCount(MarkerId(0)), not_na);
+  EXPECT_GT(not_na, 0);
+  // Compare one cell with the text of the file, independently parsed.
+  std::size_t line_start = 0;
+  int row = -1;
+  const MarkerId m0(0);
+  int f = 0;
+  while (f < s.num_frames() && !s.IsValid(f, m0)) ++f;
+  for (std::size_t i = 0; i < text.size() && row < f; ++i)
+    if (text[i] == '\n') line_start = i + 1, ++row;
+  const std::string line = text.substr(line_start, text.find('\n', line_start) - line_start);
+  const std::size_t c1 = line.find(';');
+  const double x = std::stod(line.substr(c1 + 1));
+  EXPECT_NEAR(s.positions(f, 0), x * 8.0 / 0.04328, 1e-9);
+  // Without a rate, the reader warns.
+  warnings.clear();
+  const MarkerSequence t = ReadCsv(path, {}, &warnings);
+  EXPECT_EQ(t.frame_rate, 0);
+  EXPECT_EQ(warnings.size(), 1u);
+}
+
+TEST(Csv, ReadsViconTwoRowHeaderWithUnits) {
+  const std::string text =
+      "Trajectories\n"
+      "100\n"
+      ",,Sub:LFHD,,,Sub:RFHD,,\n"
+      "Frame,Sub Frame,X,Y,Z,X,Y,Z\n"
+      ",,m,m,m,m,m,m\n"
+      "1,0,0.1,0.2,0.3,,,\n"
+      "2,0,0.4,0.5,0.6,1,2,3\n";
+  const MarkerSequence s = ParseCsv(text, "v.csv");
+  ASSERT_EQ(s.labels, (std::vector<std::string>{"Sub:LFHD", "Sub:RFHD"}));
+  EXPECT_EQ(s.frame_rate, 100);
+  EXPECT_EQ(s.num_frames(), 2);
+  EXPECT_NEAR(s.positions(0, 1), 200, 1e-12);
+  EXPECT_FALSE(s.IsValid(0, MarkerId(1)));
+  EXPECT_NEAR(s.positions(1, 5), 3000, 1e-12);
+}
+
+TEST(Csv, OptionsSeparatorUnitsAndMissingTokens) {
+  const std::string text =
+      "time|a.X|a.Y|a.Z\n"
+      "0|1|2|3\n"
+      "0.5|missing|2|3\n"
+      "1|4|5|6\n";
+  CsvReadOptions options;
+  options.separator = '|';
+  options.units = "cm";
+  options.missing_tokens = {"missing"};
+  const MarkerSequence s = ParseCsv(text, "o.csv", options);
+  EXPECT_EQ(s.frame_rate, 2);  // from the time column
+  EXPECT_EQ(s.positions(0, 0), 10);
+  EXPECT_FALSE(s.IsValid(1, MarkerId(0)));
+  EXPECT_EQ(s.positions(2, 2), 60);
+  CsvReadOptions bad;
+  bad.units = "furlong";
+  EXPECT_FALSE(bad.Check());
+  EXPECT_THROW(ParseCsv(text, "o.csv", bad), InvalidInputError);
+}
+
+TEST(Csv, OurLayoutRoundTripsExactly) {
+  const MarkerSequence a =
+      RandomSequence({"root-1", "with,comma", "q\"uote", "L.Sac.Wand", "x_x"},
+                     50, 100);
+  const std::string text = EncodeCsv(a);
+  EXPECT_EQ(text.substr(0, 30), "frame,time,root-1_x,root-1_y,r");
+  ExpectExactlyEqual(ParseCsv(text, "mem"), a);
+  const fs::path p = test::CreateTestDir() / "a.csv";
+  WriteCsv(p, a);
+  ExpectExactlyEqual(ReadCsv(p), a);
+  // Rates that are not short decimals come back within an ulp or two.
+  const MarkerSequence b = RandomSequence({"m"}, 30, 30000.0 / 1001.0);
+  EXPECT_NEAR(ParseCsv(EncodeCsv(b), "mem").frame_rate, b.frame_rate, 1e-12);
+}
+
+TEST(Csv, MalformedInputGivesErrorsWithLineAndColumn) {
+  EXPECT_THROW(ParseCsv("", "e.csv"), IoError);
+  EXPECT_THROW(ParseCsv("a,b,c\n1,2,3\n", "e.csv"), IoError);  // no markers
+  try {
+    ParseCsv("frame,p_x,p_y,p_z\n1,2,3,4\n2,2,oops,4\n", "e.csv");
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("e.csv:3: column 3"),
+              std::string::npos)
+        << e.what();
+  }
+  std::mt19937 rng(5);
+  const std::string good = EncodeCsv(RandomSequence({"a", "b"}, 10, 50));
+  for (int trial = 0; trial < 500; ++trial) {
+    std::string s = good;
+    for (int k = 0; k < 4; ++k) s[rng() % s.size()] = "0,;\n\"x-.e"[rng() % 10];
+    try {
+      std::string why;
+      EXPECT_TRUE(ParseCsv(s, "r.csv").Check(&why)) << why;
+    } catch (const IoError&) {
+    }
+  }
+}
+
+}  // namespace
+}  // namespace exclone::capture
