@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "c3d_internal.h"
+#include "text_util.h"
 #include "exclone/capture/c3d.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -405,26 +406,13 @@ void ResolveLayout(C3dFile* file) {
 
 std::vector<std::string> UniqueLabels(std::vector<std::string> labels,
                                       int count, C3dFile* file) {
-  labels.resize(std::max<std::size_t>(labels.size(), count));
   labels.resize(count);
-  std::vector<std::string> out;
-  out.reserve(count);
-  bool renamed = false;
-  for (int i = 0; i < count; ++i) {
-    std::string base =
-        labels[i].empty() ? "point" + std::to_string(i + 1) : labels[i];
-    std::string name = base;
-    for (int k = 2; std::find(out.begin(), out.end(), name) != out.end();
-         ++k) {
-      name = base + "_" + std::to_string(k);
-      renamed = true;
-    }
-    out.push_back(name);
-  }
-  if (renamed)
+  for (int i = 0; i < count; ++i)
+    if (labels[i].empty()) labels[i] = "point" + std::to_string(i + 1);
+  if (internal::MakeUnique(&labels))
     file->warnings.push_back(file->path +
                              ": duplicate point labels renamed with _2, _3...");
-  return out;
+  return labels;
 }
 
 void ReadEvents(const C3dFile& f, std::vector<MarkerEvent>* events) {
