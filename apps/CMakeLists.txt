@@ -3,11 +3,14 @@
 add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
+  commands/convert.cpp
   commands/info.cpp
+  commands/inspect.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
+  exclone::capture
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
