@@ -16,12 +16,25 @@ option(EXCLONE_WITH_VTK "Build the VTK viewer (optional)" ON)
 option(EXCLONE_WITH_OPENCV "Build video capture with OpenCV (optional)" ON)
 option(EXCLONE_WERROR "Treat warnings in our code as errors" OFF)
 set(EXCLONE_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
+option(EXCLONE_BUILD_FUZZERS
+       "Build the libFuzzer targets in fuzz/ (clang only; instruments all code)"
+       OFF)
 set(EXCLONE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the real test data (../shared/data); tests skip without it")
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(ExcloneHelpers)
 
+if(EXCLONE_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "EXCLONE_BUILD_FUZZERS needs clang "
+                        "(cmake -DCMAKE_CXX_COMPILER=clang++ ...)")
+  endif()
+  # Coverage instrumentation and ASan for every target of this (separate)
+  # build tree, so the fuzzers see inside the libraries.
+  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address)
+endif()
 if(EXCLONE_SANITIZE)
   add_compile_options(-fsanitize=${EXCLONE_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${EXCLONE_SANITIZE})
@@ -74,6 +87,9 @@ add_subdirectory(capture)
 add_subdirectory(apps)
 if(EXCLONE_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(EXCLONE_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 if(EXCLONE_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)
