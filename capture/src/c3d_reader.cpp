@@ -7,7 +7,13 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <sstream>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "c3d_internal.h"
 #include "text_util.h"
@@ -146,22 +152,35 @@ void DecodePoints(const Layout& l, MarkerSequence* seq) {
 template <typename Codec, bool kUnsigned>
 void DecodeAnalog(const Layout& l, const std::vector<double>& offset,
                   const std::vector<double>& gain, Eigen::MatrixXd* out) {
+  // The file is frame/sample/channel-major, the matrix column-major: write
+  // column by column over blocks of frames that stay in cache (~32 KiB of
+  // input), so the stores are contiguous runs instead of a scatter with a
+  // stride of #samples.
   constexpr std::size_t E = Codec::kSize;
   const std::int64_t rows = out->rows();
   const int nc = l.channels;
+  const int apf = l.samples_per_frame;
+  const std::int64_t block = std::max<std::int64_t>(
+      1, static_cast<std::int64_t>(32768 / std::max<std::size_t>(
+                                               1, l.frame_bytes)));
   double* o = out->data();
-  for (std::int64_t f = 0; f < l.frames; ++f) {
-    const std::uint8_t* a = l.data + f * l.frame_bytes + l.point_bytes;
-    for (int s = 0; s < l.samples_per_frame; ++s) {
-      const std::int64_t row = f * l.samples_per_frame + s;
-      for (int c = 0; c < nc; ++c, a += E) {
-        double raw;
-        if constexpr (kUnsigned) {
-          raw = Codec::GetUnsigned(a);
-        } else {
-          raw = Codec::Get(a);
+  for (std::int64_t f0 = 0; f0 < l.frames; f0 += block) {
+    const std::int64_t f1 = std::min(l.frames, f0 + block);
+    for (int c = 0; c < nc; ++c) {
+      const double off = offset[c], g = gain[c];
+      double* col = o + c * rows + f0 * apf;
+      for (std::int64_t f = f0; f < f1; ++f) {
+        const std::uint8_t* a =
+            l.data + f * l.frame_bytes + l.point_bytes + c * E;
+        for (int s = 0; s < apf; ++s, a += nc * E) {
+          double raw;
+          if constexpr (kUnsigned) {
+            raw = Codec::GetUnsigned(a);
+          } else {
+            raw = Codec::Get(a);
+          }
+          *col++ = (raw - off) * g;
         }
-        o[row + c * rows] = (raw - offset[c]) * gain[c];
       }
     }
   }
@@ -662,8 +681,58 @@ C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data, std::size_t size,
   return {v[0] * k, v[1] * k, v[2] * k, v[3]};
 }
 
+namespace {
+
+// Reads a whole file into a per-thread buffer that is kept between calls
+// (up to kKeepBytes): a fresh buffer per call costs a zero-fill and a page
+// fault per 4 KiB, which took longer than decoding the file.
+constexpr std::size_t kKeepBytes = std::size_t(64) << 20;
+
+struct FileBuffer {
+  std::unique_ptr<std::uint8_t[]> data;
+  std::size_t capacity = 0;
+};
+
+// Returns the file size, or nullopt if the file cannot be read this way.
+std::optional<std::size_t> ReadWholeFile(const std::filesystem::path& path,
+                                         FileBuffer* buffer) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;
+  struct stat st;
+  std::optional<std::size_t> result;
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size >= 0) {
+    const std::size_t size = static_cast<std::size_t>(st.st_size);
+    if (size > buffer->capacity) {
+      buffer->data.reset(new std::uint8_t[size]);
+      buffer->capacity = size;
+    }
+    std::size_t done = 0;
+    while (done < size) {
+      const ssize_t n = ::read(fd, buffer->data.get() + done, size - done);
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    if (done == size) result = size;
+  }
+  ::close(fd);
+  return result;
+}
+
+}  // namespace
+
 C3dRecording ReadC3d(const std::filesystem::path& path,
                      const C3dReadOptions& options) {
+  thread_local FileBuffer buffer;
+  if (auto size = ReadWholeFile(path, &buffer)) {
+    C3dRecording rec =
+        ParseC3d(buffer.data.get(), *size, path.string(), options);
+    if (buffer.capacity > kKeepBytes) {
+      buffer.data.reset();
+      buffer.capacity = 0;
+    }
+    return rec;
+  }
+  // Not a regular readable file: this reports the error (or reads a pipe).
   const std::string bytes = ReadFileToString(path);
   return ParseC3d(reinterpret_cast<const std::uint8_t*>(bytes.data()),
                   bytes.size(), path.string(), options);
