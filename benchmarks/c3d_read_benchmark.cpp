@@ -3,7 +3,7 @@
 // (ReadC3d) and from bytes already in memory (ParseC3d). Counters: bytes/s
 // (file bytes) and frames/s. Skips (with a message) when ../shared/data is
 // absent. Run:
-//   build/benchmarks/exclone_c3d_read_benchmark --benchmark_format=json
+//   build/benchmarks/c3d_read_benchmark --benchmark_format=json
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -19,7 +19,12 @@ namespace fs = std::filesystem;
 
 fs::path MocapFile(const std::string& relative) {
   const char* env = std::getenv("EXCLONE_SHARED_DATA");
-  const fs::path dir = env && *env ? fs::path(env) : fs::path("../shared/data");
+#ifdef EXCLONE_SHARED_DATA_DEFAULT
+  const fs::path fallback = EXCLONE_SHARED_DATA_DEFAULT;
+#else
+  const fs::path fallback = "../shared/data";
+#endif
+  const fs::path dir = env && *env ? fs::path(env) : fallback;
   return dir / "mocap" / relative;
 }
 

@@ -1,0 +1,5 @@
+exclone_add_test(NAME apps
+  SRCS
+    capture_commands_test.cpp
+    cli_test.cpp
+  LINK_LIBS exclone_cli)
