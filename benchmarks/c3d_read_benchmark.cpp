@@ -4,14 +4,14 @@
 // (file bytes) and frames/s. Skips (with a message) when ../shared/data is
 // absent. Run:
 //   build/benchmarks/c3d_read_benchmark --benchmark_format=json
+#include "exclone/capture/c3d.h"
+#include "exclone/core/atomic_file.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 
 #include <benchmark/benchmark.h>
-
-#include "exclone/capture/c3d.h"
-#include "exclone/core/atomic_file.h"
 
 namespace {
 
@@ -35,16 +35,17 @@ const char* const kFiles[] = {
     "c3d/c3dorg_sample01/Eb015pi.c3d",
 };
 
-void ReportCounters(benchmark::State& state, std::size_t bytes,
+void ReportCounters(benchmark::State& state,
+                    std::size_t bytes,
                     std::int64_t frames) {
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) *
                           static_cast<std::int64_t>(bytes));
-  state.counters["frames_per_second"] = benchmark::Counter(
-      static_cast<double>(frames) * state.iterations(),
-      benchmark::Counter::kIsRate);
-  state.counters["MB_per_second"] = benchmark::Counter(
-      static_cast<double>(bytes) * state.iterations() / 1e6,
-      benchmark::Counter::kIsRate);
+  state.counters["frames_per_second"] =
+      benchmark::Counter(static_cast<double>(frames) * state.iterations(),
+                         benchmark::Counter::kIsRate);
+  state.counters["MB_per_second"] =
+      benchmark::Counter(static_cast<double>(bytes) * state.iterations() / 1e6,
+                         benchmark::Counter::kIsRate);
 }
 
 void BM_ReadC3dFile(benchmark::State& state, const char* relative) {

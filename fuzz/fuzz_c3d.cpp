@@ -1,11 +1,11 @@
 // libFuzzer target: the C3D reader must either return a sequence that
 // satisfies MarkerSequence::Check() or throw IoError; whatever it returns
 // must survive a write/read round trip through our writer.
-#include <cstdint>
-#include <cstdlib>
-
 #include "exclone/capture/c3d.h"
 #include "exclone/core/errors.h"
+
+#include <cstdint>
+#include <cstdlib>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data,
                                       std::size_t size) {
@@ -25,9 +25,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data,
   } catch (const InvalidInputError&) {
     return 0;  // e.g. more analog values per frame than a C3D can store
   }
-  const capture::C3dRecording back = capture::ParseC3d(
-      reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(),
-      "fuzz-roundtrip.c3d");
+  const capture::C3dRecording back =
+      capture::ParseC3d(reinterpret_cast<const std::uint8_t*>(bytes.data()),
+                        bytes.size(), "fuzz-roundtrip.c3d");
   if (back.sequence.num_frames() != rec.sequence.num_frames() ||
       back.sequence.num_markers() != rec.sequence.num_markers())
     std::abort();

@@ -1,12 +1,12 @@
 // libFuzzer target: the CSV reader (separator auto-detected) returns a
 // valid sequence or throws IoError, and what it returns round-trips through
 // our writer.
+#include "exclone/capture/csv.h"
+#include "exclone/core/errors.h"
+
 #include <cstdint>
 #include <cstdlib>
 #include <string_view>
-
-#include "exclone/capture/csv.h"
-#include "exclone/core/errors.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data,
                                       std::size_t size) {

@@ -1,11 +1,11 @@
 // libFuzzer target: the TRC reader returns a valid sequence or throws
 // IoError, and what it returns round-trips through our writer.
+#include "exclone/capture/trc.h"
+#include "exclone/core/errors.h"
+
 #include <cstdint>
 #include <cstdlib>
 #include <string_view>
-
-#include "exclone/capture/trc.h"
-#include "exclone/core/errors.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data,
                                       std::size_t size) {

@@ -1,13 +1,14 @@
 // exclone convert IN OUT [--fill-gaps N]: converts a marker recording
 // between C3D, TRC and CSV (formats from the extensions), optionally
 // filling gaps of up to N frames first.
+#include "exclone/capture/gap_filling.h"
+#include "exclone/capture/recording_io.h"
+#include "exclone/core/errors.h"
+
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/capture/gap_filling.h"
-#include "exclone/capture/recording_io.h"
-#include "exclone/core/errors.h"
 
 namespace exclone::cli {
 
@@ -30,8 +31,8 @@ int RunConvertImpl(const ConvertOptions& options, std::ostream& out) {
     capture::GapFillOptions gap;
     gap.max_gap_frames = options.fill_gaps;
     const capture::GapFillSummary s = capture::FillGaps(gap, &r.sequence);
-    out << "gap filling (max " << options.fill_gaps << " frames): "
-        << s.BriefReport() << "\n";
+    out << "gap filling (max " << options.fill_gaps
+        << " frames): " << s.BriefReport() << "\n";
   }
   capture::WriteRecording(options.output, r.sequence);
   out << "wrote " << options.output << ": " << r.sequence.num_frames()
@@ -43,8 +44,9 @@ int RunConvertImpl(const ConvertOptions& options, std::ostream& out) {
 namespace {
 
 int RunConvert(int argc, char** argv) {
-  CLI::App app("Convert a marker recording between C3D, TRC and CSV "
-               "(formats from the file extensions)");
+  CLI::App app(
+      "Convert a marker recording between C3D, TRC and CSV "
+      "(formats from the file extensions)");
   ConvertOptions options;
   app.add_option("IN", options.input, "input .c3d, .trc or .csv")->required();
   app.add_option("OUT", options.output, "output .c3d, .trc or .csv")

@@ -2,16 +2,16 @@
 // format, manufacturer, processor and storage (C3D), frames, rates, units,
 // markers with valid-frame counts and gaps, analog channels, events and the
 // reader's warnings.
+#include "exclone/capture/gap_filling.h"
+#include "exclone/capture/recording_io.h"
+
 #include <cmath>
 #include <iomanip>
 #include <iostream>
 
-#include <nlohmann/json.hpp>
-
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/capture/gap_filling.h"
-#include "exclone/capture/recording_io.h"
+#include <nlohmann/json.hpp>
 
 namespace exclone::cli {
 
@@ -57,8 +57,8 @@ nlohmann::json InspectRecording(const capture::RecordingReadResult& r) {
   j["invalid_samples"] = s.InvalidSampleCount();
   nlohmann::json events = nlohmann::json::array();
   for (const MarkerEvent& e : s.events)
-    events.push_back({{"label", e.label}, {"context", e.context},
-                      {"time", e.time}});
+    events.push_back(
+        {{"label", e.label}, {"context", e.context}, {"time", e.time}});
   j["events"] = events;
   nlohmann::json markers = nlohmann::json::array();
   for (int k = 0; k < s.num_markers(); ++k) {
@@ -78,7 +78,8 @@ nlohmann::json InspectRecording(const capture::RecordingReadResult& r) {
     for (const auto& g : r.c3d->parameters.groups) {
       nlohmann::json params = nlohmann::json::array();
       for (const auto& p : g.parameters) params.push_back(p.name);
-      groups.push_back({{"name", g.name}, {"id", g.id}, {"parameters", params}});
+      groups.push_back(
+          {{"name", g.name}, {"id", g.id}, {"parameters", params}});
     }
     j["groups"] = groups;
   }
@@ -115,8 +116,8 @@ int RunInspectImpl(const InspectOptions& options, std::ostream& out) {
     out << " (" << r.c3d->declared_frames << " declared)";
   out << "\n  units         " << j["units"].get<std::string>()
       << " in the file (positions shown in mm)\n";
-  out << "  markers       " << s.num_markers() << ", "
-      << s.InvalidSampleCount() << " invalid samples\n";
+  out << "  markers       " << s.num_markers() << ", " << s.InvalidSampleCount()
+      << " invalid samples\n";
   out << "  analog        " << s.analog.num_channels() << " channels";
   if (s.analog.num_channels() > 0)
     out << " at " << s.analog.rate << " Hz (" << s.analog.num_samples()
@@ -133,10 +134,10 @@ int RunInspectImpl(const InspectOptions& options, std::ostream& out) {
         << std::right << "  valid frames   gaps  longest gap\n";
     for (const auto& m : j["markers"]) {
       out << "  " << std::left << std::setw(static_cast<int>(width))
-          << m["label"].get<std::string>() << std::right << "  "
-          << std::setw(6) << m["valid_frames"].get<int>() << "/"
-          << std::setw(6) << std::left << s.num_frames() << std::right
-          << std::setw(6) << m["gaps"].get<int>() << std::setw(13)
+          << m["label"].get<std::string>() << std::right << "  " << std::setw(6)
+          << m["valid_frames"].get<int>() << "/" << std::setw(6) << std::left
+          << s.num_frames() << std::right << std::setw(6)
+          << m["gaps"].get<int>() << std::setw(13)
           << m["longest_gap"].get<int>() << "\n";
     }
   }
@@ -150,9 +151,10 @@ int RunInspectImpl(const InspectOptions& options, std::ostream& out) {
 namespace {
 
 int RunInspect(int argc, char** argv) {
-  CLI::App app("Describe a marker recording (C3D, TRC or CSV): format, "
-               "manufacturer, frames, rates, units, markers with valid "
-               "frames and gaps, analog channels, events");
+  CLI::App app(
+      "Describe a marker recording (C3D, TRC or CSV): format, "
+      "manufacturer, frames, rates, units, markers with valid "
+      "frames and gaps, analog channels, events");
   InspectOptions options;
   app.add_option("RECORDING", options.recording, ".c3d, .trc or .csv file")
       ->required();

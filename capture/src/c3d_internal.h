@@ -1,9 +1,9 @@
 // Helpers shared by the C3D reader and writer (not installed).
 #pragma once
 
-#include <cstdint>
-
 #include "exclone/capture/c3d.h"
+
+#include <cstdint>
 
 namespace exclone::capture::internal {
 

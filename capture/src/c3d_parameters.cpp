@@ -2,6 +2,9 @@
 // Every count and offset read from the file is checked against the bytes
 // that are really there before it is used, so a lying file yields an IoError
 // that says where it lies instead of a huge allocation or a read past the end.
+#include "exclone/capture/c3d.h"
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -10,8 +13,6 @@
 #include <sstream>
 
 #include "c3d_internal.h"
-#include "exclone/capture/c3d.h"
-#include "exclone/core/errors.h"
 
 namespace exclone::capture {
 namespace {
@@ -36,7 +37,8 @@ std::string TrimRight(std::string s) {
   return s;
 }
 
-[[noreturn]] void Fail(const std::string& name, std::size_t offset,
+[[noreturn]] void Fail(const std::string& name,
+                       std::size_t offset,
                        const std::string& what) {
   std::ostringstream os;
   os << name << ": byte offset " << offset << ": " << what;
@@ -103,8 +105,7 @@ std::optional<double> C3dParameter::Number(std::size_t i) const {
 
 std::optional<std::int64_t> C3dParameter::Unsigned(std::size_t i) const {
   if (type == C3dType::kFloat) {
-    if (i >= floats.size() || !(floats[i] >= 0) ||
-        floats[i] > 4.0e9f)
+    if (i >= floats.size() || !(floats[i] >= 0) || floats[i] > 4.0e9f)
       return std::nullopt;
     return static_cast<std::int64_t>(std::lround(floats[i]));
   }
@@ -234,7 +235,8 @@ void ParseHeader(const ByteView& v, C3dHeader* h) {
 
 bool IsNameByte(std::uint8_t c) { return c >= 0x20 && c < 0x7F; }
 
-std::string Describe(const C3dParameters& params, int group_id,
+std::string Describe(const C3dParameters& params,
+                     int group_id,
                      const std::string& parameter) {
   std::string group = "group id " + std::to_string(group_id);
   for (const C3dGroup& g : params.groups) {
@@ -253,8 +255,11 @@ C3dGroup& GroupById(C3dParameters* params, int id) {
 }
 
 // Walks the records from `begin` up to `end` (exclusive).
-void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
-                  const std::string& name, C3dParameters* params,
+void ParseRecords(const ByteView& v,
+                  std::size_t begin,
+                  std::size_t end,
+                  const std::string& name,
+                  C3dParameters* params,
                   std::vector<C3dParameter>* pending_out,
                   std::vector<std::string>* warnings) {
   std::vector<C3dParameter>& pending = *pending_out;
@@ -287,8 +292,8 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
              "corrupt parameter section: " +
                  std::string(id < 0 ? "group" : "parameter") +
                  " record with a non-text name (byte " + std::to_string(c) +
-                 ", " + Describe(*params, std::abs(id), "") +
-                 ") after " + previous);
+                 ", " + Describe(*params, std::abs(id), "") + ") after " +
+                 previous);
       }
       rec_name.push_back(static_cast<char>(c));
     }
@@ -299,14 +304,15 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
     std::size_t next = offset_pos + offset;
     std::size_t j = offset_pos + 2;
     const std::string where =
-        id < 0 ? "group " + rec_name
-               : Describe(*params, id, rec_name);
+        id < 0 ? "group " + rec_name : Describe(*params, id, rec_name);
     auto need = [&](std::size_t bytes, const char* what) {
       if (j + bytes > end) {
         Fail(name, j,
              std::string("corrupt parameter section: ") + what + " of " +
-                 where + " runs past the end of the parameter section at "
-                         "byte " + std::to_string(end));
+                 where +
+                 " runs past the end of the parameter section at "
+                 "byte " +
+                 std::to_string(end));
       }
     };
     if (id < 0) {
@@ -318,8 +324,7 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
       need(1, "description length");
       const std::size_t desc_len = v.U8(j++);
       need(desc_len, "description");
-      g.description.assign(v.Chars(j),
-                           desc_len);
+      g.description.assign(v.Chars(j), desc_len);
       j += desc_len;
     } else {
       C3dParameter p;
@@ -350,8 +355,10 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
       if (count > (end - std::min(end, j)) / elem) {
         Fail(name, j,
              "corrupt parameter section: data of " + where + " (" +
-                 std::to_string(count) + " elements) runs past the end of "
-                 "the parameter section at byte " + std::to_string(end));
+                 std::to_string(count) +
+                 " elements) runs past the end of "
+                 "the parameter section at byte " +
+                 std::to_string(end));
       }
       switch (p.type) {
         case C3dType::kChar:
@@ -363,8 +370,7 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
           break;
         case C3dType::kInt16:
           p.ints.resize(count);
-          for (std::size_t k = 0; k < count; ++k)
-            p.ints[k] = v.I16(j + 2 * k);
+          for (std::size_t k = 0; k < count; ++k) p.ints[k] = v.I16(j + 2 * k);
           break;
         case C3dType::kFloat:
           p.floats.resize(count);
@@ -378,8 +384,7 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
       if (j < end && (last || j < next)) {
         const std::size_t desc_len = v.U8(j++);
         if (j + desc_len <= end) {
-          p.description.assign(v.Chars(j),
-                               desc_len);
+          p.description.assign(v.Chars(j), desc_len);
           j += desc_len;
         }
       }
@@ -405,8 +410,10 @@ void ParseRecords(const ByteView& v, std::size_t begin, std::size_t end,
 
 }  // namespace
 
-C3dFile ParseC3dParameters(const std::uint8_t* data, std::size_t size,
-                           const std::string& name, bool recover) {
+C3dFile ParseC3dParameters(const std::uint8_t* data,
+                           std::size_t size,
+                           const std::string& name,
+                           bool recover) {
   C3dFile file;
   file.path = name;
   file.file_size = size;

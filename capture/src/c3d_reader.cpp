@@ -2,25 +2,25 @@
 // parameters (with the header as fallback), then decodes every frame in one
 // tight loop per (processor, storage) pair, chosen once per file, so there
 // is no per-sample branch on the format, virtual call or allocation.
+#include "exclone/capture/c3d.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <fcntl.h>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
-
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "c3d_internal.h"
 #include "text_util.h"
-#include "exclone/capture/c3d.h"
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/log.h"
 
 namespace exclone::capture {
 namespace {
@@ -28,7 +28,8 @@ namespace {
 constexpr std::size_t kBlockSize = 512;
 
 std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : s)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
 
@@ -105,7 +106,7 @@ struct Layout {
   int points = 0;
   int channels = 0;
   int samples_per_frame = 0;
-  double coord_scale = 1.0;    // raw → mm
+  double coord_scale = 1.0;     // raw → mm
   double residual_scale = 1.0;  // residual byte → mm
   bool unsigned_analog = false;
 };
@@ -150,8 +151,10 @@ void DecodePoints(const Layout& l, MarkerSequence* seq) {
 }
 
 template <typename Codec, bool kUnsigned>
-void DecodeAnalog(const Layout& l, const std::vector<double>& offset,
-                  const std::vector<double>& gain, Eigen::MatrixXd* out) {
+void DecodeAnalog(const Layout& l,
+                  const std::vector<double>& offset,
+                  const std::vector<double>& gain,
+                  Eigen::MatrixXd* out) {
   // The file is frame/sample/channel-major, the matrix column-major: write
   // column by column over blocks of frames that stay in cache (~32 KiB of
   // input), so the stores are contiguous runs instead of a scatter with a
@@ -161,8 +164,8 @@ void DecodeAnalog(const Layout& l, const std::vector<double>& offset,
   const int nc = l.channels;
   const int apf = l.samples_per_frame;
   const std::int64_t block = std::max<std::int64_t>(
-      1, static_cast<std::int64_t>(32768 / std::max<std::size_t>(
-                                               1, l.frame_bytes)));
+      1, static_cast<std::int64_t>(32768 /
+                                   std::max<std::size_t>(1, l.frame_bytes)));
   double* o = out->data();
   for (std::int64_t f0 = 0; f0 < l.frames; f0 += block) {
     const std::int64_t f1 = std::min(l.frames, f0 + block);
@@ -187,7 +190,8 @@ void DecodeAnalog(const Layout& l, const std::vector<double>& offset,
 }
 
 template <typename Codec>
-void DecodeAnalogDispatch(const Layout& l, const std::vector<double>& offset,
+void DecodeAnalogDispatch(const Layout& l,
+                          const std::vector<double>& offset,
                           const std::vector<double>& gain,
                           Eigen::MatrixXd* out) {
   if constexpr (Codec::kSize == 2) {
@@ -230,7 +234,8 @@ class Resolver {
     }
     return out;
   }
-  std::vector<double> NumbersSeries(const char* g, const std::string& p,
+  std::vector<double> NumbersSeries(const char* g,
+                                    const std::string& p,
                                     bool as_unsigned) const {
     std::vector<double> out;
     for (int k = 1; k < 1000; ++k) {
@@ -288,8 +293,9 @@ void ResolveLayout(C3dFile* file) {
   }
   if (r.P("POINT", "SCALE") && (scale < 0) != (h.scale < 0) &&
       h.scale != 0.0f) {
-    r.Warn("POINT:SCALE and header words 7-8 disagree in sign; storage "
-           "follows POINT:SCALE");
+    r.Warn(
+        "POINT:SCALE and header words 7-8 disagree in sign; storage "
+        "follows POINT:SCALE");
   }
   f.point_scale = scale;
   f.float_storage = scale < 0;
@@ -314,7 +320,8 @@ void ResolveLayout(C3dFile* file) {
         if (derived != apf)
           r.Warn("header word 10 (" + std::to_string(apf) +
                  " analog samples per frame) disagrees with word 3 / "
-                 "ANALOG:USED; using " + std::to_string(derived));
+                 "ANALOG:USED; using " +
+                 std::to_string(derived));
         apf = derived;
       } else if (apf == 0) {
         r.Warn("ANALOG:USED = " + std::to_string(channels) +
@@ -367,9 +374,8 @@ void ResolveLayout(C3dFile* file) {
     }
   }
   if (declared < 0) {
-    declared = h.last_frame >= h.first_frame
-                   ? h.last_frame - h.first_frame + 1
-                   : 0;
+    declared =
+        h.last_frame >= h.first_frame ? h.last_frame - h.first_frame + 1 : 0;
   }
   f.declared_frames = declared;
   f.first_frame = h.first_frame;
@@ -382,29 +388,27 @@ void ResolveLayout(C3dFile* file) {
 
   // Clamp to the data that is really there.
   const std::size_t elem = f.float_storage ? 4 : 2;
-  const std::size_t frame_bytes =
-      (static_cast<std::size_t>(f.num_points) * 4 +
-       static_cast<std::size_t>(channels) * apf) * elem;
+  const std::size_t frame_bytes = (static_cast<std::size_t>(f.num_points) * 4 +
+                                   static_cast<std::size_t>(channels) * apf) *
+                                  elem;
   std::int64_t frames = declared;
   if (frame_bytes == 0) {
     frames = 0;
   } else {
     const std::size_t avail =
         f.file_size > f.data_offset ? f.file_size - f.data_offset : 0;
-    const std::int64_t present =
-        static_cast<std::int64_t>(avail / frame_bytes);
+    const std::int64_t present = static_cast<std::int64_t>(avail / frame_bytes);
     if (present < declared) {
       r.Warn("truncated file: " + std::to_string(declared) +
              " frames declared but the data section (byte " +
              std::to_string(f.data_offset) + " to " +
              std::to_string(f.file_size) + ") holds only " +
-             std::to_string(present) + "; reading " +
-             std::to_string(present));
+             std::to_string(present) + "; reading " + std::to_string(present));
       frames = present;
     }
   }
-  const std::int64_t kMaxFrames = std::numeric_limits<int>::max() /
-                                  std::max(1, apf);
+  const std::int64_t kMaxFrames =
+      std::numeric_limits<int>::max() / std::max(1, apf);
   if (frames > kMaxFrames) {
     r.Warn("more than " + std::to_string(kMaxFrames) +
            " frames; reading the first " + std::to_string(kMaxFrames));
@@ -424,7 +428,8 @@ void ResolveLayout(C3dFile* file) {
 }
 
 std::vector<std::string> UniqueLabels(std::vector<std::string> labels,
-                                      int count, C3dFile* file) {
+                                      int count,
+                                      C3dFile* file) {
   labels.resize(count);
   for (int i = 0; i < count; ++i)
     if (labels[i].empty()) labels[i] = "point" + std::to_string(i + 1);
@@ -439,7 +444,8 @@ void ReadEvents(const C3dFile& f, std::vector<MarkerEvent>* events) {
   // EVENT group (§10): TIMES is [2, USED]: minutes, seconds.
   if (const C3dGroup* g = ps.FindGroup("EVENT")) {
     std::int64_t used = 0;
-    if (const C3dParameter* u = g->Find("USED")) used = u->Unsigned(0).value_or(0);
+    if (const C3dParameter* u = g->Find("USED"))
+      used = u->Unsigned(0).value_or(0);
     std::vector<std::string> labels, contexts;
     if (const C3dParameter* p = g->Find("LABELS")) labels = p->Strings();
     if (const C3dParameter* p = g->Find("CONTEXTS")) contexts = p->Strings();
@@ -448,9 +454,11 @@ void ReadEvents(const C3dFile& f, std::vector<MarkerEvent>* events) {
     used = std::min<std::int64_t>(used, times.size() / 2);
     for (std::int64_t e = 0; e < used; ++e) {
       MarkerEvent ev;
-      ev.label = e < static_cast<std::int64_t>(labels.size()) ? Trim(labels[e]) : "";
-      ev.context =
-          e < static_cast<std::int64_t>(contexts.size()) ? Trim(contexts[e]) : "";
+      ev.label =
+          e < static_cast<std::int64_t>(labels.size()) ? Trim(labels[e]) : "";
+      ev.context = e < static_cast<std::int64_t>(contexts.size())
+                       ? Trim(contexts[e])
+                       : "";
       ev.time = 60.0 * times[2 * e] + times[2 * e + 1];
       events->push_back(ev);
     }
@@ -516,8 +524,11 @@ void FillMetadata(const C3dFile& f, MarkerSequence* seq) {
   }
 }
 
-void DecodeData(const C3dFile& f, const C3dReadOptions& options,
-                const std::uint8_t* data, MarkerSequence* seq) {
+void DecodeData(C3dFile* file,
+                const C3dReadOptions& options,
+                const std::uint8_t* data,
+                MarkerSequence* seq) {
+  const C3dFile& f = *file;
   Layout l;
   l.data = data + f.data_offset;
   l.frames = f.frames;
@@ -526,9 +537,8 @@ void DecodeData(const C3dFile& f, const C3dReadOptions& options,
   l.samples_per_frame = f.analog_samples_per_frame;
   const std::size_t elem = f.float_storage ? 4 : 2;
   l.point_bytes = static_cast<std::size_t>(l.points) * 4 * elem;
-  l.frame_bytes = l.point_bytes +
-                  static_cast<std::size_t>(l.channels) * l.samples_per_frame *
-                      elem;
+  l.frame_bytes = l.point_bytes + static_cast<std::size_t>(l.channels) *
+                                      l.samples_per_frame * elem;
   const double units = options.convert_units ? f.units_to_mm : 1.0;
   l.coord_scale = (f.float_storage ? 1.0 : f.point_scale) * units;
   l.residual_scale = std::abs(f.point_scale) * units;
@@ -561,7 +571,7 @@ void DecodeData(const C3dFile& f, const C3dReadOptions& options,
   }
 
   // Analog channels.
-  Resolver r(const_cast<C3dFile*>(&f));
+  Resolver r(file);
   AnalogData& a = seq->analog;
   a.rate = f.analog_rate;
   const int nc = l.channels;
@@ -594,8 +604,7 @@ void DecodeData(const C3dFile& f, const C3dReadOptions& options,
   const double gen = r.N("ANALOG", "GEN_SCALE").value_or(1.0);
   std::vector<double> gain(nc);
   for (int c = 0; c < nc; ++c) gain[c] = scale[c] * gen;
-  a.samples.resize(static_cast<Eigen::Index>(frames) * l.samples_per_frame,
-                   nc);
+  a.samples.resize(static_cast<Eigen::Index>(frames) * l.samples_per_frame, nc);
   if (f.float_storage) {
     switch (f.processor) {
       case C3dProcessor::kIntel:
@@ -626,7 +635,8 @@ bool C3dWriteOptions::Check(std::string* why) const {
   return true;
 }
 
-C3dRecording ParseC3d(const std::uint8_t* data, std::size_t size,
+C3dRecording ParseC3d(const std::uint8_t* data,
+                      std::size_t size,
                       const std::string& name,
                       const C3dReadOptions& options) {
   C3dRecording rec;
@@ -635,28 +645,31 @@ C3dRecording ParseC3d(const std::uint8_t* data, std::size_t size,
   ResolveLayout(&f);
   MarkerSequence& seq = rec.sequence;
   Resolver r(&f);
-  seq.labels = UniqueLabels(r.StringsSeries("POINT", "LABELS"),
-                            f.num_points, &f);
+  seq.labels =
+      UniqueLabels(r.StringsSeries("POINT", "LABELS"), f.num_points, &f);
   std::vector<std::string> desc = r.StringsSeries("POINT", "DESCRIPTIONS");
   desc.resize(f.num_points);
   seq.descriptions = desc;
   seq.frame_rate = f.point_rate;
   seq.first_frame = f.first_frame;
-  DecodeData(f, options, data, &seq);
+  DecodeData(&f, options, data, &seq);
   ReadEvents(f, &seq.events);
   FillMetadata(f, &seq);
   for (const std::string& w : f.warnings) LogWarning(w);
   return rec;
 }
 
-C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data, std::size_t size,
-                                  const C3dFile& file, std::int64_t frame,
+C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data,
+                                  std::size_t size,
+                                  const C3dFile& file,
+                                  std::int64_t frame,
                                   int point) {
   const std::size_t elem = file.float_storage ? 4 : 2;
   const std::size_t frame_bytes =
       (static_cast<std::size_t>(file.num_points) * 4 +
        static_cast<std::size_t>(file.analog_channels) *
-           file.analog_samples_per_frame) * elem;
+           file.analog_samples_per_frame) *
+      elem;
   if (frame < 0 || point < 0 || point >= file.num_points ||
       frame >= file.frames) {
     throw InvalidInputError("ReadC3dPointRecord: frame " +
@@ -674,7 +687,7 @@ C3dPointRecord ReadC3dPointRecord(const std::uint8_t* data, std::size_t size,
       v[c] = internal::DecodeFloat(p + 4 * c, file.processor);
     } else {
       v[c] = file.processor == C3dProcessor::kMips ? BigInt::Get(p + 2 * c)
-                                                    : LittleInt::Get(p + 2 * c);
+                                                   : LittleInt::Get(p + 2 * c);
     }
   }
   const double k = file.float_storage ? 1.0 : file.point_scale;

@@ -1,14 +1,14 @@
 // C3D writer: Intel byte order, float storage (negative POINT:SCALE), the
 // minimal groups a reader needs (POINT, ANALOG, TRIAL, EVENT, MANUFACTURER).
-#include <algorithm>
-#include <cmath>
-#include <cstring>
-#include <limits>
-
 #include "exclone/capture/c3d.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
 
 namespace exclone::capture {
 namespace {
@@ -38,8 +38,10 @@ class ParameterWriter {
     body.append(desc.substr(0, 255));
     Record(name, -id, body);
   }
-  void Ints(int group, const std::string& name,
-            const std::vector<std::int32_t>& v, bool scalar = false) {
+  void Ints(int group,
+            const std::string& name,
+            const std::vector<std::int32_t>& v,
+            bool scalar = false) {
     std::string body;
     body.push_back(2);
     Dims(&body, scalar ? std::vector<int>{} : std::vector<int>{int(v.size())});
@@ -47,7 +49,9 @@ class ParameterWriter {
     body.push_back(0);
     Record(name, group, body);
   }
-  void Floats(int group, const std::string& name, const std::vector<float>& v,
+  void Floats(int group,
+              const std::string& name,
+              const std::vector<float>& v,
               std::vector<int> dims) {
     std::string body;
     body.push_back(4);
@@ -56,7 +60,8 @@ class ParameterWriter {
     body.push_back(0);
     Record(name, group, body);
   }
-  void Strings(int group, const std::string& name,
+  void Strings(int group,
+               const std::string& name,
                const std::vector<std::string>& v) {
     std::size_t len = 0;
     for (const std::string& s : v) len = std::max(len, s.size());
@@ -82,7 +87,8 @@ class ParameterWriter {
     Record(name, group, body);
   }
   /// Writes GROUP:NAME, NAME2, ... in chunks of 255 (labels beyond 255).
-  void StringSeries(int group, const std::string& name,
+  void StringSeries(int group,
+                    const std::string& name,
                     const std::vector<std::string>& v) {
     std::size_t k = 0;
     int index = 1;
@@ -94,7 +100,8 @@ class ParameterWriter {
       ++index;
     } while (k < v.size());
   }
-  void FloatSeries(int group, const std::string& name,
+  void FloatSeries(int group,
+                   const std::string& name,
                    const std::vector<float>& v) {
     std::size_t k = 0;
     int index = 1;
@@ -106,7 +113,8 @@ class ParameterWriter {
       ++index;
     } while (k < v.size());
   }
-  void IntSeries(int group, const std::string& name,
+  void IntSeries(int group,
+                 const std::string& name,
                  const std::vector<std::int32_t>& v) {
     std::size_t k = 0;
     int index = 1;
@@ -154,7 +162,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
   if (!options.Check(&why)) throw InvalidInputError("C3D options: " + why);
   const int m = seq.num_markers();
   const std::int64_t frames = seq.num_frames();
-  if (m > 65535) throw InvalidInputError("cannot write C3D: more than 65535 markers");
+  if (m > 65535)
+    throw InvalidInputError("cannot write C3D: more than 65535 markers");
   const int nc = seq.analog.num_channels();
   int apf = 0;
   if (nc > 0) {
@@ -166,12 +175,14 @@ std::string EncodeC3d(const MarkerSequence& seq,
     }
     apf = static_cast<int>(seq.analog.num_samples() / frames);
     if (static_cast<std::int64_t>(nc) * apf > 65535)
-      throw InvalidInputError("cannot write C3D: more than 65535 analog "
-                              "values per frame");
+      throw InvalidInputError(
+          "cannot write C3D: more than 65535 analog "
+          "values per frame");
   }
   for (const std::string& l : seq.labels) {
-    if (l.size() > 255) LogWarning("C3D: label '", l.substr(0, 20),
-                                   "...' truncated to 255 characters");
+    if (l.size() > 255)
+      LogWarning("C3D: label '", l.substr(0, 20),
+                 "...' truncated to 255 characters");
   }
 
   // |POINT:SCALE| sets the residual resolution: the byte holds
@@ -182,8 +193,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
   const float abs_scale = max_res > 25.5f ? max_res / 255.0f : 0.1f;
   const float scale = -abs_scale;
 
-  const std::int64_t first = std::clamp<std::int64_t>(seq.first_frame, 1,
-                                                      0x7FFFFFFF);
+  const std::int64_t first =
+      std::clamp<std::int64_t>(seq.first_frame, 1, 0x7FFFFFFF);
   const std::int64_t last = first + std::max<std::int64_t>(frames, 1) - 1;
   const bool long_frames = frames > 65535;
 
@@ -258,8 +269,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
     throw InvalidInputError("cannot write C3D: parameter section too large");
   PutU16(&params, data_start_at, static_cast<std::uint16_t>(data_start));
 
-  const std::size_t frame_values = static_cast<std::size_t>(m) * 4 +
-                                   static_cast<std::size_t>(nc) * apf;
+  const std::size_t frame_values =
+      static_cast<std::size_t>(m) * 4 + static_cast<std::size_t>(nc) * apf;
   std::string out;
   out.reserve((data_start - 1) * kBlockSize + frames * frame_values * 4 +
               kBlockSize);
@@ -269,8 +280,10 @@ std::string EncodeC3d(const MarkerSequence& seq,
   out[1] = 0x50;
   PutU16(&out, 2, static_cast<std::uint16_t>(m));
   PutU16(&out, 4, static_cast<std::uint16_t>(nc * apf));
-  PutU16(&out, 6, static_cast<std::uint16_t>(std::min<std::int64_t>(first, 65535)));
-  PutU16(&out, 8, static_cast<std::uint16_t>(std::min<std::int64_t>(last, 65535)));
+  PutU16(&out, 6,
+         static_cast<std::uint16_t>(std::min<std::int64_t>(first, 65535)));
+  PutU16(&out, 8,
+         static_cast<std::uint16_t>(std::min<std::int64_t>(last, 65535)));
   PutU16(&out, 10, 0);
   std::memcpy(&out[12], &scale, 4);
   PutU16(&out, 16, static_cast<std::uint16_t>(data_start));
@@ -282,7 +295,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
   std::string section;
   section.push_back(0x01);
   section.push_back(0x50);
-  section.push_back(static_cast<char>(std::min<std::size_t>(param_blocks, 255)));
+  section.push_back(
+      static_cast<char>(std::min<std::size_t>(param_blocks, 255)));
   section.push_back(84);
   section += params;
   section.resize(param_blocks * kBlockSize, '\0');
@@ -295,7 +309,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
         for (int c = 0; c < 3; ++c)
           xyzw[c] = static_cast<float>(seq.positions(f, 3 * k + c));
         const float r = std::max(0.0f, seq.residuals(f, k));
-        const int rb = std::min(255, static_cast<int>(std::lround(r / abs_scale)));
+        const int rb =
+            std::min(255, static_cast<int>(std::lround(r / abs_scale)));
         const int cam = seq.camera_masks(f, k) & 0x7F;
         xyzw[3] = static_cast<float>(cam << 8 | rb);
       }
@@ -311,7 +326,8 @@ std::string EncodeC3d(const MarkerSequence& seq,
   return out;
 }
 
-void WriteC3d(const std::filesystem::path& path, const MarkerSequence& seq,
+void WriteC3d(const std::filesystem::path& path,
+              const MarkerSequence& seq,
               const C3dWriteOptions& options) {
   const std::string bytes = EncodeC3d(seq, options);
   WriteFileAtomically(path, [&](std::ostream& os) {

@@ -2,12 +2,13 @@
 // Vicon-style two-row headers) and our own writer.
 #include "exclone/capture/csv.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
+
+#include <algorithm>
+#include <cmath>
+
 #include "text_util.h"
 
 namespace exclone::capture {
@@ -18,7 +19,8 @@ using internal::Lower;
 using internal::ParseNumber;
 using internal::Trim;
 
-[[noreturn]] void Fail(const std::string& name, std::size_t line,
+[[noreturn]] void Fail(const std::string& name,
+                       std::size_t line,
                        const std::string& what) {
   throw IoError(name + ":" + std::to_string(line) + ": " + what);
 }
@@ -31,8 +33,8 @@ struct MarkerColumns {
 // "<base>_x" / ".x" / " x" / ":x" (any case) → base and axis 0..2.
 bool SplitAxis(const std::string& name, std::string* base, int* axis) {
   if (name.size() < 3) return false;
-  const char a = static_cast<char>(std::tolower(
-      static_cast<unsigned char>(name.back())));
+  const char a =
+      static_cast<char>(std::tolower(static_cast<unsigned char>(name.back())));
   const char sep = name[name.size() - 2];
   if (a < 'x' || a > 'z') return false;
   if (sep != '_' && sep != '.' && sep != ' ' && sep != ':') return false;
@@ -46,9 +48,9 @@ std::vector<MarkerColumns> OneRowMarkers(const std::vector<std::string>& h) {
   for (std::size_t j = 0; j + 2 < h.size(); ++j) {
     std::string b0, b1, b2;
     int a0, a1, a2;
-    if (SplitAxis(h[j], &b0, &a0) && a0 == 0 &&
-        SplitAxis(h[j + 1], &b1, &a1) && a1 == 1 &&
-        SplitAxis(h[j + 2], &b2, &a2) && a2 == 2 && b0 == b1 && b1 == b2) {
+    if (SplitAxis(h[j], &b0, &a0) && a0 == 0 && SplitAxis(h[j + 1], &b1, &a1) &&
+        a1 == 1 && SplitAxis(h[j + 2], &b2, &a2) && a2 == 2 && b0 == b1 &&
+        b1 == b2) {
       out.push_back({b0, j});
       j += 2;
     }
@@ -124,7 +126,8 @@ bool CsvReadOptions::Check(std::string* why) const {
   return true;
 }
 
-MarkerSequence ParseCsv(std::string_view text, const std::string& name,
+MarkerSequence ParseCsv(std::string_view text,
+                        const std::string& name,
                         const CsvReadOptions& options,
                         std::vector<std::string>* warnings) {
   std::string why;
@@ -143,8 +146,8 @@ MarkerSequence ParseCsv(std::string_view text, const std::string& name,
   // Vicon Nexus export: "Trajectories", then the frame rate.
   double file_rate = 0.0;
   {
-    const char sep0 = options.separator ? options.separator
-                                        : DetectSeparator(lines[i]);
+    const char sep0 =
+        options.separator ? options.separator : DetectSeparator(lines[i]);
     const std::vector<std::string> f = TrimmedFields(lines[i], sep0);
     if (!f.empty() && Lower(f[0]) == "trajectories") {
       ++i;
@@ -298,12 +301,14 @@ MarkerSequence ParseCsv(std::string_view text, const std::string& name,
       }
     }
   }
-  seq.first_frame = frame_col != std::string::npos && !rows.empty() ? f_first : 1;
+  seq.first_frame =
+      frame_col != std::string::npos && !rows.empty() ? f_first : 1;
   if (frame_col != std::string::npos && rows.size() > 1 &&
       f_last - f_first + 1 != static_cast<std::int64_t>(rows.size())) {
     warn("frame numbers " + std::to_string(f_first) + ".." +
          std::to_string(f_last) + " do not match the " +
-         std::to_string(rows.size()) + " rows; rows are taken as "
+         std::to_string(rows.size()) +
+         " rows; rows are taken as "
          "consecutive frames");
   }
   if (options.frame_rate > 0) {
@@ -314,8 +319,9 @@ MarkerSequence ParseCsv(std::string_view text, const std::string& name,
              std::isfinite(t_last - t_first)) {
     seq.frame_rate = SnapRate((rows.size() - 1) / (t_last - t_first));
   } else {
-    warn("frame rate unknown (no rate line or time column); set "
-         "CsvReadOptions::frame_rate");
+    warn(
+        "frame rate unknown (no rate line or time column); set "
+        "CsvReadOptions::frame_rate");
   }
   seq.metadata["format"] = "csv";
   seq.metadata["units"] = units;
@@ -335,8 +341,7 @@ MarkerSequence ReadCsv(const std::filesystem::path& path,
 
 namespace {
 std::string QuoteIfNeeded(const std::string& s) {
-  if (s.find_first_of(",\"\r\n") == std::string::npos && Trim(s) == s)
-    return s;
+  if (s.find_first_of(",\"\r\n") == std::string::npos && Trim(s) == s) return s;
   std::string out = "\"";
   for (char c : s) {
     if (c == '"') out += '"';
@@ -349,7 +354,8 @@ std::string QuoteIfNeeded(const std::string& s) {
 std::string EncodeCsv(const MarkerSequence& seq) {
   std::string why;
   if (!seq.Check(&why))
-    throw InvalidInputError("cannot write CSV: invalid marker sequence: " + why);
+    throw InvalidInputError("cannot write CSV: invalid marker sequence: " +
+                            why);
   for (const std::string& l : seq.labels) {
     if (l.find_first_of("\r\n") != std::string::npos || Trim(l) != l ||
         l.empty())

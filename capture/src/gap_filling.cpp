@@ -8,9 +8,9 @@
 // Hermite with exact end values and slopes reproduces a quadratic exactly.
 #include "exclone/capture/gap_filling.h"
 
-#include <sstream>
-
 #include "exclone/core/errors.h"
+
+#include <sstream>
 
 namespace exclone::capture {
 
@@ -72,14 +72,16 @@ GapFillSummary FillGaps(const GapFillOptions& options, MarkerSequence* seq) {
       // Tangents in mm per frame.
       Vec3 ma = (pb - pa) / span, mb = ma;
       if (a >= 2 && seq->IsValid(a - 1, id) && seq->IsValid(a - 2, id)) {
-        ma = (3 * pa - 4 * seq->Position(a - 1, id) +
-              seq->Position(a - 2, id)) / 2;
+        ma =
+            (3 * pa - 4 * seq->Position(a - 1, id) + seq->Position(a - 2, id)) /
+            2;
       } else if (a >= 1 && seq->IsValid(a - 1, id)) {
         ma = pa - seq->Position(a - 1, id);
       }
       if (b + 2 < n && seq->IsValid(b + 1, id) && seq->IsValid(b + 2, id)) {
         mb = (-3 * pb + 4 * seq->Position(b + 1, id) -
-              seq->Position(b + 2, id)) / 2;
+              seq->Position(b + 2, id)) /
+             2;
       } else if (b + 1 < n && seq->IsValid(b + 1, id)) {
         mb = seq->Position(b + 1, id) - pb;
       }

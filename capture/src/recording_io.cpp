@@ -1,6 +1,7 @@
 #include "exclone/capture/recording_io.h"
 
 #include "exclone/core/errors.h"
+
 #include "text_util.h"
 
 namespace exclone::capture {

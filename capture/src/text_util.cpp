@@ -21,7 +21,8 @@ std::vector<std::string_view> SplitLines(std::string_view text) {
   return lines;
 }
 
-std::vector<std::string> SplitFields(std::string_view line, char sep,
+std::vector<std::string> SplitFields(std::string_view line,
+                                     char sep,
                                      bool quotes) {
   std::vector<std::string> out;
   std::string cur;

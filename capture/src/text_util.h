@@ -15,7 +15,8 @@ namespace exclone::capture::internal {
 std::vector<std::string_view> SplitLines(std::string_view text);
 /// Splits on `sep`; with `quotes`, fields in double quotes may hold `sep`
 /// and "" stands for one quote.
-std::vector<std::string> SplitFields(std::string_view line, char sep,
+std::vector<std::string> SplitFields(std::string_view line,
+                                     char sep,
                                      bool quotes);
 /// Splits on runs of blanks (spaces and tabs).
 std::vector<std::string> SplitBlanks(std::string_view line);

@@ -1,14 +1,15 @@
 // TRC reader and writer (Motion Analysis marker tables, PathFileType 4).
 #include "exclone/capture/trc.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
 
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/log.h"
 #include "text_util.h"
 
 namespace exclone::capture {
@@ -19,7 +20,8 @@ using internal::Lower;
 using internal::ParseNumber;
 using internal::Trim;
 
-[[noreturn]] void Fail(const std::string& name, std::size_t line,
+[[noreturn]] void Fail(const std::string& name,
+                       std::size_t line,
                        const std::string& what) {
   throw IoError(name + ":" + std::to_string(line) + ": " + what);
 }
@@ -41,7 +43,8 @@ bool TrcReadOptions::Check(std::string* why) const {
   return true;
 }
 
-MarkerSequence ParseTrc(std::string_view text, const std::string& name,
+MarkerSequence ParseTrc(std::string_view text,
+                        const std::string& name,
                         const TrcReadOptions& options,
                         std::vector<std::string>* warnings) {
   std::string why;
@@ -54,8 +57,9 @@ MarkerSequence ParseTrc(std::string_view text, const std::string& name,
   if (lines.empty() || Lower(Trim(lines[0])).rfind("pathfiletype", 0) != 0)
     Fail(name, 1, "not a TRC file (line 1 does not start with PathFileType)");
   if (lines.size() < 5)
-    Fail(name, lines.size(), "TRC preamble needs 5 lines, file has " +
-                                 std::to_string(lines.size()));
+    Fail(
+        name, lines.size(),
+        "TRC preamble needs 5 lines, file has " + std::to_string(lines.size()));
   // Lines 2 and 3: keys and their values.
   const std::vector<std::string> keys = Fields(lines[1]);
   const std::vector<std::string> values = Fields(lines[2]);
@@ -104,9 +108,9 @@ MarkerSequence ParseTrc(std::string_view text, const std::string& name,
   // than this is a lie of the label row; refuse before allocating.
   if (static_cast<double>(rows.size()) * m >
       std::max(double(1 << 20), 2.0 * text.size())) {
-    Fail(name, 4, std::to_string(m) + " labels × " +
-                      std::to_string(rows.size()) +
-                      " rows is more than the file can hold");
+    Fail(name, 4,
+         std::to_string(m) + " labels × " + std::to_string(rows.size()) +
+             " rows is more than the file can hold");
   }
   seq.Allocate(static_cast<int>(rows.size()));
   std::vector<double> times;
@@ -115,7 +119,8 @@ MarkerSequence ParseTrc(std::string_view text, const std::string& name,
     const std::vector<std::string> f = Fields(lines[rows[r]]);
     auto frame = ParseNumber(f[0]);
     if (!frame) Fail(name, line_no, "Frame# '" + f[0] + "' is not a number");
-    if (r == 0) seq.first_frame = static_cast<std::int64_t>(std::llround(*frame));
+    if (r == 0)
+      seq.first_frame = static_cast<std::int64_t>(std::llround(*frame));
     if (f.size() > 1) {
       if (auto t = ParseNumber(f[1])) times.push_back(*t);
     }
@@ -137,8 +142,9 @@ MarkerSequence ParseTrc(std::string_view text, const std::string& name,
         xyz[c] = *v * to_mm;
         if (!std::isfinite(xyz[c])) ok = false;
       }
-      if (ok) seq.SetPosition(static_cast<int>(r), MarkerId(k),
-                              Vec3(xyz[0], xyz[1], xyz[2]));
+      if (ok)
+        seq.SetPosition(static_cast<int>(r), MarkerId(k),
+                        Vec3(xyz[0], xyz[1], xyz[2]));
     }
     // Residuals are unknown in TRC; valid samples get 0.
     for (int k = 0; k < m; ++k)
@@ -177,7 +183,8 @@ MarkerSequence ReadTrc(const std::filesystem::path& path,
 std::string EncodeTrc(const MarkerSequence& seq, const std::string& file_name) {
   std::string why;
   if (!seq.Check(&why))
-    throw InvalidInputError("cannot write TRC: invalid marker sequence: " + why);
+    throw InvalidInputError("cannot write TRC: invalid marker sequence: " +
+                            why);
   const int m = seq.num_markers();
   const int n = seq.num_frames();
   for (const std::string& l : seq.labels) {
@@ -190,8 +197,9 @@ std::string EncodeTrc(const MarkerSequence& seq, const std::string& file_name) {
   std::string out;
   const std::string rate = FormatNumber(seq.frame_rate);
   out += "PathFileType\t4\t(X/Y/Z)\t" + file_name + "\n";
-  out += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
-         "OrigDataStartFrame\tOrigNumFrames\n";
+  out +=
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+      "OrigDataStartFrame\tOrigNumFrames\n";
   out += rate + "\t" + rate + "\t" + std::to_string(n) + "\t" +
          std::to_string(m) + "\tmm\t" + rate + "\t" +
          std::to_string(seq.first_frame) + "\t" + std::to_string(n) + "\n";

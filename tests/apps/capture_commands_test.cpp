@@ -1,20 +1,21 @@
 // exclone inspect and exclone convert, run through the command table.
+#include "exclone/capture/recording_io.h"
+
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "command_registry.h"
+#include "test_support.h"
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-
-#include "command_registry.h"
-#include "exclone/capture/recording_io.h"
-#include "test_support.h"
 
 namespace exclone::cli {
 namespace {
 
-int RunCapture(const std::string& name, std::vector<std::string> args,
-        std::string* out) {
+int RunCapture(const std::string& name,
+               std::vector<std::string> args,
+               std::string* out) {
   for (const Command& c : Commands()) {
     if (c.name != name) continue;
     std::vector<std::string> storage = {"exclone " + name};
@@ -63,17 +64,18 @@ TEST(CaptureCommands, ConvertFillsGapsAndWritesEveryFormat) {
   const auto dir = test::CreateTestDir();
   capture::WriteRecording(dir / "in.csv", s);
   std::string out;
-  ASSERT_EQ(RunCapture("convert", {(dir / "in.csv").string(),
-                            (dir / "out.c3d").string(), "--fill-gaps", "2"},
-                &out),
+  ASSERT_EQ(RunCapture("convert",
+                       {(dir / "in.csv").string(), (dir / "out.c3d").string(),
+                        "--fill-gaps", "2"},
+                       &out),
             0);
   EXPECT_NE(out.find("filled 1 gaps"), std::string::npos) << out;
   const auto back = capture::ReadRecording(dir / "out.c3d").sequence;
   EXPECT_TRUE(back.IsValid(4, MarkerId(0)));
   EXPECT_NEAR(back.positions(4, 0), 4.0, 1e-6);
-  ASSERT_EQ(RunCapture("convert", {(dir / "out.c3d").string(),
-                            (dir / "out.trc").string()},
-                &out),
+  ASSERT_EQ(RunCapture("convert",
+                       {(dir / "out.c3d").string(), (dir / "out.trc").string()},
+                       &out),
             0);
   EXPECT_EQ(capture::ReadRecording(dir / "out.trc").sequence.num_frames(), 10);
 }

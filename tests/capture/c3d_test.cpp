@@ -1,16 +1,17 @@
 // C3D reader behaviour beyond the expected-values table: the six Eb015
 // encodings, the special files, writer round trips, and malformed input.
+#include "exclone/capture/c3d.h"
+
+#include "exclone/capture/recording_io.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+
 #include <cmath>
 #include <cstring>
 #include <random>
 
-#include <gtest/gtest.h>
-
-#include "exclone/capture/c3d.h"
-#include "exclone/capture/recording_io.h"
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::capture {
 namespace {
@@ -21,7 +22,8 @@ fs::path Mocap(const std::string& relative) {
   return test::SharedData("mocap/" + relative);
 }
 
-C3dRecording Parse(const std::string& bytes, const std::string& name = "mem",
+C3dRecording Parse(const std::string& bytes,
+                   const std::string& name = "mem",
                    const C3dReadOptions& options = {}) {
   return ParseC3d(reinterpret_cast<const std::uint8_t*>(bytes.data()),
                   bytes.size(), name, options);
@@ -61,8 +63,8 @@ TEST(C3dSample01, AllSixEncodingsGiveTheSameTrajectories) {
   ASSERT_EQ(a.num_markers(), 26);
   for (const char* v : {"pr", "vi", "vr", "si", "sr"}) {
     SCOPED_TRACE(v);
-    const C3dRecording rec = ReadC3d(
-        Mocap(std::string("c3d/c3dorg_sample01/Eb015") + v + ".c3d"));
+    const C3dRecording rec =
+        ReadC3d(Mocap(std::string("c3d/c3dorg_sample01/Eb015") + v + ".c3d"));
     const MarkerSequence& b = rec.sequence;
     ASSERT_EQ(b.num_frames(), a.num_frames());
     EXPECT_EQ(b.labels, a.labels);
@@ -154,7 +156,8 @@ TEST(C3dSpecialFiles, QualisysKeepsItsFirstFrameAndEvents) {
 
 // ---- writer round trips ---------------------------------------------------
 
-void ExpectSameRecording(const MarkerSequence& b, const MarkerSequence& a,
+void ExpectSameRecording(const MarkerSequence& b,
+                         const MarkerSequence& a,
                          double residual_tolerance) {
   ASSERT_EQ(b.num_frames(), a.num_frames());
   EXPECT_EQ(b.labels, a.labels);
@@ -162,7 +165,8 @@ void ExpectSameRecording(const MarkerSequence& b, const MarkerSequence& a,
   EXPECT_FLOAT_EQ(b.frame_rate, a.frame_rate);
   EXPECT_TRUE((b.valid.array() == a.valid.array()).all());
   // Positions are stored as float32: relative 2^-24.
-  const double scale = std::max(1.0, ZeroNaN(a.positions).cwiseAbs().maxCoeff());
+  const double scale =
+      std::max(1.0, ZeroNaN(a.positions).cwiseAbs().maxCoeff());
   EXPECT_TRUE(test::MatrixNear(ZeroNaN(b.positions), ZeroNaN(a.positions),
                                scale * 6e-8));
   EXPECT_TRUE(test::MatrixNear(b.residuals, a.residuals, residual_tolerance));
@@ -172,22 +176,24 @@ void ExpectSameRecording(const MarkerSequence& b, const MarkerSequence& a,
   EXPECT_EQ(b.analog.labels, a.analog.labels);
   if (a.analog.num_channels() > 0) {
     const double as = std::max(1.0, a.analog.samples.cwiseAbs().maxCoeff());
-    EXPECT_TRUE(test::MatrixNear(b.analog.samples, a.analog.samples, as * 6e-8));
+    EXPECT_TRUE(
+        test::MatrixNear(b.analog.samples, a.analog.samples, as * 6e-8));
     EXPECT_FLOAT_EQ(b.analog.rate, a.analog.rate);
   }
   ASSERT_EQ(b.events.size(), a.events.size());
   for (std::size_t e = 0; e < a.events.size(); ++e) {
     EXPECT_EQ(b.events[e].label, a.events[e].label);
     EXPECT_EQ(b.events[e].context, a.events[e].context);
-    EXPECT_NEAR(b.events[e].time, a.events[e].time, 1e-6 * (1 + a.events[e].time));
+    EXPECT_NEAR(b.events[e].time, a.events[e].time,
+                1e-6 * (1 + a.events[e].time));
   }
 }
 
 TEST(C3dWriter, RoundTripsViconWithAnalogAndQualisysEvents) {
   EXCLONE_REQUIRE_SHARED_DATA();
-  for (const char* f : {"c3d/ezc3d_testFiles/Vicon.c3d",
-                        "c3d/ezc3d_testFiles/Qualisys.c3d",
-                        "c3d/c3dorg_sample01/Eb015vr.c3d"}) {
+  for (const char* f :
+       {"c3d/ezc3d_testFiles/Vicon.c3d", "c3d/ezc3d_testFiles/Qualisys.c3d",
+        "c3d/c3dorg_sample01/Eb015vr.c3d"}) {
     SCOPED_TRACE(f);
     const MarkerSequence a = ReadC3d(Mocap(f)).sequence;
     const fs::path out = test::CreateTestDir() / "out.c3d";
@@ -265,8 +271,8 @@ TEST(C3dReader, ConvertsPointUnitsToMillimetres) {
   MarkerSequence a = Synthetic(2, 3, 0, 0);
   std::string bytes = EncodeC3d(a);
   // POINT:UNITS is written as the 2 characters "mm" after its header.
-  const std::string head = std::string("UNITS") + '\x08' + '\x00' +
-                           '\xff' + '\x01' + '\x02';
+  const std::string head =
+      std::string("UNITS") + '\x08' + '\x00' + '\xff' + '\x01' + '\x02';
   Patch(&bytes, head + "mm", head + "m ");
   const C3dRecording rec = Parse(bytes);
   EXPECT_EQ(rec.file.point_units, "m");
@@ -372,8 +378,7 @@ TEST(C3dMalformed, EveryTruncationAndRandomCorruptionIsHandled) {
   for (int trial = 0; trial < 2000; ++trial) {
     std::string s = good;
     const int flips = 1 + trial % 8;
-    for (int k = 0; k < flips; ++k)
-      s[rng() % 1536] = static_cast<char>(rng());
+    for (int k = 0; k < flips; ++k) s[rng() % 1536] = static_cast<char>(rng());
     try {
       const C3dRecording rec = Parse(s);
       std::string why;

@@ -5,6 +5,11 @@
 // does not know fails, so new rows cannot be skipped silently. Rows marked
 // DIVERGENCE state a peer library's convention; for them the file's truth
 // given in the note is asserted instead.
+#include "exclone/capture/c3d.h"
+#include "exclone/capture/trc.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -14,13 +19,8 @@
 #include <regex>
 #include <sstream>
 
-#include <gtest/gtest.h>
-
-#include "exclone/capture/c3d.h"
-#include "exclone/capture/trc.h"
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::capture {
 namespace {
@@ -104,8 +104,8 @@ Tolerance ParseTolerance(const std::string& t) {
     tol.value = v;
     std::string rest;
     is >> rest;
-    tol.kind = rest.rfind("rel", 0) == 0 ? Tolerance::kRelative
-                                         : Tolerance::kAbsolute;
+    tol.kind =
+        rest.rfind("rel", 0) == 0 ? Tolerance::kRelative : Tolerance::kAbsolute;
   }
   return tol;
 }
@@ -192,9 +192,9 @@ const Loaded& Load(const std::string& relative) {
       // default mode rejects the file, asserted by the "read result" row).
       options.recover_parameters =
           relative.find("bad_parameter") != std::string::npos;
-      slot->rec = ParseC3d(
-          reinterpret_cast<const std::uint8_t*>(slot->bytes.data()),
-          slot->bytes.size(), path.string(), options);
+      slot->rec =
+          ParseC3d(reinterpret_cast<const std::uint8_t*>(slot->bytes.data()),
+                   slot->bytes.size(), path.string(), options);
     }
   } catch (const std::exception& e) {
     slot->error = e.what();
@@ -205,8 +205,8 @@ const Loaded& Load(const std::string& relative) {
 using Tokens = std::vector<std::string>;
 // Returns the actual tokens for a row, or performs its own assertions and
 // returns nullopt.
-using Handler = std::function<std::optional<Tokens>(const Loaded&, const Row&,
-                                                    const std::string& file)>;
+using Handler = std::function<std::optional<Tokens>(
+    const Loaded&, const Row&, const std::string& file)>;
 
 const C3dParameter& Param(const Loaded& l, const char* g, const char* p) {
   const C3dParameter* q = l.rec->file.parameters.Find(g, p);
@@ -276,8 +276,8 @@ std::map<std::string, Handler> Handlers() {
   };
   simple("header.byte2 (data format key)",
          [=](const Loaded& l) { return Tokens{Fmt(hdr(l).key)}; });
-  for (const char* q : {"header.word150 (4-char event label key)",
-                        "header.word150 key"})
+  for (const char* q :
+       {"header.word150 (4-char event label key)", "header.word150 key"})
     simple(q, [=](const Loaded& l) { return Tokens{Fmt(hdr(l).words[149])}; });
   for (const char* q : {"header.word2 points", "points"})
     simple(q, [=](const Loaded& l) {
@@ -292,9 +292,8 @@ std::map<std::string, Handler> Handlers() {
          [=](const Loaded& l) { return Tokens{Fmt(hdr(l).scale)}; });
   simple("header.frame_rate",
          [=](const Loaded& l) { return Tokens{Fmt(hdr(l).frame_rate)}; });
-  simple("header.word3 analog values per 3D frame", [=](const Loaded& l) {
-    return Tokens{Fmt(hdr(l).words[2])};
-  });
+  simple("header.word3 analog values per 3D frame",
+         [=](const Loaded& l) { return Tokens{Fmt(hdr(l).words[2])}; });
   simple("header.word10 analog samples per frame per channel",
          [=](const Loaded& l) { return Tokens{Fmt(hdr(l).words[9])}; });
   simple("analog channels", [](const Loaded& l) {
@@ -315,8 +314,9 @@ std::map<std::string, Handler> Handlers() {
     simple(q, [](const Loaded& l) {
       return Tokens{Fmt(l.rec->file.parameters.num_group_records)};
     });
-  simple("POINT:SCALE",
-         [](const Loaded& l) { return Tokens{Num(Param(l, "POINT", "SCALE"))}; });
+  simple("POINT:SCALE", [](const Loaded& l) {
+    return Tokens{Num(Param(l, "POINT", "SCALE"))};
+  });
   simple("POINT:RATE / ANALOG:RATE", [](const Loaded& l) {
     return Tokens{Num(Param(l, "POINT", "RATE")),
                   Num(Param(l, "ANALOG", "RATE"))};
@@ -362,29 +362,31 @@ std::map<std::string, Handler> Handlers() {
   for (const char* q : {"invalid point-frames (residual word < 0)",
                         "invalid point-frames (word4 < 0)"})
     simple(q, [](const Loaded& l) {
-      return Tokens{Fmt(static_cast<double>(
-          l.rec->sequence.InvalidSampleCount()))};
+      return Tokens{
+          Fmt(static_cast<double>(l.rec->sequence.InvalidSampleCount()))};
     });
-  simple("nanmean / nanmedian of [x,y,z,1] array (4x51x580, invalid "
-         "xyz=NaN, 4th row=1)",
-         [](const Loaded& l) {
-           // ezc3d's 4×points×frames array: xyz (NaN when invalid) and 1.
-           const MarkerSequence& s = l.rec->sequence;
-           std::vector<double> v;
-           for (int f = 0; f < s.num_frames(); ++f)
-             for (int k = 0; k < s.num_markers(); ++k) {
-               if (s.valid(f, k))
-                 for (int c = 0; c < 3; ++c) v.push_back(s.positions(f, 3 * k + c));
-               v.push_back(1.0);
-             }
-           double sum = 0;
-           for (double x : v) sum += x;
-           std::sort(v.begin(), v.end());
-           const std::size_t n = v.size();
-           const double median =
-               n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-           return Tokens{Fmt(sum / n), Fmt(median)};
-         });
+  simple(
+      "nanmean / nanmedian of [x,y,z,1] array (4x51x580, invalid "
+      "xyz=NaN, 4th row=1)",
+      [](const Loaded& l) {
+        // ezc3d's 4×points×frames array: xyz (NaN when invalid) and 1.
+        const MarkerSequence& s = l.rec->sequence;
+        std::vector<double> v;
+        for (int f = 0; f < s.num_frames(); ++f)
+          for (int k = 0; k < s.num_markers(); ++k) {
+            if (s.valid(f, k))
+              for (int c = 0; c < 3; ++c)
+                v.push_back(s.positions(f, 3 * k + c));
+            v.push_back(1.0);
+          }
+        double sum = 0;
+        for (double x : v) sum += x;
+        std::sort(v.begin(), v.end());
+        const std::size_t n = v.size();
+        const double median =
+            n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+        return Tokens{Fmt(sum / n), Fmt(median)};
+      });
   simple("header.max_interp_gap / scale / rate", [=](const Loaded& l) {
     return Tokens{Fmt(hdr(l).max_interpolation_gap), Fmt(hdr(l).scale),
                   Fmt(hdr(l).frame_rate)};
@@ -394,14 +396,15 @@ std::map<std::string, Handler> Handlers() {
       return Tokens{Fmt(hdr(l).words[2]), Fmt(hdr(l).words[9]),
                     Fmt(l.rec->sequence.analog.num_channels())};
     });
-  h["header event status words (9 x uint16)"] =
-      [=](const Loaded& l, const Row& row, const std::string&) {
-        // "257 each": words 189..197.
-        const std::string value = row.expected.substr(0, row.expected.find(' '));
-        for (int w = 188; w < 197; ++w)
-          EXPECT_EQ(Fmt(hdr(l).words[w]), value) << "word " << w + 1;
-        return std::optional<Tokens>();
-      };
+  h["header event status words (9 x uint16)"] = [=](const Loaded& l,
+                                                    const Row& row,
+                                                    const std::string&) {
+    // "257 each": words 189..197.
+    const std::string value = row.expected.substr(0, row.expected.find(' '));
+    for (int w = 188; w < 197; ++w)
+      EXPECT_EQ(Fmt(hdr(l).words[w]), value) << "word " << w + 1;
+    return std::optional<Tokens>();
+  };
   simple("POINT:SCALE / RATE / FRAMES / LABELS n", [](const Loaded& l) {
     return Tokens{Num(Param(l, "POINT", "SCALE")),
                   Num(Param(l, "POINT", "RATE")),
@@ -421,14 +424,15 @@ std::map<std::string, Handler> Handlers() {
   };
   simple("FORCE_PLATFORM USED / TYPE n / CORNERS n / ORIGIN n / CHANNEL n",
          force_platform);
-  simple("ANALOG:USED / RATE ; FORCE_PLATFORM:USED / TYPE n / CORNERS n / "
-         "ORIGIN n / CHANNEL n",
-         [=](const Loaded& l) {
-           Tokens t{Num(Param(l, "ANALOG", "USED")),
-                    Num(Param(l, "ANALOG", "RATE"))};
-           for (auto& x : force_platform(l)) t.push_back(x);
-           return t;
-         });
+  simple(
+      "ANALOG:USED / RATE ; FORCE_PLATFORM:USED / TYPE n / CORNERS n / "
+      "ORIGIN n / CHANNEL n",
+      [=](const Loaded& l) {
+        Tokens t{Num(Param(l, "ANALOG", "USED")),
+                 Num(Param(l, "ANALOG", "RATE"))};
+        for (auto& x : force_platform(l)) t.push_back(x);
+        return t;
+      });
   simple("header.word150 key / points / gap", [=](const Loaded& l) {
     return Tokens{Fmt(hdr(l).words[149]), Fmt(hdr(l).num_points),
                   Fmt(hdr(l).max_interpolation_gap)};
@@ -469,9 +473,9 @@ std::map<std::string, Handler> Handlers() {
     std::vector<std::string> names;
     for (const C3dGroup& g : p.groups) names.push_back(g.name);
     std::sort(names.begin(), names.end());
-    EXPECT_EQ(names, (std::vector<std::string>{"ANALOG", "FORCE_PLATFORM",
-                                               "POINT", "SEG", "TDF",
-                                               "TRIAL"}));
+    EXPECT_EQ(names,
+              (std::vector<std::string>{"ANALOG", "FORCE_PLATFORM", "POINT",
+                                        "SEG", "TDF", "TRIAL"}));
     const C3dGroup* tdf = p.FindGroup("TDF");
     EXPECT_TRUE(tdf && tdf->id == 20);
     return std::optional<Tokens>();
@@ -502,13 +506,14 @@ std::map<std::string, Handler> Handlers() {
                          Fmt(l.rec->sequence.analog.rate),
                          Fmt(l.rec->sequence.analog.num_channels())};
          });
-  simple("point0 label / point9 description / analog15 label / analog2 "
-         "description",
-         [](const Loaded& l) {
-           const MarkerSequence& s = l.rec->sequence;
-           return Tokens{s.labels[0], s.descriptions[9], s.analog.labels[15],
-                         Param(l, "ANALOG", "DESCRIPTIONS").Strings()[2]};
-         });
+  simple(
+      "point0 label / point9 description / analog15 label / analog2 "
+      "description",
+      [](const Loaded& l) {
+        const MarkerSequence& s = l.rec->sequence;
+        return Tokens{s.labels[0], s.descriptions[9], s.analog.labels[15],
+                      Param(l, "ANALOG", "DESCRIPTIONS").Strings()[2]};
+      });
   simple("point0 frame index 8 x", [](const Loaded& l) {
     return Tokens{Fmt(l.rec->sequence.positions(8, 0))};
   });
@@ -557,9 +562,9 @@ std::map<std::string, Handler> Handlers() {
   };
   simple("processor byte / storage / POINT:SCALE", [](const Loaded& l) {
     const C3dFile& f = l.rec->file;
-    return Tokens{Fmt(static_cast<int>(f.processor)) + " (" +
-                      ToString(f.processor) + ")",
-                  StorageName(f), Fmt(f.point_scale)};
+    return Tokens{
+        Fmt(static_cast<int>(f.processor)) + " (" + ToString(f.processor) + ")",
+        StorageName(f), Fmt(f.point_scale)};
   });
   simple("points / frames with data / point rate", [](const Loaded& l) {
     const C3dFile& f = l.rec->file;
@@ -576,7 +581,8 @@ std::map<std::string, Handler> Handlers() {
         l.rec->file, 0, 0);
     return Tokens{Fmt(p.x), Fmt(p.y), Fmt(p.z), Fmt(p.word4)};
   });
-  h["read result"] = [](const Loaded&, const Row& row, const std::string& file) {
+  h["read result"] = [](const Loaded&, const Row& row,
+                        const std::string& file) {
     // The default reader must reject the file with a clear IoError.
     EXPECT_EQ(row.expected.rfind("error", 0), 0u);
     const fs::path path = test::SharedData("mocap/" + file);
@@ -596,8 +602,10 @@ std::map<std::string, Handler> Handlers() {
          [](const Loaded& l) {
            const MarkerSequence& s = *l.trc;
            return Tokens{Fmt(static_cast<double>(s.first_frame)),
-                         Fmt(s.frame_rate), Fmt(s.num_markers()),
-                         Fmt(s.num_frames()), Fmt(s.analog.num_channels()),
+                         Fmt(s.frame_rate),
+                         Fmt(s.num_markers()),
+                         Fmt(s.num_frames()),
+                         Fmt(s.analog.num_channels()),
                          s.metadata.at("units")};
          });
   simple("marker1 label ; marker1 frame-index3 x", [](const Loaded& l) {
@@ -635,8 +643,8 @@ TEST(CaptureConformance, EveryExpectedValueRowHolds) {
   const auto handlers = Handlers();
   int checked = 0;
   for (const Row& row : rows) {
-    SCOPED_TRACE("expected_values.tsv line " + std::to_string(row.line) +
-                 ": " + row.file + " | " + row.quantity);
+    SCOPED_TRACE("expected_values.tsv line " + std::to_string(row.line) + ": " +
+                 row.file + " | " + row.quantity);
     auto it = handlers.find(row.quantity);
     if (it == handlers.end()) {
       ADD_FAILURE() << "no assertion for quantity '" << row.quantity << "'";

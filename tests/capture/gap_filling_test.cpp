@@ -1,9 +1,10 @@
 // Gap filling: analytic trajectories with known answers.
-#include <gtest/gtest.h>
-
 #include "exclone/capture/gap_filling.h"
+
 #include "exclone/core/errors.h"
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::capture {
 namespace {
@@ -41,8 +42,8 @@ TEST(GapFilling, ReproducesQuadraticMotionExactly) {
   EXPECT_TRUE(summary.left.empty());
   for (int f = 10; f < 16; ++f) {
     ASSERT_TRUE(s.IsValid(f, MarkerId(0)));
-    EXPECT_TRUE(test::MatrixNear(s.Position(f, MarkerId(0)), Quadratic(f),
-                                 1e-9))
+    EXPECT_TRUE(
+        test::MatrixNear(s.Position(f, MarkerId(0)), Quadratic(f), 1e-9))
         << f;
     EXPECT_EQ(s.residuals(f, 0), 0.0f);  // interpolated
   }
@@ -66,7 +67,7 @@ TEST(GapFilling, LeavesLongAndEdgeGapsInvalid) {
   for (int f = 10; f < 30; ++f) s.SetInvalid(f, MarkerId(0));  // 20 frames
   for (int f = 47; f < 50; ++f) s.SetInvalid(f, MarkerId(0));  // trailing
   for (int f = 35; f < 37; ++f) s.SetInvalid(f, MarkerId(1));  // short
-  const GapFillSummary summary = FillGaps({}, &s);  // max 10
+  const GapFillSummary summary = FillGaps({}, &s);             // max 10
   EXPECT_EQ(summary.filled.size(), 1u);
   EXPECT_EQ(summary.left.size(), 3u);
   EXPECT_EQ(summary.samples_left, 26);

@@ -1,15 +1,15 @@
 // TRC and CSV readers and writers.
-#include <cmath>
-#include <cstring>
-#include <random>
-
-#include <gtest/gtest.h>
-
 #include "exclone/capture/csv.h"
 #include "exclone/capture/trc.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::capture {
 namespace {
@@ -17,7 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // Random positions with awkward doubles (not representable in few digits).
-MarkerSequence RandomSequence(std::vector<std::string> labels, int frames,
+MarkerSequence RandomSequence(std::vector<std::string> labels,
+                              int frames,
                               double rate) {
   MarkerSequence s;
   s.labels = std::move(labels);
@@ -131,7 +132,8 @@ TEST(Csv, ReadsBlenderFaceWithSemicolonsAndNA) {
   options.scale_to_mm = 8.0 / 0.04328;
   options.frame_rate = 25;
   std::vector<std::string> warnings;
-  const fs::path path = test::SharedData("mocap/csv/blenderFace_Subject_01.csv");
+  const fs::path path =
+      test::SharedData("mocap/csv/blenderFace_Subject_01.csv");
   const MarkerSequence s = ReadCsv(path, options, &warnings);
   EXPECT_TRUE(warnings.empty());
   EXPECT_EQ(s.num_markers(), 16);
@@ -143,7 +145,8 @@ TEST(Csv, ReadsBlenderFaceWithSemicolonsAndNA) {
   // Independent count: rows whose CL7_x cell (2nd field) is not NA.
   const std::string text = ReadFileToString(path);
   int not_na = 0;
-  for (std::size_t i = text.find('\n'); i != std::string::npos && i + 1 < text.size();
+  for (std::size_t i = text.find('\n');
+       i != std::string::npos && i + 1 < text.size();
        i = text.find('\n', i + 1)) {
     const std::size_t c = text.find(';', i + 1);
     if (text.compare(c + 1, 2, "NA") != 0) ++not_na;
@@ -158,7 +161,8 @@ TEST(Csv, ReadsBlenderFaceWithSemicolonsAndNA) {
   while (f < s.num_frames() && !s.IsValid(f, m0)) ++f;
   for (std::size_t i = 0; i < text.size() && row < f; ++i)
     if (text[i] == '\n') line_start = i + 1, ++row;
-  const std::string line = text.substr(line_start, text.find('\n', line_start) - line_start);
+  const std::string line =
+      text.substr(line_start, text.find('\n', line_start) - line_start);
   const std::size_t c1 = line.find(';');
   const double x = std::stod(line.substr(c1 + 1));
   EXPECT_NEAR(s.positions(f, 0), x * 8.0 / 0.04328, 1e-9);
@@ -209,9 +213,8 @@ TEST(Csv, OptionsSeparatorUnitsAndMissingTokens) {
 }
 
 TEST(Csv, OurLayoutRoundTripsExactly) {
-  const MarkerSequence a =
-      RandomSequence({"root-1", "with,comma", "q\"uote", "L.Sac.Wand", "x_x"},
-                     50, 100);
+  const MarkerSequence a = RandomSequence(
+      {"root-1", "with,comma", "q\"uote", "L.Sac.Wand", "x_x"}, 50, 100);
   const std::string text = EncodeCsv(a);
   EXPECT_EQ(text.substr(0, 30), "frame,time,root-1_x,root-1_y,r");
   ExpectExactlyEqual(ParseCsv(text, "mem"), a);

@@ -19,6 +19,8 @@
 // bounded against the file size before anything is allocated.
 #pragma once
 
+#include "exclone/core/markers.h"
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -26,8 +28,6 @@
 #include <optional>
 #include <string>
 #include <vector>
-
-#include "exclone/core/markers.h"
 
 namespace exclone::capture {
 
@@ -109,20 +109,20 @@ struct C3dParameters {
 struct C3dHeader {
   /// The 256 16-bit words in file byte order (words[0] is word 1).
   std::array<std::uint16_t, 256> words{};
-  std::uint8_t parameter_block = 0;  ///< byte 0
-  std::uint8_t key = 0;              ///< byte 1, 0x50 in every C3D file
-  int num_points = 0;                ///< word 2
-  int analog_values_per_frame = 0;   ///< word 3 = channels × samples/frame
-  int first_frame = 0;               ///< word 4 (1-based, raw)
-  int last_frame = 0;                ///< word 5 (raw)
-  int max_interpolation_gap = 0;     ///< word 6
-  float scale = 0.0f;                ///< words 7–8 (POINT:SCALE copy)
-  int data_start = 0;                ///< word 9, 1-based block number
-  int analog_samples_per_frame = 0;  ///< word 10
-  float frame_rate = 0.0f;           ///< words 11–12
-  int event_label_key = 0;           ///< word 150 (12345: 4-char labels)
-  int num_events = 0;                ///< word 151
-  std::array<float, 18> event_times{};         ///< seconds
+  std::uint8_t parameter_block = 0;     ///< byte 0
+  std::uint8_t key = 0;                 ///< byte 1, 0x50 in every C3D file
+  int num_points = 0;                   ///< word 2
+  int analog_values_per_frame = 0;      ///< word 3 = channels × samples/frame
+  int first_frame = 0;                  ///< word 4 (1-based, raw)
+  int last_frame = 0;                   ///< word 5 (raw)
+  int max_interpolation_gap = 0;        ///< word 6
+  float scale = 0.0f;                   ///< words 7–8 (POINT:SCALE copy)
+  int data_start = 0;                   ///< word 9, 1-based block number
+  int analog_samples_per_frame = 0;     ///< word 10
+  float frame_rate = 0.0f;              ///< words 11–12
+  int event_label_key = 0;              ///< word 150 (12345: 4-char labels)
+  int num_events = 0;                   ///< word 151
+  std::array<float, 18> event_times{};  ///< seconds
   std::array<std::uint8_t, 18> event_status{};  ///< 1 = on
   std::array<std::string, 18> event_labels{};   ///< 4 characters, trimmed
 };
@@ -137,19 +137,19 @@ struct C3dFile {
   C3dParameters parameters;
 
   // Layout of the data section as the reader resolved it.
-  bool float_storage = false;  ///< POINT:SCALE < 0
-  double point_scale = 1.0;    ///< POINT:SCALE (or header words 7–8)
-  int num_points = 0;          ///< POINT:USED (or header word 2)
-  int analog_channels = 0;     ///< ANALOG:USED (or word 3 / word 10)
+  bool float_storage = false;        ///< POINT:SCALE < 0
+  double point_scale = 1.0;          ///< POINT:SCALE (or header words 7–8)
+  int num_points = 0;                ///< POINT:USED (or header word 2)
+  int analog_channels = 0;           ///< ANALOG:USED (or word 3 / word 10)
   int analog_samples_per_frame = 0;  ///< header word 10
-  double point_rate = 0.0;     ///< POINT:RATE (or header word 11)
-  double analog_rate = 0.0;    ///< ANALOG:RATE (or point_rate · word 10)
+  double point_rate = 0.0;           ///< POINT:RATE (or header word 11)
+  double analog_rate = 0.0;          ///< ANALOG:RATE (or point_rate · word 10)
   std::int64_t declared_frames = 0;  ///< §8 of FORMAT_NOTES
-  std::int64_t frames = 0;     ///< frames actually read (≤ declared)
+  std::int64_t frames = 0;           ///< frames actually read (≤ declared)
   std::int64_t first_frame = 1;
-  std::size_t data_offset = 0;  ///< byte offset of the data section
-  std::string point_units;      ///< POINT:UNITS as stored ("mm", "m"...)
-  double units_to_mm = 1.0;     ///< factor applied to positions/residuals
+  std::size_t data_offset = 0;        ///< byte offset of the data section
+  std::string point_units;            ///< POINT:UNITS as stored ("mm", "m"...)
+  double units_to_mm = 1.0;           ///< factor applied to positions/residuals
   std::vector<std::string> warnings;  ///< also sent to LogWarning
 };
 

@@ -17,12 +17,12 @@
 // in shortest round-trip form so ReadCsv gives them back exactly.
 #pragma once
 
+#include "exclone/core/markers.h"
+
 #include <filesystem>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include "exclone/core/markers.h"
 
 namespace exclone::capture {
 

@@ -6,11 +6,11 @@
 // interpolate towards), are left invalid.
 #pragma once
 
+#include "exclone/core/markers.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include "exclone/core/markers.h"
 
 namespace exclone::capture {
 
@@ -31,10 +31,10 @@ struct GapFillOptions {
 };
 
 struct GapFillSummary {
-  std::vector<Gap> filled;             ///< gaps that were interpolated
-  std::vector<Gap> left;               ///< gaps left invalid
-  std::int64_t samples_filled = 0;     ///< (frame, marker) samples filled
-  std::int64_t samples_left = 0;       ///< samples still invalid
+  std::vector<Gap> filled;          ///< gaps that were interpolated
+  std::vector<Gap> left;            ///< gaps left invalid
+  std::int64_t samples_filled = 0;  ///< (frame, marker) samples filled
+  std::int64_t samples_left = 0;    ///< samples still invalid
   /// One line, e.g. "filled 12 gaps (40 samples), left 2 gaps (300 samples)".
   std::string BriefReport() const;
 };

@@ -2,15 +2,15 @@
 // the file extension (.c3d, .trc, .csv, any case).
 #pragma once
 
-#include <filesystem>
-#include <optional>
-#include <string>
-#include <vector>
-
 #include "exclone/capture/c3d.h"
 #include "exclone/capture/csv.h"
 #include "exclone/capture/trc.h"
 #include "exclone/core/markers.h"
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace exclone::capture {
 
@@ -20,7 +20,8 @@ enum class RecordingFormat { kC3d, kTrc, kCsv };
 const char* ToString(RecordingFormat format);
 
 /// The format implied by the extension of `path`, or nullopt.
-std::optional<RecordingFormat> FormatFromPath(const std::filesystem::path& path);
+std::optional<RecordingFormat> FormatFromPath(
+    const std::filesystem::path& path);
 
 struct RecordingReadOptions {
   C3dReadOptions c3d;
@@ -30,7 +31,7 @@ struct RecordingReadOptions {
 };
 
 struct RecordingReadResult {
-  MarkerSequence sequence;            ///< positions in mm
+  MarkerSequence sequence;  ///< positions in mm
   RecordingFormat format = RecordingFormat::kC3d;
   std::vector<std::string> warnings;  ///< problems that did not stop the read
   std::optional<C3dFile> c3d;         ///< header and parameters of a C3D file

@@ -6,12 +6,12 @@
 // frame. Empty cells mean the marker is missing in that frame.
 #pragma once
 
+#include "exclone/core/markers.h"
+
 #include <filesystem>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include "exclone/core/markers.h"
 
 namespace exclone::capture {
 
