@@ -649,7 +649,7 @@ C3dRecording ParseC3d(const std::uint8_t* data,
       UniqueLabels(r.StringsSeries("POINT", "LABELS"), f.num_points, &f);
   std::vector<std::string> desc = r.StringsSeries("POINT", "DESCRIPTIONS");
   desc.resize(f.num_points);
-  seq.descriptions = desc;
+  seq.descriptions = std::move(desc);
   seq.frame_rate = f.point_rate;
   seq.first_frame = f.first_frame;
   DecodeData(&f, options, data, &seq);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <set>
 
 namespace exclone::capture::internal {
@@ -110,18 +111,26 @@ std::optional<double> UnitToMm(std::string_view unit) {
 }
 
 bool MakeUnique(std::vector<std::string>* labels) {
+  // Fast path without allocating a node per label (files may declare 65535
+  // points): sort indices and look for equal neighbours.
+  std::vector<std::uint32_t> order(labels->size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return (*labels)[a] < (*labels)[b];
+  });
+  bool duplicates = false;
+  for (std::size_t i = 1; i < order.size() && !duplicates; ++i)
+    duplicates = (*labels)[order[i]] == (*labels)[order[i - 1]];
+  if (!duplicates) return false;
   std::set<std::string> seen;
-  bool changed = false;
   for (std::string& l : *labels) {
     std::string name = l;
-    for (int k = 2; seen.count(name); ++k) {
-      name = l + "_" + std::to_string(k);
-      changed = true;
-    }
+    for (int k = 2; seen.count(name); ++k) name = l + "_" + std::to_string(k);
     seen.insert(name);
     l = name;
   }
-  return changed;
+  return true;
 }
 
 }  // namespace exclone::capture::internal
