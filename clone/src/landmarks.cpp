@@ -115,11 +115,11 @@ LandmarkSet ParseLandmarks(const std::string& json_text,
     if (!seen.insert(lm.name).second) {
       throw InvalidInputError(where + ": the name is used twice");
     }
-    const int kinds = int(e.contains("vertex")) + int(e.contains("position")) +
-                      int(e.contains("face"));
-    if (kinds != 1) {
+    // Several forms may be present (other tools write "vertex" together
+    // with "position"): the most exact one is used, vertex > face > position.
+    if (!e.contains("vertex") && !e.contains("position") && !e.contains("face")) {
       throw IoError(where +
-                    ": give exactly one of \"vertex\", \"position\" or "
+                    ": give one of \"vertex\", \"position\" or "
                     "\"face\"+\"barycentric\"");
     }
     if (e.contains("vertex")) {

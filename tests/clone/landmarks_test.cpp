@@ -35,6 +35,16 @@ TEST(Landmarks, ReadsTheThreeForms) {
   EXPECT_EQ(set.Find("nope"), -1);
 }
 
+TEST(Landmarks, TheMostExactFormWins) {
+  const Mesh cube = test::MakeCube();
+  const LandmarkSet set = ParseLandmarks(
+      R"({"landmarks": [{"name": "a", "vertex": 2, "position": [9, 9, 9]}]})",
+      "t.json", cube);
+  EXPECT_EQ(set.landmarks[0].vertex, 2);
+  EXPECT_TRUE(test::MatrixNear(set.landmarks[0].position,
+                               cube.positions.row(2).transpose(), 0));
+}
+
 TEST(Landmarks, WriteReadRoundTrip) {
   const Mesh cube = test::MakeCube();
   const LandmarkSet set = ParseLandmarks(
@@ -77,8 +87,8 @@ TEST(Landmarks, BadFilesGiveClearErrors) {
                         "face 40");
   ExpectThrowContaining(parse(R"({"landmarks": [{"name": "a", "vertex": 1}, {"name": "a", "vertex": 2}]})"),
                         "\"a\"): the name is used twice");
-  ExpectThrowContaining(parse(R"({"landmarks": [{"name": "a", "vertex": 1, "position": [0,0,0]}]})"),
-                        "exactly one");
+  ExpectThrowContaining(parse(R"({"landmarks": [{"name": "a", "note": 1}]})"),
+                        "give one of");
   ExpectThrowContaining(parse(R"({"landmarks": [{"name": "a", "position": [0, 1]}]})"),
                         "array of 3 numbers");
 }

@@ -18,7 +18,9 @@
 //    triangulation (MeshTopology::triangles(): every polygon fanned from its
 //    first vertex, polygons in file order), with barycentric weights of that
 //    triangle's three vertices (they are renormalised to sum to 1).
-// Other keys (in entries or at the top level) are allowed and ignored.
+// Other keys (in entries or at the top level) are allowed and ignored. When
+// an entry holds several forms, the most exact is used: "vertex", then
+// "face"+"barycentric", then "position".
 // Names must be unique and non-empty within a file.
 #pragma once
 
