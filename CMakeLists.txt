@@ -42,7 +42,7 @@ if(EXCLONE_WITH_VTK)
   find_package(VTK 9 QUIET COMPONENTS
     CommonCore CommonDataModel CommonColor FiltersSources FiltersCore
     RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation
-    InteractionStyle InteractionWidgets IOImage)
+    InteractionStyle InteractionWidgets IOImage RenderingLabel)
   if(VTK_FOUND)
     set(EXCLONE_HAVE_VTK ON)
   else()
@@ -70,6 +70,9 @@ endif()
 
 # ---- modules (dependency order) ---------------------------------------------
 add_subdirectory(core)
+if(EXCLONE_HAVE_VTK)
+  add_subdirectory(viewer)
+endif()
 add_subdirectory(apps)
 if(EXCLONE_BUILD_TESTS)
   add_subdirectory(tests)

@@ -1,0 +1,635 @@
+#include "scene_pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <vtkCallbackCommand.h>
+#include <vtkCellArray.h>
+#include <vtkCoordinate.h>
+#include <vtkLookupTable.h>
+#include <vtkMatrix4x4.h>
+#include <vtkPointData.h>
+#include <vtkProperty.h>
+#include <vtkProperty2D.h>
+#include <vtkTextProperty.h>
+
+#include "exclone/core/errors.h"
+
+namespace exclone::viewer::internal {
+namespace {
+
+constexpr double kLandmarkColor[3] = {1.0, 0.1, 0.9};  // magenta
+constexpr double kVectorColor[3] = {0.1, 0.9, 1.0};    // cyan
+constexpr double kLineColor[3] = {0.6, 1.0, 0.3};      // light green
+
+Rgb CoolWarm(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  const Rgb lo{0.23, 0.30, 0.75}, mid{0.87, 0.87, 0.87}, hi{0.71, 0.02, 0.15};
+  const Rgb& a = t < 0.5 ? lo : mid;
+  const Rgb& b = t < 0.5 ? mid : hi;
+  const double s = t < 0.5 ? 2 * t : 2 * t - 1;
+  return {a.r + s * (b.r - a.r), a.g + s * (b.g - a.g), a.b + s * (b.b - a.b)};
+}
+
+std::uint8_t ToByte(double c) {
+  return static_cast<std::uint8_t>(std::lround(std::clamp(c, 0.0, 1.0) * 255));
+}
+
+// Area-weighted vertex normals over the triangulation, straight into VTK's
+// float array: this runs every frame on 100k-vertex meshes, so it avoids
+// vtkPolyDataNormals and temporary double matrices.
+void ComputeNormals(const MeshTopology& topology, const Vertices& p,
+                    vtkFloatArray* normals) {
+  const int nv = static_cast<int>(p.rows());
+  normals->SetNumberOfTuples(nv);
+  float* n = normals->GetPointer(0);
+  std::fill(n, n + 3 * nv, 0.0f);
+  const Triangles& tris = topology.triangles();
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const int a = tris(t, 0), b = tris(t, 1), c = tris(t, 2);
+    const Vec3 e1 = p.row(b) - p.row(a);
+    const Vec3 e2 = p.row(c) - p.row(a);
+    const Vec3 w = e1.cross(e2);
+    for (int v : {a, b, c}) {
+      n[3 * v] += static_cast<float>(w.x());
+      n[3 * v + 1] += static_cast<float>(w.y());
+      n[3 * v + 2] += static_cast<float>(w.z());
+    }
+  }
+  for (int v = 0; v < nv; ++v) {
+    float* q = n + 3 * v;
+    const float len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+    if (len > 0) {
+      q[0] /= len;
+      q[1] /= len;
+      q[2] /= len;
+    }
+  }
+  normals->Modified();
+}
+
+Box3 ViewBox(const Scene& scene, int view) {
+  Box3 box;
+  for (const SceneMesh& m : scene.meshes) {
+    if (m.view != view || m.is_overlay) continue;
+    box.extend(BoundingBox(m.rest_positions));
+  }
+  if (box.isEmpty()) {
+    for (const SceneMesh& m : scene.meshes) box.extend(BoundingBox(m.rest_positions));
+  }
+  return box;
+}
+
+}  // namespace
+
+void CopyPositions(const Vertices& positions, vtkPoints* points) {
+  const Eigen::Index n = positions.rows();
+  points->SetNumberOfPoints(n);
+  float* dst = static_cast<float*>(points->GetVoidPointer(0));
+  const double* src = positions.data();
+  for (Eigen::Index i = 0; i < 3 * n; ++i) dst[i] = static_cast<float>(src[i]);
+  points->Modified();
+}
+
+ScenePipeline::ScenePipeline(Scene* scene, vtkRenderWindow* window,
+                             PipelineOptions options)
+    : scene_(scene), window_(window), options_(options) {
+  std::string why;
+  if (!scene_->Check(&why)) throw InvalidInputError("scene: " + why);
+  camera_ = Ptr<vtkCamera>::New();
+  window_->SetNumberOfLayers(2);
+  for (int v = 0; v < scene_->num_views(); ++v) {
+    auto r = Ptr<vtkRenderer>::New();
+    r->SetActiveCamera(camera_);
+    r->SetBackground(options_.background.r, options_.background.g,
+                     options_.background.b);
+    r->SetLayer(0);
+    window_->AddRenderer(r);
+    views_.push_back(r);
+    auto title = Ptr<vtkTextActor>::New();
+    title->SetInput(v < static_cast<int>(scene_->view_titles.size())
+                        ? scene_->view_titles[v].c_str()
+                        : "");
+    title->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+    title->SetPosition(0.5, 0.97);
+    title->GetTextProperty()->SetJustificationToCentered();
+    title->GetTextProperty()->SetVerticalJustificationToTop();
+    title->GetTextProperty()->SetFontSize(18);
+    title->GetTextProperty()->SetColor(0.95, 0.95, 0.95);
+    title->SetVisibility(options_.view_titles);
+    r->AddViewProp(title);
+    titles_.push_back(title);
+  }
+  overlay_ = Ptr<vtkRenderer>::New();
+  overlay_->SetLayer(1);
+  overlay_->SetViewport(0, 0, 1, 1);
+  overlay_->InteractiveOff();
+  overlay_->SetPreserveDepthBuffer(0);
+  window_->AddRenderer(overlay_);
+  LayoutViewports();
+
+  const Box3 box = ViewBox(*scene_, 0);
+  box_diagonal_ = std::max(box.diagonal().norm(), 1e-9);
+  sphere_ = Ptr<vtkSphereSource>::New();
+  sphere_->SetRadius(options_.landmark_radius * box_diagonal_);
+  sphere_->SetThetaResolution(16);
+  sphere_->SetPhiResolution(12);
+
+  meshes_.resize(scene_->meshes.size());
+  for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) BuildMesh(i);
+  markers_.resize(scene_->markers.size());
+  for (int i = 0; i < static_cast<int>(markers_.size()); ++i) BuildMarkers(i);
+
+  lines_ = Ptr<vtkPolyData>::New();
+  lines_->SetPoints(Ptr<vtkPoints>::New());
+  lines_->SetLines(Ptr<vtkCellArray>::New());
+  auto lines_mapper = Ptr<vtkPolyDataMapper2D>::New();
+  lines_mapper->SetInputData(lines_);
+  lines_actor_ = Ptr<vtkActor2D>::New();
+  lines_actor_->SetMapper(lines_mapper);
+  lines_actor_->GetProperty()->SetColor(kLineColor[0], kLineColor[1],
+                                        kLineColor[2]);
+  lines_actor_->GetProperty()->SetLineWidth(1.5);
+  overlay_->AddViewProp(lines_actor_);
+  BuildLegend();
+
+  // Correspondence lines live in window pixels, so they follow the camera:
+  // recompute them (and a clipping range covering every view, since the
+  // interactor only fits the poked view's) whenever the window renders.
+  auto observer = Ptr<vtkCallbackCommand>::New();
+  observer->SetClientData(this);
+  observer->SetCallback([](vtkObject*, unsigned long, void* self, void*) {
+    auto* p = static_cast<ScenePipeline*>(self);
+    double bounds[6] = {1, -1, 1, -1, 1, -1};
+    for (auto& r : p->views_) {
+      double b[6];
+      r->ComputeVisiblePropBounds(b);
+      if (b[0] > b[1]) continue;
+      for (int k = 0; k < 3; ++k) {
+        if (bounds[2 * k] > bounds[2 * k + 1]) {
+          bounds[2 * k] = b[2 * k];
+          bounds[2 * k + 1] = b[2 * k + 1];
+        } else {
+          bounds[2 * k] = std::min(bounds[2 * k], b[2 * k]);
+          bounds[2 * k + 1] = std::max(bounds[2 * k + 1], b[2 * k + 1]);
+        }
+      }
+    }
+    if (bounds[0] <= bounds[1]) p->views_[0]->ResetCameraClippingRange(bounds);
+    p->UpdateCorrespondenceLines();
+  });
+  start_observer_ = observer;
+  start_observer_tag_ = window_->AddObserver(vtkCommand::StartEvent, observer);
+
+  ResetCamera();
+  SetFrame(0);
+}
+
+ScenePipeline::~ScenePipeline() {
+  window_->RemoveObserver(start_observer_tag_);
+  for (auto& r : views_) window_->RemoveRenderer(r);
+  window_->RemoveRenderer(overlay_);
+}
+
+void ScenePipeline::LayoutViewports() {
+  const int n = num_views();
+  const double bottom = options_.bottom_margin;
+  for (int v = 0; v < n; ++v) {
+    if (options_.layout == ViewLayout::kSideBySide) {
+      views_[v]->SetViewport(double(v) / n, bottom, double(v + 1) / n, 1.0);
+    } else {
+      const double h = (1.0 - bottom) / n;
+      views_[v]->SetViewport(0.0, 1.0 - (v + 1) * h, 1.0, 1.0 - v * h);
+    }
+  }
+}
+
+void ScenePipeline::BuildMesh(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  a.points = Ptr<vtkPoints>::New();
+  a.points->SetDataTypeToFloat();
+  CopyPositions(m.rest_positions, a.points);
+  auto polys = Ptr<vtkCellArray>::New();
+  std::vector<vtkIdType> ids;
+  for (int f = 0; f < m.topology.num_faces(); ++f) {
+    const IndexRange face = m.topology.FaceVertices(FaceId(f));
+    ids.assign(face.begin(), face.end());
+    polys->InsertNextCell(static_cast<vtkIdType>(ids.size()), ids.data());
+  }
+  a.poly = Ptr<vtkPolyData>::New();
+  a.poly->SetPoints(a.points);
+  a.poly->SetPolys(polys);
+  a.normals = Ptr<vtkFloatArray>::New();
+  a.normals->SetNumberOfComponents(3);
+  a.normals->SetName("Normals");
+  ComputeNormals(m.topology, m.rest_positions, a.normals);
+  a.poly->GetPointData()->SetNormals(a.normals);
+  a.colors = Ptr<vtkUnsignedCharArray>::New();
+  a.colors->SetNumberOfComponents(3);
+  a.colors->SetName("Colors");
+  a.colors->SetNumberOfTuples(m.num_vertices());
+  a.poly->GetPointData()->SetScalars(a.colors);
+  a.has_colour_map = m.reference != nullptr || m.scalars.values.size() != 0;
+
+  a.mapper = Ptr<vtkPolyDataMapper>::New();
+  a.mapper->SetInputData(a.poly);
+  a.mapper->SetColorModeToDirectScalars();
+  a.mapper->SetScalarModeToUsePointData();
+  a.mapper->SetScalarVisibility(false);
+  a.actor = Ptr<vtkActor>::New();
+  a.actor->SetMapper(a.mapper);
+  vtkProperty* prop = a.actor->GetProperty();
+  prop->SetColor(m.color.r, m.color.g, m.color.b);
+  prop->SetOpacity(m.opacity);
+  prop->SetAmbient(0.15);
+  prop->SetDiffuse(0.85);
+  prop->SetSpecular(0.0);
+  if (m.representation == Representation::kWireframe) {
+    prop->SetRepresentationToWireframe();
+    prop->SetLineWidth(static_cast<float>(m.line_width));
+    prop->LightingOff();
+  }
+  if (m.is_overlay) a.actor->PickableOff();
+  views_[m.view]->AddActor(a.actor);
+
+  // Landmarks: spheres glyphed at the landmark vertices, labels beside them.
+  a.landmark_points = Ptr<vtkPolyData>::New();
+  a.landmark_points->SetPoints(Ptr<vtkPoints>::New());
+  auto glyph = Ptr<vtkGlyph3D>::New();
+  glyph->SetInputData(a.landmark_points);
+  glyph->SetSourceConnection(sphere_->GetOutputPort());
+  glyph->ScalingOff();
+  glyph->OrientOff();
+  auto glyph_mapper = Ptr<vtkPolyDataMapper>::New();
+  glyph_mapper->SetInputConnection(glyph->GetOutputPort());
+  glyph_mapper->ScalarVisibilityOff();
+  a.landmark_actor = Ptr<vtkActor>::New();
+  a.landmark_actor->SetMapper(glyph_mapper);
+  a.landmark_actor->GetProperty()->SetColor(kLandmarkColor[0], kLandmarkColor[1],
+                                            kLandmarkColor[2]);
+  a.landmark_actor->GetProperty()->SetAmbient(0.3);
+  a.landmark_actor->GetProperty()->SetDiffuse(0.7);
+  a.landmark_actor->PickableOff();
+  views_[m.view]->AddActor(a.landmark_actor);
+  a.label_mapper = Ptr<vtkLabeledDataMapper>::New();
+  a.label_mapper->SetInputData(a.landmark_points);
+  a.label_mapper->SetLabelModeToLabelFieldData();
+  a.label_mapper->SetFieldDataName("names");
+  a.label_mapper->GetLabelTextProperty()->SetFontSize(13);
+  a.label_mapper->GetLabelTextProperty()->SetColor(1, 1, 1);
+  a.label_mapper->GetLabelTextProperty()->SetBold(false);
+  a.label_mapper->GetLabelTextProperty()->SetShadow(true);
+  a.label_actor = Ptr<vtkActor2D>::New();
+  a.label_actor->SetMapper(a.label_mapper);
+  a.label_actor->PickableOff();
+  views_[m.view]->AddViewProp(a.label_actor);
+
+  a.vectors = Ptr<vtkPolyData>::New();
+  a.vectors->SetPoints(Ptr<vtkPoints>::New());
+  a.vectors->SetLines(Ptr<vtkCellArray>::New());
+  auto vector_mapper = Ptr<vtkPolyDataMapper>::New();
+  vector_mapper->SetInputData(a.vectors);
+  vector_mapper->ScalarVisibilityOff();
+  a.vector_actor = Ptr<vtkActor>::New();
+  a.vector_actor->SetMapper(vector_mapper);
+  a.vector_actor->GetProperty()->SetColor(kVectorColor[0], kVectorColor[1],
+                                          kVectorColor[2]);
+  a.vector_actor->GetProperty()->LightingOff();
+  a.vector_actor->GetProperty()->SetLineWidth(1.5);
+  a.vector_actor->PickableOff();
+  views_[m.view]->AddActor(a.vector_actor);
+
+  if (m.scalars.values.size() != 0) UpdateColours(i);
+  UpdateLandmarks();
+}
+
+void ScenePipeline::BuildMarkers(int i) {
+  const MarkerSet& s = scene_->markers[i];
+  MarkerActors& a = markers_[i];
+  a.points = Ptr<vtkPolyData>::New();
+  a.points->SetPoints(Ptr<vtkPoints>::New());
+  auto sphere = Ptr<vtkSphereSource>::New();
+  sphere->SetRadius(0.6 * options_.landmark_radius * box_diagonal_);
+  sphere->SetThetaResolution(10);
+  sphere->SetPhiResolution(8);
+  auto glyph = Ptr<vtkGlyph3D>::New();
+  glyph->SetInputData(a.points);
+  glyph->SetSourceConnection(sphere->GetOutputPort());
+  glyph->ScalingOff();
+  auto mapper = Ptr<vtkPolyDataMapper>::New();
+  mapper->SetInputConnection(glyph->GetOutputPort());
+  mapper->ScalarVisibilityOff();
+  a.actor = Ptr<vtkActor>::New();
+  a.actor->SetMapper(mapper);
+  a.actor->GetProperty()->SetColor(s.color.r, s.color.g, s.color.b);
+  a.actor->PickableOff();
+  views_[s.view]->AddActor(a.actor);
+}
+
+void ScenePipeline::BuildLegend() {
+  const SceneMesh* coloured = nullptr;
+  for (const SceneMesh& m : scene_->meshes) {
+    if (m.reference || m.scalars.values.size() != 0) {
+      coloured = &m;
+      break;
+    }
+  }
+  legend_ = Ptr<vtkScalarBarActor>::New();
+  legend_note_ = Ptr<vtkTextActor>::New();
+  legend_->SetVisibility(false);
+  legend_note_->SetVisibility(false);
+  if (coloured == nullptr) return;
+  auto lut = Ptr<vtkLookupTable>::New();
+  const int n = 256;
+  lut->SetNumberOfTableValues(n);
+  const bool error = coloured->reference != nullptr ||
+                     coloured->scalars.map == ColorMap::kError;
+  const double lo = error ? 0.0 : coloured->scalars.min;
+  const double hi = coloured->reference ? coloured->error_red_at
+                                        : coloured->scalars.max;
+  for (int k = 0; k < n; ++k) {
+    const double t = double(k) / (n - 1);
+    const Rgb c = error ? ErrorColor(t * hi, hi) : CoolWarm(t);
+    lut->SetTableValue(k, c.r, c.g, c.b, 1.0);
+  }
+  lut->SetTableRange(lo, hi);
+  legend_->SetLookupTable(lut);
+  legend_->SetTitle(error ? "error %" : coloured->scalars.title.c_str());
+  legend_->SetNumberOfLabels(3);
+  legend_->SetMaximumWidthInPixels(90);
+  legend_->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  legend_->SetPosition(0.92, 0.25);
+  legend_->SetWidth(0.07);
+  legend_->SetHeight(0.5);
+  overlay_->AddViewProp(legend_);
+  if (error) {
+    legend_note_->SetInput("blue: no motion");
+    legend_note_->GetPositionCoordinate()
+        ->SetCoordinateSystemToNormalizedViewport();
+    legend_note_->SetPosition(0.99, 0.2);
+    legend_note_->GetTextProperty()->SetJustificationToRight();
+    legend_note_->GetTextProperty()->SetFontSize(13);
+    legend_note_->GetTextProperty()->SetColor(0.4, 0.55, 1.0);
+    overlay_->AddViewProp(legend_note_);
+  }
+}
+
+void ScenePipeline::SetFrame(int frame) {
+  frame_ = std::clamp(frame, 0, scene_->num_frames() - 1);
+  positions_ = ScenePositions(*scene_, frame_);
+  for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
+    UpdateMeshGeometry(i);
+    if (scene_->meshes[i].reference) UpdateColours(i);
+    UpdateLandmarkPositions(i);
+    if (options_.overlays.motion_vectors) UpdateMotionVectors(i);
+  }
+  for (int i = 0; i < static_cast<int>(markers_.size()); ++i) UpdateMarkers(i);
+  ApplyVisibility();
+}
+
+void ScenePipeline::UpdateMeshGeometry(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  CopyPositions(positions_[i], a.points);
+  if (m.representation == Representation::kSurface) {
+    ComputeNormals(m.topology, positions_[i], a.normals);
+  }
+  a.poly->Modified();
+}
+
+void ScenePipeline::UpdateColours(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  std::uint8_t* c = a.colors->GetPointer(0);
+  if (m.reference) {
+    const int f = std::clamp(frame_, 0, m.reference->num_frames() - 1);
+    Vertices ref(m.num_vertices(), 3);
+    const float* src = m.reference->frames.row(f).data();
+    for (int k = 0; k < 3 * m.num_vertices(); ++k) ref.data()[k] = src[k];
+    const Eigen::VectorXd e = RelativeErrorPercent(
+        positions_.empty() ? m.rest_positions : positions_[i], ref,
+        m.rest_positions, m.min_motion);
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      const Rgb col = ErrorColor(e[v], m.error_red_at);
+      c[3 * v] = ToByte(col.r);
+      c[3 * v + 1] = ToByte(col.g);
+      c[3 * v + 2] = ToByte(col.b);
+    }
+  } else {
+    const ScalarField& s = m.scalars;
+    const double range = std::max(s.max - s.min, 1e-300);
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      const double x = s.values[v];
+      const Rgb col = s.map == ColorMap::kError
+                          ? ErrorColor(x, s.max)
+                          : (std::isnan(x) ? Rgb{0.3, 0.3, 0.3}
+                                           : CoolWarm((x - s.min) / range));
+      c[3 * v] = ToByte(col.r);
+      c[3 * v + 1] = ToByte(col.g);
+      c[3 * v + 2] = ToByte(col.b);
+    }
+  }
+  a.colors->Modified();
+}
+
+void ScenePipeline::UpdateLandmarks() {
+  for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
+    MeshActors& a = meshes_[i];
+    if (!a.landmark_points) continue;
+    auto names = Ptr<vtkStringArray>::New();
+    names->SetName("names");
+    for (const Landmark& l : scene_->meshes[i].landmarks) {
+      names->InsertNextValue(l.name);
+    }
+    a.landmark_points->GetPointData()->Initialize();
+    a.landmark_points->GetPointData()->AddArray(names);
+    UpdateLandmarkPositions(i);
+  }
+}
+
+void ScenePipeline::UpdateLandmarkPositions(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  const Vertices& p =
+      positions_.size() > std::size_t(i) ? positions_[i] : m.rest_positions;
+  vtkPoints* pts = a.landmark_points->GetPoints();
+  pts->SetNumberOfPoints(static_cast<vtkIdType>(m.landmarks.size()));
+  for (std::size_t k = 0; k < m.landmarks.size(); ++k) {
+    const auto row = p.row(m.landmarks[k].vertex.value());
+    pts->SetPoint(static_cast<vtkIdType>(k), row(0), row(1), row(2));
+  }
+  pts->Modified();
+  a.landmark_points->Modified();
+}
+
+void ScenePipeline::UpdateMotionVectors(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  if (m.is_overlay) return;
+  const Vertices& p = positions_[i];
+  auto points = Ptr<vtkPoints>::New();
+  auto lines = Ptr<vtkCellArray>::New();
+  for (int v = 0; v < m.num_vertices(); v += m.motion_vector_stride) {
+    const Vec3 r = m.rest_positions.row(v).transpose();
+    const Vec3 d = (p.row(v) - m.rest_positions.row(v)).transpose();
+    if (d.squaredNorm() == 0) continue;
+    const Vec3 tip = r + m.motion_vector_scale * d;
+    const vtkIdType id0 = points->InsertNextPoint(r.x(), r.y(), r.z());
+    const vtkIdType id1 = points->InsertNextPoint(tip.x(), tip.y(), tip.z());
+    const vtkIdType ids[2] = {id0, id1};
+    lines->InsertNextCell(2, ids);
+  }
+  a.vectors->SetPoints(points);
+  a.vectors->SetLines(lines);
+  a.vectors->Modified();
+}
+
+void ScenePipeline::UpdateMarkers(int i) {
+  const MarkerSet& s = scene_->markers[i];
+  MarkerActors& a = markers_[i];
+  vtkPoints* pts = a.points->GetPoints();
+  pts->Reset();
+  if (!s.frames.empty()) {
+    const Vertices& f =
+        s.frames[std::min<std::size_t>(frame_, s.frames.size() - 1)];
+    for (Eigen::Index k = 0; k < f.rows(); ++k) {
+      if (!f.row(k).allFinite()) continue;
+      pts->InsertNextPoint(f(k, 0), f(k, 1), f(k, 2));
+    }
+  }
+  pts->Modified();
+  a.points->Modified();
+}
+
+void ScenePipeline::UpdateCorrespondenceLines() {
+  auto points = Ptr<vtkPoints>::New();
+  auto lines = Ptr<vtkCellArray>::New();
+  if (options_.overlays.correspondence_lines && !positions_.empty()) {
+    auto to_display = [&](int mesh, VertexId v, double out[3]) {
+      vtkRenderer* r = views_[scene_->meshes[mesh].view];
+      const auto p = positions_[mesh].row(v.value());
+      r->SetWorldPoint(p(0), p(1), p(2), 1.0);
+      r->WorldToDisplay();
+      r->GetDisplayPoint(out);
+      out[2] = 0;
+    };
+    const int n = static_cast<int>(scene_->meshes.size());
+    for (int i = 0; i < n; ++i) {
+      const SceneMesh& a = scene_->meshes[i];
+      if (a.is_overlay) continue;
+      for (int j = i + 1; j < n; ++j) {
+        const SceneMesh& b = scene_->meshes[j];
+        if (b.is_overlay || b.view == a.view) continue;
+        for (const Landmark& la : a.landmarks) {
+          for (const Landmark& lb : b.landmarks) {
+            if (la.name != lb.name) continue;
+            double pa[3], pb[3];
+            to_display(i, la.vertex, pa);
+            to_display(j, lb.vertex, pb);
+            const vtkIdType ids[2] = {points->InsertNextPoint(pa),
+                                      points->InsertNextPoint(pb)};
+            lines->InsertNextCell(2, ids);
+          }
+        }
+      }
+    }
+  }
+  lines_->SetPoints(points);
+  lines_->SetLines(lines);
+  lines_->Modified();
+}
+
+void ScenePipeline::SetOverlays(const Overlays& overlays) {
+  const bool vectors_on =
+      overlays.motion_vectors && !options_.overlays.motion_vectors;
+  options_.overlays = overlays;
+  if (vectors_on && !positions_.empty()) {
+    for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
+      UpdateMotionVectors(i);
+    }
+  }
+  ApplyVisibility();
+}
+
+void ScenePipeline::ApplyVisibility() {
+  const Overlays& o = options_.overlays;
+  bool any_colour = false;
+  for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
+    const SceneMesh& m = scene_->meshes[i];
+    MeshActors& a = meshes_[i];
+    a.actor->SetVisibility(!m.is_overlay || o.wireframe);
+    const bool colour = a.has_colour_map && o.error_map;
+    any_colour = any_colour || colour;
+    a.mapper->SetScalarVisibility(colour);
+    a.landmark_actor->SetVisibility(o.landmarks && !m.is_overlay);
+    a.label_actor->SetVisibility(o.landmarks && o.landmark_labels &&
+                                 !m.is_overlay);
+    a.vector_actor->SetVisibility(o.motion_vectors && !m.is_overlay);
+  }
+  for (auto& mk : markers_) mk.actor->SetVisibility(o.markers);
+  lines_actor_->SetVisibility(o.correspondence_lines);
+  const bool legend = any_colour && options_.legend &&
+                      legend_->GetLookupTable() != nullptr;
+  legend_->SetVisibility(legend);
+  legend_note_->SetVisibility(legend && legend_note_->GetInput() != nullptr);
+}
+
+void ScenePipeline::ResetCamera() {
+  const Box3 box = ViewBox(*scene_, 0);
+  const int* size = window_->GetSize();
+  const double* vp = views_[0]->GetViewport();
+  const double aspect = std::max(1.0, double(size[0])) * (vp[2] - vp[0]) /
+                        (std::max(1.0, double(size[1])) * (vp[3] - vp[1]));
+  const Camera c = FrameFace(box, aspect);
+  camera_->SetFocalPoint(c.focal_point.data());
+  camera_->SetPosition(c.position.data());
+  camera_->SetViewUp(c.view_up.data());
+  camera_->SetViewAngle(c.view_angle_deg);
+  const double d = (c.position - c.focal_point).norm();
+  camera_->SetClippingRange(std::max(1e-6, d - 2 * box_diagonal_),
+                            d + 2 * box_diagonal_);
+}
+
+Camera ScenePipeline::camera() const {
+  Camera c;
+  camera_->GetPosition(c.position.data());
+  camera_->GetFocalPoint(c.focal_point.data());
+  camera_->GetViewUp(c.view_up.data());
+  c.view_angle_deg = camera_->GetViewAngle();
+  return c;
+}
+
+int ScenePipeline::MeshOfActor(vtkProp* prop) const {
+  for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
+    if (meshes_[i].actor.Get() == prop) return i;
+  }
+  return -1;
+}
+
+Eigen::Matrix4d ScenePipeline::WorldToNdc(int view) const {
+  vtkRenderer* r = views_.at(view);
+  vtkMatrix4x4* m = camera_->GetCompositeProjectionTransformMatrix(
+      r->GetTiledAspectRatio(), -1, 1);
+  Eigen::Matrix4d out;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) out(i, j) = m->GetElement(i, j);
+  }
+  return out;
+}
+
+PixelRect ScenePipeline::ViewRect(int view) const {
+  const int* size = window_->GetSize();
+  const double* vp = views_.at(view)->GetViewport();
+  PixelRect r;
+  r.x = static_cast<int>(std::lround(vp[0] * size[0]));
+  r.width = static_cast<int>(std::lround(vp[2] * size[0])) - r.x;
+  const int y_bottom = static_cast<int>(std::lround(vp[1] * size[1]));
+  const int y_top = static_cast<int>(std::lround(vp[3] * size[1]));
+  r.y = size[1] - y_top;
+  r.height = y_top - y_bottom;
+  return r;
+}
+
+}  // namespace exclone::viewer::internal

@@ -1,0 +1,139 @@
+// ScenePipeline (private): the VTK actors of a Scene inside a render window,
+// shared by OffscreenRenderer and Viewer. One vtkRenderer per view (all on
+// one vtkCamera: linked cameras) plus a full-window overlay renderer on
+// layer 1 for 2D items (correspondence lines, HUD, help, legend).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <vtkActor.h>
+#include <vtkActor2D.h>
+#include <vtkCamera.h>
+#include <vtkCommand.h>
+#include <vtkFloatArray.h>
+#include <vtkGlyph3D.h>
+#include <vtkLabeledDataMapper.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkPolyDataMapper2D.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkScalarBarActor.h>
+#include <vtkSmartPointer.h>
+#include <vtkSphereSource.h>
+#include <vtkStringArray.h>
+#include <vtkTextActor.h>
+#include <vtkUnsignedCharArray.h>
+
+#include "exclone/viewer/offscreen_renderer.h"
+#include "exclone/viewer/scene.h"
+
+namespace exclone::viewer::internal {
+
+template <typename T>
+using Ptr = vtkSmartPointer<T>;
+
+struct PipelineOptions {
+  ViewLayout layout = ViewLayout::kSideBySide;
+  Rgb background;
+  Overlays overlays;
+  bool view_titles = true;
+  bool legend = true;
+  double landmark_radius = 0.012;
+  /// Fraction of the window height kept free at the bottom (slider).
+  double bottom_margin = 0.0;
+};
+
+/// Copies #V×3 doubles into float VTK points.
+void CopyPositions(const Vertices& positions, vtkPoints* points);
+
+class ScenePipeline {
+ public:
+  ScenePipeline(Scene* scene, vtkRenderWindow* window, PipelineOptions options);
+  ~ScenePipeline();
+
+  /// Updates geometry, colours and overlays for `frame`.
+  void SetFrame(int frame);
+  int frame() const { return frame_; }
+  const std::vector<Vertices>& positions() const { return positions_; }
+
+  /// Applies overlay switches (visibility only; cheap).
+  void SetOverlays(const Overlays& overlays);
+  const Overlays& overlays() const { return options_.overlays; }
+  /// Rebuilds landmark glyphs and labels after editing.
+  void UpdateLandmarks();
+
+  /// Frames the face of view 0 (FrameFace) on the shared camera.
+  void ResetCamera();
+  Camera camera() const;
+
+  vtkRenderer* view_renderer(int view) const { return views_[view]; }
+  vtkRenderer* overlay_renderer() const { return overlay_; }
+  int num_views() const { return static_cast<int>(views_.size()); }
+  /// The surface actor of mesh i (nullptr for overlays).
+  vtkActor* mesh_actor(int i) const { return meshes_[i].actor; }
+  /// Mesh index of an actor or -1.
+  int MeshOfActor(vtkProp* prop) const;
+
+  Eigen::Matrix4d WorldToNdc(int view) const;
+  PixelRect ViewRect(int view) const;
+
+ private:
+  struct MeshActors {
+    Ptr<vtkPolyData> poly;
+    Ptr<vtkPoints> points;
+    Ptr<vtkFloatArray> normals;
+    Ptr<vtkUnsignedCharArray> colors;
+    Ptr<vtkPolyDataMapper> mapper;
+    Ptr<vtkActor> actor;
+    bool has_colour_map = false;
+    // Landmarks.
+    Ptr<vtkPolyData> landmark_points;
+    Ptr<vtkActor> landmark_actor;
+    Ptr<vtkLabeledDataMapper> label_mapper;
+    Ptr<vtkActor2D> label_actor;
+    // Motion vectors.
+    Ptr<vtkPolyData> vectors;
+    Ptr<vtkActor> vector_actor;
+  };
+  struct MarkerActors {
+    Ptr<vtkPolyData> points;
+    Ptr<vtkActor> actor;
+  };
+
+  void BuildMesh(int i);
+  void BuildMarkers(int i);
+  void BuildLegend();
+  void LayoutViewports();
+  void UpdateMeshGeometry(int i);
+  void UpdateColours(int i);
+  void UpdateLandmarkPositions(int i);
+  void UpdateMotionVectors(int i);
+  void UpdateMarkers(int i);
+  void UpdateCorrespondenceLines();
+  void ApplyVisibility();
+
+  Scene* scene_;
+  vtkRenderWindow* window_;
+  PipelineOptions options_;
+  int frame_ = -1;
+  double box_diagonal_ = 1.0;
+  std::vector<Vertices> positions_;
+  Ptr<vtkCamera> camera_;
+  std::vector<Ptr<vtkRenderer>> views_;
+  std::vector<Ptr<vtkTextActor>> titles_;
+  Ptr<vtkRenderer> overlay_;
+  std::vector<MeshActors> meshes_;
+  std::vector<MarkerActors> markers_;
+  Ptr<vtkSphereSource> sphere_;
+  Ptr<vtkPolyData> lines_;
+  Ptr<vtkActor2D> lines_actor_;
+  Ptr<vtkScalarBarActor> legend_;
+  Ptr<vtkTextActor> legend_note_;
+  Ptr<vtkCommand> start_observer_;
+  unsigned long start_observer_tag_ = 0;
+};
+
+}  // namespace exclone::viewer::internal
