@@ -42,6 +42,16 @@ function(exclone_add_test)
                                           GTest::gtest GTest::gtest_main)
   target_include_directories(${target} PRIVATE ${ARG_INCLUDE_DIRS})
   exclone_set_warnings(${target})
+  if(ARG_XVFB)
+    # Debian's VTK renders only through X: run (and list) the tests under a
+    # throwaway X server when xvfb-run exists; the tests skip themselves
+    # when no display can be opened.
+    find_program(EXCLONE_XVFB_RUN xvfb-run)
+    if(EXCLONE_XVFB_RUN)
+      set_target_properties(${target} PROPERTIES CROSSCOMPILING_EMULATOR
+        "${PROJECT_SOURCE_DIR}/cmake/run_under_xvfb.sh")
+    endif()
+  endif()
   gtest_discover_tests(${target}
     TEST_PREFIX "${ARG_NAME}."
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}

@@ -121,6 +121,15 @@ ScenePipeline::ScenePipeline(Scene* scene, vtkRenderWindow* window,
     r->AddViewProp(title);
     titles_.push_back(title);
   }
+  if (options_.bottom_margin > 0) {  // the strip under the views (slider)
+    strip_ = Ptr<vtkRenderer>::New();
+    strip_->SetBackground(options_.background.r, options_.background.g,
+                          options_.background.b);
+    strip_->SetViewport(0, 0, 1, options_.bottom_margin);
+    strip_->SetLayer(0);
+    strip_->InteractiveOff();
+    window_->AddRenderer(strip_);
+  }
   overlay_ = Ptr<vtkRenderer>::New();
   overlay_->SetLayer(1);
   overlay_->SetViewport(0, 0, 1, 1);
@@ -190,6 +199,7 @@ ScenePipeline::~ScenePipeline() {
   window_->RemoveObserver(start_observer_tag_);
   for (auto& r : views_) window_->RemoveRenderer(r);
   window_->RemoveRenderer(overlay_);
+  if (strip_) window_->RemoveRenderer(strip_);
 }
 
 void ScenePipeline::LayoutViewports() {

@@ -37,7 +37,7 @@ using Ptr = vtkSmartPointer<T>;
 
 struct PipelineOptions {
   ViewLayout layout = ViewLayout::kSideBySide;
-  Rgb background;
+  Rgb background{0.12, 0.13, 0.15};
   Overlays overlays;
   bool view_titles = true;
   bool legend = true;
@@ -125,6 +125,7 @@ class ScenePipeline {
   std::vector<Ptr<vtkRenderer>> views_;
   std::vector<Ptr<vtkTextActor>> titles_;
   Ptr<vtkRenderer> overlay_;
+  Ptr<vtkRenderer> strip_;
   std::vector<MeshActors> meshes_;
   std::vector<MarkerActors> markers_;
   Ptr<vtkSphereSource> sphere_;

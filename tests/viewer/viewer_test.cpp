@@ -1,0 +1,150 @@
+// The interactive viewer driven by recorded interactor events: pick a vertex
+// under the cursor, add / move / delete landmarks, save the file.
+#include <cmath>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "exclone/viewer/viewer.h"
+#include "shapes.h"
+#include "test_support.h"
+#include "viewer_test_util.h"
+
+namespace exclone::viewer {
+namespace {
+
+constexpr int kN = 16;
+
+SceneMesh Grid(const std::string& name, int view) {
+  const Mesh grid = exclone::test::MakeGrid(kN, kN);
+  SceneMesh m;
+  m.name = name;
+  m.topology = grid.topology;
+  m.rest_positions = grid.positions;
+  m.view = view;
+  return m;
+}
+
+int VertexAt(int i, int j) { return j * (kN + 1) + i; }
+
+class ViewerEvents : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string why;
+    if (!DisplayAvailable(&why)) {
+      GTEST_SKIP() << "no display, viewer test skipped: " << why;
+    }
+    dir_ = exclone::test::CreateTestDir();
+    Scene scene;
+    scene.view_titles = {"source", "target"};
+    SceneMesh source = Grid("source", 0);
+    source.landmarks.push_back(
+        {"nose_tip", VertexId(VertexAt(8, 8)), source.rest_positions.row(VertexAt(8, 8))});
+    source.landmarks.push_back(
+        {"chin", VertexId(VertexAt(8, 1)), source.rest_positions.row(VertexAt(8, 1))});
+    scene.meshes = {source, Grid("target", 1)};
+    ViewerOptions options;
+    options.width = 800;
+    options.height = 400;
+    options.offscreen = true;
+    options.start_playing = false;
+    options.landmark_files = {dir_ / "source.json", dir_ / "target.json"};
+    options.screenshot_dir = dir_;
+    viewer_ = std::make_unique<Viewer>(std::move(scene), options);
+    viewer_->ShowFrame(0);
+  }
+
+  // VTK display coordinates (origin bottom-left) of a vertex of a mesh.
+  std::pair<int, int> DisplayOf(int mesh, int vertex) const {
+    const SceneMesh& m = viewer_->scene().meshes[mesh];
+    const Eigen::Vector2d px = test::ProjectToPixel(
+        viewer_->WorldToNdc(m.view), viewer_->ViewRect(m.view),
+        m.rest_positions.row(vertex).transpose());
+    return {int(std::floor(px.x())), 400 - 1 - int(std::floor(px.y()))};
+  }
+
+  static std::string Key(std::pair<int, int> at, char key) {
+    std::ostringstream os;
+    const int code = static_cast<unsigned char>(key);
+    os << "MouseMoveEvent " << at.first << " " << at.second << " 0 0 0 0\n"
+       << "KeyPressEvent " << at.first << " " << at.second << " 0 " << code
+       << " 1 " << key << "\n"
+       << "CharEvent " << at.first << " " << at.second << " 0 " << code
+       << " 1 " << key << "\n"
+       << "KeyReleaseEvent " << at.first << " " << at.second << " 0 " << code
+       << " 1 " << key << "\n";
+    return os.str();
+  }
+
+  static std::string Events(const std::string& body) {
+    return "# StreamVersion 1.1\n" + body;
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<Viewer> viewer_;
+};
+
+TEST_F(ViewerEvents, PickAddsALandmarkNamedFromTheOtherViewAndSaves) {
+  const int v = VertexAt(4, 11);
+  viewer_->PlayEvents(Events(Key(DisplayOf(1, v), 'a') + Key({10, 10}, 's')));
+  const auto& target = viewer_->scene().meshes[1];
+  ASSERT_EQ(target.landmarks.size(), 1u);
+  EXPECT_EQ(target.landmarks[0].vertex, VertexId(v));
+  EXPECT_EQ(target.landmarks[0].name, "nose_tip");  // first the target lacks
+
+  ASSERT_TRUE(std::filesystem::exists(dir_ / "target.json"));
+  const auto saved =
+      ReadLandmarks(dir_ / "target.json", target.rest_positions);
+  ASSERT_EQ(saved.size(), 1u);
+  EXPECT_EQ(saved[0].name, "nose_tip");
+  EXPECT_EQ(saved[0].vertex, VertexId(v));
+  EXPECT_TRUE(saved[0].position.isApprox(
+      target.rest_positions.row(v).transpose()));
+  const auto source = ReadLandmarks(dir_ / "source.json",
+                                    viewer_->scene().meshes[0].rest_positions);
+  EXPECT_EQ(source.size(), 2u);
+  EXPECT_EQ(viewer_->summary().landmarks_added, 1);
+
+  // The second landmark added takes the next missing name.
+  viewer_->PlayEvents(Events(Key(DisplayOf(1, VertexAt(12, 3)), 'a')));
+  ASSERT_EQ(viewer_->scene().meshes[1].landmarks.size(), 2u);
+  EXPECT_EQ(viewer_->scene().meshes[1].landmarks[1].name, "chin");
+  EXPECT_EQ(viewer_->scene().meshes[1].landmarks[1].vertex,
+            VertexId(VertexAt(12, 3)));
+}
+
+TEST_F(ViewerEvents, GrabMovesAndDeleteRemovesTheNearestLandmark) {
+  // Move the source's "chin" (8, 1) to (2, 2), then delete "nose_tip".
+  viewer_->PlayEvents(Events(Key(DisplayOf(0, VertexAt(8, 2)), 'g') +
+                             Key(DisplayOf(0, VertexAt(2, 2)), 'g')));
+  const auto& lms = viewer_->scene().meshes[0].landmarks;
+  ASSERT_EQ(lms.size(), 2u);
+  EXPECT_EQ(lms[1].name, "chin");
+  EXPECT_EQ(lms[1].vertex, VertexId(VertexAt(2, 2)));
+  viewer_->PlayEvents(Events(Key(DisplayOf(0, VertexAt(9, 9)), 'd')));
+  ASSERT_EQ(viewer_->scene().meshes[0].landmarks.size(), 1u);
+  EXPECT_EQ(viewer_->scene().meshes[0].landmarks[0].name, "chin");
+  EXPECT_EQ(viewer_->summary().landmarks_moved, 1);
+  EXPECT_EQ(viewer_->summary().landmarks_deleted, 1);
+}
+
+TEST_F(ViewerEvents, KeysStepFramesToggleOverlaysAndTakeScreenshots) {
+  viewer_->PlayEvents(Events(Key({10, 10}, 'p')));
+  ASSERT_EQ(viewer_->summary().files_written.size(), 1u);
+  const Image shot = ReadPng(viewer_->summary().files_written[0]);
+  EXPECT_EQ(shot.width, 800);
+  EXPECT_EQ(shot.height, 400);
+  // Landmarks drawn (magenta) in the source view, then hidden with 'm'.
+  auto magenta = [](const Image& im) {
+    int n = 0;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) n += test::IsMagenta(im.At(x, y));
+    return n;
+  };
+  EXPECT_GT(magenta(viewer_->Capture()), 20);
+  viewer_->PlayEvents(Events(Key({10, 10}, 'm')));
+  EXPECT_EQ(magenta(viewer_->Capture()), 0);
+}
+
+}  // namespace
+}  // namespace exclone::viewer
