@@ -11,3 +11,7 @@ function(exclone_add_benchmark name)
 endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
+if(EXCLONE_HAVE_VTK)
+  # Run under xvfb-run -a (the viewer needs an X display).
+  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+endif()

@@ -7,6 +7,7 @@ exclone_add_library(NAME viewer
     src/display.cpp
     src/offscreen_renderer.cpp
     src/scene.cpp
+    src/scene_files.cpp
     src/scene_pipeline.cpp
     src/viewer.cpp
   PUBLIC_LINK_LIBS exclone::core

@@ -289,6 +289,7 @@ Image RenderContactSheet(const Scene& scene,
   tile_options.width = options.tile_width;
   tile_options.height = options.tile_height;
   tile_options.layout = ViewLayout::kStacked;
+  tile_options.legend = false;  // too narrow a tile; frames carry the legend
   OffscreenRenderer renderer(scene, tile_options);
   for (int i = 0; i < n; ++i) {
     renderer.SetCaption("frame " + std::to_string(options.frames[i]));
