@@ -13,7 +13,9 @@
 //
 //   xvfb-run -a -s "-screen 0 1600x1200x24"
 //       build/benchmarks/viewer_playback_benchmark --benchmark_format=json
+#include <algorithm>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -35,6 +37,12 @@ fs::path SharedData(const std::string& relative) {
   const fs::path dir = env && *env ? fs::path(env)
                                    : fs::path(EXCLONE_SHARED_DATA_DEFAULT);
   return dir / relative;
+}
+
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 // One 1→4 midpoint subdivision of a triangle mesh.
@@ -183,6 +191,9 @@ const Fixture& GetFixture(bool live) {
 }
 
 void Playback(benchmark::State& state, bool live) {
+  const int width = static_cast<int>(state.range(0));
+  const int height = static_cast<int>(state.range(1));
+  const bool cull = state.range(2) != 0;
   std::string why;
   if (!viewer::DisplayAvailable(&why)) {
     state.SkipWithError(why.c_str());
@@ -194,16 +205,25 @@ void Playback(benchmark::State& state, bool live) {
     return;
   }
   viewer::ViewerOptions options;
-  options.width = 1280;
-  options.height = 720;
+  options.width = width;
+  options.height = height;
   options.start_playing = false;
-  viewer::Viewer view(fx.scene, options);
+  viewer::Scene scene = fx.scene;
+  for (auto& m : scene.meshes) m.cull_backfaces = cull;
+  viewer::Viewer view(std::move(scene), options);
   view.ShowFrame(0);
   int frame = 0;
+  const double cpu_start = ProcessCpuSeconds();
   for (auto _ : state) {
     frame = (frame + 1) % fx.scene.num_frames();
     view.ShowFrame(frame);  // geometry + live clone + render + glFinish
   }
+  // CPU time of the whole process (our thread and llvmpipe's) per frame:
+  // on a shared machine the wall-clock rate also counts time spent waiting
+  // for a core, this does not.
+  state.counters["process_cpu_ms_per_frame"] =
+      1e3 * (ProcessCpuSeconds() - cpu_start) /
+      static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
   state.counters["fps"] =
       benchmark::Counter(static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate);
@@ -232,8 +252,21 @@ void BM_LiveCloneMapping(benchmark::State& state) {
       static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
-BENCHMARK(BM_PlaybackLiveClone)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
-BENCHMARK(BM_PlaybackPrebaked)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
+// Args: window width, height (1280×720 is the viewer's default), backface
+// culling on/off.
+BENCHMARK(BM_PlaybackLiveClone)
+    ->Args({1280, 720, 0})
+    ->Args({1280, 720, 1})
+    ->Args({960, 540, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(5.0)
+    ->UseRealTime();
+BENCHMARK(BM_PlaybackPrebaked)
+    ->Args({1280, 720, 0})
+    ->Args({960, 540, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(5.0)
+    ->UseRealTime();
 BENCHMARK(BM_LiveCloneMapping)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -3,6 +3,7 @@
 exclone_add_test(NAME viewer XVFB
   SRCS
     render_test.cpp
+    scene_files_test.cpp
     scene_test.cpp
     viewer_test.cpp
   LINK_LIBS exclone::viewer)

@@ -256,6 +256,7 @@ void ScenePipeline::BuildMesh(int i) {
   prop->SetAmbient(0.15);
   prop->SetDiffuse(0.85);
   prop->SetSpecular(0.0);
+  prop->SetBackfaceCulling(m.cull_backfaces);
   if (m.representation == Representation::kWireframe) {
     prop->SetRepresentationToWireframe();
     prop->SetLineWidth(static_cast<float>(m.line_width));

@@ -98,6 +98,10 @@ struct SceneMesh {
   /// True for overlays (e.g. the deformed source wireframe): toggled with the
   /// wireframe overlay key, never pickable, not used to frame the camera.
   bool is_overlay = false;
+  /// Skip triangles facing away from the camera. Cheaper on software GL
+  /// (llvmpipe) but shows the background through holes (mouth, eyes) where
+  /// the mesh's inside would be seen.
+  bool cull_backfaces = false;
 
   std::vector<Landmark> landmarks;  ///< editable in the viewer
 
