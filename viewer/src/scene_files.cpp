@@ -38,6 +38,8 @@ SceneMesh MakeMesh(const std::string& name, const Mesh& mesh, int view) {
   m.topology = mesh.topology;
   m.rest_positions = mesh.positions;
   m.view = view;
+  // About 2000 motion vectors per mesh: denser is unreadable.
+  m.motion_vector_stride = std::max(1, mesh.num_vertices() / 2000);
   return m;
 }
 

@@ -148,14 +148,15 @@ Viewer::Viewer(Scene scene, ViewerOptions options)
   vtkRenderer* overlay = d.pipeline->overlay_renderer();
   d.hud = Ptr<vtkTextActor>::New();
   d.hud->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  d.hud->SetPosition(0.01, 0.995);
-  d.hud->GetTextProperty()->SetVerticalJustificationToTop();
+  // In the strip under the views, right of the slider.
+  d.hud->SetPosition(0.72, 0.045);
+  d.hud->GetTextProperty()->SetVerticalJustificationToCentered();
   d.hud->GetTextProperty()->SetFontSize(15);
   d.hud->GetTextProperty()->SetColor(1, 1, 0.6);
   overlay->AddViewProp(d.hud);
   d.status = Ptr<vtkTextActor>::New();
   d.status->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  d.status->SetPosition(0.99, 0.07);
+  d.status->SetPosition(0.99, 0.115);
   d.status->GetTextProperty()->SetJustificationToRight();
   d.status->GetTextProperty()->SetFontSize(14);
   d.status->GetTextProperty()->SetColor(0.8, 0.9, 1.0);
@@ -163,8 +164,8 @@ Viewer::Viewer(Scene scene, ViewerOptions options)
   d.help = Ptr<vtkTextActor>::New();
   d.help->SetInput(kHelp);
   d.help->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  d.help->SetPosition(0.5, 0.5);
-  d.help->GetTextProperty()->SetJustificationToCentered();
+  d.help->SetPosition(0.18, 0.5);
+  d.help->GetTextProperty()->SetJustificationToLeft();
   d.help->GetTextProperty()->SetVerticalJustificationToCentered();
   d.help->GetTextProperty()->SetFontFamilyToCourier();
   d.help->GetTextProperty()->SetFontSize(15);
@@ -273,7 +274,7 @@ void Viewer::Impl::UpdateHud() {
   char text[256];
   const int f = std::max(0, pipeline->frame());
   std::snprintf(text, sizeof text,
-                "frame %d / %d   t = %.2f s   %.1f fps   speed x%g   %s%s",
+                "frame %d / %d   t = %.2f s   %.1f fps\nspeed x%g   %s%s",
                 f, scene.num_frames() - 1, f / scene.frame_rate, fps, speed,
                 playing ? "playing" : "paused", loop ? "   loop" : "");
   hud->SetInput(text);
