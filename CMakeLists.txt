@@ -70,6 +70,7 @@ endif()
 
 # ---- modules (dependency order) ---------------------------------------------
 add_subdirectory(core)
+add_subdirectory(synth)
 if(EXCLONE_HAVE_VTK)
   add_subdirectory(viewer)
 endif()
