@@ -55,7 +55,7 @@ if(EXCLONE_WITH_VTK)
   find_package(VTK 9 QUIET COMPONENTS
     CommonCore CommonDataModel CommonColor FiltersSources FiltersCore
     RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation
-    InteractionStyle InteractionWidgets IOImage)
+    InteractionStyle InteractionWidgets IOImage RenderingLabel)
   if(VTK_FOUND)
     set(EXCLONE_HAVE_VTK ON)
   else()
@@ -85,6 +85,9 @@ endif()
 add_subdirectory(core)
 add_subdirectory(synth)
 add_subdirectory(capture)
+if(EXCLONE_HAVE_VTK)
+  add_subdirectory(viewer)
+endif()
 add_subdirectory(apps)
 if(EXCLONE_BUILD_TESTS)
   add_subdirectory(tests)

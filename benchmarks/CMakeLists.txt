@@ -12,3 +12,7 @@ endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
 exclone_add_benchmark(c3d_read_benchmark LINK_LIBS exclone::capture)
+if(EXCLONE_HAVE_VTK)
+  # Run under xvfb-run -a (the viewer needs an X display).
+  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+endif()
