@@ -8,5 +8,7 @@ exclone_add_library(NAME synth
     src/head_model.cpp
     src/landmarks.cpp
     src/procedural_head.cpp
+    src/synthetic_recording.cpp
   PUBLIC_LINK_LIBS exclone::core
+  PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json
 )

@@ -112,7 +112,10 @@ Vec3 LipCornerDown(const StyleParams& sp, const Point& q) {
 }
 
 Vec3 BrowRaise(const Point& q) {
+  // Zero above e = 0.85 rad and beyond |θ| = 1 rad, so forehead-top and
+  // temple markers stay rigid (synthetic_recording.h).
   const double w = Gauss((q.e - 0.47) / 0.12) *
+                   (1 - internal::SmoothStep(0.7, 0.85, q.e)) *
                    (1 - internal::SmoothStep(0.55, 1.0, std::abs(q.theta)));
   return 0.8 * w * Vec3(0, 1, 0);
 }
