@@ -178,6 +178,9 @@ double Radius(const StyleParams& p, double theta, double e) {
   for (double s : {1.0, -1.0}) {
     r -= 1.7 * Bump(theta, e, s * 0.37, 0.27, 0.14, 0.09);
     r += 1.3 * Bump(theta, e, s * 0.37, 0.265, 0.072, 0.066);
+    // Lids: a fold along the top of the eyeball and a lower-lid rim.
+    r += 0.25 * Bump(theta, e, s * 0.37, 0.315, 0.075, 0.018);
+    r += 0.15 * Bump(theta, e, s * 0.37, 0.215, 0.07, 0.015);
     r -= 0.15 * Bump(theta, e, s * 0.37, 0.35, 0.09, 0.015);
   }
   // Cheeks.
