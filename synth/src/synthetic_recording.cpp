@@ -13,6 +13,7 @@
 
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
 #include "exclone/synth/expressions.h"
 #include "head_model.h"
 
@@ -562,6 +563,55 @@ std::string MarkerMapJson(const SyntheticRecording& recording) {
   }
   j["units"] = "head: cm, markers: mm";
   return j.dump(2) + "\n";
+}
+
+std::vector<std::filesystem::path> WriteRecordingTruth(
+    const std::filesystem::path& dir, const SynthHead& head,
+    const SyntheticRecording& recording) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw IoError(dir.string() + ": cannot create folder: " + ec.message());
+  std::vector<std::filesystem::path> files;
+  WriteObj(dir / "head.obj", head.mesh);
+  files.push_back(dir / "head.obj");
+  WritePc2(dir / "truth.pc2", recording.dense);
+  files.push_back(dir / "truth.pc2");
+  const std::string map = MarkerMapJson(recording);
+  WriteFileAtomically(dir / "marker_map.json",
+                      [&](std::ostream& os) { os << map; }, false);
+  files.push_back(dir / "marker_map.json");
+  const double rate = recording.dense.frame_rate;
+  WriteFileAtomically(
+      dir / "head_poses.csv",
+      [&](std::ostream& os) {
+        os.precision(10);
+        os << "frame,time_s,qw,qx,qy,qz,tx_mm,ty_mm,tz_mm\n";
+        for (std::size_t f = 0; f < recording.capture_from_head.size(); ++f) {
+          const Rigid3& r = recording.capture_from_head[f];
+          os << f << "," << f / rate << "," << r.rotation.w() << ","
+             << r.rotation.x() << "," << r.rotation.y() << ","
+             << r.rotation.z() << "," << r.translation.x() << ","
+             << r.translation.y() << "," << r.translation.z() << "\n";
+        }
+      },
+      false);
+  files.push_back(dir / "head_poses.csv");
+  WriteFileAtomically(
+      dir / "weights.csv",
+      [&](std::ostream& os) {
+        os.precision(10);
+        os << "frame,time_s";
+        for (const std::string& n : ExpressionNames()) os << "," << n;
+        os << "\n";
+        for (std::size_t f = 0; f < recording.weights.size(); ++f) {
+          os << f << "," << f / rate;
+          for (double w : recording.weights[f]) os << "," << w;
+          os << "\n";
+        }
+      },
+      false);
+  files.push_back(dir / "weights.csv");
+  return files;
 }
 
 }  // namespace exclone::synth

@@ -3,11 +3,14 @@
 // statistics, and the JSON forms round-trip.
 #include "exclone/synth/synthetic_recording.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
 #include <gtest/gtest.h>
 
+#include "exclone/core/animation.h"
+#include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/synth/expressions.h"
 #include "test_support.h"
@@ -261,6 +264,24 @@ TEST(SyntheticRecording, LocatesParametersOnTheMesh) {
   EXPECT_FALSE(bad.Check());
   EXPECT_THROW(MakeRecording(head, DefaultMarkerLayout(head.style), Short(), bad),
                InvalidInputError);
+}
+
+TEST(SyntheticRecording, WritesItsTruth) {
+  const SynthHead& head = Human();
+  const SyntheticRecording rec =
+      MakeRecording(head, DefaultMarkerLayout(head.style), Short());
+  const auto dir = test::CreateTestDir() / "truth";
+  const auto files = WriteRecordingTruth(dir, head, rec);
+  EXPECT_EQ(files.size(), 5u);
+  const Animation dense = ReadPc2(dir / "truth.pc2", rec.dense.frame_rate);
+  ASSERT_EQ(dense.num_frames(), rec.dense.num_frames());
+  ASSERT_EQ(dense.num_vertices(), head.mesh.num_vertices());
+  EXPECT_TRUE(dense.frames == rec.dense.frames);  // float32 both ways
+  const std::string map = ReadFileToString(dir / "marker_map.json");
+  EXPECT_NE(map.find("\"mouth_corner_L\""), std::string::npos);
+  const std::string poses = ReadFileToString(dir / "head_poses.csv");
+  EXPECT_EQ(std::count(poses.begin(), poses.end(), '\n'),
+            rec.dense.num_frames() + 1);
 }
 
 }  // namespace

@@ -180,6 +180,17 @@ SyntheticRecording MakeRecording(const SynthHead& head,
 SurfacePoint LocateParameter(const SynthHead& head, const Vec2& uv,
                              int lip_side = 0);
 
+/// Writes the truth of a recording to `dir` (created if needed), each file
+/// atomically: head.obj (neutral, cm), truth.pc2 (dense animation, cm, head
+/// frame), marker_map.json (MarkerMapJson), head_poses.csv (frame, time s,
+/// qw qx qy qz, tx ty tz mm of capture_from_head), weights.csv (frame, time,
+/// one column per expression). The markers themselves go to a C3D file
+/// (capture's writer). Returns the files written.
+/// \throws IoError naming a file that cannot be written.
+std::vector<std::filesystem::path> WriteRecordingTruth(
+    const std::filesystem::path& dir, const SynthHead& head,
+    const SyntheticRecording& recording);
+
 /// The marker map as JSON: {"markers": [{"label", "triangle", "barycentric":
 /// [b0, b1, b2], "vertex", "rigid"}]} (indices into the head mesh).
 std::string MarkerMapJson(const SyntheticRecording& recording);
