@@ -1,18 +1,20 @@
 // exclone synth head: writes a built-in procedural head, its expressions and
 // its landmarks to a folder.
+#include "exclone/synth/head_export.h"
+#include "exclone/synth/procedural_head.h"
+
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/synth/head_export.h"
-#include "exclone/synth/procedural_head.h"
 
 namespace exclone::cli {
 namespace {
 
 int RunSynthHead(int argc, char** argv) {
-  CLI::App app("Write a built-in procedural head (head.obj), its expression "
-               "blendshapes (expressions/<name>.obj) and landmarks.json");
+  CLI::App app(
+      "Write a built-in procedural head (head.obj), its expression "
+      "blendshapes (expressions/<name>.obj) and landmarks.json");
   std::string style = "human", tessellation = "regular", out;
   synth::HeadOptions options;
   app.add_option("--style", style, "human | big-ears | wide-mouth | long-snout")

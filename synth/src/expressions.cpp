@@ -4,10 +4,11 @@
 // jaw differs between the two copies of a contact-line vertex.
 #include "exclone/synth/expressions.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 
-#include "exclone/core/errors.h"
 #include "head_model.h"
 
 namespace exclone::synth {
@@ -24,8 +25,8 @@ const Vec3 kJawPivot(0.0, -0.6, 0.6);
 
 struct Point {
   double theta, e;
-  Vec3 p;     // neutral position
-  int side;   // +1 above / on the upper copy, −1 below / on the lower copy
+  Vec3 p;    // neutral position
+  int side;  // +1 above / on the upper copy, −1 below / on the lower copy
 };
 
 double Bump(const Point& q, double tc, double ec, double st, double se) {
@@ -183,19 +184,32 @@ Vec3 NoseWrinkle(const StyleParams& sp, const Point& q) {
 
 Vec3 Delta(int expression, const StyleParams& sp, const Point& q) {
   switch (expression) {
-    case 0: return JawOpen(sp, q);
-    case 1: return Smile(sp, q, +1);
-    case 2: return Smile(sp, q, -1);
-    case 3: return Frown(sp, q);
-    case 4: return BrowRaise(q);
-    case 5: return BrowFurrow(q);
-    case 6: return Pucker(sp, q);
-    case 7: return LipCornerDown(sp, q);
-    case 8: return Surprise(sp, q);
-    case 9: return Squint(q);
-    case 10: return CheekPuff(sp, q);
-    case 11: return NoseWrinkle(sp, q);
-    default: break;
+    case 0:
+      return JawOpen(sp, q);
+    case 1:
+      return Smile(sp, q, +1);
+    case 2:
+      return Smile(sp, q, -1);
+    case 3:
+      return Frown(sp, q);
+    case 4:
+      return BrowRaise(q);
+    case 5:
+      return BrowFurrow(q);
+    case 6:
+      return Pucker(sp, q);
+    case 7:
+      return LipCornerDown(sp, q);
+    case 8:
+      return Surprise(sp, q);
+    case 9:
+      return Squint(q);
+    case 10:
+      return CheekPuff(sp, q);
+    case 11:
+      return NoseWrinkle(sp, q);
+    default:
+      break;
   }
   return Vec3::Zero();
 }
@@ -229,8 +243,10 @@ int FindExpression(const std::string& name) {
   return it == names.end() ? -1 : static_cast<int>(it - names.begin());
 }
 
-Vec3 ExpressionDelta(HeadStyle style, const std::string& expression,
-                     const Vec2& uv, int side) {
+Vec3 ExpressionDelta(HeadStyle style,
+                     const std::string& expression,
+                     const Vec2& uv,
+                     int side) {
   const int index = RequireExpression(expression);
   const StyleParams& sp = internal::Params(style);
   return Delta(index, sp, MakePoint(sp, uv, side));
@@ -243,22 +259,47 @@ Vertices ExpressionDisplacements(HeadStyle style,
                                  double weight) {
   const int index = RequireExpression(expression);
   if (lip_side.size() != parameters.size()) {
-    throw InvalidInputError("ExpressionDisplacements: " +
-                            std::to_string(parameters.size()) +
-                            " parameters but " +
-                            std::to_string(lip_side.size()) + " lip sides");
+    throw InvalidInputError(
+        "ExpressionDisplacements: " + std::to_string(parameters.size()) +
+        " parameters but " + std::to_string(lip_side.size()) + " lip sides");
   }
   const StyleParams& sp = internal::Params(style);
   Vertices d(static_cast<Eigen::Index>(parameters.size()), 3);
   for (std::size_t i = 0; i < parameters.size(); ++i) {
     d.row(static_cast<Eigen::Index>(i)) =
-        weight * Delta(index, sp, MakePoint(sp, parameters[i], lip_side[i]))
-                     .transpose();
+        weight *
+        Delta(index, sp, MakePoint(sp, parameters[i], lip_side[i])).transpose();
   }
   return d;
 }
 
-Vertices EvaluateExpression(HeadStyle style, const std::string& expression,
+BlendshapeSet AllExpressionDisplacements(
+    HeadStyle style,
+    const std::vector<Vec2>& parameters,
+    const std::vector<std::int8_t>& lip_side) {
+  if (lip_side.size() != parameters.size()) {
+    throw InvalidInputError(
+        "AllExpressionDisplacements: " + std::to_string(parameters.size()) +
+        " parameters but " + std::to_string(lip_side.size()) + " lip sides");
+  }
+  const StyleParams& sp = internal::Params(style);
+  const int count = static_cast<int>(ExpressionNames().size());
+  BlendshapeSet set;
+  set.names = ExpressionNames();
+  set.deltas.assign(count,
+                    Vertices(static_cast<Eigen::Index>(parameters.size()), 3));
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    const Point q = MakePoint(sp, parameters[i], lip_side[i]);
+    for (int e = 0; e < count; ++e) {
+      set.deltas[e].row(static_cast<Eigen::Index>(i)) =
+          Delta(e, sp, q).transpose();
+    }
+  }
+  return set;
+}
+
+Vertices EvaluateExpression(HeadStyle style,
+                            const std::string& expression,
                             const std::vector<Vec2>& parameters,
                             const std::vector<std::int8_t>& lip_side,
                             double weight) {

@@ -1,12 +1,12 @@
 #include "exclone/synth/head_export.h"
 
-#include <iomanip>
-#include <sstream>
-#include <system_error>
-
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
+
+#include <iomanip>
+#include <sstream>
+#include <system_error>
 
 namespace exclone::synth {
 namespace {
@@ -33,8 +33,8 @@ std::string LandmarksJson(const SynthHead& head) {
      << "\",\n  \"units\": \"cm\",\n  \"landmarks\": [\n";
   for (std::size_t i = 0; i < head.landmarks.size(); ++i) {
     const SynthLandmark& l = head.landmarks[i];
-    os << "    {\"name\": \"" << l.name << "\", \"vertex\": " << l.vertex.value()
-       << ", \"position\": ";
+    os << "    {\"name\": \"" << l.name
+       << "\", \"vertex\": " << l.vertex.value() << ", \"position\": ";
     Array3(os, l.position);
     os << ", \"surface_position\": ";
     Array3(os, l.surface_position);
@@ -66,7 +66,8 @@ HeadExportSummary WriteHeadFolder(const std::filesystem::path& dir,
   WriteObj(dir / "head.obj", head.mesh, obj);
   summary.files.push_back(dir / "head.obj");
   for (int i = 0; i < head.expressions.size(); ++i) {
-    const auto path = dir / "expressions" / (head.expressions.names[i] + ".obj");
+    const auto path =
+        dir / "expressions" / (head.expressions.names[i] + ".obj");
     ObjWriteOptions shape = obj;
     shape.header = "expression " + head.expressions.names[i] +
                    " at weight 1 (head.obj vertex order)";

@@ -27,7 +27,8 @@ constexpr double kAlpha = 38.0 * kDeg;
 constexpr double kGamma = kPhiMax / 2.0 - kAlpha;
 
 // A Gaussian bump of the radius around (θc, ec).
-double Bump(double theta, double e, double tc, double ec, double st, double se) {
+double Bump(
+    double theta, double e, double tc, double ec, double st, double se) {
   const double a = AngleDiff(theta, tc) / st;
   const double b = (e - ec) / se;
   return std::exp(-0.5 * (a * a + b * b));
@@ -54,7 +55,8 @@ double CraniumRadius(const StyleParams& p, const Vec3& d) {
 // 5.3 × 5.4 cm).
 double NeckRadius(const Vec3& d) {
   constexpr double kNx = 5.3, kNz = 5.4, kZc = 0.0;
-  const double a = (d.x() / kNx) * (d.x() / kNx) + (d.z() / kNz) * (d.z() / kNz);
+  const double a =
+      (d.x() / kNx) * (d.x() / kNx) + (d.z() / kNz) * (d.z() / kNz);
   const double b = -2.0 * kZc * d.z() / (kNz * kNz);
   const double c = (kZc / kNz) * (kZc / kNz) - 1.0;
   if (a < 1e-12) return 1e6;
@@ -100,10 +102,14 @@ const StyleParams& Params(HeadStyle style) {
     return p;
   }();
   switch (style) {
-    case HeadStyle::kBigEars: return kBigEars;
-    case HeadStyle::kWideMouth: return kWideMouth;
-    case HeadStyle::kLongSnout: return kLongSnout;
-    case HeadStyle::kHuman: break;
+    case HeadStyle::kBigEars:
+      return kBigEars;
+    case HeadStyle::kWideMouth:
+      return kWideMouth;
+    case HeadStyle::kLongSnout:
+      return kLongSnout;
+    case HeadStyle::kHuman:
+      break;
   }
   return kHuman;
 }
@@ -136,7 +142,10 @@ double VFromElevation(double e) {
   double lo = 0, hi = 1;
   for (int i = 0; i < 80; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (ElevationFromV(mid) > e) lo = mid; else hi = mid;
+    if (ElevationFromV(mid) > e)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -222,8 +231,8 @@ double Radius(const StyleParams& p, double theta, double e) {
   // Ears.
   for (double s : {1.0, -1.0}) {
     // A rim-like bump with the concha hollowed into it, a little forward.
-    r += p.ear_amp * Bump(theta, e, s * p.ear_theta, p.ear_e,
-                          p.ear_sigma_theta, p.ear_sigma_e);
+    r += p.ear_amp * Bump(theta, e, s * p.ear_theta, p.ear_e, p.ear_sigma_theta,
+                          p.ear_sigma_e);
     r -= 0.45 * p.ear_amp *
          Bump(theta, e, s * (p.ear_theta - 0.25 * p.ear_sigma_theta),
               p.ear_e - 0.15 * p.ear_sigma_e, 0.5 * p.ear_sigma_theta,

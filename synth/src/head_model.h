@@ -17,13 +17,13 @@ struct StyleParams {
   double head_half_width = 7.4;
   double ear_amp = 1.6, ear_sigma_theta = 0.07, ear_sigma_e = 0.17;
   double ear_theta = 1.62, ear_e = 0.02;
-  double mouth_e = -0.47;          ///< elevation of the contact line
-  double mouth_half_theta = 0.255; ///< azimuth of the corners
-  double lip_amp = 0.45;           ///< lip fullness
-  double snout = 0.0;              ///< extra forward muzzle (cm)
-  double chin_amp = 0.9;           ///< chin prominence (cm)
-  double sulcus_amp = 0.35;        ///< depth of the fold under the lower lip
-  double nose_amp = 2.3;           ///< nose protrusion at the tip (cm)
+  double mouth_e = -0.47;           ///< elevation of the contact line
+  double mouth_half_theta = 0.255;  ///< azimuth of the corners
+  double lip_amp = 0.45;            ///< lip fullness
+  double snout = 0.0;               ///< extra forward muzzle (cm)
+  double chin_amp = 0.9;            ///< chin prominence (cm)
+  double sulcus_amp = 0.35;         ///< depth of the fold under the lower lip
+  double nose_amp = 2.3;            ///< nose protrusion at the tip (cm)
   double nose_tip_e = -0.12;
 };
 

@@ -18,7 +18,6 @@ constexpr int kPathSamples = 2000;
 // A search path in (θ, e), t ∈ [0, 1].
 using Path = std::function<Vec2(double t)>;
 
-
 Vec3 PointAt(const StyleParams& sp, const Vec2& te) {
   return Radius(sp, te.x(), te.y()) * Direction(te.x(), te.y());
 }
@@ -28,7 +27,10 @@ double Refine(const std::function<double(double)>& f, double a, double b) {
   const double g = 0.5 * (std::sqrt(5.0) - 1);
   double c = b - g * (b - a), d = a + g * (b - a);
   for (int i = 0; i < 100 && b - a > 1e-13; ++i) {
-    if (f(c) < f(d)) b = d; else a = c;
+    if (f(c) < f(d))
+      b = d;
+    else
+      a = c;
     c = b - g * (b - a);
     d = a + g * (b - a);
   }
@@ -47,18 +49,24 @@ double FirstLocalMin(const std::function<double(double)>& score,
   const int first = static_cast<int>(std::ceil(t_begin * kPathSamples));
   int best = -1;
   for (int i = std::max(1, first); i < kPathSamples; ++i) {
-    if (s[i] <= s[i - 1] && s[i] < s[i + 1]) { best = i; break; }
+    if (s[i] <= s[i - 1] && s[i] < s[i + 1]) {
+      best = i;
+      break;
+    }
   }
   if (best < 0) {
     best = first;
-    for (int i = first; i <= kPathSamples; ++i) if (s[i] < s[best]) best = i;
+    for (int i = first; i <= kPathSamples; ++i)
+      if (s[i] < s[best]) best = i;
     return double(best) / kPathSamples;
   }
   const double h = 1.0 / kPathSamples;
   return Refine(score, (best - 1) * h, (best + 1) * h);
 }
 
-Vec2 Along(const Path& path, const StyleParams& sp, bool maximise,
+Vec2 Along(const Path& path,
+           const StyleParams& sp,
+           bool maximise,
            double t_begin = 0.0) {
   const double sign = maximise ? -1.0 : 1.0;
   auto score = [&](double t) { return sign * PointAt(sp, path(t)).z(); };
@@ -75,7 +83,12 @@ Vec2 Extremum2d(const StyleParams& sp, Vec2 te, int axis, double sign) {
     for (const Vec2& dir : {Vec2(1, 0), Vec2(-1, 0), Vec2(0, 1), Vec2(0, -1)}) {
       const Vec2 q = te + step * dir;
       const double value = f(q);
-      if (value > best) { best = value; te = q; moved = true; break; }
+      if (value > best) {
+        best = value;
+        te = q;
+        moved = true;
+        break;
+      }
     }
     if (!moved) step *= 0.5;
   }
@@ -95,19 +108,21 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
   const double neck_e = ElevationFromV(0.99);
 
   std::vector<Vec2> te(LandmarkNames().size());
-  te[0] = Extremum2d(sp, Vec2(0, tip_e), 2, +1);                    // nose_tip
-  te[1] = Vec2(0, 1.5707963267948966);                                         // head_top
-  te[2] = Extremum2d(sp, Vec2(sp.ear_theta, sp.ear_e), 0, +1);       // side_left
-  te[3] = Extremum2d(sp, Vec2(-sp.ear_theta, sp.ear_e), 0, -1);      // side_right
+  te[0] = Extremum2d(sp, Vec2(0, tip_e), 2, +1);                 // nose_tip
+  te[1] = Vec2(0, 1.5707963267948966);                           // head_top
+  te[2] = Extremum2d(sp, Vec2(sp.ear_theta, sp.ear_e), 0, +1);   // side_left
+  te[3] = Extremum2d(sp, Vec2(-sp.ear_theta, sp.ear_e), 0, -1);  // side_right
   const Vec2 tip = te[0];
-  te[4] = Along(Line(tip, Vec2(0, 0.7)), sp, false);                 // nose_top
+  te[4] = Along(Line(tip, Vec2(0, 0.7)), sp, false);  // nose_top
   const Vec2 top = te[4];
-  te[5] = Along(Line(top, Vec2(0.36, 0.20)), sp, false);             // eye_socket_left
-  te[6] = Along(Line(top, Vec2(-0.36, 0.20)), sp, false);            // eye_socket_right
-  te[7] = Along(Line(tip, Vec2(0, em)), sp, false);                  // nose_bottom
-  te[8] = Along(Line(tip, Vec2(0.3, tip_e - 0.10)), sp, false);      // nose_bottom_left
-  te[9] = Along(Line(tip, Vec2(-0.3, tip_e - 0.10)), sp, false);     // nose_bottom_right
-  te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);                // lip_top
+  te[5] = Along(Line(top, Vec2(0.36, 0.20)), sp, false);   // eye_socket_left
+  te[6] = Along(Line(top, Vec2(-0.36, 0.20)), sp, false);  // eye_socket_right
+  te[7] = Along(Line(tip, Vec2(0, em)), sp, false);        // nose_bottom
+  te[8] =
+      Along(Line(tip, Vec2(0.3, tip_e - 0.10)), sp, false);  // nose_bottom_left
+  te[9] = Along(Line(tip, Vec2(-0.3, tip_e - 0.10)), sp,
+                false);                                // nose_bottom_right
+  te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);  // lip_top
   {
     // lip_bottom: the first minimum of z after the lower lip's maximum.
     const Path down = Line(Vec2(0, em), Vec2(0, em - 0.5));
@@ -115,7 +130,7 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
     const double t0 = (em - lower_lip.y()) / 0.5;
     te[11] = Along(down, sp, false, t0 + 1e-3);
   }
-  te[12] = Along(Line(te[11], Vec2(0, neck_e)), sp, true);           // chin
+  te[12] = Along(Line(te[11], Vec2(0, neck_e)), sp, true);  // chin
   {
     // throat: below the chin, where the centreline profile bends most
     // concavely (jaw underside turning into the neck); the paper's "two
@@ -136,10 +151,13 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
     for (int i = 20; i < kPathSamples - 20; ++i) {
       const double t = double(i) / kPathSamples;
       const double b = bend(t);
-      if (b < best) { best = b; best_t = t; }
+      if (b < best) {
+        best = b;
+        best_t = t;
+      }
     }
-    te[13] = path(Refine(bend, best_t - 2.0 / kPathSamples,
-                         best_t + 2.0 / kPathSamples));
+    te[13] = path(
+        Refine(bend, best_t - 2.0 / kPathSamples, best_t + 2.0 / kPathSamples));
   }
   te[14] = Vec2(sp.mouth_half_theta, em);
   te[15] = Vec2(-sp.mouth_half_theta, em);

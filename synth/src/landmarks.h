@@ -1,9 +1,9 @@
 // The paper's §3 landmark rules applied to the analytic surface (internal).
 #pragma once
 
-#include <vector>
-
 #include "exclone/synth/procedural_head.h"
+
+#include <vector>
 
 namespace exclone::synth::internal {
 

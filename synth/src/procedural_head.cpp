@@ -2,16 +2,16 @@
 // with a duplicated lip contact line, and the assembly of SynthHead.
 #include "exclone/synth/procedural_head.h"
 
+#include "exclone/core/errors.h"
+#include "exclone/synth/expressions.h"
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
-
-#include "exclone/core/errors.h"
-#include "exclone/synth/expressions.h"
 #include "head_model.h"
 #include "landmarks.h"
+#include <Eigen/Geometry>
 
 namespace exclone::synth {
 namespace {
@@ -26,7 +26,9 @@ double Uniform01(std::mt19937_64& rng) {
 // Grid lines 0..n (rows) or 0..n−1 (columns) uniform, with the line nearest
 // to each `snap` value moved onto it. Returns the indices of the snapped
 // lines in `snapped`.
-std::vector<double> Lines(int count, double offset, double spacing,
+std::vector<double> Lines(int count,
+                          double offset,
+                          double spacing,
                           const std::vector<double>& snap,
                           std::vector<int>* snapped) {
   std::vector<double> lines(static_cast<std::size_t>(count));
@@ -65,8 +67,9 @@ Grid BuildGrid(const HeadOptions& options) {
   const Eigen::Vector3d mouth = MouthParameters(options.style);
   const bool jittered = options.tessellation == Tessellation::kJittered;
   Grid g;
-  g.columns = jittered ? static_cast<int>(std::lround(options.resolution * 1.27)) | 1
-                       : options.resolution;
+  g.columns = jittered
+                  ? static_cast<int>(std::lround(options.resolution * 1.27)) | 1
+                  : options.resolution;
   g.rows = std::max(8, static_cast<int>(std::lround(g.columns * 2.0 / 3.0)));
   if (jittered) g.rows += 1;
 
@@ -74,9 +77,8 @@ Grid BuildGrid(const HeadOptions& options) {
   const double du = 1.0 / g.columns;
   // Jittered grids start half a column off so even their unjittered lines
   // differ from the regular grid's.
-  const std::vector<double> cols =
-      Lines(g.columns, jittered ? 0.5 * du : 0.0, du, {mouth[0], mouth[1]},
-            &snapped);
+  const std::vector<double> cols = Lines(g.columns, jittered ? 0.5 * du : 0.0,
+                                         du, {mouth[0], mouth[1]}, &snapped);
   g.corner_right = snapped[0];
   g.corner_left = snapped[1];
   const std::vector<double> rows =
@@ -115,8 +117,8 @@ Grid BuildGrid(const HeadOptions& options) {
 bool HeadOptions::Check(std::string* why) const {
   if (resolution < 24 || resolution > 1024) {
     if (why) {
-      *why = "resolution must be in [24, 1024], got " +
-             std::to_string(resolution);
+      *why =
+          "resolution must be in [24, 1024], got " + std::to_string(resolution);
     }
     return false;
   }
@@ -222,32 +224,42 @@ SynthHead MakeHead(const HeadOptions& options) {
 
   head.mesh.topology = MeshTopology::FromPolygons(n, polygons);
 
-  for (const std::string& name : ExpressionNames()) {
-    head.expressions.names.push_back(name);
-    head.expressions.deltas.push_back(ExpressionDisplacements(
-        options.style, name, head.parameters, head.lip_side));
-  }
+  head.expressions =
+      AllExpressionDisplacements(options.style, head.parameters, head.lip_side);
   head.landmarks = internal::ComputeLandmarks(head);
   return head;
 }
 
 const std::vector<std::string>& LandmarkNames() {
-  static const std::vector<std::string> kNames = {
-      "nose_tip",         "head_top",          "side_left",
-      "side_right",       "nose_top",          "eye_socket_left",
-      "eye_socket_right", "nose_bottom",       "nose_bottom_left",
-      "nose_bottom_right", "lip_top",          "lip_bottom",
-      "chin",             "throat",            "mouth_corner_left",
-      "mouth_corner_right"};
+  static const std::vector<std::string> kNames = {"nose_tip",
+                                                  "head_top",
+                                                  "side_left",
+                                                  "side_right",
+                                                  "nose_top",
+                                                  "eye_socket_left",
+                                                  "eye_socket_right",
+                                                  "nose_bottom",
+                                                  "nose_bottom_left",
+                                                  "nose_bottom_right",
+                                                  "lip_top",
+                                                  "lip_bottom",
+                                                  "chin",
+                                                  "throat",
+                                                  "mouth_corner_left",
+                                                  "mouth_corner_right"};
   return kNames;
 }
 
 std::string StyleName(HeadStyle style) {
   switch (style) {
-    case HeadStyle::kBigEars: return "big-ears";
-    case HeadStyle::kWideMouth: return "wide-mouth";
-    case HeadStyle::kLongSnout: return "long-snout";
-    case HeadStyle::kHuman: break;
+    case HeadStyle::kBigEars:
+      return "big-ears";
+    case HeadStyle::kWideMouth:
+      return "wide-mouth";
+    case HeadStyle::kLongSnout:
+      return "long-snout";
+    case HeadStyle::kHuman:
+      break;
   }
   return "human";
 }

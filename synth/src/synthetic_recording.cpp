@@ -1,6 +1,11 @@
 // Synthetic marker recordings of the procedural heads with exact truth.
 #include "exclone/synth/synthetic_recording.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/synth/expressions.h"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -8,14 +13,9 @@
 #include <set>
 #include <sstream>
 
+#include "head_model.h"
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
-
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/synth/expressions.h"
-#include "head_model.h"
 
 namespace exclone::synth {
 namespace {
@@ -107,7 +107,8 @@ int MarkerLayout::num_rigid() const {
 }
 
 MarkerLayout ParseMarkerLayout(const std::string& json,
-                               const std::string& name, HeadStyle style) {
+                               const std::string& name,
+                               HeadStyle style) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(json);
@@ -180,46 +181,73 @@ std::string MarkerLayoutJson(const MarkerLayout& layout) {
 MarkerLayout DefaultMarkerLayout(HeadStyle style) {
   // (label, form, a, b): form 'A' angles in degrees, 'M' mouth-relative,
   // 'L' landmark (a, b unused), 'R' rigid angles.
-  struct Row { const char* label; char form; double a, b; const char* lm; };
+  struct Row {
+    const char* label;
+    char form;
+    double a, b;
+    const char* lm;
+  };
   const Row rows[] = {
       {"brow_C", 'A', 0, 24, nullptr},
-      {"brow_inner_L", 'A', 12, 23, nullptr}, {"brow_inner_R", 'A', -12, 23, nullptr},
-      {"brow_mid_L", 'A', 22, 26, nullptr},   {"brow_mid_R", 'A', -22, 26, nullptr},
-      {"brow_outer_L", 'A', 32, 23, nullptr}, {"brow_outer_R", 'A', -32, 23, nullptr},
-      {"lower_lid_L", 'A', 21, 11, nullptr},  {"lower_lid_R", 'A', -21, 11, nullptr},
-      {"eye_outer_L", 'A', 33, 14, nullptr},  {"eye_outer_R", 'A', -33, 14, nullptr},
-      {"cheekbone_L", 'A', 38, 3, nullptr},   {"cheekbone_R", 'A', -38, 3, nullptr},
-      {"cheek_L", 'A', 28, -5, nullptr},      {"cheek_R", 'A', -28, -5, nullptr},
-      {"cheek_lower_L", 'A', 33, -21, nullptr}, {"cheek_lower_R", 'A', -33, -21, nullptr},
-      {"jaw_L", 'A', 48, -33, nullptr},       {"jaw_R", 'A', -48, -33, nullptr},
+      {"brow_inner_L", 'A', 12, 23, nullptr},
+      {"brow_inner_R", 'A', -12, 23, nullptr},
+      {"brow_mid_L", 'A', 22, 26, nullptr},
+      {"brow_mid_R", 'A', -22, 26, nullptr},
+      {"brow_outer_L", 'A', 32, 23, nullptr},
+      {"brow_outer_R", 'A', -32, 23, nullptr},
+      {"lower_lid_L", 'A', 21, 11, nullptr},
+      {"lower_lid_R", 'A', -21, 11, nullptr},
+      {"eye_outer_L", 'A', 33, 14, nullptr},
+      {"eye_outer_R", 'A', -33, 14, nullptr},
+      {"cheekbone_L", 'A', 38, 3, nullptr},
+      {"cheekbone_R", 'A', -38, 3, nullptr},
+      {"cheek_L", 'A', 28, -5, nullptr},
+      {"cheek_R", 'A', -28, -5, nullptr},
+      {"cheek_lower_L", 'A', 33, -21, nullptr},
+      {"cheek_lower_R", 'A', -33, -21, nullptr},
+      {"jaw_L", 'A', 48, -33, nullptr},
+      {"jaw_R", 'A', -48, -33, nullptr},
       {"nose_bridge", 'L', 0, 0, "nose_top"},
       {"nose_tip", 'L', 0, 0, "nose_tip"},
       {"nostril_L", 'L', 0, 0, "nose_bottom_left"},
       {"nostril_R", 'L', 0, 0, "nose_bottom_right"},
-      {"nasolabial_L", 'M', 1.3, 6, nullptr}, {"nasolabial_R", 'M', -1.3, 6, nullptr},
+      {"nasolabial_L", 'M', 1.3, 6, nullptr},
+      {"nasolabial_R", 'M', -1.3, 6, nullptr},
       {"upper_lip", 'L', 0, 0, "lip_top"},
-      {"upper_lip_L", 'M', 0.5, 1.7, nullptr}, {"upper_lip_R", 'M', -0.5, 1.7, nullptr},
+      {"upper_lip_L", 'M', 0.5, 1.7, nullptr},
+      {"upper_lip_R", 'M', -0.5, 1.7, nullptr},
       {"mouth_corner_L", 'L', 0, 0, "mouth_corner_left"},
       {"mouth_corner_R", 'L', 0, 0, "mouth_corner_right"},
       {"lower_lip", 'M', 0, -2.3, nullptr},
-      {"lower_lip_L", 'M', 0.5, -2.3, nullptr}, {"lower_lip_R", 'M', -0.5, -2.3, nullptr},
+      {"lower_lip_L", 'M', 0.5, -2.3, nullptr},
+      {"lower_lip_R", 'M', -0.5, -2.3, nullptr},
       {"mentolabial", 'L', 0, 0, "lip_bottom"},
       {"chin", 'L', 0, 0, "chin"},
-      {"chin_L", 'M', 0.8, -19, nullptr},     {"chin_R", 'M', -0.8, -19, nullptr},
-      {"mouth_outer_L", 'M', 1.45, -3, nullptr}, {"mouth_outer_R", 'M', -1.45, -3, nullptr},
+      {"chin_L", 'M', 0.8, -19, nullptr},
+      {"chin_R", 'M', -0.8, -19, nullptr},
+      {"mouth_outer_L", 'M', 1.45, -3, nullptr},
+      {"mouth_outer_R", 'M', -1.45, -3, nullptr},
       {"under_chin", 'A', 0, -56, nullptr},
       {"forehead_C", 'R', 0, 55, nullptr},
-      {"forehead_L", 'R', 16, 52, nullptr},   {"forehead_R", 'R', -16, 52, nullptr},
-      {"temple_L", 'R', 62, 22, nullptr},     {"temple_R", 'R', -62, 22, nullptr},
+      {"forehead_L", 'R', 16, 52, nullptr},
+      {"forehead_R", 'R', -16, 52, nullptr},
+      {"temple_L", 'R', 62, 22, nullptr},
+      {"temple_R", 'R', -62, 22, nullptr},
   };
   MarkerLayout layout;
   for (const Row& r : rows) {
     MarkerSite s;
     s.label = r.label;
     switch (r.form) {
-      case 'L': s.parameter = FromLandmark(style, r.lm); break;
-      case 'M': s.parameter = FromMouth(style, r.a, r.b); break;
-      default: s.parameter = FromAngles(r.a, r.b); break;
+      case 'L':
+        s.parameter = FromLandmark(style, r.lm);
+        break;
+      case 'M':
+        s.parameter = FromMouth(style, r.a, r.b);
+        break;
+      default:
+        s.parameter = FromAngles(r.a, r.b);
+        break;
     }
     s.rigid = r.form == 'R';
     layout.markers.push_back(s);
@@ -346,7 +374,8 @@ Performance ParsePerformance(const std::string& json, const std::string& name) {
       PoseKey key;
       key.time = k.at("time").get<double>();
       if (k.contains("rotation_deg")) {
-        for (int i = 0; i < 3; ++i) key.rotation_deg[i] = k["rotation_deg"].at(i);
+        for (int i = 0; i < 3; ++i)
+          key.rotation_deg[i] = k["rotation_deg"].at(i);
       }
       if (k.contains("translation_mm")) {
         for (int i = 0; i < 3; ++i) {
@@ -381,7 +410,8 @@ std::string PerformanceJson(const Performance& p) {
   for (const PoseKey& k : p.pose_keys) {
     j["head_motion"].push_back(
         {{"time", k.time},
-         {"rotation_deg", {k.rotation_deg.x(), k.rotation_deg.y(), k.rotation_deg.z()}},
+         {"rotation_deg",
+          {k.rotation_deg.x(), k.rotation_deg.y(), k.rotation_deg.z()}},
          {"translation_mm",
           {k.translation_mm.x(), k.translation_mm.y(), k.translation_mm.z()}}});
   }
@@ -405,7 +435,8 @@ bool RecordingOptions::Check(std::string* why) const {
   return true;
 }
 
-SurfacePoint LocateParameter(const SynthHead& head, const Vec2& uv,
+SurfacePoint LocateParameter(const SynthHead& head,
+                             const Vec2& uv,
                              int lip_side) {
   const Triangles& tris = head.mesh.topology.triangles();
   Vec2 q(uv.x() - std::floor(uv.x()), uv.y() - 1e-9 * lip_side);
@@ -422,7 +453,8 @@ SurfacePoint LocateParameter(const SynthHead& head, const Vec2& uv,
       if (p->x() - a.x() > 0.5) p->x() -= 1;
       if (a.x() - p->x() > 0.5) p->x() += 1;
     }
-    const double shift = q.x() - a.x() > 0.5 ? 1.0 : (a.x() - q.x() > 0.5 ? -1.0 : 0.0);
+    const double shift =
+        q.x() - a.x() > 0.5 ? 1.0 : (a.x() - q.x() > 0.5 ? -1.0 : 0.0);
     a.x() += shift;
     b.x() += shift;
     c.x() += shift;
@@ -502,7 +534,8 @@ SyntheticRecording MakeRecording(const SynthHead& head,
     }
     rec.dense.SetFrame(f, x);
     rec.weights.push_back(w);
-    const Rigid3 pose = options.capture_from_head_rest * performance.MotionAt(t);
+    const Rigid3 pose =
+        options.capture_from_head_rest * performance.MotionAt(t);
     rec.capture_from_head.push_back(pose);
     for (int i = 0; i < m; ++i) {
       const Vec3 p_cm = Evaluate(topo, x, rec.marker_map[i].point);
@@ -551,34 +584,35 @@ std::string MarkerMapJson(const SyntheticRecording& recording) {
   nlohmann::json j;
   j["markers"] = nlohmann::json::array();
   for (const MarkerBinding& b : recording.marker_map) {
-    j["markers"].push_back(
-        {{"label", b.label},
-         {"triangle", b.point.triangle.value()},
-         {"barycentric",
-          {b.point.barycentric.x(), b.point.barycentric.y(),
-           b.point.barycentric.z()}},
-         {"vertex", b.nearest_vertex.value()},
-         {"parameter", {b.parameter.x(), b.parameter.y()}},
-         {"rigid", b.rigid}});
+    j["markers"].push_back({{"label", b.label},
+                            {"triangle", b.point.triangle.value()},
+                            {"barycentric",
+                             {b.point.barycentric.x(), b.point.barycentric.y(),
+                              b.point.barycentric.z()}},
+                            {"vertex", b.nearest_vertex.value()},
+                            {"parameter", {b.parameter.x(), b.parameter.y()}},
+                            {"rigid", b.rigid}});
   }
   j["units"] = "head: cm, markers: mm";
   return j.dump(2) + "\n";
 }
 
 std::vector<std::filesystem::path> WriteRecordingTruth(
-    const std::filesystem::path& dir, const SynthHead& head,
+    const std::filesystem::path& dir,
+    const SynthHead& head,
     const SyntheticRecording& recording) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw IoError(dir.string() + ": cannot create folder: " + ec.message());
+  if (ec)
+    throw IoError(dir.string() + ": cannot create folder: " + ec.message());
   std::vector<std::filesystem::path> files;
   WriteObj(dir / "head.obj", head.mesh);
   files.push_back(dir / "head.obj");
   WritePc2(dir / "truth.pc2", recording.dense);
   files.push_back(dir / "truth.pc2");
   const std::string map = MarkerMapJson(recording);
-  WriteFileAtomically(dir / "marker_map.json",
-                      [&](std::ostream& os) { os << map; }, false);
+  WriteFileAtomically(
+      dir / "marker_map.json", [&](std::ostream& os) { os << map; }, false);
   files.push_back(dir / "marker_map.json");
   const double rate = recording.dense.frame_rate;
   WriteFileAtomically(
@@ -589,9 +623,9 @@ std::vector<std::filesystem::path> WriteRecordingTruth(
         for (std::size_t f = 0; f < recording.capture_from_head.size(); ++f) {
           const Rigid3& r = recording.capture_from_head[f];
           os << f << "," << f / rate << "," << r.rotation.w() << ","
-             << r.rotation.x() << "," << r.rotation.y() << ","
-             << r.rotation.z() << "," << r.translation.x() << ","
-             << r.translation.y() << "," << r.translation.z() << "\n";
+             << r.rotation.x() << "," << r.rotation.y() << "," << r.rotation.z()
+             << "," << r.translation.x() << "," << r.translation.y() << ","
+             << r.translation.z() << "\n";
         }
       },
       false);

@@ -1,14 +1,14 @@
 // exclone synth head: writes the folder it promises and rejects bad values.
+#include "exclone/core/mesh_io.h"
+#include "exclone/core/validation.h"
+
 #include <filesystem>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "command_registry.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/core/validation.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
@@ -28,9 +28,9 @@ int RunSynthHead(std::vector<std::string> args) {
 TEST(SynthHeadCommand, WritesHeadExpressionsAndLandmarks) {
   const auto dir = test::CreateTestDir() / "head";
   ::testing::internal::CaptureStdout();
-  const int rc = RunSynthHead({"--style", "wide-mouth", "--tessellation", "jittered",
-                      "--resolution", "40", "--seed", "5", "--out",
-                      dir.string()});
+  const int rc = RunSynthHead({"--style", "wide-mouth", "--tessellation",
+                               "jittered", "--resolution", "40", "--seed", "5",
+                               "--out", dir.string()});
   const std::string out = ::testing::internal::GetCapturedStdout();
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("landmarks.json"), std::string::npos) << out;

@@ -3,22 +3,23 @@
 // interpolation of one tessellation's deltas converging to the other's.
 #include "exclone/synth/expressions.h"
 
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+#include "exclone/core/validation.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 
+#include "test_support.h"
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
-
-#include "exclone/core/errors.h"
-#include "exclone/core/geometry.h"
-#include "exclone/core/validation.h"
-#include "test_support.h"
 
 namespace exclone::synth {
 namespace {
 
-const SynthHead& Head(HeadStyle style, Tessellation tessellation,
+const SynthHead& Head(HeadStyle style,
+                      Tessellation tessellation,
                       int resolution = 96) {
   static std::map<std::tuple<int, int, int>, SynthHead> cache;
   const auto key = std::make_tuple(int(style), int(tessellation), resolution);
@@ -72,8 +73,8 @@ TEST(Expressions, AreLinearInTheWeight) {
   const Vertices zero =
       EvaluateExpression(h.style, "smile_left", h.parameters, h.lip_side, 0.0);
   EXPECT_TRUE(test::MatrixNear(zero, h.mesh.positions, 0.0));
-  const Vertices half = EvaluateExpression(h.style, "jaw_open", h.parameters,
-                                           h.lip_side, 0.5);
+  const Vertices half =
+      EvaluateExpression(h.style, "jaw_open", h.parameters, h.lip_side, 0.5);
   EXPECT_TRUE(test::MatrixNear(
       half, h.mesh.positions + 0.5 * h.expressions.deltas[0], 1e-12));
   EXPECT_THROW(ExpressionDisplacements(h.style, "jaw_open", h.parameters, {}),
@@ -85,9 +86,11 @@ TEST(Expressions, SharedParametersGiveIdenticalDeltasOnEveryTessellation) {
   const SynthHead& j = Head(HeadStyle::kWideMouth, Tessellation::kJittered);
   for (const std::string& name : ExpressionNames()) {
     EXPECT_EQ(Delta(r, name, r.mouth_corner_left),
-              Delta(j, name, j.mouth_corner_left)) << name;
+              Delta(j, name, j.mouth_corner_left))
+        << name;
     EXPECT_EQ(Delta(r, name, r.mouth_corner_right),
-              Delta(j, name, j.mouth_corner_right)) << name;
+              Delta(j, name, j.mouth_corner_right))
+        << name;
     EXPECT_EQ(Delta(r, name, VertexId(0)), Delta(j, name, VertexId(0)));
   }
 }
@@ -102,11 +105,15 @@ TEST(Expressions, JawOpenPartsTheLipsAtTheContactLine) {
       double widest = 0;
       VertexId widest_upper;
       for (auto [up, low] : h.lip_pairs) {
-        const double gap = (open.row(low.value()) - open.row(up.value())).norm();
+        const double gap =
+            (open.row(low.value()) - open.row(up.value())).norm();
         EXPECT_GT(gap, 1e-3);
         // The lower lip goes below the upper one.
         EXPECT_LT(open(low.value(), 1), open(up.value(), 1));
-        if (gap > widest) { widest = gap; widest_upper = up; }
+        if (gap > widest) {
+          widest = gap;
+          widest_upper = up;
+        }
       }
       // Mid-mouth the lips part by well over a centimetre; the upper lip
       // stays where it was.
@@ -126,8 +133,7 @@ TEST(Expressions, JawOpenPartsTheLipsAtTheContactLine) {
       const Vec3 chin = ExpressionDelta(s, "jaw_open", chin_lm.parameter, 0);
       const JawRotation jaw = JawOpenRotation();
       const Vec3 arm = chin_lm.surface_position - jaw.pivot;
-      const Vec3 turned =
-          Eigen::AngleAxisd(jaw.angle, Vec3::UnitX()) * arm;
+      const Vec3 turned = Eigen::AngleAxisd(jaw.angle, Vec3::UnitX()) * arm;
       EXPECT_TRUE(test::MatrixNear(chin, turned - arm, 1e-12));
       EXPECT_GT(chin.norm(), 1.5);
       EXPECT_LT(chin.norm(), s == HeadStyle::kLongSnout ? 2.4 : 2.0);
@@ -136,7 +142,8 @@ TEST(Expressions, JawOpenPartsTheLipsAtTheContactLine) {
       // The top and back of the head do not move.
       EXPECT_EQ(Delta(h, "jaw_open", h.Landmark("head_top").vertex),
                 Vec3::Zero());
-      EXPECT_EQ(ExpressionDelta(s, "jaw_open", Vec2(0.0, 0.5), 0), Vec3::Zero());
+      EXPECT_EQ(ExpressionDelta(s, "jaw_open", Vec2(0.0, 0.5), 0),
+                Vec3::Zero());
     }
   }
 }
@@ -145,16 +152,15 @@ TEST(Expressions, MagnitudesAreRealistic) {
   const SynthHead& h = Head(HeadStyle::kHuman, Tessellation::kRegular);
   const Vec3 smile = Delta(h, "smile_left", h.mouth_corner_left);
   EXPECT_NEAR(smile.norm(), 0.8, 0.15);
-  EXPECT_GT(smile.y(), 0.3);   // up
-  EXPECT_GT(smile.x(), 0.1);   // outward (left is +X)
+  EXPECT_GT(smile.y(), 0.3);  // up
+  EXPECT_GT(smile.x(), 0.1);  // outward (left is +X)
   EXPECT_LT(Delta(h, "smile_left", h.mouth_corner_right).norm(), 0.1);
   EXPECT_LT(Delta(h, "lip_corner_down", h.mouth_corner_left).y(), -0.4);
-  const Vec3 pucker = ExpressionDelta(
-      h.style, "pucker", h.Landmark("lip_top").parameter, 0);
+  const Vec3 pucker =
+      ExpressionDelta(h.style, "pucker", h.Landmark("lip_top").parameter, 0);
   EXPECT_GT(pucker.z(), 0.5);
   for (int e = 0; e < h.expressions.size(); ++e) {
-    const double largest =
-        h.expressions.deltas[e].rowwise().norm().maxCoeff();
+    const double largest = h.expressions.deltas[e].rowwise().norm().maxCoeff();
     EXPECT_GT(largest, 0.3) << h.expressions.names[e];
     EXPECT_LT(largest, 2.2) << h.expressions.names[e];
   }
@@ -201,7 +207,8 @@ TEST(Expressions, NoExpressionFoldsATriangle) {
                      h.expressions.names[e]);
         const Vertices moved = h.mesh.positions + h.expressions.deltas[e];
         const Vertices n1 = TriangleNormals(h.mesh.topology, moved);
-        const double worst = (n0.array() * n1.array()).rowwise().sum().minCoeff();
+        const double worst =
+            (n0.array() * n1.array()).rowwise().sum().minCoeff();
         // The smoothest fields turn a normal by a few degrees, the jaw by
         // its 8.6° plus the stretch at the corners: never past 60°.
         EXPECT_GT(worst, 0.5);
@@ -224,7 +231,8 @@ struct InterpolationError {
 };
 
 InterpolationError InterpolateAcross(const SynthHead& from,
-                                     const SynthHead& to, int expression) {
+                                     const SynthHead& to,
+                                     int expression) {
   const Triangles& tris = from.mesh.topology.triangles();
   constexpr int kBuckets = 128;
   std::vector<std::vector<int>> buckets(kBuckets * kBuckets);

@@ -2,16 +2,16 @@
 // blendshape layout, and landmarks.json parses with the right content.
 #include "exclone/synth/head_export.h"
 
-#include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/expressions.h"
+
+#include <fstream>
+#include <sstream>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 namespace exclone::synth {
 namespace {
@@ -39,8 +39,8 @@ TEST(HeadExport, WritesHeadExpressionsAndLandmarks) {
   for (int i = 0; i < shapes.size(); ++i) {
     const int k = head.expressions.Find(shapes.names[i]);
     ASSERT_GE(k, 0) << shapes.names[i];
-    EXPECT_TRUE(test::MatrixNear(shapes.deltas[i], head.expressions.deltas[k],
-                                 2e-7));
+    EXPECT_TRUE(
+        test::MatrixNear(shapes.deltas[i], head.expressions.deltas[k], 2e-7));
   }
 
   std::ifstream in(dir / "landmarks.json");

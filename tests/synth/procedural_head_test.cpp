@@ -4,17 +4,17 @@
 // the paper's rules put them.
 #include "exclone/synth/procedural_head.h"
 
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+#include "exclone/core/validation.h"
+
 #include <algorithm>
 #include <map>
 #include <set>
 #include <string>
 
-#include <gtest/gtest.h>
-
-#include "exclone/core/errors.h"
-#include "exclone/core/geometry.h"
-#include "exclone/core/validation.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::synth {
 namespace {
@@ -60,8 +60,7 @@ TEST(ProceduralHead, EveryStyleAndTessellationIsAValidOutwardManifold) {
       // Star-shaped around the origin and oriented outward: every polygon
       // faces away from the centre (a few grazing ones at the ears' and
       // nose's flanks may not, hence 0.99 rather than 1).
-      EXPECT_GT(OutwardFacingFraction(h.mesh.topology, h.mesh.positions),
-                0.99);
+      EXPECT_GT(OutwardFacingFraction(h.mesh.topology, h.mesh.positions), 0.99);
       // Open at the neck and at the mouth slit, yet enclosing a head-sized
       // volume with positive sign (≈ 15 × 23 × 20 cm ellipsoid ≈ 3,600 cm³).
       const double volume = SignedVolume(h.mesh.topology, h.mesh.positions);
@@ -80,9 +79,9 @@ TEST(ProceduralHead, HasTheNeckAndMouthAsItsOnlyBoundaries) {
               [](auto& a, auto& b) { return a.size() < b.size(); });
     // The mouth loop: both copies of every contact-line vertex + 2 corners.
     EXPECT_EQ(loops[0].size(), 2 * h.lip_pairs.size() + 2);
-    for (VertexId v : loops[0]) EXPECT_NE(h.lip_side[v.value()] == 0,
-                                          v != h.mouth_corner_left &&
-                                              v != h.mouth_corner_right);
+    for (VertexId v : loops[0])
+      EXPECT_NE(h.lip_side[v.value()] == 0,
+                v != h.mouth_corner_left && v != h.mouth_corner_right);
     // The neck loop lies at the bottom of the mesh.
     const Box3 box = BoundingBox(h.mesh.positions);
     for (VertexId v : loops[1]) {
@@ -238,7 +237,11 @@ TEST(ProceduralHead, ExtremeLandmarksAreTheMeshExtremes) {
       SCOPED_TRACE(Name(s, t));
       const SynthHead& h = Head(s, t);
       const Vertices& x = h.mesh.positions;
-      struct Rule { const char* name; int axis; double sign; };
+      struct Rule {
+        const char* name;
+        int axis;
+        double sign;
+      };
       // Rules 1–4 of the paper: highest z, highest y, highest / lowest x.
       for (Rule rule : {Rule{"nose_tip", 2, 1}, Rule{"head_top", 1, 1},
                         Rule{"side_left", 0, 1}, Rule{"side_right", 0, -1}}) {
@@ -254,7 +257,8 @@ TEST(ProceduralHead, ExtremeLandmarksAreTheMeshExtremes) {
         // extreme one).
         double longest_edge = 0;
         for (int w : h.mesh.topology.VertexNeighbors(VertexId(best))) {
-          longest_edge = std::max(longest_edge, (x.row(w) - x.row(best)).norm());
+          longest_edge =
+              std::max(longest_edge, (x.row(w) - x.row(best)).norm());
         }
         EXPECT_LT((x.row(best).transpose() - l.surface_position).norm(),
                   longest_edge);
@@ -269,10 +273,12 @@ TEST(ProceduralHead, LandmarksFollowTheFace) {
   for (HeadStyle s : kStyles) {
     SCOPED_TRACE(StyleName(s));
     const SynthHead& h = Head(s, Tessellation::kRegular);
-    auto p = [&](const char* name) { return h.Landmark(name).surface_position; };
+    auto p = [&](const char* name) {
+      return h.Landmark(name).surface_position;
+    };
     // Down the centreline, in the paper's order.
-    const char* centre[] = {"head_top", "nose_top", "nose_tip", "nose_bottom",
-                            "lip_top",  "lip_bottom", "chin",   "throat"};
+    const char* centre[] = {"head_top", "nose_top",   "nose_tip", "nose_bottom",
+                            "lip_top",  "lip_bottom", "chin",     "throat"};
     for (int i = 0; i + 1 < 8; ++i) {
       EXPECT_GT(p(centre[i]).y(), p(centre[i + 1]).y())
           << centre[i] << " vs " << centre[i + 1];
@@ -337,7 +343,8 @@ TEST(ProceduralHead, RejectsBadOptionsAndNames) {
   o.resolution = 24;
   EXPECT_TRUE(o.Check());
   const SynthHead small = MakeHead(o);
-  EXPECT_TRUE(ValidateMesh(small.mesh.topology, small.mesh.positions).IsValid());
+  EXPECT_TRUE(
+      ValidateMesh(small.mesh.topology, small.mesh.positions).IsValid());
   EXPECT_GE(small.lip_pairs.size(), 1u);
 }
 

@@ -3,17 +3,17 @@
 // statistics, and the JSON forms round-trip.
 #include "exclone/synth/synthetic_recording.h"
 
-#include <algorithm>
-#include <cmath>
-#include <set>
-
-#include <gtest/gtest.h>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/synth/expressions.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::synth {
 namespace {
@@ -53,12 +53,13 @@ TEST(SyntheticRecording, RigidMarkersAreUntouchedByEveryExpression) {
       double largest = 0;
       for (const std::string& e : ExpressionNames()) {
         largest = std::max(
-            largest, 10 * ExpressionDelta(s, e, m.parameter, m.lip_side).norm());
+            largest,
+            10 * ExpressionDelta(s, e, m.parameter, m.lip_side).norm());
       }
       if (m.rigid) {
         EXPECT_LT(largest, 0.01) << m.label;  // mm
       } else {
-        EXPECT_GT(largest, 0.3) << m.label;   // every face marker moves
+        EXPECT_GT(largest, 0.3) << m.label;  // every face marker moves
       }
     }
   }
@@ -88,8 +89,9 @@ TEST(SyntheticRecording, CleanMarkersAreTheAnalyticSurfaceInTheCaptureFrame) {
         }
       }
       const Vec3 expected = rec.capture_from_head[f].Apply(Vec3(10 * truth));
-      worst = std::max(worst,
-                       (rec.clean_markers.Position(f, MarkerId(i)) - expected).norm());
+      worst = std::max(
+          worst,
+          (rec.clean_markers.Position(f, MarkerId(i)) - expected).norm());
     }
   }
   // Markers ride on the mesh (barycentric on the dense frame), the truth
@@ -118,7 +120,8 @@ TEST(SyntheticRecording, RigidMarkersRecoverTheHeadMotion) {
   const Vertices first = points(0);
   for (int f = 1; f < rec.clean_markers.num_frames(); f += 5) {
     const Rigid3 fit = FitRigid(first, points(f));
-    const Rigid3 truth = rec.capture_from_head[f] * rec.capture_from_head[0].Inverse();
+    const Rigid3 truth =
+        rec.capture_from_head[f] * rec.capture_from_head[0].Inverse();
     // Rigid markers move < 0.01 mm with expressions (test above), so the
     // fitted motion reproduces the true one to ~1e-5 rad / 0.01 mm.
     EXPECT_LT(fit.rotation.angularDistance(truth.rotation), 1e-4) << f;
@@ -139,10 +142,12 @@ TEST(SyntheticRecording, JawOpenKeyPartsTheLipMarkers) {
   EXPECT_DOUBLE_EQ(rec.weights[f][FindExpression("jaw_open")], 1.0);
   const MarkerId up = *rec.clean_markers.FindMarker("upper_lip");
   const MarkerId low = *rec.clean_markers.FindMarker("lower_lip");
-  const double rest = (rec.clean_markers.Position(0, up) -
-                       rec.clean_markers.Position(0, low)).norm();
-  const double open = (rec.clean_markers.Position(f, up) -
-                       rec.clean_markers.Position(f, low)).norm();
+  const double rest =
+      (rec.clean_markers.Position(0, up) - rec.clean_markers.Position(0, low))
+          .norm();
+  const double open =
+      (rec.clean_markers.Position(f, up) - rec.clean_markers.Position(f, low))
+          .norm();
   EXPECT_GT(open - rest, 10.0);  // mm
 }
 
@@ -230,7 +235,8 @@ TEST(SyntheticRecording, LayoutJsonRoundTripsAndReportsErrors) {
   ASSERT_EQ(a.markers.size(), b.markers.size());
   for (std::size_t i = 0; i < a.markers.size(); ++i) {
     EXPECT_EQ(a.markers[i].label, b.markers[i].label);
-    EXPECT_TRUE(test::MatrixNear(a.markers[i].parameter, b.markers[i].parameter, 1e-15));
+    EXPECT_TRUE(test::MatrixNear(a.markers[i].parameter, b.markers[i].parameter,
+                                 1e-15));
     EXPECT_EQ(a.markers[i].rigid, b.markers[i].rigid);
   }
   const MarkerLayout c = ParseMarkerLayout(
@@ -238,14 +244,15 @@ TEST(SyntheticRecording, LayoutJsonRoundTripsAndReportsErrors) {
                       {"label": "f", "angles_deg": [0, 55], "rigid": true}]})",
       "l", HeadStyle::kHuman);
   EXPECT_EQ(c.num_rigid(), 1);
-  EXPECT_THROW(ParseMarkerLayout(
-                   R"({"markers": [{"label": "a", "landmark": "tail"}]})", "l",
-                   HeadStyle::kHuman),
-               IoError);
-  EXPECT_THROW(ParseMarkerLayout(R"({"markers": [{"label": "a", "parameter": [0.5, 0.5]},
+  EXPECT_THROW(
+      ParseMarkerLayout(R"({"markers": [{"label": "a", "landmark": "tail"}]})",
+                        "l", HeadStyle::kHuman),
+      IoError);
+  EXPECT_THROW(
+      ParseMarkerLayout(R"({"markers": [{"label": "a", "parameter": [0.5, 0.5]},
                                                  {"label": "a", "parameter": [0.4, 0.5]}]})",
-                                 "l", HeadStyle::kHuman),
-               IoError);
+                        "l", HeadStyle::kHuman),
+      IoError);
   EXPECT_THROW(ParseMarkerLayout(R"({"markers": [{"label": "a"}]})", "l",
                                  HeadStyle::kHuman),
                IoError);
@@ -254,7 +261,8 @@ TEST(SyntheticRecording, LayoutJsonRoundTripsAndReportsErrors) {
 TEST(SyntheticRecording, LocatesParametersOnTheMesh) {
   const SynthHead& head = Human();
   for (int v = 1; v < head.mesh.num_vertices(); v += 97) {
-    const SurfacePoint p = LocateParameter(head, head.parameters[v], head.lip_side[v]);
+    const SurfacePoint p =
+        LocateParameter(head, head.parameters[v], head.lip_side[v]);
     const Vec3 x = Evaluate(head.mesh.topology, head.mesh.positions, p);
     EXPECT_LT((x - head.mesh.positions.row(v).transpose()).norm(), 1e-7) << v;
   }
@@ -262,8 +270,9 @@ TEST(SyntheticRecording, LocatesParametersOnTheMesh) {
   RecordingOptions bad;
   bad.dropout_fraction = 0.95;
   EXPECT_FALSE(bad.Check());
-  EXPECT_THROW(MakeRecording(head, DefaultMarkerLayout(head.style), Short(), bad),
-               InvalidInputError);
+  EXPECT_THROW(
+      MakeRecording(head, DefaultMarkerLayout(head.style), Short(), bad),
+      InvalidInputError);
 }
 
 TEST(SyntheticRecording, WritesItsTruth) {

@@ -13,12 +13,13 @@
 // Frame: +Y up, face toward +Z, subject's left = +X (procedural_head.h).
 #pragma once
 
+#include "exclone/core/animation.h"
+#include "exclone/core/types.h"
+#include "exclone/synth/procedural_head.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include "exclone/core/types.h"
-#include "exclone/synth/procedural_head.h"
 
 namespace exclone::synth {
 
@@ -38,9 +39,9 @@ namespace exclone::synth {
 /// nose_wrinkle: the sides of the nose and the upper lip up.
 inline const std::vector<std::string>& ExpressionNames() {
   static const std::vector<std::string> kNames = {
-      "jaw_open",    "smile_left",      "smile_right", "frown",
-      "brow_raise",  "brow_furrow",     "pucker",      "lip_corner_down",
-      "surprise",    "squint",          "cheek_puff",  "nose_wrinkle"};
+      "jaw_open",   "smile_left",  "smile_right", "frown",
+      "brow_raise", "brow_furrow", "pucker",      "lip_corner_down",
+      "surprise",   "squint",      "cheek_puff",  "nose_wrinkle"};
   return kNames;
 }
 
@@ -61,8 +62,10 @@ int FindExpression(const std::string& name);
 /// Displacement (cm, weight 1) of the surface point with parameter `uv` and
 /// lip side `side` (+1 upper copy, −1 lower copy, 0: decided by v).
 /// \throws InvalidInputError if `expression` is not a built-in name.
-Vec3 ExpressionDelta(HeadStyle style, const std::string& expression,
-                     const Vec2& uv, int side);
+Vec3 ExpressionDelta(HeadStyle style,
+                     const std::string& expression,
+                     const Vec2& uv,
+                     int side);
 
 /// Displacements of many points: #P×3 (cm) at weight `weight`.
 /// \pre lip_side.size() == parameters.size()
@@ -73,8 +76,18 @@ Vertices ExpressionDisplacements(HeadStyle style,
                                  const std::vector<std::int8_t>& lip_side,
                                  double weight = 1.0);
 
+/// Every built-in expression at weight 1, in ExpressionNames() order, as a
+/// blendshape set (#P×3 deltas, cm): the same values as one
+/// ExpressionDisplacements call per name, evaluating each surface point once.
+/// \throws InvalidInputError for mismatched sizes.
+BlendshapeSet AllExpressionDisplacements(
+    HeadStyle style,
+    const std::vector<Vec2>& parameters,
+    const std::vector<std::int8_t>& lip_side);
+
 /// Positions of the expression: HeadSurfacePoint + weight·delta, #P×3 (cm).
-Vertices EvaluateExpression(HeadStyle style, const std::string& expression,
+Vertices EvaluateExpression(HeadStyle style,
+                            const std::string& expression,
                             const std::vector<Vec2>& parameters,
                             const std::vector<std::int8_t>& lip_side,
                             double weight = 1.0);

@@ -2,11 +2,11 @@
 // produces, in a layout the rest of exclone reads back.
 #pragma once
 
+#include "exclone/synth/procedural_head.h"
+
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include "exclone/synth/procedural_head.h"
 
 namespace exclone::synth {
 

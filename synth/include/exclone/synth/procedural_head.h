@@ -25,13 +25,13 @@
 // gives exact ground truth at every vertex.
 #pragma once
 
-#include <cstdint>
-#include <string>
-#include <vector>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
 
 namespace exclone::synth {
 
@@ -72,11 +72,11 @@ struct HeadOptions {
 /// A point the generator knows on its own surface (the paper's §3 landmark
 /// rules, applied to the analytic surface instead of a mesh).
 struct SynthLandmark {
-  std::string name;        ///< e.g. "nose_tip" (see LandmarkNames())
-  VertexId vertex;         ///< mesh vertex nearest to `surface_position`
-  Vec3 position;           ///< that vertex's position (cm)
-  Vec3 surface_position;   ///< the exact point on the surface (cm)
-  Vec2 parameter;          ///< (u, v) of the exact point
+  std::string name;       ///< e.g. "nose_tip" (see LandmarkNames())
+  VertexId vertex;        ///< mesh vertex nearest to `surface_position`
+  Vec3 position;          ///< that vertex's position (cm)
+  Vec3 surface_position;  ///< the exact point on the surface (cm)
+  Vec2 parameter;         ///< (u, v) of the exact point
 };
 
 /// A generated head and everything known about it exactly.

@@ -12,16 +12,16 @@
 //    translation of capture_from_head in millimetres.
 #pragma once
 
-#include <cstdint>
-#include <filesystem>
-#include <string>
-#include <vector>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/markers.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/transform.h"
 #include "exclone/synth/procedural_head.h"
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
 
 namespace exclone::synth {
 
@@ -60,7 +60,8 @@ MarkerLayout DefaultMarkerLayout(HeadStyle style);
 /// elevation offset from the contact line, in degrees.
 /// \throws IoError "<name>: <problem>" for malformed JSON, a missing label,
 ///         duplicate labels, an unknown landmark or no position.
-MarkerLayout ParseMarkerLayout(const std::string& json, const std::string& name,
+MarkerLayout ParseMarkerLayout(const std::string& json,
+                               const std::string& name,
                                HeadStyle style);
 MarkerLayout ReadMarkerLayout(const std::filesystem::path& path,
                               HeadStyle style);
@@ -138,7 +139,7 @@ struct RecordingOptions {
 /// Where a marker of the recording is bound on the head mesh.
 struct MarkerBinding {
   std::string label;
-  SurfacePoint point;    ///< on head.mesh's triangulation
+  SurfacePoint point;  ///< on head.mesh's triangulation
   VertexId nearest_vertex;
   Vec2 parameter;
   bool rigid = false;
@@ -177,7 +178,8 @@ SyntheticRecording MakeRecording(const SynthHead& head,
 /// and its barycentric coordinates; `lip_side` picks the lip for a point on
 /// the contact line. \throws InvalidInputError if no triangle contains it
 /// (the top pole or outside [0,1]²).
-SurfacePoint LocateParameter(const SynthHead& head, const Vec2& uv,
+SurfacePoint LocateParameter(const SynthHead& head,
+                             const Vec2& uv,
                              int lip_side = 0);
 
 /// Writes the truth of a recording to `dir` (created if needed), each file
@@ -188,7 +190,8 @@ SurfacePoint LocateParameter(const SynthHead& head, const Vec2& uv,
 /// (capture's writer). Returns the files written.
 /// \throws IoError naming a file that cannot be written.
 std::vector<std::filesystem::path> WriteRecordingTruth(
-    const std::filesystem::path& dir, const SynthHead& head,
+    const std::filesystem::path& dir,
+    const SynthHead& head,
     const SyntheticRecording& recording);
 
 /// The marker map as JSON: {"markers": [{"label", "triangle", "barycentric":
