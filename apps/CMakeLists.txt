@@ -6,6 +6,7 @@ add_library(exclone_cli OBJECT
   commands/demo.cpp
   commands/info.cpp
   commands/synth_head.cpp
+  commands/synth_recording.cpp
   commands/convert.cpp
   commands/inspect.cpp
 )

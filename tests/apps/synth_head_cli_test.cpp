@@ -1,8 +1,10 @@
 // exclone synth head: writes the folder it promises and rejects bad values.
+#include "exclone/capture/recording_io.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/core/validation.h"
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -13,16 +15,20 @@
 namespace exclone::cli {
 namespace {
 
-int RunSynthHead(std::vector<std::string> args) {
+int RunSynth(const std::string& name, std::vector<std::string> args) {
   for (const Command& c : Commands()) {
-    if (c.name != "synth head") continue;
-    args.insert(args.begin(), "exclone synth head");
+    if (c.name != name) continue;
+    args.insert(args.begin(), "exclone " + name);
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     return c.run(static_cast<int>(argv.size()), argv.data());
   }
-  ADD_FAILURE() << "synth head is not registered";
+  ADD_FAILURE() << name << " is not registered";
   return -1;
+}
+
+int RunSynthHead(std::vector<std::string> args) {
+  return RunSynth("synth head", std::move(args));
 }
 
 TEST(SynthHeadCommand, WritesHeadExpressionsAndLandmarks) {
@@ -48,6 +54,30 @@ TEST(SynthHeadCommand, RejectsBadResolution) {
   EXPECT_NE(RunSynthHead({"--resolution", "3", "--out", dir.string()}), 0);
   ::testing::internal::GetCapturedStderr();
   EXPECT_FALSE(std::filesystem::exists(dir / "head.obj"));
+}
+
+TEST(SynthRecordingCommand, WritesAC3dAndItsTruth) {
+  const auto dir = test::CreateTestDir();
+  const auto perf = dir / "perf.json";
+  {
+    std::ofstream f(perf);
+    f << R"({"frame_rate": 30, "duration": 1,
+             "keys": [{"time": 0}, {"time": 1, "weights": {"jaw_open": 1}}],
+             "head_motion": [{"time": 1, "rotation_deg": [0, 10, 0]}]})";
+  }
+  ::testing::internal::CaptureStdout();
+  const int rc = RunSynth(
+      "synth recording",
+      {"--resolution", "48", "--performance", perf.string(), "--noise", "0.2",
+       "--dropout", "0.05", "--out", (dir / "take.c3d").string()});
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(rc, 0) << out;
+  const auto rec = capture::ReadRecording(dir / "take.c3d");
+  EXPECT_EQ(rec.sequence.num_frames(), 31);
+  EXPECT_EQ(rec.sequence.num_markers(), 45);
+  EXPECT_GT(rec.sequence.InvalidSampleCount(), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "take_truth" / "truth.pc2"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "take_truth" / "marker_map.json"));
 }
 
 }  // namespace
