@@ -12,10 +12,9 @@ endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
 exclone_add_benchmark(c3d_read_benchmark LINK_LIBS exclone::capture)
-
-add_executable(clone_benchmark clone_benchmark.cpp)
-target_link_libraries(clone_benchmark PRIVATE exclone::clone benchmark::benchmark
-                                      nlohmann_json::nlohmann_json)
-target_compile_definitions(clone_benchmark PRIVATE
-  EXCLONE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-exclone_set_warnings(clone_benchmark)
+if(EXCLONE_HAVE_VTK)
+  # Run under xvfb-run -a (the viewer needs an X display).
+  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+endif()
+exclone_add_benchmark(clone_benchmark
+  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)

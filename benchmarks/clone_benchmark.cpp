@@ -3,7 +3,8 @@
 // apply speed (frames/s, effective GB/s) next to a STREAM-style triad over
 // the same number of bytes. Needs ../shared/data (skips without it).
 //
-//   clone_benchmark --benchmark_format=json
+//   clone_benchmark --benchmark_format=json   ($EXCLONE_SHARED_DATA or the
+//   configured EXCLONE_SHARED_DATA folder)
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -25,7 +26,7 @@ namespace fs = std::filesystem;
 
 fs::path DataDir() {
   if (const char* env = std::getenv("EXCLONE_SHARED_DATA")) return env;
-  return fs::path(EXCLONE_SOURCE_DIR) / ".." / "shared" / "data";
+  return EXCLONE_SHARED_DATA_DEFAULT;
 }
 
 // Midpoint subdivision: every triangle into four (vertices stay on the
