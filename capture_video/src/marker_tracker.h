@@ -1,0 +1,62 @@
+// Internal: the frame-by-frame marker tracker behind TrackMarkersInVideo
+// (tests and the benchmark feed it cv::Mat frames directly).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "blob_detector.h"
+#include "exclone/capture_video/marker_tracking.h"
+
+namespace exclone::video {
+
+class MarkerTracker {
+ public:
+  /// `labels` (may be null) names the markers of the first frame.
+  MarkerTracker(const MarkerTrackerOptions& options,
+                const InitialLabels* labels);
+  /// Tracks one more frame (8-bit BGR or grey, the same size every time).
+  void Process(const cv::Mat& frame);
+  int frames_done() const { return frame_; }
+  /// The tracks so far as a 2D MarkerSequence (see marker_tracking.h).
+  MarkerSequence Result(double frame_rate, TrackingSummary* summary) const;
+
+ private:
+  struct Track {
+    std::string label;
+    bool labelled = false;
+    Vec2 last = Vec2::Zero();      ///< last matched position (px)
+    Vec2 velocity = Vec2::Zero();  ///< px/frame, from consecutive matches
+    int last_frame = -1;           ///< frame of the last match (−1: never)
+    int valid_frames = 0;
+    int gaps_ended = 0;
+  };
+  struct Sample {
+    int track;
+    Vec2 position;
+    float area;
+  };
+  /// `predicted`: constant velocity from the last match; `flowed`: the
+  /// optical-flow position where flow succeeded (else `predicted`).
+  void PredictWithFlow(std::vector<Vec2>* predicted, std::vector<Vec2>* flowed,
+                       std::vector<double>* gate);
+  void StartTrack(const std::string& label, bool labelled, const Vec2& at,
+                  int last_frame);
+
+  MarkerTrackerOptions options_;
+  BlobDetector detector_;
+  bool labelled_ = false;
+  std::vector<Track> tracks_;
+  std::vector<std::vector<Sample>> samples_;  ///< per frame
+  std::vector<cv::Mat> previous_pyramid_, pyramid_;
+  cv::Mat gray_;
+  int frame_ = 0;
+  int width_ = 0, height_ = 0;
+  std::int64_t detections_ = 0;
+  int frames_without_detections_ = 0;
+  int labels_not_found_ = 0;
+};
+
+}  // namespace exclone::video
