@@ -18,6 +18,9 @@ if(EXCLONE_HAVE_VTK)
 endif()
 if(EXCLONE_HAVE_OPENCV)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_OPENCV=1)
+  # `exclone track` exists only when video capture is built.
+  target_sources(exclone_cli PRIVATE commands/track.cpp)
+  target_link_libraries(exclone_cli PUBLIC exclone::capture_video)
 endif()
 exclone_set_warnings(exclone_cli)
 

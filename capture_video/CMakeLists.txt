@@ -9,6 +9,7 @@ set(EXCLONE_VIDEO_SRCS
   src/marker_tracker.cpp
   src/marker_tracking.cpp
   src/synthetic_video.cpp
+  src/track_session.cpp
   src/triangulation.cpp
   src/video_source.cpp
 )

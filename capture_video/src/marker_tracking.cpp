@@ -16,7 +16,8 @@
 namespace exclone {
 namespace {
 
-using nlohmann::json;
+// ordered_json keeps the file's label order (markers are listed as written).
+using json = nlohmann::ordered_json;
 
 json ParseJsonFile(const std::filesystem::path& path, const char* what) {
   std::error_code ec;

@@ -28,6 +28,16 @@ struct SyntheticMarkerVideoOptions {
   std::uint32_t seed = 7;
 };
 
+/// A static texture: blurred noise in 40..140 times a mild horizontal
+/// gradient (flat grey 72..90 when !textured), as 8-bit BGR.
+cv::Mat MakeBackground(int width, int height, std::uint32_t seed,
+                       bool textured = true);
+
+/// Draws filled discs with their exact area coverage per pixel (8×8
+/// supersampling) onto `image` (8-bit BGR).
+void DrawDots(const std::vector<Vec2>& centres, double radius_px,
+              const cv::Vec3d& colour, cv::Mat* image);
+
 class SyntheticMarkerVideo {
  public:
   explicit SyntheticMarkerVideo(const SyntheticMarkerVideoOptions& options);

@@ -4,6 +4,7 @@ exclone_add_test(NAME capture_video
     camera_test.cpp
     face_landmarks_test.cpp
     marker_tracking_test.cpp
+    track_session_test.cpp
     triangulation_test.cpp
   LINK_LIBS
     exclone::capture_video opencv_core opencv_imgproc opencv_videoio

@@ -109,7 +109,7 @@ TEST(FaceLandmarks, MegamindClip) {
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path;
   if (!MarkerlessAvailable()) GTEST_SKIP() << "built without dlib";
   FaceTrackerOptions options;
-  options.max_frames = 200;
+  options.max_frames = 72;  // 3 s of video: two dlib runs stay under 30 s
   FaceTrackingSummary s;
   const MarkerSequence smooth = TrackFaceLandmarksInVideo(path, options, {}, &s);
   options.smoothing = false;
@@ -128,7 +128,7 @@ TEST(FaceLandmarks, MegamindClip) {
       s.frames_with_face, s.frames_without_face, s.frames_other_faces, s.cuts,
       s.max_faces_in_frame, s.num_frames / s.seconds, jr.rms_px, js.rms_px,
       js.samples);
-  EXPECT_EQ(s.num_frames, 200);
+  EXPECT_EQ(s.num_frames, 72);
   EXPECT_GT(s.frames_with_face, 0);
   EXPECT_EQ(s.frames_with_face + s.frames_without_face, s.num_frames);
   // Smoothing changes neither which frames have the face nor (on average)
