@@ -11,3 +11,9 @@ function(exclone_add_benchmark name)
 endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
+if(EXCLONE_HAVE_OPENCV)
+  exclone_add_benchmark(tracking_benchmark
+    LINK_LIBS exclone::capture_video opencv_core opencv_imgproc opencv_videoio)
+  target_include_directories(tracking_benchmark PRIVATE
+    ${PROJECT_SOURCE_DIR}/capture_video/src ${OpenCV_INCLUDE_DIRS})
+endif()
