@@ -14,6 +14,7 @@ option(EXCLONE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(EXCLONE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(EXCLONE_WITH_VTK "Build the VTK viewer (optional)" ON)
 option(EXCLONE_WITH_OPENCV "Build video capture with OpenCV (optional)" ON)
+option(EXCLONE_WITH_DLIB "Build markerless face tracking with dlib (optional, needs OpenCV)" ON)
 option(EXCLONE_WERROR "Treat warnings in our code as errors" OFF)
 set(EXCLONE_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 set(EXCLONE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH

@@ -3,6 +3,8 @@
 // MJPG file (decoding included), and markerless frames/s on
 // ../shared/data/video/Megamind.avi.
 //   build/benchmarks/tracking_benchmark --benchmark_format=json
+// Times are wall clock; cpu_time is the whole process's CPU time (OpenCV
+// runs some steps on a thread pool), the honest number on a shared machine.
 #include <cstdlib>
 #include <filesystem>
 #include <vector>
@@ -61,17 +63,39 @@ void BM_TrackMarkers720pInMemory(benchmark::State& state) {
   const auto& frames = Frames720p();
   const exclone::InitialLabels labels = Labels720p();
   std::int64_t done = 0;
+  exclone::MarkerSequence tracks;
   for (auto _ : state) {
     exclone::video::MarkerTracker tracker({}, &labels);
     for (const cv::Mat& f : frames) tracker.Process(f);
     benchmark::DoNotOptimize(tracker.frames_done());
     done += kFrames;
+    state.PauseTiming();
+    tracks = tracker.Result(30.0, nullptr);
+    state.ResumeTiming();
   }
   state.counters["frames_per_second"] =
       benchmark::Counter(double(done), benchmark::Counter::kIsRate);
+  // Sanity: the speed is of a tracker that works (fully visible markers).
+  const SyntheticMarkerVideo scene(Scene720p());
+  double sum = 0;
+  int n = 0, missing = 0;
+  for (int m = 0; m < scene.num_markers(); ++m) {
+    for (int f = 0; f < kFrames; ++f) {
+      if (scene.Occlusion(f, m) != 0) continue;
+      if (!tracks.IsValid(f, exclone::MarkerId(m))) {
+        ++missing;
+        continue;
+      }
+      sum += (tracks.Position(f, exclone::MarkerId(m)).head<2>() -
+              scene.Truth(f, m)).norm();
+      ++n;
+    }
+  }
+  state.counters["mean_error_px"] = n ? sum / n : -1;
+  state.counters["visible_but_missing"] = missing;
 }
 BENCHMARK(BM_TrackMarkers720pInMemory)->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+    ->UseRealTime()->MeasureProcessCPUTime();
 
 // End to end from an MJPG file: decoding + tracking + result assembly.
 void BM_TrackMarkers720pMjpgFile(benchmark::State& state) {
@@ -97,7 +121,7 @@ void BM_TrackMarkers720pMjpgFile(benchmark::State& state) {
   std::filesystem::remove(path);
 }
 BENCHMARK(BM_TrackMarkers720pMjpgFile)->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+    ->UseRealTime()->MeasureProcessCPUTime();
 
 // Markerless on the real clip: Arg = redetect interval (1: detector on
 // every frame; 5: every 5th frame while the face is followed).
@@ -125,7 +149,7 @@ void BM_MarkerlessMegamind(benchmark::State& state) {
       benchmark::Counter(double(done), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_MarkerlessMegamind)->Arg(1)->Arg(5)->Iterations(1)
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 }  // namespace
 
