@@ -3,11 +3,17 @@
 add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
+  commands/demo.cpp
   commands/info.cpp
+  commands/synth_head.cpp
+  commands/convert.cpp
+  commands/inspect.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
+  exclone::synth
+  exclone::capture
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )

@@ -11,6 +11,7 @@ function(exclone_add_benchmark name)
 endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
+exclone_add_benchmark(c3d_read_benchmark LINK_LIBS exclone::capture)
 if(EXCLONE_HAVE_OPENCV)
   exclone_add_benchmark(tracking_benchmark
     LINK_LIBS exclone::capture_video opencv_core opencv_imgproc opencv_videoio)

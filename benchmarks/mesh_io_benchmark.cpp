@@ -4,12 +4,13 @@
 // ICT-sized animation.
 //
 //   build/benchmarks/mesh_io_benchmark --benchmark_format=json
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_io.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_io.h"
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -19,8 +20,8 @@ namespace fs = std::filesystem;
 
 fs::path SharedData(const std::string& relative) {
   const char* env = std::getenv("EXCLONE_SHARED_DATA");
-  const fs::path dir = env && *env ? fs::path(env)
-                                   : fs::path(EXCLONE_SHARED_DATA_DEFAULT);
+  const fs::path dir =
+      env && *env ? fs::path(env) : fs::path(EXCLONE_SHARED_DATA_DEFAULT);
   return dir / relative;
 }
 
@@ -40,6 +41,29 @@ void BM_ReadIctNeutralObj(benchmark::State& state) {
                           static_cast<int64_t>(fs::file_size(kNeutral)));
 }
 BENCHMARK(BM_ReadIctNeutralObj)->Unit(benchmark::kMillisecond);
+
+// The topology part of BM_ReadIctNeutralObj (adjacency, edges, boundary
+// bookkeeping built by MeshTopology), so the parse time is the difference.
+void BM_BuildIctNeutralTopology(benchmark::State& state) {
+  if (!fs::exists(kNeutral)) {
+    state.SkipWithError("shared data absent (set EXCLONE_SHARED_DATA)");
+    return;
+  }
+  const Mesh mesh = ReadObj(kNeutral);
+  std::vector<int> offsets{0};
+  std::vector<int> indices;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    for (const int v : mesh.topology.FaceVertices(FaceId(f))) {
+      indices.push_back(v);
+    }
+    offsets.push_back(static_cast<int>(indices.size()));
+  }
+  for (auto _ : state) {
+    MeshTopology topology(mesh.num_vertices(), offsets, indices);
+    benchmark::DoNotOptimize(topology.edges().data());
+  }
+}
+BENCHMARK(BM_BuildIctNeutralTopology)->Unit(benchmark::kMillisecond);
 
 void BM_ReadIctExpressionPositions(benchmark::State& state) {
   const fs::path file = kExpressions / "jawOpen.obj";
