@@ -1,4 +1,5 @@
 # exclone::capture_video — marker and face-landmark tracking in video,
+# writing recordings through exclone::capture (C3D/TRC/CSV),
 # camera calibration files and triangulation. OpenCV (and dlib, when found)
 # stay private: public headers take paths and return exclone types.
 set(EXCLONE_VIDEO_SRCS
@@ -55,7 +56,7 @@ set(EXCLONE_HAVE_DLIB ${EXCLONE_HAVE_DLIB} PARENT_SCOPE)
 
 exclone_add_library(NAME capture_video
   SRCS ${EXCLONE_VIDEO_SRCS}
-  PUBLIC_LINK_LIBS exclone::core
+  PUBLIC_LINK_LIBS exclone::core exclone::capture
   PRIVATE_LINK_LIBS
     opencv_core opencv_imgproc opencv_video opencv_videoio opencv_calib3d
     opencv_objdetect nlohmann_json::nlohmann_json ${EXCLONE_DLIB_TARGET}

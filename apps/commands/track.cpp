@@ -1,5 +1,5 @@
 // exclone track --video CAM0 [--video CAM1 ...] --calibration RIG.yml
-//               [--labels L.json | --map MAP.json] --out REC.csv
+//               [--labels L.json | --map MAP.json] --out REC.c3d
 // Tracks painted or retro-reflective markers in one or more synchronised
 // videos (or, with --markerless, one face's 68 landmarks), triangulates them
 // through the calibrated rig and writes the recording plus the 2D tracks of
@@ -10,6 +10,7 @@
 
 #include "cli_support.h"
 #include "command_registry.h"
+#include "exclone/capture/recording_io.h"
 #include "exclone/capture_video/track_session.h"
 #include "exclone/core/errors.h"
 
@@ -44,8 +45,7 @@ int RunTrack(int argc, char** argv) {
   auto* map = app.add_option("--map", o.marker_map,
                              "JSON: label -> 3D position (mm, rig frame)");
   labels->excludes(map);
-  app.add_option("--out", out, "recording to write (.csv; .c3d once the "
-                               "capture module is available)")
+  app.add_option("--out", out, "recording to write (.c3d, .trc or .csv)")
       ->required();
   app.add_flag("--markerless", o.markerless,
                "follow one face's 68 dlib landmarks instead of markers");
@@ -84,16 +84,8 @@ int RunTrack(int argc, char** argv) {
     return 1;
   }
   const std::filesystem::path out_path(out);
-  if (out_path.extension() == ".c3d") {
-    // TODO(video): write C3D with capture's WriteC3d once `capture` is on
-    // main; capture_video then links exclone::capture.
-    std::cerr << "exclone track: C3D output needs the capture module, which "
-                 "this build does not have yet; use --out "
-              << out_path.stem().string() << ".csv\n";
-    return 2;
-  }
-  if (out_path.extension() != ".csv") {
-    std::cerr << "exclone track: --out must end in .csv\n";
+  if (!capture::FormatFromPath(out_path)) {
+    std::cerr << "exclone track: --out must end in .c3d, .trc or .csv\n";
     return 2;
   }
   o.tracker.detector.polarity = polarity == "bright" ? BlobPolarity::kBright
@@ -114,7 +106,11 @@ int RunTrack(int argc, char** argv) {
   ProgressBar bar("exclone", progress_always);
   const TrackSessionResult result = RunTrackSession(o, bar.Callback());
   bar.Finish();
-  WriteMarkersCsv(out_path, result.recording);
+  if (!result.is_3d) {
+    std::cerr << "exclone track: note: one camera, so " << out_path.string()
+              << " holds 2D tracks in pixels (z = 0), not millimetres\n";
+  }
+  capture::WriteRecording(out_path, result.recording);
   for (std::size_t v = 0; v < result.tracks_2d.size(); ++v) {
     const std::string name = "video" + std::to_string(v);
     std::filesystem::path csv = out_path;

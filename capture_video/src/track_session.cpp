@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <sstream>
 
-#include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 
@@ -146,42 +145,6 @@ std::string TrackSessionResult::BriefReport() const {
     os << line;
   }
   return os.str();
-}
-
-void WriteMarkersCsv(const std::filesystem::path& path,
-                     const MarkerSequence& markers) {
-  std::string why;
-  if (!markers.Check(&why)) {
-    throw InvalidInputError("markers for '" + path.string() + "': " + why);
-  }
-  WriteFileAtomically(
-      path,
-      [&](std::ostream& os) {
-        os << "frame,time";
-        for (const std::string& l : markers.labels) {
-          os << ',' << l << "_x," << l << "_y," << l << "_z";
-        }
-        os << '\n';
-        char buffer[96];
-        for (int f = 0; f < markers.num_frames(); ++f) {
-          std::snprintf(buffer, sizeof(buffer), "%lld,%.6f",
-                        static_cast<long long>(f + markers.first_frame),
-                        markers.Time(f));
-          os << buffer;
-          for (int m = 0; m < markers.num_markers(); ++m) {
-            if (!markers.valid(f, m)) {
-              os << ",,,";
-              continue;
-            }
-            const Vec3 p = markers.Position(f, MarkerId(m));
-            std::snprintf(buffer, sizeof(buffer), ",%.17g,%.17g,%.17g", p.x(),
-                          p.y(), p.z());
-            os << buffer;
-          }
-          os << '\n';
-        }
-      },
-      /*binary=*/false);
 }
 
 }  // namespace exclone

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/videoio.hpp>
 
+#include "exclone/capture/recording_io.h"
 #include "exclone/core/errors.h"
 #include "synthetic_video.h"
 #include "test_support.h"
@@ -122,12 +123,14 @@ TEST(TrackSession, TwoCameraVideosTriangulateToTruth) {
   EXPECT_LT(worst, 1.0);
   EXPECT_EQ(r.triangulation.rejected, 0);
 
-  // The recording is written and read back by its CSV layout.
-  WriteMarkersCsv(dir / "rec.csv", r.recording);
-  std::ifstream in(dir / "rec.csv");
-  std::string header;
-  std::getline(in, header);
-  EXPECT_EQ(header.rfind("frame,time,mk0_x,mk0_y,mk0_z,mk1_x", 0), 0u);
+  // The recording survives a C3D round trip (float32 storage: 1e-4 mm).
+  capture::WriteRecording(dir / "rec.c3d", r.recording);
+  const capture::RecordingReadResult back =
+      capture::ReadRecording(dir / "rec.c3d");
+  ASSERT_EQ(back.sequence.labels, r.recording.labels);
+  ASSERT_EQ(back.sequence.num_frames(), kFrames);
+  EXPECT_TRUE(test::MatrixNear(back.sequence.positions, r.recording.positions,
+                               1e-4));
 }
 
 TEST(TrackSession, MismatchedInputsGiveClearErrors) {

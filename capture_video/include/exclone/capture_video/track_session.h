@@ -58,10 +58,4 @@ struct TrackSessionResult {
 TrackSessionResult RunTrackSession(const TrackSessionOptions& options,
                                    const ProgressCallback& progress = {});
 
-/// Writes markers as CSV `frame,time,<label>_x,<label>_y,<label>_z,...`
-/// (empty cells for gaps; the layout capture's ReadCsv reads), atomically.
-/// \throws IoError.
-void WriteMarkersCsv(const std::filesystem::path& path,
-                     const MarkerSequence& markers);
-
 }  // namespace exclone
