@@ -31,7 +31,7 @@ int RunTrack(int argc, char** argv) {
       "Track markers (or, with --markerless, 68 face landmarks) in video and "
       "write a recording: 3D markers in mm from two or more calibrated "
       "cameras, 2D tracks in pixels from one; 2D tracks of every video are "
-      "written beside it as <out>.<camera>.tracks2d.csv");
+      "written beside it as <out>.video<i>.tracks2d.csv");
   TrackSessionOptions o;
   std::string out, polarity = "bright", detector = "dlib", hsv_min, hsv_max;
   bool no_smoothing = false, progress_always = false;
