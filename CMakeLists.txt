@@ -56,7 +56,7 @@ if(EXCLONE_WITH_VTK)
   find_package(VTK 9 QUIET COMPONENTS
     CommonCore CommonDataModel CommonColor FiltersSources FiltersCore
     RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation
-    InteractionStyle InteractionWidgets IOImage)
+    InteractionStyle InteractionWidgets IOImage RenderingLabel)
   if(VTK_FOUND)
     set(EXCLONE_HAVE_VTK ON)
   else()
@@ -88,6 +88,9 @@ add_subdirectory(synth)
 add_subdirectory(capture)
 if(EXCLONE_HAVE_OPENCV)
   add_subdirectory(capture_video)
+endif()
+if(EXCLONE_HAVE_VTK)
+  add_subdirectory(viewer)
 endif()
 add_subdirectory(apps)
 if(EXCLONE_BUILD_TESTS)

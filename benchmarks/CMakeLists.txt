@@ -18,3 +18,7 @@ if(EXCLONE_HAVE_OPENCV)
   target_include_directories(tracking_benchmark PRIVATE
     ${PROJECT_SOURCE_DIR}/capture_video/src ${OpenCV_INCLUDE_DIRS})
 endif()
+if(EXCLONE_HAVE_VTK)
+  # Run under xvfb-run -a (the viewer needs an X display).
+  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+endif()
