@@ -12,6 +12,12 @@ endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
 exclone_add_benchmark(c3d_read_benchmark LINK_LIBS exclone::capture)
+if(EXCLONE_HAVE_OPENCV)
+  exclone_add_benchmark(tracking_benchmark
+    LINK_LIBS exclone::capture_video opencv_core opencv_imgproc opencv_videoio)
+  target_include_directories(tracking_benchmark PRIVATE
+    ${PROJECT_SOURCE_DIR}/capture_video/src ${OpenCV_INCLUDE_DIRS})
+endif()
 if(EXCLONE_HAVE_VTK)
   # Run under xvfb-run -a (the viewer needs an X display).
   exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
