@@ -70,6 +70,7 @@ endif()
 
 # ---- modules (dependency order) ---------------------------------------------
 add_subdirectory(core)
+add_subdirectory(solve)
 add_subdirectory(apps)
 if(EXCLONE_BUILD_TESTS)
   add_subdirectory(tests)

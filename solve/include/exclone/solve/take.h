@@ -1,0 +1,87 @@
+// Solving a whole take (`exclone solve`): match the recording's labels to a
+// marker map, stabilise the head, fit every frame with MarkerFitSolver and
+// collect what happened. The one-off counterpart of MarkerFitSolver
+// (STYLE §2: convenience function + stateful solver).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "exclone/core/animation.h"
+#include "exclone/core/markers.h"
+#include "exclone/core/mesh_topology.h"
+#include "exclone/core/progress.h"
+#include "exclone/solve/marker_fit.h"
+#include "exclone/solve/marker_map.h"
+#include "exclone/solve/stabilisation.h"
+
+namespace exclone::solve {
+
+struct SolveTakeOptions {
+  MarkerFitOptions fit;
+  StabilisationOptions stabilisation;
+  /// Choose λ by GCV on the neutral-to-peak frames (replaces
+  /// fit.regularization).
+  bool gcv = true;
+  int gcv_frames = 24;  ///< frames of largest motion used by GCV
+  /// The neutral frame; < 0: the map's, else the frame of least deformation.
+  int neutral_frame = -1;
+  ProgressCallback progress;
+  bool Check(std::string* why = nullptr) const;
+};
+
+struct FrameReport {
+  bool solved = false;       ///< false: fewer than fit.min_markers visible
+  int num_markers = 0;       ///< driving markers used
+  double rms_residual_mm = 0;
+  double max_residual_mm = 0;
+  std::vector<std::string> rejected;  ///< labels over the rejection threshold
+  bool head_valid = false;
+  double head_rms_mm = 0;    ///< rigid-marker residual of the head pose
+  double max_displacement = 0;  ///< largest vertex displacement, mesh units
+};
+
+struct TakeSolution {
+  Animation animation;  ///< source mesh per frame (source frame, head-fixed)
+  PoseTrack head;       ///< capture_from_head per frame
+  std::vector<FrameReport> frames;
+  std::vector<std::string> labels;  ///< driving markers, solver order
+  int neutral_frame = 0;
+  double regularization = 0;  ///< λ used
+  double kernel_radius = 0;   ///< mesh units
+  int num_unsolved_frames = 0;
+  int num_rejections = 0;     ///< (frame, marker) pairs over the threshold
+  int num_non_finite_samples = 0;  ///< valid samples with NaN/inf, dropped
+  /// Largest displacement of any driving marker (mm, head frame) and the
+  /// same in mesh units: no vertex should move much further.
+  double max_marker_motion_mm = 0;
+  double max_marker_motion = 0;
+  std::vector<std::string> missing_labels;  ///< in the map, not recorded
+  std::vector<std::string> unmapped_labels;  ///< recorded, not in the map
+  std::vector<std::string> never_visible;    ///< mapped, never seen
+  std::vector<std::string> warnings;
+  double setup_seconds = 0;
+  double solve_seconds = 0;
+};
+
+/// Solves every frame of a take.
+/// \throws InvalidInputError if the map does not fit the mesh (names the
+///         map and the mismatch), no driving marker of the map is in the
+///         recording ("labels do not match the map"), options are invalid.
+/// Never returns NaN positions: unsolved frames keep the neutral face.
+TakeSolution SolveTake(const MarkerSequence& sequence, const Mesh& source,
+                       const MarkerMap& map,
+                       const SolveTakeOptions& options = {});
+
+/// summary.json text: per-frame marker RMS, rejected markers, frames
+/// without enough markers, head residuals, timing.
+std::string TakeSummaryJson(const TakeSolution& solution);
+/// Head pose track as CSV: frame,valid,markers,rms_mm,qw,qx,qy,qz,tx,ty,tz
+/// (capture_from_head, mm), written atomically.
+void WritePoseTrackCsv(const std::filesystem::path& path, const PoseTrack& track);
+/// The same as JSON {"frames": [{"frame", "valid", "rotation_wxyz",
+/// "translation_mm", "rms_mm"}...]}.
+void WritePoseTrackJson(const std::filesystem::path& path, const PoseTrack& track);
+
+}  // namespace exclone::solve

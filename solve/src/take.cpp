@@ -1,0 +1,377 @@
+// Whole-take solve (see take.h): match labels → stabilise → neutral →
+// build the solver → choose λ by GCV → fit every frame → report.
+#include "exclone/solve/take.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+#include "exclone/solve/binding.h"
+
+namespace exclone::solve {
+
+bool SolveTakeOptions::Check(std::string* why) const {
+  if (!fit.Check(why) || !stabilisation.Check(why)) return false;
+  if (gcv_frames < 1) {
+    if (why) *why = "gcv_frames must be >= 1";
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
+
+// Valid samples holding NaN/inf become invalid (counted), so nothing
+// downstream sees a non-finite "valid" position.
+MarkerSequence Sanitised(const MarkerSequence& in, int* dropped) {
+  MarkerSequence s = in;
+  *dropped = 0;
+  for (int f = 0; f < s.num_frames(); ++f) {
+    for (int i = 0; i < s.num_markers(); ++i) {
+      if (s.valid(f, i) && !s.Position(f, MarkerId(i)).allFinite()) {
+        s.SetInvalid(f, MarkerId(i));
+        ++*dropped;
+      }
+    }
+  }
+  return s;
+}
+
+struct Matched {
+  std::vector<MarkerId> driving;  // recording ids, solver order
+  std::vector<int> driving_entry;  // map entries
+  std::vector<MarkerId> rigid;
+};
+
+Matched MatchLabels(const MarkerSequence& s, const MarkerMap& map,
+                    TakeSolution* out) {
+  Matched m;
+  for (std::size_t e = 0; e < map.markers.size(); ++e) {
+    const MarkerMapEntry& entry = map.markers[e];
+    if (entry.role == MarkerRole::kIgnore) continue;
+    const auto id = s.FindMarker(entry.label);
+    if (!id) {
+      out->missing_labels.push_back(entry.label);
+      continue;
+    }
+    if (s.ValidCount(*id) == 0) {
+      out->never_visible.push_back(entry.label);
+      continue;
+    }
+    if (entry.role == MarkerRole::kRigid) {
+      m.rigid.push_back(*id);
+    } else if (entry.weight > 0) {
+      m.driving.push_back(*id);
+      m.driving_entry.push_back(static_cast<int>(e));
+    }
+  }
+  for (const std::string& l : s.labels) {
+    if (map.Find(l) < 0) out->unmapped_labels.push_back(l);
+  }
+  if (m.driving.empty()) {
+    std::ostringstream os;
+    os << "the recording's labels do not match the marker map: none of the "
+          "map's face markers is recorded";
+    if (!out->missing_labels.empty()) {
+      os << " (map labels missing from the recording, e.g. '"
+         << out->missing_labels.front() << "'";
+      if (!s.labels.empty()) os << "; recording has e.g. '" << s.labels.front() << "'";
+      os << ")";
+    }
+    throw InvalidInputError(os.str());
+  }
+  return m;
+}
+
+}  // namespace
+
+TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
+                       const MarkerMap& map, const SolveTakeOptions& options) {
+  const auto t0 = Clock::now();
+  std::string why;
+  if (!options.Check(&why)) throw InvalidInputError("solve options: " + why);
+  map.CheckAgainstMesh(source.topology, source.positions);
+  if (input.num_frames() == 0) throw InvalidInputError("solve: empty recording");
+  TakeSolution out;
+  const MarkerSequence s = Sanitised(input, &out.num_non_finite_samples);
+  if (!s.Check(&why)) throw InvalidInputError("solve: recording: " + why);
+  if (out.num_non_finite_samples > 0) {
+    out.warnings.push_back(std::to_string(out.num_non_finite_samples) +
+                           " samples marked valid held NaN/inf and were dropped");
+  }
+  const Matched matched = MatchLabels(s, map, &out);
+  for (const std::string& l : out.missing_labels) {
+    out.warnings.push_back("map marker '" + l + "' is not in the recording");
+  }
+  for (const std::string& l : out.never_visible) {
+    out.warnings.push_back("marker '" + l + "' is never visible");
+  }
+  const int nf = s.num_frames();
+  const int m = static_cast<int>(matched.driving.size());
+  for (MarkerId id : matched.driving) out.labels.push_back(s.labels[id.value()]);
+
+  // Neutral frame and head poses.
+  if (options.neutral_frame >= 0) {
+    out.neutral_frame = options.neutral_frame;
+  } else if (map.neutral_frame && *map.neutral_frame < nf) {
+    out.neutral_frame = *map.neutral_frame;
+  } else {
+    out.neutral_frame = FindNeutralFrame(s, matched.rigid);
+  }
+  if (out.neutral_frame < 0 || out.neutral_frame >= nf) {
+    throw InvalidInputError("solve: neutral frame " +
+                            std::to_string(out.neutral_frame) +
+                            " outside the recording");
+  }
+  int rigid_at_neutral = 0;
+  for (MarkerId r : matched.rigid) rigid_at_neutral += s.IsValid(out.neutral_frame, r);
+  if (rigid_at_neutral >= 3) {
+    out.head = EstimateHeadPoses(s, matched.rigid, out.neutral_frame,
+                                 options.stabilisation);
+  } else {
+    out.warnings.push_back(
+        "fewer than 3 rigid markers in the neutral frame: no head "
+        "stabilisation (face motion taken in the capture frame)");
+    out.head.poses.assign(nf, HeadPose{});
+    for (HeadPose& p : out.head.poses) p.valid = true;
+  }
+
+  // Face markers in the head frame; neutral positions (missing ones from
+  // the nearest frame where they are seen).
+  std::vector<Vertices> in_head(nf);
+  for (int f = 0; f < nf; ++f) {
+    const Rigid3 head_from_capture = out.head.poses[f].capture_from_head.Inverse();
+    in_head[f] = Vertices::Constant(m, 3, std::numeric_limits<double>::quiet_NaN());
+    for (int j = 0; j < m; ++j) {
+      if (s.IsValid(f, matched.driving[j])) {
+        in_head[f].row(j) =
+            head_from_capture.Apply(s.Position(f, matched.driving[j])).transpose();
+      }
+    }
+  }
+  Vertices neutral(m, 3);
+  for (int j = 0; j < m; ++j) {
+    bool found = false;
+    for (int d = 0; d < nf && !found; ++d) {
+      for (int f : {out.neutral_frame - d, out.neutral_frame + d}) {
+        if (f >= 0 && f < nf && in_head[f].row(j).allFinite()) {
+          neutral.row(j) = in_head[f].row(j);
+          found = true;
+          break;
+        }
+      }
+    }
+  }
+  // Driving sites and the head → mesh linear map.
+  std::vector<SurfacePoint> sites;
+  Eigen::VectorXd weights(m);
+  for (int j = 0; j < m; ++j) {
+    const MarkerMapEntry& e = map.markers[matched.driving_entry[j]];
+    sites.push_back(e.binding.AsSurfacePoint(source.topology));
+    weights[j] = e.weight;
+  }
+  Mat3 source_from_head = Mat3::Identity();
+  if (map.source_from_capture) {
+    source_from_head = map.source_from_capture->scale *
+                       map.source_from_capture->rotation.toRotationMatrix();
+  } else {
+    out.warnings.push_back(
+        "the map has no source_from_capture: marker motion is used as is "
+        "(capture axes and mm taken as mesh axes and units)");
+  }
+  MarkerFitSolver solver(source, sites, weights, source_from_head, options.fit);
+  out.kernel_radius = solver.kernel_radius();
+
+  std::vector<Vertices> displacement(nf);
+  std::vector<double> motion(nf, 0.0);
+  for (int f = 0; f < nf; ++f) {
+    displacement[f] = in_head[f] - neutral;
+    double sum = 0;
+    int n = 0;
+    for (int j = 0; j < m; ++j) {
+      if (!displacement[f].row(j).allFinite()) continue;
+      const double d = displacement[f].row(j).norm();
+      out.max_marker_motion_mm = std::max(out.max_marker_motion_mm, d);
+      sum += d * d;
+      ++n;
+    }
+    motion[f] = n ? std::sqrt(sum / n) : 0.0;
+  }
+  const double linear_gain = source_from_head.norm() / std::sqrt(3.0);
+  out.max_marker_motion = out.max_marker_motion_mm * linear_gain;
+
+  // GCV on the neutral-to-peak frames: the frames of largest motion (with
+  // every marker visible), which carry the information about λ.
+  out.regularization = options.fit.regularization;
+  if (options.gcv) {
+    std::vector<int> order(nf);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return motion[a] > motion[b]; });
+    std::vector<Vertices> sample;
+    for (int f : order) {
+      if (static_cast<int>(sample.size()) >= options.gcv_frames) break;
+      if (displacement[f].allFinite() && motion[f] > 0) {
+        sample.push_back(displacement[f]);
+      }
+    }
+    if (!sample.empty()) {
+      out.regularization = solver.EstimateRegularizationGcv(sample);
+      solver.SetRegularization(out.regularization);
+    } else {
+      out.warnings.push_back("GCV: no frame with every marker visible; λ = " +
+                             std::to_string(out.regularization));
+    }
+  }
+  out.setup_seconds = Seconds(t0);
+
+  // Per-frame fit.
+  const auto t1 = Clock::now();
+  const int nv = source.num_vertices();
+  out.animation.frame_rate = s.frame_rate > 0 ? s.frame_rate : 30.0;
+  out.animation.start_frame = static_cast<double>(s.first_frame);
+  out.animation.frames.resize(nf, 3 * nv);
+  out.frames.resize(nf);
+  std::vector<bool> visible(m);
+  for (int f = 0; f < nf; ++f) {
+    for (int j = 0; j < m; ++j) visible[j] = displacement[f].row(j).allFinite();
+    const FrameFit fit = solver.SolveFrame(displacement[f], visible);
+    FrameReport& r = out.frames[f];
+    r.solved = fit.solved;
+    r.num_markers = fit.num_markers;
+    r.rms_residual_mm = fit.rms_residual_mm;
+    r.max_residual_mm = fit.max_residual_mm;
+    r.head_valid = out.head.poses[f].valid;
+    r.head_rms_mm = out.head.poses[f].rms_residual_mm;
+    for (int j : fit.rejected) r.rejected.push_back(out.labels[j]);
+    out.num_rejections += static_cast<int>(fit.rejected.size());
+    if (!fit.solved) ++out.num_unsolved_frames;
+    Vertices positions = source.positions + fit.displacements;
+    if (!positions.allFinite()) {  // never hand out NaN
+      positions = source.positions;
+      r.solved = false;
+      ++out.num_unsolved_frames;
+    }
+    r.max_displacement = (positions - source.positions).rowwise().norm().maxCoeff();
+    out.animation.frames.row(f) =
+        Eigen::Map<const Eigen::RowVectorXd>(positions.data(), 3 * nv).cast<float>();
+    if (options.progress && (f % 32 == 0 || f + 1 == nf)) {
+      if (!options.progress({"solve frames", static_cast<std::size_t>(f + 1),
+                             static_cast<std::size_t>(nf)})) {
+        throw Error("solve cancelled at frame " + std::to_string(f));
+      }
+    }
+  }
+  out.solve_seconds = Seconds(t1);
+  if (out.num_unsolved_frames > 0) {
+    out.warnings.push_back(std::to_string(out.num_unsolved_frames) +
+                           " frames had fewer than " +
+                           std::to_string(options.fit.min_markers) +
+                           " visible markers (neutral face kept)");
+  }
+  for (const std::string& w : out.warnings) LogWarning("solve: ", w);
+  return out;
+}
+
+std::string TakeSummaryJson(const TakeSolution& sol) {
+  using nlohmann::json;
+  json j;
+  j["num_frames"] = sol.frames.size();
+  j["num_markers"] = sol.labels.size();
+  j["markers"] = sol.labels;
+  j["neutral_frame"] = sol.neutral_frame;
+  j["regularization"] = sol.regularization;
+  j["kernel_radius"] = sol.kernel_radius;
+  j["frames_without_enough_markers"] = sol.num_unsolved_frames;
+  j["num_rejections"] = sol.num_rejections;
+  j["non_finite_samples_dropped"] = sol.num_non_finite_samples;
+  j["max_marker_motion_mm"] = sol.max_marker_motion_mm;
+  j["missing_labels"] = sol.missing_labels;
+  j["unmapped_labels"] = sol.unmapped_labels;
+  j["never_visible"] = sol.never_visible;
+  j["warnings"] = sol.warnings;
+  j["setup_seconds"] = sol.setup_seconds;
+  j["solve_seconds"] = sol.solve_seconds;
+  j["frames_per_second"] =
+      sol.solve_seconds > 0 ? sol.frames.size() / sol.solve_seconds : 0.0;
+  j["head"] = {{"rms_residual_mm", sol.head.rms_residual_mm},
+               {"max_residual_mm", sol.head.max_residual_mm},
+               {"invalid_frames", sol.head.num_invalid_frames}};
+  double sum2 = 0, worst = 0;
+  int n = 0;
+  json frames = json::array();
+  for (std::size_t f = 0; f < sol.frames.size(); ++f) {
+    const FrameReport& r = sol.frames[f];
+    if (r.solved) {
+      sum2 += r.rms_residual_mm * r.rms_residual_mm;
+      worst = std::max(worst, r.rms_residual_mm);
+      ++n;
+    }
+    frames.push_back({{"frame", f},
+                      {"solved", r.solved},
+                      {"markers", r.num_markers},
+                      {"rms_residual_mm", r.rms_residual_mm},
+                      {"max_residual_mm", r.max_residual_mm},
+                      {"rejected", r.rejected},
+                      {"head_valid", r.head_valid},
+                      {"head_rms_mm", r.head_rms_mm},
+                      {"max_displacement", r.max_displacement}});
+  }
+  j["marker_rms_residual_mm"] = n ? std::sqrt(sum2 / n) : 0.0;
+  j["worst_frame_rms_residual_mm"] = worst;
+  j["frames"] = frames;
+  return j.dump(1) + "\n";
+}
+
+void WritePoseTrackCsv(const std::filesystem::path& path, const PoseTrack& track) {
+  WriteFileAtomically(path, [&](std::ostream& os) {
+    os << "frame,valid,markers,rms_mm,qw,qx,qy,qz,tx_mm,ty_mm,tz_mm\n";
+    os << std::setprecision(9);
+    for (std::size_t f = 0; f < track.poses.size(); ++f) {
+      const HeadPose& p = track.poses[f];
+      const auto& q = p.capture_from_head.rotation;
+      const Vec3& t = p.capture_from_head.translation;
+      os << f << ',' << (p.valid ? 1 : 0) << ',' << p.num_markers << ','
+         << p.rms_residual_mm << ',' << q.w() << ',' << q.x() << ',' << q.y()
+         << ',' << q.z() << ',' << t.x() << ',' << t.y() << ',' << t.z() << '\n';
+    }
+  }, /*binary=*/false);
+}
+
+void WritePoseTrackJson(const std::filesystem::path& path, const PoseTrack& track) {
+  using nlohmann::json;
+  json frames = json::array();
+  for (std::size_t f = 0; f < track.poses.size(); ++f) {
+    const HeadPose& p = track.poses[f];
+    const auto& q = p.capture_from_head.rotation;
+    const Vec3& t = p.capture_from_head.translation;
+    frames.push_back({{"frame", f},
+                      {"valid", p.valid},
+                      {"markers", p.num_markers},
+                      {"rms_mm", p.rms_residual_mm},
+                      {"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                      {"translation_mm", {t.x(), t.y(), t.z()}}});
+  }
+  json j = {{"transform", "capture_from_head"},
+            {"units", "mm"},
+            {"rms_residual_mm", track.rms_residual_mm},
+            {"frames", frames}};
+  const std::string text = j.dump(1) + "\n";
+  WriteFileAtomically(path, [&](std::ostream& os) { os << text; }, false);
+}
+
+}  // namespace exclone::solve

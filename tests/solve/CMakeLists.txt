@@ -1,0 +1,13 @@
+# White-box tests reach the cost functors through solve/src (STYLE §3).
+exclone_add_test(NAME solve
+  SRCS
+    binding_test.cpp
+    cost_functions_test.cpp
+    marker_fit_test.cpp
+    marker_map_test.cpp
+    stabilisation_test.cpp
+    surface_distance_test.cpp
+    synthetic_face.cpp
+    take_test.cpp
+  LINK_LIBS exclone::solve Ceres::ceres
+  INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/solve/src ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,112 @@
+#include "exclone/solve/binding.h"
+
+#include <algorithm>
+
+#include <gtest/gtest.h>
+
+#include "exclone/core/errors.h"
+#include "synthetic_face.h"
+
+namespace exclone::solve {
+namespace {
+
+class BindingTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    face_ = new test::SyntheticFace(test::MakeSyntheticFace(0.5));
+    test::SyntheticTakeOptions o;
+    o.num_frames = 40;
+    take_ = new test::SyntheticTake(test::MakeSyntheticTake(*face_, o));
+  }
+  static void TearDownTestSuite() {
+    delete face_;
+    delete take_;
+  }
+  static test::SyntheticFace* face_;
+  static test::SyntheticTake* take_;
+};
+test::SyntheticFace* BindingTest::face_ = nullptr;
+test::SyntheticTake* BindingTest::take_ = nullptr;
+
+TEST_F(BindingTest, FindsTheRigidHeadMarkers) {
+  const auto rigid = FindRigidMarkers(take_->sequence, 1.0);
+  for (const std::string& l : take_->rigid_labels) {
+    const MarkerId id = *take_->sequence.FindMarker(l);
+    EXPECT_NE(std::find(rigid.begin(), rigid.end(), id), rigid.end()) << l;
+  }
+  for (const char* l : {"lip_lo0", "lip_lo1", "lip_up1", "face0"}) {
+    const MarkerId id = *take_->sequence.FindMarker(l);
+    EXPECT_EQ(std::find(rigid.begin(), rigid.end(), id), rigid.end()) << l;
+  }
+}
+
+TEST_F(BindingTest, NeutralFrameIsTheUndeformedOne) {
+  const auto rigid = FindRigidMarkers(take_->sequence, 1.0);
+  // The take opens with a neutral hold (frames 0..4) and ends neutral.
+  const int f = FindNeutralFrame(take_->sequence, rigid);
+  EXPECT_TRUE(f <= 4 || f == take_->sequence.num_frames() - 1) << f;
+}
+
+TEST_F(BindingTest, AlignsAndBindsWithoutHints) {
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const BindingResult r = BindMarkers(take_->sequence, face_->mesh, o);
+  // True scale: 0.1 cm per mm.
+  EXPECT_NEAR(r.scale, 0.1, 0.002);
+  EXPECT_EQ(r.mesh_unit, "cm");
+  EXPECT_EQ(r.marker_unit, "mm");
+  const Sim3 truth = take_->capture_from_source.Inverse();
+  for (std::size_t j = 0; j < take_->sites.size(); ++j) {
+    const int e = r.map.Find(take_->face_labels[j]);
+    ASSERT_GE(e, 0);
+    const MarkerMapEntry& entry = r.map.markers[e];
+    EXPECT_NE(entry.role, MarkerRole::kIgnore);
+    const Vec3 bound = entry.binding.Position(face_->mesh.topology,
+                                              face_->mesh.positions);
+    const Vec3 want = Evaluate(face_->mesh.topology, face_->mesh.positions,
+                               take_->sites[j]);
+    EXPECT_LT((bound - want).norm(), 0.1) << entry.label;  // 1 mm
+    EXPECT_LT(r.markers[e].distance_mm, 1.0) << entry.label;
+  }
+  // The map's transform agrees with the generator's.
+  const Vec3 p(30, -250, 1020);
+  EXPECT_LT((r.source_from_capture.Apply(p) - truth.Apply(p)).norm(), 0.2);
+}
+
+TEST_F(BindingTest, HintsAndBadHints) {
+  BindingOptions o;
+  o.neutral_frame = 0;
+  o.hints["nope"] = VertexId(1);
+  EXPECT_THROW(BindMarkers(take_->sequence, face_->mesh, o), InvalidInputError);
+  o.hints.clear();
+  o.hints["face0"] = VertexId(1 << 29);
+  EXPECT_THROW(BindMarkers(take_->sequence, face_->mesh, o), InvalidInputError);
+}
+
+TEST_F(BindingTest, DetectsMarkersInTheWrongUnit) {
+  MarkerSequence metres = take_->sequence;
+  metres.positions /= 1000.0;  // a recording in m labelled mm
+  BindingOptions o;
+  o.neutral_frame = 0;
+  o.rigid_tolerance_mm = 1e-3;
+  const BindingResult r = BindMarkers(metres, face_->mesh, o);
+  EXPECT_EQ(r.marker_unit, "m");
+  EXPECT_FALSE(r.warnings.empty());
+  EXPECT_NEAR(r.scale, 100.0, 2.0);
+}
+
+TEST_F(BindingTest, NeverVisibleMarkerIsIgnored) {
+  MarkerSequence s = take_->sequence;
+  const MarkerId id = *s.FindMarker("face3");
+  for (int f = 0; f < s.num_frames(); ++f) s.SetInvalid(f, id);
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const BindingResult r = BindMarkers(s, face_->mesh, o);
+  const int e = r.map.Find("face3");
+  ASSERT_GE(e, 0);
+  EXPECT_EQ(r.map.markers[e].role, MarkerRole::kIgnore);
+  EXPECT_TRUE(r.markers[e].never_visible);
+}
+
+}  // namespace
+}  // namespace exclone::solve

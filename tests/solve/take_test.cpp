@@ -1,0 +1,138 @@
+// End-to-end solves of synthetic takes with known dense truth: the error
+// metric of the issue, RMS vertex error / RMS motion over the moving face.
+#include "exclone/solve/take.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "exclone/core/errors.h"
+#include "exclone/solve/binding.h"
+#include "synthetic_face.h"
+#include "test_support.h"
+
+namespace exclone::solve {
+namespace {
+
+// The map a perfect binding would give: true sites, true transform.
+MarkerMap TrueMap(const test::SyntheticFace& face, const test::SyntheticTake& take) {
+  MarkerMap map;
+  map.mesh = MeshSignature::Of(face.mesh.topology, face.mesh.positions);
+  map.source_from_capture = take.capture_from_source.Inverse();
+  map.neutral_frame = 0;
+  for (std::size_t j = 0; j < take.sites.size(); ++j) {
+    MarkerMapEntry e;
+    e.label = take.face_labels[j];
+    e.role = e.label.rfind("lip_up", 0) == 0   ? MarkerRole::kUpperLip
+             : e.label.rfind("lip_lo", 0) == 0 ? MarkerRole::kLowerLip
+                                               : MarkerRole::kFace;
+    e.binding = MarkerBinding::AtSurface(take.sites[j]);
+    map.markers.push_back(e);
+  }
+  for (const std::string& l : take.rigid_labels) {
+    // Rigid markers are off the surface; their binding is not used by the
+    // solve, any valid one will do.
+    map.markers.push_back({l, MarkerRole::kRigid,
+                           MarkerBinding::AtVertex(VertexId(0)), 1.0});
+  }
+  return map;
+}
+
+// RMS over vertices that move in the take of ‖solved − truth‖, divided by
+// the RMS of ‖truth − neutral‖ over the same vertices.
+double RelativeError(const test::SyntheticTake& take, const Mesh& mesh,
+                     const TakeSolution& sol) {
+  const int nv = mesh.num_vertices();
+  std::vector<char> moving(nv, 0);
+  for (const Vertices& t : take.truth) {
+    for (int v = 0; v < nv; ++v) {
+      if ((t.row(v) - mesh.positions.row(v)).norm() > 1e-3) moving[v] = 1;
+    }
+  }
+  double err2 = 0, mot2 = 0;
+  for (std::size_t f = 0; f < take.truth.size(); ++f) {
+    const Vertices got = Eigen::Map<const Eigen::Matrix<float, -1, 3, Eigen::RowMajor>>(
+                             sol.animation.frames.row(f).data(), nv, 3)
+                             .cast<double>();
+    for (int v = 0; v < nv; ++v) {
+      if (!moving[v]) continue;
+      err2 += (got.row(v) - take.truth[f].row(v)).squaredNorm();
+      mot2 += (take.truth[f].row(v) - mesh.positions.row(v)).squaredNorm();
+    }
+  }
+  return std::sqrt(err2 / mot2);
+}
+
+class TakeTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    face_ = new test::SyntheticFace(test::MakeSyntheticFace(0.5));
+  }
+  static void TearDownTestSuite() { delete face_; }
+  static test::SyntheticFace* face_;
+};
+test::SyntheticFace* TakeTest::face_ = nullptr;
+
+TEST_F(TakeTest, NoiseFreeErrorBelowTenPercent) {
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_);
+  const TakeSolution sol = SolveTake(take.sequence, face_->mesh, TrueMap(*face_, take));
+  EXPECT_EQ(sol.num_unsolved_frames, 0);
+  EXPECT_TRUE(sol.animation.frames.allFinite());
+  EXPECT_LT(sol.head.rms_residual_mm, 1e-6);
+  const double e = RelativeError(take, face_->mesh, sol);
+  RecordProperty("relative_error_noise_free", std::to_string(e));
+  EXPECT_LT(e, 0.10);
+}
+
+TEST_F(TakeTest, NoiseAndDropoutsStayBounded) {
+  test::SyntheticTakeOptions o;
+  o.noise_mm = 0.5;
+  o.dropout = 0.02;
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_, o);
+  const TakeSolution sol = SolveTake(take.sequence, face_->mesh, TrueMap(*face_, take));
+  EXPECT_TRUE(sol.animation.frames.allFinite());
+  const double e = RelativeError(take, face_->mesh, sol);
+  RecordProperty("relative_error_noisy", std::to_string(e));
+  // 0.5 mm noise on ~5 mm RMS motion is 10 % per marker before smoothing.
+  EXPECT_LT(e, 0.20);
+}
+
+TEST_F(TakeTest, AutomaticBindingEndToEnd) {
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_);
+  BindingOptions bo;
+  const BindingResult b = BindMarkers(take.sequence, face_->mesh, bo);
+  const TakeSolution sol = SolveTake(take.sequence, face_->mesh, b.map);
+  const double e = RelativeError(take, face_->mesh, sol);
+  RecordProperty("relative_error_auto_binding", std::to_string(e));
+  EXPECT_LT(e, 0.15);
+}
+
+TEST_F(TakeTest, BadInputGivesErrorsOrCountedWarnings) {
+  test::SyntheticTakeOptions o;
+  o.num_frames = 12;
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_, o);
+  const MarkerMap map = TrueMap(*face_, take);
+  // Labels that do not match the map.
+  MarkerSequence renamed = take.sequence;
+  for (std::string& l : renamed.labels) l = "X" + l;
+  EXPECT_THROW(SolveTake(renamed, face_->mesh, map), InvalidInputError);
+  // A map bound to another mesh.
+  const test::SyntheticFace other = test::MakeSyntheticFace(1.0);
+  EXPECT_THROW(SolveTake(take.sequence, other.mesh, map), InvalidInputError);
+  // A frame with every marker missing, a never-visible marker, NaNs.
+  MarkerSequence s = take.sequence;
+  for (int i = 0; i < s.num_markers(); ++i) s.SetInvalid(5, MarkerId(i));
+  for (int f = 0; f < s.num_frames(); ++f) s.SetInvalid(f, MarkerId(2));
+  s.positions(7, 0) = std::numeric_limits<double>::quiet_NaN();  // valid NaN
+  const TakeSolution sol = SolveTake(s, face_->mesh, map);
+  EXPECT_TRUE(sol.animation.frames.allFinite());
+  EXPECT_FALSE(sol.frames[5].solved);
+  EXPECT_EQ(sol.num_unsolved_frames, 1);
+  EXPECT_EQ(sol.never_visible.size(), 1u);
+  EXPECT_EQ(sol.num_non_finite_samples, 1);
+  const std::string json = TakeSummaryJson(sol);
+  EXPECT_NE(json.find("\"frames_without_enough_markers\": 1"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace exclone::solve
