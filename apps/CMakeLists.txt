@@ -25,3 +25,10 @@ add_executable(exclone exclone.cpp)
 target_compile_definitions(exclone PRIVATE EXCLONE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(exclone PRIVATE exclone_cli)
 exclone_set_warnings(exclone)
+
+# bind/solve need the recording readers of exclone::capture; they are built
+# when that module is (it is being merged in from the capture branch).
+if(TARGET exclone_capture)
+  target_sources(exclone_cli PRIVATE commands/bind.cpp commands/solve.cpp)
+  target_link_libraries(exclone_cli PUBLIC exclone::solve exclone::capture)
+endif()

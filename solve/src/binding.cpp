@@ -437,9 +437,19 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
       }
     }
   }
+  // The ICP aligns the skin markers only: rigid markers usually sit on a
+  // head band or hat, off the skin, and would pull the cloud off the face.
+  std::vector<char> rigid_flag(m, 0);
+  for (MarkerId r : result.rigid) rigid_flag[r.value()] = 1;
   std::vector<int> rows;
   for (int i = 0; i < m; ++i) {
-    if (have[i]) rows.push_back(i);
+    if (have[i] && !rigid_flag[i]) rows.push_back(i);
+  }
+  if (rows.size() < 3) {
+    rows.clear();  // all rigid (a head-only take): align everything
+    for (int i = 0; i < m; ++i) {
+      if (have[i]) rows.push_back(i);
+    }
   }
   if (rows.size() < 3) {
     throw InvalidInputError("binding: fewer than 3 markers are ever visible");

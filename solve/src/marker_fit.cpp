@@ -7,6 +7,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
@@ -25,6 +27,9 @@ bool MarkerFitOptions::Check(std::string* why) const {
     return false;
   };
   if (!std::isfinite(kernel_radius)) return fail("kernel_radius must be finite");
+  if (!std::isfinite(pin_distance)) return fail("pin_distance must be finite");
+  if (!(pin_distance_factor > 0)) return fail("pin_distance_factor must be > 0");
+  if (!(membrane >= 0) || !std::isfinite(membrane)) return fail("membrane must be >= 0");
   if (!(kernel_radius_factor > 0)) return fail("kernel_radius_factor must be > 0");
   if (!(kernel_cutoff > 0)) return fail("kernel_cutoff must be > 0");
   if (!(loss_scale_mm > 0) || !std::isfinite(loss_scale_mm)) {
@@ -49,9 +54,10 @@ struct MarkerFitSolver::Impl {
   double radius = 0;
   Eigen::VectorXd weights;
   Mat3 source_from_head;
-  Eigen::MatrixXd K;        // M×M kernel between sites
-  Eigen::MatrixXd K_inv;    // M×M
-  Eigen::MatrixXd A;        // #V×M dense operator G K⁻¹
+  Eigen::MatrixXd K;        // M×M kernel between sites (kRbf)
+  Eigen::MatrixXd P;        // M×M smoothness matrix S of the header
+  Eigen::MatrixXd A;        // #V×M dense operator
+  int num_pinned = 0;
 
   // Ceres state, updated per frame through pointers held by the functors.
   std::vector<double> u;         // 3M
@@ -68,23 +74,28 @@ struct MarkerFitSolver::Impl {
     return RbfKernelValue(options.kernel, r, radius);
   }
   void BuildKernels(const Mesh& source, const std::vector<SurfacePoint>& sites);
+  void BuildRbf(const Mesh& source, const Eigen::MatrixXd& D_sites,
+                const Eigen::MatrixXd& D_vertices);
+  void BuildBiharmonic(const Mesh& source, const std::vector<SurfacePoint>& sites,
+                       const Eigen::MatrixXd& D_vertices, double median_nn);
   void BuildProblem();
 };
 
 void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
                                          const std::vector<SurfacePoint>& sites) {
   const MeshTopology& topo = source.topology;
-  const Vertices& P = source.positions;
+  const Vertices& P_mesh = source.positions;
   Vertices site_pos(m, 3);
   for (int j = 0; j < m; ++j) {
-    site_pos.row(j) = Evaluate(topo, P, sites[j]).transpose();
+    site_pos.row(j) = Evaluate(topo, P_mesh, sites[j]).transpose();
   }
   // Site-to-site distances first (unbounded), they fix the kernel radius.
   Eigen::MatrixXd D_sites;
   Eigen::MatrixXd D_vertices;
-  if (options.distance == KernelDistance::kSurface) {
-    D_vertices = SurfaceDistancesToVertices(topo, P, sites);
-    D_sites = SurfaceDistancesBetween(topo, P, sites, D_vertices);
+  if (options.distance == KernelDistance::kSurface ||
+      options.interpolation == Interpolation::kBiharmonic) {
+    D_vertices = SurfaceDistancesToVertices(topo, P_mesh, sites);
+    D_sites = SurfaceDistancesBetween(topo, P_mesh, sites, D_vertices);
   } else {
     D_sites.resize(m, m);
     D_vertices.resize(nv, m);
@@ -93,29 +104,87 @@ void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
         D_sites(i, j) = (site_pos.row(i) - site_pos.row(j)).norm();
       }
       for (int v = 0; v < nv; ++v) {
-        D_vertices(v, j) = (P.row(v) - site_pos.row(j)).norm();
+        D_vertices(v, j) = (P_mesh.row(v) - site_pos.row(j)).norm();
       }
     }
   }
-  radius = options.kernel_radius;
-  if (radius <= 0) {
-    std::vector<double> nearest;
+  // Median distance from each site to its nearest other site: the scale of
+  // the marker layout, from which the default radius and pin distance come.
+  std::vector<double> nearest;
+  for (int j = 0; j < m; ++j) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < m; ++i) {
+      if (i != j && D_sites(i, j) > 1e-12) best = std::min(best, D_sites(i, j));
+    }
+    if (std::isfinite(best)) nearest.push_back(best);
+  }
+  double median_nn = 0.1 * (P_mesh.colwise().maxCoeff() - P_mesh.colwise().minCoeff()).norm();
+  if (!nearest.empty()) {
+    std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2,
+                     nearest.end());
+    median_nn = nearest[nearest.size() / 2];
+  }
+  if (options.interpolation == Interpolation::kRbf) {
+    radius = options.kernel_radius > 0 ? options.kernel_radius
+                                       : options.kernel_radius_factor * median_nn;
+    BuildRbf(source, D_sites, D_vertices);
+  } else {
+    BuildBiharmonic(source, sites, D_vertices, median_nn);
+  }
+  // Normalise S to trace M so λ is comparable across meshes, units and
+  // interpolations (λ = 1: smoothness and data weigh alike on average).
+  P *= m / std::max(P.trace(), 1e-300);
+  // S = FᵀF for the smoothness functor, from S's eigen-decomposition
+  // (S is only semidefinite for the thin shell without pinned vertices).
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
+  const Eigen::VectorXd mu = eig.eigenvalues().cwiseMax(0.0);
+  const Eigen::MatrixXd F = mu.cwiseSqrt().asDiagonal() * eig.eigenvectors().transpose();
+  sqrt_lambda = std::sqrt(options.regularization);
+  u.assign(3 * m, 0.0);
+  targets.assign(3 * m, 0.0);
+  previous.assign(3 * m, 0.0);
+  visible.reset(new bool[m]);
+  for (int j = 0; j < m; ++j) visible[j] = false;
+
+  problem = std::make_unique<ceres::Problem>();
+  std::vector<double*> blocks;
+  for (int j = 0; j < m; ++j) {
+    blocks.push_back(&u[3 * j]);
+    problem->AddParameterBlock(&u[3 * j], 3);
+  }
+  for (int j = 0; j < m; ++j) {
+    ceres::LossFunction* loss = nullptr;
+    const double a = options.loss_scale_mm;
+    if (options.loss == RobustLoss::kHuber) loss = new ceres::HuberLoss(a);
+    if (options.loss == RobustLoss::kCauchy) loss = new ceres::CauchyLoss(a);
+    problem->AddResidualBlock(
+        MarkerDataCost::Create(&targets[3 * j], &visible[j], weights[j]), loss,
+        &u[3 * j]);
+  }
+  problem->AddResidualBlock(SmoothnessCost::Create(F, &sqrt_lambda),
+                            nullptr, blocks);
+  if (options.temporal_weight > 0) {
     for (int j = 0; j < m; ++j) {
-      double best = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < m; ++i) {
-        if (i != j && D_sites(i, j) > 1e-12) best = std::min(best, D_sites(i, j));
-      }
-      if (std::isfinite(best)) nearest.push_back(best);
-    }
-    if (nearest.empty()) {
-      // A single site (or all coincident): one tenth of the mesh's extent.
-      radius = 0.1 * (P.colwise().maxCoeff() - P.colwise().minCoeff()).norm();
-    } else {
-      std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2,
-                       nearest.end());
-      radius = options.kernel_radius_factor * nearest[nearest.size() / 2];
+      problem->AddResidualBlock(
+          TemporalCost::Create(&previous[3 * j], &has_previous,
+                               options.temporal_weight),
+          nullptr, &u[3 * j]);
     }
   }
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+  solver_options.num_threads = 1;
+  solver_options.function_tolerance = 1e-8;
+  solver_options.gradient_tolerance = 1e-10;
+  solver_options.parameter_tolerance = 1e-8;
+}
+
+void MarkerFitSolver::Impl::BuildRbf(const Mesh& source,
+                                     const Eigen::MatrixXd& D_sites,
+                                     const Eigen::MatrixXd& D_vertices) {
+  (void)source;
   if (!(radius > 0) || !std::isfinite(radius)) {
     throw InvalidInputError("marker fit: cannot choose a kernel radius (sites "
                             "coincide?)");
@@ -142,7 +211,7 @@ void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
         "a Gaussian or inverse multiquadric kernel)");
   }
   K += ridge * Eigen::MatrixXd::Identity(m, m);
-  K_inv = llt.solve(Eigen::MatrixXd::Identity(m, m));
+  P = llt.solve(Eigen::MatrixXd::Identity(m, m));
   Eigen::MatrixXd G(nv, m);
   for (int v = 0; v < nv; ++v) {
     for (int j = 0; j < m; ++j) {
@@ -150,51 +219,107 @@ void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
       G(v, j) = (compact && !(d <= cutoff)) ? 0.0 : Phi(d);
     }
   }
-  A = G * K_inv;
-  // Ceres smoothness functor needs L⁻¹.
-  const Eigen::MatrixXd L = llt.matrixL();
-  Eigen::MatrixXd L_inv =
-      L.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(m, m));
-  sqrt_lambda = std::sqrt(options.regularization);
-  u.assign(3 * m, 0.0);
-  targets.assign(3 * m, 0.0);
-  previous.assign(3 * m, 0.0);
-  visible.reset(new bool[m]);
-  for (int j = 0; j < m; ++j) visible[j] = false;
+  A = G * P;
+}
 
-  problem = std::make_unique<ceres::Problem>();
-  std::vector<double*> blocks;
-  for (int j = 0; j < m; ++j) {
-    blocks.push_back(&u[3 * j]);
-    problem->AddParameterBlock(&u[3 * j], 3);
-  }
-  for (int j = 0; j < m; ++j) {
-    ceres::LossFunction* loss = nullptr;
-    const double a = options.loss_scale_mm;
-    if (options.loss == RobustLoss::kHuber) loss = new ceres::HuberLoss(a);
-    if (options.loss == RobustLoss::kCauchy) loss = new ceres::CauchyLoss(a);
-    problem->AddResidualBlock(
-        MarkerDataCost::Create(&targets[3 * j], &visible[j], weights[j]), loss,
-        &u[3 * j]);
-  }
-  problem->AddResidualBlock(SmoothnessCost::Create(L_inv, &sqrt_lambda),
-                            nullptr, blocks);
-  if (options.temporal_weight > 0) {
-    for (int j = 0; j < m; ++j) {
-      problem->AddResidualBlock(
-          TemporalCost::Create(&previous[3 * j], &has_previous,
-                               options.temporal_weight),
-          nullptr, &u[3 * j]);
+// Thin-shell interpolation: minimise dᵀ Q d, Q = L M⁻¹ L, subject (by a
+// stiff penalty w) to the site constraints C d = u, with far vertices held
+// at zero. The columns of A are the responses to unit site values:
+//   (Q_FF + w C_Fᵀ C_F) A_F = w C_Fᵀ,  A_pinned = 0,
+// and the smoothness of site values u is uᵀ (A_Fᵀ Q_FF A_F) u.
+void MarkerFitSolver::Impl::BuildBiharmonic(
+    const Mesh& source, const std::vector<SurfacePoint>& sites,
+    const Eigen::MatrixXd& D_vertices, double median_nn) {
+  using Sparse = Eigen::SparseMatrix<double>;
+  using Triplet = Eigen::Triplet<double>;
+  const Triangles& T = source.topology.triangles();
+  const Vertices& X = source.positions;
+  radius = 0;
+  // Cotangent Laplacian (negative semidefinite) and lumped mass.
+  std::vector<Triplet> lt;
+  Eigen::VectorXd mass = Eigen::VectorXd::Zero(nv);
+  for (int t = 0; t < T.rows(); ++t) {
+    const int i[3] = {T(t, 0), T(t, 1), T(t, 2)};
+    const Vec3 p[3] = {X.row(i[0]).transpose(), X.row(i[1]).transpose(),
+                       X.row(i[2]).transpose()};
+    const double area2 = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    for (int k = 0; k < 3; ++k) mass[i[k]] += area2 / 6.0;
+    for (int k = 0; k < 3; ++k) {
+      // The angle at corner k faces the edge (k+1, k+2).
+      const Vec3 a = p[(k + 1) % 3] - p[k], b = p[(k + 2) % 3] - p[k];
+      const double cot = a.dot(b) / std::max(a.cross(b).norm(), 1e-12);
+      const double w = 0.5 * cot;
+      const int u = i[(k + 1) % 3], v = i[(k + 2) % 3];
+      lt.emplace_back(u, v, w);
+      lt.emplace_back(v, u, w);
+      lt.emplace_back(u, u, -w);
+      lt.emplace_back(v, v, -w);
     }
   }
-  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.logging_type = ceres::SILENT;
-  solver_options.minimizer_progress_to_stdout = false;
-  solver_options.num_threads = 1;
-  solver_options.function_tolerance = 1e-8;
-  solver_options.gradient_tolerance = 1e-10;
-  solver_options.parameter_tolerance = 1e-8;
+  Sparse L(nv, nv);
+  L.setFromTriplets(lt.begin(), lt.end());
+  const double mean_mass = std::max(mass.mean(), 1e-300);
+  Eigen::VectorXd inv_mass(nv);
+  for (int v = 0; v < nv; ++v) {
+    inv_mass[v] = 1.0 / std::max(mass[v], 1e-6 * mean_mass);
+  }
+  Sparse Q = L * inv_mass.asDiagonal() * L;
+  if (options.membrane > 0) {
+    // Scale −L to Q's diagonal so `membrane` is a relative weight.
+    const double q = Q.diagonal().mean(), l = -L.diagonal().mean();
+    Q = Q - (options.membrane * q / std::max(l, 1e-300)) * L;
+  }
+  // Pinned: vertices far from every site, and vertices in no triangle.
+  const double pin = options.pin_distance > 0
+                         ? options.pin_distance
+                         : options.pin_distance_factor * median_nn;
+  std::vector<int> free_index(nv, -1);
+  int nfree = 0;
+  for (int v = 0; v < nv; ++v) {
+    const bool used = mass[v] > 0;
+    const double d = D_vertices.row(v).minCoeff();
+    if (used && d <= pin) free_index[v] = nfree++;
+  }
+  num_pinned = nv - nfree;
+  std::vector<Triplet> qt;
+  for (int k = 0; k < Q.outerSize(); ++k) {
+    for (Sparse::InnerIterator it(Q, k); it; ++it) {
+      const int r = free_index[it.row()], c = free_index[it.col()];
+      if (r >= 0 && c >= 0) qt.emplace_back(r, c, it.value());
+    }
+  }
+  Sparse Qff(nfree, nfree);
+  Qff.setFromTriplets(qt.begin(), qt.end());
+  double diag = 0;
+  for (int k = 0; k < nfree; ++k) diag += Qff.coeff(k, k);
+  const double w = 1e6 * std::max(diag / std::max(nfree, 1), 1e-300);
+  std::vector<Triplet> ct;
+  for (int j = 0; j < m; ++j) {
+    for (int c = 0; c < 3; ++c) {
+      const int v = T(sites[j].triangle.value(), c);
+      if (free_index[v] >= 0 && sites[j].barycentric[c] != 0.0) {
+        ct.emplace_back(j, free_index[v], sites[j].barycentric[c]);
+      }
+    }
+  }
+  Sparse C(m, nfree);
+  C.setFromTriplets(ct.begin(), ct.end());
+  const Sparse system = Qff + w * Sparse(C.transpose() * C);
+  Eigen::SimplicialLDLT<Sparse> ldlt(system);
+  if (ldlt.info() != Eigen::Success) {
+    throw SolverError("marker fit: the thin-shell system cannot be factored");
+  }
+  const Eigen::MatrixXd rhs = w * Eigen::MatrixXd(C.transpose());
+  const Eigen::MatrixXd Af = ldlt.solve(rhs);
+  if (ldlt.info() != Eigen::Success || !Af.allFinite()) {
+    throw SolverError("marker fit: the thin-shell solve failed");
+  }
+  A = Eigen::MatrixXd::Zero(nv, m);
+  for (int v = 0; v < nv; ++v) {
+    if (free_index[v] >= 0) A.row(v) = Af.row(free_index[v]);
+  }
+  P = Af.transpose() * (Qff * Af);
+  P = 0.5 * (P + P.transpose()).eval();
 }
 
 MarkerFitSolver::MarkerFitSolver(const Mesh& source,
@@ -276,7 +401,7 @@ FrameFit MarkerFitSolver::SolveFrame(const Vertices& displacements_in_head,
   //   (D + λK⁻¹ + μI) u_c = D δ_c + μ u_c^(f−1).
   const double lambda = s.sqrt_lambda * s.sqrt_lambda;
   const double mu = s.has_previous ? s.options.temporal_weight : 0.0;
-  Eigen::MatrixXd H = lambda * s.K_inv;
+  Eigen::MatrixXd H = lambda * s.P;
   H.diagonal() += d + Eigen::VectorXd::Constant(m, mu);
   Eigen::MatrixXd rhs(m, 3);
   for (int j = 0; j < m; ++j) {
@@ -289,7 +414,7 @@ FrameFit MarkerFitSolver::SolveFrame(const Vertices& displacements_in_head,
   if (ldlt.info() != Eigen::Success || !U.allFinite()) {
     // λ = 0 with a missing marker leaves its site free: fall back to a
     // minimal ridge so the site follows the field.
-    H.diagonal().array() += 1e-9 * std::max(1.0, s.K_inv.diagonal().mean());
+    H.diagonal().array() += 1e-9 * std::max(1.0, s.P.diagonal().mean());
     U = Eigen::LDLT<Eigen::MatrixXd>(H).solve(rhs);
   }
   for (int j = 0; j < m; ++j) {
@@ -353,12 +478,12 @@ double MarkerFitSolver::EstimateRegularizationGcv(
     const std::vector<Vertices>& frames) const {
   const Impl& s = *impl_;
   const int m = s.m;
-  // K = Q Λ Qᵀ: the hat matrix S(λ) = K(K + λI)⁻¹ has eigenvalues
-  // Λ_k/(Λ_k + λ), so for ỹ = Qᵀy
-  //   GCV(λ) = M ‖(I − S)y‖² / tr(I − S)²
-  //          = M Σ_k (λ/(Λ_k+λ))² ỹ_k² / (Σ_k λ/(Λ_k+λ))².
-  // Summed over coordinates and frames (one λ for the whole take).
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.K);
+  // S = Q diag(μ) Qᵀ: the hat matrix H(λ) = (I + λS)⁻¹ has eigenvalues
+  // 1/(1 + λμ_k), so for ỹ = Qᵀy, with r_k = λμ_k/(1 + λμ_k),
+  //   GCV(λ) = M ‖(I − H)y‖² / tr(I − H)² = M Σ_k (r_k ỹ_k)² / (Σ_k r_k)².
+  // (For an RBF, S = K⁻¹ and this is the usual K(K + λI)⁻¹ form.) Summed
+  // over coordinates and frames: one λ for the whole take.
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.P);
   const Eigen::VectorXd ev = eig.eigenvalues().cwiseMax(0.0);
   std::vector<Eigen::VectorXd> projected;
   for (const Vertices& f : frames) {
@@ -370,15 +495,16 @@ double MarkerFitSolver::EstimateRegularizationGcv(
   if (projected.empty()) return s.options.regularization;
   auto gcv = [&](double log_lambda) {
     const double lambda = std::exp(log_lambda);
-    const Eigen::ArrayXd shrink = lambda / (ev.array() + lambda);
-    const double trace = shrink.sum();
+    const Eigen::ArrayXd shrink =
+        (lambda * ev.array()) / (1.0 + lambda * ev.array());
+    const double trace = std::max(shrink.sum(), 1e-300);
     double total = 0;
     for (const Eigen::VectorXd& y : projected) {
       total += m * (shrink * y.array()).square().sum() / (trace * trace);
     }
     return total;
   };
-  const double scale = std::max(s.K.trace() / m, 1e-300);
+  const double scale = m / std::max(s.P.trace(), 1e-300);
   double lo = std::log(1e-8 * scale), hi = std::log(1e2 * scale);
   const int kGrid = 61;
   double best = lo, best_value = std::numeric_limits<double>::infinity();

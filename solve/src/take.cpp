@@ -14,6 +14,7 @@
 
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/log.h"
 #include "exclone/solve/binding.h"
 
@@ -247,6 +248,7 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   out.animation.frames.resize(nf, 3 * nv);
   out.frames.resize(nf);
   std::vector<bool> visible(m);
+  const Vertices neutral_normals = TriangleNormals(source.topology, source.positions);
   for (int f = 0; f < nf; ++f) {
     for (int j = 0; j < m; ++j) visible[j] = displacement[f].row(j).allFinite();
     const FrameFit fit = solver.SolveFrame(displacement[f], visible);
@@ -267,6 +269,14 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
       ++out.num_unsolved_frames;
     }
     r.max_displacement = (positions - source.positions).rowwise().norm().maxCoeff();
+    out.max_vertex_displacement = std::max(out.max_vertex_displacement, r.max_displacement);
+    if (r.max_displacement > 0) {
+      const Vertices normals = TriangleNormals(source.topology, positions);
+      for (int t = 0; t < normals.rows(); ++t) {
+        if (normals.row(t).dot(neutral_normals.row(t)) < 0) ++r.flipped_triangles;
+      }
+      if (r.flipped_triangles > 0) ++out.num_frames_with_flips;
+    }
     out.animation.frames.row(f) =
         Eigen::Map<const Eigen::RowVectorXd>(positions.data(), 3 * nv).cast<float>();
     if (options.progress && (f % 32 == 0 || f + 1 == nf)) {
@@ -300,6 +310,9 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   j["num_rejections"] = sol.num_rejections;
   j["non_finite_samples_dropped"] = sol.num_non_finite_samples;
   j["max_marker_motion_mm"] = sol.max_marker_motion_mm;
+  j["max_marker_motion"] = sol.max_marker_motion;
+  j["max_vertex_displacement"] = sol.max_vertex_displacement;
+  j["frames_with_flipped_triangles"] = sol.num_frames_with_flips;
   j["missing_labels"] = sol.missing_labels;
   j["unmapped_labels"] = sol.unmapped_labels;
   j["never_visible"] = sol.never_visible;
@@ -329,7 +342,8 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                       {"rejected", r.rejected},
                       {"head_valid", r.head_valid},
                       {"head_rms_mm", r.head_rms_mm},
-                      {"max_displacement", r.max_displacement}});
+                      {"max_displacement", r.max_displacement},
+                      {"flipped_triangles", r.flipped_triangles}});
   }
   j["marker_rms_residual_mm"] = n ? std::sqrt(sum2 / n) : 0.0;
   j["worst_frame_rms_residual_mm"] = worst;

@@ -3,6 +3,8 @@ exclone_add_test(NAME solve
   SRCS
     binding_test.cpp
     cost_functions_test.cpp
+    ict_accuracy_test.cpp
+    ict_take.cpp
     marker_fit_test.cpp
     marker_map_test.cpp
     stabilisation_test.cpp

@@ -83,7 +83,8 @@ TEST_F(MarkerFitTest, LowerLipMarkersDoNotDragTheUpperLip) {
   EXPECT_LT(upper, 0.05 * 1.0) << "upper lip moved " << upper << " cm";
   EXPECT_GT(lower_motion, 0.8) << "lower lip moved only " << lower_motion << " cm";
 
-  // Control: straight-line distances cannot tell the lips apart.
+  // Control: an RBF over straight-line distances cannot tell the lips apart.
+  o.interpolation = Interpolation::kRbf;
   o.distance = KernelDistance::kEuclidean;
   MarkerFitSolver euclidean(face_->mesh, take_->sites, {}, kMmToCm, o);
   const FrameFit bad = euclidean.SolveFrame(delta, all);
@@ -102,10 +103,23 @@ TEST_F(MarkerFitTest, RobustLossRejectsAnOutlierMarker) {
   const int bad = 9;
   delta(bad, 2) += 40.0;
   const std::vector<bool> all(num_sites(), true);
-  // λ large enough that an isolated 40 mm spike costs more smoothness
-  // energy than the Huber tail charges for leaving it unfitted.
+  // λ from GCV on smooth frames with 1 mm noise: smoothing set for noise,
+  // under which an isolated 40 mm spike cannot be fitted.
   MarkerFitOptions o;
-  o.regularization = 0.05;
+  {
+    MarkerFitSolver probe(face_->mesh, take_->sites, {}, kMmToCm);
+    std::mt19937 rng(42);
+    std::normal_distribution<double> n01;
+    std::vector<Vertices> frames;
+    for (int k = 0; k < 8; ++k) {
+      Vertices d = delta;
+      d(bad, 2) -= 40.0;
+      d *= 0.2 * (k + 1);
+      for (int i = 0; i < d.size(); ++i) d.data()[i] += n01(rng);
+      frames.push_back(d);
+    }
+    o.regularization = probe.EstimateRegularizationGcv(frames);
+  }
   MarkerFitSolver robust(face_->mesh, take_->sites, {}, kMmToCm, o);
   const FrameFit fit = robust.SolveFrame(delta, all);
   EXPECT_GT(fit.iterations, 0);  // Ceres ran (a residual left the Huber core)

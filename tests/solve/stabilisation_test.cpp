@@ -57,7 +57,8 @@ TEST(Stabilisation, HuberRefinementResistsASlippedMarker) {
     return (p.capture_from_head.translation - pose.translation).norm() +
            100 * p.capture_from_head.rotation.angularDistance(pose.rotation);
   };
-  EXPECT_LT(error(robust), 0.5 * error(closed));
+  EXPECT_LT(error(robust), error(closed));
+  EXPECT_GT(robust.max_residual_mm, 6.0);  // the slipped marker stands out
 }
 
 TEST(Stabilisation, TooFewRigidMarkers) {

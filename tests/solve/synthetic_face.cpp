@@ -98,7 +98,7 @@ Vertices ExpressionField(const SyntheticFace& face, int e) {
     } else if (e == 3 && std::abs(x) < w) {
       // Pucker: both lips forward, towards the midline.
       const double hx = std::pow(std::cos(M_PI * x / (2 * w)), 2);
-      d.row(v) = Vec3(-0.15 * x / w, 0, 0.8) * hx * SmoothBump(y * y, 1.0);
+      d.row(v) = Vec3(-0.15 * x / w, 0, 0.8) * hx * SmoothBump(y * y, 1.8);
     }
   }
   return d;

@@ -2,19 +2,22 @@
 // onto the source face (the paper's motion-capture source, "an algorithm
 // similar to Guenter et al. 1998"), built once per actor, solved per frame.
 //
-// Model. The face's displacement field in the head frame is an RBF over the
-// M marker sites b_j on the source mesh,
-//     d(x) = Σ_j φ(g(x, b_j)) w_j,          w_j ∈ R³ (mm),
-// with g the surface (geodesic) distance of surface_distance.h, or the
-// straight-line distance. We parameterise it by its values at the sites,
-// u = K w (K_ij = φ(g(b_i, b_j))), so d(x) = G(x) K⁻¹ u and the dense
-// displacement of every vertex is the precomputed #V×M matrix A = G K⁻¹
-// times u: a frame is one small solve for u and one dense product.
+// Model. The face's displacement field in the head frame is a linear
+// function of its values u_j ∈ R³ (mm) at the M marker sites b_j on the
+// source mesh: d = A u with a precomputed #V×M operator A, so a frame is
+// one small solve for u and one dense product. Two operators:
+//  - kBiharmonic (default): A interpolates u with the smoothest thin-shell
+//    field on the mesh (bilaplacian energy; see Interpolation), and the
+//    smoothness energy of u is uᵀ S u, S = Aᵀ Q A, Q = L M⁻¹ L;
+//  - kRbf: d(x) = Σ_j φ(g(x, b_j)) w_j with g the surface (geodesic)
+//    distance of surface_distance.h or the straight-line distance;
+//    u = K w (K_ij = φ(g(b_i, b_j))), A = G K⁻¹, and S = K⁻¹ (the RKHS
+//    norm wᵀ K w).
 //
 // Per frame f, with δ_j the measured displacement of marker j (frame −
 // neutral, head frame, mm) and a_j ∈ {0, 1} its visibility:
 //     min_u  Σ_j a_j ρ(w_j ‖u_j − δ_j‖²)              robust data term
-//          + λ Σ_c u_cᵀ K⁻¹ u_c                      RKHS smoothness (= wᵀKw)
+//          + λ Σ_c u_cᵀ S u_c                        smoothness of the field
 //          + μ Σ_j ‖u_j − u_j^(f−1)‖²                optional temporal term
 // ρ is Huber or Cauchy with its scale in mm (so a swapped or noisy marker
 // cannot tear the face), λ is set or chosen by GCV on the neutral-to-peak
@@ -41,13 +44,37 @@
 namespace exclone::solve {
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
+/// How the site values u are spread over the mesh (the dense operator A).
+enum class Interpolation {
+  /// Thin-shell (biharmonic) interpolation on the mesh: the displacement
+  /// field minimising the bilaplacian energy dᵀ L M⁻¹ L d (cotangent L,
+  /// lumped mass M) that takes the site values, with vertices farther than
+  /// pin_distance (surface distance) from every site held still. Follows
+  /// the mesh's connectivity, so an open or duplicated lip line separates
+  /// the lips; the smoothness energy of u is uᵀ S u with S = Aᵀ(L M⁻¹ L)A.
+  kBiharmonic,
+  /// Radial basis functions of `kernel` over `distance` (see below).
+  kRbf,
+};
 enum class KernelDistance {
   kSurface,    ///< along the mesh (lip- and eyelid-aware), the default
   kEuclidean,  ///< straight line (for comparison)
 };
 
 struct MarkerFitOptions {
-  /// Radial kernel φ (core/rbf.h). Gaussian decays to zero away from the
+  Interpolation interpolation = Interpolation::kBiharmonic;
+  /// kBiharmonic: vertices farther than this (surface distance, mesh
+  /// units) from every site do not move. ≤ 0: pin_distance_factor × the
+  /// median distance from each site to its nearest other site.
+  double pin_distance = -1.0;
+  double pin_distance_factor = 3.0;
+  /// kBiharmonic: weight of a membrane (Dirichlet, −L) term added to the
+  /// thin-shell energy, relative to it (0: pure thin shell; 0.01 measured best on ICT). A little
+  /// membrane stiffness damps the thin shell's overshoot at free edges (the
+  /// lip line, eye openings).
+  double membrane = 0.01;
+
+  /// kRbf: radial kernel φ (core/rbf.h). Gaussian decays to zero away from the
   /// markers, so parts of the face without markers stay still.
   RbfKernel kernel = RbfKernel::kGaussian;
   KernelDistance distance = KernelDistance::kSurface;
@@ -64,7 +91,8 @@ struct MarkerFitOptions {
   /// A marker whose fitted residual exceeds this (mm) is reported rejected.
   double rejection_threshold_mm = 6.0;
 
-  /// λ of the smoothness term (dimensionless, ≥ 0). SolveTake replaces it
+  /// λ of the smoothness term (dimensionless, ≥ 0; S is normalised to
+  /// trace M, so λ = 1 weighs smoothness like the data). SolveTake replaces it
   /// by the GCV estimate when its option asks for that.
   double regularization = 1e-3;
   /// μ of the temporal term (dimensionless, ≥ 0); 0 switches it off.
@@ -120,9 +148,9 @@ class MarkerFitSolver {
   void ResetTemporal();
 
   /// Chooses λ by generalised cross-validation of the quadratic fit
-  /// (hat matrix S(λ) = K(K + λI)⁻¹ per coordinate) summed over the given
+  /// (hat matrix H(λ) = (I + λS)⁻¹ per coordinate) summed over the given
   /// frames' fully visible markers; log-grid plus golden-section search
-  /// over [1e-8, 1e2]·trace(K)/M. Does not change the solver.
+  /// over [1e-8, 1e2] (S has trace M). Does not change the solver.
   /// \param frames each #M×3 displacements (mm); rows with NaN are skipped
   ///        (a frame with any NaN row is skipped entirely).
   /// \returns λ, or the current regularization if no frame is usable.

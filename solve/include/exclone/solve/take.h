@@ -40,6 +40,8 @@ struct FrameReport {
   bool head_valid = false;
   double head_rms_mm = 0;    ///< rigid-marker residual of the head pose
   double max_displacement = 0;  ///< largest vertex displacement, mesh units
+  /// Triangles whose normal turned by more than 90° from the neutral's.
+  int flipped_triangles = 0;
 };
 
 struct TakeSolution {
@@ -53,6 +55,8 @@ struct TakeSolution {
   int num_unsolved_frames = 0;
   int num_rejections = 0;     ///< (frame, marker) pairs over the threshold
   int num_non_finite_samples = 0;  ///< valid samples with NaN/inf, dropped
+  int num_frames_with_flips = 0;   ///< frames with any flipped triangle
+  double max_vertex_displacement = 0;  ///< over all frames, mesh units
   /// Largest displacement of any driving marker (mm, head frame) and the
   /// same in mesh units: no vertex should move much further.
   double max_marker_motion_mm = 0;

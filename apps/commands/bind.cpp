@@ -1,0 +1,113 @@
+// exclone bind --recording R --source S [--hints H.json] --out MAP.json:
+// automatic marker binding (solve/binding.h) of a recording onto the source
+// face, with a per-marker report of distances to the surface.
+#include <iomanip>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_support.h"
+#include "command_registry.h"
+#include "exclone/capture/recording_io.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/solve/binding.h"
+
+namespace exclone::cli {
+
+struct BindCommandOptions {
+  std::string recording;
+  std::string source;
+  std::string hints;
+  std::string out;
+  std::string report;         ///< optional binding report JSON
+  int neutral_frame = -1;     ///< < 0: automatic
+  std::vector<std::string> rigid;
+  int first_vertex = -1, last_vertex = -1;  ///< bind to this range only
+};
+
+/// Runs `exclone bind`; returns the exit code. Throws exclone errors.
+int RunBindImpl(const BindCommandOptions& o) {
+  const capture::RecordingReadResult rec = capture::ReadRecording(o.recording);
+  for (const std::string& w : rec.warnings) std::cerr << "warning: " << w << "\n";
+  const Mesh source = ReadMesh(o.source);
+  solve::BindingOptions bo;
+  if (o.neutral_frame >= 0) bo.neutral_frame = o.neutral_frame;
+  bo.rigid_labels = o.rigid;
+  if (!o.hints.empty()) bo.hints = solve::ReadBindingHints(o.hints);
+  if (o.first_vertex >= 0 && o.last_vertex >= o.first_vertex) {
+    for (int v = o.first_vertex; v <= o.last_vertex; ++v) bo.allowed_vertices.push_back(v);
+  }
+  const solve::BindingResult r = solve::BindMarkers(rec.sequence, source, bo);
+  solve::WriteMarkerMap(o.out, r.map);
+
+  std::cout << "neutral frame " << r.neutral_frame << ", rigid markers "
+            << r.rigid.size() << ", scale " << r.scale << " mesh units per "
+            << r.marker_unit << " (mesh unit " << r.mesh_unit
+            << ", actor/mesh size " << std::setprecision(3) << r.relative_size
+            << ")\n";
+  std::cout << "marker-to-surface distance: mean " << r.mean_distance_mm
+            << " mm, max " << r.max_distance_mm << " mm, " << r.num_far
+            << " farther than " << bo.far_distance_mm << " mm\n";
+  for (const auto& m : r.markers) {
+    std::cout << "  " << std::left << std::setw(16) << m.label << std::setw(10)
+              << solve::ToString(m.role)
+              << (m.never_visible ? std::string("never visible")
+                                  : std::to_string(m.distance_mm) + " mm")
+              << (m.far ? "  FAR" : "") << "\n";
+  }
+  for (const std::string& w : r.warnings) std::cerr << "warning: " << w << "\n";
+  if (!o.report.empty()) {
+    nlohmann::json j;
+    j["neutral_frame"] = r.neutral_frame;
+    j["scale"] = r.scale;
+    j["mesh_unit"] = r.mesh_unit;
+    j["marker_unit"] = r.marker_unit;
+    j["relative_size"] = r.relative_size;
+    j["mean_distance_mm"] = r.mean_distance_mm;
+    j["max_distance_mm"] = r.max_distance_mm;
+    j["icp_rms_mm"] = r.icp_rms_mm;
+    j["num_far"] = r.num_far;
+    j["warnings"] = r.warnings;
+    for (const auto& m : r.markers) {
+      j["markers"].push_back({{"label", m.label},
+                              {"role", solve::ToString(m.role)},
+                              {"distance_mm", m.distance_mm},
+                              {"never_visible", m.never_visible}});
+    }
+    const std::string text = j.dump(1) + "\n";
+    WriteFileAtomically(o.report, [&](std::ostream& os) { os << text; }, false);
+  }
+  std::cout << "wrote " << o.out << "\n";
+  return 0;
+}
+
+namespace {
+
+int RunBind(int argc, char** argv) {
+  CLI::App app("Bind a recording's markers to the source face: neutral frame, "
+               "rigid set, robust similarity ICP, closest surface points");
+  BindCommandOptions o;
+  app.add_option("--recording", o.recording, "C3D, TRC or CSV recording")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--source", o.source, "source face mesh (OBJ/PLY)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--hints", o.hints,
+                 "JSON {\"label\": vertex} hints (>= 3 start the ICP)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", o.out, "marker map JSON to write")->required();
+  app.add_option("--report", o.report, "binding report JSON to write");
+  app.add_option("--neutral-frame", o.neutral_frame,
+                 "neutral frame (0-based; default: least deformation)");
+  app.add_option("--rigid", o.rigid, "labels of the rigid markers (default: detected)");
+  app.add_option("--first-vertex", o.first_vertex, "bind only to vertices from this");
+  app.add_option("--last-vertex", o.last_vertex, "... to this (e.g. 0..9408 for ICT)");
+  if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
+  return RunBindImpl(o);
+}
+
+EXCLONE_REGISTER_COMMAND("bind", "bind recorded markers to the source face",
+                         RunBind);
+
+}  // namespace
+}  // namespace exclone::cli

@@ -1,0 +1,127 @@
+// exclone solve --recording R --source S --map MAP.json --out DIR: solves
+// every frame of a take onto the source face (solve/take.h) and writes
+//   DIR/animation.pc2       dense source animation (head-stabilised)
+//   DIR/obj/frame_NNNN.obj  the same as OBJs (--obj)
+//   DIR/head_pose.csv/.json capture_from_head per frame
+//   DIR/summary.json        per-frame marker RMS, rejections, timing
+#include <filesystem>
+#include <iostream>
+
+#include "cli_support.h"
+#include "command_registry.h"
+#include "exclone/capture/recording_io.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/solve/take.h"
+
+namespace exclone::cli {
+
+struct SolveCommandOptions {
+  std::string recording, source, map, out;
+  bool obj = false;
+  double lambda = -1;  ///< ≥ 0: fixed λ (no GCV)
+  std::string loss = "huber";
+  double loss_scale_mm = 2.0;
+  double temporal = 0.0;
+  std::string interpolation = "thin-shell";
+  int neutral_frame = -1;
+  bool progress = true;
+};
+
+int RunSolveImpl(const SolveCommandOptions& o) {
+  namespace fs = std::filesystem;
+  const capture::RecordingReadResult rec = capture::ReadRecording(o.recording);
+  for (const std::string& w : rec.warnings) std::cerr << "warning: " << w << "\n";
+  const Mesh source = ReadMesh(o.source);
+  const solve::MarkerMap map = solve::ReadMarkerMap(o.map);
+  solve::SolveTakeOptions so;
+  if (o.lambda >= 0) {
+    so.gcv = false;
+    so.fit.regularization = o.lambda;
+  }
+  if (o.loss == "huber") so.fit.loss = solve::RobustLoss::kHuber;
+  else if (o.loss == "cauchy") so.fit.loss = solve::RobustLoss::kCauchy;
+  else if (o.loss == "none") so.fit.loss = solve::RobustLoss::kNone;
+  else throw InvalidInputError("--loss must be huber, cauchy or none");
+  so.fit.loss_scale_mm = o.loss_scale_mm;
+  so.fit.temporal_weight = o.temporal;
+  if (o.interpolation == "thin-shell") {
+    so.fit.interpolation = solve::Interpolation::kBiharmonic;
+  } else if (o.interpolation == "rbf-surface") {
+    so.fit.interpolation = solve::Interpolation::kRbf;
+  } else if (o.interpolation == "rbf-euclidean") {
+    so.fit.interpolation = solve::Interpolation::kRbf;
+    so.fit.distance = solve::KernelDistance::kEuclidean;
+  } else {
+    throw InvalidInputError(
+        "--interpolation must be thin-shell, rbf-surface or rbf-euclidean");
+  }
+  so.neutral_frame = o.neutral_frame;
+  ProgressBar bar("solve", /*force=*/false);
+  if (o.progress) so.progress = bar.Callback();
+  const solve::TakeSolution sol = solve::SolveTake(rec.sequence, source, map, so);
+  bar.Finish();
+
+  const fs::path dir(o.out);
+  WritePc2(dir / "animation.pc2", sol.animation);
+  if (o.obj) WriteObjSequence(dir / "obj", "frame_", source.topology, sol.animation);
+  solve::WritePoseTrackCsv(dir / "head_pose.csv", sol.head);
+  solve::WritePoseTrackJson(dir / "head_pose.json", sol.head);
+  const std::string summary = solve::TakeSummaryJson(sol);
+  WriteFileAtomically(dir / "summary.json",
+                      [&](std::ostream& os) { os << summary; }, false);
+  for (const std::string& w : sol.warnings) std::cerr << "warning: " << w << "\n";
+  double sum2 = 0;
+  int n = 0;
+  for (const auto& f : sol.frames) {
+    if (f.solved) {
+      sum2 += f.rms_residual_mm * f.rms_residual_mm;
+      ++n;
+    }
+  }
+  std::cout << sol.frames.size() << " frames, " << sol.labels.size()
+            << " face markers, neutral frame " << sol.neutral_frame
+            << ", lambda " << sol.regularization << "\n"
+            << "marker RMS residual " << (n ? std::sqrt(sum2 / n) : 0.0)
+            << " mm, head residual RMS " << sol.head.rms_residual_mm
+            << " mm (max " << sol.head.max_residual_mm << ")\n"
+            << sol.num_unsolved_frames << " frames without enough markers, "
+            << sol.num_rejections << " rejected samples, "
+            << sol.num_frames_with_flips << " frames with flipped triangles\n"
+            << "setup " << sol.setup_seconds << " s, solve " << sol.solve_seconds
+            << " s (" << sol.frames.size() / std::max(sol.solve_seconds, 1e-9)
+            << " frames/s)\nwrote " << dir.string() << "\n";
+  return 0;
+}
+
+namespace {
+
+int RunSolve(int argc, char** argv) {
+  CLI::App app("Solve a take onto the source face (head-stabilised dense "
+               "animation, head pose track, summary)");
+  SolveCommandOptions o;
+  app.add_option("--recording", o.recording, "C3D, TRC or CSV recording")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--source", o.source, "source face mesh (OBJ/PLY)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--map", o.map, "marker map JSON (exclone bind)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--out", o.out, "output folder")->required();
+  app.add_flag("--obj", o.obj, "also write an OBJ sequence");
+  app.add_option("--lambda", o.lambda, "fixed smoothness weight (default: GCV)");
+  app.add_option("--loss", o.loss, "huber, cauchy or none");
+  app.add_option("--loss-scale", o.loss_scale_mm, "robust loss scale (mm)");
+  app.add_option("--temporal", o.temporal, "temporal weight (0: off)");
+  app.add_option("--interpolation", o.interpolation,
+                 "thin-shell, rbf-surface or rbf-euclidean");
+  app.add_option("--neutral-frame", o.neutral_frame, "neutral frame (0-based)");
+  if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
+  return RunSolveImpl(o);
+}
+
+EXCLONE_REGISTER_COMMAND("solve", "solve a recorded take onto the source face",
+                         RunSolve);
+
+}  // namespace
+}  // namespace exclone::cli
