@@ -11,6 +11,7 @@
 #include <benchmark/benchmark.h>
 
 #include "exclone/solve/marker_fit.h"
+#include "exclone/solve/marker_map.h"
 #include "ict_take.h"
 #include "synthetic_face.h"
 

@@ -12,6 +12,7 @@
 #include "exclone/capture/recording_io.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/solve/take.h"
 

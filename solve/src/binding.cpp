@@ -443,7 +443,9 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
   for (MarkerId r : result.rigid) rigid_flag[r.value()] = 1;
   std::vector<int> rows;
   for (int i = 0; i < m; ++i) {
-    if (have[i] && !rigid_flag[i]) rows.push_back(i);
+    const bool often = sequence.ValidCount(MarkerId(i)) >=
+                       options.min_visible_fraction * sequence.num_frames();
+    if (have[i] && !rigid_flag[i] && often) rows.push_back(i);
   }
   if (rows.size() < 3) {
     rows.clear();  // all rigid (a head-only take): align everything
@@ -549,10 +551,18 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
     e.label = sequence.labels[i];
     MarkerBindingReport rep;
     rep.label = e.label;
+    const double seen = static_cast<double>(sequence.ValidCount(MarkerId(i))) /
+                        sequence.num_frames();
     if (!have[i]) {
       e.role = MarkerRole::kIgnore;
       rep.never_visible = true;
       result.warnings.push_back("marker '" + e.label + "' is never visible");
+    } else if (seen < options.min_visible_fraction && !is_rigid[i]) {
+      e.role = MarkerRole::kIgnore;
+      rep.rarely_visible = true;
+      result.warnings.push_back("marker '" + e.label + "' is visible in only " +
+                                std::to_string(100 * seen) +
+                                " % of the frames: ignored");
     } else {
       e.role = is_rigid[i] ? MarkerRole::kRigid : MarkerRole::kFace;
       const Vec3 p = result.source_from_capture.Apply(Vec3(neutral.row(i).transpose()));

@@ -505,8 +505,8 @@ double MarkerFitSolver::EstimateRegularizationGcv(
     return total;
   };
   const double scale = m / std::max(s.P.trace(), 1e-300);
-  double lo = std::log(1e-8 * scale), hi = std::log(1e2 * scale);
-  const int kGrid = 61;
+  double lo = std::log(1e-12 * scale), hi = std::log(1e2 * scale);
+  const int kGrid = 71;
   double best = lo, best_value = std::numeric_limits<double>::infinity();
   for (int i = 0; i < kGrid; ++i) {
     const double x = lo + (hi - lo) * i / (kGrid - 1);

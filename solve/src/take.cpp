@@ -22,8 +22,8 @@ namespace exclone::solve {
 
 bool SolveTakeOptions::Check(std::string* why) const {
   if (!fit.Check(why) || !stabilisation.Check(why)) return false;
-  if (gcv_frames < 1) {
-    if (why) *why = "gcv_frames must be >= 1";
+  if (gcv_frames < 1 || !(max_displacement_mm > 0)) {
+    if (why) *why = "gcv_frames must be >= 1 and max_displacement_mm > 0";
     return false;
   }
   return true;
@@ -201,6 +201,13 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   std::vector<double> motion(nf, 0.0);
   for (int f = 0; f < nf; ++f) {
     displacement[f] = in_head[f] - neutral;
+    for (int j = 0; j < m; ++j) {
+      if (displacement[f].row(j).allFinite() &&
+          displacement[f].row(j).norm() > options.max_displacement_mm) {
+        displacement[f].row(j).setConstant(std::numeric_limits<double>::quiet_NaN());
+        ++out.num_implausible_samples;
+      }
+    }
     double sum = 0;
     int n = 0;
     for (int j = 0; j < m; ++j) {
@@ -287,6 +294,12 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     }
   }
   out.solve_seconds = Seconds(t1);
+  if (out.num_implausible_samples > 0) {
+    out.warnings.push_back(std::to_string(out.num_implausible_samples) +
+                           " samples moved more than " +
+                           std::to_string(options.max_displacement_mm) +
+                           " mm from neutral and were dropped");
+  }
   if (out.num_unsolved_frames > 0) {
     out.warnings.push_back(std::to_string(out.num_unsolved_frames) +
                            " frames had fewer than " +
@@ -309,6 +322,7 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   j["frames_without_enough_markers"] = sol.num_unsolved_frames;
   j["num_rejections"] = sol.num_rejections;
   j["non_finite_samples_dropped"] = sol.num_non_finite_samples;
+  j["implausible_samples_dropped"] = sol.num_implausible_samples;
   j["max_marker_motion_mm"] = sol.max_marker_motion_mm;
   j["max_marker_motion"] = sol.max_marker_motion;
   j["max_vertex_displacement"] = sol.max_vertex_displacement;

@@ -34,6 +34,9 @@ struct BindingOptions {
   /// Markers farther from the surface than this (mm, after alignment) are
   /// bound anyway but reported as far (and counted in the summary).
   double far_distance_mm = 15.0;
+  /// Markers seen in fewer than this fraction of the frames (stray or
+  /// unlabelled markers) get role `ignore`.
+  double min_visible_fraction = 0.2;
   /// Vertices to bind to (empty: all). E.g. ICT's face region 0..9408.
   std::vector<int> allowed_vertices;
   bool Check(std::string* why = nullptr) const;
@@ -45,6 +48,7 @@ struct MarkerBindingReport {
   double distance_mm = 0;  ///< neutral marker to the surface, capture mm
   bool far = false;        ///< distance_mm > far_distance_mm
   bool never_visible = false;
+  bool rarely_visible = false;  ///< below min_visible_fraction: ignored
 };
 
 struct BindingResult {

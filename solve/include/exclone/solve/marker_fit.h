@@ -150,7 +150,7 @@ class MarkerFitSolver {
   /// Chooses λ by generalised cross-validation of the quadratic fit
   /// (hat matrix H(λ) = (I + λS)⁻¹ per coordinate) summed over the given
   /// frames' fully visible markers; log-grid plus golden-section search
-  /// over [1e-8, 1e2] (S has trace M). Does not change the solver.
+  /// over [1e-12, 1e2] (S has trace M). Does not change the solver.
   /// \param frames each #M×3 displacements (mm); rows with NaN are skipped
   ///        (a frame with any NaN row is skipped entirely).
   /// \returns λ, or the current regularization if no frame is usable.

@@ -25,6 +25,10 @@ struct SolveTakeOptions {
   /// fit.regularization).
   bool gcv = true;
   int gcv_frames = 24;  ///< frames of largest motion used by GCV
+  /// A marker displaced further than this from its neutral (mm, head
+  /// frame) in a frame is taken as a tracking error (swap, ghost) and drops
+  /// out of that frame (counted in num_implausible_samples).
+  double max_displacement_mm = 80.0;
   /// The neutral frame; < 0: the map's, else the frame of least deformation.
   int neutral_frame = -1;
   ProgressCallback progress;
@@ -55,6 +59,7 @@ struct TakeSolution {
   int num_unsolved_frames = 0;
   int num_rejections = 0;     ///< (frame, marker) pairs over the threshold
   int num_non_finite_samples = 0;  ///< valid samples with NaN/inf, dropped
+  int num_implausible_samples = 0;  ///< over max_displacement_mm, dropped
   int num_frames_with_flips = 0;   ///< frames with any flipped triangle
   double max_vertex_displacement = 0;  ///< over all frames, mesh units
   /// Largest displacement of any driving marker (mm, head frame) and the
