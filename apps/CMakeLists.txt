@@ -3,17 +3,20 @@
 add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
+  commands/bind.cpp
+  commands/convert.cpp
   commands/demo.cpp
   commands/info.cpp
-  commands/synth_head.cpp
-  commands/convert.cpp
   commands/inspect.cpp
+  commands/solve.cpp
+  commands/synth_head.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
   exclone::synth
   exclone::capture
+  exclone::solve
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
@@ -39,9 +42,3 @@ target_compile_definitions(exclone PRIVATE EXCLONE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(exclone PRIVATE exclone_cli)
 exclone_set_warnings(exclone)
 
-# bind/solve need the recording readers of exclone::capture; they are built
-# when that module is (it is being merged in from the capture branch).
-if(TARGET exclone_capture)
-  target_sources(exclone_cli PRIVATE commands/bind.cpp commands/solve.cpp)
-  target_link_libraries(exclone_cli PUBLIC exclone::solve exclone::capture)
-endif()
