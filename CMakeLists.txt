@@ -85,6 +85,7 @@ endif()
 # ---- modules (dependency order) ---------------------------------------------
 add_subdirectory(core)
 add_subdirectory(clone)
+add_subdirectory(solve)
 add_subdirectory(synth)
 add_subdirectory(capture)
 if(EXCLONE_HAVE_OPENCV)

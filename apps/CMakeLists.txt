@@ -1,16 +1,18 @@
 # The exclone binary. Commands are compiled into an OBJECT library so the
 # apps tests can call their Run*Impl functions with the registry intact.
 add_library(exclone_cli OBJECT
-  command_registry.cpp
   cli_support.cpp
-  commands/demo.cpp
-  commands/info.cpp
+  command_registry.cpp
+  commands/bind.cpp
   commands/clone.cpp
+  commands/convert.cpp
+  commands/demo.cpp
   commands/evaluate.cpp
+  commands/info.cpp
+  commands/inspect.cpp
+  commands/solve.cpp
   commands/synth_head.cpp
   commands/synth_recording.cpp
-  commands/convert.cpp
-  commands/inspect.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
@@ -18,6 +20,7 @@ target_link_libraries(exclone_cli PUBLIC
   exclone::clone
   exclone::synth
   exclone::capture
+  exclone::solve
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
@@ -45,3 +48,4 @@ add_executable(exclone exclone.cpp)
 target_compile_definitions(exclone PRIVATE EXCLONE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(exclone PRIVATE exclone_cli)
 exclone_set_warnings(exclone)
+

@@ -5,6 +5,7 @@ target_compile_features(exclone_test_support PUBLIC cxx_std_17)
 
 add_subdirectory(core)
 add_subdirectory(clone)
+add_subdirectory(solve)
 add_subdirectory(synth)
 add_subdirectory(capture)
 add_subdirectory(apps)
