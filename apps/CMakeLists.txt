@@ -4,10 +4,13 @@ add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
   commands/info.cpp
+  commands/landmarks.cpp
+  commands/orient.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
+  exclone::clone
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )

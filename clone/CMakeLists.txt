@@ -10,6 +10,8 @@ exclone_add_library(NAME clone
     src/lip_contact_line.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
+    src/landmark_search.cpp
+    src/orientation.cpp
   PUBLIC_LINK_LIBS exclone::core
   PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json
 )

@@ -4,4 +4,5 @@ target_link_libraries(exclone_test_support PUBLIC exclone::core GTest::gtest)
 target_compile_features(exclone_test_support PUBLIC cxx_std_17)
 
 add_subdirectory(core)
+add_subdirectory(clone)
 add_subdirectory(apps)

@@ -1,0 +1,190 @@
+// Automatic landmark search (Noh & Neumann 2001, §3 "Automated
+// Correspondence Selection"): the paper's fifteen heuristic rules, which find
+// 20+ named correspondences on a human-like face, plus editing of the result
+// by hand (manual entries add or replace automatic ones by name).
+//
+// Frame: the mesh must be in the exclone convention, +Y up, the face looking
+// toward +Z, the subject's left toward +X (orientation.h detects and fixes
+// it). The paper's §3 frame has +X toward the *right* ear; we keep the
+// project convention, so "left" always means the subject's left (+X).
+//
+// Names (the same on every mesh, so two searches match by name):
+//   rule 1  nose_tip            highest z
+//   rule 2  head_top            highest y
+//   rule 3  side_left           highest x (subject's left ear)
+//   rule 4  side_right          lowest x
+//   rule 5  nose_top            from nose_tip up the ridge: local min z
+//   rule 6  eye_socket_left     from nose_top down to the left: local min z
+//   rule 7  eye_socket_right    ... to the right
+//   rule 8  nose_bottom         from nose_tip down the centreline to the
+//                               local min z; the sharpest bend on the way
+//   rule 9  nose_bottom_left    ... down to the left side of the nose
+//   rule 10 nose_bottom_right   ... down to the right side
+//   rule 11 mouth_corner_left, mouth_corner_right, lip_upper_NN,
+//           lip_lower_NN        the lip contact line: duplicated vertices
+//                               (the paper) or the mouth boundary loop of an
+//                               open-slit mesh; NN = 00.. from the subject's
+//                               right to left, evenly spaced along each lip
+//   rule 12 lip_top             from the upper lip line centre up: local max z
+//   rule 13 lip_bottom          from the lower lip line centre down: the local
+//                               min z after the local max z
+//   rule 14 chin                from lip_bottom down: local max z
+//   rule 15 throat              from chin down to the local min z: of the two
+//                               sharpest bends, the one with smaller z
+// A rule that cannot fire (no mouth, a face mask without a throat, a walk
+// that runs into a hole) is reported by name in `missing`, never guessed;
+// rules that start from a missing landmark are missing too.
+//
+// Walks follow mesh edges (MeshTopology::VertexNeighbors), one vertex per
+// step, never revisit a vertex and stop after max_walk_steps, so they always
+// end. Edges that are the very short edge of a degenerate triangle are not
+// walked (the paper: "we skip degenerate triangles that have one very short
+// edge compared to the other two edges").
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "exclone/clone/landmarks.h"
+#include "exclone/core/mesh_topology.h"
+#include "exclone/core/types.h"
+
+namespace exclone::clone {
+
+struct LandmarkSearchOptions {
+  /// A triangle is degenerate when its shortest edge is below this fraction
+  /// of the shorter of its two other edges; that edge is not walked.
+  double degenerate_edge_ratio = 0.1;
+  /// A walk's local extremum counts once the profile has turned back by this
+  /// fraction of the bounding-box diagonal (hysteresis against small bumps).
+  double extremum_hysteresis = 0.002;
+  /// Bends ("the biggest angle formed by two neighbours") are measured
+  /// between the walk points this fraction of the diagonal before and after
+  /// a vertex, so a bend is a shape feature, not a tessellation wiggle.
+  double bend_span = 0.012;
+  /// Upper bound on the steps of any one walk (also bounded by the vertex
+  /// count: a walk never revisits a vertex).
+  int max_walk_steps = 5000;
+  /// Lip-line points per lip (lip_upper_00.., lip_lower_00..), evenly spaced
+  /// strictly between the mouth corners. 0: corners only.
+  int lip_points_per_side = 5;
+  /// Vertices closer than this fraction of the diagonal are duplicates
+  /// (the paper's lip contact line).
+  double duplicate_tolerance = 1e-7;
+  /// Angle below the horizontal (degrees) of the eye-socket walks (rules 6
+  /// and 7) from nose_top, and of the nose-side walks (rules 9 and 10) from
+  /// nose_tip.
+  double eye_walk_angle_deg = 20;
+  double nose_side_walk_angle_deg = 45;
+
+  /// Keep every walk's vertices in the result (for viewers and debugging).
+  bool record_walks = false;
+
+  /// False (with the reason) for values out of range.
+  bool Check(std::string* why = nullptr) const;
+};
+
+/// A walk a rule took (LandmarkSearchOptions::record_walks).
+struct LandmarkWalk {
+  std::string rule;          ///< the landmark name it was for
+  std::vector<int> vertices; ///< from the start vertex on
+};
+
+/// One landmark found by a rule or given by hand.
+struct FoundLandmark {
+  std::string name;
+  int vertex = -1;                  ///< vertex id, -1 for a manual non-vertex
+  Vec3 position = Vec3::Zero();     ///< mesh units, the mesh's frame
+  std::string method;               ///< how it was found (rule, walk)
+  double confidence = 0;            ///< 0..1; manual entries: 1
+  bool manual = false;
+  SurfacePoint point;               ///< where it lies on the triangulation
+};
+
+/// A landmark a rule could not find, with the reason.
+struct MissingLandmark {
+  std::string name;
+  std::string reason;
+};
+
+struct LandmarkSearchResult {
+  std::vector<FoundLandmark> found;    ///< in rule order
+  std::vector<MissingLandmark> missing;
+  /// "duplicated", "open_slit" or "none": how rule 11 found the lips.
+  std::string lips = "none";
+  int degenerate_triangles = 0;        ///< skipped by the walks
+  double diagonal = 0;                 ///< bounding-box diagonal, mesh units
+  std::vector<std::string> warnings;
+  std::vector<LandmarkWalk> walks;     ///< only with record_walks
+
+  /// Index into `found` of a name, or -1.
+  int Find(const std::string& name) const;
+  /// The found landmarks as a LandmarkSet (what CloneOperator::Build takes).
+  LandmarkSet ToLandmarkSet() const;
+  /// A few lines: found count, the missing names with reasons.
+  std::string BriefReport() const;
+};
+
+/// Runs the fifteen rules on a mesh in the +Y up / +Z facing frame.
+/// \throws InvalidInputError for a mesh without faces, non-finite positions
+///         or invalid options. Everything else (no mouth, holes, several
+///         components, odd proportions) is reported in the result.
+LandmarkSearchResult SearchLandmarks(const Mesh& mesh,
+                                     const LandmarkSearchOptions& options = {});
+
+/// How FindLandmarks treats the mesh's orientation.
+struct FindLandmarksOptions {
+  LandmarkSearchOptions search;
+  /// The mesh's up and forward axes ("x", "-y", ...; see
+  /// RotationFromAxisNames in orientation.h). Both empty: the mesh should be
+  /// in the convention, which is checked.
+  std::string up, forward;
+  /// Refuse a mesh that is clearly not in the convention (both axes empty).
+  bool check_orientation = true;
+};
+
+/// The search as the CLI runs it: rotates the mesh by --up/--forward if
+/// given (else refuses a mesh clearly not in the convention), runs
+/// SearchLandmarks, and reports positions in the mesh's own frame.
+/// 	hrows InvalidInputError with a message naming `exclone orient`, `--up`
+///         and `--forward` for a refused mesh, and as SearchLandmarks.
+LandmarkSearchResult FindLandmarks(const Mesh& mesh,
+                                   const FindLandmarksOptions& options = {});
+
+/// Landmarks for cloning without landmark files (`exclone clone` with no
+/// --source-landmarks / --target-landmarks): the search on both meshes,
+/// keeping the names found on both, and dropping a name whose point
+/// coincides with an earlier landmark on either mesh (duplicated lip
+/// copies), which would make the RBF system singular.
+struct AutomaticCorrespondences {
+  LandmarkSet source, target;          ///< same names, same order
+  LandmarkSearchResult source_search, target_search;
+  std::vector<std::string> dropped;    ///< names found on one side only,
+                                       ///< or coincident
+  std::string BriefReport() const;
+};
+/// 	hrows as FindLandmarks (for either mesh).
+AutomaticCorrespondences FindCorrespondences(
+    const Mesh& source, const Mesh& target,
+    const FindLandmarksOptions& source_options = {},
+    const FindLandmarksOptions& target_options = {});
+
+/// Replaces automatic landmarks by name with the manual ones and appends
+/// manual ones with new names (marked manual, confidence 1, method
+/// "manual"); a manual entry also removes its name from `missing`.
+void ApplyManualLandmarks(const LandmarkSet& manual,
+                          LandmarkSearchResult* result);
+
+/// Writes the result as a landmarks file (landmarks.h format, read back by
+/// ReadLandmarks) atomically. Each entry has "name", "vertex" (or "face" +
+/// "barycentric" for manual surface points), "position_hint" [x, y, z],
+/// "method", "confidence" and "manual"; the top level also has "missing"
+/// ([{"name", "reason"}]), "lips" and "manual" (the manual names).
+/// \throws IoError if the file cannot be written.
+void WriteLandmarkSearch(const std::filesystem::path& path,
+                         const LandmarkSearchResult& result);
+/// The JSON text WriteLandmarkSearch writes.
+std::string LandmarkSearchJson(const LandmarkSearchResult& result);
+
+}  // namespace exclone::clone

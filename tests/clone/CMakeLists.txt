@@ -1,0 +1,6 @@
+# §3 landmark search, orientation and landmark editing (own executable so it
+# builds and runs apart from the cloning-operator tests).
+exclone_add_test(NAME clone_landmarks
+  SRCS
+    landmark_search_test.cpp
+  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)

@@ -1,0 +1,422 @@
+// The §3 landmark search against independent references: ICT's 68 Multi-PIE
+// landmark vertices (regions_and_landmarks.txt, dlib order), MediaPipe's
+// landmark ids (vertex id = landmark id), plus bad input that must give clear
+// reports (no mouth, several components, holes, odd proportions).
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "exclone/clone/landmark_search.h"
+#include "exclone/clone/landmarks.h"
+#include "exclone/clone/orientation.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+#include "exclone/core/mesh_io.h"
+#include "test_support.h"
+
+namespace exclone::clone {
+namespace {
+
+using test::SharedData;
+
+// The accuracy target of the issue: % of the face bounding-box diagonal.
+constexpr double kTargetPercent = 3.0;
+
+// Our names → dlib 68 indices (0-based; subject's right = −X).
+const std::map<std::string, int>& DlibReference() {
+  static const std::map<std::string, int> kMap = {
+      {"chin", 8},
+      {"nose_top", 27},
+      {"nose_tip", 30},
+      {"nose_bottom", 33},
+      {"nose_bottom_right", 31},
+      {"nose_bottom_left", 35},
+      {"eye_socket_right", 39},
+      {"eye_socket_left", 42},
+      {"mouth_corner_right", 48},
+      {"mouth_corner_left", 54},
+      {"lip_top", 51},
+      {"lip_bottom", 57}};
+  return kMap;
+}
+
+// Our names → MediaPipe landmark ids (= vertex ids of the canonical face).
+const std::map<std::string, int>& MediaPipeReference() {
+  static const std::map<std::string, int> kMap = {
+      {"nose_tip", 4},   {"nose_top", 168},          {"chin", 152},
+      {"mouth_corner_right", 61}, {"mouth_corner_left", 291},
+      {"lip_top", 0},    {"lip_bottom", 17},         {"nose_bottom", 2}};
+  return kMap;
+}
+
+std::vector<int> IctMultiPie68() {
+  std::ifstream in(SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream is(line);
+    std::string key;
+    is >> key;
+    if (key != "landmarks_multipie68") continue;
+    std::vector<int> ids;
+    int v;
+    while (is >> v) ids.push_back(v);
+    return ids;
+  }
+  return {};
+}
+
+// The box of ICT's "Face" region (vertices 0..9408, ICT's own definition),
+// so the % is of the face, not of the head and neck.
+double IctFaceDiagonal(const Mesh& mesh) {
+  std::vector<int> face;
+  for (int v = 0; v <= 9408; ++v) face.push_back(v);
+  return BoundingBox(mesh.positions, face).diagonal().norm();
+}
+
+struct Row {
+  std::string name;
+  double percent = -1;  // -1: not found
+};
+
+// Distance of each referenced landmark to its reference vertex, in % of
+// `diagonal`; prints the table.
+std::vector<Row> Score(const std::string& label, const Mesh& mesh,
+                       const LandmarkSearchResult& r,
+                       const std::map<std::string, int>& reference_vertex,
+                       double diagonal) {
+  std::vector<Row> rows;
+  std::cout << "landmark accuracy on " << label << " (% of face diagonal "
+            << diagonal << "):\n";
+  for (const auto& [name, v] : reference_vertex) {
+    Row row;
+    row.name = name;
+    const int i = r.Find(name);
+    if (i >= 0) {
+      row.percent = 100 *
+                    (r.found[i].position - mesh.positions.row(v).transpose())
+                        .norm() /
+                    diagonal;
+    }
+    std::cout << "  " << std::setw(20) << std::left << name << std::right
+              << std::setw(8) << std::fixed << std::setprecision(2)
+              << row.percent << (i >= 0 ? "" : "  (not found)") << "  "
+              << (i >= 0 ? r.found[i].method : "") << "\n";
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+void ExpectWithinTarget(const std::vector<Row>& rows) {
+  for (const Row& row : rows) {
+    EXPECT_GE(row.percent, 0) << row.name << " not found";
+    EXPECT_LE(row.percent, kTargetPercent) << row.name;
+  }
+}
+
+class LandmarkSearchData : public ::testing::Test {
+ protected:
+  void SetUp() override { EXCLONE_REQUIRE_SHARED_DATA(); }
+};
+
+TEST_F(LandmarkSearchData, IctNeutralMatchesMultiPie) {
+  const Mesh mesh = ReadMesh(SharedData("faces/ict_facekit/neutral.obj"));
+  const auto ids = IctMultiPie68();
+  ASSERT_EQ(ids.size(), 68u);
+  std::map<std::string, int> ref;
+  for (const auto& [name, k] : DlibReference()) ref[name] = ids[k];
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  std::cout << r.BriefReport();
+  EXPECT_EQ(r.lips, "open_slit");
+  EXPECT_GE(r.found.size(), 20u);
+  ExpectWithinTarget(
+      Score("ICT neutral", mesh, r, ref, IctFaceDiagonal(mesh)));
+  // The slit's corners are ICT's documented mouth corners.
+  EXPECT_EQ(r.found[r.Find("mouth_corner_right")].vertex, 6648);
+  EXPECT_EQ(r.found[r.Find("mouth_corner_left")].vertex, 6684);
+  // A head with a neck has a throat, below the chin.
+  ASSERT_GE(r.Find("throat"), 0);
+  EXPECT_LT(r.found[r.Find("throat")].position.y(),
+            r.found[r.Find("chin")].position.y());
+}
+
+TEST_F(LandmarkSearchData, IctIdentitySampleMatchesMultiPie) {
+  const Mesh mesh =
+      ReadMesh(SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+  const auto ids = IctMultiPie68();
+  ASSERT_EQ(ids.size(), 68u);
+  std::map<std::string, int> ref;
+  for (const auto& [name, k] : DlibReference()) ref[name] = ids[k];
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  std::cout << r.BriefReport();
+  ExpectWithinTarget(
+      Score("ICT identity_sample", mesh, r, ref, IctFaceDiagonal(mesh)));
+}
+
+TEST_F(LandmarkSearchData, MediaPipeOpenMouthMatchesLandmarkIds) {
+  const Mesh mesh = ReadMesh(SharedData(
+      "faces/mediapipe_canonical_face/canonical_face_open_mouth_eyes.obj"));
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  std::cout << r.BriefReport();
+  EXPECT_EQ(r.lips, "open_slit");
+  ExpectWithinTarget(Score("MediaPipe canonical (open mouth)", mesh, r,
+                           MediaPipeReference(),
+                           BoundingBox(mesh.positions).diagonal().norm()));
+  // A face mask: cut under the chin, so there is no throat, and it says so.
+  EXPECT_LT(r.Find("throat"), 0);
+  bool reported = false;
+  for (const auto& m : r.missing) reported |= m.name == "throat";
+  EXPECT_TRUE(reported);
+}
+
+// The filled canonical face has no mouth opening and no duplicated lips:
+// rule 11 cannot fire, every lip rule is reported missing by name, and the
+// rules that do not need the lips still find their points.
+TEST_F(LandmarkSearchData, MediaPipeFilledMouthReportsLipRulesMissing) {
+  const Mesh mesh = ReadMesh(
+      SharedData("faces/mediapipe_canonical_face/canonical_face_model.obj"));
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  EXPECT_EQ(r.lips, "none");
+  for (const char* name : {"mouth_corner_left", "lip_top", "lip_bottom",
+                           "chin", "throat", "lip_upper_00"}) {
+    EXPECT_LT(r.Find(name), 0) << name;
+    bool reported = false;
+    for (const auto& m : r.missing) reported |= m.name == name;
+    EXPECT_TRUE(reported) << name;
+  }
+  const double diagonal = BoundingBox(mesh.positions).diagonal().norm();
+  for (const char* name : {"nose_tip", "nose_top", "nose_bottom"}) {
+    const int i = r.Find(name);
+    ASSERT_GE(i, 0) << name;
+    const int ref = MediaPipeReference().at(name);
+    EXPECT_LE(100 * (r.found[i].position - mesh.positions.row(ref).transpose())
+                        .norm() / diagonal,
+              kTargetPercent)
+        << name;
+  }
+}
+
+// Suzanne (original: 3 components, eye holes, a groove mouth): no crash, the
+// walk rules still end, the mouth is reported missing, and the component
+// warning is given.
+TEST_F(LandmarkSearchData, SuzanneReportsNoMouth) {
+  const Mesh mesh = ReadMesh(SharedData("faces/suzanne/suzanne_original.obj"));
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  std::cout << r.BriefReport();
+  EXPECT_EQ(r.lips, "none");
+  EXPECT_LT(r.Find("lip_top"), 0);
+  EXPECT_GE(r.Find("nose_tip"), 0);
+  bool component_warning = false;
+  for (const auto& w : r.warnings) {
+    component_warning |= w.find("components") != std::string::npos;
+  }
+  EXPECT_TRUE(component_warning);
+  EXPECT_EQ(r.found.size() + r.missing.size(),
+            16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
+}
+
+// Every shared face: no exception, every name is found or reported, found
+// landmarks lie on the mesh, and confidences are in [0, 1].
+TEST_F(LandmarkSearchData, EverySharedFaceGivesACompleteReport) {
+  for (const char* file :
+       {"faces/makehuman_hm08/head_open_mouth.obj",
+        "faces/makehuman_hm08/head_closed_mouth.obj",
+        "faces/lee_perry_smith_head/lee_perry_smith_head.obj",
+        "faces/demosthenes/demosthenes-low-res.obj",
+        "faces/suzanne/suzanne_head_only.obj"}) {
+    SCOPED_TRACE(file);
+    const Mesh mesh = ReadMesh(SharedData(file));
+    const LandmarkSearchResult r = SearchLandmarks(mesh);
+    std::cout << file << ": " << r.BriefReport();
+    EXPECT_EQ(r.found.size() + r.missing.size(),
+              16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
+    for (const auto& f : r.found) {
+      ASSERT_GE(f.vertex, 0);
+      EXPECT_TRUE(f.position.isApprox(mesh.positions.row(f.vertex).transpose()));
+      EXPECT_GE(f.confidence, 0);
+      EXPECT_LE(f.confidence, 1);
+    }
+  }
+}
+
+// MakeHuman's open variant has a 38-vertex contact-line boundary; its corner
+// vertices are documented (430 right, 2386 left).
+TEST_F(LandmarkSearchData, MakeHumanContactLineCorners) {
+  const Mesh mesh =
+      ReadMesh(SharedData("faces/makehuman_hm08/head_open_mouth.obj"));
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  ASSERT_EQ(r.lips, "open_slit");
+  EXPECT_EQ(r.found[r.Find("mouth_corner_right")].vertex, 430);
+  EXPECT_EQ(r.found[r.Find("mouth_corner_left")].vertex, 2386);
+}
+
+// Arbitrary orientation: a rotated ICT head is detected and rotated back;
+// the search on the result agrees with the search on the original.
+TEST_F(LandmarkSearchData, RandomlyRotatedIctIsOrientedBack) {
+  const Mesh mesh = ReadMesh(SharedData("faces/ict_facekit/neutral.obj"));
+  const LandmarkSearchResult reference = SearchLandmarks(mesh);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> gauss;
+  for (int trial = 0; trial < 3; ++trial) {
+    SCOPED_TRACE(trial);
+    const Eigen::Quaterniond q(gauss(rng), gauss(rng), gauss(rng), gauss(rng));
+    const Mat3 rotation = q.normalized().toRotationMatrix();
+    const Mesh rotated = RotateMesh(mesh, rotation, Vec3(1, 2, 3));
+    const OrientationEstimate e = EstimateOrientation(rotated);
+    std::cout << e.report << "\n";
+    std::string why;
+    EXPECT_TRUE(ClearlyNotInConvention(e, &why) ||
+                e.angle_from_convention_deg < 45);
+    if (!why.empty()) {
+      EXPECT_NE(why.find("exclone orient"), std::string::npos);
+      EXPECT_NE(why.find("--up"), std::string::npos);
+      EXPECT_NE(why.find("--forward"), std::string::npos);
+    }
+    // The detected frame undoes the rotation (up to a few degrees).
+    const Mat3 recovered = e.convention_from_mesh * rotation;
+    EXPECT_LT((recovered - Mat3::Identity()).norm(), 0.1);
+    const Mesh oriented =
+        RotateMesh(rotated, e.convention_from_mesh, e.center);
+    const LandmarkSearchResult r = SearchLandmarks(oriented);
+    for (const char* name : {"nose_tip", "nose_top", "mouth_corner_left",
+                             "mouth_corner_right", "chin"}) {
+      ASSERT_GE(r.Find(name), 0) << name;
+      const int a = r.found[r.Find(name)].vertex;
+      const int b = reference.found[reference.Find(name)].vertex;
+      EXPECT_LT((mesh.positions.row(a) - mesh.positions.row(b)).norm() /
+                    IctFaceDiagonal(mesh) * 100,
+                kTargetPercent)
+          << name;
+    }
+  }
+}
+
+// Meshes in the convention are not refused.
+TEST_F(LandmarkSearchData, InConventionMeshesAreAccepted) {
+  for (const char* file :
+       {"faces/ict_facekit/neutral.obj",
+        "faces/ict_facekit/identities/identity_sample.obj",
+        "faces/mediapipe_canonical_face/canonical_face_model.obj",
+        "faces/makehuman_hm08/head_open_mouth.obj",
+        "faces/lee_perry_smith_head/lee_perry_smith_head.obj",
+        "faces/suzanne/suzanne_head_only.obj",
+        "faces/demosthenes/demosthenes-low-res.obj"}) {
+    const Mesh mesh = ReadMesh(SharedData(file));
+    const OrientationEstimate e = EstimateOrientation(mesh);
+    std::cout << file << ": " << e.report << "\n";
+    std::string why;
+    EXPECT_FALSE(ClearlyNotInConvention(e, &why)) << file << ": " << why;
+  }
+}
+
+// ---- synthetic meshes (no shared data needed) -----------------------------
+
+// A closed box: a mesh with no face features. The extreme rules fire; the
+// walks end (no endless walk) and what cannot be found is reported.
+TEST(LandmarkSearch, FeaturelessGridTerminatesAndReports) {
+  // A height field z = 0 grid (a flat plate) facing +Z.
+  const int n = 30;
+  std::vector<std::vector<int>> quads;
+  Vertices p(n * n, 3);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) p.row(i * n + j) << j, i, 0.0;
+  }
+  for (int i = 0; i + 1 < n; ++i) {
+    for (int j = 0; j + 1 < n; ++j) {
+      quads.push_back({i * n + j, i * n + j + 1, (i + 1) * n + j + 1,
+                       (i + 1) * n + j});
+    }
+  }
+  Mesh mesh{MeshTopology::FromPolygons(n * n, quads), p};
+  const LandmarkSearchResult r = SearchLandmarks(mesh);
+  EXPECT_EQ(r.found.size() + r.missing.size(),
+            16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
+  EXPECT_EQ(r.lips, "none");
+  EXPECT_LT(r.Find("nose_top"), 0);  // flat: no local minimum anywhere
+}
+
+TEST(LandmarkSearch, RejectsBadInput) {
+  Mesh empty;
+  EXPECT_THROW(SearchLandmarks(empty), InvalidInputError);
+  LandmarkSearchOptions o;
+  o.max_walk_steps = 0;
+  std::string why;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("max_walk_steps"), std::string::npos);
+}
+
+// Manual entries replace automatic ones by name and add new ones; the file
+// written says which are manual and reads back with ReadLandmarks.
+TEST(LandmarkSearch, ManualEditsReplaceAndAddAndRoundTrip) {
+  Vertices p(4, 3);
+  p << 0, 0, 1, 1, 0, 0, 0, 1, 0, -1, 0, 0;
+  Triangles t(4, 3);
+  t << 0, 1, 2, 0, 2, 3, 0, 3, 1, 1, 3, 2;
+  Mesh mesh{MeshTopology::FromTriangles(4, t), p};
+  LandmarkSearchResult r = SearchLandmarks(mesh);
+  ASSERT_GE(r.Find("nose_tip"), 0);
+  EXPECT_EQ(r.found[r.Find("nose_tip")].vertex, 0);
+  const LandmarkSet manual = ParseLandmarks(
+      R"({"landmarks": [{"name": "nose_tip", "vertex": 2},
+                        {"name": "extra", "position": [0.2, 0.2, 0.6]}]})",
+      "manual.json", mesh);
+  ApplyManualLandmarks(manual, &r);
+  EXPECT_EQ(r.found[r.Find("nose_tip")].vertex, 2);
+  EXPECT_TRUE(r.found[r.Find("nose_tip")].manual);
+  ASSERT_GE(r.Find("extra"), 0);
+  EXPECT_TRUE(r.found[r.Find("extra")].manual);
+  const std::string text = LandmarkSearchJson(r);
+  const auto doc = nlohmann::json::parse(text);
+  EXPECT_EQ(doc["manual"].size(), 2u);
+  const LandmarkSet back = ParseLandmarks(text, "out.json", mesh);
+  ASSERT_EQ(back.size(), static_cast<int>(r.found.size()));
+  for (const auto& f : r.found) {
+    const int i = back.Find(f.name);
+    ASSERT_GE(i, 0);
+    EXPECT_LT((back.landmarks[i].position - f.position).norm(), 1e-9);
+  }
+}
+
+TEST(Orientation, AxisNames) {
+  const Mat3 r = RotationFromAxisNames("z", "-y");
+  // Mesh +z (up) goes to +Y, mesh −y (forward) goes to +Z.
+  EXPECT_TRUE((r * Vec3::UnitZ()).isApprox(Vec3::UnitY()));
+  EXPECT_TRUE((r * -Vec3::UnitY()).isApprox(Vec3::UnitZ()));
+  EXPECT_NEAR(r.determinant(), 1.0, 1e-12);
+  EXPECT_THROW(RotationFromAxisNames("y", "-y"), InvalidInputError);
+  EXPECT_THROW(RotationFromAxisNames("w", "z"), InvalidInputError);
+}
+
+// Debug aid: EXCLONE_DUMP_WALKS=<mesh relative path> prints every walk.
+TEST(LandmarkSearchDebug, DumpWalks) {
+  const char* file = std::getenv("EXCLONE_DUMP_WALKS");
+  if (!file) GTEST_SKIP() << "set EXCLONE_DUMP_WALKS to a shared mesh";
+  const Mesh mesh = ReadMesh(test::SharedData(file));
+  LandmarkSearchOptions o;
+  o.record_walks = true;
+  const LandmarkSearchResult r = SearchLandmarks(mesh, o);
+  for (const auto& w : r.walks) {
+    std::cout << w.rule << ":";
+    for (int v : w.vertices) {
+      std::cout << " " << v << "(" << mesh.positions.row(v) << ")";
+    }
+    std::cout << "\n  start neighbours:";
+    for (int w : mesh.topology.VertexNeighbors(VertexId(w.vertices[0]))) {
+      std::cout << " " << w << "(" << mesh.positions.row(w) << ")";
+    }
+    std::cout << "\n";
+  }
+  std::cout << r.BriefReport();
+}
+
+}  // namespace
+}  // namespace exclone::clone
