@@ -1,3 +1,11 @@
+exclone_add_test(NAME clone
+  SRCS
+    test_heads.cpp
+    landmarks_test.cpp
+    rbf_morph_test.cpp
+    clone_operator_test.cpp
+    evaluate_test.cpp
+
 # §3 landmark search, orientation and landmark editing (own executable so it
 # builds and runs apart from the cloning-operator tests).
 exclone_add_test(NAME clone_landmarks
