@@ -6,11 +6,13 @@ add_library(exclone_cli OBJECT
   commands/info.cpp
   commands/landmarks.cpp
   commands/orient.cpp
+  commands/synth_head.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
   exclone::clone
+  exclone::synth
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )

@@ -5,6 +5,7 @@ exclone_add_test(NAME clone
     rbf_morph_test.cpp
     clone_operator_test.cpp
     evaluate_test.cpp
+  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
 
 # §3 landmark search, orientation and landmark editing (own executable so it
 # builds and runs apart from the cloning-operator tests).
