@@ -364,7 +364,27 @@ class LandmarkSearcher {
                           int sign, std::string* note) {
     Extremum x = LocalExtremum(path, from, sign);
     const char* what = sign < 0 ? "local min z" : "local max z";
-    if (x.confirmed) return x;
+    // An extremum at the start is no find: the profile ran the wrong way
+    // from the first step.
+    if (x.confirmed && x.index > from) return x;
+    x.confirmed = false;
+    // No turn-back within the walk: a profile that keeps its slope (a
+    // receding chin, a flat lip) still has the same concavity; take the
+    // point furthest beyond the chord from `from` to the end of the walk.
+    const int last = static_cast<int>(path.vertices.size()) - 1;
+    if (!path.hit_bound && last - from >= 2) {
+      double height = 0;
+      const int i = FurthestFromChord(path, from, last, sign, &height);
+      if (i > from && height > o_.extremum_hysteresis * diagonal_) {
+        *note = std::string("; no turn-back along the walk: the point "
+                            "furthest ") +
+                (sign < 0 ? "below" : "above") + " the chord to its end" +
+                Fmt(" (%.2f)", height);
+        x.index = i;
+        x.turn = 0;
+        return x;
+      }
+    }
     if (path.hit_bound && x.index > from &&
         x.index + 1 < static_cast<int>(path.vertices.size())) {
       *note = "; the walk reached its height limit before the profile "
@@ -466,12 +486,16 @@ class LandmarkSearcher {
     return 180.0 - std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / kPi;
   }
 
-  // The path index in [first, last] with the sharpest bend.
+  // The path index in [first, last] with the sharpest bend, ignoring the
+  // first bend span of the walk (the start's own shape is not a bend of
+  // the profile).
   int SharpestBend(const Path& path, int first, int last,
                    double* degrees) const {
     int best = first;
     *degrees = -1;
+    const double span = o_.bend_span * diagonal_;
     for (int i = first; i <= last; ++i) {
+      if (path.arc[i] < span && i < last) continue;
       const double bend = BendDegrees(path, i);
       if (bend > *degrees) {
         *degrees = bend;
@@ -508,6 +532,17 @@ class LandmarkSearcher {
     }
     Found("nose_tip", v, "rule 1: highest z", isolation);
     midline_x_ = P(v).x();
+    Box3 box;
+    for (int w = 0; w < mesh_.num_vertices(); ++w) {
+      if (active_[w]) box.extend(P(w));
+    }
+    if (std::abs(midline_x_ - box.center().x()) > 0.1 * box.sizes().x()) {
+      Warn("the highest-z vertex is " +
+           Fmt("%.0f %% of the width", 100 * std::abs(midline_x_ -
+                                                      box.center().x()) /
+                                           box.sizes().x()) +
+           " off the centre of the bounding box: not a human-like nose?");
+    }
   }
 
   // Rule 2. Top of the head: the vertex with the highest y-value.
@@ -785,8 +820,10 @@ class LandmarkSearcher {
       const Vec3 ls = lb.sizes();
       // A mouth: below the nose tip, on the midline, in front, wider than
       // tall, and not the outline of the whole face.
+      const double centre_x = box.center().x();
       if (centroid.y() >= tip.y() || lb.min().x() >= midline_x_ ||
-          lb.max().x() <= midline_x_ ||
+          lb.max().x() <= midline_x_ || lb.min().x() >= centre_x ||
+          lb.max().x() <= centre_x ||
           std::abs(centroid.x() - midline_x_) > 0.1 * size.x() ||
           centroid.z() < tip.z() - 0.4 * size.z() || ls.x() <= ls.y() ||
           ls.x() > 0.6 * size.x()) {
@@ -951,6 +988,13 @@ class LandmarkSearcher {
     if (second >= 0 &&
         P(p.vertices[second]).z() < P(p.vertices[first]).z()) {
       throat = second;
+    }
+    if (p.hit_boundary && !x.confirmed &&
+        p.arc.back() - p.arc[throat] < 3 * o_.bend_span * diagonal_) {
+      return Missing("throat",
+                     "the centreline below the chin reaches the mesh boundary "
+                     "right after its sharpest bend (a face mask cut under "
+                     "the chin)");
     }
     Found("throat", p.vertices[throat],
           "rule 15: walk down the centreline from chin (" +

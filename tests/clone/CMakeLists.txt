@@ -12,4 +12,4 @@ exclone_add_test(NAME clone
 exclone_add_test(NAME clone_landmarks
   SRCS
     landmark_search_test.cpp
-  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
