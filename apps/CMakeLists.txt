@@ -7,6 +7,8 @@ add_library(exclone_cli OBJECT
   commands/landmarks.cpp
   commands/orient.cpp
   commands/synth_head.cpp
+  commands/clone.cpp
+  commands/evaluate.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC

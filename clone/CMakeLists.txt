@@ -12,6 +12,7 @@ exclone_add_library(NAME clone
     src/evaluate.cpp
     src/landmark_search.cpp
     src/orientation.cpp
+    src/clone_job.cpp
   PUBLIC_LINK_LIBS exclone::core
   PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json
 )
