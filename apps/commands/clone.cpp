@@ -23,7 +23,9 @@ int RunClone(int argc, char** argv) {
   double lambda = -1;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
-  app.add_option("--source-landmarks", source_lm, "source landmarks (JSON)");
+  app.add_option("--source-landmarks", source_lm,
+                 "source landmarks (JSON); without both landmark files the "
+                 "section 3 search runs on both meshes");
   app.add_option("--target", target, "target neutral mesh (OBJ/PLY)");
   app.add_option("--target-landmarks", target_lm, "target landmarks (JSON)");
   app.add_option("--operator", op, "apply this saved operator instead of building one");
@@ -92,6 +94,9 @@ int RunClone(int argc, char** argv) {
   ProgressBar bar("clone");
   const clone::CloneJobResult r = clone::RunCloneJob(o, bar.Callback());
   bar.Finish();
+  if (!r.automatic_landmarks.empty()) {
+    std::cout << "automatic landmarks: " << r.automatic_landmarks;
+  }
   if (o.operator_path.empty()) std::cout << r.summary.BriefReport();
   std::cout << "wrote " << r.num_outputs
             << (o.blendshapes.empty() ? " frames" : " blendshapes") << " to "

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "exclone/clone/landmark_search.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -51,10 +52,11 @@ bool CloneJobOptions::Check(std::string* why) const {
     return fail("give --source, --source-landmarks, --target and "
                 "--target-landmarks (or --operator)");
   }
-  if (build && (source.empty() || target.empty() || source_landmarks.empty() ||
-                target_landmarks.empty())) {
-    return fail("building an operator needs --source, --source-landmarks, "
-                "--target and --target-landmarks");
+  if (build && (source.empty() || target.empty() ||
+                source_landmarks.empty() != target_landmarks.empty())) {
+    return fail("building an operator needs --source and --target, and "
+                "either both --source-landmarks and --target-landmarks or "
+                "neither (then the landmarks are searched automatically)");
   }
   if (blendshapes.empty() == animation.empty()) {
     return fail("give exactly one of --blendshapes and --animation");
@@ -80,8 +82,20 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
   if (o.operator_path.empty()) {
     source = ReadMesh(o.source);
     target = ReadMesh(o.target);
-    const LandmarkSet sl = ReadLandmarks(o.source_landmarks, source);
-    const LandmarkSet tl = ReadLandmarks(o.target_landmarks, target);
+    LandmarkSet sl, tl;
+    if (o.source_landmarks.empty()) {
+      // No landmark files: the paper's §3 search on both meshes.
+      const AutomaticCorrespondences c = FindCorrespondences(source, target);
+      fs::create_directories(o.out);
+      WriteLandmarkSearch(o.out / "source_landmarks.json", c.source_search);
+      WriteLandmarkSearch(o.out / "target_landmarks.json", c.target_search);
+      result.automatic_landmarks = c.BriefReport();
+      sl = c.source;
+      tl = c.target;
+    } else {
+      sl = ReadLandmarks(o.source_landmarks, source);
+      tl = ReadLandmarks(o.target_landmarks, target);
+    }
     op = CloneOperator::Build(source, sl, target, tl, o.clone, &result.summary);
     if (!o.save_operator.empty()) op.Save(o.save_operator);
   } else {

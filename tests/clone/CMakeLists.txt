@@ -14,3 +14,10 @@ exclone_add_test(NAME clone_landmarks
   SRCS
     landmark_search_test.cpp
   LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
+
+# The fully automatic ICT → remeshed identity pipeline (slow: two operator
+# builds and 110 evaluations).
+exclone_add_test(NAME clone_automatic
+  SRCS
+    automatic_pipeline_test.cpp
+  LINK_LIBS exclone::clone)

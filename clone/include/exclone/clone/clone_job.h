@@ -38,6 +38,10 @@ struct CloneJobResult {
   double seconds_apply = 0;  ///< applying the operator to all inputs
   int flipped_triangles_max = 0;  ///< largest count over the outputs
   std::filesystem::path summary_path;
+  /// Without landmark files: the automatic search's report (§3,
+  /// landmark_search.h); its landmarks are written to
+  /// <out>/source_landmarks.json and <out>/target_landmarks.json.
+  std::string automatic_landmarks;
 };
 
 /// Runs the job and writes <out>/<blendshape>.obj (target topology) or

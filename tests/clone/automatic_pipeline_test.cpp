@@ -1,0 +1,120 @@
+// The fully automatic pipeline (issue 4): ICT neutral → the remeshed
+// identity_sample benchmark target with §3 landmarks found on both sides,
+// scored with eq. 20 against the benchmark's references, compared to the
+// same cloning with hand-given landmarks (ICT's 68 Multi-PIE vertices + the
+// mouth corners, read on identity_sample and snapped onto the target).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "exclone/clone/clone_operator.h"
+#include "exclone/clone/evaluate.h"
+#include "exclone/clone/landmark_search.h"
+#include "exclone/core/aabb_tree.h"
+#include "exclone/core/mesh_io.h"
+#include "test_support.h"
+
+namespace exclone::clone {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The issue's bound: automatic eq. 20 error within 1.2× the hand-given one.
+constexpr double kMaxRatio = 1.2;
+
+LandmarkSet HandLandmarks(const Mesh& ict_topology_mesh, const Mesh& on) {
+  std::ifstream in(
+      test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
+  std::string line;
+  std::vector<int> ids;
+  int right = -1, left = -1;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    int v;
+    if (key == "landmarks_multipie68") {
+      while (ss >> v) ids.push_back(v);
+    } else if (key == "mouth_corner_right_subject") {
+      ss >> right;
+    } else if (key == "mouth_corner_left_subject") {
+      ss >> left;
+    }
+  }
+  std::vector<std::string> names;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    names.push_back("mp68_" + std::to_string(i));
+  }
+  ids.push_back(right);
+  names.push_back("mouth_corner_right");
+  ids.push_back(left);
+  names.push_back("mouth_corner_left");
+  LandmarkSet set = LandmarksFromVertices(ict_topology_mesh, ids, names);
+  if (&ict_topology_mesh == &on) return set;
+  // Snap each position onto the other mesh (as a "position" entry would).
+  const AabbTree tree(on.topology, on.positions);
+  for (Landmark& lm : set.landmarks) {
+    const auto hit = tree.ClosestPoint(lm.position);
+    lm.point.triangle = hit->triangle;
+    lm.point.barycentric = hit->barycentric;
+    lm.position = hit->point;
+    lm.vertex = -1;
+  }
+  return set;
+}
+
+double MeanEq20(const CloneOperator& op, const Mesh& source,
+                const Mesh& target) {
+  const fs::path expressions = test::SharedData("faces/ict_facekit/expressions");
+  const fs::path reference =
+      test::SharedData("bench/ict_remeshed/identity_sample/reference");
+  std::vector<ExpressionError> errors;
+  for (const auto& entry : fs::directory_iterator(reference)) {
+    if (entry.path().extension() != ".obj") continue;
+    const std::string name = entry.path().stem().string();
+    const Vertices e = ReadObjPositions(expressions / (name + ".obj"),
+                                        source.num_vertices());
+    const Vertices ref = ReadObjPositions(entry.path(), target.num_vertices());
+    const Vertices result =
+        target.positions + op.ApplyMotion(e - source.positions);
+    errors.push_back(
+        EvaluateExpression(target.positions, ref, result, {}, name));
+  }
+  return Summarise(errors).mean_percent_of_motion;
+}
+
+TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
+  const Mesh identity = ReadObj(
+      test::SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+  const Mesh target = ReadObj(
+      test::SharedData("bench/ict_remeshed/identity_sample/target.obj"));
+
+  const AutomaticCorrespondences automatic =
+      FindCorrespondences(source, target);
+  std::cout << automatic.BriefReport();
+  ASSERT_GE(automatic.source.size(), 20);
+
+  CloneSummary hand_summary, auto_summary;
+  const CloneOperator hand = CloneOperator::Build(
+      source, HandLandmarks(source, source), target,
+      HandLandmarks(identity, target), {}, &hand_summary);
+  const CloneOperator autom =
+      CloneOperator::Build(source, automatic.source, target, automatic.target,
+                           {}, &auto_summary);
+  const double hand_error = MeanEq20(hand, source, target);
+  const double auto_error = MeanEq20(autom, source, target);
+  std::cout << "eq. 20 mean over 55 expressions: hand-given landmarks ("
+            << hand_summary.num_landmarks << ") " << hand_error
+            << " %, automatic landmarks (" << auto_summary.num_landmarks
+            << ") " << auto_error << " %, ratio " << auto_error / hand_error
+            << "\n";
+  EXPECT_LE(auto_error, kMaxRatio * hand_error);
+}
+
+}  // namespace
+}  // namespace exclone::clone
