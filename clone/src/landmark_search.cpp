@@ -250,8 +250,9 @@ class LandmarkSearcher {
   // start), or after max_walk_steps.
   Path WalkAlong(const std::string& rule, int start,
                  const std::vector<Vec3>& directions,
-                 double max_y = std::numeric_limits<double>::infinity()) {
-    Path path = Walk(start, directions, max_y);
+                 double max_y = std::numeric_limits<double>::infinity(),
+                 double max_arc = std::numeric_limits<double>::infinity()) {
+    Path path = Walk(start, directions, max_y, max_arc);
     if (o_.record_walks) result_.walks.push_back({rule, path.vertices});
     return path;
   }
@@ -261,8 +262,8 @@ class LandmarkSearcher {
 
   // One phase per direction, each continuing where the previous one made
   // no more progress (e.g. first forward off the inner lip edge, then up).
-  Path Walk(int start, const std::vector<Vec3>& directions,
-            double max_y) const {
+  Path Walk(int start, const std::vector<Vec3>& directions, double max_y,
+            double max_arc) const {
     const Vec3 origin = P(start);
     Path path;
     path.vertices.push_back(start);
@@ -300,7 +301,8 @@ class LandmarkSearcher {
           }
         }
         if (next < 0) break;  // next phase
-        if (P(next).y() > max_y) {
+        if (P(next).y() > max_y ||
+            path.arc.back() + (P(next) - P(current)).norm() > max_arc) {
           path.hit_bound = true;
           return path;
         }
@@ -641,7 +643,12 @@ class LandmarkSearcher {
   }
 
   void NoseBottom(const std::string& name, const Vec3& direction, int rule) {
-    const Path path = WalkAlong(name, VertexOf("nose_tip"), direction);
+    // The bottom of the nose is on the nose: the walk is kept within
+    // nose_walk_length of the tip so that it cannot run off over the cheek.
+    const Path path =
+        WalkAlong(name, VertexOf("nose_tip"), std::vector<Vec3>{direction},
+                  std::numeric_limits<double>::infinity(),
+                  o_.nose_walk_length * diagonal_);
     std::string note;
     const Extremum x = WalkedExtremum(name, path, 0, -1, &note);
     if (x.index < 0) return;
@@ -1033,6 +1040,7 @@ bool LandmarkSearchOptions::Check(std::string* why) const {
     return fail("bend_span must be in (0, 0.2)");
   }
   if (max_walk_steps < 1) return fail("max_walk_steps must be >= 1");
+  if (!(nose_walk_length > 0)) return fail("nose_walk_length must be > 0");
   if (lip_points_per_side < 0 || lip_points_per_side > 99) {
     return fail("lip_points_per_side must be in [0, 99]");
   }
@@ -1156,9 +1164,18 @@ AutomaticCorrespondences FindCorrespondences(
     }
     return false;
   };
+  const auto excluded = [&](const std::string& name) {
+    for (const auto* list : {&source_options.exclude_from_correspondences,
+                             &target_options.exclude_from_correspondences}) {
+      if (std::find(list->begin(), list->end(), name) != list->end()) {
+        return true;
+      }
+    }
+    return false;
+  };
   for (const Landmark& lm : s.landmarks) {
     const int j = t.Find(lm.name);
-    if (j < 0 || coincides(c.source, lm.position, s_eps) ||
+    if (j < 0 || excluded(lm.name) || coincides(c.source, lm.position, s_eps) ||
         coincides(c.target, t.landmarks[j].position, t_eps)) {
       c.dropped.push_back(lm.name);
       continue;

@@ -3,6 +3,7 @@
 // scored with eq. 20 against the benchmark's references, compared to the
 // same cloning with hand-given landmarks (ICT's 68 Multi-PIE vertices + the
 // mouth corners, read on identity_sample and snapped onto the target).
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -98,6 +99,26 @@ TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
       FindCorrespondences(source, target);
   std::cout << automatic.BriefReport();
   ASSERT_GE(automatic.source.size(), 20);
+  // How well the two searches agree: the source landmark's ICT vertex read
+  // on identity_sample (same topology; the target is its remeshing) against
+  // the target's landmark, in cm.
+  for (int i = 0; i < automatic.source.size(); ++i) {
+    const Landmark& s = automatic.source.landmarks[i];
+    const Landmark& t = automatic.target.landmarks[i];
+    std::cout << "  " << s.name << ": target landmark "
+              << (identity.positions.row(s.vertex).transpose() - t.position)
+                     .norm()
+              << " cm from the source landmark's place on the target "
+              << "(confidence "
+              << automatic.source_search
+                     .found[automatic.source_search.Find(s.name)]
+                     .confidence
+              << " / "
+              << automatic.target_search
+                     .found[automatic.target_search.Find(s.name)]
+                     .confidence
+              << ")\n";
+  }
 
   CloneSummary hand_summary, auto_summary;
   const CloneOperator hand = CloneOperator::Build(
@@ -114,6 +135,27 @@ TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
             << ") " << auto_error << " %, ratio " << auto_error / hand_error
             << "\n";
   EXPECT_LE(auto_error, kMaxRatio * hand_error);
+
+  // Variants for the report (EXCLONE_PIPELINE_VARIANTS=1): more lip-line
+  // points, and leaving the ears out as well.
+  if (!std::getenv("EXCLONE_PIPELINE_VARIANTS")) return;
+  for (int lips : {5, 10}) {
+    for (bool no_sides : {false, true}) {
+      FindLandmarksOptions o;
+      o.search.lip_points_per_side = lips;
+      if (no_sides) {
+        o.exclude_from_correspondences.push_back("side_left");
+        o.exclude_from_correspondences.push_back("side_right");
+      }
+      const AutomaticCorrespondences c = FindCorrespondences(source, target, o, o);
+      CloneSummary summary;
+      const CloneOperator op = CloneOperator::Build(source, c.source, target,
+                                                    c.target, {}, &summary);
+      std::cout << "variant lip points " << lips << (no_sides ? ", no sides" : "")
+                << ": " << summary.num_landmarks << " landmarks, eq. 20 "
+                << MeanEq20(op, source, target) << " %\n";
+    }
+  }
 }
 
 }  // namespace

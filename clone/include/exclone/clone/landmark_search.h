@@ -77,6 +77,9 @@ struct LandmarkSearchOptions {
   /// nose_tip.
   double eye_walk_angle_deg = 20;
   double nose_side_walk_angle_deg = 45;
+  /// Longest walk (fraction of the diagonal) of rules 8–10 from the nose
+  /// tip: the bottom of the nose is on the nose.
+  double nose_walk_length = 0.12;
 
   /// Keep every walk's vertices in the result (for viewers and debugging).
   bool record_walks = false;
@@ -142,6 +145,12 @@ struct FindLandmarksOptions {
   std::string up, forward;
   /// Refuse a mesh that is clearly not in the convention (both axes empty).
   bool check_orientation = true;
+  /// Names FindCorrespondences leaves out of the cloning correspondences
+  /// (still searched and reported). The throat is left out by default: its
+  /// walk down the neck lands centimetres apart on two tessellations of the
+  /// same head (measured on ICT → its remeshing), and neck motion is not
+  /// what cloning transfers.
+  std::vector<std::string> exclude_from_correspondences = {"throat"};
 };
 
 /// The search as the CLI runs it: rotates the mesh by --up/--forward if
