@@ -28,12 +28,14 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/orientation.h"
+#include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -374,7 +376,7 @@ class LandmarkSearcher {
     // receding chin, a flat lip) still has the same concavity; take the
     // point furthest beyond the chord from `from` to the end of the walk.
     const int last = static_cast<int>(path.vertices.size()) - 1;
-    if (!path.hit_bound && last - from >= 2) {
+    if (last - from >= 2) {
       double height = 0;
       const int i = FurthestFromChord(path, from, last, sign, &height);
       if (i > from && height > o_.extremum_hysteresis * diagonal_) {
@@ -553,7 +555,42 @@ class LandmarkSearcher {
     if (v < 0) return Missing("head_top", "no vertex on a face");
     std::string method = "rule 2: highest y";
     if (boundary_[v]) method += " (a boundary vertex: the mesh is cut there)";
-    Found("head_top", v, method, boundary_[v] ? 0.5 * isolation : isolation);
+    FoundCap("head_top", v, Vec3::UnitY(), method,
+             boundary_[v] ? 0.5 * isolation : isolation);
+  }
+
+  // A flat extreme (the crown, the side of the head) has no well-defined
+  // highest vertex: two tessellations of one head pick vertices centimetres
+  // apart. The landmark is the centroid of the cap within extreme_cap of
+  // the extreme, put on the surface (the extreme vertex is kept as
+  // nearest_vertex).
+  void FoundCap(const std::string& name, int v, const Vec3& direction,
+                std::string method, double confidence) {
+    const double top = direction.dot(P(v));
+    Vec3 centroid = Vec3::Zero();
+    int count = 0;
+    for (int w = 0; w < mesh_.num_vertices(); ++w) {
+      if (active_[w] && direction.dot(P(w)) >= top - o_.extreme_cap * diagonal_) {
+        centroid += P(w);
+        ++count;
+      }
+    }
+    centroid /= count;
+    if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
+    const auto hit = tree_->ClosestPoint(centroid);
+    if (count < 2 || !hit) return Found(name, v, method, confidence);
+    FoundLandmark lm;
+    lm.name = name;
+    lm.vertex = -1;
+    lm.nearest_vertex = v;
+    lm.position = hit->point;
+    lm.point.triangle = hit->triangle;
+    lm.point.barycentric = hit->barycentric;
+    lm.method = method + ", centroid of the " + std::to_string(count) +
+                " vertices within " +
+                Fmt("%.1f %% of the diagonal of it", 100 * o_.extreme_cap);
+    lm.confidence = std::clamp(confidence, 0.0, 1.0);
+    result_.found.push_back(std::move(lm));
   }
 
   // Rule 3 (the paper's right ear with its +X to the right; ours is the
@@ -566,7 +603,7 @@ class LandmarkSearcher {
   void Side(const std::string& name, double sign, const std::string& method) {
     const auto [v, isolation] = Extreme(Vec3(sign, 0, 0));
     if (v < 0) return Missing(name, "no vertex on a face");
-    Found(name, v, method, isolation);
+    FoundCap(name, v, Vec3(sign, 0, 0), method, isolation);
   }
 
   // Rule 5. Top of the nose (between the eyes): from the nose tip up the
@@ -1021,6 +1058,7 @@ class LandmarkSearcher {
   std::vector<bool> active_, boundary_;
   std::vector<std::vector<int>> neighbors_;
   LipLine lips_;
+  std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
 };
 
 }  // namespace
@@ -1041,6 +1079,9 @@ bool LandmarkSearchOptions::Check(std::string* why) const {
   }
   if (max_walk_steps < 1) return fail("max_walk_steps must be >= 1");
   if (!(nose_walk_length > 0)) return fail("nose_walk_length must be > 0");
+  if (!(extreme_cap >= 0 && extreme_cap < 0.1)) {
+    return fail("extreme_cap must be in [0, 0.1)");
+  }
   if (lip_points_per_side < 0 || lip_points_per_side > 99) {
     return fail("lip_points_per_side must be in [0, 99]");
   }
@@ -1230,6 +1271,7 @@ std::string LandmarkSearchJson(const LandmarkSearchResult& result) {
                           f.point.barycentric.z()};
     }
     e["position_hint"] = {f.position.x(), f.position.y(), f.position.z()};
+    if (f.nearest_vertex >= 0) e["nearest_vertex"] = f.nearest_vertex;
     e["method"] = f.method;
     e["confidence"] = std::round(f.confidence * 1000) / 1000;
     e["manual"] = f.manual;

@@ -276,8 +276,14 @@ TEST_F(LandmarkSearchData, EverySharedFaceGivesACompleteReport) {
     EXPECT_EQ(r.found.size() + r.missing.size(),
               16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
     for (const auto& f : r.found) {
-      ASSERT_GE(f.vertex, 0);
-      EXPECT_TRUE(f.position.isApprox(mesh.positions.row(f.vertex).transpose()));
+      if (f.vertex >= 0) {
+        EXPECT_TRUE(
+            f.position.isApprox(mesh.positions.row(f.vertex).transpose()));
+      } else {  // a surface point (rules 2-4): on its triangle
+        ASSERT_TRUE(f.point.triangle.is_valid()) << f.name;
+        EXPECT_LT((Evaluate(mesh.topology, mesh.positions, f.point) -
+                   f.position).norm(), 1e-9);
+      }
       EXPECT_GE(f.confidence, 0);
       EXPECT_LE(f.confidence, 1);
     }
@@ -328,6 +334,8 @@ TEST_F(LandmarkSearchData, RandomlyRotatedIctIsOrientedBack) {
       ASSERT_GE(r.Find(name), 0) << name;
       const int a = r.found[r.Find(name)].vertex;
       const int b = reference.found[reference.Find(name)].vertex;
+      ASSERT_GE(a, 0);
+      ASSERT_GE(b, 0);
       EXPECT_LT((mesh.positions.row(a) - mesh.positions.row(b)).norm() /
                     IctFaceDiagonal(mesh) * 100,
                 kTargetPercent)

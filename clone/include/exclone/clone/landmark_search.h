@@ -80,6 +80,10 @@ struct LandmarkSearchOptions {
   /// Longest walk (fraction of the diagonal) of rules 8–10 from the nose
   /// tip: the bottom of the nose is on the nose.
   double nose_walk_length = 0.12;
+  /// Rules 2–4 (head top, sides): the landmark is the centroid of the
+  /// vertices within this fraction of the diagonal of the extreme, put on
+  /// the surface (a flat extreme has no stable single vertex).
+  double extreme_cap = 0.005;
 
   /// Keep every walk's vertices in the result (for viewers and debugging).
   bool record_walks = false;
@@ -97,7 +101,10 @@ struct LandmarkWalk {
 /// One landmark found by a rule or given by hand.
 struct FoundLandmark {
   std::string name;
-  int vertex = -1;                  ///< vertex id, -1 for a manual non-vertex
+  /// Vertex id; -1 for a surface point (manual non-vertex entries, and
+  /// the cap centroids of rules 2–4, see extreme_cap).
+  int vertex = -1;
+  int nearest_vertex = -1;          ///< for surface points: a vertex near it
   Vec3 position = Vec3::Zero();     ///< mesh units, the mesh's frame
   std::string method;               ///< how it was found (rule, walk)
   double confidence = 0;            ///< 0..1; manual entries: 1
@@ -187,7 +194,8 @@ void ApplyManualLandmarks(const LandmarkSet& manual,
 
 /// Writes the result as a landmarks file (landmarks.h format, read back by
 /// ReadLandmarks) atomically. Each entry has "name", "vertex" (or "face" +
-/// "barycentric" for manual surface points), "position_hint" [x, y, z],
+/// "barycentric" and "nearest_vertex" for surface points),
+/// "position_hint" [x, y, z],
 /// "method", "confidence" and "manual"; the top level also has "missing"
 /// ([{"name", "reason"}]), "lips" and "manual" (the manual names).
 /// \throws IoError if the file cannot be written.
