@@ -376,7 +376,7 @@ class LandmarkSearcher {
     // receding chin, a flat lip) still has the same concavity; take the
     // point furthest beyond the chord from `from` to the end of the walk.
     const int last = static_cast<int>(path.vertices.size()) - 1;
-    if (last - from >= 2) {
+    if (last - from >= 2 && (!path.hit_bound || chord_when_bounded_)) {
       double height = 0;
       const int i = FurthestFromChord(path, from, last, sign, &height);
       if (i > from && height > o_.extremum_hysteresis * diagonal_) {
@@ -680,6 +680,11 @@ class LandmarkSearcher {
   }
 
   void NoseBottom(const std::string& name, const Vec3& direction, int rule) {
+    // The chord fallback after a length-bounded walk is kept for the
+    // centreline (rule 8, a flat upper lip) but not for the side walks
+    // (rules 9, 10): there it lands centimetres apart on two tessellations
+    // of one face (measured on ICT → its remeshing); missing is better.
+    chord_when_bounded_ = rule == 8;
     // The bottom of the nose is on the nose: the walk is kept within
     // nose_walk_length of the tip so that it cannot run off over the cheek.
     const Path path =
@@ -1059,6 +1064,7 @@ class LandmarkSearcher {
   std::vector<std::vector<int>> neighbors_;
   LipLine lips_;
   std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
+  bool chord_when_bounded_ = true;
 };
 
 }  // namespace

@@ -99,14 +99,15 @@ TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
       FindCorrespondences(source, target);
   std::cout << automatic.BriefReport();
   ASSERT_GE(automatic.source.size(), 20);
-  // How well the two searches agree: the source landmark's ICT vertex read
-  // on identity_sample (same topology; the target is its remeshing) against
+  // How well the two searches agree: the source landmark's ICT surface
+  // point read on identity_sample (same topology; the target is its remeshing) against
   // the target's landmark, in cm.
   for (int i = 0; i < automatic.source.size(); ++i) {
     const Landmark& s = automatic.source.landmarks[i];
     const Landmark& t = automatic.target.landmarks[i];
     std::cout << "  " << s.name << ": target landmark "
-              << (identity.positions.row(s.vertex).transpose() - t.position)
+              << (Evaluate(identity.topology, identity.positions, s.point) -
+                  t.position)
                      .norm()
               << " cm from the source landmark's place on the target "
               << "(confidence "
