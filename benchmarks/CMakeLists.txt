@@ -11,3 +11,10 @@ function(exclone_add_benchmark name)
 endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
+exclone_add_benchmark(c3d_read_benchmark LINK_LIBS exclone::capture)
+if(EXCLONE_HAVE_VTK)
+  # Run under xvfb-run -a (the viewer needs an X display).
+  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+endif()
+exclone_add_benchmark(clone_benchmark
+  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
