@@ -10,6 +10,8 @@ add_library(exclone_cli OBJECT
   commands/evaluate.cpp
   commands/info.cpp
   commands/inspect.cpp
+  commands/landmarks.cpp
+  commands/orient.cpp
   commands/solve.cpp
   commands/synth_head.cpp
   commands/synth_recording.cpp

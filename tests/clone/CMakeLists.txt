@@ -8,3 +8,17 @@ exclone_add_test(NAME clone
     ict_clone_test.cpp
     clone_job_test.cpp
   LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+
+# §3 landmark search, orientation and landmark editing (own executable so it
+# builds and runs apart from the cloning-operator tests).
+exclone_add_test(NAME clone_landmarks
+  SRCS
+    landmark_search_test.cpp
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
+
+# The fully automatic ICT → remeshed identity pipeline (slow: two operator
+# builds and 110 evaluations).
+exclone_add_test(NAME clone_automatic
+  SRCS
+    automatic_pipeline_test.cpp
+  LINK_LIBS exclone::clone)
