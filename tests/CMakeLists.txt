@@ -5,4 +5,6 @@ target_compile_features(exclone_test_support PUBLIC cxx_std_17)
 
 add_subdirectory(core)
 add_subdirectory(synth)
+add_subdirectory(controls)
+add_subdirectory(interchange)
 add_subdirectory(apps)
