@@ -3,6 +3,9 @@
 add_library(exclone_cli OBJECT
   command_registry.cpp
   cli_support.cpp
+  commands/controls.cpp
+  commands/export.cpp
+  commands/import.cpp
   commands/info.cpp
   commands/synth_head.cpp
 )
@@ -10,6 +13,8 @@ target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
   exclone::core
   exclone::synth
+  exclone::controls
+  exclone::interchange
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
