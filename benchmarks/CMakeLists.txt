@@ -11,3 +11,4 @@ function(exclone_add_benchmark name)
 endfunction()
 
 exclone_add_benchmark(mesh_io_benchmark LINK_LIBS exclone::core)
+exclone_add_benchmark(interchange_benchmark LINK_LIBS exclone::interchange)
