@@ -6,8 +6,12 @@ add_library(exclone_cli OBJECT
   commands/controls.cpp
   commands/export.cpp
   commands/import.cpp
+  commands/demo.cpp
   commands/info.cpp
   commands/synth_head.cpp
+  commands/synth_recording.cpp
+  commands/convert.cpp
+  commands/inspect.cpp
 )
 target_include_directories(exclone_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exclone_cli PUBLIC
@@ -15,6 +19,7 @@ target_link_libraries(exclone_cli PUBLIC
   exclone::synth
   exclone::controls
   exclone::interchange
+  exclone::capture
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
@@ -22,6 +27,13 @@ target_compile_definitions(exclone_cli PRIVATE
   EXCLONE_VERSION="${PROJECT_VERSION}")
 if(EXCLONE_HAVE_VTK)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_VIEWER=1)
+  target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp)
+  target_link_libraries(exclone_cli PUBLIC exclone::viewer)
+  if(EXCLONE_HAVE_OPENCV)
+    # Video output of `exclone render` (OpenCV stays out of viewer/).
+    target_link_libraries(exclone_cli PRIVATE opencv_core opencv_imgproc
+                                              opencv_videoio)
+  endif()
 endif()
 if(EXCLONE_HAVE_OPENCV)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_OPENCV=1)
