@@ -4,6 +4,11 @@
 // PCA morph targets K and the measured max/RMS per-vertex error (cm).
 //
 //   build/benchmarks/interchange_benchmark --benchmark_format=json
+#include "exclone/controls/mixing.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/interchange/gltf_export.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -11,11 +16,6 @@
 #include <string>
 
 #include <benchmark/benchmark.h>
-
-#include "exclone/controls/mixing.h"
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/interchange/gltf_export.h"
 
 namespace exclone {
 namespace {
@@ -44,8 +44,8 @@ void BM_ExportIctDenseGlb(benchmark::State& state) {
   for (int t = 0; t < frames; ++t)
     for (int i = 0; i < shapes.size(); ++i)
       w(t, i) = 0.5 + 0.5 * std::sin(2 * M_PI * t / (40.0 + 5.0 * i) + i);
-  content.dense = controls::AnimateBlendshapes(content.neutral.positions,
-                                               shapes, w, 30.0);
+  content.dense =
+      controls::AnimateBlendshapes(content.neutral.positions, shapes, w, 30.0);
   const double sigma = state.range(0) * 1e-4;
   if (sigma > 0) {
     std::mt19937 rng(1);

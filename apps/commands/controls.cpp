@@ -1,16 +1,18 @@
 // exclone controls: the paper's §5 expression controls on a point cache.
+#include "exclone/interchange/jobs.h"
+
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/interchange/jobs.h"
 
 namespace exclone::cli {
 namespace {
 
 int RunControls(int argc, char** argv) {
-  CLI::App app("Expression controls on an animation: mix, intensity (global "
-               "and per region), zero-phase low-pass, speed; in that order");
+  CLI::App app(
+      "Expression controls on an animation: mix, intensity (global "
+      "and per region), zero-phase low-pass, speed; in that order");
   interchange::ControlsJob job;
   std::vector<std::string> regions, mixes;
   app.add_option("--mesh", job.mesh, "neutral mesh")->required();
@@ -33,8 +35,9 @@ int RunControls(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--lowpass-order", job.lowpass_order, "Butterworth order")
       ->capture_default_str();
-  app.add_option("--speed", job.speed, "time remapping factor (0.5: half "
-                                       "speed, twice the frames)")
+  app.add_option("--speed", job.speed,
+                 "time remapping factor (0.5: half "
+                 "speed, twice the frames)")
       ->capture_default_str();
   app.add_option("--out", job.out, "B.pc2 | B.mdd")->required();
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;

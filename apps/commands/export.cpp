@@ -1,10 +1,11 @@
 // exclone export: a mesh with its blendshapes and an animation to .glb,
 // .mdd, .pc2 or an OBJ sequence folder.
+#include "exclone/interchange/jobs.h"
+
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/interchange/jobs.h"
 
 namespace exclone::cli {
 namespace {
@@ -16,8 +17,9 @@ int RunExport(int argc, char** argv) {
       "DIR (OBJ sequence frame_0000.obj ...)");
   interchange::ExportJob job;
   std::string scheme = "pca";
-  app.add_option("--mesh", job.mesh, "neutral mesh (.obj, .ply, or any format "
-                                     "Assimp reads)")
+  app.add_option("--mesh", job.mesh,
+                 "neutral mesh (.obj, .ply, or any format "
+                 "Assimp reads)")
       ->required();
   app.add_option("--blendshapes", job.blendshapes,
                  "folder of <name>.obj in the mesh's vertex order");
@@ -48,8 +50,8 @@ int RunExport(int argc, char** argv) {
     return 2;
   }
   const auto s = interchange::RunExportJob(job);
-  std::cout << "wrote " << job.out.string() << " (" << s.format << "): "
-            << s.num_vertices << " vertices, " << s.num_blendshapes
+  std::cout << "wrote " << job.out.string() << " (" << s.format
+            << "): " << s.num_vertices << " vertices, " << s.num_blendshapes
             << " blendshapes, " << s.num_frames << " frames";
   if (s.format == "glb") {
     std::cout << ", " << s.glb.num_dense_targets << " dense morph targets";

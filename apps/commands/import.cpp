@@ -1,17 +1,19 @@
 // exclone import: any mesh file Assimp reads to mesh.obj + blendshapes/.
+#include "exclone/interchange/jobs.h"
+
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/interchange/jobs.h"
 
 namespace exclone::cli {
 namespace {
 
 int RunImport(int argc, char** argv) {
-  CLI::App app("Import a mesh and its morph targets (OBJ, PLY, FBX, glTF/GLB, "
-               "DAE, ...) into DIR/mesh.obj and DIR/blendshapes/<name>.obj, "
-               "keeping the file's vertices");
+  CLI::App app(
+      "Import a mesh and its morph targets (OBJ, PLY, FBX, glTF/GLB, "
+      "DAE, ...) into DIR/mesh.obj and DIR/blendshapes/<name>.obj, "
+      "keeping the file's vertices");
   interchange::ImportJob job;
   bool use_assimp = false;
   app.add_option("input", job.input, "mesh file")->required();
@@ -25,8 +27,8 @@ int RunImport(int argc, char** argv) {
   job.options.prefer_core_readers = !use_assimp;
   const auto s = interchange::RunImportJob(job);
   std::cout << "read " << job.input.string() << " (" << s.reader << ", "
-            << s.num_meshes << " mesh(es)): " << s.num_vertices
-            << " vertices, " << s.num_blendshapes << " blendshapes\n";
+            << s.num_meshes << " mesh(es)): " << s.num_vertices << " vertices, "
+            << s.num_blendshapes << " blendshapes\n";
   for (const auto& n : s.notes) std::cout << "note: " << n << "\n";
   if (s.split_per_corner && !s.welded) {
     std::cout << "note: vertices are split per corner; --weld merges them\n";

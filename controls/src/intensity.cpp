@@ -3,11 +3,11 @@
 // starting points, not anatomy.
 #include "exclone/controls/intensity.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-
-#include "exclone/core/errors.h"
 
 namespace exclone::controls {
 namespace {
@@ -23,7 +23,8 @@ double Falloff(double d, double inner, double outer) {
 double SegmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 ab = b - a;
   const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  const double t =
+      len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
   return (p - (a + t * ab)).norm();
 }
 
@@ -37,7 +38,8 @@ double PolylineDistance(const Vec3& p, const std::vector<Vec3>& line) {
 
 }  // namespace
 
-Region RegionFromVertexGroup(const std::string& name, int num_vertices,
+Region RegionFromVertexGroup(const std::string& name,
+                             int num_vertices,
                              const std::vector<int>& vertices) {
   Region r{name, Eigen::VectorXd::Zero(num_vertices)};
   for (int v : vertices) {
@@ -53,8 +55,8 @@ Region RegionFromVertexGroup(const std::string& name, int num_vertices,
 }
 
 bool DefaultRegionOptions::Check(std::string* why) const {
-  for (double r : {eye_radius, brow_radius, nose_radius, mouth_radius,
-                   jaw_radius}) {
+  for (double r :
+       {eye_radius, brow_radius, nose_radius, mouth_radius, jaw_radius}) {
     if (!(r > 0) || !std::isfinite(r)) {
       if (why) *why = "default region radii must be positive";
       return false;
@@ -69,10 +71,11 @@ bool DefaultRegionOptions::Check(std::string* why) const {
 
 const std::vector<std::string>& DefaultRegionLandmarks() {
   static const std::vector<std::string> kNames = {
-      "eye_socket_left", "eye_socket_right", "nose_top",
-      "nose_tip",        "nose_bottom",      "lip_top",
-      "lip_bottom",      "mouth_corner_left", "mouth_corner_right",
-      "chin"};
+      "eye_socket_left",    "eye_socket_right",
+      "nose_top",           "nose_tip",
+      "nose_bottom",        "lip_top",
+      "lip_bottom",         "mouth_corner_left",
+      "mouth_corner_right", "chin"};
   return kNames;
 }
 
@@ -106,8 +109,8 @@ std::vector<Region> DefaultFaceRegions(const Vertices& positions,
                                   L("nose_bottom")};
   const std::vector<Vec3> upper_lip = {L("mouth_corner_right"), L("lip_top"),
                                        L("mouth_corner_left")};
-  const std::vector<Vec3> lower_lip = {L("mouth_corner_right"),
-                                       L("lip_bottom"), L("mouth_corner_left")};
+  const std::vector<Vec3> lower_lip = {L("mouth_corner_right"), L("lip_bottom"),
+                                       L("mouth_corner_left")};
   const Vec3 brow_l = L("eye_socket_left") + 0.45 * d * up;
   const Vec3 brow_r = L("eye_socket_right") + 0.45 * d * up;
   const double mouth_y =
@@ -117,17 +120,17 @@ std::vector<Region> DefaultFaceRegions(const Vertices& positions,
   };
   for (int v = 0; v < n; ++v) {
     const Vec3 p = positions.row(v).transpose();
-    regions[0].weights[v] = band(
-        std::min((p - brow_l).norm(), (p - brow_r).norm()), options.brow_radius);
-    regions[1].weights[v] =
-        band(std::min((p - L("eye_socket_left")).norm(),
-                      (p - L("eye_socket_right")).norm()),
-             options.eye_radius);
-    regions[2].weights[v] = band(PolylineDistance(p, nose), options.nose_radius);
-    regions[3].weights[v] =
-        band(std::min(PolylineDistance(p, upper_lip),
-                      PolylineDistance(p, lower_lip)),
-             options.mouth_radius);
+    regions[0].weights[v] =
+        band(std::min((p - brow_l).norm(), (p - brow_r).norm()),
+             options.brow_radius);
+    regions[1].weights[v] = band(std::min((p - L("eye_socket_left")).norm(),
+                                          (p - L("eye_socket_right")).norm()),
+                                 options.eye_radius);
+    regions[2].weights[v] =
+        band(PolylineDistance(p, nose), options.nose_radius);
+    regions[3].weights[v] = band(std::min(PolylineDistance(p, upper_lip),
+                                          PolylineDistance(p, lower_lip)),
+                                 options.mouth_radius);
     // The jaw moves below the mouth: fade in over 0.1·d under the corners.
     const double below = Falloff(p.y() - (mouth_y - 0.1 * d), 0.0, 0.1 * d);
     regions[4].weights[v] =
@@ -150,15 +153,17 @@ bool IntensityOptions::Check(std::string* why) const {
   return true;
 }
 
-Eigen::VectorXd VertexGains(int num_vertices, const std::vector<Region>& regions,
+Eigen::VectorXd VertexGains(int num_vertices,
+                            const std::vector<Region>& regions,
                             const IntensityOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InvalidInputError(why);
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(num_vertices);
   Eigen::VectorXd weighted = Eigen::VectorXd::Zero(num_vertices);
   for (const auto& [name, gain] : options.region_gains) {
-    const auto it = std::find_if(regions.begin(), regions.end(),
-                                 [&](const Region& r) { return r.name == name; });
+    const auto it =
+        std::find_if(regions.begin(), regions.end(),
+                     [&](const Region& r) { return r.name == name; });
     if (it == regions.end()) {
       std::ostringstream os;
       os << "intensity given for region '" << name
@@ -182,7 +187,8 @@ Eigen::VectorXd VertexGains(int num_vertices, const std::vector<Region>& regions
          (Eigen::VectorXd::Ones(num_vertices) + weighted.cwiseQuotient(norm));
 }
 
-Animation ScaleMotion(const Animation& animation, const Vertices& neutral,
+Animation ScaleMotion(const Animation& animation,
+                      const Vertices& neutral,
                       const Eigen::VectorXd& gains) {
   const int nv = animation.num_vertices();
   if (neutral.rows() != nv || gains.size() != nv) {

@@ -1,19 +1,21 @@
 // Mixing of animations and blendshape weight tracks (paper §5).
 #include "exclone/controls/mixing.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-#include "exclone/core/errors.h"
-
 namespace exclone::controls {
 
 Animation MixAnimations(const Vertices& neutral,
-                        const std::vector<MixSource>& sources, int num_frames,
+                        const std::vector<MixSource>& sources,
+                        int num_frames,
                         double frame_rate) {
   if (num_frames < 1 || !(frame_rate > 0) || !std::isfinite(frame_rate)) {
-    throw InvalidInputError("mix: need ≥ 1 output frame and a positive frame rate");
+    throw InvalidInputError(
+        "mix: need ≥ 1 output frame and a positive frame rate");
   }
   const int nv = static_cast<int>(neutral.rows());
   for (size_t i = 0; i < sources.size(); ++i) {
@@ -32,7 +34,8 @@ Animation MixAnimations(const Vertices& neutral,
       throw InvalidInputError(os.str());
     }
     for (double w : s.weights) {
-      if (!std::isfinite(w)) throw InvalidInputError(os.str() + "non-finite weight");
+      if (!std::isfinite(w))
+        throw InvalidInputError(os.str() + "non-finite weight");
     }
   }
   Eigen::RowVectorXd base(3 * nv);
@@ -63,18 +66,21 @@ Animation MixAnimations(const Vertices& neutral,
 
 Animation AnimateBlendshapes(const Vertices& neutral,
                              const BlendshapeSet& shapes,
-                             const Eigen::MatrixXd& weights, double frame_rate) {
+                             const Eigen::MatrixXd& weights,
+                             double frame_rate) {
   if (weights.cols() != shapes.size()) {
     std::ostringstream os;
     os << "blendshape weights have " << weights.cols() << " columns for "
        << shapes.size() << " shapes";
     throw InvalidInputError(os.str());
   }
-  if (!weights.allFinite()) throw InvalidInputError("non-finite blendshape weight");
+  if (!weights.allFinite())
+    throw InvalidInputError("non-finite blendshape weight");
   if (!(frame_rate > 0)) throw InvalidInputError("frame rate must be positive");
   Animation out;
   out.frame_rate = frame_rate;
-  out.Resize(static_cast<int>(weights.rows()), static_cast<int>(neutral.rows()));
+  out.Resize(static_cast<int>(weights.rows()),
+             static_cast<int>(neutral.rows()));
   for (int f = 0; f < weights.rows(); ++f) {
     std::vector<double> w(weights.cols());
     for (int i = 0; i < weights.cols(); ++i) w[i] = weights(f, i);

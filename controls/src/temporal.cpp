@@ -4,11 +4,11 @@
 // extension + steady-state initial conditions).
 #include "exclone/controls/temporal.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-
-#include "exclone/core/errors.h"
 
 namespace exclone::controls {
 namespace {
@@ -88,7 +88,8 @@ std::vector<Biquad> DesignButterworthLowPass(const LowPassOptions& options,
   return sections;
 }
 
-double ZeroPhaseGain(const LowPassOptions& options, double sample_rate_hz,
+double ZeroPhaseGain(const LowPassOptions& options,
+                     double sample_rate_hz,
                      double frequency_hz) {
   const double r = std::tan(kPi * frequency_hz / sample_rate_hz) /
                    std::tan(kPi * options.cutoff_hz / sample_rate_hz);
@@ -96,7 +97,8 @@ double ZeroPhaseGain(const LowPassOptions& options, double sample_rate_hz,
 }
 
 Eigen::VectorXd FiltFilt(const std::vector<Biquad>& sections,
-                         const Eigen::VectorXd& signal, double sample_rate_hz,
+                         const Eigen::VectorXd& signal,
+                         double sample_rate_hz,
                          double cutoff_hz) {
   const int n = static_cast<int>(signal.size());
   if (n < 2) return signal;
@@ -123,21 +125,21 @@ Eigen::VectorXd FiltFilt(const std::vector<Biquad>& sections,
 
 Animation LowPassFilter(const Animation& animation,
                         const LowPassOptions& options) {
-  const auto sections =
-      DesignButterworthLowPass(options, animation.frame_rate);
+  const auto sections = DesignButterworthLowPass(options, animation.frame_rate);
   Animation out = animation;
   if (animation.num_frames() < 2) return out;
   Eigen::VectorXd column(animation.num_frames());
   for (Eigen::Index c = 0; c < animation.frames.cols(); ++c) {
     column = animation.frames.col(c).cast<double>();
-    out.frames.col(c) = FiltFilt(sections, column, animation.frame_rate,
-                                 options.cutoff_hz)
-                            .cast<float>();
+    out.frames.col(c) =
+        FiltFilt(sections, column, animation.frame_rate, options.cutoff_hz)
+            .cast<float>();
   }
   return out;
 }
 
-Animation RemapTime(const Animation& animation, double speed,
+Animation RemapTime(const Animation& animation,
+                    double speed,
                     Interpolation interpolation) {
   if (!(speed > 0) || !std::isfinite(speed)) {
     std::ostringstream os;
@@ -145,11 +147,11 @@ Animation RemapTime(const Animation& animation, double speed,
     throw InvalidInputError(os.str());
   }
   const int f_in = animation.num_frames();
-  if (f_in < 1) throw InvalidInputError("time remapping: animation has no frames");
+  if (f_in < 1)
+    throw InvalidInputError("time remapping: animation has no frames");
   // A small tolerance so that e.g. speed 1/3 keeps the last frame despite
   // rounding in (F−1)/speed.
-  const int f_out =
-      static_cast<int>(std::floor((f_in - 1) / speed + 1e-9)) + 1;
+  const int f_out = static_cast<int>(std::floor((f_in - 1) / speed + 1e-9)) + 1;
   Animation out;
   out.frame_rate = animation.frame_rate;
   out.start_frame = animation.start_frame;
@@ -172,17 +174,17 @@ Animation RemapTime(const Animation& animation, double speed,
       // clamped neighbours mirror the end slope, which keeps linear motion
       // exact: p(−1) = 2p(0) − p(1)).
       const auto p1 = row(i), p2 = row(i + 1);
-      const Eigen::RowVectorXd p0 = i - 1 >= 0 ? Eigen::RowVectorXd(row(i - 1))
-                                                : Eigen::RowVectorXd(2.0 * p1 - p2);
+      const Eigen::RowVectorXd p0 = i - 1 >= 0
+                                        ? Eigen::RowVectorXd(row(i - 1))
+                                        : Eigen::RowVectorXd(2.0 * p1 - p2);
       const Eigen::RowVectorXd p3 = i + 2 < f_in
                                         ? Eigen::RowVectorXd(row(i + 2))
                                         : Eigen::RowVectorXd(2.0 * p2 - p1);
       const double t2 = t * t, t3 = t2 * t;
-      out.frames.row(k) =
-          (0.5 * ((2.0 * p1) + (-p0 + p2) * t +
-                  (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 +
-                  (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3))
-              .cast<float>();
+      out.frames.row(k) = (0.5 * ((2.0 * p1) + (-p0 + p2) * t +
+                                  (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 +
+                                  (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3))
+                              .cast<float>();
     }
   }
   return out;

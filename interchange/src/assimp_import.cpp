@@ -1,20 +1,19 @@
 // Mesh + morph target import through Assimp with vertex identity kept (see
 // import.h): no post-processing steps, per-corner splits detected and only
 // undone on request.
-#include <assimp/Importer.hpp>
-#include <assimp/mesh.h>
-#include <assimp/scene.h>
-
-#include <algorithm>
-#include <array>
-#include <cctype>
-#include <map>
-#include <sstream>
-
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/interchange/import.h"
+
+#include <algorithm>
+#include <array>
+#include <assimp/Importer.hpp>
+#include <assimp/mesh.h>
+#include <assimp/scene.h>
+#include <cctype>
+#include <map>
+#include <sstream>
 
 namespace exclone::interchange {
 namespace {
@@ -29,7 +28,8 @@ std::string LowerExtension(const std::filesystem::path& p) {
 // Welds vertices whose position and every morph position are exactly
 // equal; returns old → new indices.
 std::vector<int> WeldExact(const Vertices& positions,
-                           const std::vector<Vertices>& morphs, int* count) {
+                           const std::vector<Vertices>& morphs,
+                           int* count) {
   std::map<std::vector<double>, int> seen;
   std::vector<int> remap(positions.rows());
   for (Eigen::Index v = 0; v < positions.rows(); ++v) {
@@ -70,8 +70,8 @@ ImportedMesh ImportMesh(const std::filesystem::path& path,
   // SplitLargeMeshes, ...) could change the vertex count or order.
   const aiScene* scene = importer.ReadFile(path.string(), 0);
   if (!scene || !scene->mRootNode) {
-    throw IoError(path.string() + ": Assimp cannot read it: " +
-                  importer.GetErrorString());
+    throw IoError(path.string() +
+                  ": Assimp cannot read it: " + importer.GetErrorString());
   }
   if (scene->mNumMeshes == 0) throw IoError(path.string() + ": holds no mesh");
   out.summary.reader = "assimp";
@@ -109,7 +109,8 @@ ImportedMesh ImportMesh(const std::filesystem::path& path,
       const aiAnimMesh* am = mesh->mAnimMeshes[a];
       std::string nm = am->mName.C_Str();
       if (nm.empty()) nm = "target_" + std::to_string(a);
-      const size_t i = std::find(names.begin(), names.end(), nm) - names.begin();
+      const size_t i =
+          std::find(names.begin(), names.end(), nm) - names.begin();
       if (!am->mVertices || int(am->mNumVertices) != n) continue;
       // aiAnimMesh holds absolute positions of the target.
       for (int v = 0; v < n; ++v) {
@@ -166,16 +167,16 @@ ImportedMesh ImportMesh(const std::filesystem::path& path,
     polys.erase(std::remove_if(polys.begin(), polys.end(),
                                [](std::vector<int> p) {
                                  std::sort(p.begin(), p.end());
-                                 return std::adjacent_find(p.begin(), p.end()) !=
-                                        p.end();
+                                 return std::adjacent_find(p.begin(),
+                                                           p.end()) != p.end();
                                }),
                 polys.end());
     positions = std::move(welded);
     morphs = std::move(wm);
     out.summary.welded = true;
-    out.summary.notes.push_back("welded by exact position: " +
-                                std::to_string(total) + " -> " +
-                                std::to_string(count) + " vertices");
+    out.summary.notes.push_back(
+        "welded by exact position: " + std::to_string(total) + " -> " +
+        std::to_string(count) + " vertices");
   }
   out.mesh.topology =
       MeshTopology::FromPolygons(static_cast<int>(positions.rows()), polys);

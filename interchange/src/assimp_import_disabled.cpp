@@ -19,7 +19,8 @@ ImportedMesh ImportMesh(const std::filesystem::path& path,
   out.mesh = ReadMesh(path);
   out.summary.reader = "core";
   out.summary.num_meshes = 1;
-  out.summary.file_vertices = out.summary.num_vertices = out.mesh.num_vertices();
+  out.summary.file_vertices = out.summary.num_vertices =
+      out.mesh.num_vertices();
   return out;
 }
 

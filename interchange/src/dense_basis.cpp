@@ -6,12 +6,13 @@
 // rounding.
 #include "exclone/interchange/dense_basis.h"
 
-#include <Eigen/Eigenvalues>
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-#include "exclone/core/errors.h"
+#include <Eigen/Eigenvalues>
 
 namespace exclone::interchange {
 namespace {
@@ -36,8 +37,10 @@ void VertexErrors(const RowMatrix& r, double* max_error, double* rms) {
 
 }  // namespace
 
-MorphBasis CompressMotion(const Animation& animation, const Vertices& neutral,
-                          double max_error, int max_components) {
+MorphBasis CompressMotion(const Animation& animation,
+                          const Vertices& neutral,
+                          double max_error,
+                          int max_components) {
   const int nv = animation.num_vertices();
   const int nf = animation.num_frames();
   if (neutral.rows() != nv || nf < 1) {
@@ -76,8 +79,9 @@ MorphBasis CompressMotion(const Animation& animation, const Vertices& neutral,
     // Store b as float and project onto the stored value so the measured
     // residual is the one a glTF reader reproduces.
     b = b.cast<float>().cast<double>();
-    const Eigen::VectorXd w =
-        (residual * b.transpose() / b.squaredNorm()).cast<float>().cast<double>();
+    const Eigen::VectorXd w = (residual * b.transpose() / b.squaredNorm())
+                                  .cast<float>()
+                                  .cast<double>();
     residual.noalias() -= w * b;
     basis.push_back(b);
     weights.push_back(w);

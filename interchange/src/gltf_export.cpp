@@ -1,23 +1,25 @@
 // glTF 2.0 binary export through tinygltf (see gltf_export.h for the
 // layout and the dense-animation schemes).
-#include <tiny_gltf.h>
-
-#include <cmath>
-#include <cstring>
-#include <sstream>
+#include "exclone/interchange/gltf_export.h"
 
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 #include "exclone/interchange/dense_basis.h"
-#include "exclone/interchange/gltf_export.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <tiny_gltf.h>
 
 namespace exclone::interchange {
 namespace {
 
 // Appends raw little-endian data as its own buffer view (4-byte aligned,
 // which every accessor here needs) and returns the view's index.
-int AddView(tinygltf::Model& model, const void* data, size_t bytes,
+int AddView(tinygltf::Model& model,
+            const void* data,
+            size_t bytes,
             int target) {
   auto& buffer = model.buffers[0].data;
   while (buffer.size() % 4) buffer.push_back(0);
@@ -34,8 +36,11 @@ int AddView(tinygltf::Model& model, const void* data, size_t bytes,
 
 // A float accessor over `values` (count × components floats) with min/max
 // (required for POSITION and animation inputs, harmless elsewhere).
-int AddFloatAccessor(tinygltf::Model& model, const std::vector<float>& values,
-                     int components, int type, int target) {
+int AddFloatAccessor(tinygltf::Model& model,
+                     const std::vector<float>& values,
+                     int components,
+                     int type,
+                     int target) {
   const size_t count = values.size() / components;
   tinygltf::Accessor a;
   a.bufferView = AddView(model, values.data(), values.size() * 4, target);
@@ -182,9 +187,8 @@ GlbExportSummary WriteGlb(const std::filesystem::path& path,
     frame_rate = dense.frame_rate;
     const int nf = dense.num_frames();
     if (options.scheme == DenseScheme::kPcaBasis) {
-      const MorphBasis mb =
-          CompressMotion(dense, mesh.positions, options.max_error,
-                         options.max_components);
+      const MorphBasis mb = CompressMotion(
+          dense, mesh.positions, options.max_error, options.max_components);
       const int K = static_cast<int>(mb.basis.rows());
       for (int k = 0; k < K; ++k) {
         std::vector<float> b(mb.basis.row(k).data(),
@@ -264,8 +268,7 @@ GlbExportSummary WriteGlb(const std::filesystem::path& path,
           std::to_string(start) + ")");
     }
     tinygltf::AnimationSampler sampler;
-    sampler.input =
-        AddFloatAccessor(model, times, 1, TINYGLTF_TYPE_SCALAR, 0);
+    sampler.input = AddFloatAccessor(model, times, 1, TINYGLTF_TYPE_SCALAR, 0);
     sampler.output =
         AddFloatAccessor(model, values, 1, TINYGLTF_TYPE_SCALAR, 0);
     sampler.interpolation = interpolation;

@@ -15,7 +15,8 @@ bool DenseAnimationOptions::Check(std::string* why) const {
 }
 
 GlbExportSummary WriteGlb(const std::filesystem::path& path,
-                          const GlbContent&, const DenseAnimationOptions&) {
+                          const GlbContent&,
+                          const DenseAnimationOptions&) {
   throw IoError(path.string() +
                 ": this exclone was built without tinygltf (apt-get install "
                 "libtinygltf-dev and reconfigure) so it cannot write .glb");

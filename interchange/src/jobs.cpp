@@ -1,11 +1,6 @@
 // The testable cores of `exclone export|import|controls`.
 #include "exclone/interchange/jobs.h"
 
-#include <algorithm>
-#include <cctype>
-#include <set>
-#include <sstream>
-
 #include "exclone/controls/intensity.h"
 #include "exclone/controls/mixing.h"
 #include "exclone/controls/temporal.h"
@@ -13,6 +8,11 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/interchange/mdd.h"
 #include "exclone/interchange/region_io.h"
+
+#include <algorithm>
+#include <cctype>
+#include <set>
+#include <sstream>
 
 namespace exclone::interchange {
 namespace {
@@ -118,7 +118,8 @@ ImportSummary RunImportJob(const ImportJob& job) {
     std::set<std::string> used;
     for (auto& n : safe.names) {
       std::string base = FileSafe(n), cand = base;
-      for (int k = 2; used.count(cand); ++k) cand = base + "_" + std::to_string(k);
+      for (int k = 2; used.count(cand); ++k)
+        cand = base + "_" + std::to_string(k);
       used.insert(cand);
       n = cand;
     }
@@ -144,13 +145,15 @@ ControlsJobSummary RunControlsJob(const ControlsJob& job) {
   if (!job.mix.empty()) {
     std::vector<Animation> extra;
     extra.reserve(job.mix.size());
-    for (const auto& [p, w] : job.mix) extra.push_back(ReadAnimation(p, job.frame_rate));
+    for (const auto& [p, w] : job.mix)
+      extra.push_back(ReadAnimation(p, job.frame_rate));
     std::vector<controls::MixSource> sources = {{&anim, {1.0}}};
     for (size_t i = 0; i < extra.size(); ++i)
       sources.push_back({&extra[i], {job.mix[i].second}});
     anim = controls::MixAnimations(neutral, sources, anim.num_frames(),
                                    anim.frame_rate);
-    s.steps.push_back("mixed " + std::to_string(extra.size()) + " animation(s)");
+    s.steps.push_back("mixed " + std::to_string(extra.size()) +
+                      " animation(s)");
   }
   std::vector<controls::Region> regions;
   if (!job.regions_json.empty()) {

@@ -2,15 +2,15 @@
 // float32 xyz[F][P][3] (see mdd.h).
 #include "exclone/interchange/mdd.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <sstream>
 #include <string>
-
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/log.h"
 
 namespace exclone::interchange {
 namespace {
@@ -51,8 +51,8 @@ Animation ReadMdd(const std::filesystem::path& path, double frame_rate) {
   const int32_t points = static_cast<int32_t>(LoadBe32(data + 4));
   if (frames < 0 || points < 0) {
     std::ostringstream os;
-    os << name << ": MDD header has negative counts (" << frames
-       << " frames, " << points << " points)";
+    os << name << ": MDD header has negative counts (" << frames << " frames, "
+       << points << " points)";
     throw IoError(os.str());
   }
   // Sizes in 64 bits, checked before anything is allocated.
@@ -62,8 +62,8 @@ Animation ReadMdd(const std::filesystem::path& path, double frame_rate) {
   if (bytes.size() != expected) {
     if (bytes.size() == expected + frame_bytes && points > 0) {
       skip_frames = 1;
-      LogWarning(name, ": MDD holds one frame more than its header (",
-                 frames, "); dropping the leading rest frame as Blender's "
+      LogWarning(name, ": MDD holds one frame more than its header (", frames,
+                 "); dropping the leading rest frame as Blender's "
                  "exporter writes it");
     } else {
       std::ostringstream os;
@@ -84,7 +84,8 @@ Animation ReadMdd(const std::filesystem::path& path, double frame_rate) {
   }
   Animation a;
   a.frame_rate = frame_rate;
-  if (frames >= 2 && times[1] > times[0]) a.frame_rate = 1.0 / (times[1] - times[0]);
+  if (frames >= 2 && times[1] > times[0])
+    a.frame_rate = 1.0 / (times[1] - times[0]);
   if (frames >= 1) {
     a.start_frame = std::round(times[0] * a.frame_rate * 1e6) / 1e6;
   }
@@ -107,7 +108,8 @@ Animation ReadMdd(const std::filesystem::path& path, double frame_rate) {
 
 void WriteMdd(const std::filesystem::path& path, const Animation& animation) {
   if (!(animation.frame_rate > 0) || !std::isfinite(animation.frame_rate)) {
-    throw InvalidInputError(path.string() + ": MDD needs a positive frame rate");
+    throw InvalidInputError(path.string() +
+                            ": MDD needs a positive frame rate");
   }
   if (!animation.frames.allFinite()) {
     throw InvalidInputError(path.string() + ": non-finite coordinate");

@@ -1,10 +1,10 @@
 // Landmark and region JSON files for the expression controls.
 #include "exclone/interchange/region_io.h"
 
-#include <nlohmann/json.hpp>
-
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+
+#include <nlohmann/json.hpp>
 
 namespace exclone::interchange {
 namespace {

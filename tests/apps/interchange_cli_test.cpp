@@ -1,11 +1,4 @@
 // exclone export / import / controls end to end on a built-in head.
-#include <filesystem>
-#include <string>
-#include <vector>
-
-#include <gtest/gtest.h>
-
-#include "command_registry.h"
 #include "exclone/controls/intensity.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_io.h"
@@ -13,7 +6,14 @@
 #include "exclone/interchange/import.h"
 #include "exclone/interchange/mdd.h"
 #include "exclone/interchange/region_io.h"
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "command_registry.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
@@ -40,7 +40,7 @@ class InterchangeCli : public ::testing::Test {
     std::filesystem::create_directories(*dir_);
     ::testing::internal::CaptureStdout();
     ASSERT_EQ(RunCommand("synth head", {"--resolution", "40", "--out",
-                                 (*dir_ / "head").string()}),
+                                        (*dir_ / "head").string()}),
               0);
     ::testing::internal::GetCapturedStdout();
     // An animation: jaw opening 0 → 1 over 12 frames.
@@ -63,13 +63,14 @@ TEST_F(InterchangeCli, ExportGlbThenImportGivesTheBlendshapesBack) {
     GTEST_SKIP() << "built without tinygltf or Assimp";
   const auto& d = *dir_;
   ::testing::internal::CaptureStdout();
-  ASSERT_EQ(RunCommand("export", {"--mesh", (d / "head/head.obj").string(),
-                           "--blendshapes", (d / "head/expressions").string(),
-                           "--animation", (d / "jaw.pc2").string(), "--out",
-                           (d / "head.glb").string()}),
-            0);
+  ASSERT_EQ(
+      RunCommand("export", {"--mesh", (d / "head/head.obj").string(),
+                            "--blendshapes", (d / "head/expressions").string(),
+                            "--animation", (d / "jaw.pc2").string(), "--out",
+                            (d / "head.glb").string()}),
+      0);
   ASSERT_EQ(RunCommand("import", {(d / "head.glb").string(), "--out",
-                           (d / "imported").string()}),
+                                  (d / "imported").string()}),
             0);
   const std::string out = ::testing::internal::GetCapturedStdout();
   const Mesh head = ReadObj(d / "head/head.obj");
@@ -91,12 +92,13 @@ TEST_F(InterchangeCli, ExportGlbThenImportGivesTheBlendshapesBack) {
 TEST_F(InterchangeCli, ControlsMouthRegionZeroFreezesTheMouthOnly) {
   const auto& d = *dir_;
   ::testing::internal::CaptureStdout();
-  ASSERT_EQ(RunCommand("controls", {"--mesh", (d / "head/head.obj").string(),
-                             "--animation", (d / "jaw.pc2").string(),
-                             "--landmarks", (d / "head/landmarks.json").string(),
-                             "--region", "mouth=0", "--speed", "0.5", "--out",
-                             (d / "b.mdd").string()}),
-            0);
+  ASSERT_EQ(
+      RunCommand("controls",
+                 {"--mesh", (d / "head/head.obj").string(), "--animation",
+                  (d / "jaw.pc2").string(), "--landmarks",
+                  (d / "head/landmarks.json").string(), "--region", "mouth=0",
+                  "--speed", "0.5", "--out", (d / "b.mdd").string()}),
+      0);
   const std::string out = ::testing::internal::GetCapturedStdout();
   EXPECT_NE(out.find("12 -> 23 frames"), std::string::npos) << out;
   const Mesh head = ReadObj(d / "head/head.obj");
@@ -104,7 +106,8 @@ TEST_F(InterchangeCli, ControlsMouthRegionZeroFreezesTheMouthOnly) {
   const Animation b = interchange::ReadMdd(d / "b.mdd");
   ASSERT_EQ(b.num_frames(), 23);
   const auto regions = controls::DefaultFaceRegions(
-      head.positions, interchange::ReadLandmarksJson(d / "head/landmarks.json"));
+      head.positions,
+      interchange::ReadLandmarksJson(d / "head/landmarks.json"));
   const Eigen::VectorXd& mouth = regions[3].weights;
   int inside = 0, outside = 0;
   for (int v = 0; v < head.num_vertices(); ++v) {
@@ -120,10 +123,10 @@ TEST_F(InterchangeCli, ControlsMouthRegionZeroFreezesTheMouthOnly) {
   }
   EXPECT_GT(inside, 0);
   EXPECT_GT(outside, 0);
-  EXPECT_EQ(RunCommand("controls", {"--mesh", (d / "head/head.obj").string(),
-                             "--animation", (d / "jaw.pc2").string(),
-                             "--region", "mouth", "--out",
-                             (d / "c.pc2").string()}),
+  EXPECT_EQ(RunCommand("controls",
+                       {"--mesh", (d / "head/head.obj").string(), "--animation",
+                        (d / "jaw.pc2").string(), "--region", "mouth", "--out",
+                        (d / "c.pc2").string()}),
             2);
 }
 

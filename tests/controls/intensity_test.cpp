@@ -1,9 +1,9 @@
 #include "exclone/controls/intensity.h"
 
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::controls {
 namespace {
@@ -20,7 +20,8 @@ Fixture MakeFixture() {
   x.anim.Resize(3, 4);
   for (int f = 0; f < 3; ++f) {
     Vertices p = x.neutral;
-    for (int v = 0; v < 4; ++v) p.row(v) += Vec3(0.1 * f, -0.2 * v, 0.05 * f * v);
+    for (int v = 0; v < 4; ++v)
+      p.row(v) += Vec3(0.1 * f, -0.2 * v, 0.05 * f * v);
     x.anim.SetFrame(f, p);
   }
   return x;
@@ -42,16 +43,17 @@ TEST(Intensity, ZeroGivesTheNeutralAndTwoDoublesTheMotion) {
 }
 
 TEST(Intensity, RegionGainAppliesOnlyInsideTheRegionAndBlendsOverlaps) {
-  const std::vector<Region> regions = {RegionFromVertexGroup("mouth", 4, {0, 1}),
-                                       RegionFromVertexGroup("jaw", 4, {1, 2})};
+  const std::vector<Region> regions = {
+      RegionFromVertexGroup("mouth", 4, {0, 1}),
+      RegionFromVertexGroup("jaw", 4, {1, 2})};
   IntensityOptions o;
   o.global = 1.5;
   o.region_gains = {{"mouth", 0.0}, {"jaw", 3.0}};
   const Eigen::VectorXd g = VertexGains(4, regions, o);
-  EXPECT_DOUBLE_EQ(g[0], 0.0);                  // mouth only
+  EXPECT_DOUBLE_EQ(g[0], 0.0);                         // mouth only
   EXPECT_DOUBLE_EQ(g[1], 1.5 * (1 + (-1 + 2) / 2.0));  // both, averaged
-  EXPECT_DOUBLE_EQ(g[2], 1.5 * 3.0);            // jaw only
-  EXPECT_DOUBLE_EQ(g[3], 1.5);                  // neither
+  EXPECT_DOUBLE_EQ(g[2], 1.5 * 3.0);                   // jaw only
+  EXPECT_DOUBLE_EQ(g[3], 1.5);                         // neither
 }
 
 TEST(Intensity, UnknownRegionIsAnError) {

@@ -1,9 +1,9 @@
 #include "exclone/controls/mixing.h"
 
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::controls {
 namespace {

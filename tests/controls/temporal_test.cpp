@@ -1,12 +1,12 @@
 #include "exclone/controls/temporal.h"
 
+#include "exclone/core/errors.h"
+
 #include <cmath>
 
+#include "test_support.h"
 #include <Eigen/QR>
 #include <gtest/gtest.h>
-
-#include "exclone/core/errors.h"
-#include "test_support.h"
 
 namespace exclone::controls {
 namespace {
@@ -15,8 +15,13 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Least-squares amplitude and phase of a sinusoid of known frequency over
 // samples [begin, end).
-void FitSinusoid(const Eigen::VectorXd& x, double fs, double f, int begin,
-                 int end, double* amplitude, double* phase) {
+void FitSinusoid(const Eigen::VectorXd& x,
+                 double fs,
+                 double f,
+                 int begin,
+                 int end,
+                 double* amplitude,
+                 double* phase) {
   Eigen::MatrixXd A(end - begin, 2);
   Eigen::VectorXd b(end - begin);
   for (int i = begin; i < end; ++i) {

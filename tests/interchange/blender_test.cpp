@@ -1,15 +1,15 @@
 // Headless Blender (Debian's `blender`, if installed) reads our .glb (its
 // glTF importer) and our PC2 (its Mesh Cache modifier): an independent
 // consumer of both formats. Skips with a message without Blender.
-#include <cstdlib>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/interchange/gltf_export.h"
+
+#include <cstdlib>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 namespace exclone::interchange {
 namespace {
@@ -30,8 +30,8 @@ TEST(Blender, ImportsTheGlbWithNamedShapeKeysAndPlaysThePc2) {
       c.neutral.positions.row(i * n + j) << j, i, 0.2 * i - 0.1 * j;
   for (int i = 0; i + 1 < n; ++i)
     for (int j = 0; j + 1 < n; ++j)
-      quads.push_back({i * n + j, i * n + j + 1, (i + 1) * n + j + 1,
-                       (i + 1) * n + j});
+      quads.push_back(
+          {i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j});
   c.neutral.topology = MeshTopology::FromPolygons(n * n, quads);
   c.blendshapes.names = {"jawOpen", "mouthSmile_L"};
   c.blendshapes.deltas = {Vertices::Constant(n * n, 3, 0.5),
@@ -48,11 +48,13 @@ TEST(Blender, ImportsTheGlbWithNamedShapeKeysAndPlaysThePc2) {
   const auto out = dir / "blender.json";
   const std::string cmd =
       "blender -b --factory-startup --python tests/interchange/blender_check.py"
-      " -- '" + (dir / "m.glb").string() + "' '" + (dir / "a.pc2").string() +
-      "' 3 '" + out.string() + "' > '" + (dir / "blender.log").string() +
-      "' 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadFileToString(dir / "blender.log");
-  ASSERT_TRUE(std::filesystem::exists(out)) << ReadFileToString(dir / "blender.log");
+      " -- '" +
+      (dir / "m.glb").string() + "' '" + (dir / "a.pc2").string() + "' 3 '" +
+      out.string() + "' > '" + (dir / "blender.log").string() + "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0)
+      << ReadFileToString(dir / "blender.log");
+  ASSERT_TRUE(std::filesystem::exists(out))
+      << ReadFileToString(dir / "blender.log");
   const auto r = nlohmann::json::parse(ReadFileToString(out));
   ASSERT_EQ(r["num_vertices"], n * n);  // no welding or splitting
   EXPECT_EQ(r["shape_keys"],

@@ -2,9 +2,8 @@
 
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::interchange {
 namespace {
@@ -35,10 +34,11 @@ TEST(DenseBasis, LowRankMotionNeedsAtMostItsRankAndMeetsTheBound) {
   // Independent check of the claimed bound: reconstruct in double.
   double worst = 0;
   for (int t = 0; t < a.num_frames(); ++t) {
-    Eigen::RowVectorXd r = b.weights.row(t).cast<double>() *
-                           b.basis.cast<double>();
+    Eigen::RowVectorXd r =
+        b.weights.row(t).cast<double>() * b.basis.cast<double>();
     for (int v = 0; v < 200; ++v) {
-      const Vec3 p = neutral.row(v).transpose() + r.segment<3>(3 * v).transpose();
+      const Vec3 p =
+          neutral.row(v).transpose() + r.segment<3>(3 * v).transpose();
       worst = std::max(worst, (p - a.Frame(t).row(v).transpose()).norm());
     }
   }

@@ -4,6 +4,8 @@
 // than against tinygltf.
 #pragma once
 
+#include "exclone/core/atomic_file.h"
+
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -12,8 +14,6 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-
-#include "exclone/core/atomic_file.h"
 
 namespace exclone::test {
 
@@ -46,7 +46,10 @@ struct Glb {
     const auto& v = json["bufferViews"][a["bufferView"].get<int>()];
     const size_t offset = v.value("byteOffset", 0) + a.value("byteOffset", 0);
     const std::string type = a["type"];
-    const int comps = type == "SCALAR" ? 1 : type == "VEC3" ? 3 : type == "VEC4" ? 4 : 2;
+    const int comps = type == "SCALAR" ? 1
+                      : type == "VEC3" ? 3
+                      : type == "VEC4" ? 4
+                                       : 2;
     const size_t n = a["count"].get<size_t>() * comps;
     std::vector<double> out(n);
     for (size_t i = 0; i < n; ++i) {
@@ -69,11 +72,13 @@ struct Glb {
 // *skip_reason) when it is not available; otherwise fills *report with the
 // validator's JSON summary.
 inline bool RunGltfValidator(const std::filesystem::path& file,
-                             nlohmann::json* report, std::string* skip_reason) {
+                             nlohmann::json* report,
+                             std::string* skip_reason) {
   const char* env = std::getenv("EXCLONE_GLTF_VALIDATOR");
   const std::filesystem::path module =
       env ? std::filesystem::path(env)
-          : std::filesystem::absolute("build/node-tools/node_modules/gltf-validator");
+          : std::filesystem::absolute(
+                "build/node-tools/node_modules/gltf-validator");
   if (!std::filesystem::exists(module / "package.json")) {
     *skip_reason = "gltf-validator not installed at " + module.string() +
                    " (run scripts/install-node-tools)";

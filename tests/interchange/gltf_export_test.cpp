@@ -1,10 +1,10 @@
 #include "exclone/interchange/gltf_export.h"
 
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
+
 #include "glb_test_util.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::interchange {
 namespace {
@@ -18,8 +18,8 @@ Mesh Grid(int n) {
     for (int j = 0; j < n; ++j) m.positions.row(i * n + j) << j, i, 0.1 * i * j;
   for (int i = 0; i + 1 < n; ++i)
     for (int j = 0; j + 1 < n; ++j)
-      quads.push_back({i * n + j, i * n + j + 1, (i + 1) * n + j + 1,
-                       (i + 1) * n + j});
+      quads.push_back(
+          {i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j});
   m.topology = MeshTopology::FromPolygons(n * n, quads);
   return m;
 }
@@ -95,7 +95,8 @@ TEST(GlbExport, BlendshapeWeightAnimationIsValid) {
   const auto dir = test::CreateTestDir();
   GlbContent c = WithShapes(4);
   c.blendshape_weights.resize(10, 2);
-  for (int f = 0; f < 10; ++f) c.blendshape_weights.row(f) << f / 9.0, 1 - f / 9.0;
+  for (int f = 0; f < 10; ++f)
+    c.blendshape_weights.row(f) << f / 9.0, 1 - f / 9.0;
   const GlbExportSummary s = WriteGlb(dir / "w.glb", c);
   EXPECT_EQ(s.num_frames, 10);
   const test::Glb g(dir / "w.glb");

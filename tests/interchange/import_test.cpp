@@ -1,13 +1,13 @@
 #include "exclone/interchange/import.h"
 
-#include <fstream>
-
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/interchange/gltf_export.h"
+
+#include <fstream>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::interchange {
 namespace {
@@ -39,8 +39,8 @@ TEST(Import, GlbRoundTripThroughAssimpKeepsPositionsAndNamedMorphs) {
   ASSERT_EQ(m.blendshapes.size(), 2);
   EXPECT_EQ(m.blendshapes.names, c.blendshapes.names);
   for (int i = 0; i < 2; ++i)
-    EXPECT_TRUE(test::MatrixNear(m.blendshapes.deltas[i], c.blendshapes.deltas[i],
-                                 1e-6));
+    EXPECT_TRUE(test::MatrixNear(m.blendshapes.deltas[i],
+                                 c.blendshapes.deltas[i], 1e-6));
   // Triangles come back as written (the fan triangulation of the quads).
   EXPECT_EQ(m.mesh.topology.triangles(), c.neutral.topology.triangles());
 }

@@ -1,11 +1,11 @@
 #include "exclone/interchange/jobs.h"
 
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/interchange/mdd.h"
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::interchange {
 namespace {

@@ -1,13 +1,13 @@
 #include "exclone/interchange/mdd.h"
 
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+
 #include <cstring>
 #include <fstream>
 
-#include <gtest/gtest.h>
-
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::interchange {
 namespace {
@@ -65,10 +65,12 @@ TEST(Mdd, BlenderRestFrameIsDroppedAndBadSizesThrow) {
   WriteMdd(dir / "a.mdd", Sample());
   std::string b = ReadFileToString(dir / "a.mdd");
   // Insert a rest frame (24 bytes of zeros) before the frames.
-  std::string with_rest = b.substr(0, 20) + std::string(24, '\0') + b.substr(20);
+  std::string with_rest =
+      b.substr(0, 20) + std::string(24, '\0') + b.substr(20);
   std::ofstream(dir / "rest.mdd", std::ios::binary) << with_rest;
   EXPECT_EQ(ReadMdd(dir / "rest.mdd").frames, Sample().frames);
-  std::ofstream(dir / "short.mdd", std::ios::binary) << b.substr(0, b.size() - 1);
+  std::ofstream(dir / "short.mdd", std::ios::binary)
+      << b.substr(0, b.size() - 1);
   try {
     ReadMdd(dir / "short.mdd");
     FAIL() << "no throw";

@@ -7,14 +7,14 @@
 // mouth / jaw from the paper's §3 landmarks with a smooth falloff.
 #pragma once
 
+#include "exclone/core/animation.h"
+#include "exclone/core/types.h"
+
 #include <map>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/types.h"
 
 namespace exclone::controls {
 
@@ -26,7 +26,8 @@ struct Region {
 
 /// A region from a vertex group: weight 1 on the listed vertices, 0 elsewhere.
 /// \throws InvalidInputError if an index is outside [0, num_vertices).
-Region RegionFromVertexGroup(const std::string& name, int num_vertices,
+Region RegionFromVertexGroup(const std::string& name,
+                             int num_vertices,
                              const std::vector<int>& vertices);
 
 /// Landmark positions by name (mesh units, the mesh's frame).
@@ -62,9 +63,10 @@ const std::vector<std::string>& DefaultRegionLandmarks();
 /// \param positions #V×3 neutral positions.
 /// \throws InvalidInputError naming a missing landmark, or if the eye
 ///         sockets coincide or options.Check() fails.
-std::vector<Region> DefaultFaceRegions(const Vertices& positions,
-                                       const LandmarkMap& landmarks,
-                                       const DefaultRegionOptions& options = {});
+std::vector<Region> DefaultFaceRegions(
+    const Vertices& positions,
+    const LandmarkMap& landmarks,
+    const DefaultRegionOptions& options = {});
 
 struct IntensityOptions {
   double global = 1.0;  ///< gain on every motion vector (0: neutral)
@@ -78,14 +80,16 @@ struct IntensityOptions {
 /// Per-vertex gains (#V) of `options` over `regions`.
 /// \throws InvalidInputError if a gain names a region that is not given, a
 ///         region's weight count differs from num_vertices, or Check fails.
-Eigen::VectorXd VertexGains(int num_vertices, const std::vector<Region>& regions,
+Eigen::VectorXd VertexGains(int num_vertices,
+                            const std::vector<Region>& regions,
                             const IntensityOptions& options);
 
 /// out(v, t) = neutral(v) + gains(v)·(animation(v, t) − neutral(v)).
 /// \param neutral #V×3; \param gains #V.
 /// \throws InvalidInputError if the vertex counts differ or a gain is not
 ///         finite.
-Animation ScaleMotion(const Animation& animation, const Vertices& neutral,
+Animation ScaleMotion(const Animation& animation,
+                      const Vertices& neutral,
                       const Eigen::VectorXd& gains);
 
 }  // namespace exclone::controls

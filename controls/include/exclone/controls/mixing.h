@@ -3,11 +3,11 @@
 // out(t) = neutral + Σ_i w_i(t)·(A_i(t) − neutral).
 #pragma once
 
+#include "exclone/core/animation.h"
+
 #include <vector>
 
 #include <Eigen/Core>
-
-#include "exclone/core/animation.h"
 
 namespace exclone::controls {
 
@@ -27,7 +27,8 @@ struct MixSource {
 ///         num_frames, a non-finite weight, or num_frames < 1 or
 ///         frame_rate ≤ 0.
 Animation MixAnimations(const Vertices& neutral,
-                        const std::vector<MixSource>& sources, int num_frames,
+                        const std::vector<MixSource>& sources,
+                        int num_frames,
                         double frame_rate);
 
 /// Blendshape weights over time into an animation: frame f =
@@ -36,6 +37,7 @@ Animation MixAnimations(const Vertices& neutral,
 /// \throws InvalidInputError on a size mismatch or a non-finite weight.
 Animation AnimateBlendshapes(const Vertices& neutral,
                              const BlendshapeSet& shapes,
-                             const Eigen::MatrixXd& weights, double frame_rate);
+                             const Eigen::MatrixXd& weights,
+                             double frame_rate);
 
 }  // namespace exclone::controls

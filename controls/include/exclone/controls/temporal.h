@@ -2,12 +2,12 @@
 // capture jitter, and time remapping (speed).
 #pragma once
 
+#include "exclone/core/animation.h"
+
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-
-#include "exclone/core/animation.h"
 
 namespace exclone::controls {
 
@@ -34,7 +34,8 @@ std::vector<Biquad> DesignButterworthLowPass(const LowPassOptions& options,
 
 /// Magnitude of the zero-phase (forward-backward) filter at frequency f:
 /// |H(f)|² = 1 / (1 + (tan(πf/fs) / tan(πfc/fs))^(2N)).
-double ZeroPhaseGain(const LowPassOptions& options, double sample_rate_hz,
+double ZeroPhaseGain(const LowPassOptions& options,
+                     double sample_rate_hz,
                      double frequency_hz);
 
 /// Filters a signal forward then backward (filtfilt): zero phase, magnitude
@@ -45,7 +46,8 @@ double ZeroPhaseGain(const LowPassOptions& options, double sample_rate_hz,
 /// the padding instead of the data.
 /// pad = min(#samples − 1, max(3·(2·#sections+1), ⌈3·fs/fc⌉)).
 Eigen::VectorXd FiltFilt(const std::vector<Biquad>& sections,
-                         const Eigen::VectorXd& signal, double sample_rate_hz,
+                         const Eigen::VectorXd& signal,
+                         double sample_rate_hz,
                          double cutoff_hz);
 
 /// FiltFilt on every coordinate of every vertex of the animation (sample
@@ -65,7 +67,8 @@ enum class Interpolation { kLinear, kCatmullRom };
 /// is linear interpolation).
 /// \throws InvalidInputError if speed is not finite and positive or the
 ///         animation has no frames.
-Animation RemapTime(const Animation& animation, double speed,
+Animation RemapTime(const Animation& animation,
+                    double speed,
                     Interpolation interpolation = Interpolation::kLinear);
 
 }  // namespace exclone::controls

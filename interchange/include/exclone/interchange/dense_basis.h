@@ -10,9 +10,9 @@
 // max_components.
 #pragma once
 
-#include <Eigen/Core>
-
 #include "exclone/core/animation.h"
+
+#include <Eigen/Core>
 
 namespace exclone::interchange {
 
@@ -20,8 +20,7 @@ struct MorphBasis {
   /// #K×(3·#V): component k's per-vertex offsets (x0 y0 z0 x1 ...).
   Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> basis;
   /// #frames×#K.
-  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>
-      weights;
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> weights;
   double max_error = 0;  ///< max per-vertex error over all frames
   double rms_error = 0;  ///< RMS per-vertex error over all frames
   bool met_tolerance = true;
@@ -31,7 +30,9 @@ struct MorphBasis {
 ///        units, > 0). \param max_components ≥ 1.
 /// \throws InvalidInputError on a vertex count mismatch, an empty
 ///         animation or a non-positive tolerance / component cap.
-MorphBasis CompressMotion(const Animation& animation, const Vertices& neutral,
-                          double max_error, int max_components);
+MorphBasis CompressMotion(const Animation& animation,
+                          const Vertices& neutral,
+                          double max_error,
+                          int max_components);
 
 }  // namespace exclone::interchange

@@ -21,14 +21,14 @@
 // asset.extras.exclone_dense so readers can tell.
 #pragma once
 
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_topology.h"
+
 #include <cstdint>
 #include <filesystem>
 #include <string>
 
 #include <Eigen/Core>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_topology.h"
 
 namespace exclone::interchange {
 
@@ -44,11 +44,12 @@ struct DenseAnimationOptions {
 };
 
 struct GlbContent {
-  Mesh neutral;  ///< polygons are fan-triangulated for glTF
+  Mesh neutral;               ///< polygons are fan-triangulated for glTF
   BlendshapeSet blendshapes;  ///< may be empty
   /// #frames×#shapes blendshape weights over time (may be empty).
   Eigen::MatrixXd blendshape_weights;
-  Animation dense;  ///< dense animation on the neutral's vertices (may be empty)
+  Animation
+      dense;  ///< dense animation on the neutral's vertices (may be empty)
   /// Frame rate of blendshape_weights (the dense animation has its own).
   double weights_frame_rate = 30.0;
   std::string name = "exclone";  ///< mesh, node and animation name
@@ -58,8 +59,8 @@ struct GlbExportSummary {
   int num_vertices = 0;
   int num_triangles = 0;
   int num_blendshape_targets = 0;
-  int num_dense_targets = 0;  ///< K (PCA) or #frames (per-frame)
-  int num_frames = 0;         ///< keyframes of the animation (0: none)
+  int num_dense_targets = 0;   ///< K (PCA) or #frames (per-frame)
+  int num_frames = 0;          ///< keyframes of the animation (0: none)
   double dense_max_error = 0;  ///< measured, mesh units (PCA; 0 per-frame)
   double dense_rms_error = 0;
   bool dense_met_tolerance = true;

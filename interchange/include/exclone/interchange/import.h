@@ -12,12 +12,12 @@
 // prefer_core_readers is false.
 #pragma once
 
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_topology.h"
+
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_topology.h"
 
 namespace exclone::interchange {
 
@@ -40,7 +40,7 @@ struct ImportSummary {
 };
 
 struct ImportedMesh {
-  Mesh mesh;                 ///< neutral (file units; node transforms ignored)
+  Mesh mesh;                  ///< neutral (file units; node transforms ignored)
   BlendshapeSet blendshapes;  ///< morph targets (aiAnimMesh), names kept
   ImportSummary summary;
 };

@@ -2,13 +2,13 @@
 // `exclone controls` (apps/commands/*.cpp only parse arguments).
 #pragma once
 
+#include "exclone/interchange/gltf_export.h"
+#include "exclone/interchange/import.h"
+
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
-
-#include "exclone/interchange/gltf_export.h"
-#include "exclone/interchange/import.h"
 
 namespace exclone::interchange {
 
@@ -62,7 +62,7 @@ struct ControlsJob {
   std::map<std::string, double> region_gains;
   std::filesystem::path regions_json;    ///< optional (region_io.h)
   std::filesystem::path landmarks_json;  ///< optional: default regions
-  double lowpass_hz = 0;  ///< 0: off
+  double lowpass_hz = 0;                 ///< 0: off
   int lowpass_order = 2;
   double speed = 1.0;
   std::filesystem::path out;  ///< .pc2 or .mdd

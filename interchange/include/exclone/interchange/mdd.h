@@ -7,9 +7,9 @@
 // they are (no axis swap; Blender's importer applies none either).
 #pragma once
 
-#include <filesystem>
-
 #include "exclone/core/animation.h"
+
+#include <filesystem>
 
 namespace exclone::interchange {
 

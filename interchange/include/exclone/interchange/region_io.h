@@ -2,10 +2,10 @@
 // landmarks.json layout) and regions (vertex groups or weight maps).
 #pragma once
 
+#include "exclone/controls/intensity.h"
+
 #include <filesystem>
 #include <vector>
-
-#include "exclone/controls/intensity.h"
 
 namespace exclone::interchange {
 
