@@ -5,9 +5,12 @@ add_library(exclone_cli OBJECT
   command_registry.cpp
   commands/bind.cpp
   commands/clone.cpp
+  commands/controls.cpp
   commands/convert.cpp
   commands/demo.cpp
   commands/evaluate.cpp
+  commands/export.cpp
+  commands/import.cpp
   commands/info.cpp
   commands/inspect.cpp
   commands/landmarks.cpp
@@ -21,6 +24,8 @@ target_link_libraries(exclone_cli PUBLIC
   exclone::core
   exclone::clone
   exclone::synth
+  exclone::controls
+  exclone::interchange
   exclone::capture
   exclone::solve
   CLI11::CLI11
