@@ -23,6 +23,7 @@ int RunClone(int argc, char** argv) {
   double lambda = -1;
   std::string estimator = "paper";
   bool no_lip_points = false, gcv = false;
+  int icp_iterations = -1, icp_samples = 0;
   int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
@@ -45,6 +46,10 @@ int RunClone(int argc, char** argv) {
                  "nearest-centre distance (the paper)");
   app.add_option("--lambda", lambda,
                  "fixed ridge lambda instead of the GCV estimate (0: interpolate)");
+  app.add_option("--icp-iterations", icp_iterations,
+                 "closest-point refinement passes of the RBF morph (0: off)");
+  app.add_option("--icp-samples", icp_samples,
+                 "farthest-point source samples added per refinement pass");
   app.add_flag("--gcv", gcv, "estimate lambda by GCV (the default; use with --naive)");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
@@ -94,6 +99,8 @@ int RunClone(int argc, char** argv) {
     o.clone.morph.estimate_lambda = false;
     o.clone.morph.lambda = lambda;
   }
+  if (icp_iterations >= 0) o.clone.icp_iterations = icp_iterations;
+  if (icp_samples > 0) o.clone.icp_samples = icp_samples;
   if (no_lips) o.clone.use_lip_contact_line = false;
   if (no_lip_points) o.clone.lip_points_in_morph = false;
   if (estimator == "jacobian") {

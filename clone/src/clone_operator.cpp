@@ -97,6 +97,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "jacobian_smoothing_passes must be >= 0";
     return false;
   }
+  if (icp_iterations < 0 || icp_samples < 1) {
+    if (why) *why = "icp_iterations must be >= 0 and icp_samples >= 1";
+    return false;
+  }
   if (lip_point_stride < 1) {
     if (why) *why = "lip_point_stride must be >= 1";
     return false;
@@ -335,11 +339,55 @@ class CloneBuilder {
     s_.gcv = ms.gcv;
     s_.gcv_iterations = ms.iterations;
     s_.max_landmark_residual = ms.max_landmark_residual;
+    if (o_.icp_iterations > 0) RefineByClosestPoints(S, D, names);
     morphed_ = morph.Apply(source_.positions);
     if (!morphed_.allFinite()) {
       throw SolverError("RBF morph produced non-finite positions");
     }
     s_.seconds_morph = Seconds(start);
+  }
+
+  // Non-rigid ICP: farthest-point samples of the source (seeded by the
+  // landmark centres, so samples fill the gaps between them) pulled onto
+  // their closest target points, refitted with the landmarks.
+  void RefineByClosestPoints(const Vertices& S, const Vertices& D,
+                             const std::vector<std::string>& names) {
+    const Vertices& P = source_.positions;
+    const int n = static_cast<int>(P.rows());
+    const int k = std::min(o_.icp_samples, n);
+    Eigen::VectorXd d2(n);
+    for (int v = 0; v < n; ++v) {
+      d2(v) = (S.rowwise() - P.row(v)).rowwise().squaredNorm().minCoeff();
+    }
+    std::vector<int> samples;
+    for (int i = 0; i < k; ++i) {
+      int best = 0;
+      if (d2.maxCoeff(&best) <= 0) break;
+      samples.push_back(best);
+      d2 = d2.cwiseMin((P.rowwise() - P.row(best)).rowwise().squaredNorm());
+    }
+    const int m = static_cast<int>(samples.size());
+    const AabbTree tree(target_.topology, target_.positions);
+    Vertices S2(S.rows() + m, 3), D2(S.rows() + m, 3);
+    S2.topRows(S.rows()) = S;
+    D2.topRows(S.rows()) = D;
+    std::vector<std::string> names2 = names;
+    for (int i = 0; i < m; ++i) {
+      S2.row(S.rows() + i) = P.row(samples[i]);
+      if (!names2.empty()) names2.push_back("icp_" + std::to_string(i));
+    }
+    for (int it = 0; it < o_.icp_iterations; ++it) {
+      for (int i = 0; i < m; ++i) {
+        const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
+        const auto hit = tree.ClosestPoint(q);
+        D2.row(S.rows() + i) = (hit ? hit->point : q).transpose();
+      }
+      RbfMorphSummary ms;
+      morph_ = RbfMorph::Fit(S2, D2, o_.morph, &ms, names2);
+      s_.lambda = ms.lambda;
+      s_.gcv = ms.gcv;
+      s_.gcv_iterations = ms.iterations;
+    }
   }
 
   // Projects the points with lip labels onto the surface, each lip side on

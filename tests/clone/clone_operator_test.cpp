@@ -50,6 +50,26 @@ TEST(CloneOperator, SelfCloneReproducesTheMotion) {
   EXPECT_EQ(s.num_target_vertices, head.mesh.num_vertices());
 }
 
+// The closest-point refinement adds sampled centres; on a self-clone each
+// morphed sample already lies on the target, so the refit must keep the
+// identity and the motion is reproduced.
+TEST(CloneOperator, ClosestPointRefinementKeepsASelfCloneExact) {
+  const test::TestHead head = test::MakeTestHead(20, 28, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  CloneOptions o = NaiveBaselineOptions();
+  o.icp_iterations = 2;
+  o.icp_samples = 40;
+  ASSERT_TRUE(o.Check());
+  const CloneOperator op = CloneOperator::Build(head.mesh, lm, head.mesh, lm, o);
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 1e-5));
+  o.icp_iterations = -1;
+  EXPECT_FALSE(o.Check());
+  o.icp_iterations = 1;
+  o.icp_samples = 0;
+  EXPECT_FALSE(o.Check());
+}
+
 // Target = a rotated and uniformly scaled copy of the source. The
 // direction adjustment must rotate the motion and the magnitude adjustment
 // scale it: target motion = s·Rot·m exactly (up to float rounding).

@@ -74,6 +74,13 @@ struct CloneOptions {
   /// lip_point_stride-th source lip vertex is used (1: all, the paper).
   bool lip_points_in_morph = true;
   int lip_point_stride = 1;
+  /// Correspondence refinement (non-rigid ICP, not in the paper): after the
+  /// landmark morph, icp_samples farthest-point-sampled source vertices are
+  /// added as extra RBF centres whose targets are the closest target-surface
+  /// points to their morphed positions; the morph is refitted (λ as in
+  /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
+  int icp_iterations = 0;
+  int icp_samples = 300;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
