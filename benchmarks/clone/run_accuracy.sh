@@ -32,7 +32,10 @@ for cfg in "naive --naive" "naive_gcv --naive --gcv" \
            "naive_gcv_s05 --naive --gcv --rbf-shape 0.5" \
            "paper_affine_s05 --affine --rbf-shape 0.5" \
            "jacobian_s05 --affine --no-lip-points --estimator jacobian --jacobian-smoothing 100 --rbf-shape 0.5" \
-           "closest_global_affine_s05 --affine --no-lip-points --no-projection --closest-point --estimator global-affine --rbf-shape 0.5"; do
+           "closest_global_affine_s05 --affine --no-lip-points --no-projection --closest-point --estimator global-affine --rbf-shape 0.5" \
+           "global_affine_nolips_s05 --affine --no-lips --no-projection --closest-point --estimator global-affine --rbf-shape 0.5" \
+           "global_affine_nolips_s05_icp --affine --no-lips --no-projection --closest-point --estimator global-affine --rbf-shape 0.5 --icp-iterations 3 --icp-samples 1000" \
+           "naive_gcv_s05_icp --naive --gcv --rbf-shape 0.5 --icp-iterations 3 --icp-samples 1000"; do
   set -- $cfg; name=$1; shift
   run case1 "$F/neutral.obj" "$W/src.json" "$F/expressions" "$name" "$@"
   run case3 "$B/ict_remeshed/identity_sample/target.obj" "$W/remeshed.json" \
