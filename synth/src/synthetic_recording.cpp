@@ -589,7 +589,8 @@ std::string MarkerMapJson(const SyntheticRecording& recording) {
                             {"barycentric",
                              {b.point.barycentric.x(), b.point.barycentric.y(),
                               b.point.barycentric.z()}},
-                            {"vertex", b.nearest_vertex.value()},
+                            {"nearest_vertex", b.nearest_vertex.value()},
+                            {"role", b.rigid ? "rigid" : "face"},
                             {"parameter", {b.parameter.x(), b.parameter.y()}},
                             {"rigid", b.rigid}});
   }
