@@ -363,30 +363,13 @@ std::string EncodeCsv(const MarkerSequence& seq) {
                               "' is empty, holds line breaks or surrounding "
                               "blanks");
   }
-  const int m = seq.num_markers();
-  const int n = seq.num_frames();
   std::string out = "frame,time";
   for (const std::string& l : seq.labels) {
     for (const char* axis : {"_x", "_y", "_z"})
       out += "," + QuoteIfNeeded(l + axis);
   }
   out += '\n';
-  for (int f = 0; f < n; ++f) {
-    out += std::to_string(seq.first_frame + f);
-    out += ',';
-    out += FormatNumber(seq.Time(f));
-    for (int k = 0; k < m; ++k) {
-      if (seq.valid(f, k)) {
-        for (int c = 0; c < 3; ++c) {
-          out += ',';
-          out += FormatNumber(seq.positions(f, 3 * k + c));
-        }
-      } else {
-        out += ",,,";
-      }
-    }
-    out += '\n';
-  }
+  internal::AppendMarkerRows(seq, ',', &out);
   return out;
 }
 

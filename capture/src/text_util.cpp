@@ -133,4 +133,20 @@ bool MakeUnique(std::vector<std::string>* labels) {
   return true;
 }
 
+void AppendMarkerRows(const MarkerSequence& seq, char sep, std::string* out) {
+  const int m = seq.num_markers();
+  for (int f = 0; f < seq.num_frames(); ++f) {
+    *out += std::to_string(seq.first_frame + f);
+    *out += sep;
+    *out += FormatNumber(seq.Time(f));
+    for (int k = 0; k < m; ++k) {
+      for (int c = 0; c < 3; ++c) {
+        *out += sep;
+        if (seq.valid(f, k)) *out += FormatNumber(seq.positions(f, 3 * k + c));
+      }
+    }
+    *out += '\n';
+  }
+}
+
 }  // namespace exclone::capture::internal

@@ -9,6 +9,8 @@
 #include <string_view>
 #include <vector>
 
+#include "exclone/core/markers.h"
+
 namespace exclone::capture::internal {
 
 /// Splits into lines on \n, dropping a trailing \r from each.
@@ -31,5 +33,9 @@ std::string FormatNumber(double v);
 std::optional<double> UnitToMm(std::string_view unit);
 /// Makes labels unique by appending _2, _3...; returns true if any changed.
 bool MakeUnique(std::vector<std::string>* labels);
+/// Appends one line per frame: frame number, time (s), then x y z of every
+/// marker (mm), fields separated by `sep`; an invalid marker is three empty
+/// fields. Shared by the CSV and TRC writers.
+void AppendMarkerRows(const MarkerSequence& seq, char sep, std::string* out);
 
 }  // namespace exclone::capture::internal

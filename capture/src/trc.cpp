@@ -211,22 +211,7 @@ std::string EncodeTrc(const MarkerSequence& seq, const std::string& file_name) {
     out += "\tX" + i + "\tY" + i + "\tZ" + i;
   }
   out += "\n\n";
-  for (int f = 0; f < n; ++f) {
-    out += std::to_string(seq.first_frame + f);
-    out += '\t';
-    out += FormatNumber(seq.Time(f));
-    for (int k = 0; k < m; ++k) {
-      if (seq.valid(f, k)) {
-        for (int c = 0; c < 3; ++c) {
-          out += '\t';
-          out += FormatNumber(seq.positions(f, 3 * k + c));
-        }
-      } else {
-        out += "\t\t\t";
-      }
-    }
-    out += '\n';
-  }
+  internal::AppendMarkerRows(seq, '\t', &out);
   return out;
 }
 
