@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "command_registry.h"
+#include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -16,19 +17,7 @@ namespace {
 int RunCapture(const std::string& name,
                std::vector<std::string> args,
                std::string* out) {
-  for (const Command& c : Commands()) {
-    if (c.name != name) continue;
-    std::vector<std::string> storage = {"exclone " + name};
-    storage.insert(storage.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& s : storage) argv.push_back(s.data());
-    ::testing::internal::CaptureStdout();
-    const int rc = c.run(static_cast<int>(argv.size()), argv.data());
-    *out = ::testing::internal::GetCapturedStdout();
-    return rc;
-  }
-  ADD_FAILURE() << "no command " << name;
-  return -1;
+  return RunCommandCapturingStdout(name, std::move(args), out);
 }
 
 TEST(CaptureCommands, InspectJsonHasTheDocumentedKeys) {

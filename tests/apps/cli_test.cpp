@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command_registry.h"
+#include "run_command.h"
 #include "exclone/core/mesh_io.h"
 #include "shapes.h"
 #include "test_support.h"
@@ -16,18 +17,7 @@
 namespace exclone::cli {
 namespace {
 
-int RunCommand(const std::string& name, std::vector<std::string> args) {
-  for (const Command& c : Commands()) {
-    if (c.name != name) continue;
-    std::vector<std::string> storage = {"exclone " + name};
-    storage.insert(storage.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& s : storage) argv.push_back(s.data());
-    return c.run(static_cast<int>(argv.size()), argv.data());
-  }
-  ADD_FAILURE() << "no command " << name;
-  return -1;
-}
+
 
 TEST(Cli, EveryCommandAnswersHelp) {
   ASSERT_FALSE(Commands().empty());

@@ -12,23 +12,14 @@
 #include <vector>
 
 #include "command_registry.h"
+#include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
 
-int RunCommand(const std::string& name, std::vector<std::string> args) {
-  for (const Command& c : Commands()) {
-    if (c.name != name) continue;
-    args.insert(args.begin(), "exclone " + name);
-    std::vector<char*> argv;
-    for (auto& s : args) argv.push_back(s.data());
-    return c.run(static_cast<int>(argv.size()), argv.data());
-  }
-  ADD_FAILURE() << name << " is not registered";
-  return -1;
-}
+
 
 class InterchangeCli : public ::testing::Test {
  protected:

@@ -9,26 +9,15 @@
 #include <vector>
 
 #include "command_registry.h"
+#include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
 
-int RunSynth(const std::string& name, std::vector<std::string> args) {
-  for (const Command& c : Commands()) {
-    if (c.name != name) continue;
-    args.insert(args.begin(), "exclone " + name);
-    std::vector<char*> argv;
-    for (auto& s : args) argv.push_back(s.data());
-    return c.run(static_cast<int>(argv.size()), argv.data());
-  }
-  ADD_FAILURE() << name << " is not registered";
-  return -1;
-}
-
 int RunSynthHead(std::vector<std::string> args) {
-  return RunSynth("synth head", std::move(args));
+  return RunCommand("synth head", std::move(args));
 }
 
 TEST(SynthHeadCommand, WritesHeadExpressionsAndLandmarks) {
@@ -66,7 +55,7 @@ TEST(SynthRecordingCommand, WritesAC3dAndItsTruth) {
              "head_motion": [{"time": 1, "rotation_deg": [0, 10, 0]}]})";
   }
   ::testing::internal::CaptureStdout();
-  const int rc = RunSynth(
+  const int rc = RunCommand(
       "synth recording",
       {"--resolution", "48", "--performance", perf.string(), "--noise", "0.2",
        "--dropout", "0.05", "--out", (dir / "take.c3d").string()});
