@@ -21,12 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::CreateTestDir;
 using test::MatrixNear;
-
-void WriteBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
+using test::WriteBytes;
 
 std::vector<std::vector<int>> Polygons(const MeshTopology& t) {
   std::vector<std::vector<int>> polys;

@@ -1,6 +1,7 @@
 #include "test_support.h"
 
 #include <cstdlib>
+#include <fstream>
 
 namespace exclone::test {
 namespace fs = std::filesystem;
@@ -18,6 +19,13 @@ fs::path SharedDataDir() {
 fs::path SharedData(const std::string& relative) {
   const fs::path dir = SharedDataDir();
   return dir.empty() ? fs::path() : dir / relative;
+}
+
+void WriteBytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  ASSERT_TRUE(out.good()) << "cannot write " << path;
 }
 
 fs::path CreateTestDir() {

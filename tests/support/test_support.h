@@ -21,6 +21,10 @@ std::filesystem::path SharedData(const std::string& relative);
 /// A fresh empty folder for this test, removed at the next run.
 std::filesystem::path CreateTestDir();
 
+/// Writes `bytes` to `path` exactly as given (binary), replacing the file;
+/// for hand-made malformed inputs. Fails the current test if it cannot.
+void WriteBytes(const std::filesystem::path& path, const std::string& bytes);
+
 /// Max-abs difference of two same-shaped matrices, with where it happens.
 template <typename A, typename B>
 ::testing::AssertionResult MatrixNear(const Eigen::MatrixBase<A>& a,
