@@ -34,4 +34,4 @@ if(EXCLONE_HAVE_VTK)
   exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
 endif()
 exclone_add_benchmark(clone_benchmark
-  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)

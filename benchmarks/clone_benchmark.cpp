@@ -1,21 +1,36 @@
-// Clone operator speed (issue 3): build time for ICT → targets of growing
-// size (the remeshed identity_sample target, subdivided 1→4 once and twice),
-// apply speed (frames/s, effective GB/s) next to a STREAM-style triad over
-// the same number of bytes. Needs ../shared/data (skips without it).
+// Clone operator speed (issue 3, "Speed"). Source: ICT neutral.obj. Targets:
+//   0–2  the built-in human head (synth) at ≈3k, ≈20k, ≈100k vertices, with
+//        automatic landmarks (§3 search on both meshes);
+//   3–5  ICT identity_sample remeshed (bench/ict_remeshed, 7.5k) and its
+//        1→4 midpoint subdivisions (30k, 119k) with the 68 Multi-PIE
+//        landmarks + mouth corners (session 1's measurement).
+// Build: wall time per build, process CPU time of all threads per build
+// (`cpu_seconds_per_build`), stage wall times. Apply: frames/s and
+// effective GB/s of CloneOperator::Apply, with the bytes counted honestly
+// (compact operator + source motion read once + target motion written),
+// next to a STREAM triad a = b + s·c over the same number of bytes measured
+// alternately in the same run (`fraction_of_triad`, min time of each over
+// the rounds, so load from other processes hits both alike).
 //
-//   clone_benchmark --benchmark_format=json   ($EXCLONE_SHARED_DATA or the
-//   configured EXCLONE_SHARED_DATA folder)
+//   clone_benchmark --benchmark_format=json --benchmark_out=clone.json
+//   ($EXCLONE_SHARED_DATA or the configured EXCLONE_SHARED_DATA folder; the
+//   benchmarks skip with a message without it). See benchmarks/README.md.
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
+#include <sstream>
 
 #include "exclone/clone/clone_operator.h"
+#include "exclone/clone/landmark_search.h"
 #include "exclone/core/mesh_io.h"
+#include "exclone/synth/procedural_head.h"
 
 #include <nlohmann/json.hpp>
 
@@ -23,10 +38,23 @@ namespace {
 
 using namespace exclone;
 namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
 
 fs::path DataDir() {
   if (const char* env = std::getenv("EXCLONE_SHARED_DATA")) return env;
   return EXCLONE_SHARED_DATA_DEFAULT;
+}
+
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double LoadAverage() {
+  double l[1] = {0};
+  return getloadavg(l, 1) == 1 ? l[0] : -1;
 }
 
 // Midpoint subdivision: every triangle into four (vertices stay on the
@@ -59,32 +87,6 @@ Mesh Subdivide(const Mesh& m) {
   return s;
 }
 
-struct Setup {
-  Mesh source;
-  clone::LandmarkSet source_landmarks;
-  std::vector<Mesh> targets;  // 0, 1, 2 subdivisions
-  std::vector<clone::LandmarkSet> target_landmarks;
-  std::vector<std::unique_ptr<clone::CloneOperator>> ops;
-  bool ok = false;
-};
-
-Setup& Get() {
-  static Setup s = [] {
-    Setup s;
-    const fs::path d = DataDir();
-    if (!fs::exists(d / "faces/ict_facekit/neutral.obj")) return s;
-    s.source = ReadObj(d / "faces/ict_facekit/neutral.obj");
-    Mesh t = ReadObj(d / "bench/ict_remeshed/identity_sample/target.obj");
-    for (int k = 0; k < 3; ++k) {
-      s.targets.push_back(t);
-      t = Subdivide(t);
-    }
-    s.ok = true;
-    return s;
-  }();
-  return s;
-}
-
 // The 68 Multi-PIE vertices + mouth corners of ICT's regions file; on the
 // source as vertex ids, on a target as the identity's positions at the same
 // ids, snapped onto the target (read at run time: data stays in shared/).
@@ -108,12 +110,12 @@ std::vector<std::pair<std::string, int>> IctLandmarkIds() {
   return out;
 }
 
-clone::LandmarkSet Landmarks(const Mesh& mesh, const std::string& which) {
+clone::LandmarkSet IctLandmarks(const Mesh& mesh, bool source) {
   static const Vertices identity =
       ReadObjPositions(DataDir() / "faces/ict_facekit/identities/identity_sample.obj");
   nlohmann::json list = nlohmann::json::array();
   for (const auto& [name, v] : IctLandmarkIds()) {
-    if (which == "source") {
+    if (source) {
       list.push_back({{"name", name}, {"vertex", v}});
     } else {
       list.push_back({{"name", name},
@@ -122,31 +124,109 @@ clone::LandmarkSet Landmarks(const Mesh& mesh, const std::string& which) {
   }
   nlohmann::json doc;
   doc["landmarks"] = list;
-  return clone::ParseLandmarks(doc.dump(), which, mesh);
+  return clone::ParseLandmarks(doc.dump(), source ? "source" : "target", mesh);
 }
 
-clone::CloneOptions Options() {
+struct Case {
+  std::string name;
+  Mesh target;
+  clone::LandmarkSet source_landmarks, target_landmarks;
+  std::unique_ptr<clone::CloneOperator> op;
+};
+
+// Grid resolutions of the built-in head for ≈3k, ≈20k, ≈100k vertices.
+constexpr int kHeadResolutions[3] = {68, 176, 394};
+constexpr int kNumCases = 6;
+
+struct Setup {
+  bool ok = false;
+  Mesh source;
+  std::vector<std::unique_ptr<Case>> cases = std::vector<std::unique_ptr<Case>>(kNumCases);
+};
+
+Setup& Data() {
+  static Setup s = [] {
+    Setup s;
+    const fs::path d = DataDir();
+    if (!fs::exists(d / "faces/ict_facekit/neutral.obj") ||
+        !fs::exists(d / "bench/ict_remeshed/identity_sample/target.obj")) {
+      return s;
+    }
+    s.source = ReadObj(d / "faces/ict_facekit/neutral.obj");
+    s.ok = true;
+    return s;
+  }();
+  return s;
+}
+
+// Cases are made on first use (a filtered run prepares only its own).
+Case* GetCase(int k) {
+  Setup& s = Data();
+  if (!s.ok) return nullptr;
+  if (s.cases[k]) return s.cases[k].get();
+  auto c = std::make_unique<Case>();
+  if (k < 3) {
+    synth::HeadOptions ho;
+    ho.resolution = kHeadResolutions[k];
+    c->target = synth::MakeHead(ho).mesh;
+    const clone::AutomaticCorrespondences ac =
+        clone::FindCorrespondences(s.source, c->target);
+    c->source_landmarks = ac.source;
+    c->target_landmarks = ac.target;
+    c->name = "synth_head_r" + std::to_string(ho.resolution);
+  } else {
+    Mesh t = ReadObj(DataDir() / "bench/ict_remeshed/identity_sample/target.obj");
+    for (int i = 3; i < k; ++i) t = Subdivide(t);
+    c->target = std::move(t);
+    c->source_landmarks = IctLandmarks(s.source, true);
+    c->target_landmarks = IctLandmarks(c->target, false);
+    c->name = "ict_remeshed_subdiv" + std::to_string(k - 3);
+  }
+  s.cases[k] = std::move(c);
+  return s.cases[k].get();
+}
+
+// The built-in head has a closed mouth (duplicated contact line) and ICT an
+// open slit: eq. 19 then pairs both ICT lips with one target line, which
+// makes the RBF system singular ("lip_upper_02 and lip_lower_17 at the
+// same place"), so the lip points stay out of the morph for those cases.
+clone::CloneOptions Options(int k, int threads) {
   clone::CloneOptions o;
   o.morph.affine = true;
+  o.lip_points_in_morph = k >= 3;
+  o.num_threads = threads;
   return o;
 }
 
+// Args: case, threads (0 = hardware).
 void BM_CloneBuild(benchmark::State& state) {
-  Setup& s = Get();
-  if (!s.ok) {
-    state.SkipWithError("../shared/data is absent");
+  Case* c = GetCase(static_cast<int>(state.range(0)));
+  if (!c) {
+    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
     return;
   }
-  const Mesh& target = s.targets[state.range(0)];
-  const auto sl = Landmarks(s.source, "source");
-  const auto tl = Landmarks(target, "target");
+  const Mesh& source = Data().source;
+  const clone::CloneOptions options =
+      Options(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   clone::CloneSummary summary;
+  double cpu = 0, wall = 0;
   for (auto _ : state) {
-    auto op = clone::CloneOperator::Build(s.source, sl, target, tl, Options(), &summary);
+    const double c0 = ProcessCpuSeconds();
+    const auto w0 = Clock::now();
+    auto op = clone::CloneOperator::Build(source, c->source_landmarks, c->target,
+                                          c->target_landmarks, options, &summary);
     benchmark::DoNotOptimize(op.matrix().nonZeros());
+    wall += std::chrono::duration<double>(Clock::now() - w0).count();
+    cpu += ProcessCpuSeconds() - c0;
   }
-  state.counters["target_vertices"] = target.num_vertices();
-  state.counters["source_vertices"] = s.source.num_vertices();
+  const double n = static_cast<double>(state.iterations());
+  state.SetLabel(c->name);
+  state.counters["target_vertices"] = c->target.num_vertices();
+  state.counters["source_vertices"] = source.num_vertices();
+  state.counters["threads"] = static_cast<double>(state.range(1));
+  state.counters["cpu_seconds_per_build"] = cpu / n;
+  state.counters["wall_seconds_per_build"] = wall / n;
+  state.counters["load_average_1min"] = LoadAverage();
   state.counters["seconds_validation"] = summary.seconds_validation;
   state.counters["seconds_morph"] = summary.seconds_morph;
   state.counters["seconds_projection"] = summary.seconds_projection;
@@ -155,70 +235,122 @@ void BM_CloneBuild(benchmark::State& state) {
   state.counters["seconds_adjustment"] = summary.seconds_adjustment;
   state.counters["seconds_assembly"] = summary.seconds_assembly;
 }
-BENCHMARK(BM_CloneBuild)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_CloneBuild)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0}})
+    ->Args({2, 1})
+    ->Args({5, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3)
+    ->UseRealTime();
 
-// Bytes one apply moves: the CSR values and column indices, the row
-// offsets, the source vector once and the target vector written.
-double ApplyBytes(const clone::CloneOperator::Matrix& m) {
+const clone::CloneOperator* GetOp(int k) {
+  Case* c = GetCase(k);
+  if (!c) return nullptr;
+  if (!c->op) {
+    c->op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
+        Data().source, c->source_landmarks, c->target, c->target_landmarks,
+        Options(k, 0)));
+  }
+  return c->op.get();
+}
+
+// What one Apply moves: the compact operator (or the CSR arrays when the
+// operator has no compact form), the source motion read once, the target
+// motion written once. Write-allocate reads are not counted (as in STREAM).
+double ApplyBytes(const clone::CloneOperator& op) {
+  const auto& m = op.matrix();
+  const double matrix_bytes =
+      op.compact_bytes() > 0
+          ? static_cast<double>(op.compact_bytes())
+          : static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
+                static_cast<double>(m.rows() + 1) * sizeof(int);
+  return matrix_bytes + static_cast<double>(m.cols() + m.rows()) * sizeof(float);
+}
+
+double CsrBytes(const clone::CloneOperator& op) {
+  const auto& m = op.matrix();
   return static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
          static_cast<double>(m.rows() + 1) * sizeof(int) +
          static_cast<double>(m.cols() + m.rows()) * sizeof(float);
 }
 
-const clone::CloneOperator& Op(int k) {
-  Setup& s = Get();
-  if (s.ops.empty()) s.ops.resize(3);
-  if (!s.ops[k]) {
-    s.ops[k] = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
-        s.source, Landmarks(s.source, "source"), s.targets[k],
-        Landmarks(s.targets[k], "target"), Options()));
-  }
-  return *s.ops[k];
+// Mean wall seconds per call of f over `reps` calls.
+template <typename F>
+double MeanSecondsPerCall(F&& f, int reps) {
+  const auto t0 = Clock::now();
+  for (int r = 0; r < reps; ++r) f();
+  return std::chrono::duration<double>(Clock::now() - t0).count() / reps;
 }
 
-void BM_CloneApply(benchmark::State& state) {
-  if (!Get().ok) {
-    state.SkipWithError("../shared/data is absent");
-    return;
-  }
-  const clone::CloneOperator& op = Op(static_cast<int>(state.range(0)));
-  std::vector<float> x(op.matrix().cols(), 0.01f), y(op.matrix().rows());
-  for (auto _ : state) {
-    op.Apply(x.data(), y.data());
-    benchmark::DoNotOptimize(y.data());
+struct Triad {
+  std::vector<float> a, b, c;
+  explicit Triad(double bytes)
+      : a(static_cast<std::size_t>(bytes / (3 * sizeof(float)))),
+        b(a.size(), 1.0f),
+        c(a.size(), 2.0f) {}
+  void Run() {
+    const float s = 0.5f;
+    const std::size_t n = a.size();
+    float* pa = a.data();
+    const float* pb = b.data();
+    const float* pc = c.data();
+    for (std::size_t i = 0; i < n; ++i) pa[i] = pb[i] + s * pc[i];
+    benchmark::DoNotOptimize(pa);
     benchmark::ClobberMemory();
   }
-  const double bytes = ApplyBytes(op.matrix());
-  state.counters["target_vertices"] = op.num_target_vertices();
-  state.counters["nonzeros"] = static_cast<double>(op.matrix().nonZeros());
+  double bytes() const { return 3.0 * static_cast<double>(a.size()) * sizeof(float); }
+};
+
+// Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product).
+void BM_CloneApply(benchmark::State& state) {
+  const clone::CloneOperator* op = GetOp(static_cast<int>(state.range(0)));
+  if (!op) {
+    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
+    return;
+  }
+  const bool csr = state.range(1) == 1;
+  const auto& m = op->matrix();
+  std::vector<float> x(static_cast<std::size_t>(m.cols())), y(static_cast<std::size_t>(m.rows()));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.01f * static_cast<float>(i % 97);
+  auto apply = [&] {
+    if (csr) {
+      Eigen::Map<Eigen::VectorXf>(y.data(), m.rows()).noalias() =
+          m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
+    } else {
+      op->Apply(x.data(), y.data());
+    }
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+  };
+  for (auto _ : state) apply();
+  const double bytes = csr ? CsrBytes(*op) : ApplyBytes(*op);
+  // Alternating rounds of the kernel and the triad (same bytes), each
+  // round ≈ 10 ms; the best round of each is kept.
+  Triad triad(bytes);
+  const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
+  double best_apply = 1e30, best_triad = 1e30;
+  for (int round = 0; round < 15; ++round) {
+    best_apply = std::min(best_apply, MeanSecondsPerCall(apply, reps));
+    best_triad = std::min(best_triad, MeanSecondsPerCall([&] { triad.Run(); }, reps));
+  }
+  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
+                 (csr ? " csr" : " compact"));
+  state.counters["target_vertices"] = op->num_target_vertices();
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
       benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["GB_per_second"] = benchmark::Counter(
       bytes * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["best_frames_per_second"] = 1.0 / best_apply;
+  state.counters["best_GB_per_second"] = bytes * 1e-9 / best_apply;
+  state.counters["triad_GB_per_second"] = triad.bytes() * 1e-9 / best_triad;
+  state.counters["fraction_of_triad"] = (bytes / best_apply) / (triad.bytes() / best_triad);
+  state.counters["load_average_1min"] = LoadAverage();
 }
-BENCHMARK(BM_CloneApply)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond)->UseRealTime();
-
-// STREAM triad a = b + s·c over the same number of bytes as the apply.
-void BM_StreamTriad(benchmark::State& state) {
-  if (!Get().ok) {
-    state.SkipWithError("../shared/data is absent");
-    return;
-  }
-  const double bytes = ApplyBytes(Op(static_cast<int>(state.range(0))).matrix());
-  const std::size_t n = static_cast<std::size_t>(bytes / (3 * sizeof(float)));
-  std::vector<float> a(n), b(n, 1.0f), c(n, 2.0f);
-  const float s = 0.5f;
-  for (auto _ : state) {
-    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];
-    benchmark::DoNotOptimize(a.data());
-    benchmark::ClobberMemory();
-  }
-  state.counters["bytes_per_pass"] = 3.0 * n * sizeof(float);
-  state.counters["GB_per_second"] = benchmark::Counter(
-      3.0 * n * sizeof(float) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
-}
-BENCHMARK(BM_StreamTriad)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK(BM_CloneApply)
+    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -14,5 +14,5 @@ exclone_add_library(NAME clone
     src/orientation.cpp
     src/clone_job.cpp
   PUBLIC_LINK_LIBS exclone::core
-  PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json
+  PRIVATE_LINK_LIBS nlohmann_json::nlohmann_json Threads::Threads
 )

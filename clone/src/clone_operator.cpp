@@ -9,7 +9,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include <Eigen/QR>
 
@@ -18,6 +21,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/log.h"
 #include "exclone/core/validation.h"
+#include "parallel.h"
 
 namespace exclone::clone {
 
@@ -103,6 +107,10 @@ bool CloneOptions::Check(std::string* why) const {
   }
   if (lip_point_stride < 1) {
     if (why) *why = "lip_point_stride must be >= 1";
+    return false;
+  }
+  if (num_threads < 0) {
+    if (why) *why = "num_threads must be >= 0";
     return false;
   }
   if (!lips.Check(&w)) {
@@ -213,12 +221,23 @@ class CloneBuilder {
   CloneOperator Run() {
     const auto start = Clock::now();
     Validate();
+    // The target-only work (mesh validation, the spatial index of the whole
+    // target) runs on a second thread while the lips and the morph are
+    // computed; its results are used in Project() and at the end.
+    BackgroundJoiner joiner{&background_};
+    if (internal::ResolveThreads(o_.num_threads) > 1) {
+      background_ = std::thread([this] { RunTargetJobs(); });
+    } else {
+      RunTargetJobs();
+    }
     FindLips();
     Morph();
     Project();
     AlignAndBind();
     Adjust();
     Assemble();
+    joiner.Join();
+    FinishValidation();
     s_.seconds_total = Seconds(start);
     return std::move(op_);
   }
@@ -229,6 +248,16 @@ class CloneBuilder {
     LogWarning(w);
   }
 
+  // Joins the background thread on every exit path (an exception in the
+  // main stages must not leave a joinable std::thread behind).
+  struct BackgroundJoiner {
+    std::thread* t;
+    void Join() {
+      if (t->joinable()) t->join();
+    }
+    ~BackgroundJoiner() { Join(); }
+  };
+
   void Validate() {
     std::string why;
     if (!o_.Check(&why)) throw InvalidInputError("clone options: " + why);
@@ -238,21 +267,49 @@ class CloneBuilder {
     s_.num_landmarks = static_cast<int>(pairs_.names.size());
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
-    const auto start = Clock::now();
-    const ValidationReport report = ValidateMesh(target_.topology, target_.positions);
-    s_.seconds_validation = Seconds(start);
-    if (!report.non_manifold_edges.empty()) {
-      Warn("target mesh has " + std::to_string(report.non_manifold_edges.size()) +
-           " non-manifold edges");
+  }
+
+  // Target-only jobs (possibly on the background thread): touches only
+  // report_, target_surface_, background_error_ and seconds_validation.
+  void RunTargetJobs() {
+    try {
+      const auto start = Clock::now();
+      report_ = ValidateMesh(target_.topology, target_.positions);
+      s_.seconds_validation = Seconds(start);
+      if (o_.project_source) {
+        target_surface_.emplace(target_.topology, target_.positions);
+      }
+    } catch (...) {
+      background_error_ = std::current_exception();
     }
-    if (!report.inconsistent_orientation_edges.empty()) {
-      Warn("target mesh is not consistently oriented (" +
-           std::to_string(report.inconsistent_orientation_edges.size()) +
-           " edges)");
+  }
+
+  // The validation warnings come first in the summary, as when the
+  // validation ran before everything else.
+  void FinishValidation() {
+    if (background_error_) std::rethrow_exception(background_error_);
+    std::vector<std::string> w;
+    if (!report_.non_manifold_edges.empty()) {
+      w.push_back("target mesh has " +
+                  std::to_string(report_.non_manifold_edges.size()) +
+                  " non-manifold edges");
     }
-    if (report.SeemsInward()) {
-      Warn("target mesh seems oriented inward");
+    if (!report_.inconsistent_orientation_edges.empty()) {
+      w.push_back("target mesh is not consistently oriented (" +
+                  std::to_string(report_.inconsistent_orientation_edges.size()) +
+                  " edges)");
     }
+    if (report_.SeemsInward()) w.push_back("target mesh seems oriented inward");
+    for (const std::string& m : w) LogWarning(m);
+    s_.warnings.insert(s_.warnings.begin(), w.begin(), w.end());
+  }
+
+  // The background target surface, waited for (the only place the main
+  // thread reads it before the final join).
+  const ProjectionSurface* WaitForTargetSurface() {
+    if (background_.joinable()) background_.join();
+    if (background_error_) std::rethrow_exception(background_error_);
+    return target_surface_ ? &*target_surface_ : nullptr;
   }
 
   std::optional<Vec3> Corner(const LandmarkSet& set, const std::string& name) {
@@ -264,10 +321,14 @@ class CloneBuilder {
   void FindLips() {
     const auto start = Clock::now();
     if (o_.use_lip_contact_line) {
-      op_.source_lips_ = FindLipLines(source_, Corner(sl_, o_.lip_corner_right),
-                                      Corner(sl_, o_.lip_corner_left), o_.lips);
-      op_.target_lips_ = FindLipLines(target_, Corner(tl_, o_.lip_corner_right),
-                                      Corner(tl_, o_.lip_corner_left), o_.lips);
+      const auto sr = Corner(sl_, o_.lip_corner_right);
+      const auto sl = Corner(sl_, o_.lip_corner_left);
+      const auto tr = Corner(tl_, o_.lip_corner_right);
+      const auto tl = Corner(tl_, o_.lip_corner_left);
+      internal::ParallelInvoke(
+          o_.num_threads,
+          [&] { op_.source_lips_ = FindLipLines(source_, sr, sl, o_.lips); },
+          [&] { op_.target_lips_ = FindLipLines(target_, tr, tl, o_.lips); });
       if (op_.source_lips_.found() != op_.target_lips_.found()) {
         Warn(std::string("lip contact line found on the ") +
              (op_.source_lips_.found() ? "source" : "target") +
@@ -278,8 +339,16 @@ class CloneBuilder {
     }
     s_.source_lips = KindName(op_.source_lips_.kind);
     s_.target_lips = KindName(op_.target_lips_.kind);
-    op_.source_labels_ = LabelLipRegions(source_, op_.source_lips_, o_.lips);
-    op_.target_labels_ = LabelLipRegions(target_, op_.target_lips_, o_.lips);
+    internal::ParallelInvoke(
+        o_.num_threads,
+        [&] {
+          op_.source_labels_ =
+              LabelLipRegions(source_, op_.source_lips_, o_.lips);
+        },
+        [&] {
+          op_.target_labels_ =
+              LabelLipRegions(target_, op_.target_lips_, o_.lips);
+        });
     s_.seconds_lips += Seconds(start);
   }
 
@@ -340,7 +409,17 @@ class CloneBuilder {
     s_.gcv_iterations = ms.iterations;
     s_.max_landmark_residual = ms.max_landmark_residual;
     if (o_.icp_iterations > 0) RefineByClosestPoints(S, D, names);
-    morphed_ = morph.Apply(source_.positions);
+    // Row by row as RbfMorph::Apply(Vertices) does, over the threads.
+    morphed_.resize(source_.positions.rows(), 3);
+    internal::ParallelChunks(
+        static_cast<int>(source_.positions.rows()), o_.num_threads, 256,
+        [&](int, int begin, int end) {
+          for (int i = begin; i < end; ++i) {
+            morphed_.row(i) =
+                morph.Apply(Vec3(source_.positions.row(i).transpose()))
+                    .transpose();
+          }
+        });
     if (!morphed_.allFinite()) {
       throw SolverError("RBF morph produced non-finite positions");
     }
@@ -397,8 +476,10 @@ class CloneBuilder {
                                  const MeshTopology& onto_topo,
                                  const Vertices& onto_pos,
                                  const std::vector<int>& onto_labels,
-                                 bool closest_only) {
+                                 bool closest_only,
+                                 const ProjectionSurface* full_surface = nullptr) {
     CylindricalProjectionOptions po = o_.projection;
+    po.num_threads = o_.num_threads;
     ProjectionAxis axis = MakeAxis(po, target_.positions);
     if (closest_only) {
       // A zero-length radial ray never hits: every point takes its closest
@@ -416,10 +497,13 @@ class CloneBuilder {
       const std::vector<int>& which = groups[side + 1];
       if (which.empty()) continue;
       const bool restrict = side != 0;
-      const ProjectionSurface surface(
-          onto_topo, onto_pos,
-          restrict ? AllowedTriangles(onto_topo, onto_labels, side)
-                   : std::vector<char>{});
+      std::optional<ProjectionSurface> own;
+      if (restrict || !full_surface) {
+        own.emplace(onto_topo, onto_pos,
+                    restrict ? AllowedTriangles(onto_topo, onto_labels, side)
+                             : std::vector<char>{});
+      }
+      const ProjectionSurface& surface = own ? *own : *full_surface;
       ProjectionResult r = ProjectCylindrical(points, which, surface, axis, po);
       for (int i : which) {
         all.points[i] = r.points[i];
@@ -439,9 +523,9 @@ class CloneBuilder {
   void Project() {
     const auto start = Clock::now();
     if (o_.project_source) {
-      const ProjectionResult r =
-          ProjectBySide(morphed_, op_.source_labels_, target_.topology,
-                        target_.positions, op_.target_labels_, false);
+      const ProjectionResult r = ProjectBySide(
+          morphed_, op_.source_labels_, target_.topology, target_.positions,
+          op_.target_labels_, false, WaitForTargetSurface());
       op_.deformed_source_ = r.positions;
       s_.forward_ray_hits = r.num_ray_hits;
       s_.forward_misses = r.num_misses;
@@ -546,6 +630,7 @@ class CloneBuilder {
     const auto start = Clock::now();
     op_.matrix_ = AssembleCloneMatrix(source_.topology, op_.bindings_,
                                       op_.transforms_);
+    op_.BuildCompact();
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
     s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
@@ -559,6 +644,10 @@ class CloneBuilder {
   const CloneOptions& o_;
   CloneSummary& s_;
   LandmarkPairs pairs_;
+  std::thread background_;
+  std::exception_ptr background_error_;
+  ValidationReport report_;
+  std::optional<ProjectionSurface> target_surface_;
   RbfMorph morph_;
   Vertices morphed_;
   CloneOperator op_;
@@ -596,11 +685,84 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
   return out;
 }
 
+void CloneOperator::BuildCompact() {
+  compact_.clear();
+  const int nt = static_cast<int>(matrix_.rows() / 3);
+  if (matrix_.rows() != 3 * static_cast<Eigen::Index>(nt) || nt == 0) return;
+  const int* outer = matrix_.outerIndexPtr();
+  const int* inner = matrix_.innerIndexPtr();
+  const float* val = matrix_.valuePtr();
+  if (!matrix_.isCompressed()) return;
+  std::vector<CompactRow> rows(static_cast<std::size_t>(nt));
+  for (int i = 0; i < nt; ++i) {
+    // The three rows of a vertex must hold the same vertices, as whole
+    // column triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes);
+    // anything else keeps the CSR product.
+    const int n = outer[3 * i + 1] - outer[3 * i];
+    if (n % 3 != 0 || n > 9) return;
+    const int count = n / 3;
+    CompactRow& r = rows[i];
+    std::fill(std::begin(r.m), std::end(r.m), 0.0f);
+    for (int a = 0; a < 3; ++a) {
+      const int b = outer[3 * i + a];
+      if (outer[3 * i + a + 1] - b != n) return;
+      for (int q = 0; q < count; ++q) {
+        const int col = inner[b + 3 * q];
+        if (col % 3 != 0 || inner[b + 3 * q + 1] != col + 1 ||
+            inner[b + 3 * q + 2] != col + 2) {
+          return;
+        }
+        if (a == 0) {
+          r.v[q] = col / 3;
+        } else if (r.v[q] != col / 3) {
+          return;
+        }
+        for (int c = 0; c < 3; ++c) r.m[9 * a + 3 * q + c] = val[b + 3 * q + c];
+      }
+    }
+    if (count == 0) {
+      r.v[0] = r.v[1] = r.v[2] = -1;
+    } else {
+      for (int q = count; q < 3; ++q) r.v[q] = r.v[0];
+    }
+  }
+  compact_ = std::move(rows);
+}
+
 void CloneOperator::Apply(const float* source_motion,
                           float* target_motion) const {
-  const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
-  Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
-  y.noalias() = matrix_ * x;
+  if (compact_.empty()) {
+    const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
+    Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
+    y.noalias() = matrix_ * x;
+    return;
+  }
+  // Memory-bound: 120 bytes of operator per target vertex, streamed once;
+  // the source motion (12 bytes per source vertex) stays in cache. Each
+  // output sums its 9 terms in the CSR order (slot, then coordinate), so
+  // the zero-padded slots add +0 after the real terms and the result is
+  // the CSR product's exactly.
+  const CompactRow* rows = compact_.data();
+  const std::size_t nt = compact_.size();
+  for (std::size_t i = 0; i < nt; ++i) {
+    const CompactRow& r = rows[i];
+    float* out = target_motion + 3 * i;
+    if (r.v[0] < 0) {
+      out[0] = out[1] = out[2] = 0.0f;
+      continue;
+    }
+    const float* x0 = source_motion + 3 * static_cast<std::size_t>(r.v[0]);
+    const float* x1 = source_motion + 3 * static_cast<std::size_t>(r.v[1]);
+    const float* x2 = source_motion + 3 * static_cast<std::size_t>(r.v[2]);
+    const float g[9] = {x0[0], x0[1], x0[2], x1[0], x1[1],
+                        x1[2], x2[0], x2[1], x2[2]};
+    for (int a = 0; a < 3; ++a) {
+      const float* m = r.m + 9 * a;
+      float s = m[0] * g[0];
+      for (int k = 1; k < 9; ++k) s += m[k] * g[k];
+      out[a] = s;
+    }
+  }
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {
@@ -734,6 +896,7 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   }
   op.matrix_ = Eigen::Map<const Matrix>(3 * nt, 3 * ns, nnz, outer.data(),
                                         inner.data(), values.data());
+  op.BuildCompact();
   return op;
 }
 

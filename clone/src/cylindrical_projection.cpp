@@ -18,6 +18,7 @@
 
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
+#include "parallel.h"
 
 namespace exclone::clone {
 namespace {
@@ -48,6 +49,7 @@ bool CylindricalProjectionOptions::Check(std::string* why) const {
   if (!(max_hit_distance_floor >= 0)) {
     return fail("max_hit_distance_floor must be >= 0");
   }
+  if (num_threads < 0) return fail("num_threads must be >= 0");
   return true;
 }
 
@@ -96,49 +98,69 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
   RayOptions ray;
   ray.both_directions = true;
   ray.barycentric_tolerance = options.barycentric_tolerance;
-  for (int i : which) {
-    const Vec3 p = points.row(i).transpose();
-    if (!p.allFinite()) {
-      throw InvalidInputError("cylindrical projection: point " +
-                              std::to_string(i) + " is not finite");
-    }
-    Vec3 radial = p - axis.point;
-    radial -= radial.dot(a) * a;
-    std::optional<RayHit> hit;
-    if (radial.norm() > 1e-12) hit = surface.tree().Raycast(p, radial, ray);
-    bool use_closest = !hit.has_value();
-    std::optional<ClosestPointHit> closest;
-    const double floor = options.max_hit_distance_floor * surface.diagonal();
-    // Hits within the floor distance are always kept: no closest-point
-    // query is needed for them (most points).
-    if (hit && std::isfinite(options.max_hit_distance_ratio) &&
-        (hit->point - p).norm() > floor) {
-      closest = surface.tree().ClosestPoint(p);
-      const double hit_dist = (hit->point - p).norm();
-      const double limit =
-          std::max(options.max_hit_distance_ratio *
-                       std::sqrt(closest->squared_distance),
-                   floor);
-      if (hit_dist > limit) {
-        use_closest = true;
-        ++result.num_far_hits;
-      }
-    } else if (!hit) {
-      ++result.num_misses;
-    }
-    SurfacePoint sp;
-    if (use_closest) {
-      if (!closest) closest = surface.tree().ClosestPoint(p);
-      sp.triangle = surface.FullTriangle(closest->triangle);
-      sp.barycentric = ClampBarycentric(closest->barycentric);
-      result.positions.row(i) = closest->point.transpose();
-    } else {
-      ++result.num_ray_hits;
-      sp.triangle = surface.FullTriangle(hit->triangle);
-      sp.barycentric = ClampBarycentric(hit->barycentric);
-      result.positions.row(i) = hit->point.transpose();
-    }
-    result.points[i] = sp;
+  const double floor = options.max_hit_distance_floor * surface.diagonal();
+  // The points are independent: chunks of `which` run on their own threads,
+  // each writing only its points' slots and counting in its own counters
+  // (summed in chunk order), so the result does not depend on the thread
+  // count.
+  struct Counts {
+    int hits = 0, misses = 0, far = 0;
+  };
+  std::vector<Counts> counts(
+      static_cast<std::size_t>(internal::ResolveThreads(options.num_threads)));
+  const int used = internal::ParallelChunks(
+      static_cast<int>(which.size()), options.num_threads, 256,
+      [&](int chunk, int begin, int end) {
+        Counts& n = counts[chunk];
+        for (int w = begin; w < end; ++w) {
+          const int i = which[w];
+          const Vec3 p = points.row(i).transpose();
+          if (!p.allFinite()) {
+            throw InvalidInputError("cylindrical projection: point " +
+                                    std::to_string(i) + " is not finite");
+          }
+          Vec3 radial = p - axis.point;
+          radial -= radial.dot(a) * a;
+          std::optional<RayHit> hit;
+          if (radial.norm() > 1e-12) hit = surface.tree().Raycast(p, radial, ray);
+          bool use_closest = !hit.has_value();
+          std::optional<ClosestPointHit> closest;
+          // Hits within the floor distance are always kept: no closest-point
+          // query is needed for them (most points).
+          if (hit && std::isfinite(options.max_hit_distance_ratio) &&
+              (hit->point - p).norm() > floor) {
+            closest = surface.tree().ClosestPoint(p);
+            const double hit_dist = (hit->point - p).norm();
+            const double limit =
+                std::max(options.max_hit_distance_ratio *
+                             std::sqrt(closest->squared_distance),
+                         floor);
+            if (hit_dist > limit) {
+              use_closest = true;
+              ++n.far;
+            }
+          } else if (!hit) {
+            ++n.misses;
+          }
+          SurfacePoint sp;
+          if (use_closest) {
+            if (!closest) closest = surface.tree().ClosestPoint(p);
+            sp.triangle = surface.FullTriangle(closest->triangle);
+            sp.barycentric = ClampBarycentric(closest->barycentric);
+            result.positions.row(i) = closest->point.transpose();
+          } else {
+            ++n.hits;
+            sp.triangle = surface.FullTriangle(hit->triangle);
+            sp.barycentric = ClampBarycentric(hit->barycentric);
+            result.positions.row(i) = hit->point.transpose();
+          }
+          result.points[i] = sp;
+        }
+      });
+  for (int c = 0; c < used; ++c) {
+    result.num_ray_hits += counts[c].hits;
+    result.num_misses += counts[c].misses;
+    result.num_far_hits += counts[c].far;
   }
   return result;
 }

@@ -14,6 +14,7 @@
 // assembly of m_t = Σ_k b_k T_k m_k (eqs 16–18) as a sparse matrix.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -85,6 +86,9 @@ struct CloneOptions {
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
   std::string lip_corner_left = "mouth_corner_left";
+  /// Threads for the build (0: one per hardware thread). The operator does
+  /// not depend on it (every per-vertex result has its own slot).
+  int num_threads = 0;
 
   bool Check(std::string* why = nullptr) const;
 };
@@ -161,8 +165,18 @@ class CloneOperator {
   /// \throws InvalidInputError if the row count differs.
   Vertices ApplyMotion(const Vertices& source_motion) const;
   /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
-  /// (xyz interleaved, float). The hot path: one sparse product.
+  /// (xyz interleaved, float). The hot path: a fixed-stride kernel over the
+  /// compact layout (see compact_bytes()); the result equals the CSR
+  /// product matrix()·x bit for bit (same float terms, same order).
   void Apply(const float* source_motion, float* target_motion) const;
+  /// Bytes of the per-vertex layout Apply streams: per target vertex 3
+  /// source vertex indices (int32) and the combined 3×9 row block
+  /// [b1·T1 | b2·T2 | b3·T3] (float): 120 bytes. 0 when the matrix does not
+  /// have the one-triangle-per-vertex structure (a foreign file) and Apply
+  /// falls back to the CSR product.
+  std::size_t compact_bytes() const {
+    return compact_.size() * sizeof(CompactRow);
+  }
   /// Clones an animation of absolute source positions (#V_source per frame)
   /// into absolute target positions: target_neutral + M·(frame − source_neutral).
   /// \throws InvalidInputError if the vertex count differs.
@@ -189,7 +203,17 @@ class CloneOperator {
   const std::vector<int>& target_lip_labels() const { return target_labels_; }
 
  private:
+  // One target vertex: the (up to) three source vertices of its triangle,
+  // sorted, and its 3×9 block; unused slots repeat vertex v[0] with zero
+  // coefficients; v[0] = −1 marks an unbound vertex (no motion).
+  struct CompactRow {
+    std::int32_t v[3];
+    float m[27];  ///< m[9a + 3q + c] = (b_q T_q)(a, c)
+  };
+  void BuildCompact();
+
   Matrix matrix_;
+  std::vector<CompactRow> compact_;
   Vertices source_neutral_, target_neutral_;
   std::vector<SurfacePoint> bindings_;
   std::vector<Mat3> transforms_;

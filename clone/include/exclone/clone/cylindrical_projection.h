@@ -44,6 +44,9 @@ struct CylindricalProjectionOptions {
   /// points local. Infinity keeps every ray hit (the paper's rule).
   double max_hit_distance_ratio = 4.0;
   double max_hit_distance_floor = 0.01;  ///< fraction of the box diagonal
+  /// Threads for the per-point queries (0: one per hardware thread). The
+  /// result does not depend on it.
+  int num_threads = 0;
 
   bool Check(std::string* why = nullptr) const;
 };
