@@ -282,20 +282,36 @@ double MeanSecondsPerCall(F&& f, int reps) {
   return std::chrono::duration<double>(Clock::now() - t0).count() / reps;
 }
 
+// a = b + s·c; compiled for the default target (SSE2) and, as Apply has an
+// AVX2 path, for AVX2 too (the faster of the two is the reference).
+inline __attribute__((always_inline)) void TriadBody(float* a, const float* b,
+                                                     const float* c,
+                                                     std::size_t n) {
+  const float s = 0.5f;
+  for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];
+}
+void TriadDefault(float* a, const float* b, const float* c, std::size_t n) {
+  TriadBody(a, b, c, n);
+}
+__attribute__((target("avx2"))) void TriadAvx2(float* a, const float* b,
+                                               const float* c, std::size_t n) {
+  TriadBody(a, b, c, n);
+}
+
 struct Triad {
   std::vector<float> a, b, c;
+  bool avx2 = false;
   explicit Triad(double bytes)
       : a(static_cast<std::size_t>(bytes / (3 * sizeof(float)))),
         b(a.size(), 1.0f),
         c(a.size(), 2.0f) {}
   void Run() {
-    const float s = 0.5f;
-    const std::size_t n = a.size();
-    float* pa = a.data();
-    const float* pb = b.data();
-    const float* pc = c.data();
-    for (std::size_t i = 0; i < n; ++i) pa[i] = pb[i] + s * pc[i];
-    benchmark::DoNotOptimize(pa);
+    if (avx2) {
+      TriadAvx2(a.data(), b.data(), c.data(), a.size());
+    } else {
+      TriadDefault(a.data(), b.data(), c.data(), a.size());
+    }
+    benchmark::DoNotOptimize(a.data());
     benchmark::ClobberMemory();
   }
   double bytes() const { return 3.0 * static_cast<double>(a.size()) * sizeof(float); }
@@ -328,11 +344,19 @@ void BM_CloneApply(benchmark::State& state) {
   // round ≈ 10 ms; the best round of each is kept.
   Triad triad(bytes);
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
-  double best_apply = 1e30, best_triad = 1e30;
+  const bool has_avx2 = __builtin_cpu_supports("avx2");
+  double best_apply = 1e30, best_triad = 1e30, best_triad_sse2 = 1e30;
   for (int round = 0; round < 15; ++round) {
     best_apply = std::min(best_apply, MeanSecondsPerCall(apply, reps));
-    best_triad = std::min(best_triad, MeanSecondsPerCall([&] { triad.Run(); }, reps));
+    triad.avx2 = false;
+    best_triad_sse2 =
+        std::min(best_triad_sse2, MeanSecondsPerCall([&] { triad.Run(); }, reps));
+    if (has_avx2) {
+      triad.avx2 = true;
+      best_triad = std::min(best_triad, MeanSecondsPerCall([&] { triad.Run(); }, reps));
+    }
   }
+  best_triad = std::min(best_triad, best_triad_sse2);
   state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
                  (csr ? " csr" : " compact"));
   state.counters["target_vertices"] = op->num_target_vertices();
@@ -344,6 +368,7 @@ void BM_CloneApply(benchmark::State& state) {
   state.counters["best_frames_per_second"] = 1.0 / best_apply;
   state.counters["best_GB_per_second"] = bytes * 1e-9 / best_apply;
   state.counters["triad_GB_per_second"] = triad.bytes() * 1e-9 / best_triad;
+  state.counters["triad_sse2_GB_per_second"] = triad.bytes() * 1e-9 / best_triad_sse2;
   state.counters["fraction_of_triad"] = (bytes / best_apply) / (triad.bytes() / best_triad);
   state.counters["load_average_1min"] = LoadAverage();
 }

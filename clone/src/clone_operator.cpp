@@ -688,21 +688,29 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
 void CloneOperator::BuildCompact() {
   compact_.clear();
   const int nt = static_cast<int>(matrix_.rows() / 3);
-  if (matrix_.rows() != 3 * static_cast<Eigen::Index>(nt) || nt == 0) return;
+  if (matrix_.rows() != 3 * static_cast<Eigen::Index>(nt) || nt == 0 ||
+      !matrix_.isCompressed()) {
+    return;
+  }
   const int* outer = matrix_.outerIndexPtr();
   const int* inner = matrix_.innerIndexPtr();
   const float* val = matrix_.valuePtr();
-  if (!matrix_.isCompressed()) return;
-  std::vector<CompactRow> rows(static_cast<std::size_t>(nt));
+  std::vector<CompactBlock> blocks((static_cast<std::size_t>(nt) + kLanes - 1) /
+                                   kLanes);
+  for (CompactBlock& blk : blocks) {
+    std::memset(blk.v, 0, sizeof(blk.v));
+    std::memset(blk.m, 0, sizeof(blk.m));
+    blk.unbound = (1 << kLanes) - 1;
+  }
   for (int i = 0; i < nt; ++i) {
+    CompactBlock& blk = blocks[i / kLanes];
+    const int lane = i % kLanes;
     // The three rows of a vertex must hold the same vertices, as whole
     // column triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes);
     // anything else keeps the CSR product.
     const int n = outer[3 * i + 1] - outer[3 * i];
     if (n % 3 != 0 || n > 9) return;
     const int count = n / 3;
-    CompactRow& r = rows[i];
-    std::fill(std::begin(r.m), std::end(r.m), 0.0f);
     for (int a = 0; a < 3; ++a) {
       const int b = outer[3 * i + a];
       if (outer[3 * i + a + 1] - b != n) return;
@@ -713,21 +721,91 @@ void CloneOperator::BuildCompact() {
           return;
         }
         if (a == 0) {
-          r.v[q] = col / 3;
-        } else if (r.v[q] != col / 3) {
+          blk.v[q][lane] = col / 3;
+        } else if (blk.v[q][lane] != col / 3) {
           return;
         }
-        for (int c = 0; c < 3; ++c) r.m[9 * a + 3 * q + c] = val[b + 3 * q + c];
+        for (int c = 0; c < 3; ++c) {
+          blk.m[9 * a + 3 * q + c][lane] = val[b + 3 * q + c];
+        }
       }
     }
-    if (count == 0) {
-      r.v[0] = r.v[1] = r.v[2] = -1;
-    } else {
-      for (int q = count; q < 3; ++q) r.v[q] = r.v[0];
+    if (count > 0) {
+      blk.unbound &= ~(1 << lane);
+      for (int q = count; q < 3; ++q) blk.v[q][lane] = blk.v[0][lane];
     }
   }
-  compact_ = std::move(rows);
+  compact_ = std::move(blocks);
 }
+
+namespace {
+
+// The block kernel, inlined into a plain (SSE2) and an AVX2 copy. Each
+// output sums its 9 terms in the CSR order (slot, then coordinate) with
+// separate multiplies and adds (no FMA contraction: the AVX2 copy does not
+// enable FMA), and the zero-padded slots add +0 after the real terms, so
+// the result equals the CSR product's bit for bit on either path.
+template <typename Block, int L>
+inline __attribute__((always_inline)) void ApplyBlocksBody(
+    const Block* blocks, std::size_t num_blocks, std::size_t nt,
+    const float* source_motion, float* target_motion) {
+  for (std::size_t b = 0; b < num_blocks; ++b) {
+    const Block& blk = blocks[b];
+    float g[9][L];
+    for (int q = 0; q < 3; ++q) {
+      for (int l = 0; l < L; ++l) {
+        const float* x =
+            source_motion + 3 * static_cast<std::size_t>(blk.v[q][l]);
+        g[3 * q][l] = x[0];
+        g[3 * q + 1][l] = x[1];
+        g[3 * q + 2][l] = x[2];
+      }
+    }
+    float s[3][L];
+    for (int a = 0; a < 3; ++a) {
+      for (int l = 0; l < L; ++l) s[a][l] = blk.m[9 * a][l] * g[0][l];
+      for (int k = 1; k < 9; ++k) {
+        for (int l = 0; l < L; ++l) s[a][l] += blk.m[9 * a + k][l] * g[k][l];
+      }
+    }
+    if (blk.unbound) {
+      for (int l = 0; l < L; ++l) {
+        if (blk.unbound & (1 << l)) s[0][l] = s[1][l] = s[2][l] = 0.0f;
+      }
+    }
+    const std::size_t first = static_cast<std::size_t>(L) * b;
+    const int lanes = static_cast<int>(std::min<std::size_t>(L, nt - first));
+    float* out = target_motion + 3 * first;
+    for (int l = 0; l < lanes; ++l) {
+      out[3 * l] = s[0][l];
+      out[3 * l + 1] = s[1][l];
+      out[3 * l + 2] = s[2][l];
+    }
+  }
+}
+
+template <typename Block, int L>
+void ApplyBlocksDefault(const Block* blocks, std::size_t num_blocks,
+                        std::size_t nt, const float* x, float* y) {
+  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define EXCLONE_CLONE_HAVE_AVX2_KERNEL 1
+template <typename Block, int L>
+__attribute__((target("avx2"))) void ApplyBlocksAvx2(
+    const Block* blocks, std::size_t num_blocks, std::size_t nt,
+    const float* x, float* y) {
+  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
+}
+
+bool CpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
+}  // namespace
 
 void CloneOperator::Apply(const float* source_motion,
                           float* target_motion) const {
@@ -737,32 +815,18 @@ void CloneOperator::Apply(const float* source_motion,
     y.noalias() = matrix_ * x;
     return;
   }
-  // Memory-bound: 120 bytes of operator per target vertex, streamed once;
-  // the source motion (12 bytes per source vertex) stays in cache. Each
-  // output sums its 9 terms in the CSR order (slot, then coordinate), so
-  // the zero-padded slots add +0 after the real terms and the result is
-  // the CSR product's exactly.
-  const CompactRow* rows = compact_.data();
-  const std::size_t nt = compact_.size();
-  for (std::size_t i = 0; i < nt; ++i) {
-    const CompactRow& r = rows[i];
-    float* out = target_motion + 3 * i;
-    if (r.v[0] < 0) {
-      out[0] = out[1] = out[2] = 0.0f;
-      continue;
-    }
-    const float* x0 = source_motion + 3 * static_cast<std::size_t>(r.v[0]);
-    const float* x1 = source_motion + 3 * static_cast<std::size_t>(r.v[1]);
-    const float* x2 = source_motion + 3 * static_cast<std::size_t>(r.v[2]);
-    const float g[9] = {x0[0], x0[1], x0[2], x1[0], x1[1],
-                        x1[2], x2[0], x2[1], x2[2]};
-    for (int a = 0; a < 3; ++a) {
-      const float* m = r.m + 9 * a;
-      float s = m[0] * g[0];
-      for (int k = 1; k < 9; ++k) s += m[k] * g[k];
-      out[a] = s;
-    }
+  // 120 bytes of operator per target vertex, streamed once; the source
+  // motion (12 bytes per source vertex) stays in cache.
+  const std::size_t nt = static_cast<std::size_t>(num_target_vertices());
+#ifdef EXCLONE_CLONE_HAVE_AVX2_KERNEL
+  if (CpuHasAvx2()) {
+    ApplyBlocksAvx2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
+                                          source_motion, target_motion);
+    return;
   }
+#endif
+  ApplyBlocksDefault<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
+                                           source_motion, target_motion);
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {

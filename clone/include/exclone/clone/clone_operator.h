@@ -169,13 +169,14 @@ class CloneOperator {
   /// compact layout (see compact_bytes()); the result equals the CSR
   /// product matrix()·x bit for bit (same float terms, same order).
   void Apply(const float* source_motion, float* target_motion) const;
-  /// Bytes of the per-vertex layout Apply streams: per target vertex 3
-  /// source vertex indices (int32) and the combined 3×9 row block
-  /// [b1·T1 | b2·T2 | b3·T3] (float): 120 bytes. 0 when the matrix does not
-  /// have the one-triangle-per-vertex structure (a foreign file) and Apply
-  /// falls back to the CSR product.
+  /// Bytes of the layout Apply streams: per target vertex 3 source vertex
+  /// indices (int32) and the combined 3×9 row block [b1·T1 | b2·T2 | b3·T3]
+  /// (float), 120 bytes, interleaved in blocks of 8 vertices (the last
+  /// block padded; 4 bytes per block for a flag word, plus alignment). 0 when the matrix does not have the
+  /// one-triangle-per-vertex structure (a foreign file) and Apply falls back
+  /// to the CSR product.
   std::size_t compact_bytes() const {
-    return compact_.size() * sizeof(CompactRow);
+    return compact_.size() * sizeof(CompactBlock);
   }
   /// Clones an animation of absolute source positions (#V_source per frame)
   /// into absolute target positions: target_neutral + M·(frame − source_neutral).
@@ -203,17 +204,22 @@ class CloneOperator {
   const std::vector<int>& target_lip_labels() const { return target_labels_; }
 
  private:
-  // One target vertex: the (up to) three source vertices of its triangle,
-  // sorted, and its 3×9 block; unused slots repeat vertex v[0] with zero
-  // coefficients; v[0] = −1 marks an unbound vertex (no motion).
-  struct CompactRow {
-    std::int32_t v[3];
-    float m[27];  ///< m[9a + 3q + c] = (b_q T_q)(a, c)
+  // Eight target vertices (lanes) side by side, so that one SIMD operation
+  // serves four (SSE) or eight (AVX2) vertices: per lane the (up to) three source vertices of its
+  // triangle, sorted, and its 3×9 block. Unused slots repeat the lane's
+  // first vertex with zero coefficients; unbound vertices (and the padding
+  // lanes of the last block) have vertex 0, zero coefficients and their
+  // bit in `unbound` set (their output is written as 0).
+  static constexpr int kLanes = 8;
+  struct alignas(32) CompactBlock {
+    float m[27][kLanes];        ///< m[9a + 3q + c][lane] = (b_q T_q)(a, c)
+    std::int32_t v[3][kLanes];  ///< v[q][lane]
+    std::int32_t unbound = 0;   ///< bit `lane`
   };
   void BuildCompact();
 
   Matrix matrix_;
-  std::vector<CompactRow> compact_;
+  std::vector<CompactBlock> compact_;
   Vertices source_neutral_, target_neutral_;
   std::vector<SurfacePoint> bindings_;
   std::vector<Mat3> transforms_;
