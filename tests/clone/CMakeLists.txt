@@ -4,6 +4,7 @@ exclone_add_test(NAME clone
     landmarks_test.cpp
     rbf_morph_test.cpp
     clone_operator_test.cpp
+    clone_kernels_test.cpp
     evaluate_test.cpp
     ict_clone_test.cpp
     clone_job_test.cpp

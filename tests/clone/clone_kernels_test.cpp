@@ -1,0 +1,236 @@
+// The speed work on CloneOperator must not change its numbers: the build on
+// several threads against the serial build (the straightforward loop over
+// the vertices), and the compact Apply kernel against a plain loop over the
+// CSR entries and the per-vertex formula Σ b_k T_k m_k (eqs 17–18).
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "exclone/clone/clone_operator.h"
+#include "exclone/core/mesh_io.h"
+#include "test_heads.h"
+#include "test_support.h"
+
+namespace exclone::clone {
+namespace {
+
+// Equal operators: every binding, transform, deformed-source position and
+// matrix entry bit for bit, and the same summary counts.
+void ExpectSameOperator(const CloneOperator& a, const CloneSummary& sa,
+                        const CloneOperator& b, const CloneSummary& sb) {
+  ASSERT_EQ(a.target_bindings().size(), b.target_bindings().size());
+  for (std::size_t i = 0; i < a.target_bindings().size(); ++i) {
+    const SurfacePoint& p = a.target_bindings()[i];
+    const SurfacePoint& q = b.target_bindings()[i];
+    ASSERT_EQ(p.triangle, q.triangle) << "target vertex " << i;
+    ASSERT_EQ(p.barycentric, q.barycentric) << "target vertex " << i;
+  }
+  ASSERT_EQ(a.transforms().size(), b.transforms().size());
+  for (std::size_t v = 0; v < a.transforms().size(); ++v) {
+    ASSERT_EQ(a.transforms()[v], b.transforms()[v]) << "source vertex " << v;
+  }
+  EXPECT_TRUE(test::MatrixNear(a.deformed_source(), b.deformed_source(), 0));
+  const auto& ma = a.matrix();
+  const auto& mb = b.matrix();
+  ASSERT_EQ(ma.nonZeros(), mb.nonZeros());
+  ASSERT_EQ(0, std::memcmp(ma.outerIndexPtr(), mb.outerIndexPtr(),
+                           sizeof(int) * (ma.rows() + 1)));
+  ASSERT_EQ(0, std::memcmp(ma.innerIndexPtr(), mb.innerIndexPtr(),
+                           sizeof(int) * ma.nonZeros()));
+  ASSERT_EQ(0, std::memcmp(ma.valuePtr(), mb.valuePtr(),
+                           sizeof(float) * ma.nonZeros()));
+  EXPECT_EQ(sa.forward_ray_hits, sb.forward_ray_hits);
+  EXPECT_EQ(sa.forward_misses, sb.forward_misses);
+  EXPECT_EQ(sa.forward_far_hits, sb.forward_far_hits);
+  EXPECT_EQ(sa.reverse_ray_hits, sb.reverse_ray_hits);
+  EXPECT_EQ(sa.reverse_misses, sb.reverse_misses);
+  EXPECT_EQ(sa.reverse_far_hits, sb.reverse_far_hits);
+  EXPECT_EQ(sa.lip_flipped_before, sb.lip_flipped_before);
+  EXPECT_EQ(sa.lip_flipped_after, sb.lip_flipped_after);
+  EXPECT_EQ(sa.warnings, sb.warnings);
+}
+
+std::vector<float> RandomMotion(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<float> x(3 * static_cast<std::size_t>(n));
+  for (float& v : x) v = u(rng);
+  return x;
+}
+
+// The CSR product written out: per row, the entries in stored order,
+// accumulated in float from 0 (what Eigen's row-major product does).
+std::vector<float> CsrProduct(const CloneOperator::Matrix& m,
+                              const std::vector<float>& x) {
+  std::vector<float> y(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    float s = 0.0f;
+    for (int k = m.outerIndexPtr()[r]; k < m.outerIndexPtr()[r + 1]; ++k) {
+      s += m.valuePtr()[k] * x[m.innerIndexPtr()[k]];
+    }
+    y[r] = s;
+  }
+  return y;
+}
+
+// The kernel against the CSR loop (same float terms in the same order:
+// equal to 1e-12, i.e. exactly) and against eqs 17–18 in double from the
+// bindings and transforms (the float storage: relative 1e-6).
+void ExpectApplyMatchesReferences(const CloneOperator& op,
+                                  const MeshTopology& source_topology) {
+  const std::vector<float> x = RandomMotion(op.num_source_vertices(), 7);
+  std::vector<float> y(3 * static_cast<std::size_t>(op.num_target_vertices()),
+                       std::nanf(""));
+  op.Apply(x.data(), y.data());
+  const std::vector<float> csr = CsrProduct(op.matrix(), x);
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    ASSERT_NEAR(y[i], csr[i], 1e-12) << "row " << i;
+  }
+  const Triangles& tris = source_topology.triangles();
+  double max_motion = 0, max_error = 0;
+  for (int i = 0; i < op.num_target_vertices(); ++i) {
+    const SurfacePoint& b = op.target_bindings()[i];
+    Vec3 expected = Vec3::Zero();
+    if (b.triangle.is_valid()) {
+      for (int k = 0; k < 3; ++k) {
+        const int v = tris(b.triangle.value(), k);
+        const Vec3 m(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+        expected += b.barycentric[k] * (op.transforms()[v] * m);
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      max_error = std::max(max_error, std::abs(expected[a] - y[3 * i + a]));
+      max_motion = std::max(max_motion, std::abs(expected[a]));
+    }
+  }
+  EXPECT_LE(max_error, 1e-6 * max_motion);
+}
+
+TEST(CloneKernels, ThreadCountDoesNotChangeTheOperator) {
+  // A closed mouth: lip lines, lip-restricted projections, shared transforms.
+  const test::TestHead src = test::MakeTestHead(26, 36, true, 4);
+  const test::TestHead dst = test::MakeTestHead(31, 41, true, 5, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
+  const LandmarkSet tl = test::TestHeadLandmarks(dst.mesh, L);
+  CloneOptions serial;
+  serial.num_threads = 1;
+  CloneSummary s1;
+  const CloneOperator op1 = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, serial, &s1);
+  ASSERT_NE(s1.source_lips, "none");
+  for (int threads : {2, 3}) {
+    CloneOptions o = serial;
+    o.num_threads = threads;
+    CloneSummary s;
+    const CloneOperator op = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s);
+    ExpectSameOperator(op1, s1, op, s);
+  }
+  ExpectApplyMatchesReferences(op1, src.mesh.topology);
+}
+
+TEST(CloneKernels, ApplyMatchesTheCsrProductAfterSaveAndLoad) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh));
+  // 23·31-ish target vertices: not a multiple of the 8-vertex block.
+  ASSERT_NE(op.num_target_vertices() % 8, 0);
+  EXPECT_GT(op.compact_bytes(), 0u);
+  ExpectApplyMatchesReferences(op, src.mesh.topology);
+  const auto path = test::CreateTestDir() / "op.bin";
+  op.Save(path);
+  const CloneOperator back = CloneOperator::Load(path);
+  EXPECT_EQ(back.compact_bytes(), op.compact_bytes());
+  const std::vector<float> x = RandomMotion(op.num_source_vertices(), 3);
+  std::vector<float> y1(3 * static_cast<std::size_t>(op.num_target_vertices()));
+  std::vector<float> y2 = y1;
+  op.Apply(x.data(), y1.data());
+  back.Apply(x.data(), y2.data());
+  EXPECT_EQ(y1, y2);
+}
+
+// A file whose matrix is not one triangle per target vertex (here a single
+// entry coupling x of a target vertex to y of a source vertex) has no
+// compact form; Apply must still compute the CSR product.
+TEST(CloneKernels, ForeignMatrixStructureFallsBackToTheCsrProduct) {
+  const auto path = test::CreateTestDir() / "foreign.bin";
+  {
+    std::ofstream os(path, std::ios::binary);
+    const char magic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '1'};
+    os.write(magic, 10);
+    const std::int32_t ns = 2, nt = 2;
+    const std::int64_t nnz = 2;
+    os.write(reinterpret_cast<const char*>(&ns), 4);
+    os.write(reinterpret_cast<const char*>(&nt), 4);
+    os.write(reinterpret_cast<const char*>(&nnz), 8);
+    const int outer[7] = {0, 1, 1, 1, 1, 1, 2};
+    const int inner[2] = {4, 0};
+    const float values[2] = {2.0f, -3.0f};
+    os.write(reinterpret_cast<const char*>(outer), sizeof(outer));
+    os.write(reinterpret_cast<const char*>(inner), sizeof(inner));
+    os.write(reinterpret_cast<const char*>(values), sizeof(values));
+    const double neutral[6] = {0};  // 2 vertices × 3, each mesh
+    os.write(reinterpret_cast<const char*>(neutral), sizeof(neutral));
+    os.write(reinterpret_cast<const char*>(neutral), sizeof(neutral));
+  }
+  const CloneOperator op = CloneOperator::Load(path);
+  EXPECT_EQ(op.compact_bytes(), 0u);
+  const std::vector<float> x = {1, 2, 3, 4, 5, 6};
+  std::vector<float> y(6, 99.0f);
+  op.Apply(x.data(), y.data());
+  EXPECT_EQ(y, (std::vector<float>{10, 0, 0, 0, 0, -3}));
+}
+
+// ICT → identity_sample (same topology, another person; open mouth slit):
+// the real case, 11k vertices on both sides.
+TEST(CloneKernels, IctBuildIsTheSameOnOneAndTwoThreads) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
+  const Mesh target =
+      ReadObj(test::SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+  std::ifstream in(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
+  std::vector<int> ids;
+  std::vector<std::string> names;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    int v;
+    if (key == "landmarks_multipie68") {
+      while (ss >> v) {
+        names.push_back("mp68_" + std::to_string(ids.size()));
+        ids.push_back(v);
+      }
+    } else if (key == "mouth_corner_right_subject" && ss >> v) {
+      names.push_back("mouth_corner_right");
+      ids.push_back(v);
+    } else if (key == "mouth_corner_left_subject" && ss >> v) {
+      names.push_back("mouth_corner_left");
+      ids.push_back(v);
+    }
+  }
+  ASSERT_EQ(ids.size(), 70u);
+  CloneOptions o;
+  o.morph.affine = true;
+  o.num_threads = 1;
+  CloneSummary s1, s2;
+  const CloneOperator op1 =
+      CloneOperator::Build(source, LandmarksFromVertices(source, ids, names), target,
+                           LandmarksFromVertices(target, ids, names), o, &s1);
+  ASSERT_EQ(s1.source_lips, "open_slit");
+  o.num_threads = 2;
+  const CloneOperator op2 =
+      CloneOperator::Build(source, LandmarksFromVertices(source, ids, names), target,
+                           LandmarksFromVertices(target, ids, names), o, &s2);
+  ExpectSameOperator(op1, s1, op2, s2);
+  ExpectApplyMatchesReferences(op2, source.topology);
+}
+
+}  // namespace
+}  // namespace exclone::clone
