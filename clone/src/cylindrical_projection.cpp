@@ -122,22 +122,47 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
           Vec3 radial = p - axis.point;
           radial -= radial.dot(a) * a;
           std::optional<RayHit> hit;
-          if (radial.norm() > 1e-12) hit = surface.tree().Raycast(p, radial, ray);
+          const double radial_norm = radial.norm();
+          if (radial_norm > 1e-12) {
+            // Bounded queries (same answers, less traversal): the nearest
+            // hit is the same whether or not the search is limited to
+            // |t| <= D, as long as a hit lies within D (the tree keeps the
+            // nearest |t|; ties go to the first hit in its fixed traversal
+            // order, and limiting only prunes subtrees that cannot hold
+            // it). Most points lie within the floor distance of the
+            // surface, so that limit is tried first.
+            if (options.bounded_queries && floor > 0) {
+              RayOptions near = ray;
+              near.max_distance = floor / radial_norm;
+              hit = surface.tree().Raycast(p, radial, near);
+            }
+            if (!hit) hit = surface.tree().Raycast(p, radial, ray);
+          }
           bool use_closest = !hit.has_value();
           std::optional<ClosestPointHit> closest;
           // Hits within the floor distance are always kept: no closest-point
           // query is needed for them (most points).
           if (hit && std::isfinite(options.max_hit_distance_ratio) &&
               (hit->point - p).norm() > floor) {
-            closest = surface.tree().ClosestPoint(p);
             const double hit_dist = (hit->point - p).norm();
-            const double limit =
-                std::max(options.max_hit_distance_ratio *
-                             std::sqrt(closest->squared_distance),
-                         floor);
-            if (hit_dist > limit) {
-              use_closest = true;
-              ++n.far;
+            // Only a closest point nearer than hit_dist / ratio can reject
+            // the hit; a search limited to (a hair beyond) that distance
+            // returns the same point when there is one (as for rays), and
+            // nothing when the hit is kept.
+            closest = options.bounded_queries
+                          ? surface.tree().ClosestPoint(
+                                p, hit_dist / options.max_hit_distance_ratio *
+                                       (1 + 1e-9))
+                          : surface.tree().ClosestPoint(p);
+            if (closest) {
+              const double limit =
+                  std::max(options.max_hit_distance_ratio *
+                               std::sqrt(closest->squared_distance),
+                           floor);
+              if (hit_dist > limit) {
+                use_closest = true;
+                ++n.far;
+              }
             }
           } else if (!hit) {
             ++n.misses;

@@ -1,14 +1,17 @@
 // The speed work on CloneOperator must not change its numbers: the build on
-// several threads against the serial build (the straightforward loop over
-// the vertices), and the compact Apply kernel against a plain loop over the
+// several threads with the bounded projection queries against the serial
+// build with plain unbounded queries (the straightforward loop over the
+// vertices), and the compact Apply kernel against a plain loop over the
 // CSR entries and the per-vertex formula Σ b_k T_k m_k (eqs 17–18).
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/core/mesh_io.h"
@@ -110,7 +113,7 @@ void ExpectApplyMatchesReferences(const CloneOperator& op,
   EXPECT_LE(max_error, 1e-6 * max_motion);
 }
 
-TEST(CloneKernels, ThreadCountDoesNotChangeTheOperator) {
+TEST(CloneKernels, ThreadsAndBoundedQueriesDoNotChangeTheOperator) {
   // A closed mouth: lip lines, lip-restricted projections, shared transforms.
   const test::TestHead src = test::MakeTestHead(26, 36, true, 4);
   const test::TestHead dst = test::MakeTestHead(31, 41, true, 5, 9, 9, 10);
@@ -119,11 +122,12 @@ TEST(CloneKernels, ThreadCountDoesNotChangeTheOperator) {
   const LandmarkSet tl = test::TestHeadLandmarks(dst.mesh, L);
   CloneOptions serial;
   serial.num_threads = 1;
+  serial.projection.bounded_queries = false;
   CloneSummary s1;
   const CloneOperator op1 = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, serial, &s1);
   ASSERT_NE(s1.source_lips, "none");
   for (int threads : {2, 3}) {
-    CloneOptions o = serial;
+    CloneOptions o;
     o.num_threads = threads;
     CloneSummary s;
     const CloneOperator op = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s);
@@ -186,16 +190,9 @@ TEST(CloneKernels, ForeignMatrixStructureFallsBackToTheCsrProduct) {
   EXPECT_EQ(y, (std::vector<float>{10, 0, 0, 0, 0, -3}));
 }
 
-// ICT → identity_sample (same topology, another person; open mouth slit):
-// the real case, 11k vertices on both sides.
-TEST(CloneKernels, IctBuildIsTheSameOnOneAndTwoThreads) {
-  EXCLONE_REQUIRE_SHARED_DATA();
-  const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
-  const Mesh target =
-      ReadObj(test::SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+// The 68 Multi-PIE vertices + mouth corners of ICT's regions file.
+void IctLandmarkIds(std::vector<int>* ids, std::vector<std::string>* names) {
   std::ifstream in(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
-  std::vector<int> ids;
-  std::vector<std::string> names;
   std::string line;
   while (std::getline(in, line)) {
     std::istringstream ss(line);
@@ -204,32 +201,99 @@ TEST(CloneKernels, IctBuildIsTheSameOnOneAndTwoThreads) {
     int v;
     if (key == "landmarks_multipie68") {
       while (ss >> v) {
-        names.push_back("mp68_" + std::to_string(ids.size()));
-        ids.push_back(v);
+        names->push_back("mp68_" + std::to_string(ids->size()));
+        ids->push_back(v);
       }
     } else if (key == "mouth_corner_right_subject" && ss >> v) {
-      names.push_back("mouth_corner_right");
-      ids.push_back(v);
+      names->push_back("mouth_corner_right");
+      ids->push_back(v);
     } else if (key == "mouth_corner_left_subject" && ss >> v) {
-      names.push_back("mouth_corner_left");
-      ids.push_back(v);
+      names->push_back("mouth_corner_left");
+      ids->push_back(v);
     }
   }
-  ASSERT_EQ(ids.size(), 70u);
+}
+
+void ExpectSameAsSerialUnbounded(const Mesh& source, const LandmarkSet& sl,
+                                 const Mesh& target, const LandmarkSet& tl) {
   CloneOptions o;
   o.morph.affine = true;
   o.num_threads = 1;
+  o.projection.bounded_queries = false;
   CloneSummary s1, s2;
-  const CloneOperator op1 =
-      CloneOperator::Build(source, LandmarksFromVertices(source, ids, names), target,
-                           LandmarksFromVertices(target, ids, names), o, &s1);
+  const CloneOperator op1 = CloneOperator::Build(source, sl, target, tl, o, &s1);
   ASSERT_EQ(s1.source_lips, "open_slit");
   o.num_threads = 2;
-  const CloneOperator op2 =
-      CloneOperator::Build(source, LandmarksFromVertices(source, ids, names), target,
-                           LandmarksFromVertices(target, ids, names), o, &s2);
+  o.projection.bounded_queries = true;
+  const CloneOperator op2 = CloneOperator::Build(source, sl, target, tl, o, &s2);
   ExpectSameOperator(op1, s1, op2, s2);
   ExpectApplyMatchesReferences(op2, source.topology);
+}
+
+// ICT → identity_sample (same topology, another person; open mouth slit):
+// the real case, 11k vertices on both sides.
+TEST(CloneKernels, IctBuildIsTheSameAsTheSerialUnboundedBuild) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
+  const Mesh target =
+      ReadObj(test::SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+  std::vector<int> ids;
+  std::vector<std::string> names;
+  IctLandmarkIds(&ids, &names);
+  ASSERT_EQ(ids.size(), 70u);
+  ExpectSameAsSerialUnbounded(source, LandmarksFromVertices(source, ids, names),
+                              target, LandmarksFromVertices(target, ids, names));
+}
+
+// The remeshed target split 1→4 (as the benchmark does): the four children
+// of a triangle are coplanar, so rays through their shared edges hit two
+// triangles at the same |t| and the tie rule of the tree decides.
+TEST(CloneKernels, SubdividedRemeshedTargetIsTheSameAsTheSerialUnboundedBuild) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
+  const Mesh remeshed =
+      ReadObj(test::SharedData("bench/ict_remeshed/identity_sample/target.obj"));
+  const Triangles& t = remeshed.topology.triangles();
+  std::map<std::pair<int, int>, int> mid;
+  std::vector<Vec3> p;
+  for (int i = 0; i < remeshed.num_vertices(); ++i) {
+    p.push_back(remeshed.positions.row(i).transpose());
+  }
+  auto midpoint = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    const auto it = mid.find(key);
+    if (it != mid.end()) return it->second;
+    p.push_back(0.5 * (p[a] + p[b]));
+    return mid[key] = static_cast<int>(p.size()) - 1;
+  };
+  Triangles out(4 * t.rows(), 3);
+  for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    const int a = t(i, 0), b = t(i, 1), c = t(i, 2);
+    const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+    out.row(4 * i) << a, ab, ca;
+    out.row(4 * i + 1) << ab, b, bc;
+    out.row(4 * i + 2) << ca, bc, c;
+    out.row(4 * i + 3) << ab, bc, ca;
+  }
+  Mesh target;
+  target.positions.resize(static_cast<Eigen::Index>(p.size()), 3);
+  for (std::size_t i = 0; i < p.size(); ++i) target.positions.row(i) = p[i].transpose();
+  target.topology = MeshTopology::FromTriangles(static_cast<int>(p.size()), out);
+  std::vector<int> ids;
+  std::vector<std::string> names;
+  IctLandmarkIds(&ids, &names);
+  const Vertices identity =
+      ReadObjPositions(test::SharedData("faces/ict_facekit/identities/identity_sample.obj"));
+  nlohmann::json list = nlohmann::json::array();
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    const int v = ids[k];
+    list.push_back({{"name", names[k]},
+                    {"position", {identity(v, 0), identity(v, 1), identity(v, 2)}}});
+  }
+  nlohmann::json doc;
+  doc["landmarks"] = list;
+  ExpectSameAsSerialUnbounded(source, LandmarksFromVertices(source, ids, names),
+                              target, ParseLandmarks(doc.dump(), "target", target));
 }
 
 }  // namespace

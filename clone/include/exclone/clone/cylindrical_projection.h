@@ -47,6 +47,10 @@ struct CylindricalProjectionOptions {
   /// Threads for the per-point queries (0: one per hardware thread). The
   /// result does not depend on it.
   int num_threads = 0;
+  /// Limit the ray and closest-point searches to the distances that can
+  /// change the answer (the same answer, found faster); false runs the
+  /// plain unlimited queries (the reference the tests compare against).
+  bool bounded_queries = true;
 
   bool Check(std::string* why = nullptr) const;
 };
