@@ -160,56 +160,75 @@ std::string CloneSummary::BriefReport() const {
 CloneOperator::Matrix AssembleCloneMatrix(
     const MeshTopology& source_topology,
     const std::vector<SurfacePoint>& target_bindings,
-    const std::vector<Mat3>& transforms) {
+    const std::vector<Mat3>& transforms, int num_threads) {
   const int nt = static_cast<int>(target_bindings.size());
   const int ns = source_topology.num_vertices();
   const Triangles& tris = source_topology.triangles();
-  // The CSR arrays are filled directly: row 3i+a holds, for each vertex v_k
-  // of the bound triangle (sorted, weights of repeated vertices merged),
-  // the three entries b_k·T_k(a, 0..2) (eqs 17–18).
-  std::vector<int> outer(3 * static_cast<std::size_t>(nt) + 1, 0);
-  std::vector<int> inner;
-  std::vector<float> values;
-  inner.reserve(27 * static_cast<std::size_t>(nt));
-  values.reserve(27 * static_cast<std::size_t>(nt));
-  for (int i = 0; i < nt; ++i) {
-    const SurfacePoint& sp = target_bindings[i];
+  // Per target vertex, the vertices of its bound triangle (sorted, weights
+  // of repeated vertices merged, zero weights dropped); unbound vertices
+  // get no motion.
+  struct Weights {
     std::array<std::pair<int, double>, 3> vb{};
     int count = 0;
-    if (sp.triangle.is_valid()) {  // unbound vertices get no motion
-      for (int k = 0; k < 3; ++k) {
-        const int v = tris(sp.triangle.value(), k);
-        const double b = sp.barycentric[k];
-        if (b == 0.0) continue;
-        bool merged = false;
-        for (int q = 0; q < count; ++q) {
-          if (vb[q].first == v) {
-            vb[q].second += b;
-            merged = true;
+  };
+  std::vector<Weights> w(static_cast<std::size_t>(nt));
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      const SurfacePoint& sp = target_bindings[i];
+      auto& vb = w[i].vb;
+      int count = 0;
+      if (sp.triangle.is_valid()) {
+        for (int k = 0; k < 3; ++k) {
+          const int v = tris(sp.triangle.value(), k);
+          const double b = sp.barycentric[k];
+          if (b == 0.0) continue;
+          bool merged = false;
+          for (int q = 0; q < count; ++q) {
+            if (vb[q].first == v) {
+              vb[q].second += b;
+              merged = true;
+            }
+          }
+          if (!merged) vb[count++] = {v, b};
+        }
+        for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
+          for (int y = x + 1; y < count; ++y) {
+            if (vb[y].first < vb[x].first) std::swap(vb[x], vb[y]);
           }
         }
-        if (!merged) vb[count++] = {v, b};
       }
-      for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
-        for (int y = x + 1; y < count; ++y) {
-          if (vb[y].first < vb[x].first) std::swap(vb[x], vb[y]);
-        }
-      }
+      w[i].count = count;
     }
-    for (int a = 0; a < 3; ++a) {
-      for (int q = 0; q < count; ++q) {
-        const auto [v, b] = vb[q];
-        for (int c = 0; c < 3; ++c) {
-          inner.push_back(3 * v + c);
-          values.push_back(static_cast<float>(b * transforms[v](a, c)));
-        }
-      }
-      outer[3 * i + a + 1] = static_cast<int>(inner.size());
-    }
+  });
+  // The CSR arrays are written in place (no intermediate copies): row
+  // 3i+a holds, for each vertex v_k, the three entries b_k·T_k(a, 0..2)
+  // (eqs 17–18). Offsets first (a serial prefix sum), then the entries of
+  // each vertex on the threads.
+  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
+                          3 * static_cast<Eigen::Index>(ns));
+  int* outer = m.outerIndexPtr();
+  outer[0] = 0;
+  for (int i = 0; i < nt; ++i) {
+    for (int a = 0; a < 3; ++a) outer[3 * i + a + 1] = outer[3 * i + a] + 3 * w[i].count;
   }
-  return Eigen::Map<const CloneOperator::Matrix>(
-      3 * nt, 3 * ns, static_cast<Eigen::Index>(inner.size()), outer.data(),
-      inner.data(), values.data());
+  m.resizeNonZeros(outer[3 * nt]);
+  int* inner = m.innerIndexPtr();
+  float* values = m.valuePtr();
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        int k = outer[3 * i + a];
+        for (int q = 0; q < w[i].count; ++q) {
+          const auto [v, b] = w[i].vb[q];
+          for (int c = 0; c < 3; ++c, ++k) {
+            inner[k] = 3 * v + c;
+            values[k] = static_cast<float>(b * transforms[v](a, c));
+          }
+        }
+      }
+    }
+  });
+  return m;
 }
 
 class CloneBuilder {
@@ -629,8 +648,8 @@ class CloneBuilder {
   void Assemble() {
     const auto start = Clock::now();
     op_.matrix_ = AssembleCloneMatrix(source_.topology, op_.bindings_,
-                                      op_.transforms_);
-    op_.BuildCompact();
+                                      op_.transforms_, o_.num_threads);
+    op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
     s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
@@ -685,7 +704,7 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
   return out;
 }
 
-void CloneOperator::BuildCompact() {
+void CloneOperator::BuildCompact(int num_threads) {
   compact_.clear();
   const int nt = static_cast<int>(matrix_.rows() / 3);
   if (matrix_.rows() != 3 * static_cast<Eigen::Index>(nt) || nt == 0 ||
@@ -697,33 +716,29 @@ void CloneOperator::BuildCompact() {
   const float* val = matrix_.valuePtr();
   std::vector<CompactBlock> blocks((static_cast<std::size_t>(nt) + kLanes - 1) /
                                    kLanes);
-  for (CompactBlock& blk : blocks) {
-    std::memset(blk.v, 0, sizeof(blk.v));
-    std::memset(blk.m, 0, sizeof(blk.m));
-    blk.unbound = (1 << kLanes) - 1;
-  }
-  for (int i = 0; i < nt; ++i) {
+  // Fills one vertex; false if its rows are not the one-triangle pattern:
+  // the three rows of a vertex must hold the same vertices, as whole column
+  // triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes); anything
+  // else keeps the CSR product.
+  auto fill = [&](int i) {
     CompactBlock& blk = blocks[i / kLanes];
     const int lane = i % kLanes;
-    // The three rows of a vertex must hold the same vertices, as whole
-    // column triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes);
-    // anything else keeps the CSR product.
     const int n = outer[3 * i + 1] - outer[3 * i];
-    if (n % 3 != 0 || n > 9) return;
+    if (n % 3 != 0 || n > 9) return false;
     const int count = n / 3;
     for (int a = 0; a < 3; ++a) {
       const int b = outer[3 * i + a];
-      if (outer[3 * i + a + 1] - b != n) return;
+      if (outer[3 * i + a + 1] - b != n) return false;
       for (int q = 0; q < count; ++q) {
         const int col = inner[b + 3 * q];
         if (col % 3 != 0 || inner[b + 3 * q + 1] != col + 1 ||
             inner[b + 3 * q + 2] != col + 2) {
-          return;
+          return false;
         }
         if (a == 0) {
           blk.v[q][lane] = col / 3;
         } else if (blk.v[q][lane] != col / 3) {
-          return;
+          return false;
         }
         for (int c = 0; c < 3; ++c) {
           blk.m[9 * a + 3 * q + c][lane] = val[b + 3 * q + c];
@@ -734,6 +749,22 @@ void CloneOperator::BuildCompact() {
       blk.unbound &= ~(1 << lane);
       for (int q = count; q < 3; ++q) blk.v[q][lane] = blk.v[0][lane];
     }
+    return true;
+  };
+  const int nb = static_cast<int>(blocks.size());
+  std::vector<char> ok(static_cast<std::size_t>(internal::ResolveThreads(num_threads)), 1);
+  const int used = internal::ParallelChunks(nb, num_threads, 256, [&](int chunk, int begin, int end) {
+    for (int k = begin; k < end; ++k) {
+      CompactBlock& blk = blocks[k];
+      std::memset(blk.v, 0, sizeof(blk.v));
+      std::memset(blk.m, 0, sizeof(blk.m));
+      blk.unbound = (1 << kLanes) - 1;
+      const int last = std::min(nt, (k + 1) * kLanes);
+      for (int i = k * kLanes; i < last && ok[chunk]; ++i) ok[chunk] = fill(i);
+    }
+  });
+  for (int c = 0; c < used; ++c) {
+    if (!ok[c]) return;
   }
   compact_ = std::move(blocks);
 }

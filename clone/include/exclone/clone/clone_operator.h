@@ -216,7 +216,7 @@ class CloneOperator {
     std::int32_t v[3][kLanes];  ///< v[q][lane]
     std::int32_t unbound = 0;   ///< bit `lane`
   };
-  void BuildCompact();
+  void BuildCompact(int num_threads = 0);
 
   Matrix matrix_;
   std::vector<CompactBlock> compact_;
@@ -231,9 +231,11 @@ class CloneOperator {
 
 /// Builds the sparse operator from bindings and transforms (eqs 17–18):
 /// rows 3i..3i+2 = Σ_k b_k T_{v_k} at columns of source vertex v_k.
+/// \param num_threads 0: one per hardware thread; the result does not
+///        depend on it.
 CloneOperator::Matrix AssembleCloneMatrix(
     const MeshTopology& source_topology,
     const std::vector<SurfacePoint>& target_bindings,
-    const std::vector<Mat3>& transforms);
+    const std::vector<Mat3>& transforms, int num_threads = 0);
 
 }  // namespace exclone::clone
