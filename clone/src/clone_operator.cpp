@@ -166,60 +166,62 @@ CloneOperator::Matrix AssembleCloneMatrix(
   const Triangles& tris = source_topology.triangles();
   // Per target vertex, the vertices of its bound triangle (sorted, weights
   // of repeated vertices merged, zero weights dropped); unbound vertices
-  // get no motion.
-  struct Weights {
-    std::array<std::pair<int, double>, 3> vb{};
+  // get no motion. Computed twice (to count, then to fill) rather than
+  // stored: fresh memory costs more here than the arithmetic.
+  using Weights = std::array<std::pair<int, double>, 3>;
+  auto weights = [&](int i, Weights* vb) {
+    const SurfacePoint& sp = target_bindings[i];
     int count = 0;
-  };
-  std::vector<Weights> w(static_cast<std::size_t>(nt));
-  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
-    for (int i = begin; i < end; ++i) {
-      const SurfacePoint& sp = target_bindings[i];
-      auto& vb = w[i].vb;
-      int count = 0;
-      if (sp.triangle.is_valid()) {
-        for (int k = 0; k < 3; ++k) {
-          const int v = tris(sp.triangle.value(), k);
-          const double b = sp.barycentric[k];
-          if (b == 0.0) continue;
-          bool merged = false;
-          for (int q = 0; q < count; ++q) {
-            if (vb[q].first == v) {
-              vb[q].second += b;
-              merged = true;
-            }
-          }
-          if (!merged) vb[count++] = {v, b};
-        }
-        for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
-          for (int y = x + 1; y < count; ++y) {
-            if (vb[y].first < vb[x].first) std::swap(vb[x], vb[y]);
-          }
+    if (!sp.triangle.is_valid()) return 0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(sp.triangle.value(), k);
+      const double b = sp.barycentric[k];
+      if (b == 0.0) continue;
+      bool merged = false;
+      for (int q = 0; q < count; ++q) {
+        if ((*vb)[q].first == v) {
+          (*vb)[q].second += b;
+          merged = true;
         }
       }
-      w[i].count = count;
+      if (!merged) (*vb)[count++] = {v, b};
     }
-  });
+    for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
+      for (int y = x + 1; y < count; ++y) {
+        if ((*vb)[y].first < (*vb)[x].first) std::swap((*vb)[x], (*vb)[y]);
+      }
+    }
+    return count;
+  };
   // The CSR arrays are written in place (no intermediate copies): row
   // 3i+a holds, for each vertex v_k, the three entries b_k·T_k(a, 0..2)
-  // (eqs 17–18). Offsets first (a serial prefix sum), then the entries of
-  // each vertex on the threads.
+  // (eqs 17–18). Offsets first (counts on the threads, a serial prefix
+  // sum), then the entries of each vertex on the threads.
   CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
                           3 * static_cast<Eigen::Index>(ns));
   int* outer = m.outerIndexPtr();
   outer[0] = 0;
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Weights vb{};
+    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * weights(i, &vb);
+  });
   for (int i = 0; i < nt; ++i) {
-    for (int a = 0; a < 3; ++a) outer[3 * i + a + 1] = outer[3 * i + a] + 3 * w[i].count;
+    const int n = outer[3 * i + 1];
+    outer[3 * i + 1] = outer[3 * i] + n;
+    outer[3 * i + 2] = outer[3 * i + 1] + n;
+    outer[3 * i + 3] = outer[3 * i + 2] + n;
   }
   m.resizeNonZeros(outer[3 * nt]);
   int* inner = m.innerIndexPtr();
   float* values = m.valuePtr();
   internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Weights vb{};
     for (int i = begin; i < end; ++i) {
+      const int count = weights(i, &vb);
       for (int a = 0; a < 3; ++a) {
         int k = outer[3 * i + a];
-        for (int q = 0; q < w[i].count; ++q) {
-          const auto [v, b] = w[i].vb[q];
+        for (int q = 0; q < count; ++q) {
+          const auto [v, b] = vb[q];
           for (int c = 0; c < 3; ++c, ++k) {
             inner[k] = 3 * v + c;
             values[k] = static_cast<float>(b * transforms[v](a, c));
@@ -647,8 +649,11 @@ class CloneBuilder {
 
   void Assemble() {
     const auto start = Clock::now();
-    op_.matrix_ = AssembleCloneMatrix(source_.topology, op_.bindings_,
-                                      op_.transforms_, o_.num_threads);
+    // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
+    // tens of MB of fresh pages otherwise).
+    CloneOperator::Matrix m = AssembleCloneMatrix(
+        source_.topology, op_.bindings_, op_.transforms_, o_.num_threads);
+    op_.matrix_.swap(m);
     op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
