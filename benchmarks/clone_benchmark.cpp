@@ -293,10 +293,18 @@ inline __attribute__((always_inline)) void TriadBody(float* a, const float* b,
 void TriadDefault(float* a, const float* b, const float* c, std::size_t n) {
   TriadBody(a, b, c, n);
 }
+#if defined(__x86_64__)
 __attribute__((target("avx2"))) void TriadAvx2(float* a, const float* b,
                                                const float* c, std::size_t n) {
   TriadBody(a, b, c, n);
 }
+bool HasAvx2() { return __builtin_cpu_supports("avx2"); }
+#else
+void TriadAvx2(float* a, const float* b, const float* c, std::size_t n) {
+  TriadBody(a, b, c, n);
+}
+bool HasAvx2() { return false; }
+#endif
 
 struct Triad {
   std::vector<float> a, b, c;
@@ -344,7 +352,7 @@ void BM_CloneApply(benchmark::State& state) {
   // round ≈ 10 ms; the best round of each is kept.
   Triad triad(bytes);
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
-  const bool has_avx2 = __builtin_cpu_supports("avx2");
+  const bool has_avx2 = HasAvx2();
   double best_apply = 1e30, best_triad = 1e30, best_triad_sse2 = 1e30;
   for (int round = 0; round < 15; ++round) {
     best_apply = std::min(best_apply, MeanSecondsPerCall(apply, reps));
