@@ -187,8 +187,10 @@ class LandmarkSearcher {
   Vec3 P(int v) const { return p_.row(v).transpose(); }
 
   bool Has(const std::string& name) const { return result_.Find(name) >= 0; }
+  // The landmark's vertex (for surface points: the vertex near it).
   int VertexOf(const std::string& name) const {
-    return result_.found[result_.Find(name)].vertex;
+    const FoundLandmark& f = result_.found[result_.Find(name)];
+    return f.vertex >= 0 ? f.vertex : f.nearest_vertex;
   }
 
   void Found(const std::string& name, int vertex, const std::string& method,
@@ -351,6 +353,35 @@ class LandmarkSearcher {
     return x;
   }
 
+  // The first local maximum of score(p) on the path from index `from`,
+  // confirmed once the score has fallen back by the hysteresis (the same
+  // reading as LocalExtremum, for a score other than z).
+  template <typename Score>
+  Extremum LocalMax(const Path& path, int from, const Score& score) const {
+    const double h = o_.extremum_hysteresis * diagonal_;
+    Extremum x;
+    x.index = from;
+    const auto f = [&](int i) { return score(P(path.vertices[i])); };
+    for (int i = from; i < static_cast<int>(path.vertices.size()); ++i) {
+      if (f(i) > f(x.index)) {
+        x.index = i;
+        x.turn = 0;
+      } else {
+        x.turn = std::max(x.turn, f(x.index) - f(i));
+        if (x.turn > h) {
+          for (int j = i + 1; j < static_cast<int>(path.vertices.size()) &&
+                              x.turn < 4 * h && f(j) <= f(x.index);
+               ++j) {
+            x.turn = std::max(x.turn, f(x.index) - f(j));
+          }
+          x.confirmed = true;
+          return x;
+        }
+      }
+    }
+    return x;
+  }
+
   // Confidence of a walked extremum: its prominence relative to 4× the
   // hysteresis; halved when the walk ended at a boundary before it was
   // confirmed.
@@ -492,14 +523,26 @@ class LandmarkSearcher {
 
   // The path index in [first, last] with the sharpest bend, ignoring the
   // first bend span of the walk (the start's own shape is not a bend of
-  // the profile).
-  int SharpestBend(const Path& path, int first, int last,
-                   double* degrees) const {
+  // the profile). With `concave`, only bends where the vertex lies behind
+  // (lower z than) the chord between the points a bend span before and
+  // after it: the bottom of the nose is a valley of the profile (nose
+  // meeting lip or cheek), not the rounded tip or wing. *degrees < 0: none.
+  int SharpestBend(const Path& path, int first, int last, double* degrees,
+                   bool concave = false) const {
     int best = first;
     *degrees = -1;
     const double span = o_.bend_span * diagonal_;
+    const int n = static_cast<int>(path.vertices.size());
     for (int i = first; i <= last; ++i) {
       if (path.arc[i] < span && i < last) continue;
+      if (concave) {
+        int before = i, after = i;
+        while (before > 0 && path.arc[i] - path.arc[before] < span) --before;
+        while (after + 1 < n && path.arc[after] - path.arc[i] < span) ++after;
+        const double chord_z =
+            0.5 * (P(path.vertices[before]).z() + P(path.vertices[after]).z());
+        if (!(P(path.vertices[i]).z() < chord_z)) continue;
+      }
       const double bend = BendDegrees(path, i);
       if (bend > *degrees) {
         *degrees = bend;
@@ -589,6 +632,25 @@ class LandmarkSearcher {
     lm.method = method + ", centroid of the " + std::to_string(count) +
                 " vertices within " +
                 Fmt("%.1f %% of the diagonal of it", 100 * o_.extreme_cap);
+    lm.confidence = std::clamp(confidence, 0.0, 1.0);
+    result_.found.push_back(std::move(lm));
+  }
+
+  // A landmark at a surface point near `position` (snapped onto the mesh),
+  // with `near` as its nearest vertex.
+  void FoundPoint(const std::string& name, const Vec3& position, int near,
+                  const std::string& method, double confidence) {
+    if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
+    const auto hit = tree_->ClosestPoint(position);
+    if (!hit) return Found(name, near, method, confidence);
+    FoundLandmark lm;
+    lm.name = name;
+    lm.vertex = -1;
+    lm.nearest_vertex = near;
+    lm.position = hit->point;
+    lm.point.triangle = hit->triangle;
+    lm.point.barycentric = hit->barycentric;
+    lm.method = method;
     lm.confidence = std::clamp(confidence, 0.0, 1.0);
     result_.found.push_back(std::move(lm));
   }
@@ -683,7 +745,7 @@ class LandmarkSearcher {
     // The chord fallback after a length-bounded walk is kept for the
     // centreline (rule 8, a flat upper lip) but not for the side walks
     // (rules 9, 10): there it lands centimetres apart on two tessellations
-    // of one face (measured on ICT → its remeshing); missing is better.
+    // of one face (measured on ICT → its remeshing).
     chord_when_bounded_ = rule == 8;
     // The bottom of the nose is on the nose: the walk is kept within
     // nose_walk_length of the tip so that it cannot run off over the cheek.
@@ -692,16 +754,39 @@ class LandmarkSearcher {
                   std::numeric_limits<double>::infinity(),
                   o_.nose_walk_length * diagonal_);
     std::string note;
-    const Extremum x = WalkedExtremum(name, path, 0, -1, &note);
-    if (x.index < 0) return;
+    Extremum x = LocalExtremum(path, 0, -1);
+    const int last = static_cast<int>(path.vertices.size()) - 1;
+    double confidence = 0;
+    if (rule != 8 && !(x.confirmed && x.index > 0) && path.hit_bound &&
+        last >= 2) {
+      // NOTE: the side of the nose often runs into a cheek that recedes
+      // faster than the nose wing (the built-in heads, many sculpted
+      // faces): there is no local min z on the nose. The point the rule
+      // names is still "the vertex with the biggest angle" where the nose
+      // meets the cheek, so the local min only bounds the search; without
+      // one, nose_walk_length does.
+      x.index = last;
+      note = "; no local min z within nose_walk_length of the tip (the "
+             "cheek recedes): the bend up to there";
+      confidence = 0.5;
+    } else {
+      x = WalkedExtremum(name, path, 0, -1, &note);
+      if (x.index < 0) return;
+      confidence = ExtremumConfidence(x);
+    }
     if (x.index < 1) return Missing(name, "the walk did not leave the tip");
     double bend = 0;
-    const int i = SharpestBend(path, 1, x.index, &bend);
+    const int i = SharpestBend(path, 1, x.index, &bend, /*concave=*/true);
+    if (bend <= 0) {
+      return Missing(name, "no concave bend between nose_tip and the local "
+                           "min z (" + Steps(path, x.index) + ")");
+    }
     Found(name, path.vertices[i],
           "rule " + std::to_string(rule) + ": walk down from nose_tip to the " +
-              "local min z (" + Steps(path, x.index) + "), sharpest bend " +
-              Fmt("%.0f deg", bend) + " at step " + std::to_string(i) + note,
-          ExtremumConfidence(x) * std::min(1.0, bend / 45.0));
+              "local min z (" + Steps(path, x.index) + "), sharpest concave " +
+              "bend " + Fmt("%.0f deg", bend) + " at step " +
+              std::to_string(i) + note,
+          confidence * std::min(1.0, bend / 45.0));
   }
 
   // Rule 11. Lip contact line: the duplicated vertices (the paper), else the
@@ -968,6 +1053,18 @@ class LandmarkSearcher {
 
   // Rule 13. Bottom of the lip: from the centre of the lower lip down the
   // centreline, the local minimum z after passing the local maximum.
+  //
+  // NOTE: the walk is the paper's, but the point it returns is the bottom
+  // border of the lower lip, not the dip (mentolabial sulcus) the walk stops
+  // at: the paper's label is "bottom of the lip", the point the references
+  // mark (dlib 57, MediaPipe 17) is the lower vermilion border, and the dip
+  // is a shallow trough whose lowest vertex slides along it from one
+  // tessellation to the next. The border is where the profile has come down
+  // half of the depth from the lower lip's crest (the local max z) to the
+  // dip (the local min z): a surface point interpolated on the walk, so it
+  // does not depend on where the vertices happen to be. The dip is kept as
+  // the start of rule 14 (the paper: "from the bottom of the lip, search
+  // downward ... local maximum z").
   void Rule13LipBottom() {
     if (lips_.kind == "none") {
       return Missing("lip_bottom", "needs the lip contact line (rule 11)");
@@ -979,25 +1076,70 @@ class LandmarkSearcher {
     if (top.index < 0) return;
     const Extremum x = WalkedExtremum("lip_bottom", path, top.index, -1, &note);
     if (x.index < 0) return;
-    Found("lip_bottom", path.vertices[x.index],
-          "rule 13: walk down the centreline from the lower lip line, local "
-          "min z (" + Steps(path, x.index) + ") after the local max z (step " +
-              std::to_string(top.index) + ")" + note,
-          ExtremumConfidence(x));
+    sulcus_vertex_ = path.vertices[x.index];
+    const double z_half = 0.5 * (P(path.vertices[top.index]).z() +
+                                 P(path.vertices[x.index]).z());
+    Vec3 border = P(path.vertices[x.index]);
+    int near = x.index;
+    for (int i = top.index; i < x.index; ++i) {
+      const Vec3 a = P(path.vertices[i]), b = P(path.vertices[i + 1]);
+      if (a.z() >= z_half && b.z() < z_half) {
+        const double t = (a.z() - z_half) / (a.z() - b.z());
+        border = a + t * (b - a);
+        near = t < 0.5 ? i : i + 1;
+        break;
+      }
+    }
+    FoundPoint("lip_bottom", border, path.vertices[near],
+               "rule 13: walk down the centreline from the lower lip line to "
+               "the local min z (" + Steps(path, x.index) +
+                   ") after the local max z (step " +
+                   std::to_string(top.index) +
+                   "); the lower lip's border half-way down from that max to "
+                   "that min" + note,
+               ExtremumConfidence(x));
   }
 
   // Rule 14. Chin: from the bottom of the lip down the centreline, the
   // vertex with the local maximum z-value.
+  //
+  // NOTE: the local max z is the most forward point of the chin
+  // (pogonion). The paper's rule 15 says of the two sharpest bends below
+  // the chin that "the other one should be near the chin point", i.e. its
+  // chin is where the front of the chin turns under it, the menton (which
+  // is also what dlib 8 and MediaPipe 152 mark). The walk goes on from the
+  // local max z to the point where the profile faces half forward, half
+  // down: the first local maximum of (z − y), the chin's extreme toward
+  // (0, −1, 1)/√2. Like rules 1–4 this is an extreme in a direction, not a
+  // curvature, so it is stable across tessellations.
   void Rule14Chin() {
     if (!Needs("chin", {"lip_bottom"})) return;
-    const Path path = WalkAlong("chin", VertexOf("lip_bottom"), -Vec3::UnitY());
+    const int start =
+        sulcus_vertex_ >= 0 ? sulcus_vertex_ : VertexOf("lip_bottom");
+    // The direction leans back so that the walk keeps making progress where
+    // the chin turns under toward the throat.
+    const Path path = WalkAlong("chin", start, Vec3(0, -1, -0.3));
     std::string note;
-    const Extremum x = WalkedExtremum("chin", path, 0, 1, &note);
-    if (x.index < 0) return;
+    const Extremum forward = WalkedExtremum("chin", path, 0, 1, &note);
+    if (forward.index < 0) return;
+    pogonion_vertex_ = path.vertices[forward.index];
+    const auto halfway_down = [](const Vec3& p) { return p.z() - p.y(); };
+    const Extremum x = LocalMax(path, forward.index, halfway_down);
+    if (!x.confirmed && !(path.hit_boundary && x.index > forward.index)) {
+      return Missing("chin",
+                     "rule 14: below the local max z of the chin (step " +
+                         std::to_string(forward.index) +
+                         ") the walk found no point facing half down "
+                         "(no local max of z - y; " +
+                         std::to_string(path.vertices.size() - 1) + " steps)");
+    }
     Found("chin", path.vertices[x.index],
-          "rule 14: walk down the centreline from lip_bottom, local max z (" +
-              Steps(path, x.index) + ")" + note,
-          ExtremumConfidence(x));
+          "rule 14: walk down the centreline from the dip below the lip, "
+          "local max z (step " + std::to_string(forward.index) +
+              "), then on to where the chin faces half down, the local max "
+              "of z - y (" + Steps(path, x.index) + ")" +
+              (x.confirmed ? "" : ", the end of the mesh there") + note,
+          x.confirmed ? ExtremumConfidence(x) : 0.5 * ExtremumConfidence(x));
   }
 
   // Rule 15. Throat: from the chin down the centreline to the local minimum
@@ -1007,7 +1149,11 @@ class LandmarkSearcher {
     if (!Needs("throat", {"chin"})) return;
     // Under the chin the centreline runs back more than down: the walk
     // direction leans back so that it still makes progress there.
-    const Path p = WalkAlong("throat", VertexOf("chin"), Vec3(0, -1, -0.7));
+    // It starts from the chin's most forward point (rule 14's local max z),
+    // so that the bend where the chin turns under is one of the two bends.
+    const int start =
+        pogonion_vertex_ >= 0 ? pogonion_vertex_ : VertexOf("chin");
+    const Path p = WalkAlong("throat", start, Vec3(0, -1, -0.7));
     const Extremum x = LocalExtremum(p, 0, -1);
     const int last = x.confirmed ? x.index
                                  : static_cast<int>(p.vertices.size()) - 1;
@@ -1065,6 +1211,8 @@ class LandmarkSearcher {
   LipLine lips_;
   std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
   bool chord_when_bounded_ = true;
+  int sulcus_vertex_ = -1;    // rule 13's local min z (start of rule 14)
+  int pogonion_vertex_ = -1;  // rule 14's local max z (start of rule 15)
 };
 
 }  // namespace
@@ -1175,7 +1323,9 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   LandmarkSearchResult r =
       SearchLandmarks(RotateMesh(mesh, rotation, Vec3::Zero()), options.search);
   for (FoundLandmark& f : r.found) {
-    if (f.vertex >= 0) f.position = mesh.positions.row(f.vertex).transpose();
+    f.position = f.vertex >= 0
+                     ? Vec3(mesh.positions.row(f.vertex).transpose())
+                     : Evaluate(mesh.topology, mesh.positions, f.point);
   }
   return r;
 }
@@ -1276,7 +1426,7 @@ std::string LandmarkSearchJson(const LandmarkSearchResult& result) {
       e["barycentric"] = {f.point.barycentric.x(), f.point.barycentric.y(),
                           f.point.barycentric.z()};
     }
-    e["position_hint"] = {f.position.x(), f.position.y(), f.position.z()};
+    e["position"] = {f.position.x(), f.position.y(), f.position.z()};
     if (f.nearest_vertex >= 0) e["nearest_vertex"] = f.nearest_vertex;
     e["method"] = f.method;
     e["confidence"] = std::round(f.confidence * 1000) / 1000;

@@ -194,8 +194,10 @@ void WriteLandmarks(const std::filesystem::path& path,
       e["barycentric"] = {lm.point.barycentric.x(), lm.point.barycentric.y(),
                           lm.point.barycentric.z()};
     }
-    // An extra key (readers ignore it): the position the landmark stands for.
-    e["position_hint"] = {lm.position.x(), lm.position.y(), lm.position.z()};
+    // Also the position (the "vertex" + "position" entries): readers
+    // that only want coordinates use it; ParseLandmarks prefers the vertex
+    // or face form when both are present.
+    e["position"] = {lm.position.x(), lm.position.y(), lm.position.z()};
     list.push_back(std::move(e));
   }
   json doc;

@@ -4,9 +4,13 @@
 // mesh makes every landmark the same surface point on every tessellation.
 #include "landmarks.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <vector>
+
+#include <Eigen/Geometry>  // cross
 
 #include "head_model.h"
 
@@ -99,6 +103,98 @@ Path Line(Vec2 a, Vec2 b) {
   return [a, b](double t) { return Vec2(a + t * (b - a)); };
 }
 
+// (θ, e) of the direction of p.
+Vec2 AnglesOf(const Vec3& p) {
+  const double r = p.norm();
+  return Vec2(std::atan2(p.x(), p.z()), std::asin(std::clamp(p.y() / r, -1.0, 1.0)));
+}
+
+// The first surface crossing of the ray from `origin` (inside the head)
+// along unit `u`: |q| = Radius(direction of q), by stepping then bisection.
+Vec3 RayHit(const StyleParams& sp, const Vec3& origin, const Vec3& u) {
+  const auto outside = [&](double t) {
+    const Vec3 q = origin + t * u;
+    const Vec2 te = AnglesOf(q);
+    return q.norm() - Radius(sp, te.x(), te.y());
+  };
+  double lo = 0, hi = 0.05;
+  while (outside(hi) < 0 && hi < 100) {
+    lo = hi;
+    hi += 0.05;
+  }
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (outside(mid) < 0 ? lo : hi) = mid;
+  }
+  return origin + 0.5 * (lo + hi) * u;
+}
+
+// Rules 9 and 10 as the paper states them, on the analytic surface along
+// the curve clone's mesh search walks (clone/src/landmark_search.cpp): the
+// section of the surface by the vertical plane through the nose tip whose
+// horizontal direction points down to that side at 45°. From the tip along
+// that section to the first local minimum of z, or to `walk` of arc (the
+// bottom of the nose is on the nose; the built-in cheeks recede faster than
+// the nose side, so there is no local minimum on the nose); in that range
+// "the vertex with the biggest angle formed by two neighbours": the sharpest
+// concave bend of the section (the nose meeting the cheek), 180° minus the
+// angle at the point between the section points `span` of arc before and
+// after it. ComputeLandmarks passes the search's defaults (12 % and 1.2 % of
+// the head's bounding-box diagonal).
+Vec3 NoseBottomSide(const StyleParams& sp, const Vec3& tip, double side,
+                    double walk, double span) {
+  const double a = 45.0 * 3.14159265358979323846 / 180.0;
+  const Vec3 h = Vec3(side * std::cos(a), -std::sin(a), 0);  // unit
+  const Vec3 z = Vec3::UnitZ();
+  // The plane's point closest to the head centre, and the section as rays
+  // from it, swept from the tip toward +h.
+  const Vec3 n = h.cross(z);
+  const Vec3 centre = n * n.dot(tip);
+  const Vec3 rel = tip - centre;
+  const double phi_tip = std::atan2(rel.dot(z), rel.dot(h));
+  std::vector<Vec3> section;
+  std::vector<double> arc;
+  for (int i = 0; i <= kPathSamples; ++i) {
+    const double phi = phi_tip - 1.4 * i / kPathSamples;
+    const Vec3 q = RayHit(sp, centre, std::cos(phi) * h + std::sin(phi) * z);
+    arc.push_back(section.empty() ? 0.0
+                                  : arc.back() + (q - section.back()).norm());
+    section.push_back(q);
+    if (arc.back() > walk + span) break;
+  }
+  const int count = static_cast<int>(section.size());
+  int last = count - 1;
+  for (int i = 1; i + 1 < count; ++i) {
+    if (arc[i] > walk ||
+        (section[i].z() <= section[i - 1].z() &&
+         section[i].z() < section[i + 1].z())) {
+      last = i;
+      break;
+    }
+  }
+  int best = 1;
+  double best_bend = -1;
+  for (int i = 1; i <= last; ++i) {
+    if (arc[i] < span) continue;  // the tip's own shape is no bend
+    int before = i, after = i;
+    while (before > 0 && arc[i] - arc[before] < span) --before;
+    while (after + 1 < count && arc[after] - arc[i] < span) ++after;
+    if (!(section[i].z() < 0.5 * (section[before].z() + section[after].z()))) {
+      continue;  // convex
+    }
+    const Vec3 u = section[before] - section[i];
+    const Vec3 w = section[after] - section[i];
+    const double c = u.dot(w) / (u.norm() * w.norm());
+    const double bend = 180.0 - std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 /
+                                    3.14159265358979323846;
+    if (bend > best_bend) {
+      best_bend = bend;
+      best = i;
+    }
+  }
+  return section[best];
+}
+
 }  // namespace
 
 std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
@@ -118,24 +214,55 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
   te[5] = Along(Line(top, Vec2(0.36, 0.20)), sp, false);   // eye_socket_left
   te[6] = Along(Line(top, Vec2(-0.36, 0.20)), sp, false);  // eye_socket_right
   te[7] = Along(Line(tip, Vec2(0, em)), sp, false);        // nose_bottom
-  te[8] =
-      Along(Line(tip, Vec2(0.3, tip_e - 0.10)), sp, false);  // nose_bottom_left
-  te[9] = Along(Line(tip, Vec2(-0.3, tip_e - 0.10)), sp,
-                false);                                // nose_bottom_right
-  te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);  // lip_top
+  const Vec3 tip_point = PointAt(sp, tip);
   {
-    // lip_bottom: the first minimum of z after the lower lip's maximum.
+    const Vertices& x = head.mesh.positions;
+    const double diagonal =
+        (x.colwise().maxCoeff() - x.colwise().minCoeff()).norm();
+    const double walk = 0.12 * diagonal, span = 0.012 * diagonal;
+    te[8] = AnglesOf(NoseBottomSide(sp, tip_point, +1, walk, span));  // left
+    te[9] = AnglesOf(NoseBottomSide(sp, tip_point, -1, walk, span));  // right
+  }
+  te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);  // lip_top
+  Vec2 sulcus, pogonion;
+  {
+    // lip_bottom (rule 13 as clone's search reads it): the first minimum of
+    // z after the lower lip's maximum is the dip under the lip; the landmark
+    // is the lip's lower border, where the profile has come down half of the
+    // depth from that maximum to that minimum.
     const Path down = Line(Vec2(0, em), Vec2(0, em - 0.5));
     const Vec2 lower_lip = Along(down, sp, true);
     const double t0 = (em - lower_lip.y()) / 0.5;
-    te[11] = Along(down, sp, false, t0 + 1e-3);
+    sulcus = Along(down, sp, false, t0 + 1e-3);
+    const double t1 = (em - sulcus.y()) / 0.5;
+    const double z_half =
+        0.5 * (PointAt(sp, lower_lip).z() + PointAt(sp, sulcus).z());
+    double lo = t0, hi = t1;  // z falls from lo to hi
+    for (int i = 0; i < 100; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (PointAt(sp, down(mid)).z() > z_half ? lo : hi) = mid;
+    }
+    te[11] = down(0.5 * (lo + hi));
   }
-  te[12] = Along(Line(te[11], Vec2(0, neck_e)), sp, true);  // chin
+  {
+    // chin (rule 14 as clone's search reads it): from the dip down, the
+    // local maximum of z (the most forward point), then on to the first
+    // local maximum of z − y, where the chin faces half forward, half down
+    // (the menton).
+    pogonion = Along(Line(sulcus, Vec2(0, neck_e)), sp, true);
+    const Path on = Line(pogonion, Vec2(0, neck_e));
+    auto score = [&](double t) {
+      const Vec3 q = PointAt(sp, on(t));
+      return -(q.z() - q.y());
+    };
+    te[12] = on(FirstLocalMin(score));
+  }
   {
     // throat: below the chin, where the centreline profile bends most
     // concavely (jaw underside turning into the neck); the paper's "two
     // maximum angles" rule picks the same bend.
-    const Path path = Line(te[12], Vec2(0, neck_e));
+    // (from the chin's most forward point, as the search walks it)
+    const Path path = Line(pogonion, Vec2(0, neck_e));
     auto profile = [&](double t) {
       const Vec3 p = PointAt(sp, path(t));
       return Vec2(p.z(), p.y());

@@ -117,41 +117,25 @@ std::vector<Row> Score(const std::string& label, const Mesh& mesh,
   return rows;
 }
 
-// Two references mark other anatomical points than the paper's rules:
-// dlib 8 / MediaPipe 152 is the menton (the lowest point of the chin) while
-// rule 14 finds the most forward point of the chin; dlib 57 / MediaPipe 17
-// is the lower vermilion border while rule 13 finds the dip below the lower
-// lip. For these the test checks the anatomical order instead of the 3 %
-// (the distances are still printed in the table).
-bool SameAnatomicalPoint(const std::string& name) {
-  return name != "chin" && name != "lip_bottom";
-}
-
+// Every referenced landmark within the target (the references mark the same
+// anatomical points the rules find: dlib 8 / MediaPipe 152 the menton,
+// dlib 57 / MediaPipe 17 the lower lip's border).
 void ExpectWithinTarget(const std::vector<Row>& rows) {
   for (const Row& row : rows) {
     EXPECT_GE(row.percent, 0) << row.name << " not found";
-    if (SameAnatomicalPoint(row.name)) {
-      EXPECT_LE(row.percent, kTargetPercent) << row.name;
-    }
+    EXPECT_LE(row.percent, kTargetPercent) << row.name;
   }
 }
 
-// lip_bottom lies below the reference lower-lip border and above the
-// reference menton; chin lies below lip_bottom, above the menton and not
-// behind it.
-void ExpectChinOrder(const Mesh& mesh, const LandmarkSearchResult& r,
-                     int lower_lip_ref, int menton_ref) {
-  ASSERT_GE(r.Find("lip_bottom"), 0);
-  ASSERT_GE(r.Find("chin"), 0);
-  const Vec3 lip = r.found[r.Find("lip_bottom")].position;
-  const Vec3 chin = r.found[r.Find("chin")].position;
-  const Vec3 lip_ref = mesh.positions.row(lower_lip_ref).transpose();
-  const Vec3 menton = mesh.positions.row(menton_ref).transpose();
-  EXPECT_LT(lip.y(), lip_ref.y());
-  EXPECT_GT(lip.y(), menton.y());
-  EXPECT_LT(chin.y(), lip.y());
-  EXPECT_GE(chin.y(), menton.y());
-  EXPECT_GE(chin.z(), menton.z());
+// Down the centreline: lip_top above lip_bottom above chin (above throat).
+void ExpectCentrelineOrder(const LandmarkSearchResult& r) {
+  const char* order[] = {"lip_top", "lip_bottom", "chin", "throat"};
+  for (int i = 0; i + 1 < 4; ++i) {
+    const int a = r.Find(order[i]), b = r.Find(order[i + 1]);
+    if (a < 0 || b < 0) continue;
+    EXPECT_GT(r.found[a].position.y(), r.found[b].position.y())
+        << order[i] << " vs " << order[i + 1];
+  }
 }
 
 class LandmarkSearchData : public ::testing::Test {
@@ -171,7 +155,7 @@ TEST_F(LandmarkSearchData, IctNeutralMatchesMultiPie) {
   EXPECT_GE(r.found.size(), 20u);
   ExpectWithinTarget(
       Score("ICT neutral", mesh, r, ref, IctFaceDiagonal(mesh)));
-  ExpectChinOrder(mesh, r, ids[57], ids[8]);
+  ExpectCentrelineOrder(r);
   // The slit's corners are ICT's documented mouth corners.
   EXPECT_EQ(r.found[r.Find("mouth_corner_right")].vertex, 6648);
   EXPECT_EQ(r.found[r.Find("mouth_corner_left")].vertex, 6684);
@@ -192,7 +176,7 @@ TEST_F(LandmarkSearchData, IctIdentitySampleMatchesMultiPie) {
   std::cout << r.BriefReport();
   ExpectWithinTarget(
       Score("ICT identity_sample", mesh, r, ref, IctFaceDiagonal(mesh)));
-  ExpectChinOrder(mesh, r, ids[57], ids[8]);
+  ExpectCentrelineOrder(r);
 }
 
 TEST_F(LandmarkSearchData, MediaPipeOpenMouthMatchesLandmarkIds) {
@@ -204,7 +188,7 @@ TEST_F(LandmarkSearchData, MediaPipeOpenMouthMatchesLandmarkIds) {
   ExpectWithinTarget(Score("MediaPipe canonical (open mouth)", mesh, r,
                            MediaPipeReference(),
                            BoundingBox(mesh.positions).diagonal().norm()));
-  ExpectChinOrder(mesh, r, 17, 152);
+  ExpectCentrelineOrder(r);
   // A face mask: cut under the chin, so there is no throat, and it says so.
   EXPECT_LT(r.Find("throat"), 0);
   bool reported = false;
@@ -398,15 +382,6 @@ TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
                   << std::right << std::setw(8) << std::fixed
                   << std::setprecision(2) << percent << "\n";
         if (style == HeadStyle::kLongSnout) continue;
-        // synth's nose_bottom_left/right read rules 9/10 differently (the
-        // first local min z along a nearly horizontal line from the tip,
-        // without the biggest-angle step) from ours (down the nose side to
-        // the local min z, then the sharpest bend, which lands on the
-        // nostril base, matching dlib 31/35 on ICT): printed, not checked.
-        if (truth.name == "nose_bottom_left" ||
-            truth.name == "nose_bottom_right") {
-          continue;
-        }
         EXPECT_GE(i, 0) << truth.name;
         EXPECT_LE(percent, kTargetPercent) << truth.name;
       }

@@ -3,7 +3,9 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "shapes.h"
 #include "test_support.h"
@@ -57,6 +59,37 @@ TEST(Landmarks, WriteReadRoundTrip) {
   ASSERT_EQ(back.size(), 2);
   for (int i = 0; i < 2; ++i) {
     EXPECT_EQ(back.landmarks[i].name, set.landmarks[i].name);
+    EXPECT_TRUE(test::MatrixNear(back.landmarks[i].position,
+                                 set.landmarks[i].position, 1e-12));
+  }
+}
+
+// The written entries carry the issue's form: "vertex" (or "face" +
+// "barycentric") and "position"; a reader that keeps only the positions
+// (another tool) lands on the same points.
+TEST(Landmarks, WrittenEntriesHaveVertexAndPosition) {
+  const Mesh cube = test::MakeCube();
+  const LandmarkSet set = ParseLandmarks(
+      R"({"landmarks": [{"name": "a", "vertex": 1},
+          {"name": "b", "face": 3, "barycentric": [0.2, 0.3, 0.5]}]})",
+      "t.json", cube);
+  const auto path = test::CreateTestDir() / "lm.json";
+  WriteLandmarks(path, set);
+  const nlohmann::json doc = nlohmann::json::parse(ReadFileToString(path));
+  ASSERT_EQ(doc["landmarks"].size(), 2u);
+  EXPECT_EQ(doc["landmarks"][0]["vertex"], 1);
+  EXPECT_EQ(doc["landmarks"][1]["face"], 3);
+  nlohmann::json positions_only;
+  positions_only["landmarks"] = nlohmann::json::array();
+  for (const auto& e : doc["landmarks"]) {
+    ASSERT_TRUE(e.contains("position")) << e.dump();
+    EXPECT_FALSE(e.contains("position_hint"));
+    positions_only["landmarks"].push_back(
+        {{"name", e["name"]}, {"position", e["position"]}});
+  }
+  const LandmarkSet back =
+      ParseLandmarks(positions_only.dump(), "positions.json", cube);
+  for (int i = 0; i < 2; ++i) {
     EXPECT_TRUE(test::MatrixNear(back.landmarks[i].position,
                                  set.landmarks[i].position, 1e-12));
   }

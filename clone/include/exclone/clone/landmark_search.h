@@ -26,11 +26,18 @@
 //                               open-slit mesh; NN = 00.. from the subject's
 //                               right to left, evenly spaced along each lip
 //   rule 12 lip_top             from the upper lip line centre up: local max z
-//   rule 13 lip_bottom          from the lower lip line centre down: the local
-//                               min z after the local max z
-//   rule 14 chin                from lip_bottom down: local max z
-//   rule 15 throat              from chin down to the local min z: of the two
-//                               sharpest bends, the one with smaller z
+//   rule 13 lip_bottom          from the lower lip line centre down to the
+//                               local min z after the local max z; the
+//                               landmark is the lower lip's border, half-way
+//                               down in z from that max to that min (a
+//                               surface point)
+//   rule 14 chin                from that min down: local max z (the most
+//                               forward point), then on to the menton, where
+//                               the chin faces half down: the first local
+//                               max of z − y
+//   rule 15 throat              from the chin's local max z down to the local
+//                               min z: of the two sharpest bends, the one
+//                               with smaller z
 // A rule that cannot fire (no mouth, a face mask without a throat, a walk
 // that runs into a hole) is reported by name in `missing`, never guessed;
 // rules that start from a missing landmark are missing too.
@@ -102,7 +109,7 @@ struct LandmarkWalk {
 struct FoundLandmark {
   std::string name;
   /// Vertex id; -1 for a surface point (manual non-vertex entries, and
-  /// the cap centroids of rules 2–4, see extreme_cap).
+  /// the cap centroids of rules 2–4, see extreme_cap, and lip_bottom).
   int vertex = -1;
   int nearest_vertex = -1;          ///< for surface points: a vertex near it
   Vec3 position = Vec3::Zero();     ///< mesh units, the mesh's frame
@@ -195,7 +202,8 @@ void ApplyManualLandmarks(const LandmarkSet& manual,
 /// Writes the result as a landmarks file (landmarks.h format, read back by
 /// ReadLandmarks) atomically. Each entry has "name", "vertex" (or "face" +
 /// "barycentric" and "nearest_vertex" for surface points),
-/// "position_hint" [x, y, z],
+/// "position" [x, y, z] (mesh units; ReadLandmarks uses the vertex or
+/// face form when both are present),
 /// "method", "confidence" and "manual"; the top level also has "missing"
 /// ([{"name", "reason"}]), "lips" and "manual" (the manual names).
 /// \throws IoError if the file cannot be written.

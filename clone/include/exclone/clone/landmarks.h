@@ -3,7 +3,7 @@
 // of initial correspondences").
 //
 // File format (JSON, UTF-8). One object with a "landmarks" array; each entry
-// has a "name" and exactly one of three ways to say where it is:
+// has a "name" and at least one of three ways to say where it is:
 //
 //   {"landmarks": [
 //     {"name": "nose_tip", "vertex": 123},
@@ -61,9 +61,9 @@ LandmarkSet ParseLandmarks(const std::string& json_text,
 LandmarkSet ReadLandmarks(const std::filesystem::path& path, const Mesh& mesh);
 
 /// Writes a landmark file atomically: an entry with "vertex" for landmarks
-/// given as vertices, else "face" + "barycentric", and always
-/// "position_hint" (x, y, z) as an extra key for readers that only want
-/// coordinates (ReadLandmarks ignores it).
+/// given as vertices, else "face" + "barycentric", and always "position"
+/// (x, y, z, mesh units) for readers that only want coordinates
+/// (ReadLandmarks uses the more exact vertex / face form when present).
 void WriteLandmarks(const std::filesystem::path& path,
                     const LandmarkSet& landmarks);
 
