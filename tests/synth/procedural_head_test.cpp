@@ -279,7 +279,10 @@ TEST(ProceduralHead, LandmarksFollowTheFace) {
     // Down the centreline, in the paper's order.
     const char* centre[] = {"head_top", "nose_top",   "nose_tip", "nose_bottom",
                             "lip_top",  "lip_bottom", "chin",     "throat"};
-    for (int i = 0; i + 1 < 8; ++i) {
+    // (The long snout's jaw reaches below its throat: there the throat is
+    // only behind the chin, checked below.)
+    const int checked = s == HeadStyle::kLongSnout ? 7 : 8;
+    for (int i = 0; i + 1 < checked; ++i) {
       EXPECT_GT(p(centre[i]).y(), p(centre[i + 1]).y())
           << centre[i] << " vs " << centre[i + 1];
       EXPECT_NEAR(p(centre[i]).x(), 0.0, 1e-6) << centre[i];
@@ -291,10 +294,13 @@ TEST(ProceduralHead, LandmarksFollowTheFace) {
     // The nose top is a dip between the eyes, in front of the sockets.
     EXPECT_LT(p("nose_top").z(), p("nose_tip").z() - 1.5);
     EXPECT_GT(p("nose_top").z(), p("eye_socket_left").z());
-    // Nose bottom and lip bottom are local minima of z, chin a maximum.
+    // Nose bottom is a local minimum of z. The chin is the menton, where
+    // the chin faces half down: further toward (0, -1, 1) than the lower
+    // lip's border above it.
     EXPECT_LT(p("nose_bottom").z(), p("nose_tip").z());
     EXPECT_LT(p("nose_bottom").z(), p("lip_top").z());
-    EXPECT_LT(p("lip_bottom").z(), p("chin").z());
+    EXPECT_GT(p("chin").z() - p("chin").y(),
+              p("lip_bottom").z() - p("lip_bottom").y());
     EXPECT_LT(p("throat").z(), p("chin").z() - 2.0);
     // Left is +X, and the two sides mirror each other.
     for (auto [l, r] : {std::pair{"eye_socket_left", "eye_socket_right"},
