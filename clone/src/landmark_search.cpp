@@ -44,6 +44,10 @@ namespace exclone::clone {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Bends of the nose-side sections (rules 9, 10) are measured over this many
+// bend spans: a facet of a coarse mesh kinks the section about as much as
+// a soft nose-cheek junction bends it over one span.
+constexpr double kSectionSpans = 2;
 
 // A walk over mesh vertices.
 struct Path {
@@ -407,7 +411,7 @@ class LandmarkSearcher {
     // receding chin, a flat lip) still has the same concavity; take the
     // point furthest beyond the chord from `from` to the end of the walk.
     const int last = static_cast<int>(path.vertices.size()) - 1;
-    if (last - from >= 2 && (!path.hit_bound || chord_when_bounded_)) {
+    if (last - from >= 2) {
       double height = 0;
       const int i = FurthestFromChord(path, from, last, sign, &height);
       if (i > from && height > o_.extremum_hysteresis * diagonal_) {
@@ -550,12 +554,6 @@ class LandmarkSearcher {
       }
     }
     return best;
-  }
-
-  // Down the side of the nose: the walk also leans back (−z) so that it can
-  // follow the underside of the nostril wing back to the cheek.
-  Vec3 SideOfNose(double side) const {
-    return Downward(side, o_.nose_side_walk_angle_deg) - 0.5 * Vec3::UnitZ();
   }
 
   static Vec3 Downward(double side, double angle_deg) {
@@ -734,19 +732,153 @@ class LandmarkSearcher {
   // that side of the nose.
   void Rule09NoseBottomLeft() {
     if (!Needs("nose_bottom_left", {"nose_tip"})) return;
-    NoseBottom("nose_bottom_left", SideOfNose(1), 9);
+    NoseBottomSide("nose_bottom_left", 1, 9);
   }
   void Rule10NoseBottomRight() {
     if (!Needs("nose_bottom_right", {"nose_tip"})) return;
-    NoseBottom("nose_bottom_right", SideOfNose(-1), 10);
+    NoseBottomSide("nose_bottom_right", -1, 10);
+  }
+
+  // One point of a section of the surface.
+  struct SectionPoint {
+    Vec3 position;
+    SurfacePoint point;
+    int vertex = -1;  // the hit triangle's vertex with the largest weight
+    double arc = 0;   // along the section from its start
+  };
+
+  // The front of the surface along the horizontal unit direction `h` from
+  // `start`: every quarter mean edge length, the first hit of a ray cast
+  // toward −z from in front of the mesh at start + s·h; up to max_arc of
+  // section length. This is the surface's section by the vertical plane
+  // through `start` along h (its front sheet), whatever the tessellation.
+  std::vector<SectionPoint> FrontSection(const Vec3& start, const Vec3& h,
+                                         double max_arc, bool* ran_off) {
+    if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
+    const double z_front = BoundingBox(p_).max().z() + 0.1 * diagonal_;
+    const double ds = std::max(0.25 * mean_edge_, 1e-4 * diagonal_);
+    std::vector<SectionPoint> section;
+    *ran_off = false;
+    const Triangles& tris = mesh_.topology.triangles();
+    for (int k = 0; k <= o_.max_walk_steps; ++k) {
+      const Vec3 q = start + k * ds * h;
+      const auto hit =
+          tree_->Raycast(Vec3(q.x(), q.y(), z_front), -Vec3::UnitZ());
+      int best = -1;
+      if (hit) {
+        int corner = 0;
+        hit->barycentric.maxCoeff(&corner);
+        best = tris(hit->triangle.value(), corner);
+      }
+      if (!hit || !active_[best]) {
+        *ran_off = true;  // a hole or the edge of the mesh
+        break;
+      }
+      SectionPoint sp;
+      sp.position = hit->point;
+      sp.point.triangle = hit->triangle;
+      sp.point.barycentric = hit->barycentric;
+      sp.vertex = best;
+      sp.arc = section.empty() ? 0.0
+                               : section.back().arc +
+                                     (hit->point - section.back().position).norm();
+      if (sp.arc > max_arc) break;
+      section.push_back(sp);
+    }
+    return section;
+  }
+
+  // Rules 9 and 10 on the section of the surface down the side of the nose.
+  // NOTE: a greedy walk over edges cannot keep to a line at 45° on a
+  // regular grid (it steps in stairs, and each stair is a bump of z that
+  // passes for a local minimum); the section is the same curve on every
+  // tessellation. Along it: the first local min z (or, where the cheek
+  // recedes faster than the nose side, so there is none on the nose, the
+  // end of nose_walk_length), and before it "the vertex with the biggest
+  // angle formed by two neighbours", the sharpest concave bend (the nose
+  // meeting the cheek).
+  void NoseBottomSide(const std::string& name, double side, int rule) {
+    const Vec3 h = Downward(side, o_.nose_side_walk_angle_deg).normalized();
+    bool ran_off = false;
+    const std::vector<SectionPoint> sec =
+        FrontSection(result_.found[result_.Find("nose_tip")].position, h,
+                     o_.nose_walk_length * diagonal_, &ran_off);
+    const int n = static_cast<int>(sec.size());
+    if (n < 3) {
+      return Missing(name, "rule " + std::to_string(rule) +
+                               ": the section down the side of the nose "
+                               "leaves the mesh at once");
+    }
+    // First local min of z, confirmed by the hysteresis.
+    const double hyst = o_.extremum_hysteresis * diagonal_;
+    int low = 0;
+    bool confirmed = false;
+    double turn = 0;
+    for (int i = 1; i < n && !confirmed; ++i) {
+      if (sec[i].position.z() < sec[low].position.z()) {
+        low = i;
+      } else if (sec[i].position.z() - sec[low].position.z() > hyst) {
+        confirmed = true;
+        turn = sec[i].position.z() - sec[low].position.z();
+      }
+    }
+    std::string note;
+    double confidence = 1;
+    if (!confirmed) {
+      low = n - 1;
+      if (ran_off) {
+        note = "; the section ran off the mesh before a local min z: the "
+               "bend up to there";
+        confidence = 0.25;
+      } else {
+        note = "; no local min z within nose_walk_length of the tip (the "
+               "cheek recedes): the bend up to there";
+        confidence = 0.5;
+      }
+    } else {
+      confidence = std::max(0.25, std::min(1.0, turn / (4 * hyst)));
+    }
+    const double span = kSectionSpans * o_.bend_span * diagonal_;
+    int best = -1;
+    double best_bend = 0;
+    for (int i = 1; i <= low; ++i) {
+      if (sec[i].arc < span) continue;  // the tip's own roundness
+      int before = i, after = i;
+      while (before > 0 && sec[i].arc - sec[before].arc < span) --before;
+      while (after + 1 < n && sec[after].arc - sec[i].arc < span) ++after;
+      if (before == i || after == i) continue;
+      const Vec3 a = sec[before].position - sec[i].position;
+      const Vec3 b = sec[after].position - sec[i].position;
+      if (!(sec[i].position.z() <
+            0.5 * (sec[before].position.z() + sec[after].position.z()))) {
+        continue;  // convex: the tip or the wing, not the bottom
+      }
+      const double c = a.dot(b) / (a.norm() * b.norm());
+      const double bend =
+          180.0 - std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / kPi;
+      if (bend > best_bend) {
+        best_bend = bend;
+        best = i;
+      }
+    }
+    if (best < 0) {
+      return Missing(name, "rule " + std::to_string(rule) +
+                               ": no concave bend on the section from "
+                               "nose_tip down to the " +
+                               (side > 0 ? "left" : "right") +
+                               " before the local min z");
+    }
+    FoundPoint(name, sec[best].position, sec[best].vertex,
+               "rule " + std::to_string(rule) +
+                   ": section of the surface from nose_tip down to the " +
+                   (side > 0 ? "left" : "right") + " to the local min z (" +
+                   Fmt("%.2f along", sec[low].arc) + "), sharpest concave "
+                   "bend " + Fmt("%.0f deg", best_bend) +
+                   Fmt(" at %.2f", sec[best].arc) + note,
+               confidence * std::min(1.0, best_bend / 45.0));
   }
 
   void NoseBottom(const std::string& name, const Vec3& direction, int rule) {
-    // The chord fallback after a length-bounded walk is kept for the
-    // centreline (rule 8, a flat upper lip) but not for the side walks
-    // (rules 9, 10): there it lands centimetres apart on two tessellations
-    // of one face (measured on ICT → its remeshing).
-    chord_when_bounded_ = rule == 8;
     // The bottom of the nose is on the nose: the walk is kept within
     // nose_walk_length of the tip so that it cannot run off over the cheek.
     const Path path =
@@ -754,26 +886,9 @@ class LandmarkSearcher {
                   std::numeric_limits<double>::infinity(),
                   o_.nose_walk_length * diagonal_);
     std::string note;
-    Extremum x = LocalExtremum(path, 0, -1);
-    const int last = static_cast<int>(path.vertices.size()) - 1;
-    double confidence = 0;
-    if (rule != 8 && !(x.confirmed && x.index > 0) && path.hit_bound &&
-        last >= 2) {
-      // NOTE: the side of the nose often runs into a cheek that recedes
-      // faster than the nose wing (the built-in heads, many sculpted
-      // faces): there is no local min z on the nose. The point the rule
-      // names is still "the vertex with the biggest angle" where the nose
-      // meets the cheek, so the local min only bounds the search; without
-      // one, nose_walk_length does.
-      x.index = last;
-      note = "; no local min z within nose_walk_length of the tip (the "
-             "cheek recedes): the bend up to there";
-      confidence = 0.5;
-    } else {
-      x = WalkedExtremum(name, path, 0, -1, &note);
-      if (x.index < 0) return;
-      confidence = ExtremumConfidence(x);
-    }
+    const Extremum x = WalkedExtremum(name, path, 0, -1, &note);
+    if (x.index < 0) return;
+    const double confidence = ExtremumConfidence(x);
     if (x.index < 1) return Missing(name, "the walk did not leave the tip");
     double bend = 0;
     const int i = SharpestBend(path, 1, x.index, &bend, /*concave=*/true);
@@ -1210,7 +1325,6 @@ class LandmarkSearcher {
   std::vector<std::vector<int>> neighbors_;
   LipLine lips_;
   std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
-  bool chord_when_bounded_ = true;
   int sulcus_vertex_ = -1;    // rule 13's local min z (start of rule 14)
   int pogonion_vertex_ = -1;  // rule 14's local max z (start of rule 15)
 };

@@ -219,7 +219,7 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
     const Vertices& x = head.mesh.positions;
     const double diagonal =
         (x.colwise().maxCoeff() - x.colwise().minCoeff()).norm();
-    const double walk = 0.12 * diagonal, span = 0.012 * diagonal;
+    const double walk = 0.12 * diagonal, span = 2 * 0.012 * diagonal;
     te[8] = AnglesOf(NoseBottomSide(sp, tip_point, +1, walk, span));  // left
     te[9] = AnglesOf(NoseBottomSide(sp, tip_point, -1, walk, span));  // right
   }
