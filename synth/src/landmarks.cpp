@@ -216,9 +216,15 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
   te[7] = Along(Line(tip, Vec2(0, em)), sp, false);        // nose_bottom
   const Vec3 tip_point = PointAt(sp, tip);
   {
-    const Vertices& x = head.mesh.positions;
-    const double diagonal =
-        (x.colwise().maxCoeff() - x.colwise().minCoeff()).norm();
+    // The diagonal of the analytic surface's box (sampled on a fixed grid,
+    // so that it is the same for every tessellation).
+    Eigen::AlignedBox3d box;
+    for (int i = 0; i <= 200; ++i) {
+      for (int j = 0; j <= 200; ++j) {
+        box.extend(SurfacePoint(sp, i / 200.0, j / 200.0));
+      }
+    }
+    const double diagonal = box.diagonal().norm();
     const double walk = 0.12 * diagonal, span = 2 * 0.012 * diagonal;
     te[8] = AnglesOf(NoseBottomSide(sp, tip_point, +1, walk, span));  // left
     te[9] = AnglesOf(NoseBottomSide(sp, tip_point, -1, walk, span));  // right
