@@ -16,7 +16,7 @@ exclone_add_test(NAME clone_landmarks
     landmark_search_test.cpp
   LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
 
-# The fully automatic ICT → remeshed identity pipeline (slow: two operator
+# The fully automatic ICT → remeshed identity pipeline (two operator
 # builds and 110 evaluations).
 exclone_add_test(NAME clone_automatic
   SRCS

@@ -87,10 +87,10 @@ double MeanEq20(const CloneOperator& op, const Mesh& source,
   return Summarise(errors).mean_percent_of_motion;
 }
 
-// Disabled: the issue's 1.2x bound is not met yet (measured 1.38x, issue 4
-// stays open). Run it with --gtest_also_run_disabled_tests to measure.
-TEST(AutomaticPipeline,
-     DISABLED_IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
+// Measured 2026-12-13 with the library's clone defaults: hand-given 43.09 %,
+// automatic 45.40 %, ratio 1.05 (session 1: 1.38 before the chin, lip
+// bottom and nose-side fixes).
+TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
   EXCLONE_REQUIRE_SHARED_DATA();
   const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
   const Mesh identity = ReadObj(
