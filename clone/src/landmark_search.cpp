@@ -770,7 +770,14 @@ class LandmarkSearcher {
         hit->barycentric.maxCoeff(&corner);
         best = tris(hit->triangle.value(), corner);
       }
-      if (!hit || !active_[best]) {
+      // The first hit from in front faces the viewer on an outward mesh; a
+      // hit that faces away is the inside of the head seen through a hole.
+      const auto facing = [&]() {
+        const int t = hit->triangle.value();
+        const Vec3 a = P(tris(t, 0)), b = P(tris(t, 1)), c = P(tris(t, 2));
+        return (b - a).cross(c - a).z() > 0;
+      };
+      if (!hit || !active_[best] || !facing()) {
         *ran_off = true;  // a hole or the edge of the mesh
         break;
       }
@@ -827,9 +834,11 @@ class LandmarkSearcher {
     if (!confirmed) {
       low = n - 1;
       if (ran_off) {
-        note = "; the section ran off the mesh before a local min z: the "
-               "bend up to there";
-        confidence = 0.25;
+        return Missing(name, "rule " + std::to_string(rule) +
+                                 ": the section down the side of the nose "
+                                 "runs into a hole or the mesh's edge " +
+                                 Fmt("%.2f from the tip", sec[low].arc) +
+                                 ", before any local min z");
       } else {
         note = "; no local min z within nose_walk_length of the tip (the "
                "cheek recedes): the bend up to there";

@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -411,6 +412,79 @@ TEST(LandmarkSearch, FeaturelessGridTerminatesAndReports) {
             16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
   EXPECT_EQ(r.lips, "none");
   EXPECT_LT(r.Find("nose_top"), 0);  // flat: no local minimum anywhere
+}
+
+// Holes where the rules walk: the built-in head with the polygons around
+// the chin and around the left side of the nose removed. The search ends,
+// every name is found or reported, what it finds lies on the mesh, and the
+// landmarks whose surface is gone are not reported where the hole is.
+TEST(LandmarkSearch, HolesWhereTheRulesWalkGiveACompleteReport) {
+  const synth::SynthHead head = synth::MakeHead({});
+  const Mesh& full = head.mesh;
+  const double diagonal = BoundingBox(full.positions).diagonal().norm();
+  const Vec3 chin = head.Landmark("chin").surface_position;
+  const Vec3 nose_left = head.Landmark("nose_bottom_left").surface_position;
+  std::vector<std::vector<int>> kept;
+  for (int f = 0; f < full.topology.num_faces(); ++f) {
+    std::vector<int> poly;
+    Vec3 centroid = Vec3::Zero();
+    for (int v : full.topology.FaceVertices(FaceId(f))) {
+      poly.push_back(v);
+      centroid += full.positions.row(v).transpose();
+    }
+    centroid /= static_cast<double>(poly.size());
+    if ((centroid - chin).norm() < 0.04 * diagonal ||
+        (centroid - nose_left).norm() < 0.03 * diagonal) {
+      continue;
+    }
+    kept.push_back(poly);
+  }
+  ASSERT_LT(kept.size(), static_cast<std::size_t>(full.topology.num_faces()));
+  const Mesh holed{MeshTopology::FromPolygons(full.num_vertices(), kept),
+                   full.positions};
+  const LandmarkSearchResult r = SearchLandmarks(holed);
+  std::cout << "built-in head with two holes: " << r.BriefReport();
+  for (const auto& f : r.found) {
+    if (f.name == "chin" || f.name == "nose_bottom_left") {
+      std::cout << "  " << f.name << ": " << f.method << "\n";
+    }
+  }
+  EXPECT_EQ(r.found.size() + r.missing.size(),
+            16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
+  for (const auto& f : r.found) {
+    EXPECT_GE(f.confidence, 0);
+    EXPECT_LE(f.confidence, 1);
+    const Vec3 on_mesh =
+        f.vertex >= 0 ? Vec3(holed.positions.row(f.vertex).transpose())
+                      : Evaluate(holed.topology, holed.positions, f.point);
+    EXPECT_LT((on_mesh - f.position).norm(), 1e-9) << f.name;
+  }
+  // Rules away from the holes are unaffected.
+  for (const char* name : {"nose_tip", "nose_top", "nose_bottom_right",
+                           "mouth_corner_left", "lip_top"}) {
+    const int i = r.Find(name);
+    ASSERT_GE(i, 0) << name;
+    EXPECT_LE(100 * (r.found[i].position -
+                     head.Landmark(name).surface_position).norm() / diagonal,
+              kTargetPercent)
+        << name;
+  }
+  // The two rules that run into the holes say so.
+  for (const char* name : {"chin", "nose_bottom_left"}) {
+    bool reported = false;
+    for (const auto& m : r.missing) reported |= m.name == name;
+    EXPECT_TRUE(reported) << name;
+  }
+  // Where the surface is gone no landmark is put: a found chin or left
+  // nose bottom lies on the rim of its hole at least, not inside it.
+  for (const auto& [name, centre, radius] :
+       {std::tuple{"chin", chin, 0.04}, {"nose_bottom_left", nose_left, 0.03}}) {
+    const int i = r.Find(name);
+    if (i >= 0) {
+      EXPECT_GT((r.found[i].position - centre).norm(), 0.5 * radius * diagonal)
+          << name;
+    }
+  }
 }
 
 TEST(LandmarkSearch, RejectsBadInput) {
