@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <unordered_map>
 
 namespace exclone {
 namespace {
@@ -94,23 +93,28 @@ Vec3 Centroid(const Vertices& positions) {
 
 std::vector<std::vector<VertexId>> DuplicateVertexGroups(
     const Vertices& positions, double tolerance) {
-  // Hash every vertex into a grid of cell size 2·tolerance and compare with
-  // the 27 neighbouring cells; union-find joins chains of near points.
+  // Grid of cell size 2·tolerance: a point within `tolerance` of p lies in
+  // p's cell or, per axis, in the neighbour on the side of the cell p is
+  // nearer to, so 2×2×2 cells are searched, not 27. The cells live in one
+  // open-addressing table (key → first point, points chained through
+  // `next`), so there is no allocation per point; union-find joins chains
+  // of near points.
   const double cell = std::max(2.0 * tolerance, 1e-12);
-  struct KeyHash {
-    std::size_t operator()(const std::array<long long, 3>& k) const {
-      return std::size_t(k[0] * 73856093LL ^ k[1] * 19349663LL ^
-                         k[2] * 83492791LL);
-    }
-  };
-  std::unordered_map<std::array<long long, 3>, std::vector<int>, KeyHash> grid;
   const int n = static_cast<int>(positions.rows());
-  grid.reserve(n);
-  auto key_of = [&](int i) {
-    std::array<long long, 3> k;
-    for (int d = 0; d < 3; ++d)
-      k[d] = static_cast<long long>(std::floor(positions(i, d) / cell));
-    return k;
+  using Key = std::array<long long, 3>;
+  std::size_t capacity = 16;
+  while (capacity < 2 * static_cast<std::size_t>(n)) capacity *= 2;
+  std::vector<Key> keys(capacity);
+  std::vector<int> head(capacity, -1);  // -1: empty slot
+  std::vector<int> next(n, -1);
+  auto slot_of = [&](const Key& k) {
+    std::size_t h = static_cast<std::size_t>(k[0]) * 0x9E3779B97F4A7C15ull ^
+                    static_cast<std::size_t>(k[1]) * 0xC2B2AE3D27D4EB4Full ^
+                    static_cast<std::size_t>(k[2]) * 0x165667B19E3779F9ull;
+    h ^= h >> 29;
+    std::size_t i = h & (capacity - 1);
+    while (head[i] != -1 && keys[i] != k) i = (i + 1) & (capacity - 1);
+    return i;
   };
   std::vector<int> parent(n);
   for (int i = 0; i < n; ++i) parent[i] = i;
@@ -118,32 +122,55 @@ std::vector<std::vector<VertexId>> DuplicateVertexGroups(
     while (parent[i] != i) i = parent[i] = parent[parent[i]];
     return i;
   };
+  // Coordinates beyond this many cells from the origin cannot be keyed
+  // exactly in a long long; such points (absurd for a mesh) are skipped
+  // like non-finite ones.
+  const double max_cells = 4.0e18;
   const double tol2 = tolerance * tolerance;
   for (int i = 0; i < n; ++i) {
     if (!positions.row(i).allFinite()) continue;
-    const auto k = key_of(i);
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          auto it = grid.find({k[0] + dx, k[1] + dy, k[2] + dz});
-          if (it == grid.end()) continue;
-          for (int j : it->second) {
-            if ((positions.row(i) - positions.row(j)).squaredNorm() <= tol2)
-              parent[find(i)] = find(j);
-          }
-        }
-    grid[k].push_back(i);
+    Key k;
+    Key side;
+    bool keyable = true;
+    for (int d = 0; d < 3; ++d) {
+      const double c = positions(i, d) / cell;
+      if (!(std::abs(c) < max_cells)) keyable = false;
+      const double f = std::floor(c);
+      k[d] = static_cast<long long>(f);
+      side[d] = c - f < 0.5 ? -1 : 1;
+    }
+    if (!keyable) continue;
+    for (int m = 0; m < 8; ++m) {
+      const Key q = {k[0] + ((m & 1) ? side[0] : 0),
+                     k[1] + ((m & 2) ? side[1] : 0),
+                     k[2] + ((m & 4) ? side[2] : 0)};
+      const std::size_t s = slot_of(q);
+      for (int j = head[s]; j != -1; j = next[j]) {
+        if ((positions.row(i) - positions.row(j)).squaredNorm() <= tol2)
+          parent[find(i)] = find(j);
+      }
+    }
+    const std::size_t s = slot_of(k);
+    keys[s] = k;
+    next[i] = head[s];
+    head[s] = i;
   }
-  std::unordered_map<int, std::vector<VertexId>> groups;
-  for (int i = 0; i < n; ++i) {
-    groups[find(i)].push_back(VertexId(i));
-  }
+  // Groups in order of their smallest id, members sorted; single points
+  // (nearly all of them) get no vector.
+  std::vector<int> count(n, 0);
+  for (int i = 0; i < n; ++i) ++count[find(i)];
+  std::vector<int> group_of_root(n, -1);
   std::vector<std::vector<VertexId>> out;
-  for (auto& [root, members] : groups) {
-    if (members.size() >= 2) out.push_back(std::move(members));
+  for (int i = 0; i < n; ++i) {
+    const int r = find(i);
+    if (count[r] < 2) continue;
+    if (group_of_root[r] < 0) {
+      group_of_root[r] = static_cast<int>(out.size());
+      out.emplace_back();
+      out.back().reserve(count[r]);
+    }
+    out[group_of_root[r]].push_back(VertexId(i));
   }
-  std::sort(out.begin(), out.end(),
-            [](const auto& a, const auto& b) { return a[0] < b[0]; });
   return out;
 }
 

@@ -2,6 +2,9 @@
 
 #include <cmath>
 
+#include <random>
+#include <map>
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include "exclone/core/validation.h"
@@ -87,6 +90,40 @@ TEST(Geometry, FindsDuplicatedVertexGroups) {
   EXPECT_EQ(groups[1],
             (std::vector<VertexId>{VertexId(1), VertexId(4), VertexId(5)}));
   EXPECT_TRUE(DuplicateVertexGroups(p, 0.0).size() == 1u);  // exact only
+}
+
+// The grid search against brute force: connected components of the graph
+// "closer than the tolerance", on points clustered around cell corners
+// (where a search of too few neighbour cells would miss pairs) and chains.
+TEST(Geometry, DuplicateGroupsEqualBruteForceComponents) {
+  const double tol = 1e-3;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jitter(-0.9 * tol, 0.9 * tol);
+  std::uniform_int_distribution<int> corner(-3, 3);
+  const int n = 600;
+  Vertices p(n, 3);
+  for (int i = 0; i < n; ++i) {
+    for (int d = 0; d < 3; ++d)
+      p(i, d) = corner(rng) * 2 * tol + (i % 3 == 0 ? 0.0 : jitter(rng));
+  }
+  std::vector<int> parent(n);
+  for (int i = 0; i < n; ++i) parent[i] = i;
+  auto find = [&](int i) {
+    while (parent[i] != i) i = parent[i];
+    return i;
+  };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < i; ++j)
+      if ((p.row(i) - p.row(j)).squaredNorm() <= tol * tol)
+        parent[find(i)] = find(j);
+  std::map<int, std::vector<VertexId>> expected_by_root;
+  for (int i = 0; i < n; ++i) expected_by_root[find(i)].push_back(VertexId(i));
+  std::vector<std::vector<VertexId>> expected;
+  for (auto& [root, g] : expected_by_root)
+    if (g.size() >= 2) expected.push_back(g);
+  std::sort(expected.begin(), expected.end());
+  ASSERT_GT(expected.size(), 10u);  // the test data does have groups
+  EXPECT_EQ(DuplicateVertexGroups(p, tol), expected);
 }
 
 }  // namespace
