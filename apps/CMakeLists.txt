@@ -35,7 +35,8 @@ target_compile_definitions(exclone_cli PRIVATE
   EXCLONE_VERSION="${PROJECT_VERSION}")
 if(EXCLONE_HAVE_VTK)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_VIEWER=1)
-  target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp)
+  target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp
+                                     view_scene.cpp)
   target_link_libraries(exclone_cli PUBLIC exclone::viewer)
   if(EXCLONE_HAVE_OPENCV)
     # Video output of `exclone render` (OpenCV stays out of viewer/).

@@ -30,8 +30,15 @@ if(EXCLONE_HAVE_OPENCV)
     ${PROJECT_SOURCE_DIR}/capture_video/src ${OpenCV_INCLUDE_DIRS})
 endif()
 if(EXCLONE_HAVE_VTK)
-  # Run under xvfb-run -a (the viewer needs an X display).
-  exclone_add_benchmark(viewer_playback_benchmark LINK_LIBS exclone::viewer)
+  # Run under xvfb-run -a (the viewer needs an X display). It builds the
+  # scene as `exclone view` does (apps/view_scene.h), hence exclone_cli.
+  add_executable(viewer_playback_benchmark viewer/viewer_playback_benchmark.cpp)
+  target_link_libraries(viewer_playback_benchmark PRIVATE exclone_cli
+    exclone::viewer exclone::clone nlohmann_json::nlohmann_json
+    benchmark::benchmark)
+  target_compile_definitions(viewer_playback_benchmark PRIVATE
+    EXCLONE_SHARED_DATA_DEFAULT="${EXCLONE_SHARED_DATA}")
+  exclone_set_warnings(viewer_playback_benchmark)
 endif()
 exclone_add_benchmark(clone_benchmark
   LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)

@@ -16,6 +16,7 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/viewer/scene_files.h"
+#include "view_scene.h"
 
 namespace exclone::cli {
 namespace {
@@ -100,7 +101,8 @@ int RunRender(int argc, char** argv) {
   CLI::App app("Render a source (and target) animation offscreen: PNG frames, "
                "a contact sheet (source over target) and, with OpenCV, a "
                "video. Needs an X display (xvfb-run -a on a headless machine).");
-  viewer::SceneFiles files;
+  ViewSceneOptions inputs;
+  viewer::SceneFiles& files = inputs.files;
   viewer::RenderJob job;
   std::string frames, sheet_frames, video;
   bool no_frames = false, no_sheet = false;
@@ -112,6 +114,18 @@ int RunRender(int argc, char** argv) {
   app.add_option("--target-landmarks", files.target_landmarks, "landmarks JSON");
   app.add_option("--reference", files.target_reference,
                  "expected target motion (PC2): colour the target by its error");
+  app.add_option("--operator", inputs.operator_path,
+                 "saved clone operator: target frames computed from the "
+                 "source frames (live cloning)");
+  app.add_flag("--clone", inputs.build_operator,
+               "build the clone operator from the two landmark files first");
+  app.add_option("--deformed-source", inputs.deformed_source,
+                 "mesh of the deformed source (figure 12) for --operator");
+  app.add_flag("--deformed-overlay", inputs.deformed_source_overlay,
+               "deformed source as a wireframe over the target");
+  app.add_option("--recording", inputs.recording,
+                 "marker recording (C3D/TRC/CSV): markers and bound positions");
+  app.add_option("--map", inputs.marker_map, "marker map JSON of the recording");
   app.add_option("--fps", files.frame_rate, "frames per second")
       ->capture_default_str();
   app.add_option("--out", job.output_dir, "output folder")->required();
@@ -142,7 +156,9 @@ int RunRender(int argc, char** argv) {
   job.sheet.frames = ParseFrameList(sheet_frames);
   job.write_frames = !no_frames;
   job.contact_sheet = !no_sheet;
-  const viewer::Scene scene = viewer::LoadScene(files);
+  const ViewScene setup = BuildViewScene(inputs);
+  for (const auto& note : setup.notes) std::cout << note << "\n";
+  const viewer::Scene& scene = setup.scene;
   job.sheet.tile_width = 320;
   job.sheet.tile_height = 300 * scene.num_views();
   ProgressBar bar("render");

@@ -8,6 +8,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/viewer/scene_files.h"
 #include "exclone/viewer/viewer.h"
+#include "view_scene.h"
 
 namespace exclone::cli {
 namespace {
@@ -16,7 +17,8 @@ int RunView(int argc, char** argv) {
   CLI::App app("Play source and target animations side by side with linked "
                "cameras; toggle overlays, edit landmarks by picking (press h "
                "in the window for the keys)");
-  viewer::SceneFiles files;
+  ViewSceneOptions inputs;
+  viewer::SceneFiles& files = inputs.files;
   viewer::ViewerOptions options;
   std::filesystem::path save_source, save_target, events;
   bool paused = false;
@@ -30,6 +32,22 @@ int RunView(int argc, char** argv) {
                  "target landmarks JSON");
   app.add_option("--reference", files.target_reference,
                  "expected target motion (PC2): error colour map");
+  app.add_option("--operator", inputs.operator_path,
+                 "saved clone operator: compute each target frame from the "
+                 "source frame while playing (live cloning)");
+  app.add_flag("--clone", inputs.build_operator,
+               "build the clone operator from the two landmark files at "
+               "start, then clone live");
+  app.add_option("--deformed-source", inputs.deformed_source,
+                 "mesh of the deformed source (figure 12) for --operator");
+  app.add_flag("--deformed-overlay", inputs.deformed_source_overlay,
+               "deformed source as a wireframe over the target (key w) "
+               "instead of a third view");
+  app.add_option("--recording", inputs.recording,
+                 "marker recording (C3D/TRC/CSV): markers and their bound "
+                 "positions on the source (key k)");
+  app.add_option("--map", inputs.marker_map,
+                 "marker map JSON of the recording (exclone bind)");
   app.add_option("--fps", files.frame_rate, "frames per second")
       ->capture_default_str();
   app.add_option("--speed", options.speed, "playback speed factor")
@@ -65,7 +83,10 @@ int RunView(int argc, char** argv) {
     options.landmark_files[1] = files.target.parent_path() /
                                 (files.target.stem().string() + "_landmarks.json");
   }
-  viewer::Viewer view(viewer::LoadScene(files), options);
+  ViewScene setup = BuildViewScene(inputs);
+  for (const auto& note : setup.notes) std::cout << note << "\n";
+  options.reclone = setup.reclone;
+  viewer::Viewer view(std::move(setup.scene), options);
   viewer::ViewerSummary summary;
   if (!events.empty()) {
     view.ShowFrame(0);
@@ -78,7 +99,8 @@ int RunView(int argc, char** argv) {
   if (summary.mean_fps > 0) std::cout << " at " << summary.mean_fps << " fps";
   std::cout << "; landmarks added " << summary.landmarks_added << ", moved "
             << summary.landmarks_moved << ", deleted "
-            << summary.landmarks_deleted << "\n";
+            << summary.landmarks_deleted << "; re-cloned "
+            << summary.reclones << "\n";
   for (const auto& f : summary.files_written) {
     std::cout << "wrote " << f.string() << "\n";
   }

@@ -167,6 +167,29 @@ TEST(Render, ErrorColourMapShowsFigure10Colours) {
   }
   EXPECT_TRUE(legend_yellow);
   EXPECT_TRUE(legend_red);
+  // Under the bar, the "blue: no motion" note in its light blue
+  // (0.4, 0.55, 1.0): not the mesh's pure blue, not the background.
+  int note = 0;
+  for (int y = int(0.75 * image.height); y < image.height; ++y) {
+    for (int x = int(0.6 * image.width); x < image.width; ++x) {
+      const auto c = image.At(x, y);
+      note += c[0] > 80 && c[0] < 125 && c[1] > 120 && c[1] < 160 && c[2] > 230;
+    }
+  }
+  EXPECT_GT(note, 10) << "no legend note pixels";
+  // Without a colour map (key e off) neither bar nor note is drawn.
+  options.overlays.error_map = false;
+  OffscreenRenderer plain(scene, options);
+  const Image off = plain.Render(0);
+  int legend_pixels = 0;
+  for (int y = 0; y < off.height; ++y) {
+    for (int x = int(0.9 * off.width); x < off.width; ++x) {
+      const auto c = off.At(x, y);
+      legend_pixels += (c[0] > 240 && c[2] < 30) ||
+                       (c[0] > 80 && c[0] < 125 && c[1] > 120 && c[2] > 230);
+    }
+  }
+  EXPECT_EQ(legend_pixels, 0);
 }
 
 TEST(Render, ContactSheetHasTheRequestedGrid) {

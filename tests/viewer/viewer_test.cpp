@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "exclone/core/errors.h"
 #include "exclone/viewer/viewer.h"
 #include "shapes.h"
 #include "test_support.h"
@@ -144,6 +145,71 @@ TEST_F(ViewerEvents, KeysStepFramesToggleOverlaysAndTakeScreenshots) {
   EXPECT_GT(magenta(viewer_->Capture()), 20);
   viewer_->PlayEvents(Events(Key({10, 10}, 'm')));
   EXPECT_EQ(magenta(viewer_->Capture()), 0);
+}
+
+// 'h' draws the help text (white on a dark box over the views) and a second
+// 'h' removes it again, pixel for pixel.
+TEST_F(ViewerEvents, HelpKeyTogglesTheHelpOverlay) {
+  const Image plain = viewer_->Capture();
+  viewer_->PlayEvents(Events(Key({10, 10}, 'h')));
+  const Image help = viewer_->Capture();
+  int white_before = 0, white_after = 0, changed = 0;
+  for (int y = 0; y < plain.height; ++y) {
+    for (int x = 0; x < plain.width; ++x) {
+      const auto a = plain.At(x, y), b = help.At(x, y);
+      white_before += a[0] > 230 && a[1] > 230 && a[2] > 230;
+      white_after += b[0] > 230 && b[1] > 230 && b[2] > 230;
+      changed += a != b;
+    }
+  }
+  EXPECT_GT(white_after, white_before + 300) << "no help text drawn";
+  EXPECT_GT(changed, plain.width * plain.height / 10) << "no help box";
+  viewer_->PlayEvents(Events(Key({10, 10}, 'h')));
+  const Image again = viewer_->Capture();
+  EXPECT_EQ(again.rgb, plain.rgb);
+}
+
+// 'u' without a re-clone callback says so and changes nothing; with one it
+// runs it, and a failing rebuild keeps the old mappers.
+TEST_F(ViewerEvents, RecloneKeyRunsTheCallbackAndKeepsMappersOnFailure) {
+  viewer_->PlayEvents(Events(Key({10, 10}, 'u')));
+  EXPECT_EQ(viewer_->summary().reclones, 0);
+
+  Scene scene = viewer_->scene();
+  scene.meshes[1].derived_from = 0;
+  scene.meshes[1].derive = [](const Vertices& s) -> Vertices { return s; };
+  int calls = 0;
+  ViewerOptions options;
+  options.width = 400;
+  options.height = 300;
+  options.offscreen = true;
+  options.start_playing = false;
+  options.reclone = [&calls](Scene* s) -> std::string {
+    if (++calls == 2) {
+      s->meshes[1].derive = nullptr;  // half-done, then fails
+      throw InvalidInputError("not enough landmarks");
+    }
+    s->meshes[1].derive = [](const Vertices& v) -> Vertices {
+      Vertices out = v;
+      out.col(2).array() += 0.25;
+      return out;
+    };
+    return "rebuilt";
+  };
+  Viewer view(std::move(scene), options);
+  view.ShowFrame(0);
+  view.PlayEvents(Events(Key({10, 10}, 'u')));
+  EXPECT_EQ(view.summary().reclones, 1);
+  auto p = ScenePositions(view.scene(), 0);
+  EXPECT_NEAR(p[1](0, 2), view.scene().meshes[0].rest_positions(0, 2) + 0.25,
+              1e-12);
+  view.PlayEvents(Events(Key({10, 10}, 'u')));
+  EXPECT_EQ(calls, 2);
+  EXPECT_EQ(view.summary().reclones, 1);
+  ASSERT_TRUE(view.scene().meshes[1].derive);  // the old mapper is back
+  p = ScenePositions(view.scene(), 0);
+  EXPECT_NEAR(p[1](0, 2), view.scene().meshes[0].rest_positions(0, 2) + 0.25,
+              1e-12);
 }
 
 }  // namespace

@@ -174,6 +174,18 @@ Camera FrameFace(const Box3& box, double aspect, double view_angle_deg,
   return c;
 }
 
+namespace {
+// The coordinate key of a landmark entry without "vertex", or nullptr.
+const char* PositionKey(const nlohmann::json& entry) {
+  for (const char* key : {"position", "position_hint"}) {
+    if (entry.contains(key) && entry[key].is_array() && entry[key].size() == 3) {
+      return key;
+    }
+  }
+  return nullptr;
+}
+}  // namespace
+
 std::vector<Landmark> ReadLandmarks(const std::filesystem::path& path,
                                     const Vertices& rest_positions) {
   const std::string text = ReadFileToString(path);
@@ -210,18 +222,24 @@ std::vector<Landmark> ReadLandmarks(const std::filesystem::path& path,
                       " outside [0, " + std::to_string(nv) + ")");
       }
       l.vertex = VertexId(v);
-    } else if (entry.contains("position") && entry["position"].is_array() &&
-               entry["position"].size() == 3) {
-      const Vec3 p(entry["position"][0].get<double>(),
-                   entry["position"][1].get<double>(),
-                   entry["position"][2].get<double>());
+    } else if (const char* key = PositionKey(entry)) {
+      // "position_hint" is what clone's WriteLandmarks adds beside a
+      // face + barycentric entry: the nearest vertex is close enough here.
+      const auto& xyz = entry[key];
+      if (!xyz[0].is_number() || !xyz[1].is_number() || !xyz[2].is_number()) {
+        throw IoError(where + " '" + l.name + "': \"" + key +
+                      "\" must hold three numbers");
+      }
+      const Vec3 p(xyz[0].get<double>(), xyz[1].get<double>(),
+                   xyz[2].get<double>());
       Eigen::Index best = 0;
       (rest_positions.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(
           &best);
       l.vertex = VertexId(static_cast<int>(best));
     } else {
       throw IoError(where + " '" + l.name +
-                    "': needs \"vertex\" or \"position\" [x, y, z]");
+                    "': needs \"vertex\", \"position\" or "
+                    "\"position_hint\" [x, y, z]");
     }
     l.position = rest_positions.row(l.vertex.value()).transpose();
     out.push_back(std::move(l));

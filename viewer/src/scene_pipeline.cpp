@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <chrono>
+#include <ctime>
 #include <map>
 
 #include <vtkCallbackCommand.h>
@@ -82,6 +84,17 @@ Box3 ViewBox(const Scene& scene, int view) {
 }
 
 }  // namespace
+
+Stopwatch Stopwatch::Now() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  Stopwatch s;
+  s.cpu = ts.tv_sec + 1e-9 * ts.tv_nsec;
+  s.wall = std::chrono::duration<double>(
+               std::chrono::steady_clock::now().time_since_epoch())
+               .count();
+  return s;
+}
 
 void CopyPositions(const Vertices& positions, vtkPoints* points) {
   const Eigen::Index n = positions.rows();
@@ -389,7 +402,9 @@ void ScenePipeline::BuildLegend() {
 
 void ScenePipeline::SetFrame(int frame) {
   frame_ = std::clamp(frame, 0, scene_->num_frames() - 1);
+  const Stopwatch t0 = Stopwatch::Now();
   positions_ = ScenePositions(*scene_, frame_);
+  const Stopwatch t1 = Stopwatch::Now();
   for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
     UpdateMeshGeometry(i);
     if (scene_->meshes[i].reference) UpdateColours(i);
@@ -398,13 +413,19 @@ void ScenePipeline::SetFrame(int frame) {
   }
   for (int i = 0; i < static_cast<int>(markers_.size()); ++i) UpdateMarkers(i);
   ApplyVisibility();
+  const Stopwatch t2 = Stopwatch::Now();
+  last_times_.positions_cpu_ms = 1e3 * (t1.cpu - t0.cpu);
+  last_times_.positions_wall_ms = 1e3 * (t1.wall - t0.wall);
+  last_times_.update_cpu_ms = 1e3 * (t2.cpu - t1.cpu);
+  last_times_.update_wall_ms = 1e3 * (t2.wall - t1.wall);
 }
 
 void ScenePipeline::UpdateMeshGeometry(int i) {
   const SceneMesh& m = scene_->meshes[i];
   MeshActors& a = meshes_[i];
   CopyPositions(positions_[i], a.points);
-  if (m.representation == Representation::kSurface) {
+  if (m.representation == Representation::kSurface &&
+      options_.recompute_normals) {
     ComputeNormals(m.topology, positions_[i], a.normals);
   }
   a.poly->Modified();

@@ -44,10 +44,26 @@ struct PipelineOptions {
   double landmark_radius = 0.012;
   /// Fraction of the window height kept free at the bottom (slider).
   double bottom_margin = 0.0;
+  /// Recompute vertex normals every frame (false: keep the rest normals).
+  bool recompute_normals = true;
 };
 
 /// Copies #V×3 doubles into float VTK points.
 void CopyPositions(const Vertices& positions, vtkPoints* points);
+
+/// CPU time of the whole process (all threads, llvmpipe's included) and
+/// wall-clock time, seconds.
+struct Stopwatch {
+  double cpu = 0;
+  double wall = 0;
+  static Stopwatch Now();
+};
+
+/// Times of the last SetFrame(), milliseconds.
+struct SetFrameTimes {
+  double positions_cpu_ms = 0, positions_wall_ms = 0;
+  double update_cpu_ms = 0, update_wall_ms = 0;
+};
 
 class ScenePipeline {
  public:
@@ -57,6 +73,7 @@ class ScenePipeline {
   /// Updates geometry, colours and overlays for `frame`.
   void SetFrame(int frame);
   int frame() const { return frame_; }
+  const SetFrameTimes& last_times() const { return last_times_; }
   const std::vector<Vertices>& positions() const { return positions_; }
 
   /// Applies overlay switches (visibility only; cheap).
@@ -119,6 +136,7 @@ class ScenePipeline {
   vtkRenderWindow* window_;
   PipelineOptions options_;
   int frame_ = -1;
+  SetFrameTimes last_times_;
   double box_diagonal_ = 1.0;
   std::vector<Vertices> positions_;
   Ptr<vtkCamera> camera_;

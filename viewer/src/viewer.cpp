@@ -45,7 +45,8 @@ constexpr const char* kHelp =
     "e  error colour map (yellow 0 %, red >= 10 %, blue no motion)\n"
     "a  add landmark under the cursor      d  delete nearest landmark\n"
     "g  grab nearest landmark, g again: move it under the cursor\n"
-    "s  save landmarks   p  screenshot   h  this help   q  quit";
+    "s  save landmarks   u  re-clone from the landmarks\n"
+    "p  screenshot   h  this help   q  quit";
 
 }  // namespace
 
@@ -107,6 +108,7 @@ struct Viewer::Impl {
   void GrabLandmark();
   void SaveLandmarks();
   void Screenshot();
+  void Reclone();
   std::string NewLandmarkName(int mesh);
   void HandleChar(char key);
   void HandleKeySym(const std::string& sym);
@@ -143,6 +145,7 @@ Viewer::Viewer(Scene scene, ViewerOptions options)
   po.overlays = d.overlays;
   po.landmark_radius = d.options.landmark_radius;
   po.bottom_margin = 0.1;
+  po.recompute_normals = d.options.recompute_normals;
   d.pipeline = std::make_unique<internal::ScenePipeline>(&d.scene, d.window, po);
 
   vtkRenderer* overlay = d.pipeline->overlay_renderer();
@@ -250,6 +253,7 @@ void Viewer::Impl::Initialize() {
 
 void Viewer::Impl::ShowFrame(int frame) {
   pipeline->SetFrame(frame);
+  const internal::Stopwatch render_start = internal::Stopwatch::Now();
   if (slider_rep) slider_rep->SetValue(pipeline->frame());
   const auto now = Clock::now();
   render_times.push_back(now);
@@ -260,7 +264,17 @@ void Viewer::Impl::ShowFrame(int frame) {
   UpdateHud();
   window->Render();
   window->WaitForCompletion();
+  const internal::Stopwatch render_end = internal::Stopwatch::Now();
   ++summary.frames_shown;
+  FrameStageTimes& t = summary.times;
+  const internal::SetFrameTimes& s = pipeline->last_times();
+  ++t.frames;
+  t.positions_cpu_ms += s.positions_cpu_ms;
+  t.positions_wall_ms += s.positions_wall_ms;
+  t.update_cpu_ms += s.update_cpu_ms;
+  t.update_wall_ms += s.update_wall_ms;
+  t.render_cpu_ms += 1e3 * (render_end.cpu - render_start.cpu);
+  t.render_wall_ms += 1e3 * (render_end.wall - render_start.wall);
 }
 
 void Viewer::Impl::UpdateHud() {
@@ -502,6 +516,31 @@ void Viewer::Impl::Screenshot() {
   window->Render();
 }
 
+void Viewer::Impl::Reclone() {
+  if (!options.reclone) {
+    SetStatus("re-clone: not available (no operator to rebuild)");
+    window->Render();
+    return;
+  }
+  // The callback replaces mappers inside `scene`; keep the old ones so a
+  // failed rebuild leaves playback as it was.
+  std::vector<FrameMapper> before;
+  for (const SceneMesh& m : scene.meshes) before.push_back(m.derive);
+  try {
+    const std::string message = options.reclone(&scene);
+    std::string why;
+    if (!scene.Check(&why)) throw InvalidInputError(why);
+    ++summary.reclones;
+    SetStatus(message.empty() ? "re-cloned" : message);
+  } catch (const Error& e) {
+    for (std::size_t i = 0; i < scene.meshes.size() && i < before.size(); ++i) {
+      scene.meshes[i].derive = before[i];
+    }
+    SetStatus(std::string("re-clone failed: ") + e.what());
+  }
+  ShowFrame(pipeline->frame());
+}
+
 void Viewer::Impl::HandleChar(char key) {
   Overlays& o = overlays;
   bool overlay_changed = true;
@@ -524,6 +563,7 @@ void Viewer::Impl::HandleChar(char key) {
     case 'g': GrabLandmark(); return;
     case 's': SaveLandmarks(); return;
     case 'p': Screenshot(); return;
+    case 'u': Reclone(); return;
     case 'q': interactor->TerminateApp(); return;
     default: return;
   }

@@ -12,6 +12,8 @@
 //     press moves it to the vertex under the cursor
 //   d delete the landmark nearest the cursor
 //   s save landmarks (every mesh that has a landmark file in the options)
+//   u re-clone: rebuild the live derivations (the clone operator) from the
+//     landmarks as edited (ViewerOptions::reclone) and continue playback
 //   p screenshot (PNG)   h help overlay   q / Escape quit
 // A new landmark is named after the first landmark of the other views' meshes
 // that this mesh lacks (so correspondences are added in pairs), else
@@ -53,8 +55,34 @@ struct ViewerOptions {
   /// played with PlayEvents().
   bool offscreen = false;
   double landmark_radius = 0.012;  ///< fraction of the view-0 box diagonal
+  /// Recompute vertex normals every frame. false keeps the rest normals:
+  /// cheaper on big meshes, but the shading of strongly deformed parts
+  /// (an open jaw) then lags the geometry.
+  bool recompute_normals = true;
+  /// Re-clone (key u): called with the scene as edited so far (its
+  /// landmarks); it replaces the `derive` mappers of the meshes that depend
+  /// on the landmarks (e.g. rebuilds the clone operator) and returns a
+  /// status line. Playback continues with the new mappers. If it throws
+  /// exclone::Error, the message is shown and the old mappers are kept.
+  /// Unset: `u` says that re-cloning is not available.
+  std::function<std::string(Scene* scene)> reclone;
 
   bool Check(std::string* why) const;
+};
+
+/// Where the time of the frames shown so far went (sums over ShowFrame
+/// calls, milliseconds). cpu: CPU time of the whole process (every thread,
+/// Mesa llvmpipe's rasteriser threads included); wall: elapsed time (on a
+/// loaded machine it also counts waiting for a core).
+struct FrameStageTimes {
+  int frames = 0;
+  /// Positions of every mesh: animation frames and live derivations (the
+  /// clone operator applied to the source frame).
+  double positions_cpu_ms = 0, positions_wall_ms = 0;
+  /// Positions into VTK points, normals, colours and overlays.
+  double update_cpu_ms = 0, update_wall_ms = 0;
+  /// Render() and WaitForCompletion(): buffer uploads and rasterisation.
+  double render_cpu_ms = 0, render_wall_ms = 0;
 };
 
 /// What happened in the viewer (for the app to print and for tests).
@@ -64,6 +92,8 @@ struct ViewerSummary {
   int landmarks_added = 0;
   int landmarks_moved = 0;
   int landmarks_deleted = 0;
+  int reclones = 0;  ///< successful re-clones (key u)
+  FrameStageTimes times;
   std::vector<std::filesystem::path> files_written;  ///< landmarks, shots
 };
 
