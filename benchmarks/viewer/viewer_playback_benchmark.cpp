@@ -202,8 +202,9 @@ const Fixture& GetFixture() {
   return fx;
 }
 
-// Args: window width, height, deformed-source third view (0/1), playback
-// normals (0: rest normals kept, 1: recomputed per frame).
+// Args: window width, height, deformed-source third view (0/1), normals
+// (0: rest normals kept, 1: recomputed per frame), backface culling (0/1:
+// fewer fragments, but the background shows through the mouth and eyes).
 void BM_PlaybackLiveClone(benchmark::State& state) {
   std::string why;
   if (!viewer::DisplayAvailable(&why)) {
@@ -227,6 +228,7 @@ void BM_PlaybackLiveClone(benchmark::State& state) {
   options.start_playing = false;
   options.offscreen = true;
   options.recompute_normals = state.range(3) != 0;
+  for (auto& m : setup.scene.meshes) m.cull_backfaces = state.range(4) != 0;
   const int frames = setup.scene.num_frames();
   viewer::Viewer view(std::move(setup.scene), options);
   view.ShowFrame(0);
@@ -287,11 +289,13 @@ void BM_LiveCloneMapper(benchmark::State& state) {
 }
 
 BENCHMARK(BM_PlaybackLiveClone)
-    ->ArgNames({"w", "h", "deformed", "normals"})
-    ->Args({1280, 720, 1, 1})
-    ->Args({1280, 720, 0, 1})
-    ->Args({1280, 720, 0, 0})
-    ->Args({960, 540, 0, 0})
+    ->ArgNames({"w", "h", "deformed", "normals", "cull"})
+    ->Args({1280, 720, 1, 1, 0})  // what `exclone view --clone` shows
+    ->Args({1280, 720, 0, 1, 0})
+    ->Args({1280, 720, 0, 0, 0})
+    ->Args({1280, 720, 0, 0, 1})
+    ->Args({960, 540, 0, 0, 1})
+    ->Args({640, 360, 0, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(3.0)
     ->UseRealTime();

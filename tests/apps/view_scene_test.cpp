@@ -5,6 +5,7 @@
 // add, save, re-clone) rebuilds the operator from the edited landmarks.
 #include "view_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -25,6 +26,10 @@ namespace exclone::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The landmark the target file lacks in the editing loop: p14 is on the
+// front of the head (θ = 75°, φ = 0), visible from the camera.
+constexpr const char* kMissing = "p14";
 
 // float operator products of motions ~0.3 cm on a ~20 cm head.
 constexpr double kFloatTolerance = 1e-4;
@@ -75,6 +80,9 @@ class ViewSceneTest : public ::testing::Test {
           .rowwise()
           .squaredNorm()
           .minCoeff(&v);
+      // Two analytic points can snap to one vertex ("nose" and "p14" on
+      // this tessellation): keep the first.
+      if (std::find(ids_.begin(), ids_.end(), int(v)) != ids_.end()) continue;
       names_.push_back(l.name);
       ids_.push_back(static_cast<int>(v));
     }
@@ -217,8 +225,9 @@ TEST_F(ViewSceneTest, BuiltOperatorShowsTheDeformedSource) {
   EXPECT_EQ(w.scene.num_views(), 2);
 }
 
-// Recorded interactor events: pick the target's "nose" vertex, add the
-// landmark (named after the one the target lacks), save, re-clone.
+// Recorded interactor events: pick the target's "p14" vertex (front, on the
+// nose), add the landmark (named after the one the target lacks), save,
+// re-clone.
 TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   std::string why;
   if (!viewer::DisplayAvailable(&why)) {
@@ -227,7 +236,7 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   ViewSceneOptions o = BaseOptions();
   o.build_operator = true;
   o.files.source_landmarks = WriteViewerLandmarks("s.json", source_);
-  o.files.target_landmarks = WriteViewerLandmarks("t.json", target_, "nose");
+  o.files.target_landmarks = WriteViewerLandmarks("t.json", target_, kMissing);
   ViewScene setup = BuildViewScene(o);
   const auto before = *setup.current;
   ASSERT_TRUE(before);
@@ -241,8 +250,9 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   viewer::Viewer view(std::move(setup.scene), vo);
   view.ShowFrame(0);
 
-  const int nose = ids_[std::find(names_.begin(), names_.end(), "nose") -
-                        names_.begin()];
+  const auto it = std::find(names_.begin(), names_.end(), kMissing);
+  ASSERT_NE(it, names_.end());
+  const int nose = ids_[it - names_.begin()];
   const viewer::SceneMesh& t = view.scene().meshes[kTargetMesh];
   const Eigen::Vector4d h = view.WorldToNdc(t.view) *
                             target_.positions.row(nose).transpose().homogeneous();
@@ -268,7 +278,7 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   // The landmark was added where the cursor was, with the missing name.
   const auto& lms = view.scene().meshes[kTargetMesh].landmarks;
   ASSERT_EQ(lms.size(), names_.size());
-  EXPECT_EQ(lms.back().name, "nose");
+  EXPECT_EQ(lms.back().name, kMissing);
   EXPECT_EQ(lms.back().vertex, VertexId(nose));
   // The saved file reads back through clone's reader (the format the
   // clone command takes) with the new landmark at that vertex.
@@ -276,7 +286,7 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   const clone::LandmarkSet saved =
       clone::ReadLandmarks(dir_ / "t_out.json", target_);
   ASSERT_EQ(saved.size(), static_cast<int>(names_.size()));
-  const int k = saved.Find("nose");
+  const int k = saved.Find(kMissing);
   ASSERT_GE(k, 0);
   EXPECT_EQ(saved.landmarks[k].vertex, nose);
 
@@ -286,7 +296,7 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   ASSERT_TRUE(after);
   EXPECT_NE(after, before);
   const clone::CloneOperator direct = DirectBuild();
-  const clone::CloneOperator without_nose = DirectBuild("nose");
+  const clone::CloneOperator without_nose = DirectBuild(kMissing);
   EXPECT_LT((direct.matrix() - after->matrix()).norm(), 1e-6);
   EXPECT_GT((without_nose.matrix() - after->matrix()).norm(), 1e-4);
   EXPECT_LT((without_nose.matrix() - before->matrix()).norm(), 1e-6);
