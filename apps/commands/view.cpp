@@ -64,6 +64,10 @@ int RunView(int argc, char** argv) {
   app.add_option("--height", options.height, "window height")
       ->capture_default_str();
   app.add_flag("--paused", paused, "start paused");
+  app.add_option("--playback-lod", options.playback_lod_vertices,
+                 "while playing, draw meshes with more vertices as a proxy "
+                 "of about this many (0: always full detail)")
+      ->capture_default_str();
   app.add_option("--events", events,
                  "play a vtkInteractorEventRecorder log then quit (scripted "
                  "sessions)");

@@ -18,7 +18,7 @@
 // cpu_ms is what a frame costs.
 //
 //   xvfb-run -a -s "-screen 0 1600x1200x24"
-//     build/release/benchmarks/viewer_playback_benchmark \
+//     build/release/benchmarks/viewer_playback_benchmark
 //     --benchmark_format=json --benchmark_out=playback.json
 #include <algorithm>
 #include <cmath>
@@ -204,7 +204,9 @@ const Fixture& GetFixture() {
 
 // Args: window width, height, deformed-source third view (0/1), normals
 // (0: rest normals kept, 1: recomputed per frame), backface culling (0/1:
-// fewer fragments, but the background shows through the mouth and eyes).
+// fewer fragments, but the background shows through the mouth and eyes),
+// playback level of detail (ViewerOptions::playback_lod_vertices; 0: every
+// vertex drawn). The live clone always computes all target vertices.
 void BM_PlaybackLiveClone(benchmark::State& state) {
   std::string why;
   if (!viewer::DisplayAvailable(&why)) {
@@ -228,17 +230,18 @@ void BM_PlaybackLiveClone(benchmark::State& state) {
   options.start_playing = false;
   options.offscreen = true;
   options.recompute_normals = state.range(3) != 0;
+  options.playback_lod_vertices = static_cast<int>(state.range(5));
   for (auto& m : setup.scene.meshes) m.cull_backfaces = state.range(4) != 0;
   const int frames = setup.scene.num_frames();
   viewer::Viewer view(std::move(setup.scene), options);
-  view.ShowFrame(0);
-  view.ShowFrame(1);  // first uploads done
+  view.PlayFrame(0);
+  view.PlayFrame(1);  // first uploads done
   const viewer::FrameStageTimes before = view.summary().times;
   int frame = 1;
   const double cpu_start = ProcessCpuSeconds();
   for (auto _ : state) {
     frame = (frame + 1) % frames;
-    view.ShowFrame(frame);  // live clone + VTK update + render + glFinish
+    view.PlayFrame(frame);  // live clone + VTK update + render + glFinish
   }
   const double n = static_cast<double>(
       std::max<benchmark::IterationCount>(1, state.iterations()));
@@ -258,6 +261,7 @@ void BM_PlaybackLiveClone(benchmark::State& state) {
       static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["target_vertices"] = fx.target_vertices;
   state.counters["target_triangles"] = fx.target_triangles;
+  state.counters["drawn_target_vertices"] = view.PlaybackVertices(cli::kTargetMesh);
   double load[3] = {0, 0, 0};
   if (getloadavg(load, 3) > 0) state.counters["load1"] = load[0];
 }
@@ -289,13 +293,20 @@ void BM_LiveCloneMapper(benchmark::State& state) {
 }
 
 BENCHMARK(BM_PlaybackLiveClone)
-    ->ArgNames({"w", "h", "deformed", "normals", "cull"})
-    ->Args({1280, 720, 1, 1, 0})  // what `exclone view --clone` shows
-    ->Args({1280, 720, 0, 1, 0})
-    ->Args({1280, 720, 0, 0, 0})
-    ->Args({1280, 720, 0, 0, 1})
-    ->Args({960, 540, 0, 0, 1})
-    ->Args({640, 360, 0, 0, 1})
+    ->ArgNames({"w", "h", "deformed", "normals", "cull", "lod"})
+    // Full detail: what session 1 measured, and its variants.
+    ->Args({1280, 720, 1, 1, 0, 0})
+    ->Args({1280, 720, 0, 1, 0, 0})
+    ->Args({1280, 720, 0, 0, 0, 0})
+    ->Args({1280, 720, 0, 0, 1, 0})
+    ->Args({640, 360, 0, 0, 1, 0})
+    // The playback level of detail (the viewer's default is 40000).
+    ->Args({1280, 720, 1, 1, 0, 40000})  // `exclone view --clone` defaults
+    ->Args({1280, 720, 0, 1, 0, 40000})
+    ->Args({1280, 720, 0, 1, 0, 20000})
+    ->Args({1280, 720, 0, 1, 1, 20000})
+    ->Args({960, 540, 1, 1, 0, 40000})
+    ->Args({640, 360, 1, 1, 1, 40000})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(3.0)
     ->UseRealTime();

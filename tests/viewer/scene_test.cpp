@@ -92,6 +92,15 @@ TEST(Landmarks, RoundTripAndSnapping) {
   ASSERT_EQ(snapped.size(), 1u);
   EXPECT_EQ(snapped[0].vertex, VertexId(1 * 5 + 3));  // (0.75, 0.25)
 
+  // A surface-point entry as clone's WriteLandmarks writes it (face +
+  // barycentric, plus "position_hint"): the nearest vertex to the hint.
+  std::ofstream(dir / "clone.json")
+      << R"({"landmarks":[{"name":"b","face":3,"barycentric":[0.1,0.1,0.8],)"
+      << R"("position_hint":[0.49,0.76,0.0]}]})";
+  const auto hinted = ReadLandmarks(dir / "clone.json", grid.positions);
+  ASSERT_EQ(hinted.size(), 1u);
+  EXPECT_EQ(hinted[0].vertex, VertexId(3 * 5 + 2));  // (0.5, 0.75)
+
   std::ofstream(dir / "bad.json")
       << R"({"landmarks":[{"name":"a","vertex":99}]})";
   try {

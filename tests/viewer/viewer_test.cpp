@@ -214,3 +214,57 @@ TEST_F(ViewerEvents, RecloneKeyRunsTheCallbackAndKeepsMappersOnFailure) {
 
 }  // namespace
 }  // namespace exclone::viewer
+
+namespace exclone::viewer {
+namespace {
+
+// Pixels of a view that are not the background.
+int MeshPixels(const Image& image, const PixelRect& r) {
+  int n = 0;
+  for (int y = r.y; y < r.y + r.height; ++y) {
+    for (int x = r.x; x < r.x + r.width; ++x) {
+      const auto c = image.At(x, y);
+      n += c[0] > 80 || c[1] > 80 || c[2] > 80;
+    }
+  }
+  return n;
+}
+
+// While playing, a big mesh is drawn as a proxy of its own vertices that
+// covers the same surface; paused frames show it in full again.
+TEST(ViewerPlayback, LevelOfDetailProxyCoversTheSameSurface) {
+  EXCLONE_REQUIRE_DISPLAY();
+  constexpr int kGrid = 40;
+  const Mesh grid = exclone::test::MakeGrid(kGrid, kGrid);
+  Scene scene;
+  SceneMesh m;
+  m.name = "grid";
+  m.topology = grid.topology;
+  m.rest_positions = grid.positions;
+  scene.meshes = {m};
+  ViewerOptions options;
+  options.width = 400;
+  options.height = 400;
+  options.offscreen = true;
+  options.start_playing = false;
+  options.playback_lod_vertices = 400;  // of 1681
+  Viewer view(std::move(scene), options);
+  EXPECT_LE(view.PlaybackVertices(0), 400);
+  EXPECT_GT(view.PlaybackVertices(0), 100);
+  view.ShowFrame(0);
+  const Image full = view.Capture();
+  view.PlayFrame(0);
+  const Image proxy = view.Capture();
+  view.ShowFrame(0);
+  const Image again = view.Capture();
+  const PixelRect r = view.ViewRect(0);
+  const int a = MeshPixels(full, r), b = MeshPixels(proxy, r);
+  ASSERT_GT(a, 1000);
+  // The proxy's border runs through kept vertices, up to a cluster inside
+  // the square's edge: a few percent of the area.
+  EXPECT_NEAR(b, a, 0.08 * a);
+  EXPECT_EQ(again.rgb, full.rgb);
+}
+
+}  // namespace
+}  // namespace exclone::viewer

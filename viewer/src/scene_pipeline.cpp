@@ -41,13 +41,12 @@ std::uint8_t ToByte(double c) {
 // Area-weighted vertex normals over the triangulation, straight into VTK's
 // float array: this runs every frame on 100k-vertex meshes, so it avoids
 // vtkPolyDataNormals and temporary double matrices.
-void ComputeNormals(const MeshTopology& topology, const Vertices& p,
+void ComputeNormals(const Triangles& tris, const Vertices& p,
                     vtkFloatArray* normals) {
   const int nv = static_cast<int>(p.rows());
   normals->SetNumberOfTuples(nv);
   float* n = normals->GetPointer(0);
   std::fill(n, n + 3 * nv, 0.0f);
-  const Triangles& tris = topology.triangles();
   for (Eigen::Index t = 0; t < tris.rows(); ++t) {
     const int a = tris(t, 0), b = tris(t, 1), c = tris(t, 2);
     const Vec3 e1 = p.row(b) - p.row(a);
@@ -69,6 +68,68 @@ void ComputeNormals(const MeshTopology& topology, const Vertices& p,
     }
   }
   normals->Modified();
+}
+
+void ComputeNormals(const MeshTopology& topology, const Vertices& p,
+                    vtkFloatArray* normals) {
+  ComputeNormals(topology.triangles(), p, normals);
+}
+
+// A coarser proxy of a mesh for playback: greedy one-ring clustering (each
+// unclustered vertex, in order, takes its unclustered neighbours; for a
+// regular triangulation about 1/4 of the vertices stay), repeated until at
+// most `max_vertices` remain; triangles keep the corners' cluster
+// representatives and those that collapse are dropped. Clusters follow
+// the connectivity, so the lips of a closed mouth (neighbours in space,
+// not in the mesh) never merge. Representatives are original vertices:
+// the proxy's positions are a gather from the full frame.
+void BuildProxy(const MeshTopology& topology, int max_vertices,
+                std::vector<int>* vertices, Triangles* triangles) {
+  const int nv = topology.num_vertices();
+  std::vector<int> alive(nv);
+  for (int v = 0; v < nv; ++v) alive[v] = v;
+  Triangles tris = topology.triangles();
+  while (static_cast<int>(alive.size()) > max_vertices) {
+    // Adjacency between the current representatives.
+    std::vector<std::vector<int>> adj(nv);
+    for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        adj[tris(t, k)].push_back(tris(t, (k + 1) % 3));
+        adj[tris(t, (k + 1) % 3)].push_back(tris(t, k));
+      }
+    }
+    std::vector<int> owner(nv, -1);
+    std::vector<int> next;
+    for (int v : alive) {
+      if (owner[v] >= 0) continue;
+      owner[v] = v;
+      next.push_back(v);
+      for (int w : adj[v]) {
+        if (owner[w] < 0) owner[w] = v;
+      }
+    }
+    if (next.size() == alive.size()) break;  // no edge left to collapse
+    Triangles kept(tris.rows(), 3);
+    Eigen::Index n = 0;
+    for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+      const int a = owner[tris(t, 0)], b = owner[tris(t, 1)],
+                c = owner[tris(t, 2)];
+      if (a == b || b == c || a == c) continue;
+      kept.row(n++) << a, b, c;
+    }
+    tris = kept.topRows(n);
+    alive = std::move(next);
+  }
+  std::vector<int> index(nv, -1);
+  vertices->clear();
+  for (int v : alive) {
+    index[v] = static_cast<int>(vertices->size());
+    vertices->push_back(v);
+  }
+  triangles->resize(tris.rows(), 3);
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) (*triangles)(t, k) = index[tris(t, k)];
+  }
 }
 
 Box3 ViewBox(const Scene& scene, int view) {
@@ -277,6 +338,7 @@ void ScenePipeline::BuildMesh(int i) {
   }
   if (m.is_overlay) a.actor->PickableOff();
   views_[m.view]->AddActor(a.actor);
+  BuildLod(i);
 
   // Landmarks: spheres glyphed at the landmark vertices, labels beside them.
   a.landmark_points = Ptr<vtkPolyData>::New();
@@ -327,6 +389,43 @@ void ScenePipeline::BuildMesh(int i) {
 
   if (m.scalars.values.size() != 0) UpdateColours(i);
   UpdateLandmarks();
+}
+
+void ScenePipeline::BuildLod(int i) {
+  const SceneMesh& m = scene_->meshes[i];
+  MeshActors& a = meshes_[i];
+  const int limit = options_.playback_lod_vertices;
+  // Colour-mapped meshes keep full detail: their colours are per vertex.
+  if (limit <= 0 || m.num_vertices() <= limit || m.is_overlay ||
+      m.representation != Representation::kSurface || a.has_colour_map) {
+    return;
+  }
+  BuildProxy(m.topology, limit, &a.lod_vertices, &a.lod_triangles);
+  a.lod_points = Ptr<vtkPoints>::New();
+  a.lod_points->SetDataTypeToFloat();
+  a.lod_points->SetNumberOfPoints(static_cast<vtkIdType>(a.lod_vertices.size()));
+  auto polys = Ptr<vtkCellArray>::New();
+  for (Eigen::Index t = 0; t < a.lod_triangles.rows(); ++t) {
+    const vtkIdType ids[3] = {a.lod_triangles(t, 0), a.lod_triangles(t, 1),
+                              a.lod_triangles(t, 2)};
+    polys->InsertNextCell(3, ids);
+  }
+  a.lod_poly = Ptr<vtkPolyData>::New();
+  a.lod_poly->SetPoints(a.lod_points);
+  a.lod_poly->SetPolys(polys);
+  a.lod_normals = Ptr<vtkFloatArray>::New();
+  a.lod_normals->SetNumberOfComponents(3);
+  a.lod_normals->SetName("Normals");
+  a.lod_poly->GetPointData()->SetNormals(a.lod_normals);
+  auto mapper = Ptr<vtkPolyDataMapper>::New();
+  mapper->SetInputData(a.lod_poly);
+  mapper->ScalarVisibilityOff();
+  a.lod_actor = Ptr<vtkActor>::New();
+  a.lod_actor->SetMapper(mapper);
+  a.lod_actor->SetProperty(a.actor->GetProperty());  // same look
+  a.lod_actor->PickableOff();
+  a.lod_actor->SetVisibility(false);
+  views_[m.view]->AddActor(a.lod_actor);
 }
 
 void ScenePipeline::BuildMarkers(int i) {
@@ -400,8 +499,9 @@ void ScenePipeline::BuildLegend() {
   }
 }
 
-void ScenePipeline::SetFrame(int frame) {
+void ScenePipeline::SetFrame(int frame, bool lod) {
   frame_ = std::clamp(frame, 0, scene_->num_frames() - 1);
+  lod_active_ = lod;
   const Stopwatch t0 = Stopwatch::Now();
   positions_ = ScenePositions(*scene_, frame_);
   const Stopwatch t1 = Stopwatch::Now();
@@ -423,6 +523,16 @@ void ScenePipeline::SetFrame(int frame) {
 void ScenePipeline::UpdateMeshGeometry(int i) {
   const SceneMesh& m = scene_->meshes[i];
   MeshActors& a = meshes_[i];
+  if (lod_active_ && a.lod_actor) {
+    // Only the proxy is drawn: gather its vertices, its normals.
+    const int n = static_cast<int>(a.lod_vertices.size());
+    Vertices p(n, 3);
+    for (int k = 0; k < n; ++k) p.row(k) = positions_[i].row(a.lod_vertices[k]);
+    CopyPositions(p, a.lod_points);
+    ComputeNormals(a.lod_triangles, p, a.lod_normals);
+    a.lod_poly->Modified();
+    return;
+  }
   CopyPositions(positions_[i], a.points);
   if (m.representation == Representation::kSurface &&
       options_.recompute_normals) {
@@ -591,7 +701,9 @@ void ScenePipeline::ApplyVisibility() {
   for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) {
     const SceneMesh& m = scene_->meshes[i];
     MeshActors& a = meshes_[i];
-    a.actor->SetVisibility(!m.is_overlay || o.wireframe);
+    const bool lod = lod_active_ && a.lod_actor;
+    a.actor->SetVisibility((!m.is_overlay || o.wireframe) && !lod);
+    if (a.lod_actor) a.lod_actor->SetVisibility(lod);
     const bool colour = a.has_colour_map && o.error_map;
     any_colour = any_colour || colour;
     a.mapper->SetScalarVisibility(colour);

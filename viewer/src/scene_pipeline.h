@@ -46,6 +46,9 @@ struct PipelineOptions {
   double bottom_margin = 0.0;
   /// Recompute vertex normals every frame (false: keep the rest normals).
   bool recompute_normals = true;
+  /// Surface meshes with more vertices than this get a coarser proxy
+  /// (about this many vertices) drawn instead while playing (0: none).
+  int playback_lod_vertices = 0;
 };
 
 /// Copies #V×3 doubles into float VTK points.
@@ -70,8 +73,14 @@ class ScenePipeline {
   ScenePipeline(Scene* scene, vtkRenderWindow* window, PipelineOptions options);
   ~ScenePipeline();
 
-  /// Updates geometry, colours and overlays for `frame`.
-  void SetFrame(int frame);
+  /// Updates geometry, colours and overlays for `frame`. With `lod`, meshes
+  /// that have a playback proxy show (and update) only the proxy.
+  void SetFrame(int frame, bool lod = false);
+  bool lod_active() const { return lod_active_; }
+  /// Vertices of the playback proxy of mesh i (0: none).
+  int LodVertices(int i) const {
+    return static_cast<int>(meshes_[i].lod_vertices.size());
+  }
   int frame() const { return frame_; }
   const SetFrameTimes& last_times() const { return last_times_; }
   const std::vector<Vertices>& positions() const { return positions_; }
@@ -114,6 +123,14 @@ class ScenePipeline {
     // Motion vectors.
     Ptr<vtkPolyData> vectors;
     Ptr<vtkActor> vector_actor;
+    // Playback proxy: a subset of the vertices (lod_vertices, ids into the
+    // mesh) and triangles over them (indices into lod_vertices).
+    std::vector<int> lod_vertices;
+    Triangles lod_triangles;
+    Ptr<vtkPoints> lod_points;
+    Ptr<vtkFloatArray> lod_normals;
+    Ptr<vtkPolyData> lod_poly;
+    Ptr<vtkActor> lod_actor;
   };
   struct MarkerActors {
     Ptr<vtkPolyData> points;
@@ -121,6 +138,7 @@ class ScenePipeline {
   };
 
   void BuildMesh(int i);
+  void BuildLod(int i);
   void BuildMarkers(int i);
   void BuildLegend();
   void LayoutViewports();
@@ -136,6 +154,7 @@ class ScenePipeline {
   vtkRenderWindow* window_;
   PipelineOptions options_;
   int frame_ = -1;
+  bool lod_active_ = false;
   SetFrameTimes last_times_;
   double box_diagonal_ = 1.0;
   std::vector<Vertices> positions_;

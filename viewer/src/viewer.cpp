@@ -95,7 +95,7 @@ struct Viewer::Impl {
   int screenshot_counter = 0;
 
   void Initialize();
-  void ShowFrame(int frame);
+  void ShowFrame(int frame, bool lod = false);
   void UpdateHud();
   void SetStatus(const std::string& text);
   void Tick();
@@ -146,6 +146,7 @@ Viewer::Viewer(Scene scene, ViewerOptions options)
   po.landmark_radius = d.options.landmark_radius;
   po.bottom_margin = 0.1;
   po.recompute_normals = d.options.recompute_normals;
+  po.playback_lod_vertices = d.options.playback_lod_vertices;
   d.pipeline = std::make_unique<internal::ScenePipeline>(&d.scene, d.window, po);
 
   vtkRenderer* overlay = d.pipeline->overlay_renderer();
@@ -251,8 +252,8 @@ void Viewer::Impl::Initialize() {
   window->Render();
 }
 
-void Viewer::Impl::ShowFrame(int frame) {
-  pipeline->SetFrame(frame);
+void Viewer::Impl::ShowFrame(int frame, bool lod) {
+  pipeline->SetFrame(frame, lod);
   const internal::Stopwatch render_start = internal::Stopwatch::Now();
   if (slider_rep) slider_rep->SetValue(pipeline->frame());
   const auto now = Clock::now();
@@ -318,11 +319,10 @@ void Viewer::Impl::Tick() {
     }
   }
   if (target != pipeline->frame()) {
-    ShowFrame(target);
+    ShowFrame(target, playing);
     ++play_frames;
   } else if (!playing) {
-    UpdateHud();
-    window->Render();
+    ShowFrame(target);  // stopped at the end: full detail
   }
 }
 
@@ -333,6 +333,9 @@ void Viewer::Impl::TogglePlay() {
     anchor_frame = pipeline->frame();
     anchor_time = Clock::now();
     last_play_tick = anchor_time;
+  } else if (pipeline->lod_active()) {
+    ShowFrame(pipeline->frame());  // paused: full detail
+    return;
   }
   UpdateHud();
   window->Render();
@@ -347,6 +350,10 @@ void Viewer::Impl::Step(int delta) {
 }
 
 bool Viewer::Impl::PickVertex(int* mesh, int* vertex) {
+  if (pipeline->lod_active()) {  // pick on the full meshes
+    pipeline->SetFrame(pipeline->frame(), false);
+    window->Render();
+  }
   const int* pos = interactor->GetEventPosition();
   vtkRenderer* r = interactor->FindPokedRenderer(pos[0], pos[1]);
   if (r == nullptr) return false;
@@ -600,6 +607,16 @@ ViewerSummary Viewer::Run() {
 void Viewer::ShowFrame(int frame) {
   impl_->Initialize();
   impl_->ShowFrame(frame);
+}
+
+void Viewer::PlayFrame(int frame) {
+  impl_->Initialize();
+  impl_->ShowFrame(frame, /*lod=*/true);
+}
+
+int Viewer::PlaybackVertices(int mesh) const {
+  const int lod = impl_->pipeline->LodVertices(mesh);
+  return lod > 0 ? lod : impl_->scene.meshes.at(mesh).num_vertices();
 }
 
 int Viewer::current_frame() const { return impl_->pipeline->frame(); }

@@ -59,6 +59,13 @@ struct ViewerOptions {
   /// cheaper on big meshes, but the shading of strongly deformed parts
   /// (an open jaw) then lags the geometry.
   bool recompute_normals = true;
+  /// Level of detail while playing: surface meshes with more vertices than
+  /// this are drawn, during playback only, as a proxy of about this many of
+  /// their own vertices (topological clustering: the frame's positions at
+  /// the kept vertices; see viewer/README.md). Paused, stepped, scrubbed
+  /// and picked frames show every vertex. 0: always full detail. Software
+  /// GL (llvmpipe) cost grows with the triangle count, not the window size.
+  int playback_lod_vertices = 40000;
   /// Re-clone (key u): called with the scene as edited so far (its
   /// landmarks); it replaces the `derive` mappers of the meshes that depend
   /// on the landmarks (e.g. rebuilds the clone operator) and returns a
@@ -113,6 +120,10 @@ class Viewer {
   /// Shows frame `frame` (clamped) now: updates geometry (running live
   /// derivations), overlays and HUD, renders and waits for the GPU.
   void ShowFrame(int frame);
+  /// Shows a frame as playback does (with the playback level of detail).
+  void PlayFrame(int frame);
+  /// Vertices drawn for mesh i while playing (its own count without proxy).
+  int PlaybackVertices(int mesh) const;
   int current_frame() const;
 
   /// Plays events recorded in vtkInteractorEventRecorder's text format
