@@ -41,4 +41,4 @@ if(EXCLONE_HAVE_VTK)
   exclone_set_warnings(viewer_playback_benchmark)
 endif()
 exclone_add_benchmark(clone_benchmark
-  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)

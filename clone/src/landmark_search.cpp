@@ -44,6 +44,10 @@ namespace exclone::clone {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Bends of the nose-side sections (rules 9, 10) are measured over this many
+// bend spans: a facet of a coarse mesh kinks the section about as much as
+// a soft nose-cheek junction bends it over one span.
+constexpr double kSectionSpans = 2;
 
 // A walk over mesh vertices.
 struct Path {
@@ -187,8 +191,10 @@ class LandmarkSearcher {
   Vec3 P(int v) const { return p_.row(v).transpose(); }
 
   bool Has(const std::string& name) const { return result_.Find(name) >= 0; }
+  // The landmark's vertex (for surface points: the vertex near it).
   int VertexOf(const std::string& name) const {
-    return result_.found[result_.Find(name)].vertex;
+    const FoundLandmark& f = result_.found[result_.Find(name)];
+    return f.vertex >= 0 ? f.vertex : f.nearest_vertex;
   }
 
   void Found(const std::string& name, int vertex, const std::string& method,
@@ -351,6 +357,35 @@ class LandmarkSearcher {
     return x;
   }
 
+  // The first local maximum of score(p) on the path from index `from`,
+  // confirmed once the score has fallen back by the hysteresis (the same
+  // reading as LocalExtremum, for a score other than z).
+  template <typename Score>
+  Extremum LocalMax(const Path& path, int from, const Score& score) const {
+    const double h = o_.extremum_hysteresis * diagonal_;
+    Extremum x;
+    x.index = from;
+    const auto f = [&](int i) { return score(P(path.vertices[i])); };
+    for (int i = from; i < static_cast<int>(path.vertices.size()); ++i) {
+      if (f(i) > f(x.index)) {
+        x.index = i;
+        x.turn = 0;
+      } else {
+        x.turn = std::max(x.turn, f(x.index) - f(i));
+        if (x.turn > h) {
+          for (int j = i + 1; j < static_cast<int>(path.vertices.size()) &&
+                              x.turn < 4 * h && f(j) <= f(x.index);
+               ++j) {
+            x.turn = std::max(x.turn, f(x.index) - f(j));
+          }
+          x.confirmed = true;
+          return x;
+        }
+      }
+    }
+    return x;
+  }
+
   // Confidence of a walked extremum: its prominence relative to 4× the
   // hysteresis; halved when the walk ended at a boundary before it was
   // confirmed.
@@ -376,7 +411,7 @@ class LandmarkSearcher {
     // receding chin, a flat lip) still has the same concavity; take the
     // point furthest beyond the chord from `from` to the end of the walk.
     const int last = static_cast<int>(path.vertices.size()) - 1;
-    if (last - from >= 2 && (!path.hit_bound || chord_when_bounded_)) {
+    if (last - from >= 2) {
       double height = 0;
       const int i = FurthestFromChord(path, from, last, sign, &height);
       if (i > from && height > o_.extremum_hysteresis * diagonal_) {
@@ -492,14 +527,26 @@ class LandmarkSearcher {
 
   // The path index in [first, last] with the sharpest bend, ignoring the
   // first bend span of the walk (the start's own shape is not a bend of
-  // the profile).
-  int SharpestBend(const Path& path, int first, int last,
-                   double* degrees) const {
+  // the profile). With `concave`, only bends where the vertex lies behind
+  // (lower z than) the chord between the points a bend span before and
+  // after it: the bottom of the nose is a valley of the profile (nose
+  // meeting lip or cheek), not the rounded tip or wing. *degrees < 0: none.
+  int SharpestBend(const Path& path, int first, int last, double* degrees,
+                   bool concave = false) const {
     int best = first;
     *degrees = -1;
     const double span = o_.bend_span * diagonal_;
+    const int n = static_cast<int>(path.vertices.size());
     for (int i = first; i <= last; ++i) {
       if (path.arc[i] < span && i < last) continue;
+      if (concave) {
+        int before = i, after = i;
+        while (before > 0 && path.arc[i] - path.arc[before] < span) --before;
+        while (after + 1 < n && path.arc[after] - path.arc[i] < span) ++after;
+        const double chord_z =
+            0.5 * (P(path.vertices[before]).z() + P(path.vertices[after]).z());
+        if (!(P(path.vertices[i]).z() < chord_z)) continue;
+      }
       const double bend = BendDegrees(path, i);
       if (bend > *degrees) {
         *degrees = bend;
@@ -507,12 +554,6 @@ class LandmarkSearcher {
       }
     }
     return best;
-  }
-
-  // Down the side of the nose: the walk also leans back (−z) so that it can
-  // follow the underside of the nostril wing back to the cheek.
-  Vec3 SideOfNose(double side) const {
-    return Downward(side, o_.nose_side_walk_angle_deg) - 0.5 * Vec3::UnitZ();
   }
 
   static Vec3 Downward(double side, double angle_deg) {
@@ -589,6 +630,25 @@ class LandmarkSearcher {
     lm.method = method + ", centroid of the " + std::to_string(count) +
                 " vertices within " +
                 Fmt("%.1f %% of the diagonal of it", 100 * o_.extreme_cap);
+    lm.confidence = std::clamp(confidence, 0.0, 1.0);
+    result_.found.push_back(std::move(lm));
+  }
+
+  // A landmark at a surface point near `position` (snapped onto the mesh),
+  // with `near` as its nearest vertex.
+  void FoundPoint(const std::string& name, const Vec3& position, int near,
+                  const std::string& method, double confidence) {
+    if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
+    const auto hit = tree_->ClosestPoint(position);
+    if (!hit) return Found(name, near, method, confidence);
+    FoundLandmark lm;
+    lm.name = name;
+    lm.vertex = -1;
+    lm.nearest_vertex = near;
+    lm.position = hit->point;
+    lm.point.triangle = hit->triangle;
+    lm.point.barycentric = hit->barycentric;
+    lm.method = method;
     lm.confidence = std::clamp(confidence, 0.0, 1.0);
     result_.found.push_back(std::move(lm));
   }
@@ -672,19 +732,162 @@ class LandmarkSearcher {
   // that side of the nose.
   void Rule09NoseBottomLeft() {
     if (!Needs("nose_bottom_left", {"nose_tip"})) return;
-    NoseBottom("nose_bottom_left", SideOfNose(1), 9);
+    NoseBottomSide("nose_bottom_left", 1, 9);
   }
   void Rule10NoseBottomRight() {
     if (!Needs("nose_bottom_right", {"nose_tip"})) return;
-    NoseBottom("nose_bottom_right", SideOfNose(-1), 10);
+    NoseBottomSide("nose_bottom_right", -1, 10);
+  }
+
+  // One point of a section of the surface.
+  struct SectionPoint {
+    Vec3 position;
+    SurfacePoint point;
+    int vertex = -1;  // the hit triangle's vertex with the largest weight
+    double arc = 0;   // along the section from its start
+  };
+
+  // The front of the surface along the horizontal unit direction `h` from
+  // `start`: every quarter mean edge length, the first hit of a ray cast
+  // toward −z from in front of the mesh at start + s·h; up to max_arc of
+  // section length. This is the surface's section by the vertical plane
+  // through `start` along h (its front sheet), whatever the tessellation.
+  std::vector<SectionPoint> FrontSection(const Vec3& start, const Vec3& h,
+                                         double max_arc, bool* ran_off) {
+    if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
+    const double z_front = BoundingBox(p_).max().z() + 0.1 * diagonal_;
+    const double ds = std::max(0.25 * mean_edge_, 1e-4 * diagonal_);
+    std::vector<SectionPoint> section;
+    *ran_off = false;
+    const Triangles& tris = mesh_.topology.triangles();
+    for (int k = 0; k <= o_.max_walk_steps; ++k) {
+      const Vec3 q = start + k * ds * h;
+      const auto hit =
+          tree_->Raycast(Vec3(q.x(), q.y(), z_front), -Vec3::UnitZ());
+      int best = -1;
+      if (hit) {
+        int corner = 0;
+        hit->barycentric.maxCoeff(&corner);
+        best = tris(hit->triangle.value(), corner);
+      }
+      // The first hit from in front faces the viewer on an outward mesh; a
+      // hit that faces away is the inside of the head seen through a hole.
+      const auto facing = [&]() {
+        const int t = hit->triangle.value();
+        const Vec3 a = P(tris(t, 0)), b = P(tris(t, 1)), c = P(tris(t, 2));
+        return (b - a).cross(c - a).z() > 0;
+      };
+      if (!hit || !active_[best] || !facing()) {
+        *ran_off = true;  // a hole or the edge of the mesh
+        break;
+      }
+      SectionPoint sp;
+      sp.position = hit->point;
+      sp.point.triangle = hit->triangle;
+      sp.point.barycentric = hit->barycentric;
+      sp.vertex = best;
+      sp.arc = section.empty() ? 0.0
+                               : section.back().arc +
+                                     (hit->point - section.back().position).norm();
+      if (sp.arc > max_arc) break;
+      section.push_back(sp);
+    }
+    return section;
+  }
+
+  // Rules 9 and 10 on the section of the surface down the side of the nose.
+  // NOTE: a greedy walk over edges cannot keep to a line at 45° on a
+  // regular grid (it steps in stairs, and each stair is a bump of z that
+  // passes for a local minimum); the section is the same curve on every
+  // tessellation. Along it: the first local min z (or, where the cheek
+  // recedes faster than the nose side, so there is none on the nose, the
+  // end of nose_walk_length), and before it "the vertex with the biggest
+  // angle formed by two neighbours", the sharpest concave bend (the nose
+  // meeting the cheek).
+  void NoseBottomSide(const std::string& name, double side, int rule) {
+    const Vec3 h = Downward(side, o_.nose_side_walk_angle_deg).normalized();
+    bool ran_off = false;
+    const std::vector<SectionPoint> sec =
+        FrontSection(result_.found[result_.Find("nose_tip")].position, h,
+                     o_.nose_walk_length * diagonal_, &ran_off);
+    const int n = static_cast<int>(sec.size());
+    if (n < 3) {
+      return Missing(name, "rule " + std::to_string(rule) +
+                               ": the section down the side of the nose "
+                               "leaves the mesh at once");
+    }
+    // First local min of z, confirmed by the hysteresis.
+    const double hyst = o_.extremum_hysteresis * diagonal_;
+    int low = 0;
+    bool confirmed = false;
+    double turn = 0;
+    for (int i = 1; i < n && !confirmed; ++i) {
+      if (sec[i].position.z() < sec[low].position.z()) {
+        low = i;
+      } else if (sec[i].position.z() - sec[low].position.z() > hyst) {
+        confirmed = true;
+        turn = sec[i].position.z() - sec[low].position.z();
+      }
+    }
+    std::string note;
+    double confidence = 1;
+    if (!confirmed) {
+      low = n - 1;
+      if (ran_off) {
+        return Missing(name, "rule " + std::to_string(rule) +
+                                 ": the section down the side of the nose "
+                                 "runs into a hole or the mesh's edge " +
+                                 Fmt("%.2f from the tip", sec[low].arc) +
+                                 ", before any local min z");
+      } else {
+        note = "; no local min z within nose_walk_length of the tip (the "
+               "cheek recedes): the bend up to there";
+        confidence = 0.5;
+      }
+    } else {
+      confidence = std::max(0.25, std::min(1.0, turn / (4 * hyst)));
+    }
+    const double span = kSectionSpans * o_.bend_span * diagonal_;
+    int best = -1;
+    double best_bend = 0;
+    for (int i = 1; i <= low; ++i) {
+      if (sec[i].arc < span) continue;  // the tip's own roundness
+      int before = i, after = i;
+      while (before > 0 && sec[i].arc - sec[before].arc < span) --before;
+      while (after + 1 < n && sec[after].arc - sec[i].arc < span) ++after;
+      if (before == i || after == i) continue;
+      const Vec3 a = sec[before].position - sec[i].position;
+      const Vec3 b = sec[after].position - sec[i].position;
+      if (!(sec[i].position.z() <
+            0.5 * (sec[before].position.z() + sec[after].position.z()))) {
+        continue;  // convex: the tip or the wing, not the bottom
+      }
+      const double c = a.dot(b) / (a.norm() * b.norm());
+      const double bend =
+          180.0 - std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / kPi;
+      if (bend > best_bend) {
+        best_bend = bend;
+        best = i;
+      }
+    }
+    if (best < 0) {
+      return Missing(name, "rule " + std::to_string(rule) +
+                               ": no concave bend on the section from "
+                               "nose_tip down to the " +
+                               (side > 0 ? "left" : "right") +
+                               " before the local min z");
+    }
+    FoundPoint(name, sec[best].position, sec[best].vertex,
+               "rule " + std::to_string(rule) +
+                   ": section of the surface from nose_tip down to the " +
+                   (side > 0 ? "left" : "right") + " to the local min z (" +
+                   Fmt("%.2f along", sec[low].arc) + "), sharpest concave "
+                   "bend " + Fmt("%.0f deg", best_bend) +
+                   Fmt(" at %.2f", sec[best].arc) + note,
+               confidence * std::min(1.0, best_bend / 45.0));
   }
 
   void NoseBottom(const std::string& name, const Vec3& direction, int rule) {
-    // The chord fallback after a length-bounded walk is kept for the
-    // centreline (rule 8, a flat upper lip) but not for the side walks
-    // (rules 9, 10): there it lands centimetres apart on two tessellations
-    // of one face (measured on ICT → its remeshing); missing is better.
-    chord_when_bounded_ = rule == 8;
     // The bottom of the nose is on the nose: the walk is kept within
     // nose_walk_length of the tip so that it cannot run off over the cheek.
     const Path path =
@@ -694,14 +897,20 @@ class LandmarkSearcher {
     std::string note;
     const Extremum x = WalkedExtremum(name, path, 0, -1, &note);
     if (x.index < 0) return;
+    const double confidence = ExtremumConfidence(x);
     if (x.index < 1) return Missing(name, "the walk did not leave the tip");
     double bend = 0;
-    const int i = SharpestBend(path, 1, x.index, &bend);
+    const int i = SharpestBend(path, 1, x.index, &bend, /*concave=*/true);
+    if (bend <= 0) {
+      return Missing(name, "no concave bend between nose_tip and the local "
+                           "min z (" + Steps(path, x.index) + ")");
+    }
     Found(name, path.vertices[i],
           "rule " + std::to_string(rule) + ": walk down from nose_tip to the " +
-              "local min z (" + Steps(path, x.index) + "), sharpest bend " +
-              Fmt("%.0f deg", bend) + " at step " + std::to_string(i) + note,
-          ExtremumConfidence(x) * std::min(1.0, bend / 45.0));
+              "local min z (" + Steps(path, x.index) + "), sharpest concave " +
+              "bend " + Fmt("%.0f deg", bend) + " at step " +
+              std::to_string(i) + note,
+          confidence * std::min(1.0, bend / 45.0));
   }
 
   // Rule 11. Lip contact line: the duplicated vertices (the paper), else the
@@ -968,6 +1177,18 @@ class LandmarkSearcher {
 
   // Rule 13. Bottom of the lip: from the centre of the lower lip down the
   // centreline, the local minimum z after passing the local maximum.
+  //
+  // NOTE: the walk is the paper's, but the point it returns is the bottom
+  // border of the lower lip, not the dip (mentolabial sulcus) the walk stops
+  // at: the paper's label is "bottom of the lip", the point the references
+  // mark (dlib 57, MediaPipe 17) is the lower vermilion border, and the dip
+  // is a shallow trough whose lowest vertex slides along it from one
+  // tessellation to the next. The border is where the profile has come down
+  // half of the depth from the lower lip's crest (the local max z) to the
+  // dip (the local min z): a surface point interpolated on the walk, so it
+  // does not depend on where the vertices happen to be. The dip is kept as
+  // the start of rule 14 (the paper: "from the bottom of the lip, search
+  // downward ... local maximum z").
   void Rule13LipBottom() {
     if (lips_.kind == "none") {
       return Missing("lip_bottom", "needs the lip contact line (rule 11)");
@@ -979,25 +1200,70 @@ class LandmarkSearcher {
     if (top.index < 0) return;
     const Extremum x = WalkedExtremum("lip_bottom", path, top.index, -1, &note);
     if (x.index < 0) return;
-    Found("lip_bottom", path.vertices[x.index],
-          "rule 13: walk down the centreline from the lower lip line, local "
-          "min z (" + Steps(path, x.index) + ") after the local max z (step " +
-              std::to_string(top.index) + ")" + note,
-          ExtremumConfidence(x));
+    sulcus_vertex_ = path.vertices[x.index];
+    const double z_half = 0.5 * (P(path.vertices[top.index]).z() +
+                                 P(path.vertices[x.index]).z());
+    Vec3 border = P(path.vertices[x.index]);
+    int near = x.index;
+    for (int i = top.index; i < x.index; ++i) {
+      const Vec3 a = P(path.vertices[i]), b = P(path.vertices[i + 1]);
+      if (a.z() >= z_half && b.z() < z_half) {
+        const double t = (a.z() - z_half) / (a.z() - b.z());
+        border = a + t * (b - a);
+        near = t < 0.5 ? i : i + 1;
+        break;
+      }
+    }
+    FoundPoint("lip_bottom", border, path.vertices[near],
+               "rule 13: walk down the centreline from the lower lip line to "
+               "the local min z (" + Steps(path, x.index) +
+                   ") after the local max z (step " +
+                   std::to_string(top.index) +
+                   "); the lower lip's border half-way down from that max to "
+                   "that min" + note,
+               ExtremumConfidence(x));
   }
 
   // Rule 14. Chin: from the bottom of the lip down the centreline, the
   // vertex with the local maximum z-value.
+  //
+  // NOTE: the local max z is the most forward point of the chin
+  // (pogonion). The paper's rule 15 says of the two sharpest bends below
+  // the chin that "the other one should be near the chin point", i.e. its
+  // chin is where the front of the chin turns under it, the menton (which
+  // is also what dlib 8 and MediaPipe 152 mark). The walk goes on from the
+  // local max z to the point where the profile faces half forward, half
+  // down: the first local maximum of (z − y), the chin's extreme toward
+  // (0, −1, 1)/√2. Like rules 1–4 this is an extreme in a direction, not a
+  // curvature, so it is stable across tessellations.
   void Rule14Chin() {
     if (!Needs("chin", {"lip_bottom"})) return;
-    const Path path = WalkAlong("chin", VertexOf("lip_bottom"), -Vec3::UnitY());
+    const int start =
+        sulcus_vertex_ >= 0 ? sulcus_vertex_ : VertexOf("lip_bottom");
+    // The direction leans back so that the walk keeps making progress where
+    // the chin turns under toward the throat.
+    const Path path = WalkAlong("chin", start, Vec3(0, -1, -0.3));
     std::string note;
-    const Extremum x = WalkedExtremum("chin", path, 0, 1, &note);
-    if (x.index < 0) return;
+    const Extremum forward = WalkedExtremum("chin", path, 0, 1, &note);
+    if (forward.index < 0) return;
+    pogonion_vertex_ = path.vertices[forward.index];
+    const auto halfway_down = [](const Vec3& p) { return p.z() - p.y(); };
+    const Extremum x = LocalMax(path, forward.index, halfway_down);
+    if (!x.confirmed && !(path.hit_boundary && x.index > forward.index)) {
+      return Missing("chin",
+                     "rule 14: below the local max z of the chin (step " +
+                         std::to_string(forward.index) +
+                         ") the walk found no point facing half down "
+                         "(no local max of z - y; " +
+                         std::to_string(path.vertices.size() - 1) + " steps)");
+    }
     Found("chin", path.vertices[x.index],
-          "rule 14: walk down the centreline from lip_bottom, local max z (" +
-              Steps(path, x.index) + ")" + note,
-          ExtremumConfidence(x));
+          "rule 14: walk down the centreline from the dip below the lip, "
+          "local max z (step " + std::to_string(forward.index) +
+              "), then on to where the chin faces half down, the local max "
+              "of z - y (" + Steps(path, x.index) + ")" +
+              (x.confirmed ? "" : ", the end of the mesh there") + note,
+          x.confirmed ? ExtremumConfidence(x) : 0.5 * ExtremumConfidence(x));
   }
 
   // Rule 15. Throat: from the chin down the centreline to the local minimum
@@ -1007,7 +1273,11 @@ class LandmarkSearcher {
     if (!Needs("throat", {"chin"})) return;
     // Under the chin the centreline runs back more than down: the walk
     // direction leans back so that it still makes progress there.
-    const Path p = WalkAlong("throat", VertexOf("chin"), Vec3(0, -1, -0.7));
+    // It starts from the chin's most forward point (rule 14's local max z),
+    // so that the bend where the chin turns under is one of the two bends.
+    const int start =
+        pogonion_vertex_ >= 0 ? pogonion_vertex_ : VertexOf("chin");
+    const Path p = WalkAlong("throat", start, Vec3(0, -1, -0.7));
     const Extremum x = LocalExtremum(p, 0, -1);
     const int last = x.confirmed ? x.index
                                  : static_cast<int>(p.vertices.size()) - 1;
@@ -1064,7 +1334,8 @@ class LandmarkSearcher {
   std::vector<std::vector<int>> neighbors_;
   LipLine lips_;
   std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
-  bool chord_when_bounded_ = true;
+  int sulcus_vertex_ = -1;    // rule 13's local min z (start of rule 14)
+  int pogonion_vertex_ = -1;  // rule 14's local max z (start of rule 15)
 };
 
 }  // namespace
@@ -1175,7 +1446,9 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   LandmarkSearchResult r =
       SearchLandmarks(RotateMesh(mesh, rotation, Vec3::Zero()), options.search);
   for (FoundLandmark& f : r.found) {
-    if (f.vertex >= 0) f.position = mesh.positions.row(f.vertex).transpose();
+    f.position = f.vertex >= 0
+                     ? Vec3(mesh.positions.row(f.vertex).transpose())
+                     : Evaluate(mesh.topology, mesh.positions, f.point);
   }
   return r;
 }
@@ -1276,7 +1549,7 @@ std::string LandmarkSearchJson(const LandmarkSearchResult& result) {
       e["barycentric"] = {f.point.barycentric.x(), f.point.barycentric.y(),
                           f.point.barycentric.z()};
     }
-    e["position_hint"] = {f.position.x(), f.position.y(), f.position.z()};
+    e["position"] = {f.position.x(), f.position.y(), f.position.z()};
     if (f.nearest_vertex >= 0) e["nearest_vertex"] = f.nearest_vertex;
     e["method"] = f.method;
     e["confidence"] = std::round(f.confidence * 1000) / 1000;
