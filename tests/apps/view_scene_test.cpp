@@ -18,7 +18,9 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/solve/marker_map.h"
 #include "exclone/synth/procedural_head.h"
+#include "exclone/viewer/offscreen_renderer.h"
 #include "exclone/viewer/viewer.h"
+#include "run_command.h"
 #include "test_heads.h"
 #include "test_support.h"
 
@@ -168,6 +170,43 @@ TEST_F(ViewSceneTest, LiveCloningAppliesTheSavedOperatorPerFrame) {
   EXPECT_LT(MaxAbs(p2[2], op.deformed_source() +
                                (frames_.Frame(2) - source_.positions)),
             1e-5);  // OBJ text round trip of the deformed source
+}
+
+// `exclone render --operator`: the target half of the frames moves with the
+// live-cloned motion (frame 0 = rest, frame 2 = full motion).
+TEST_F(ViewSceneTest, RenderCommandClonesLive) {
+  std::string why;
+  if (!viewer::DisplayAvailable(&why)) {
+    GTEST_SKIP() << "no display, render test skipped: " << why;
+  }
+  DirectBuild().Save(dir_ / "op.bin");
+  std::string out;
+  ASSERT_EQ(RunCommandCapturingStdout(
+                "render",
+                {"--source", (dir_ / "source.obj").string(),
+                 "--source-animation", (dir_ / "source.pc2").string(),
+                 "--target", (dir_ / "target.obj").string(), "--operator",
+                 (dir_ / "op.bin").string(), "--out", (dir_ / "r").string(),
+                 "--frames", "0,2", "--no-sheet", "--width", "400",
+                 "--height", "200"},
+                &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("live cloning"), std::string::npos) << out;
+  const viewer::Image a = viewer::ReadPng(dir_ / "r" / "frame_0000.png");
+  const viewer::Image b = viewer::ReadPng(dir_ / "r" / "frame_0002.png");
+  ASSERT_EQ(a.width, 400);
+  // Pixels that change between the frames, in the source (left) and the
+  // target (right) half, away from the caption strip at the bottom.
+  int left = 0, right = 0;
+  for (int y = 0; y < 160; ++y) {
+    for (int x = 0; x < a.width; ++x) {
+      const bool changed = a.At(x, y) != b.At(x, y);
+      (x < a.width / 2 ? left : right) += changed;
+    }
+  }
+  EXPECT_GT(left, 100);
+  EXPECT_GT(right, 100);  // the target moves: cloned, not its rest pose
 }
 
 TEST_F(ViewSceneTest, RejectsMismatchedOperatorsAndConflictingInputs) {
