@@ -1,11 +1,5 @@
 #include "view_scene.h"
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <limits>
-
 #include "exclone/capture/recording_io.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/core/errors.h"
@@ -13,6 +7,12 @@
 #include "exclone/core/transform.h"
 #include "exclone/solve/marker_map.h"
 #include "exclone/solve/stabilisation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
 
 namespace exclone::cli {
 namespace {
@@ -42,11 +42,11 @@ Mesh SceneMeshAsMesh(const viewer::SceneMesh& m) {
 
 // Recorded markers (capture mm) in the source mesh frame, per frame, and the
 // bound points on the source surface, per frame.
-void AddMarkers(const ViewSceneOptions& options, viewer::Scene* scene,
+void AddMarkers(const ViewSceneOptions& options,
+                viewer::Scene* scene,
                 std::vector<std::string>* notes) {
   const viewer::SceneMesh& source = scene->meshes[kSourceMesh];
-  const MarkerSequence seq =
-      capture::ReadRecording(options.recording).sequence;
+  const MarkerSequence seq = capture::ReadRecording(options.recording).sequence;
   const solve::MarkerMap map = solve::ReadMarkerMap(options.marker_map);
   map.CheckAgainstMesh(source.topology, source.rest_positions,
                        options.marker_map.string());
@@ -62,8 +62,8 @@ void AddMarkers(const ViewSceneOptions& options, viewer::Scene* scene,
     }
   }
   if (bound == 0) {
-    throw InvalidInputError(options.marker_map.string() +
-                            ": no marker of " + options.recording.string() +
+    throw InvalidInputError(options.marker_map.string() + ": no marker of " +
+                            options.recording.string() +
                             " is bound in the map");
   }
   const int neutral = std::clamp(map.neutral_frame.value_or(0), 0,
@@ -98,7 +98,8 @@ void AddMarkers(const ViewSceneOptions& options, viewer::Scene* scene,
     // Fit it: neutral-frame markers onto their bound rest positions.
     std::vector<int> used;
     for (int k = 0; k < seq.num_markers(); ++k) {
-      if (entry_of[k] >= 0 && seq.IsValid(neutral, MarkerId(k))) used.push_back(k);
+      if (entry_of[k] >= 0 && seq.IsValid(neutral, MarkerId(k)))
+        used.push_back(k);
     }
     Vertices from(used.size(), 3), to(used.size(), 3);
     for (std::size_t i = 0; i < used.size(); ++i) {
@@ -118,10 +119,10 @@ void AddMarkers(const ViewSceneOptions& options, viewer::Scene* scene,
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int f = 0; f < seq.num_frames(); ++f) {
     Vertices rec(seq.num_markers(), 3), on(seq.num_markers(), 3);
-    const Vertices positions =
-        source.animation ? source.animation->Frame(std::min(
-                               f, source.animation->num_frames() - 1))
-                         : source.rest_positions;
+    const Vertices positions = source.animation
+                                   ? source.animation->Frame(std::min(
+                                         f, source.animation->num_frames() - 1))
+                                   : source.rest_positions;
     for (int k = 0; k < seq.num_markers(); ++k) {
       rec.row(k).setConstant(nan);
       on.row(k).setConstant(nan);
@@ -130,10 +131,10 @@ void AddMarkers(const ViewSceneOptions& options, viewer::Scene* scene,
                       .binding.Position(source.topology, positions)
                       .transpose();
       if (!seq.IsValid(f, MarkerId(k))) continue;
-      rec.row(k) = source_from_capture
-                       .Apply(head_from_capture[f].Apply(
-                           seq.Position(f, MarkerId(k))))
-                       .transpose();
+      rec.row(k) =
+          source_from_capture
+              .Apply(head_from_capture[f].Apply(seq.Position(f, MarkerId(k))))
+              .transpose();
     }
     recorded.frames.push_back(std::move(rec));
     on_mesh.frames.push_back(std::move(on));
@@ -154,8 +155,9 @@ bool ViewSceneOptions::Check(std::string* why) const {
     return Fail(why, "live cloning (--operator / --clone) needs --target");
   }
   if (live && !files.target_animation.empty()) {
-    return Fail(why, "give either --target-animation (pre-baked) or "
-                     "--operator / --clone (live cloning), not both");
+    return Fail(why,
+                "give either --target-animation (pre-baked) or "
+                "--operator / --clone (live cloning), not both");
   }
   if (!operator_path.empty() && build_operator) {
     return Fail(why, "give either --operator or --clone");
@@ -165,8 +167,9 @@ bool ViewSceneOptions::Check(std::string* why) const {
     return Fail(why, "--clone needs --source-landmarks and --target-landmarks");
   }
   if (!deformed_source.empty() && operator_path.empty()) {
-    return Fail(why, "--deformed-source goes with --operator (a built "
-                     "operator has its own)");
+    return Fail(why,
+                "--deformed-source goes with --operator (a built "
+                "operator has its own)");
   }
   if (recording.empty() != marker_map.empty()) {
     return Fail(why, "--recording and --map go together");
@@ -232,9 +235,10 @@ clone::CloneOperator BuildOperatorFromScene(const viewer::Scene& scene,
     }
   }
   if (names.size() < 4) {
-    throw InvalidInputError("re-clone needs at least 4 landmarks named on "
-                            "both meshes, there are " +
-                            std::to_string(names.size()));
+    throw InvalidInputError(
+        "re-clone needs at least 4 landmarks named on "
+        "both meshes, there are " +
+        std::to_string(names.size()));
   }
   const Mesh source = SceneMeshAsMesh(s);
   const Mesh target = SceneMeshAsMesh(t);
@@ -276,10 +280,10 @@ ViewScene BuildViewScene(const ViewSceneOptions& options) {
     *out.current = std::make_shared<clone::CloneOperator>(
         BuildOperatorFromScene(scene, options.clone, &unmatched, nullptr));
     char line[128];
-    std::snprintf(line, sizeof line, "live cloning, operator built in %.1f s",
-                  std::chrono::duration<double>(
-                      std::chrono::steady_clock::now() - start)
-                      .count());
+    std::snprintf(
+        line, sizeof line, "live cloning, operator built in %.1f s",
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count());
     out.notes.push_back(line);
   }
 
@@ -348,8 +352,8 @@ ViewScene BuildViewScene(const ViewSceneOptions& options) {
       }
       *current = op;
       char line[160];
-      std::snprintf(line, sizeof line,
-                    "re-cloned from %d landmarks in %.1f s", summary.num_landmarks,
+      std::snprintf(line, sizeof line, "re-cloned from %d landmarks in %.1f s",
+                    summary.num_landmarks,
                     std::chrono::duration<double>(
                         std::chrono::steady_clock::now() - start)
                         .count());

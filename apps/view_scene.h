@@ -6,14 +6,14 @@
 // apps because it links clone, capture and solve.
 #pragma once
 
+#include "exclone/clone/clone_operator.h"
+#include "exclone/viewer/scene_files.h"
+
 #include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include "exclone/clone/clone_operator.h"
-#include "exclone/viewer/scene_files.h"
 
 namespace exclone::cli {
 

@@ -20,6 +20,12 @@
 //   xvfb-run -a -s "-screen 0 1600x1200x24"
 //     build/release/benchmarks/viewer_playback_benchmark
 //     --benchmark_format=json --benchmark_out=playback.json
+#include "exclone/clone/clone_operator.h"
+#include "exclone/clone/landmarks.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/viewer/viewer.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -31,15 +37,9 @@
 #include <sstream>
 #include <string>
 
+#include "view_scene.h"
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
-
-#include "exclone/clone/clone_operator.h"
-#include "exclone/clone/landmarks.h"
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/viewer/viewer.h"
-#include "view_scene.h"
 
 namespace exclone {
 namespace {
@@ -159,9 +159,9 @@ const Fixture& GetFixture() {
     const Mesh target = Subdivide(Subdivide(ReadMesh(target_path)));
     clone::CloneOptions options;
     options.morph.affine = true;
-    const clone::CloneOperator op = clone::CloneOperator::Build(
-        source, IctLandmarks(source, true), target,
-        IctLandmarks(target, false), options);
+    const clone::CloneOperator op =
+        clone::CloneOperator::Build(source, IctLandmarks(source, true), target,
+                                    IctLandmarks(target, false), options);
     WriteObj(target_file, target);
     op.Save(op_file);
   }
@@ -174,10 +174,10 @@ const Fixture& GetFixture() {
     for (const char* name :
          {"jawOpen", "mouthSmile_L", "mouthSmile_R", "browInnerUp_L"}) {
       deltas.push_back(
-          ReadObjPositions(SharedData(std::string(
-                               "faces/ict_facekit/expressions/") +
-                                      name + ".obj"),
-                           source.num_vertices()) -
+          ReadObjPositions(
+              SharedData(std::string("faces/ict_facekit/expressions/") + name +
+                         ".obj"),
+              source.num_vertices()) -
           source.positions);
     }
     for (int f = 0; f < kFrames; ++f) {
@@ -251,17 +251,20 @@ void BM_PlaybackLiveClone(benchmark::State& state) {
       (t.positions_cpu_ms - before.positions_cpu_ms) / n;
   state.counters["positions_wall_ms"] =
       (t.positions_wall_ms - before.positions_wall_ms) / n;
-  state.counters["update_cpu_ms"] = (t.update_cpu_ms - before.update_cpu_ms) / n;
+  state.counters["update_cpu_ms"] =
+      (t.update_cpu_ms - before.update_cpu_ms) / n;
   state.counters["update_wall_ms"] =
       (t.update_wall_ms - before.update_wall_ms) / n;
-  state.counters["render_cpu_ms"] = (t.render_cpu_ms - before.render_cpu_ms) / n;
+  state.counters["render_cpu_ms"] =
+      (t.render_cpu_ms - before.render_cpu_ms) / n;
   state.counters["render_wall_ms"] =
       (t.render_wall_ms - before.render_wall_ms) / n;
   state.counters["fps"] = benchmark::Counter(
       static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["target_vertices"] = fx.target_vertices;
   state.counters["target_triangles"] = fx.target_triangles;
-  state.counters["drawn_target_vertices"] = view.PlaybackVertices(cli::kTargetMesh);
+  state.counters["drawn_target_vertices"] =
+      view.PlaybackVertices(cli::kTargetMesh);
   double load[3] = {0, 0, 0};
   if (getloadavg(load, 3) > 0) state.counters["load1"] = load[0];
 }

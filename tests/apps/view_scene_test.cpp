@@ -5,12 +5,6 @@
 // add, save, re-clone) rebuilds the operator from the edited landmarks.
 #include "view_scene.h"
 
-#include <algorithm>
-#include <cmath>
-#include <sstream>
-
-#include <gtest/gtest.h>
-
 #include "exclone/capture/recording_io.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/core/animation.h"
@@ -20,9 +14,15 @@
 #include "exclone/synth/procedural_head.h"
 #include "exclone/viewer/offscreen_renderer.h"
 #include "exclone/viewer/viewer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
 #include "run_command.h"
 #include "test_heads.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
@@ -76,7 +76,8 @@ class ViewSceneTest : public ::testing::Test {
     }
     WritePc2(dir_ / "source.pc2", anim);
     frames_ = anim;
-    for (const clone::Landmark& l : test::TestHeadLandmarks(source_).landmarks) {
+    for (const clone::Landmark& l :
+         test::TestHeadLandmarks(source_).landmarks) {
       Eigen::Index v = 0;
       (source_.positions.rowwise() - l.position.transpose())
           .rowwise()
@@ -91,7 +92,8 @@ class ViewSceneTest : public ::testing::Test {
   }
 
   // Viewer landmark file of the names/ids, leaving out `skip`.
-  fs::path WriteViewerLandmarks(const std::string& file, const Mesh& mesh,
+  fs::path WriteViewerLandmarks(const std::string& file,
+                                const Mesh& mesh,
                                 const std::string& skip = "") const {
     std::vector<viewer::Landmark> lms;
     for (std::size_t i = 0; i < names_.size(); ++i) {
@@ -168,7 +170,7 @@ TEST_F(ViewSceneTest, LiveCloningAppliesTheSavedOperatorPerFrame) {
   EXPECT_EQ(v3.scene.num_views(), 3);
   const auto p2 = viewer::ScenePositions(v3.scene, 2);
   EXPECT_LT(MaxAbs(p2[2], op.deformed_source() +
-                               (frames_.Frame(2) - source_.positions)),
+                              (frames_.Frame(2) - source_.positions)),
             1e-5);  // OBJ text round trip of the deformed source
 }
 
@@ -187,8 +189,8 @@ TEST_F(ViewSceneTest, RenderCommandClonesLive) {
                  "--source-animation", (dir_ / "source.pc2").string(),
                  "--target", (dir_ / "target.obj").string(), "--operator",
                  (dir_ / "op.bin").string(), "--out", (dir_ / "r").string(),
-                 "--frames", "0,2", "--no-sheet", "--width", "400",
-                 "--height", "200"},
+                 "--frames", "0,2", "--no-sheet", "--width", "400", "--height",
+                 "200"},
                 &out),
             0)
       << out;
@@ -211,9 +213,9 @@ TEST_F(ViewSceneTest, RenderCommandClonesLive) {
 
 TEST_F(ViewSceneTest, RejectsMismatchedOperatorsAndConflictingInputs) {
   Mesh other = test::MakeTestHead(12, 16, false).mesh;
-  const clone::CloneOperator op = clone::CloneOperator::Build(
-      source_, test::TestHeadLandmarks(source_), other,
-      test::TestHeadLandmarks(other));
+  const clone::CloneOperator op =
+      clone::CloneOperator::Build(source_, test::TestHeadLandmarks(source_),
+                                  other, test::TestHeadLandmarks(other));
   op.Save(dir_ / "other.bin");
   ViewSceneOptions o = BaseOptions();
   o.operator_path = dir_ / "other.bin";
@@ -293,8 +295,9 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   ASSERT_NE(it, names_.end());
   const int nose = ids_[it - names_.begin()];
   const viewer::SceneMesh& t = view.scene().meshes[kTargetMesh];
-  const Eigen::Vector4d h = view.WorldToNdc(t.view) *
-                            target_.positions.row(nose).transpose().homogeneous();
+  const Eigen::Vector4d h =
+      view.WorldToNdc(t.view) *
+      target_.positions.row(nose).transpose().homogeneous();
   const viewer::PixelRect r = view.ViewRect(t.view);
   const int x = static_cast<int>(r.x + 0.5 * (h.x() / h.w() + 1) * r.width);
   const int y_down =
