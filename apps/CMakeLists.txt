@@ -3,6 +3,7 @@
 add_library(exclone_cli OBJECT
   cli_support.cpp
   command_registry.cpp
+  commands/batch.cpp
   commands/bind.cpp
   commands/clone.cpp
   commands/controls.cpp
@@ -15,6 +16,7 @@ add_library(exclone_cli OBJECT
   commands/inspect.cpp
   commands/landmarks.cpp
   commands/orient.cpp
+  commands/run.cpp
   commands/solve.cpp
   commands/synth_head.cpp
   commands/synth_recording.cpp
@@ -28,11 +30,13 @@ target_link_libraries(exclone_cli PUBLIC
   exclone::interchange
   exclone::capture
   exclone::solve
+  exclone::pipeline
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
 target_compile_definitions(exclone_cli PRIVATE
-  EXCLONE_VERSION="${PROJECT_VERSION}")
+  EXCLONE_VERSION="${PROJECT_VERSION}"
+  EXCLONE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(EXCLONE_HAVE_VTK)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_VIEWER=1)
   target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp)

@@ -1,85 +1,62 @@
-// exclone demo --out DIR: the main job on the embedded default.
-//
-// Generates the built-in source head (human style, regular tessellation)
-// with its expressions and two built-in targets of other proportions and
-// mesh structure, writes them, and prints what it did with timings.
-#include <chrono>
+// exclone demo --out DIR: the main job on the embedded default
+// (pipeline::DemoRunOptions): the committed recordings/speech.c3d with its
+// marker map, solved on the built-in human head and cloned onto three
+// built-in targets of other styles and tessellations, with a contact sheet.
 #include <filesystem>
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/synth/head_export.h"
-#include "exclone/synth/procedural_head.h"
+#include "exclone/pipeline/run.h"
 
 namespace exclone::cli {
+
+int RunRunImpl(pipeline::RunOptions o, bool progress);
+void AddPipelineOptions(CLI::App& app, pipeline::PipelineOptions* p,
+                        double* lambda);
+void ApplyLambda(double lambda, pipeline::PipelineOptions* p);
+
 namespace {
 namespace fs = std::filesystem;
 
-struct DemoOptions {
-  fs::path out = "demo-out";
-  int resolution = 96;
-};
-
-struct DemoHead {
-  const char* role;
-  synth::HeadOptions options;
-};
-
-int RunDemoImpl(const DemoOptions& options) {
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  std::vector<DemoHead> heads = {
-      {"source", {synth::HeadStyle::kHuman, synth::Tessellation::kRegular,
-                  options.resolution, 1}},
-      {"target_big_ears",
-       {synth::HeadStyle::kBigEars, synth::Tessellation::kJittered,
-        options.resolution, 7}},
-      {"target_long_snout",
-       {synth::HeadStyle::kLongSnout, synth::Tessellation::kJittered,
-        options.resolution * 3 / 4, 11}},
-  };
-  std::cout << "exclone demo: writing the built-in heads to "
-            << options.out.string()
-            << "\n";
-  for (const DemoHead& h : heads) {
-    const auto t0 = Clock::now();
-    const synth::SynthHead head = synth::MakeHead(h.options);
-    const auto summary = synth::WriteHeadFolder(options.out / h.role, head);
-    const double ms =
-        std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-    std::cout << "  " << h.role << ": " << synth::StyleName(h.options.style)
-              << " head, " << synth::TessellationName(h.options.tessellation)
-              << " tessellation, " << summary.num_vertices << " vertices, "
-              << summary.num_faces << " polygons, " << summary.num_expressions
-              << " expressions, " << summary.num_lip_pairs
-              << " lip contact pairs -> " << (options.out / h.role).string()
-              << " (" << static_cast<int>(ms) << " ms)\n";
-  }
-  const double s =
-      std::chrono::duration<double>(Clock::now() - start).count();
-  std::cout << "done in " << s << " s\n";
-  return 0;
+// The checkout holding recordings/: the working folder (scripts/demo runs
+// from the root) or the source tree this binary was built from.
+fs::path RepositoryRoot() {
+  std::error_code ec;
+  if (fs::exists("recordings/speech.c3d", ec)) return fs::current_path();
+#ifdef EXCLONE_SOURCE_DIR
+  return EXCLONE_SOURCE_DIR;
+#else
+  return fs::current_path();
+#endif
 }
 
 int RunDemo(int argc, char** argv) {
   CLI::App app(
-      "Run the main job on the embedded default (built-in heads, expressions "
-      "and recordings); needs no outside data");
-  DemoOptions options;
-  std::string out = options.out.string();
+      "Run the main job on the embedded default: recordings/speech.c3d "
+      "solved on the built-in human head and cloned onto three built-in "
+      "targets; needs no outside data (contact sheet: needs a display, "
+      "xvfb-run -a)");
+  std::string out = "demo-out";
+  double lambda = -1;
+  bool no_progress = false;
+  pipeline::PipelineOptions p;
   app.add_option("--out", out, "output folder")->capture_default_str();
-  app.add_option("--resolution", options.resolution,
-                 "built-in head resolution (grid points around the head)")
-      ->capture_default_str()
-      ->check(CLI::Range(24, 512));
+  app.add_flag("--no-progress", no_progress, "no progress bar");
+  AddPipelineOptions(app, &p, &lambda);
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
-  options.out = out;
-  return RunDemoImpl(options);
+  pipeline::RunOptions o = pipeline::DemoRunOptions(RepositoryRoot(), out);
+  o.pipeline.write_glb = p.write_glb;
+  o.pipeline.contact_sheet = p.contact_sheet;
+  o.pipeline.sheet_frames = p.sheet_frames;
+  o.pipeline.sheet_columns = p.sheet_columns;
+  ApplyLambda(lambda, &o.pipeline);
+  std::cout << "exclone demo: " << o.recording << " on " << o.source << " -> "
+            << o.targets.size() << " targets, writing " << out << "\n";
+  return RunRunImpl(o, !no_progress);
 }
 
-EXCLONE_REGISTER_COMMAND("demo",
-                         "run the main job on the embedded default",
+EXCLONE_REGISTER_COMMAND("demo", "run the main job on the embedded default",
                          RunDemo);
 
 }  // namespace

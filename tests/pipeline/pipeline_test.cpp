@@ -1,0 +1,279 @@
+// End-to-end tests of `exclone run` / `exclone batch` on a tiny built-in
+// case (low-resolution heads, a few frames): all outputs written, byte-
+// identical outputs for any --jobs / --shard / resume / cache state, cache
+// hits reported, clear errors for bad job files. Contact sheets are drawn
+// when a display is available (the tests run under xvfb-run) and are then
+// part of the byte comparisons; without one they are skipped by the library.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "exclone/core/animation.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/pipeline/batch.h"
+#include "exclone/pipeline/contact_sheet.h"
+#include "exclone/pipeline/run.h"
+#include "run_command.h"
+#include "test_support.h"
+
+namespace exclone::pipeline {
+namespace {
+namespace fs = std::filesystem;
+
+// Every output file under `dir` (relative path → bytes), without the
+// reports and the cache, which may differ between runs by design.
+std::map<std::string, std::string> Outputs(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), dir).generic_string();
+    if (rel.rfind("cache/", 0) == 0 || rel.rfind("report", 0) == 0) continue;
+    files[rel] = ReadFileToString(e.path());
+  }
+  return files;
+}
+
+void ExpectSameOutputs(const fs::path& a, const fs::path& b) {
+  const auto fa = Outputs(a), fb = Outputs(b);
+  std::set<std::string> names;
+  for (const auto& [k, v] : fa) names.insert(k);
+  for (const auto& [k, v] : fb) names.insert(k);
+  for (const std::string& n : names) {
+    ASSERT_TRUE(fa.count(n)) << n << " only in " << b;
+    ASSERT_TRUE(fb.count(n)) << n << " only in " << a;
+    EXPECT_TRUE(fa.at(n) == fb.at(n)) << n << " differs between " << a
+                                      << " and " << b;
+  }
+}
+
+constexpr const char* kSource = "builtin:human,resolution=32";
+
+std::string TinyJob() {
+  return R"({
+  "source": "builtin:human,resolution=32",
+  "recordings": [
+    {"name": "tour", "recording": "builtin:tour,frames=7,resolution=32"},
+    {"name": "noisy", "recording": "builtin:tour,frames=5,resolution=32,noise=0.3,seed=3"}
+  ],
+  "targets": [
+    {"name": "ears", "mesh": "builtin:big-ears,tessellation=jittered,resolution=30,seed=7"},
+    {"name": "mouth", "mesh": "builtin:wide-mouth,resolution=28"},
+    {"mesh": "builtin:long-snout,resolution=26"}
+  ],
+  "options": {"sheet_frames": 2, "sheet_columns": 2, "tile_width": 64,
+              "view_height": 64}
+})";
+}
+
+class BatchTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(CreateTestDir());
+    WriteFileAtomically(*root_ / "job.json",
+                        [](std::ostream& os) { os << TinyJob(); }, false);
+    BatchOptions o;
+    o.out = *root_ / "local";
+    o.jobs = 2;
+    *local_ = RunBatch(ReadBatchJob(*root_ / "job.json"), o);
+  }
+  static void TearDownTestSuite() { delete root_; }
+  static BatchJob Job() { return ReadBatchJob(*root_ / "job.json"); }
+
+  static fs::path* root_;
+  static BatchReport* local_;
+};
+fs::path* BatchTest::root_ = nullptr;
+BatchReport* BatchTest::local_ = new BatchReport;
+
+TEST_F(BatchTest, RunsEveryJobAndWritesEveryOutput) {
+  const BatchReport& r = *local_;
+  ASSERT_EQ(r.jobs.size(), 6u);
+  EXPECT_EQ(r.done, 6);
+  EXPECT_EQ(r.failed, 0) << r.jobs[0].error;
+  EXPECT_EQ(r.cache_builds, 3);  // one operator per target, both recordings
+  EXPECT_EQ(r.cache_hits, 0);
+  const fs::path out = *root_ / "local";
+  for (const char* rec : {"tour", "noisy"}) {
+    for (const char* f : {"animation.pc2", "head_pose.csv", "head_pose.json",
+                          "marker_map.json", "binding.json", "summary.json"}) {
+      EXPECT_TRUE(fs::exists(out / rec / "source" / f)) << rec << "/source/" << f;
+    }
+    for (const char* t : {"ears", "mouth", "long-snout-26"}) {
+      for (const char* f : {"animation.pc2", "summary.json",
+                            "source_landmarks.json", "target_landmarks.json"}) {
+        EXPECT_TRUE(fs::exists(out / rec / t / f)) << rec << "/" << t << "/" << f;
+      }
+    }
+  }
+  EXPECT_TRUE(fs::exists(out / "report.json"));
+  EXPECT_TRUE(fs::exists(out / "report.html"));
+  // The cloned take has the recording's frames and the target's vertices.
+  const FaceInput ears =
+      LoadFace("builtin:big-ears,tessellation=jittered,resolution=30,seed=7");
+  const Animation a = ReadPc2(out / "tour" / "ears" / "animation.pc2");
+  EXPECT_EQ(a.num_frames(), 7);
+  EXPECT_EQ(a.num_vertices(), ears.mesh.num_vertices());
+  for (const BatchJobReport& j : r.jobs) {
+    if (j.target == "ears") EXPECT_EQ(j.vertices, ears.mesh.num_vertices());
+    EXPECT_GT(j.landmarks, 4) << j.target;
+    // Built-in recording on built-in targets: exact references exist.
+    EXPECT_GE(j.reference_error_percent, 0) << j.target;
+  }
+  std::string why;
+  if (ContactSheetAvailable(&why)) {
+    EXPECT_TRUE(fs::exists(out / "tour" / "ears" / "contact_sheet.png"));
+    const std::string html = ReadFileToString(out / "report.html");
+    EXPECT_NE(html.find("<img src=\"tour/ears/contact_sheet.png\""),
+              std::string::npos);
+  } else {
+    std::cout << "contact sheets skipped: " << why << "\n";
+  }
+}
+
+TEST_F(BatchTest, OneThreadGivesTheSameBytesAsTwo) {
+  BatchOptions o;
+  o.out = *root_ / "jobs1";
+  o.jobs = 1;
+  o.cache = *root_ / "jobs1-cache";
+  const BatchReport r = RunBatch(Job(), o);
+  EXPECT_EQ(r.done, 6);
+  EXPECT_EQ(r.cache_builds, 3);
+  ExpectSameOutputs(*root_ / "local", o.out);
+}
+
+TEST_F(BatchTest, ResumesAfterAnInterruptedRun) {
+  BatchOptions o;
+  o.out = *root_ / "resumed";
+  o.jobs = 1;
+  o.max_jobs = 2;  // as if killed after two jobs
+  const BatchReport first = RunBatch(Job(), o);
+  EXPECT_EQ(first.done, 2);
+  EXPECT_EQ(first.not_run, 4);
+  EXPECT_TRUE(fs::exists(o.out / "tour" / "mouth" / "summary.json"));
+  EXPECT_FALSE(fs::exists(o.out / "tour" / "long-snout-26" / "summary.json"));
+  o.max_jobs = -1;
+  o.jobs = 2;
+  const BatchReport second = RunBatch(Job(), o);
+  EXPECT_EQ(second.skipped, 2);
+  EXPECT_EQ(second.done, 4);
+  // The first run's operators are in the cache: the second builds none.
+  EXPECT_EQ(second.cache_builds, 1);  // the third target was never built
+  EXPECT_EQ(second.cache_hits, 2);
+  ExpectSameOutputs(*root_ / "local", o.out);
+}
+
+TEST_F(BatchTest, ShardsTogetherGiveTheLocalRun) {
+  const fs::path out = *root_ / "sharded";
+  for (int i = 0; i < 2; ++i) {
+    BatchOptions o;
+    o.out = out;
+    o.shard_index = i;
+    o.shard_count = 2;
+    const BatchReport r = RunBatch(Job(), o);
+    EXPECT_EQ(r.jobs.size(), 3u);
+    EXPECT_EQ(r.done, 3);
+    EXPECT_TRUE(fs::exists(out / ("report-shard-" + std::to_string(i) + "-of-2.json")));
+  }
+  EXPECT_FALSE(fs::exists(out / "report.json"));
+  ExpectSameOutputs(*root_ / "local", out);
+}
+
+TEST_F(BatchTest, SecondRunHitsTheCache) {
+  BatchOptions o;
+  o.out = *root_ / "cached";
+  o.cache = *root_ / "local" / "cache";
+  o.jobs = 2;
+  const BatchReport r = RunBatch(Job(), o);
+  EXPECT_EQ(r.done, 6);
+  EXPECT_EQ(r.cache_hits, 3);
+  EXPECT_EQ(r.cache_builds, 0);
+  for (const BatchJobReport& j : r.jobs) {
+    EXPECT_TRUE(j.operator_from == "cached" || j.operator_from == "shared")
+        << j.operator_from;
+  }
+  const std::string report = ReadFileToString(o.out / "report.json");
+  EXPECT_NE(report.find("\"cache_hits\": 3"), std::string::npos);
+  ExpectSameOutputs(*root_ / "local", o.out);
+}
+
+TEST(BatchJobFile, MalformedJsonNamesTheFile) {
+  const fs::path dir = CreateTestDir();
+  const fs::path bad = dir / "broken.json";
+  WriteFileAtomically(bad, [](std::ostream& os) { os << "{\"recordings\": [ "; },
+                      false);
+  try {
+    ReadBatchJob(bad);
+    FAIL() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(bad.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("malformed JSON"), std::string::npos);
+  }
+  // The command reports it and fails.
+  testing::internal::CaptureStderr();
+  EXPECT_THROW(cli::RunCommand("batch", {bad.string()}), IoError);
+  testing::internal::GetCapturedStderr();
+}
+
+TEST(BatchJobFile, RefusesUnknownKeysAndDuplicateNames) {
+  const fs::path p = "job.json";
+  EXPECT_THROW(ParseBatchJob(R"({"recordings": [{"recording": "a.c3d", "mapp": "x"}],
+                                "targets": [{"mesh": "t.obj"}]})", p),
+               IoError);
+  EXPECT_THROW(ParseBatchJob(R"({"recordings": [{"recording": "a.c3d"}],
+                                "targets": [{"mesh": "t.obj"}, {"mesh": "x/t.obj"}]})", p),
+               IoError);
+  EXPECT_THROW(ParseBatchJob(R"({"recordings": [], "targets": [{"mesh": "t.obj"}]})", p),
+               IoError);
+  const BatchJob j = ParseBatchJob(
+      R"({"recordings": [{"recording": "a.c3d", "map": "a.json"}],
+          "targets": [{"mesh": "builtin:big-ears"}]})", "dir/job.json");
+  EXPECT_EQ(j.recordings[0].recording, "dir/a.c3d");  // relative to the job
+  EXPECT_EQ(j.recordings[0].map, fs::path("dir/a.json"));
+  EXPECT_EQ(j.recordings[0].source, "builtin:human");
+  EXPECT_EQ(j.targets[0].name, "big-ears");
+}
+
+TEST(Shard, ParsesZeroBasedIndices) {
+  int i = -1, n = -1;
+  ParseShard("1/2", &i, &n);
+  EXPECT_EQ(i, 1);
+  EXPECT_EQ(n, 2);
+  EXPECT_THROW(ParseShard("2/2", &i, &n), InvalidInputError);
+  EXPECT_THROW(ParseShard("1", &i, &n), InvalidInputError);
+  EXPECT_THROW(ParseShard("a/2", &i, &n), InvalidInputError);
+}
+
+TEST(BuiltinSpec, RefusesUnknownKeys) {
+  EXPECT_THROW(ParseBuiltinFace("builtin:human,resolutoin=40"), InvalidInputError);
+  EXPECT_THROW(ParseBuiltinFace("builtin:cat"), InvalidInputError);
+  EXPECT_EQ(FaceName("builtin:big-ears,tessellation=jittered,resolution=72"),
+            "big-ears-jittered-72");
+}
+
+TEST(RunCommand, WritesEveryOutputAndASummary) {
+  const fs::path out = CreateTestDir() / "run";
+  std::string text;
+  const int rc = cli::RunCommandCapturingStdout(
+      "run",
+      {"--recording", "builtin:tour,frames=5,resolution=32", "--source", kSource,
+       "--target", "builtin:big-ears,resolution=30", "--target",
+       "builtin:long-snout,tessellation=jittered,resolution=26", "--out",
+       out.string(), "--sheet-frames", "2", "--no-progress"},
+      &text);
+  ASSERT_EQ(rc, 0) << text;
+  EXPECT_NE(text.find("stages:"), std::string::npos) << text;
+  EXPECT_NE(text.find("solve"), std::string::npos) << text;
+  for (const char* f : {"source/animation.pc2", "source/summary.json",
+                        "source/head_pose.csv", "big-ears-30/animation.pc2",
+                        "big-ears-30/summary.json",
+                        "long-snout-jittered-26/animation.pc2", "report.json"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  std::string why;
+  EXPECT_EQ(fs::exists(out / "contact_sheet.png"), ContactSheetAvailable(&why)) << why;
+}
+
+}  // namespace
+}  // namespace exclone::pipeline
