@@ -29,6 +29,18 @@ void AddPipelineOptions(CLI::App& app, pipeline::PipelineOptions* p,
                "do not write target.glb files");
   app.add_flag("--no-sheet", [p](std::int64_t) { p->contact_sheet = false; },
                "do not render the contact sheet");
+  app.add_option_function<std::string>(
+         "--estimator",
+         [p](const std::string& e) {
+           p->clone.estimator =
+               e == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian
+               : e == "global-affine" ? clone::AdjustmentEstimator::kGlobalAffine
+                                      : clone::AdjustmentEstimator::kFramesAndBoxes;
+         },
+         "motion adjustment: paper, jacobian or global-affine (exclone clone)")
+      ->check(CLI::IsMember({"paper", "jacobian", "global-affine"}));
+  app.add_option("--icp-iterations", p->clone.icp_iterations,
+                 "closest-point refinement passes of the RBF morph (exclone clone)");
   app.add_option("--sheet-frames", p->sheet_frames, "contact sheet tiles")
       ->capture_default_str();
   app.add_option("--sheet-columns", p->sheet_columns, "contact sheet columns")

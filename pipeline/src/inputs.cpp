@@ -193,6 +193,8 @@ RecordingInput LoadRecording(const std::string& spec, const fs::path& map,
     const synth::SynthHead head = synth::MakeHead(ho);
     synth::SyntheticRecording rec = synth::MakeRecording(
         head, synth::DefaultMarkerLayout(ho.style), perf, ro);
+    r.builtin_map = solve::ParseMarkerMap(synth::MarkerMapJson(rec),
+                                          spec + " (generator's marker map)");
     r.sequence = std::move(rec.markers);
     r.weights = std::move(rec.weights);
     r.head_options = ho;

@@ -250,8 +250,7 @@ RunOptions DemoRunOptions(const fs::path& root, const fs::path& out) {
                {"builtin:long-snout,tessellation=jittered,resolution=72,seed=11",
                 {}, "long-snout"}};
   o.out = out;
-  o.title = "exclone demo: speech.c3d solved on the built-in human head, "
-            "cloned onto three built-in targets";
+  o.title = "exclone demo: speech.c3d on the human head, cloned to 3 targets";
   return o;
 }
 

@@ -50,6 +50,12 @@ bool SameHead(const synth::HeadOptions& a, const synth::HeadOptions& b) {
          (a.tessellation == synth::Tessellation::kRegular || a.seed == b.seed);
 }
 
+// Vertices count as moving (eq. 20) when their reference motion exceeds this
+// fraction of the frame's largest: at the 1 %, vertices moving a few
+// hundredths of a millimetre dominate the mean with relative errors in the
+// thousands of percent, whatever the cloning does.
+constexpr double kMovingFraction = 0.1;
+
 // Mean eq. 20 error (%) of `result` against neutral + Σ w_k·delta_k over the
 // frames whose reference motion is at least 10 % of the take's largest: in
 // near-neutral frames the relative error divides by almost nothing.
@@ -72,8 +78,10 @@ double MeanReferenceError(const Vertices& neutral,
   std::vector<clone::ExpressionError> errors;
   for (std::size_t f = 0; f < weights.size(); ++f) {
     if (motion[f] < 0.1 * largest) continue;
+    clone::EvaluationOptions eo;
+    eo.moving_fraction = kMovingFraction;
     errors.push_back(clone::EvaluateExpression(
-        neutral, refs[f], result.Frame(static_cast<int>(f)), {},
+        neutral, refs[f], result.Frame(static_cast<int>(f)), eo,
         "frame " + std::to_string(f)));
   }
   if (errors.empty()) return -1;
@@ -119,6 +127,36 @@ OperatorFigures FiguresFromSummary(const json& s) {
 
 }  // namespace
 
+Sim3 FitCaptureToSource(const MarkerSequence& sequence, const Mesh& source,
+                        const solve::MarkerMap& map) {
+  int neutral = map.neutral_frame.value_or(-1);
+  if (neutral < 0 || neutral >= sequence.num_frames()) {
+    neutral = solve::FindNeutralFrame(sequence,
+                                      solve::FindRigidMarkers(sequence));
+  }
+  std::vector<Vec3> from, to;
+  for (int j = 0; j < sequence.num_markers(); ++j) {
+    const int e = map.Find(sequence.labels[j]);
+    if (e < 0 || !map.markers[e].binding.is_bound() ||
+        map.markers[e].role == solve::MarkerRole::kIgnore ||
+        !sequence.valid(neutral, j)) {
+      continue;
+    }
+    from.push_back(sequence.positions.block<1, 3>(neutral, 3 * j).transpose());
+    to.push_back(map.markers[e].binding.Position(source.topology, source.positions));
+  }
+  if (from.size() < 3) {
+    throw InvalidInputError("marker map: fewer than 3 bound markers visible in "
+                            "the neutral frame " + std::to_string(neutral));
+  }
+  Vertices a(from.size(), 3), b(to.size(), 3);
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    a.row(i) = from[i].transpose();
+    b.row(i) = to[i].transpose();
+  }
+  return FitSimilarity(a, b);
+}
+
 bool PipelineOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -145,8 +183,25 @@ SolvedRecording SolveRecording(const RecordingInput& recording,
   fs::create_directories(dir);
   const auto t0 = Clock::now();
   solve::MarkerMap map;
-  if (recording.map) {
-    map = *recording.map;
+  const bool own_head = source.head && recording.head_options &&
+                        source.head_options &&
+                        SameHead(*recording.head_options, *source.head_options);
+  if (recording.map || (recording.builtin_map && own_head)) {
+    map = recording.map ? *recording.map : *recording.builtin_map;
+    map.CheckAgainstMesh(source.mesh.topology, source.mesh.positions,
+                         recording.map ? recording.map_path.string()
+                                       : recording.spec);
+    if (!map.source_from_capture) {
+      // Maps made by the synthetic recorder bind markers but carry no
+      // capture-to-mesh similarity; without it the solve would take capture
+      // mm for mesh units (10x the motion on a cm head). Fit it on the
+      // neutral frame instead (Umeyama, markers to their bound points).
+      map.source_from_capture = FitCaptureToSource(recording.sequence, source.mesh, map);
+      out.warnings.push_back(
+          (recording.map ? recording.map_path.string() : recording.spec) +
+          ": no source_from_capture; fitted on the neutral frame (scale " +
+          std::to_string(map.source_from_capture->scale) + ")");
+    }
   } else {
     const solve::BindingResult b =
         solve::BindMarkers(recording.sequence, source.mesh, options.binding);
@@ -197,8 +252,7 @@ SolvedRecording SolveRecording(const RecordingInput& recording,
   }
   out.rms_residual_mm = n ? std::sqrt(sum2 / n) : 0.0;
   out.num_markers = static_cast<int>(sol.labels.size());
-  if (source.head && recording.head_options && source.head_options &&
-      SameHead(*recording.head_options, *source.head_options)) {
+  if (own_head) {
     out.reference_error_percent =
         MeanReferenceError(source.mesh.positions, source.head->expressions,
                            recording.weights, sol.animation);

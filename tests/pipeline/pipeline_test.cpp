@@ -21,6 +21,7 @@
 namespace exclone::pipeline {
 namespace {
 namespace fs = std::filesystem;
+using test::CreateTestDir;
 
 // Every output file under `dir` (relative path → bytes), without the
 // reports and the cache, which may differ between runs by design.
@@ -70,7 +71,11 @@ std::string TinyJob() {
 class BatchTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(CreateTestDir());
+    // CreateTestDir() needs a running test; the suite shares one folder.
+    root_ = new fs::path(fs::temp_directory_path() / "exclone_tests" /
+                         "PipelineBatchSuite");
+    fs::remove_all(*root_);
+    fs::create_directories(*root_);
     WriteFileAtomically(*root_ / "job.json",
                         [](std::ostream& os) { os << TinyJob(); }, false);
     BatchOptions o;
@@ -97,7 +102,7 @@ TEST_F(BatchTest, RunsEveryJobAndWritesEveryOutput) {
   const fs::path out = *root_ / "local";
   for (const char* rec : {"tour", "noisy"}) {
     for (const char* f : {"animation.pc2", "head_pose.csv", "head_pose.json",
-                          "marker_map.json", "binding.json", "summary.json"}) {
+                          "marker_map.json", "summary.json"}) {
       EXPECT_TRUE(fs::exists(out / rec / "source" / f)) << rec << "/source/" << f;
     }
     for (const char* t : {"ears", "mouth", "long-snout-26"}) {
@@ -116,7 +121,9 @@ TEST_F(BatchTest, RunsEveryJobAndWritesEveryOutput) {
   EXPECT_EQ(a.num_frames(), 7);
   EXPECT_EQ(a.num_vertices(), ears.mesh.num_vertices());
   for (const BatchJobReport& j : r.jobs) {
-    if (j.target == "ears") EXPECT_EQ(j.vertices, ears.mesh.num_vertices());
+    if (j.target == "ears") {
+      EXPECT_EQ(j.vertices, ears.mesh.num_vertices());
+    }
     EXPECT_GT(j.landmarks, 4) << j.target;
     // Built-in recording on built-in targets: exact references exist.
     EXPECT_GE(j.reference_error_percent, 0) << j.target;

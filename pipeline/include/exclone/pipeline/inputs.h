@@ -73,6 +73,10 @@ struct RecordingInput {
   /// so the outputs can be scored against exact references.
   std::vector<std::vector<double>> weights;
   std::optional<synth::HeadOptions> head_options;
+  /// Built-in recordings: the exact marker map of the generator, valid on
+  /// a source made with the same head options (used instead of binding
+  /// when no map is given and the source is that head).
+  std::optional<solve::MarkerMap> builtin_map;
 };
 
 /// Reads or generates a recording and, if `map` is given, its marker map.

@@ -22,6 +22,7 @@
 #include "exclone/clone/clone_operator.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/progress.h"
+#include "exclone/core/transform.h"
 #include "exclone/pipeline/inputs.h"
 #include "exclone/solve/binding.h"
 #include "exclone/solve/take.h"
@@ -43,6 +44,13 @@ struct PipelineOptions {
 
   bool Check(std::string* why = nullptr) const;
 };
+
+/// The similarity mapping capture mm onto the source mesh for a map that
+/// lacks one: Umeyama fit of the markers of the neutral frame (the map's,
+/// else solve::FindNeutralFrame) to their bound points on the source.
+/// \throws InvalidInputError with fewer than 3 usable markers.
+Sim3 FitCaptureToSource(const MarkerSequence& sequence, const Mesh& source,
+                        const solve::MarkerMap& map);
 
 /// A solved recording (the source animation).
 struct SolvedRecording {
