@@ -12,6 +12,7 @@
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+#include "exclone/interchange/gltf_export.h"
 #include "exclone/pipeline/batch.h"
 #include "exclone/pipeline/contact_sheet.h"
 #include "exclone/pipeline/run.h"
@@ -278,8 +279,30 @@ TEST(RunCommand, WritesEveryOutputAndASummary) {
                         "long-snout-jittered-26/animation.pc2", "report.json"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
+  EXPECT_EQ(fs::exists(out / "big-ears-30" / "target.glb"),
+            interchange::HaveGltfExport());
   std::string why;
   EXPECT_EQ(fs::exists(out / "contact_sheet.png"), ContactSheetAvailable(&why)) << why;
+}
+
+TEST(BatchCommand, ParsesShardAndJobLimit) {
+  const fs::path dir = CreateTestDir();
+  WriteFileAtomically(dir / "job.json", [](std::ostream& os) { os << TinyJob(); },
+                      false);
+  std::string text;
+  // --max-jobs 0: nothing runs, the shard's report still lists its jobs.
+  ASSERT_EQ(cli::RunCommandCapturingStdout(
+                "batch", {(dir / "job.json").string(), "--out", (dir / "out").string(),
+                          "--shard", "1/4", "--max-jobs", "0", "--no-progress"},
+                &text),
+            0)
+      << text;
+  EXPECT_NE(text.find("2 jobs: 0 done, 0 skipped, 0 failed, 2 not run"),
+            std::string::npos)
+      << text;  // jobs 1 and 5 of 6
+  EXPECT_TRUE(fs::exists(dir / "out" / "report-shard-1-of-4.json"));
+  EXPECT_THROW(cli::RunCommand("batch", {(dir / "job.json").string(), "--shard", "4/4"}),
+               InvalidInputError);
 }
 
 }  // namespace
