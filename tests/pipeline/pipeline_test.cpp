@@ -243,6 +243,28 @@ TEST(BatchJobFile, RefusesUnknownKeysAndDuplicateNames) {
   EXPECT_EQ(j.targets[0].name, "big-ears");
 }
 
+TEST(BatchFailures, AFailedJobIsReportedAndTheOthersFinish) {
+  const fs::path dir = CreateTestDir();
+  const BatchJob job = ParseBatchJob(
+      R"({"source": "builtin:human,resolution=32",
+          "recordings": [{"recording": "builtin:tour,frames=3,resolution=32"}],
+          "targets": [{"name": "gone", "mesh": "missing.obj"},
+                      {"name": "ok", "mesh": "builtin:wide-mouth,resolution=28"}],
+          "options": {"contact_sheet": false, "glb": false}})",
+      dir / "job.json");
+  BatchOptions o;
+  o.out = dir / "out";
+  const BatchReport r = RunBatch(job, o);
+  ASSERT_EQ(r.jobs.size(), 2u);
+  EXPECT_EQ(r.jobs[0].status, "failed");
+  EXPECT_NE(r.jobs[0].error.find("missing.obj"), std::string::npos) << r.jobs[0].error;
+  EXPECT_EQ(r.jobs[1].status, "done") << r.jobs[1].error;
+  EXPECT_FALSE(fs::exists(o.out / "tour" / "gone" / "summary.json"));
+  EXPECT_TRUE(fs::exists(o.out / "tour" / "ok" / "summary.json"));
+  EXPECT_NE(ReadFileToString(o.out / "report.html").find("class=failed"),
+            std::string::npos);
+}
+
 TEST(Shard, ParsesZeroBasedIndices) {
   int i = -1, n = -1;
   ParseShard("1/2", &i, &n);
