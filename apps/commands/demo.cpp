@@ -46,10 +46,7 @@ int RunDemo(int argc, char** argv) {
   AddPipelineOptions(app, &p, &lambda);
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   pipeline::RunOptions o = pipeline::DemoRunOptions(RepositoryRoot(), out);
-  o.pipeline.write_glb = p.write_glb;
-  o.pipeline.contact_sheet = p.contact_sheet;
-  o.pipeline.sheet_frames = p.sheet_frames;
-  o.pipeline.sheet_columns = p.sheet_columns;
+  o.pipeline = p;  // the demo's defaults are PipelineOptions' defaults
   ApplyLambda(lambda, &o.pipeline);
   std::cout << "exclone demo: " << o.recording << " on " << o.source << " -> "
             << o.targets.size() << " targets, writing " << out << "\n";

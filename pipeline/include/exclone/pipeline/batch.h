@@ -31,7 +31,7 @@
 //                "lambda": 0.01,              // fixed λ; absent: GCV
 //                "loss": "huber", "temporal": 0.0,
 //                "estimator": "paper",        // paper, jacobian, global-affine
-//                "icp_iterations": 0, "lips": true}}
+//                "icp_iterations": 2, "lips": true}}   // the defaults
 // Names default to the file stem / built-in name and must be unique and
 // made of letters, digits, '.', '_' and '-'; no target may be "source".
 #pragma once

@@ -34,7 +34,17 @@ struct PipelineOptions {
   /// The per-frame fit (single-threaded, deterministic). `progress` is
   /// ignored: pass a callback to SolveRecording instead.
   solve::SolveTakeOptions solve;
-  clone::CloneOptions clone;
+  /// The clone options, with two closest-point refinement passes of the RBF
+  /// morph (CloneOptions::icp_iterations; `exclone clone` defaults to 0, the
+  /// paper): on the built-in targets they remove the spikes under the chin
+  /// where the reverse projection misses (demo: flipped triangles 217 -> 53
+  /// on big-ears, 43 -> 0 on wide-mouth, 48 -> 13 on long-snout) and lower
+  /// the eq. 20 error slightly (54 -> 52 %, 63 -> 61 %, 86 -> 84 %).
+  exclone::clone::CloneOptions clone = [] {
+    exclone::clone::CloneOptions c;
+    c.icp_iterations = 2;
+    return c;
+  }();
   bool write_glb = true;  ///< per target, when this build has glTF export
   bool contact_sheet = true;
   int sheet_frames = 8;    ///< tiles of the contact sheet
