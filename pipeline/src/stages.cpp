@@ -14,6 +14,7 @@
 #include "exclone/clone/lip_contact_line.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+#include "exclone/core/log.h"
 #include "exclone/interchange/gltf_export.h"
 
 namespace exclone::pipeline {
@@ -365,10 +366,26 @@ OperatorEntry BuildOrLoadOperator(const FaceInput& source,
     tl = clone::ReadLandmarks(target.landmarks, target.mesh);
   }
   clone::CloneJobResult jr;
-  e.op = clone::CloneOperator::Build(source.mesh, sl, target.mesh, tl, options,
-                                     &jr.summary);
+  std::string fallback;
+  try {
+    e.op = clone::CloneOperator::Build(source.mesh, sl, target.mesh, tl,
+                                       options, &jr.summary);
+  } catch (const Error& error) {
+    // The closest-point refinement can place two extra centres on one
+    // target point on coarse meshes (a singular RBF system): fall back to
+    // the paper's landmark morph, deterministically, and say so.
+    if (options.icp_iterations == 0) throw;
+    fallback = error.what();
+    clone::CloneOptions plain = options;
+    plain.icp_iterations = 0;
+    jr = clone::CloneJobResult();
+    e.op = clone::CloneOperator::Build(source.mesh, sl, target.mesh, tl, plain,
+                                       &jr.summary);
+    LogWarning(target.name, ": refinement disabled: ", fallback);
+  }
   e.build_seconds = Since(t0);
   json s = ParseOrThrow(clone::CloneSummaryJson(jr), "clone summary");
+  s["refinement_disabled"] = fallback.empty() ? json(nullptr) : json(fallback);
   for (const char* k : {"seconds", "outputs", "flipped_triangles_in_outputs_max"}) {
     s.erase(k);
   }
