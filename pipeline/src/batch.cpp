@@ -370,6 +370,11 @@ BatchReport RunBatch(const BatchJob& job, const BatchOptions& o) {
     }
   }
 
+  // Parallel jobs already use the cores: each operator build runs on one
+  // thread then (the operator does not depend on the thread count).
+  PipelineOptions options = job.options;
+  if (o.jobs > 1) options.clone.num_threads = 1;
+
   std::string no_sheet;
   const bool sheets = job.options.contact_sheet && ContactSheetAvailable(&no_sheet);
   if (!job.options.contact_sheet) no_sheet = "contact sheets not requested";
@@ -434,7 +439,7 @@ BatchReport RunBatch(const BatchJob& job, const BatchOptions& o) {
       } else {
         // Single-threaded per recording (the fit is), so the bytes do not
         // depend on --jobs.
-        s.solved = SolveRecording(s.recording, *source, job.options, sdir);
+        s.solved = SolveRecording(s.recording, *source, options, sdir);
       }
       std::lock_guard<std::mutex> lock(mutex);
       BatchRecordingReport& rr = report.recordings[ref.recording];
@@ -449,13 +454,13 @@ BatchReport RunBatch(const BatchJob& job, const BatchOptions& o) {
       return s;
     });
     auto target = face(ts.mesh, ts.landmarks, ts.name);
-    const std::string key = OperatorKey(*source, *target, job.options.clone);
+    const std::string key = OperatorKey(*source, *target, options.clone);
     bool here = false;
     auto op = operators.Get(key, [&] {
-      return BuildOrLoadOperator(*source, *target, job.options.clone, cache);
+      return BuildOrLoadOperator(*source, *target, options.clone, cache);
     }, &here);
     auto result = std::make_shared<TargetResult>(CloneToTarget(
-        *op, *target, solved->solved, solved->recording, job.options, dir));
+        *op, *target, solved->solved, solved->recording, options, dir));
     std::string summary = TargetSummaryJson(*op, *result);
     {
       std::lock_guard<std::mutex> lock(mutex);

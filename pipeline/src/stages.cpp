@@ -112,6 +112,7 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
                 o.use_lip_contact_line, o.lip_points_in_morph,
                 o.lip_point_stride, o.icp_iterations, o.icp_samples,
                 o.lip_corner_right, o.lip_corner_left};
+  // num_threads is left out: the operator does not depend on it.
   return j.dump();
 }
 
