@@ -16,3 +16,13 @@ if(EXCLONE_HAVE_VTK)
     LINK_LIBS exclone_cli nlohmann_json::nlohmann_json
     INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/tests/clone)
 endif()
+
+# `exclone batch --shard i/N` as a two-task Slurm job array on a one-node
+# cluster started by scripts/slurm-local; the shards' outputs must equal a
+# local run byte for byte. Skips (exit 77) where Slurm cannot start.
+add_test(NAME apps.SlurmShards.ArrayEqualsLocalRun
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_shard_test.sh
+          $<TARGET_FILE:exclone> ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(apps.SlurmShards.ArrayEqualsLocalRun PROPERTIES
+  SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS apps)
