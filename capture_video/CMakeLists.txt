@@ -12,6 +12,7 @@ set(EXCLONE_VIDEO_SRCS
   src/synthetic_video.cpp
   src/track_session.cpp
   src/triangulation.cpp
+  src/video_io.cpp
   src/video_source.cpp
 )
 

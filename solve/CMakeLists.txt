@@ -6,6 +6,7 @@ exclone_add_library(NAME solve
     src/binding.cpp
     src/marker_fit.cpp
     src/marker_map.cpp
+    src/monocular_fit.cpp
     src/stabilisation.cpp
     src/surface_distance.cpp
     src/take.cpp

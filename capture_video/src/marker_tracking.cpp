@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -210,6 +211,95 @@ void WriteTracksCsv(const std::filesystem::path& path,
         }
       },
       /*binary=*/false);
+}
+
+namespace {
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  for (char c : line) {
+    if (c == ',') {
+      cells.push_back(cell);
+      cell.clear();
+    } else if (c != '\r') {
+      cell += c;
+    }
+  }
+  cells.push_back(cell);
+  return cells;
+}
+
+}  // namespace
+
+MarkerSequence ReadTracksCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("tracks '" + path.string() + "': cannot open");
+  const std::string where = "tracks '" + path.string() + "'";
+  std::string line;
+  if (!std::getline(in, line)) throw IoError(where + ": empty file");
+  const std::vector<std::string> header = SplitCsvLine(line);
+  if (header.size() < 4 || header[0] != "frame" || header[1] != "time" ||
+      header.size() % 2 != 0) {
+    throw IoError(where + ":1: expected frame,time,<label>_u,<label>_v,...");
+  }
+  MarkerSequence s;
+  for (std::size_t c = 2; c < header.size(); c += 2) {
+    const std::string& u = header[c];
+    const std::string& v = header[c + 1];
+    if (u.size() < 3 || u.substr(u.size() - 2) != "_u" || v.size() < 3 ||
+        v.substr(v.size() - 2) != "_v" ||
+        u.substr(0, u.size() - 2) != v.substr(0, v.size() - 2)) {
+      throw IoError(where + ":1: columns '" + u + "', '" + v +
+                    "' are not a <label>_u,<label>_v pair");
+    }
+    s.labels.push_back(u.substr(0, u.size() - 2));
+  }
+  s.descriptions.assign(s.labels.size(), "");
+  std::vector<std::vector<std::string>> rows;
+  std::vector<double> times;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line == "\r") continue;
+    std::vector<std::string> cells = SplitCsvLine(line);
+    if (cells.size() != header.size()) {
+      throw IoError(where + ":" + std::to_string(line_no) + ": " +
+                    std::to_string(cells.size()) + " cells, the header has " +
+                    std::to_string(header.size()));
+    }
+    rows.push_back(std::move(cells));
+  }
+  if (rows.empty()) throw IoError(where + ": no frames");
+  s.Allocate(static_cast<int>(rows.size()));
+  auto number = [&](const std::string& cell, int row) {
+    std::size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(cell, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != cell.size() || !std::isfinite(x)) {
+      throw IoError(where + ":" + std::to_string(row + 2) + ": '" + cell +
+                    "' is not a number");
+    }
+    return x;
+  };
+  for (int f = 0; f < static_cast<int>(rows.size()); ++f) {
+    if (f == 0) s.first_frame = static_cast<int>(number(rows[f][0], f));
+    times.push_back(number(rows[f][1], f));
+    for (int m = 0; m < s.num_markers(); ++m) {
+      const std::string& u = rows[f][2 + 2 * m];
+      const std::string& v = rows[f][3 + 2 * m];
+      if (u.empty() && v.empty()) continue;
+      s.SetPosition(f, MarkerId(m), Vec3(number(u, f), number(v, f), 0.0));
+    }
+  }
+  if (times.size() >= 2 && times.back() > times.front()) {
+    s.frame_rate = (times.size() - 1) / (times.back() - times.front());
+  }
+  return s;
 }
 
 }  // namespace exclone

@@ -2,6 +2,7 @@
 # when no display can be opened.
 exclone_add_test(NAME viewer XVFB
   SRCS
+    pinhole_test.cpp
     render_test.cpp
     scene_files_test.cpp
     scene_test.cpp

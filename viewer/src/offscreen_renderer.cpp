@@ -181,6 +181,27 @@ bool RenderOptions::Check(std::string* why) const {
   return true;
 }
 
+bool PinholeView::Check(std::string* why) const {
+  if (width < 16 || height < 16 || width > 16384 || height > 16384) {
+    return Fail(why, "pinhole view size must be within [16, 16384] pixels");
+  }
+  if (!(fx > 0) || !(fy > 0) || !std::isfinite(fx) || !std::isfinite(fy)) {
+    return Fail(why, "pinhole view focal lengths must be positive");
+  }
+  if (std::abs(fx - fy) > 1e-6 * fx) {
+    return Fail(why, "pinhole view needs square pixels (fx = fy)");
+  }
+  if (!std::isfinite(cx) || !std::isfinite(cy) || !rotation.allFinite() ||
+      !translation.allFinite()) {
+    return Fail(why, "pinhole view has non-finite values");
+  }
+  if ((rotation * rotation.transpose() - Mat3::Identity()).norm() > 1e-6 ||
+      rotation.determinant() < 0) {
+    return Fail(why, "pinhole view rotation is not a proper rotation");
+  }
+  return true;
+}
+
 struct OffscreenRenderer::Impl {
   Scene scene;
   RenderOptions options;
@@ -242,6 +263,23 @@ PixelRect OffscreenRenderer::ViewRect(int view) const {
 }
 
 Camera OffscreenRenderer::camera() const { return impl_->pipeline->camera(); }
+
+void OffscreenRenderer::SetPinholeCamera(const PinholeView& view) {
+  std::string why;
+  if (!view.Check(&why)) throw InvalidInputError(why);
+  if (view.width != impl_->options.width ||
+      view.height != impl_->options.height) {
+    throw InvalidInputError(
+        "pinhole view is " + std::to_string(view.width) + "x" +
+        std::to_string(view.height) + " but the renderer draws " +
+        std::to_string(impl_->options.width) + "x" +
+        std::to_string(impl_->options.height));
+  }
+  if (impl_->scene.num_views() != 1) {
+    throw InvalidInputError("a pinhole camera needs a scene with one view");
+  }
+  impl_->pipeline->SetPinholeCamera(view);
+}
 
 const Scene& OffscreenRenderer::scene() const { return impl_->scene; }
 

@@ -185,7 +185,9 @@ ScenePipeline::ScenePipeline(Scene* scene, vtkRenderWindow* window,
         }
       }
     }
-    if (bounds[0] <= bounds[1]) p->views_[0]->ResetCameraClippingRange(bounds);
+    if (bounds[0] <= bounds[1] && !p->fixed_clipping_) {
+      p->views_[0]->ResetCameraClippingRange(bounds);
+    }
     p->UpdateCorrespondenceLines();
   });
   start_observer_ = observer;
@@ -322,9 +324,11 @@ void ScenePipeline::BuildMarkers(int i) {
   a.points = Ptr<vtkPolyData>::New();
   a.points->SetPoints(Ptr<vtkPoints>::New());
   auto sphere = Ptr<vtkSphereSource>::New();
-  sphere->SetRadius(0.6 * options_.landmark_radius * box_diagonal_);
-  sphere->SetThetaResolution(10);
-  sphere->SetPhiResolution(8);
+  sphere->SetRadius(s.radius > 0
+                        ? s.radius
+                        : 0.6 * options_.landmark_radius * box_diagonal_);
+  sphere->SetThetaResolution(s.radius > 0 ? 16 : 10);
+  sphere->SetPhiResolution(s.radius > 0 ? 12 : 8);
   auto glyph = Ptr<vtkGlyph3D>::New();
   glyph->SetInputData(a.points);
   glyph->SetSourceConnection(sphere->GetOutputPort());
@@ -335,6 +339,7 @@ void ScenePipeline::BuildMarkers(int i) {
   a.actor = Ptr<vtkActor>::New();
   a.actor->SetMapper(mapper);
   a.actor->GetProperty()->SetColor(s.color.r, s.color.g, s.color.b);
+  if (!s.lighting) a.actor->GetProperty()->LightingOff();
   a.actor->PickableOff();
   views_[s.view]->AddActor(a.actor);
 }
@@ -601,6 +606,29 @@ void ScenePipeline::ResetCamera() {
   const double d = (c.position - c.focal_point).norm();
   camera_->SetClippingRange(std::max(1e-6, d - 2 * box_diagonal_),
                             d + 2 * box_diagonal_);
+}
+
+void ScenePipeline::SetPinholeCamera(const PinholeView& view) {
+  // OpenCV camera axes in the world: x right, y down, z forward. VTK wants
+  // the position, a point ahead and the up direction (−y).
+  const Mat3 world_from_camera = view.rotation.transpose();
+  const Vec3 centre = -world_from_camera * view.translation;
+  const Vec3 ahead = centre + world_from_camera.col(2);
+  const Vec3 up = -world_from_camera.col(1);
+  camera_->SetPosition(centre.data());
+  camera_->SetFocalPoint(ahead.data());
+  camera_->SetViewUp(up.data());
+  // VTK's view angle is vertical: tan(angle/2) = (h/2) / fy. The principal
+  // point shifts the image: VTK translates NDC by −WindowCenter after the
+  // projection, and pixel centre v sits at NDC 2(v + 0.5)/w − 1 (x) and
+  // 1 − 2(v + 0.5)/h (y, up).
+  camera_->SetViewAngle(2.0 * std::atan(0.5 * view.height / view.fy) * 180.0 /
+                        3.14159265358979323846);
+  const double ndc_x = 2.0 * (view.cx + 0.5) / view.width - 1.0;
+  const double ndc_y = 1.0 - 2.0 * (view.cy + 0.5) / view.height;
+  camera_->SetWindowCenter(-ndc_x, -ndc_y);
+  fixed_clipping_ = view.near_clip > 0 && view.far_clip > view.near_clip;
+  if (fixed_clipping_) camera_->SetClippingRange(view.near_clip, view.far_clip);
 }
 
 Camera ScenePipeline::camera() const {

@@ -68,6 +68,8 @@ class ScenePipeline {
   /// Frames the face of view 0 (FrameFace) on the shared camera.
   void ResetCamera();
   Camera camera() const;
+  /// Puts the shared camera at a calibrated pinhole (see PinholeView).
+  void SetPinholeCamera(const PinholeView& view);
 
   vtkRenderer* view_renderer(int view) const { return views_[view]; }
   vtkRenderer* overlay_renderer() const { return overlay_; }
@@ -120,6 +122,7 @@ class ScenePipeline {
   PipelineOptions options_;
   int frame_ = -1;
   double box_diagonal_ = 1.0;
+  bool fixed_clipping_ = false;
   std::vector<Vertices> positions_;
   Ptr<vtkCamera> camera_;
   std::vector<Ptr<vtkRenderer>> views_;

@@ -137,4 +137,11 @@ MarkerSequence TrackMarkersInVideo(const std::filesystem::path& video,
 void WriteTracksCsv(const std::filesystem::path& path,
                     const MarkerSequence& tracks_2d);
 
+/// Reads 2D tracks written by WriteTracksCsv (`frame,time,<l>_u,<l>_v...`;
+/// empty cells are gaps). The frame rate is taken from the time column
+/// (0 when fewer than two frames).
+/// \throws IoError naming the file and line: missing or unpaired columns,
+///         a non-numeric cell, a row with the wrong number of cells, no rows.
+MarkerSequence ReadTracksCsv(const std::filesystem::path& path);
+
 }  // namespace exclone

@@ -74,6 +74,28 @@ struct RenderOptions {
   bool Check(std::string* why) const;
 };
 
+/// A calibrated pinhole camera in OpenCV's convention, for rendering what a
+/// real camera of a capture rig would see (synthetic test recordings):
+///   p_cam = rotation · p_world + translation   (camera_from_world)
+///   u = fx · X/Z + cx,  v = fy · Y/Z + cy      (pixels)
+/// x right, y down, the camera looks along its +Z axis, the centre of the
+/// top-left pixel at (0, 0). No lens distortion. The world frame is the
+/// scene's (mesh units; the translation is in the same unit).
+struct PinholeView {
+  int width = 640;   ///< image size, pixels
+  int height = 480;
+  double fx = 800, fy = 800;  ///< focal lengths, pixels (square pixels:
+                              ///< |fx − fy| ≤ 1e-6·fx)
+  double cx = 319.5, cy = 239.5;  ///< principal point, pixels
+  Mat3 rotation = Mat3::Identity();
+  Vec3 translation = Vec3::Zero();
+  /// Near and far clipping distances along +Z (world units); ≤ 0: fitted to
+  /// the visible props every render.
+  double near_clip = -1, far_clip = -1;
+
+  bool Check(std::string* why) const;
+};
+
 /// Renders one scene repeatedly (one VTK pipeline, updated per frame).
 class OffscreenRenderer {
  public:
@@ -97,6 +119,13 @@ class OffscreenRenderer {
   PixelRect ViewRect(int view) const;
   /// The shared camera (after the first Render()).
   Camera camera() const;
+  /// Replaces the shared camera by a calibrated pinhole (kept for the
+  /// following renders, until the next call). A pixel of the rendered image
+  /// then shows what `view` projects there: render with options.width ×
+  /// height equal to the view's size and a single scene view.
+  /// \throws InvalidInputError if view.Check() fails, the image size differs
+  ///         from the view's or the scene has more than one view.
+  void SetPinholeCamera(const PinholeView& view);
 
   const Scene& scene() const;
 

@@ -131,6 +131,10 @@ struct MarkerSet {
   /// NaN are not drawn (occluded marker).
   std::vector<Vertices> frames;
   Rgb color{0.1, 0.8, 0.2};
+  /// Sphere radius (mesh units); ≤ 0: 0.6 × the landmark radius.
+  double radius = 0.0;
+  /// Shade the spheres (false: flat colour, like paint seen head-on).
+  bool lighting = true;
 };
 
 /// What is drawn; the viewer toggles these with keys.
