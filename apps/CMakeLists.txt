@@ -47,7 +47,8 @@ if(EXCLONE_HAVE_OPENCV)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_OPENCV=1)
   # `exclone track` exists only when video capture is built.
   target_sources(exclone_cli PRIVATE commands/track.cpp
-                                     commands/solve_monocular.cpp)
+                                     commands/solve_monocular.cpp
+                                     commands/video_eval.cpp)
   target_link_libraries(exclone_cli PUBLIC exclone::capture_video)
   if(EXCLONE_HAVE_VTK)
     # Rendered test recordings need both the viewer and the video writer.

@@ -6,6 +6,7 @@ exclone_add_test(NAME capture_video
     marker_tracking_test.cpp
     track_session_test.cpp
     triangulation_test.cpp
+    video_io_test.cpp
   LINK_LIBS
     exclone::capture_video exclone::capture opencv_core opencv_imgproc opencv_videoio
     opencv_calib3d nlohmann_json::nlohmann_json

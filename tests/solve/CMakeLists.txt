@@ -7,6 +7,7 @@ exclone_add_test(NAME solve
     ict_take.cpp
     marker_fit_test.cpp
     marker_map_test.cpp
+    monocular_fit_test.cpp
     stabilisation_test.cpp
     surface_distance_test.cpp
     synthetic_face.cpp
