@@ -32,6 +32,7 @@ struct SolveMonocularCommandOptions {
   double depth_weight = 1.0;
   double displacement_weight = 0.05;
   double temporal_weight = 0.0;
+  double max_site_motion_mm = 30.0;
   double lambda = 1e-3;
   double mesh_units_per_mm = 0.1;
   int max_frames = 0;
@@ -128,6 +129,7 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
   mo.depth_weight = o.depth_weight;
   mo.displacement_weight = o.displacement_weight;
   mo.temporal_weight = o.temporal_weight;
+  mo.max_site_motion_mm = o.max_site_motion_mm;
   mo.fit.regularization = o.lambda;
   mo.mesh_units_per_mm = o.mesh_units_per_mm;
   ProgressBar bar("solve", /*force=*/false);
@@ -169,7 +171,8 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
   std::cout << sol.frames.size() << " frames, " << sol.labels.size()
             << " markers, " << sol.num_unsolved_frames
             << " frames unsolved, " << sol.num_poor_frames
-            << " poor fits\nreprojection RMS " << sol.rms_reprojection_px
+            << " poor fits, " << sol.num_rejected_samples
+            << " samples rejected\nreprojection RMS " << sol.rms_reprojection_px
             << " px, solve " << sol.solve_seconds << " s\nwrote "
             << dir.string() << "\n";
   return 0;
@@ -209,6 +212,9 @@ int RunSolveMonocular(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--temporal", o.temporal_weight,
                  "px per mm of motion since the previous frame")
+      ->capture_default_str();
+  app.add_option("--max-site-motion", o.max_site_motion_mm,
+                 "mm; sites bent further are tracking errors (dropped)")
       ->capture_default_str();
   app.add_option("--lambda", o.lambda, "dense fit smoothness")
       ->capture_default_str();

@@ -262,6 +262,9 @@ bool MonocularFitOptions::Check(std::string* why) const {
     return Fail(why, "min_markers must be >= 4 (a pose needs 4 points)");
   }
   if (!(poor_fit_px > 0)) return Fail(why, "poor_fit_px must be > 0");
+  if (!(max_site_motion_mm > 0)) {
+    return Fail(why, "max_site_motion_mm must be > 0");
+  }
   return true;
 }
 
@@ -412,9 +415,35 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
       pose = best_pose;
       std::fill(u.begin(), u.end(), Vec3::Zero());
     }
+    const Pose start = pose;
     int it = 0;
     frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false, &it);
     iterations += it;
+    // Tracking errors: a site bent far from neutral to follow its track.
+    // Drop those observations and refit from the frame's starting pose.
+    for (int round = 0; round < 2; ++round) {
+      std::vector<Observation> kept;
+      for (const Observation& ob : obs) {
+        if (markers[ob.marker].drives &&
+            u[ob.marker].norm() > options.max_site_motion_mm) {
+          ++rep.num_rejected;
+          u[ob.marker].setZero();
+        } else {
+          kept.push_back(ob);
+        }
+      }
+      if (kept.size() == obs.size() ||
+          static_cast<int>(kept.size()) < options.min_markers) {
+        break;
+      }
+      obs.swap(kept);
+      pose = start;
+      frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false,
+                          &it);
+      iterations += it;
+    }
+    out.num_rejected_samples += rep.num_rejected;
+    rep.num_markers = static_cast<int>(obs.size());
     have_pose = true;
     previous_u = u;
 
@@ -532,6 +561,7 @@ std::string MonocularSummaryJson(const MonocularSolution& s) {
   j["unmapped_labels"] = s.unmapped_labels;
   j["num_unsolved_frames"] = s.num_unsolved_frames;
   j["num_poor_frames"] = s.num_poor_frames;
+  j["num_rejected_samples"] = s.num_rejected_samples;
   j["rms_reprojection_px"] = s.rms_reprojection_px;
   j["solve_seconds"] = s.solve_seconds;
   j["warnings"] = s.warnings;
@@ -545,6 +575,7 @@ std::string MonocularSummaryJson(const MonocularSolution& s) {
                    {"rms_px", r.rms_reprojection_px},
                    {"max_px", r.max_reprojection_px},
                    {"poor_fit", r.poor_fit},
+                   {"rejected", r.num_rejected},
                    {"iterations", r.iterations},
                    {"rms_site_motion_mm", r.rms_site_motion_mm},
                    {"rotation_wxyz",

@@ -83,6 +83,11 @@ struct MonocularFitOptions {
   /// Mesh units per mm when the marker map has no source_from_capture
   /// (0.1 for a cm mesh such as ICT or the built-in head).
   double mesh_units_per_mm = 0.1;
+  /// A site whose fitted displacement exceeds this (mm) is taken for a
+  /// tracking error (a swapped or ghost track the site bent to follow): its
+  /// observation drops out of the frame and the frame is refitted (counted
+  /// in num_rejected_samples).
+  double max_site_motion_mm = 30.0;
   int max_iterations = 50;  ///< Ceres iterations per frame
   /// Frames with fewer visible markers are not solved (neutral face).
   int min_markers = 6;
@@ -98,6 +103,7 @@ struct MonocularFrameReport {
   double rms_reprojection_px = 0;
   double max_reprojection_px = 0;
   bool poor_fit = false;        ///< rms over options.poor_fit_px
+  int num_rejected = 0;         ///< observations dropped (max_site_motion_mm)
   int iterations = 0;
   /// RMS ‖u‖ of the fitted sites (mm, head frame): how far from neutral.
   double rms_site_motion_mm = 0;
@@ -116,6 +122,7 @@ struct MonocularSolution {
   std::vector<std::string> unmapped_labels;  ///< tracked, not in the map
   int num_unsolved_frames = 0;
   int num_poor_frames = 0;
+  int num_rejected_samples = 0;  ///< over max_site_motion_mm, dropped
   /// Over all solved frames and visible markers.
   double rms_reprojection_px = 0;
   double solve_seconds = 0;
