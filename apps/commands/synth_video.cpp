@@ -35,7 +35,9 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Cameras on a horizontal arc around `target` (world mm), +Y up, the face
 // looking toward +Z: camera i at yaw (i − (n−1)/2)·spread.
-CameraRig MakeRig(const SynthVideoOptions& o, const Vec3& target) {
+}  // namespace
+
+CameraRig MakeArcRig(const SynthVideoOptions& o, const Vec3& target) {
   CameraRig rig;
   for (int i = 0; i < o.num_cameras; ++i) {
     const double yaw = (i - 0.5 * (o.num_cameras - 1)) * o.spread_deg * kPi / 180;
@@ -60,6 +62,8 @@ CameraRig MakeRig(const SynthVideoOptions& o, const Vec3& target) {
   }
   return rig;
 }
+
+namespace {
 
 viewer::PinholeView ViewOf(const Camera& c) {
   viewer::PinholeView v;
@@ -89,6 +93,54 @@ void WriteText(const std::filesystem::path& path, const std::string& text) {
 }
 
 }  // namespace
+
+std::vector<std::filesystem::path> RenderRigVideos(
+    const MeshTopology& topology, const Animation& world_mm,
+    const std::vector<Vertices>& markers_mm, const CameraRig& rig,
+    const SynthVideoOptions& o, const std::filesystem::path& out_dir) {
+  namespace fs = std::filesystem;
+  const int nf = world_mm.num_frames();
+  auto world = std::make_shared<Animation>(world_mm);
+  viewer::Scene scene;
+  viewer::SceneMesh mesh;
+  mesh.name = "head";
+  mesh.topology = topology;
+  mesh.rest_positions = world->Frame(0);
+  mesh.animation = world;
+  mesh.color = {0.86, 0.70, 0.60};  // skin
+  scene.meshes.push_back(mesh);
+  viewer::MarkerSet dots;
+  dots.name = "painted markers";
+  dots.color = {0.04, 0.04, 0.05};  // black paint
+  dots.radius = o.marker_radius_mm;
+  dots.lighting = false;
+  dots.frames = markers_mm;
+  scene.markers.push_back(dots);
+  scene.frame_rate = o.frame_rate;
+
+  viewer::RenderOptions render;
+  render.width = o.width;
+  render.height = o.height;
+  render.background = {0.55, 0.58, 0.62};
+  render.view_titles = false;
+  render.legend = false;
+  render.multisamples = 0;
+  viewer::OffscreenRenderer renderer(scene, render);
+  std::vector<fs::path> videos;
+  fs::create_directories(out_dir);
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    renderer.SetPinholeCamera(ViewOf(rig.cameras[c]));
+    const fs::path video = out_dir / ("cam" + std::to_string(c) + o.extension);
+    VideoFileWriter writer(video, o.frame_rate, o.width, o.height, o.quality);
+    for (int f = 0; f < nf; ++f) {
+      const viewer::Image image = renderer.Render(f);
+      writer.Write(RgbFrame{image.width, image.height, image.rgb});
+    }
+    writer.Close();
+    videos.push_back(video);
+  }
+  return videos;
+}
 
 SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& o) {
   namespace fs = std::filesystem;
@@ -125,54 +177,22 @@ SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& o) {
     world->SetFrame(f, rec.capture_from_head[f].Apply(
                            Vertices(10.0 * rec.dense.Frame(f))));
   }
-  viewer::Scene scene;
-  viewer::SceneMesh mesh;
-  mesh.name = "head";
-  mesh.topology = head.mesh.topology;
-  mesh.rest_positions = world->Frame(0);
-  mesh.animation = world;
-  mesh.color = {0.86, 0.70, 0.60};  // skin
-  scene.meshes.push_back(mesh);
-  viewer::MarkerSet dots;
-  dots.name = "painted markers";
-  dots.color = {0.04, 0.04, 0.05};  // black paint
-  dots.radius = o.marker_radius_mm;
-  dots.lighting = false;
+  const Vec3 head_centre = rec.capture_from_head[0].translation;
+  r.rig = MakeArcRig(o, head_centre);
+  fs::create_directories(o.out);
+  fs::create_directories(o.out / "truth");
+
+  std::vector<Vertices> dots;
   for (int f = 0; f < nf; ++f) {
     Vertices m(rec.clean_markers.num_markers(), 3);
     for (int j = 0; j < m.rows(); ++j) {
       m.row(j) = rec.clean_markers.Position(f, MarkerId(j)).transpose();
     }
-    dots.frames.push_back(m);
+    dots.push_back(m);
   }
-  scene.markers.push_back(dots);
-  scene.frame_rate = o.frame_rate;
-
-  const Vec3 head_centre = rec.capture_from_head[0].translation;
-  r.rig = MakeRig(o, head_centre);
-  fs::create_directories(o.out);
-  fs::create_directories(o.out / "truth");
-
-  viewer::RenderOptions render;
-  render.width = o.width;
-  render.height = o.height;
-  render.background = {0.55, 0.58, 0.62};
-  render.view_titles = false;
-  render.legend = false;
-  render.multisamples = 0;
-  viewer::OffscreenRenderer renderer(scene, render);
+  r.videos = RenderRigVideos(head.mesh.topology, *world, dots, r.rig, o, o.out);
+  r.files = r.videos;
   for (int c = 0; c < r.rig.num_cameras(); ++c) {
-    renderer.SetPinholeCamera(ViewOf(r.rig.cameras[c]));
-    const fs::path video = o.out / ("cam" + std::to_string(c) + o.extension);
-    VideoFileWriter writer(video, o.frame_rate, o.width, o.height, o.quality);
-    for (int f = 0; f < nf; ++f) {
-      const viewer::Image image = renderer.Render(f);
-      writer.Write(RgbFrame{image.width, image.height, image.rgb});
-    }
-    writer.Close();
-    r.videos.push_back(video);
-    r.files.push_back(video);
-
     // Projected truth of every marker centre (occluded ones included).
     MarkerSequence truth2d;
     truth2d.labels = rec.clean_markers.labels;

@@ -44,6 +44,20 @@ struct SynthVideoResult {
   std::vector<std::filesystem::path> files;  ///< everything written
 };
 
+/// Renders a posed mesh animation with painted dots through every camera of
+/// a rig into `out_dir`/cam<i><extension> (one video per camera).
+/// \param world_mm #frames × #V mesh positions in the rig's world frame (mm).
+/// \param markers_mm per frame #M×3 dot centres (world mm).
+/// \throws as RunSynthVideoImpl.
+std::vector<std::filesystem::path> RenderRigVideos(
+    const MeshTopology& topology, const Animation& world_mm,
+    const std::vector<Vertices>& markers_mm, const CameraRig& rig,
+    const SynthVideoOptions& options, const std::filesystem::path& out_dir);
+
+/// Cameras on a horizontal arc around `target` (world mm, +Y up, the face
+/// toward +Z), options.spread_deg apart, options.distance_mm away.
+CameraRig MakeArcRig(const SynthVideoOptions& options, const Vec3& target);
+
 /// Renders and writes the session. \throws InvalidInputError on bad
 /// options, Error without a display, IoError on write failures.
 SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& options);

@@ -4,6 +4,7 @@
 // one (monocular), all against the session's truth. Needs an X display
 // (ctest runs it under xvfb-run).
 #include <cmath>
+#include <fstream>
 #include <iostream>
 
 #include <gtest/gtest.h>
@@ -230,6 +231,98 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
                            session_->solve_map.string(), "--out",
                            out.string()}),
                InvalidInputError);
+}
+
+// The ICT face with painted dots on 31 of its Multi-PIE landmark vertices
+// (brows, nose, outer lips), moved by ICT's own blendshapes (jaw open,
+// smile), rendered through two cameras and tracked.
+TEST(IctVideoSession, PaintedLandmarksTrackToTheirProjections) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  EXCLONE_REQUIRE_DISPLAY();
+  const std::string ict = test::SharedData("faces/ict_facekit");
+  const Mesh neutral = ReadMesh(ict + "/neutral.obj");
+  const Mesh jaw = ReadMesh(ict + "/expressions/jawOpen.obj");
+  const Mesh smile_l = ReadMesh(ict + "/expressions/mouthSmile_L.obj");
+  const Mesh smile_r = ReadMesh(ict + "/expressions/mouthSmile_R.obj");
+  const std::vector<int> lm =
+      solve::ReadMultiPieLandmarkVertices(ict + "/regions_and_landmarks.txt");
+  std::vector<int> dot_vertices;
+  for (int i = 17; i <= 35; ++i) dot_vertices.push_back(lm[i]);
+  for (int i = 48; i <= 59; ++i) dot_vertices.push_back(lm[i]);
+
+  const int nf = 16;
+  const Vec3 rest(0, 1600, 0);  // head in the capture volume (mm)
+  Animation world;
+  world.frame_rate = 15;
+  world.Resize(nf, neutral.num_vertices());
+  std::vector<Vertices> dots;
+  MarkerSequence truth;
+  for (std::size_t j = 0; j < dot_vertices.size(); ++j) {
+    truth.labels.push_back("lm" + std::to_string(j));
+  }
+  truth.descriptions.assign(truth.labels.size(), "");
+  truth.frame_rate = 15;
+  truth.Allocate(nf);
+  for (int f = 0; f < nf; ++f) {
+    const double t = std::sin(M_PI * f / (nf - 1));
+    Vertices p = neutral.positions +
+                 0.7 * t * (jaw.positions - neutral.positions) +
+                 0.8 * t * (smile_l.positions - neutral.positions) +
+                 0.8 * t * (smile_r.positions - neutral.positions);
+    p *= 10.0;  // cm → mm
+    p.rowwise() += rest.transpose();
+    world.SetFrame(f, p);
+    Vertices d(dot_vertices.size(), 3);
+    for (std::size_t j = 0; j < dot_vertices.size(); ++j) {
+      d.row(j) = p.row(dot_vertices[j]);
+      truth.SetPosition(f, MarkerId(j), d.row(j).transpose());
+    }
+    dots.push_back(d);
+  }
+  SynthVideoOptions o;
+  o.width = 480;
+  o.height = 360;
+  o.focal_px = 900;
+  o.frame_rate = 15;
+  o.marker_radius_mm = 1.5;
+  const Vec3 face_centre = dots[0].colwise().mean().transpose();
+  const CameraRig rig = MakeArcRig(o, face_centre - Vec3(0, 0, 40));
+  const auto dir = test::CreateTestDir();
+  const auto videos =
+      RenderRigVideos(neutral.topology, world, dots, rig, o, dir);
+  WriteCameraRig(dir / "rig.yml", rig);
+  {
+    std::ofstream os(dir / "markers3d.json");
+    os.precision(10);
+    os << "{\"markers\": {";
+    for (int j = 0; j < truth.num_markers(); ++j) {
+      const Vec3 p = truth.Position(0, MarkerId(j));
+      os << (j ? ", " : "") << '"' << truth.labels[j] << "\": [" << p.x()
+         << ", " << p.y() << ", " << p.z() << "]";
+    }
+    os << "}}\n";
+  }
+  TrackSessionOptions t;
+  t.videos = videos;
+  t.calibration = dir / "rig.yml";
+  t.marker_map = dir / "markers3d.json";
+  t.tracker.detector.polarity = BlobPolarity::kDark;
+  t.tracker.detector.threshold = 60;
+  t.tracker.detector.min_area_px = 3;
+  const TrackSessionResult r = RunTrackSession(t);
+  for (int c = 0; c < 2; ++c) {
+    const TrackError e =
+        CompareTracks(r.tracks_2d[c], Project(truth, rig.cameras[c]), 2);
+    std::cout << "[ICT session] camera " << c << ": 2D error median "
+              << e.median << " px, p95 " << e.p95 << ", max " << e.max << " ("
+              << e.samples << " of " << nf * truth.num_markers() << ")\n";
+    EXPECT_GT(e.samples, 0.7 * nf * truth.num_markers());
+    EXPECT_LT(e.median, 0.5);
+  }
+  const TrackError e3 = CompareTracks(r.recording, truth, 3);
+  std::cout << "[ICT session] 3D error median " << e3.median << " mm, p95 "
+            << e3.p95 << ", max " << e3.max << " (" << e3.samples << ")\n";
+  EXPECT_LT(e3.median, 1.0);
 }
 
 }  // namespace
