@@ -12,6 +12,7 @@
 #include "exclone/capture_video/camera.h"
 #include "exclone/capture_video/face_landmarks.h"
 #include "exclone/capture_video/marker_tracking.h"
+#include "exclone/capture_video/video_io.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -67,6 +68,20 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
   }
   MarkerSequence tracks;
   int video_width = 0, video_height = 0;
+  if (!o.video.empty() && !o.camera.empty()) {
+    // Check the frame size against the calibration before tracking.
+    const RgbFrame first = ReadVideoFrame(o.video, 0);
+    const CameraRig rig = ReadCameraRig(o.camera);
+    if (o.camera_index >= 0 && o.camera_index < rig.num_cameras()) {
+      const Camera& c = rig.cameras[o.camera_index];
+      if (c.image_width != first.width || c.image_height != first.height) {
+        throw InvalidInputError(
+            o.camera + ": camera is " + std::to_string(c.image_width) + "x" +
+            std::to_string(c.image_height) + " but the video is " +
+            std::to_string(first.width) + "x" + std::to_string(first.height));
+      }
+    }
+  }
   if (!o.video.empty()) {
     FaceTrackerOptions fo;
     fo.max_frames = o.max_frames;

@@ -224,6 +224,30 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
                            session_->solve_map.string(), "--out",
                            out.string()}),
                InvalidInputError);
+  // A calibration whose image size differs from the video's.
+  CameraRig small = session_->rig;
+  for (Camera& c : small.cameras) c.image_width = 320;
+  WriteCameraRig(*dir_ / "small.yml", small);
+  try {
+    RunCommand("solve-monocular",
+               {"--video", session_->videos[0].string(), "--camera",
+                (*dir_ / "small.yml").string(), "--source",
+                session_->head.string(), "--map", session_->solve_map.string(),
+                "--out", out.string()});
+    ADD_FAILURE() << "no error for a 320-wide calibration of a 480-wide video";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("480x360"), std::string::npos)
+        << e.what();
+  }
+  // An unreadable video.
+  std::ofstream(*dir_ / "empty.avi").close();
+  EXPECT_THROW(RunCommand("solve-monocular",
+                          {"--video", (*dir_ / "empty.avi").string(),
+                           "--camera", session_->calibration.string(),
+                           "--source", session_->head.string(), "--map",
+                           session_->solve_map.string(), "--out",
+                           out.string()}),
+               IoError);
   // No camera at all.
   EXPECT_THROW(RunCommand("solve-monocular",
                           {"--tracks2d", tracks, "--source",
