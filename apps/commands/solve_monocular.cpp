@@ -4,11 +4,6 @@
 //   DIR/head_pose.csv     world_from_head per frame (mm)
 //   DIR/summary.json      per-frame reprojection residuals (px)
 //   DIR/tracks2d.csv      the 2D tracks used (markerless: the landmarks)
-#include <cmath>
-#include <iostream>
-
-#include "cli_support.h"
-#include "command_registry.h"
 #include "exclone/capture_video/camera.h"
 #include "exclone/capture_video/face_landmarks.h"
 #include "exclone/capture_video/marker_tracking.h"
@@ -19,16 +14,22 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/solve/monocular_fit.h"
 
+#include <cmath>
+#include <iostream>
+
+#include "cli_support.h"
+#include "command_registry.h"
+
 namespace exclone::cli {
 
 struct SolveMonocularCommandOptions {
-  std::string tracks2d;     ///< 2D tracks CSV (exclone track)
-  std::string video;        ///< or: a face video, tracked markerless
-  std::string camera;       ///< OpenCV YAML (one camera, or --camera-index)
+  std::string tracks2d;  ///< 2D tracks CSV (exclone track)
+  std::string video;     ///< or: a face video, tracked markerless
+  std::string camera;    ///< OpenCV YAML (one camera, or --camera-index)
   int camera_index = 0;
-  double focal_px = 0;      ///< no calibration: this focal length, centred
+  double focal_px = 0;  ///< no calibration: this focal length, centred
   std::string source, map;
-  std::string landmarks;    ///< ICT regions_and_landmarks.txt (markerless)
+  std::string landmarks;  ///< ICT regions_and_landmarks.txt (markerless)
   std::string out;
   double depth_weight = 1.0;
   double displacement_weight = 0.05;
@@ -148,9 +149,9 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
   mo.fit.regularization = o.lambda;
   mo.mesh_units_per_mm = o.mesh_units_per_mm;
   ProgressBar bar("solve", /*force=*/false);
-  const solve::MonocularSolution sol = solve::SolveMonocular(
-      tracks, source, map, camera, mo,
-      o.progress ? bar.Callback() : ProgressCallback{});
+  const solve::MonocularSolution sol =
+      solve::SolveMonocular(tracks, source, map, camera, mo,
+                            o.progress ? bar.Callback() : ProgressCallback{});
   bar.Finish();
 
   const fs::path dir(o.out);
@@ -164,16 +165,15 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
         for (std::size_t f = 0; f < sol.world_from_head.size(); ++f) {
           const Rigid3& p = sol.world_from_head[f];
           os << f << ',' << (sol.frames[f].solved ? 1 : 0) << ','
-             << p.rotation.w() << ',' << p.rotation.x() << ','
-             << p.rotation.y() << ',' << p.rotation.z() << ','
-             << p.translation.x() << ',' << p.translation.y() << ','
-             << p.translation.z() << '\n';
+             << p.rotation.w() << ',' << p.rotation.x() << ',' << p.rotation.y()
+             << ',' << p.rotation.z() << ',' << p.translation.x() << ','
+             << p.translation.y() << ',' << p.translation.z() << '\n';
         }
       },
       false);
   const std::string summary = solve::MonocularSummaryJson(sol);
-  WriteFileAtomically(dir / "summary.json",
-                      [&](std::ostream& os) { os << summary; }, false);
+  WriteFileAtomically(
+      dir / "summary.json", [&](std::ostream& os) { os << summary; }, false);
   WriteTracksCsv(dir / "tracks2d.csv", tracks);
   for (const std::string& w : sol.warnings) {
     std::cerr << "warning: " << w << "\n";
@@ -184,9 +184,8 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
               << sol.unmapped_labels.front() << ")\n";
   }
   std::cout << sol.frames.size() << " frames, " << sol.labels.size()
-            << " markers, " << sol.num_unsolved_frames
-            << " frames unsolved, " << sol.num_poor_frames
-            << " poor fits, " << sol.num_rejected_samples
+            << " markers, " << sol.num_unsolved_frames << " frames unsolved, "
+            << sol.num_poor_frames << " poor fits, " << sol.num_rejected_samples
             << " samples rejected\nreprojection RMS " << sol.rms_reprojection_px
             << " px, solve " << sol.solve_seconds << " s\nwrote "
             << dir.string() << "\n";
@@ -212,7 +211,8 @@ int RunSolveMonocular(int argc, char** argv) {
   app.add_option("--focal", o.focal_px,
                  "uncalibrated --video: focal length in px (centred)");
   app.add_option("--source", o.source, "source face mesh (OBJ/PLY)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--map", o.map, "marker map JSON")->check(CLI::ExistingFile);
   app.add_option("--landmarks", o.landmarks,
                  "ICT regions_and_landmarks.txt: map lm00..lm67 to its "

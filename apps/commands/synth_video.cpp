@@ -12,13 +12,6 @@
 //                            cam<i>.truth2d.csv (projected marker centres)
 #include "synth_video.h"
 
-#include <cmath>
-#include <fstream>
-#include <iostream>
-#include <sstream>
-
-#include "cli_support.h"
-#include "command_registry.h"
 #include "exclone/capture/recording_io.h"
 #include "exclone/capture_video/marker_tracking.h"
 #include "exclone/capture_video/video_io.h"
@@ -27,6 +20,14 @@
 #include "exclone/solve/marker_map.h"
 #include "exclone/synth/procedural_head.h"
 #include "exclone/viewer/offscreen_renderer.h"
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "cli_support.h"
+#include "command_registry.h"
 
 namespace exclone::cli {
 namespace {
@@ -40,7 +41,8 @@ constexpr double kPi = 3.14159265358979323846;
 CameraRig MakeArcRig(const SynthVideoOptions& o, const Vec3& target) {
   CameraRig rig;
   for (int i = 0; i < o.num_cameras; ++i) {
-    const double yaw = (i - 0.5 * (o.num_cameras - 1)) * o.spread_deg * kPi / 180;
+    const double yaw =
+        (i - 0.5 * (o.num_cameras - 1)) * o.spread_deg * kPi / 180;
     const Vec3 centre =
         target + o.distance_mm * Vec3(std::sin(yaw), 0.0, std::cos(yaw));
     // Camera axes in the world: z toward the target, y down, x = y × z.
@@ -89,15 +91,19 @@ synth::Performance ScaledPerformance(double duration, double rate) {
 }
 
 void WriteText(const std::filesystem::path& path, const std::string& text) {
-  WriteFileAtomically(path, [&](std::ostream& os) { os << text; }, false);
+  WriteFileAtomically(
+      path, [&](std::ostream& os) { os << text; }, false);
 }
 
 }  // namespace
 
 std::vector<std::filesystem::path> RenderRigVideos(
-    const MeshTopology& topology, const Animation& world_mm,
-    const std::vector<Vertices>& markers_mm, const CameraRig& rig,
-    const SynthVideoOptions& o, const std::filesystem::path& out_dir) {
+    const MeshTopology& topology,
+    const Animation& world_mm,
+    const std::vector<Vertices>& markers_mm,
+    const CameraRig& rig,
+    const SynthVideoOptions& o,
+    const std::filesystem::path& out_dir) {
   namespace fs = std::filesystem;
   const int nf = world_mm.num_frames();
   auto world = std::make_shared<Animation>(world_mm);
@@ -174,8 +180,8 @@ SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& o) {
   world->frame_rate = o.frame_rate;
   world->Resize(nf, nv);
   for (int f = 0; f < nf; ++f) {
-    world->SetFrame(f, rec.capture_from_head[f].Apply(
-                           Vertices(10.0 * rec.dense.Frame(f))));
+    world->SetFrame(
+        f, rec.capture_from_head[f].Apply(Vertices(10.0 * rec.dense.Frame(f))));
   }
   const Vec3 head_centre = rec.capture_from_head[0].translation;
   r.rig = MakeArcRig(o, head_centre);
@@ -201,13 +207,13 @@ SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& o) {
     truth2d.Allocate(nf);
     for (int f = 0; f < nf; ++f) {
       for (int j = 0; j < truth2d.num_markers(); ++j) {
-        const Vec2 px = ProjectPoint(r.rig.cameras[c],
-                                     rec.clean_markers.Position(f, MarkerId(j)));
+        const Vec2 px = ProjectPoint(
+            r.rig.cameras[c], rec.clean_markers.Position(f, MarkerId(j)));
         truth2d.SetPosition(f, MarkerId(j), Vec3(px.x(), px.y(), 0));
       }
     }
-    const fs::path t2 = o.out / "truth" / ("cam" + std::to_string(c) +
-                                           ".truth2d.csv");
+    const fs::path t2 =
+        o.out / "truth" / ("cam" + std::to_string(c) + ".truth2d.csv");
     WriteTracksCsv(t2, truth2d);
     r.files.push_back(t2);
   }
@@ -243,7 +249,8 @@ SynthVideoResult RunSynthVideoImpl(const SynthVideoOptions& o) {
       e.binding = solve::MarkerBinding::AtSurface(b.point);
       map.markers.push_back(e);
     }
-    map.mesh = solve::MeshSignature::Of(head.mesh.topology, head.mesh.positions);
+    map.mesh =
+        solve::MeshSignature::Of(head.mesh.topology, head.mesh.positions);
     const Rigid3 head_from_capture = rec.capture_from_head[0].Inverse();
     Sim3 s;
     s.scale = 0.1;

@@ -4,22 +4,22 @@
 // truth beside them. A test recording for `exclone track` and the solves.
 #pragma once
 
-#include <filesystem>
-#include <string>
-#include <vector>
-
 #include "exclone/capture_video/camera.h"
 #include "exclone/core/markers.h"
 #include "exclone/synth/synthetic_recording.h"
+
+#include <filesystem>
+#include <string>
+#include <vector>
 
 namespace exclone::cli {
 
 struct SynthVideoOptions {
   std::filesystem::path out;  ///< folder (created)
   std::string head = "human";
-  int resolution = 96;        ///< head grid resolution
+  int resolution = 96;  ///< head grid resolution
   int width = 640, height = 480;
-  double frame_rate = 30.0;   ///< Hz
+  double frame_rate = 30.0;  ///< Hz
   /// Seconds; the default performance (a 4 s tour) is time-scaled to it.
   double duration = 2.5;
   int num_cameras = 2;
@@ -36,11 +36,11 @@ struct SynthVideoOptions {
 struct SynthVideoResult {
   std::vector<std::filesystem::path> videos;  ///< one per camera
   std::filesystem::path calibration;          ///< rig.yml
-  std::filesystem::path labels_map;   ///< markers3d.json (track --map)
-  std::filesystem::path solve_map;    ///< solve_map.json (solve --map)
-  std::filesystem::path head;         ///< truth/head.obj
+  std::filesystem::path labels_map;           ///< markers3d.json (track --map)
+  std::filesystem::path solve_map;            ///< solve_map.json (solve --map)
+  std::filesystem::path head;                 ///< truth/head.obj
   CameraRig rig;
-  synth::SyntheticRecording recording;  ///< truth (markers in world mm)
+  synth::SyntheticRecording recording;       ///< truth (markers in world mm)
   std::vector<std::filesystem::path> files;  ///< everything written
 };
 
@@ -50,9 +50,12 @@ struct SynthVideoResult {
 /// \param markers_mm per frame #M×3 dot centres (world mm).
 /// \throws as RunSynthVideoImpl.
 std::vector<std::filesystem::path> RenderRigVideos(
-    const MeshTopology& topology, const Animation& world_mm,
-    const std::vector<Vertices>& markers_mm, const CameraRig& rig,
-    const SynthVideoOptions& options, const std::filesystem::path& out_dir);
+    const MeshTopology& topology,
+    const Animation& world_mm,
+    const std::vector<Vertices>& markers_mm,
+    const CameraRig& rig,
+    const SynthVideoOptions& options,
+    const std::filesystem::path& out_dir);
 
 /// Cameras on a horizontal arc around `target` (world mm, +Y up, the face
 /// toward +Z), options.spread_deg apart, options.distance_mm away.

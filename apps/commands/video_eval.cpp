@@ -2,21 +2,23 @@
 // recording's truth (video_eval.h).
 #include "video_eval.h"
 
+#include "exclone/capture/recording_io.h"
+#include "exclone/capture_video/marker_tracking.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <iostream>
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/capture/recording_io.h"
-#include "exclone/capture_video/marker_tracking.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
 
 namespace exclone::cli {
 
 TrackError CompareTracks(const MarkerSequence& measured,
-                         const MarkerSequence& truth, int dims) {
+                         const MarkerSequence& truth,
+                         int dims) {
   TrackError e;
   std::vector<double> d;
   const int nf = std::min(measured.num_frames(), truth.num_frames());
@@ -44,8 +46,10 @@ TrackError CompareTracks(const MarkerSequence& measured,
   return e;
 }
 
-double DenseRelativeError(const Animation& solved, const Animation& truth,
-                          const Vertices& rest, double min_motion) {
+double DenseRelativeError(const Animation& solved,
+                          const Animation& truth,
+                          const Vertices& rest,
+                          double min_motion) {
   const int nv = static_cast<int>(rest.rows());
   if (solved.num_vertices() != nv || truth.num_vertices() != nv) {
     throw InvalidInputError("dense error: vertex counts differ (" +
@@ -108,11 +112,9 @@ int RunVideoEval(int argc, char** argv) {
               << (dims == 2 ? " px" : " mm") << "\n";
   }
   if (!animation.empty()) {
-    const double e = DenseRelativeError(ReadPc2(animation),
-                                        ReadPc2(truth_animation),
-                                        ReadMesh(rest).positions);
-    std::cout << "dense: RMS vertex error / RMS motion = " << 100 * e
-              << " %\n";
+    const double e = DenseRelativeError(
+        ReadPc2(animation), ReadPc2(truth_animation), ReadMesh(rest).positions);
+    std::cout << "dense: RMS vertex error / RMS motion = " << 100 * e << " %\n";
   }
   return 0;
 }

@@ -1,6 +1,13 @@
 // exclone video-sheet: a review sheet of a video-driven solve, one row per
 // chosen frame: the video frame (with its 2D tracks drawn) | the solved
 // source face | the cloned target, rendered offscreen (needs an X display).
+#include "exclone/capture_video/marker_tracking.h"
+#include "exclone/capture_video/video_io.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/viewer/offscreen_renderer.h"
+
 #include <algorithm>
 #include <iostream>
 #include <memory>
@@ -8,12 +15,6 @@
 
 #include "cli_support.h"
 #include "command_registry.h"
-#include "exclone/capture_video/marker_tracking.h"
-#include "exclone/capture_video/video_io.h"
-#include "exclone/core/animation.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/viewer/offscreen_renderer.h"
 
 namespace exclone::cli {
 namespace {
@@ -137,7 +138,8 @@ int RunVideoSheet(int argc, char** argv) {
       "solved source | cloned target, one row per frame (needs an X "
       "display: xvfb-run -a)");
   VideoSheetOptions o;
-  app.add_option("--video", o.video, "the video")->required()
+  app.add_option("--video", o.video, "the video")
+      ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--tracks2d", o.tracks2d, "2D tracks CSV to draw");
   app.add_option("--source", o.source, "source mesh")->required();

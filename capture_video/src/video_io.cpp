@@ -1,13 +1,13 @@
 #include "exclone/capture_video/video_io.h"
 
+#include "exclone/core/errors.h"
+
 #include <cmath>
 
+#include "video_source.h"
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-
-#include "exclone/core/errors.h"
-#include "video_source.h"
 
 namespace exclone {
 namespace {
@@ -34,8 +34,10 @@ void CheckFrame(const RgbFrame& f, const char* what) {
   if (f.width <= 0 || f.height <= 0 ||
       f.rgb.size() != static_cast<std::size_t>(f.width) * f.height * 3) {
     throw InvalidInputError(std::string(what) + ": frame buffer of " +
-                            std::to_string(f.rgb.size()) + " bytes does not "
-                            "match its size " + std::to_string(f.width) + "x" +
+                            std::to_string(f.rgb.size()) +
+                            " bytes does not "
+                            "match its size " +
+                            std::to_string(f.width) + "x" +
                             std::to_string(f.height));
   }
 }
@@ -59,7 +61,9 @@ struct VideoFileWriter::Impl {
 };
 
 VideoFileWriter::VideoFileWriter(const std::filesystem::path& path,
-                                 double frame_rate, int width, int height,
+                                 double frame_rate,
+                                 int width,
+                                 int height,
                                  int quality)
     : impl_(std::make_unique<Impl>()) {
   const std::string codec = VideoCodecForPath(path);
@@ -121,9 +125,9 @@ void VideoFileWriter::Close() {
   std::error_code ec;
   std::filesystem::rename(impl_->temp, impl_->path, ec);
   if (ec) {
-    throw IoError("video '" + impl_->path.string() +
-                  "': cannot rename the finished file into place: " +
-                  ec.message());
+    throw IoError(
+        "video '" + impl_->path.string() +
+        "': cannot rename the finished file into place: " + ec.message());
   }
 }
 
@@ -150,17 +154,20 @@ RgbFrame ReadVideoFrame(const std::filesystem::path& path, int index) {
 }
 
 void DrawPoints(const std::vector<std::pair<double, double>>& points,
-                double radius_px, std::uint8_t r, std::uint8_t g,
-                std::uint8_t b, RgbFrame* frame) {
+                double radius_px,
+                std::uint8_t r,
+                std::uint8_t g,
+                std::uint8_t b,
+                RgbFrame* frame) {
   CheckFrame(*frame, "DrawPoints");
   cv::Mat rgb(frame->height, frame->width, CV_8UC3, frame->rgb.data());
   constexpr int kShift = 4;  // sub-pixel centres
   for (const auto& [x, y] : points) {
     if (!std::isfinite(x) || !std::isfinite(y)) continue;
-    cv::circle(rgb,
-               cv::Point(cvRound(x * (1 << kShift)), cvRound(y * (1 << kShift))),
-               cvRound(radius_px * (1 << kShift)), cv::Scalar(r, g, b),
-               cv::FILLED, cv::LINE_AA, kShift);
+    cv::circle(
+        rgb, cv::Point(cvRound(x * (1 << kShift)), cvRound(y * (1 << kShift))),
+        cvRound(radius_px * (1 << kShift)), cv::Scalar(r, g, b), cv::FILLED,
+        cv::LINE_AA, kShift);
   }
 }
 

@@ -5,6 +5,8 @@
 // residuals in Ceres, with depth regularised by the neutral face").
 #include "exclone/solve/monocular_fit.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,12 +15,10 @@
 #include <limits>
 #include <sstream>
 
+#include "cost_functions/reprojection_cost.h"
+#include <Eigen/Geometry>
 #include <ceres/ceres.h>
 #include <nlohmann/json.hpp>
-#include <Eigen/Geometry>
-
-#include "cost_functions/reprojection_cost.h"
-#include "exclone/core/errors.h"
 
 namespace exclone::solve {
 namespace {
@@ -58,9 +58,9 @@ struct Pose {
 
 // One marker the solve uses.
 struct SolveMarker {
-  int track = -1;        // column in the 2D tracks
-  bool drives = false;   // face / lip marker (has a site and a u block)
-  int site = -1;         // index among the driving sites
+  int track = -1;               // column in the 2D tracks
+  bool drives = false;          // face / lip marker (has a site and a u block)
+  int site = -1;                // index among the driving sites
   Vec3 neutral = Vec3::Zero();  // head frame, mm
   double weight = 1.0;
 };
@@ -86,13 +86,17 @@ ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
 class FrameProblem {
  public:
   FrameProblem(const std::vector<SolveMarker>& markers,
-               const PinholeIntrinsics& k, const MonocularFitOptions& o)
+               const PinholeIntrinsics& k,
+               const MonocularFitOptions& o)
       : markers_(markers), k_(k), o_(o) {}
 
   // Pose-only (u fixed at `u`) or joint fit; returns the final cost.
-  double Solve(const std::vector<Observation>& obs, Pose* pose,
-               std::vector<Vec3>* u, const std::vector<Vec3>& previous,
-               bool pose_only, int* iterations) const {
+  double Solve(const std::vector<Observation>& obs,
+               Pose* pose,
+               std::vector<Vec3>* u,
+               const std::vector<Vec3>& previous,
+               bool pose_only,
+               int* iterations) const {
     ceres::Problem::Options po;
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
@@ -122,8 +126,8 @@ class FrameProblem {
         const double gamma = previous.empty() ? 0.0 : o_.temporal_weight;
         const Vec3 prev = previous.empty() ? Vec3::Zero() : previous[i];
         problem.AddResidualBlock(
-            SitePriorCost::Create(ray, o_.depth_weight,
-                                  o_.displacement_weight, prev, gamma),
+            SitePriorCost::Create(ray, o_.depth_weight, o_.displacement_weight,
+                                  prev, gamma),
             nullptr, ub[i].data());
       }
     }
@@ -193,7 +197,8 @@ std::vector<Pose> InitialPoses(const std::vector<SolveMarker>& markers,
   std::vector<Pose> poses;
   for (double yaw_deg : {0.0, 25.0, -25.0, 50.0, -50.0, 80.0, -80.0}) {
     const Mat3 turn =
-        Eigen::AngleAxisd(yaw_deg * 3.14159265358979323846 / 180.0, Vec3::UnitY())
+        Eigen::AngleAxisd(yaw_deg * 3.14159265358979323846 / 180.0,
+                          Vec3::UnitY())
             .toRotationMatrix();
     const Mat3 r = turn * camera_from_mesh * mesh_from_head;
     Pose p;
@@ -269,7 +274,8 @@ bool MonocularFitOptions::Check(std::string* why) const {
 }
 
 MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
-                                 const Mesh& source, const MarkerMap& map,
+                                 const Mesh& source,
+                                 const MarkerMap& map,
                                  const PinholeCamera& camera,
                                  const MonocularFitOptions& options,
                                  const ProgressCallback& progress) {
@@ -303,7 +309,8 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
       continue;
     }
     const MarkerMapEntry& entry = map.markers[e];
-    if (entry.role == MarkerRole::kIgnore || !entry.binding.is_bound()) continue;
+    if (entry.role == MarkerRole::kIgnore || !entry.binding.is_bound())
+      continue;
     SolveMarker m;
     m.track = c;
     m.weight = entry.weight;
@@ -319,11 +326,11 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
     out.labels.push_back(tracks_2d.labels[c]);
   }
   if (static_cast<int>(markers.size()) < options.min_markers) {
-    throw InvalidInputError(
-        "monocular solve: only " + std::to_string(markers.size()) +
-        " tracked labels are in the marker map (need " +
-        std::to_string(options.min_markers) +
-        "): the labels of the tracks do not match the map");
+    throw InvalidInputError("monocular solve: only " +
+                            std::to_string(markers.size()) +
+                            " tracked labels are in the marker map (need " +
+                            std::to_string(options.min_markers) +
+                            "): the labels of the tracks do not match the map");
   }
   if (sites.empty()) {
     throw InvalidInputError(
@@ -331,8 +338,8 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
   }
   const Mat3 source_from_head_linear =
       source_from_head.scale * mesh_from_head_rotation;
-  const Eigen::VectorXd weights =
-      Eigen::Map<const Eigen::VectorXd>(site_weights.data(), site_weights.size());
+  const Eigen::VectorXd weights = Eigen::Map<const Eigen::VectorXd>(
+      site_weights.data(), site_weights.size());
   MarkerFitSolver dense(source, sites, weights, source_from_head_linear,
                         options.fit);
 
@@ -438,8 +445,7 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
       }
       obs.swap(kept);
       pose = start;
-      frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false,
-                          &it);
+      frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false, &it);
       iterations += it;
     }
     out.num_rejected_samples += rep.num_rejected;
@@ -481,8 +487,8 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
     camera_from_head.translation = pose.translation();
     out.world_from_head[f] = world_from_camera * camera_from_head;
 
-    if (progress && !progress({"monocular solve", std::size_t(f + 1),
-                               std::size_t(nf)})) {
+    if (progress &&
+        !progress({"monocular solve", std::size_t(f + 1), std::size_t(nf)})) {
       out.warnings.push_back("cancelled after frame " + std::to_string(f));
       break;
     }
@@ -498,14 +504,14 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
                            std::to_string(options.min_markers) +
                            " markers (neutral face, pose held)");
   }
-  out.solve_seconds =
-      std::chrono::duration<double>(Clock::now() - t0).count();
+  out.solve_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return out;
 }
 
 MarkerMap LandmarkMarkerMap(const std::vector<int>& vertices,
                             const MeshTopology& topology,
-                            const Vertices& positions, double contour_weight) {
+                            const Vertices& positions,
+                            double contour_weight) {
   if (vertices.size() != 68) {
     throw InvalidInputError("landmark map: " + std::to_string(vertices.size()) +
                             " vertices given, 68 expected (Multi-PIE order)");
@@ -569,21 +575,20 @@ std::string MonocularSummaryJson(const MonocularSolution& s) {
   for (std::size_t f = 0; f < s.frames.size(); ++f) {
     const MonocularFrameReport& r = s.frames[f];
     const Rigid3& p = s.world_from_head[f];
-    per.push_back({{"frame", f},
-                   {"solved", r.solved},
-                   {"markers", r.num_markers},
-                   {"rms_px", r.rms_reprojection_px},
-                   {"max_px", r.max_reprojection_px},
-                   {"poor_fit", r.poor_fit},
-                   {"rejected", r.num_rejected},
-                   {"iterations", r.iterations},
-                   {"rms_site_motion_mm", r.rms_site_motion_mm},
-                   {"rotation_wxyz",
-                    {p.rotation.w(), p.rotation.x(), p.rotation.y(),
-                     p.rotation.z()}},
-                   {"translation_mm",
-                    {p.translation.x(), p.translation.y(),
-                     p.translation.z()}}});
+    per.push_back(
+        {{"frame", f},
+         {"solved", r.solved},
+         {"markers", r.num_markers},
+         {"rms_px", r.rms_reprojection_px},
+         {"max_px", r.max_reprojection_px},
+         {"poor_fit", r.poor_fit},
+         {"rejected", r.num_rejected},
+         {"iterations", r.iterations},
+         {"rms_site_motion_mm", r.rms_site_motion_mm},
+         {"rotation_wxyz",
+          {p.rotation.w(), p.rotation.x(), p.rotation.y(), p.rotation.z()}},
+         {"translation_mm",
+          {p.translation.x(), p.translation.y(), p.translation.z()}}});
   }
   j["per_frame"] = per;
   return j.dump(2);

@@ -3,14 +3,6 @@
 // the MJPG videos, triangulated, and solved from both cameras (3D) and from
 // one (monocular), all against the session's truth. Needs an X display
 // (ctest runs it under xvfb-run).
-#include <cmath>
-#include <fstream>
-#include <iostream>
-
-#include <gtest/gtest.h>
-
-#include "commands/synth_video.h"
-#include "commands/video_eval.h"
 #include "exclone/capture_video/track_session.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
@@ -18,17 +10,25 @@
 #include "exclone/solve/monocular_fit.h"
 #include "exclone/solve/take.h"
 #include "exclone/viewer/scene.h"
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+
+#include "commands/synth_video.h"
+#include "commands/video_eval.h"
 #include "run_command.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::cli {
 namespace {
 
-#define EXCLONE_REQUIRE_DISPLAY()                                       \
-  do {                                                                  \
-    std::string why;                                                    \
-    if (!::exclone::viewer::DisplayAvailable(&why))                     \
-      GTEST_SKIP() << "no display, rendering test skipped: " << why;    \
+#define EXCLONE_REQUIRE_DISPLAY()                                    \
+  do {                                                               \
+    std::string why;                                                 \
+    if (!::exclone::viewer::DisplayAvailable(&why))                  \
+      GTEST_SKIP() << "no display, rendering test skipped: " << why; \
   } while (0)
 
 solve::PinholeCamera ToPinhole(const Camera& c) {
@@ -121,12 +121,12 @@ TEST_F(VideoSession, FilesAndCalibrationAreWritten) {
 TEST_F(VideoSession, TracksLandOnTheProjectedMarkers) {
   EXCLONE_REQUIRE_DISPLAY();
   for (int c = 0; c < 2; ++c) {
-    const MarkerSequence truth = Project(session_->recording.clean_markers,
-                                         session_->rig.cameras[c]);
+    const MarkerSequence truth =
+        Project(session_->recording.clean_markers, session_->rig.cameras[c]);
     const TrackError e = CompareTracks(tracked_->tracks_2d[c], truth, 2);
-    std::cout << "[rendered session] camera " << c << ": 2D error RMS "
-              << e.rms << " px, median " << e.median << ", p95 " << e.p95
-              << ", max " << e.max << " (" << e.samples << " samples)\n";
+    std::cout << "[rendered session] camera " << c << ": 2D error RMS " << e.rms
+              << " px, median " << e.median << ", p95 " << e.p95 << ", max "
+              << e.max << " (" << e.samples << " samples)\n";
     // Most of the 45 markers are tracked in most frames ...
     EXPECT_GT(e.samples, 0.75 * 45 * truth.num_frames());
     // ... at sub-pixel accuracy: the centroid of a shaded, MJPG-compressed
@@ -170,12 +170,12 @@ DenseErrors SolveBoth(const SynthVideoResult& session,
   e.monocular = DenseRelativeError(mono.animation, truth, head.positions);
   e.reprojection_px = mono.rms_reprojection_px;
   e.unsolved = mono.num_unsolved_frames;
-  e.finite = mono.animation.frames.allFinite() &&
-             two.animation.frames.allFinite();
+  e.finite =
+      mono.animation.frames.allFinite() && two.animation.frames.allFinite();
   std::cout << "[rendered session] dense error / motion: two cameras "
             << 100 * e.two_cameras << " %, monocular " << 100 * e.monocular
-            << " %; monocular reprojection RMS " << e.reprojection_px
-            << " px, " << mono.num_rejected_samples << " samples rejected\n";
+            << " %; monocular reprojection RMS " << e.reprojection_px << " px, "
+            << mono.num_rejected_samples << " samples rejected\n";
   return e;
 }
 
@@ -217,23 +217,23 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
   EXPECT_TRUE(std::filesystem::exists(out / "animation.pc2"));
   EXPECT_TRUE(std::filesystem::exists(out / "summary.json"));
   // A camera index the rig does not have.
-  EXPECT_THROW(RunCommand("solve-monocular",
-                          {"--tracks2d", tracks, "--camera",
-                           session_->calibration.string(), "--camera-index",
-                           "5", "--source", session_->head.string(), "--map",
-                           session_->solve_map.string(), "--out",
-                           out.string()}),
-               InvalidInputError);
+  EXPECT_THROW(
+      RunCommand(
+          "solve-monocular",
+          {"--tracks2d", tracks, "--camera", session_->calibration.string(),
+           "--camera-index", "5", "--source", session_->head.string(), "--map",
+           session_->solve_map.string(), "--out", out.string()}),
+      InvalidInputError);
   // A calibration whose image size differs from the video's.
   CameraRig small = session_->rig;
   for (Camera& c : small.cameras) c.image_width = 320;
   WriteCameraRig(*dir_ / "small.yml", small);
   try {
-    RunCommand("solve-monocular",
-               {"--video", session_->videos[0].string(), "--camera",
-                (*dir_ / "small.yml").string(), "--source",
-                session_->head.string(), "--map", session_->solve_map.string(),
-                "--out", out.string()});
+    RunCommand(
+        "solve-monocular",
+        {"--video", session_->videos[0].string(), "--camera",
+         (*dir_ / "small.yml").string(), "--source", session_->head.string(),
+         "--map", session_->solve_map.string(), "--out", out.string()});
     ADD_FAILURE() << "no error for a 320-wide calibration of a 480-wide video";
   } catch (const InvalidInputError& e) {
     EXPECT_NE(std::string(e.what()).find("480x360"), std::string::npos)
@@ -241,19 +241,18 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
   }
   // An unreadable video.
   std::ofstream(*dir_ / "empty.avi").close();
-  EXPECT_THROW(RunCommand("solve-monocular",
-                          {"--video", (*dir_ / "empty.avi").string(),
-                           "--camera", session_->calibration.string(),
-                           "--source", session_->head.string(), "--map",
-                           session_->solve_map.string(), "--out",
-                           out.string()}),
-               IoError);
+  EXPECT_THROW(
+      RunCommand(
+          "solve-monocular",
+          {"--video", (*dir_ / "empty.avi").string(), "--camera",
+           session_->calibration.string(), "--source", session_->head.string(),
+           "--map", session_->solve_map.string(), "--out", out.string()}),
+      IoError);
   // No camera at all.
-  EXPECT_THROW(RunCommand("solve-monocular",
-                          {"--tracks2d", tracks, "--source",
-                           session_->head.string(), "--map",
-                           session_->solve_map.string(), "--out",
-                           out.string()}),
+  EXPECT_THROW(RunCommand("solve-monocular", {"--tracks2d", tracks, "--source",
+                                              session_->head.string(), "--map",
+                                              session_->solve_map.string(),
+                                              "--out", out.string()}),
                InvalidInputError);
 }
 

@@ -2,13 +2,13 @@
 // malformed files.
 #include "exclone/capture_video/video_io.h"
 
-#include <fstream>
-
-#include <gtest/gtest.h>
-
 #include "exclone/capture_video/marker_tracking.h"
 #include "exclone/core/errors.h"
+
+#include <fstream>
+
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone {
 namespace {
@@ -48,9 +48,8 @@ TEST(VideoIo, MjpgAndH264RoundTripFramesInOrder) {
       EXPECT_EQ(w.frames_written(), 6);
     }
     ASSERT_TRUE(std::filesystem::exists(path)) << name;
-    EXPECT_FALSE(std::filesystem::exists(dir / (std::string(name) +
-                                               ".partial" +
-                                               path.extension().string())));
+    EXPECT_FALSE(std::filesystem::exists(
+        dir / (std::string(name) + ".partial" + path.extension().string())));
     // Lossy codecs: frame 3 is close to what was written as frame 3 and
     // far from frame 2 (a shift of 40 grey levels in red).
     const RgbFrame got = ReadVideoFrame(path, 3);

@@ -3,17 +3,17 @@
 // 2D tracks alone; compared with the 3D solve of the same take.
 #include "exclone/solve/monocular_fit.h"
 
+#include "exclone/core/errors.h"
+#include "exclone/solve/take.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
 
+#include "cost_functions/reprojection_cost.h"
+#include "synthetic_face.h"
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
-
-#include "cost_functions/reprojection_cost.h"
-#include "exclone/core/errors.h"
-#include "exclone/solve/take.h"
-#include "synthetic_face.h"
 
 namespace exclone::solve {
 namespace {
@@ -75,7 +75,8 @@ MarkerSequence Project(const MarkerSequence& markers, const PinholeCamera& c) {
 }
 
 // RMS ‖solved − truth‖ / RMS ‖truth − neutral‖ over the moving vertices.
-double RelativeError(const test::SyntheticTake& take, const Mesh& mesh,
+double RelativeError(const test::SyntheticTake& take,
+                     const Mesh& mesh,
                      const Animation& animation) {
   const int nv = mesh.num_vertices();
   std::vector<char> moving(nv, 0);
@@ -131,7 +132,8 @@ TEST_F(MonocularTest, RecoversPoseAndFaceFromExactTracks) {
   const MarkerMap map = TrueMap(*face_, take);
   const PinholeCamera camera = FrontCamera(take);
   const MarkerSequence tracks = Project(take.sequence, camera);
-  const MonocularSolution mono = SolveMonocular(tracks, face_->mesh, map, camera);
+  const MonocularSolution mono =
+      SolveMonocular(tracks, face_->mesh, map, camera);
   EXPECT_EQ(mono.num_unsolved_frames, 0);
   EXPECT_TRUE(mono.animation.frames.allFinite());
   // The priors are weak next to the data: the tracks are explained to well
@@ -145,8 +147,8 @@ TEST_F(MonocularTest, RecoversPoseAndFaceFromExactTracks) {
   for (int f = 0; f < tracks.num_frames(); ++f) {
     const Rigid3& got = mono.world_from_head[f];
     const Rigid3& truth = take.head_motion[f];
-    worst_deg = std::max(worst_deg, got.rotation.angularDistance(truth.rotation) *
-                                        180 / M_PI);
+    worst_deg = std::max(
+        worst_deg, got.rotation.angularDistance(truth.rotation) * 180 / M_PI);
     for (const Vertices& row : {mono.markers_in_head[0]}) {
       for (int j = 0; j < row.rows(); ++j) {
         const Vec3 p = row.row(j).transpose();
@@ -207,9 +209,10 @@ TEST_F(MonocularTest, DepthPriorKeepsSitesAtNeutralDepth) {
   for (int f = 0; f < tracks.num_frames(); ++f) {
     for (std::size_t i = 0; i < s.labels.size(); ++i) {
       const MarkerId m = *take.sequence.FindMarker(s.labels[i]);
-      const Vec3 t = take.sequence.Position(f, m) - take.sequence.Position(0, m);
-      const Vec3 u = (s.markers_in_head[f].row(i) -
-                      s.markers_in_head[0].row(i)).transpose();
+      const Vec3 t =
+          take.sequence.Position(f, m) - take.sequence.Position(0, m);
+      const Vec3 u = (s.markers_in_head[f].row(i) - s.markers_in_head[0].row(i))
+                         .transpose();
       fit_depth += std::pow(u.dot(axis), 2);
       true_depth += std::pow(t.dot(axis), 2);
       fit_plane += (u - u.dot(axis) * axis).squaredNorm();
@@ -236,7 +239,8 @@ TEST_F(MonocularTest, FramesWithoutMarkersAreCountedAndNeutral) {
     tracks.SetInvalid(4, MarkerId(m));  // a frame without markers (no face)
     tracks.SetInvalid(5, MarkerId(m));
   }
-  const MonocularSolution sol = SolveMonocular(tracks, face_->mesh, map, camera);
+  const MonocularSolution sol =
+      SolveMonocular(tracks, face_->mesh, map, camera);
   EXPECT_EQ(sol.num_unsolved_frames, 2);
   EXPECT_FALSE(sol.frames[4].solved);
   EXPECT_TRUE(sol.frames[6].solved);  // re-acquired after the gap
@@ -261,7 +265,8 @@ TEST_F(MonocularTest, BadInputThrows) {
                InvalidInputError);
   PinholeCamera bad = camera;
   bad.fx = 0;
-  EXPECT_THROW(SolveMonocular(tracks, face_->mesh, map, bad), InvalidInputError);
+  EXPECT_THROW(SolveMonocular(tracks, face_->mesh, map, bad),
+               InvalidInputError);
   MonocularFitOptions o;
   o.depth_weight = 0;
   o.displacement_weight = 0;

@@ -1,15 +1,15 @@
 // Rendering through a calibrated pinhole (PinholeView): a flat-colour dot
 // must appear where the OpenCV pinhole formula puts it, for an off-centre
 // principal point and a rotated camera.
-#include <cmath>
-
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
-
 #include "exclone/core/errors.h"
 #include "exclone/viewer/offscreen_renderer.h"
+
+#include <cmath>
+
 #include "shapes.h"
 #include "viewer_test_util.h"
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 namespace exclone::viewer {
 namespace {
@@ -63,8 +63,8 @@ TEST(Pinhole, DotLandsAtTheOpenCvProjection) {
   const Vec3 centre(0.8, 0.4, 2.5);
   view.translation = -view.rotation * centre;
 
-  const std::vector<Vec3> probes = {{0.3, 0.6, 0.0}, {0.7, 0.2, 0.0},
-                                    {0.5, 0.5, 0.0}};
+  const std::vector<Vec3> probes = {
+      {0.3, 0.6, 0.0}, {0.7, 0.2, 0.0}, {0.5, 0.5, 0.0}};
   for (const Vec3& p : probes) {
     Scene s = scene;
     MarkerSet dot;

@@ -18,9 +18,9 @@
 
 #include <array>
 
-#include <ceres/autodiff_cost_function.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <ceres/autodiff_cost_function.h>
 
 namespace exclone::solve {
 
@@ -49,7 +49,8 @@ class ReprojectionCost {
  public:
   ReprojectionCost(const PinholeIntrinsics& intrinsics,
                    const Eigen::Vector3d& neutral,
-                   const Eigen::Vector2d& observed, double weight)
+                   const Eigen::Vector2d& observed,
+                   double weight)
       : k_(intrinsics),
         neutral_(neutral),
         observed_(observed),
@@ -87,8 +88,10 @@ class ReprojectionCost {
 /// ∈ R⁵ with r the unit viewing ray (head frame), in px-equivalents.
 class SitePriorCost {
  public:
-  SitePriorCost(const Eigen::Vector3d& ray, double depth_weight,
-                double displacement_weight, const Eigen::Vector3d& previous,
+  SitePriorCost(const Eigen::Vector3d& ray,
+                double depth_weight,
+                double displacement_weight,
+                const Eigen::Vector3d& previous,
                 double temporal_weight)
       : ray_(ray),
         alpha_(depth_weight),
@@ -108,8 +111,8 @@ class SitePriorCost {
 
   template <typename T>
   bool operator()(const T* u, T* r) const {
-    r[0] = T(alpha_) * (T(ray_.x()) * u[0] + T(ray_.y()) * u[1] +
-                        T(ray_.z()) * u[2]);
+    r[0] = T(alpha_) *
+           (T(ray_.x()) * u[0] + T(ray_.y()) * u[1] + T(ray_.z()) * u[2]);
     for (int c = 0; c < 3; ++c) {
       r[1 + c] = T(beta_) * u[c];
       r[4 + c] = T(gamma_) * (u[c] - T(previous_[c]));

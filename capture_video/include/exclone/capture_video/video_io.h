@@ -31,8 +31,11 @@ class VideoFileWriter {
   /// \param frame_rate Hz (> 0). \param quality MJPG quality 1..100.
   /// \throws InvalidInputError on an unsupported extension, a non-positive
   ///         size or rate; IoError if OpenCV cannot open the encoder.
-  VideoFileWriter(const std::filesystem::path& path, double frame_rate,
-                  int width, int height, int quality = 90);
+  VideoFileWriter(const std::filesystem::path& path,
+                  double frame_rate,
+                  int width,
+                  int height,
+                  int quality = 90);
   ~VideoFileWriter();
   VideoFileWriter(const VideoFileWriter&) = delete;
   VideoFileWriter& operator=(const VideoFileWriter&) = delete;
@@ -55,8 +58,11 @@ RgbFrame ReadVideoFrame(const std::filesystem::path& path, int index);
 /// Draws filled circles (pixel centres, radius in px) of one colour onto a
 /// frame, anti-aliased; for overlays such as tracked landmarks.
 void DrawPoints(const std::vector<std::pair<double, double>>& points,
-                double radius_px, std::uint8_t r, std::uint8_t g,
-                std::uint8_t b, RgbFrame* frame);
+                double radius_px,
+                std::uint8_t r,
+                std::uint8_t g,
+                std::uint8_t b,
+                RgbFrame* frame);
 
 /// Resizes a frame (area interpolation when shrinking).
 RgbFrame ResizeFrame(const RgbFrame& frame, int width, int height);

@@ -26,13 +26,6 @@
 // at (0, 0), distorted as in the video).
 #pragma once
 
-#include <array>
-#include <memory>
-#include <string>
-#include <vector>
-
-#include <Eigen/Core>
-
 #include "exclone/core/animation.h"
 #include "exclone/core/markers.h"
 #include "exclone/core/mesh_topology.h"
@@ -41,6 +34,13 @@
 #include "exclone/core/types.h"
 #include "exclone/solve/marker_fit.h"
 #include "exclone/solve/marker_map.h"
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 namespace exclone::solve {
 
@@ -53,7 +53,7 @@ namespace exclone::solve {
 ///   y'' = y' radial + p1 (r² + 2y'²) + 2 p2 x'y'
 ///   u = fx x'' + cx,  v = fy y'' + cy                (pixels)
 struct PinholeCamera {
-  int image_width = 0;   ///< pixels (0: not checked)
+  int image_width = 0;  ///< pixels (0: not checked)
   int image_height = 0;
   double fx = 0, fy = 0, cx = 0, cy = 0;  ///< pixels
   /// k1 k2 p1 p2 k3 k4 k5 k6 (unused entries 0).
@@ -99,11 +99,11 @@ struct MonocularFitOptions {
 
 struct MonocularFrameReport {
   bool solved = false;
-  int num_markers = 0;          ///< visible markers used
+  int num_markers = 0;  ///< visible markers used
   double rms_reprojection_px = 0;
   double max_reprojection_px = 0;
-  bool poor_fit = false;        ///< rms over options.poor_fit_px
-  int num_rejected = 0;         ///< observations dropped (max_site_motion_mm)
+  bool poor_fit = false;  ///< rms over options.poor_fit_px
+  int num_rejected = 0;   ///< observations dropped (max_site_motion_mm)
   int iterations = 0;
   /// RMS ‖u‖ of the fitted sites (mm, head frame): how far from neutral.
   double rms_site_motion_mm = 0;
@@ -118,7 +118,7 @@ struct MonocularSolution {
   /// fitted displacement (NaN rows never: unsolved frames keep neutral).
   std::vector<Vertices> markers_in_head;
   std::vector<MonocularFrameReport> frames;
-  std::vector<std::string> labels;  ///< markers used, in solver order
+  std::vector<std::string> labels;           ///< markers used, in solver order
   std::vector<std::string> unmapped_labels;  ///< tracked, not in the map
   int num_unsolved_frames = 0;
   int num_poor_frames = 0;
@@ -138,7 +138,8 @@ struct MonocularSolution {
 ///         fit the mesh, fewer than options.min_markers mapped labels, or a
 ///         track outside the camera's image by more than its size.
 MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
-                                 const Mesh& source, const MarkerMap& map,
+                                 const Mesh& source,
+                                 const MarkerMap& map,
                                  const PinholeCamera& camera,
                                  const MonocularFitOptions& options = {},
                                  const ProgressCallback& progress = {});
