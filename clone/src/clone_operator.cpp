@@ -9,7 +9,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include <Eigen/QR>
 
@@ -18,6 +21,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/log.h"
 #include "exclone/core/validation.h"
+#include "parallel.h"
 
 namespace exclone::clone {
 
@@ -105,6 +109,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "lip_point_stride must be >= 1";
     return false;
   }
+  if (num_threads < 0) {
+    if (why) *why = "num_threads must be >= 0";
+    return false;
+  }
   if (!lips.Check(&w)) {
     if (why) *why = "lips: " + w;
     return false;
@@ -152,56 +160,77 @@ std::string CloneSummary::BriefReport() const {
 CloneOperator::Matrix AssembleCloneMatrix(
     const MeshTopology& source_topology,
     const std::vector<SurfacePoint>& target_bindings,
-    const std::vector<Mat3>& transforms) {
+    const std::vector<Mat3>& transforms, int num_threads) {
   const int nt = static_cast<int>(target_bindings.size());
   const int ns = source_topology.num_vertices();
   const Triangles& tris = source_topology.triangles();
-  // The CSR arrays are filled directly: row 3i+a holds, for each vertex v_k
-  // of the bound triangle (sorted, weights of repeated vertices merged),
-  // the three entries b_k·T_k(a, 0..2) (eqs 17–18).
-  std::vector<int> outer(3 * static_cast<std::size_t>(nt) + 1, 0);
-  std::vector<int> inner;
-  std::vector<float> values;
-  inner.reserve(27 * static_cast<std::size_t>(nt));
-  values.reserve(27 * static_cast<std::size_t>(nt));
-  for (int i = 0; i < nt; ++i) {
+  // Per target vertex, the vertices of its bound triangle (sorted, weights
+  // of repeated vertices merged, zero weights dropped); unbound vertices
+  // get no motion. Computed twice (to count, then to fill) rather than
+  // stored: fresh memory costs more here than the arithmetic.
+  using Weights = std::array<std::pair<int, double>, 3>;
+  auto weights = [&](int i, Weights* vb) {
     const SurfacePoint& sp = target_bindings[i];
-    std::array<std::pair<int, double>, 3> vb{};
     int count = 0;
-    if (sp.triangle.is_valid()) {  // unbound vertices get no motion
-      for (int k = 0; k < 3; ++k) {
-        const int v = tris(sp.triangle.value(), k);
-        const double b = sp.barycentric[k];
-        if (b == 0.0) continue;
-        bool merged = false;
+    if (!sp.triangle.is_valid()) return 0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(sp.triangle.value(), k);
+      const double b = sp.barycentric[k];
+      if (b == 0.0) continue;
+      bool merged = false;
+      for (int q = 0; q < count; ++q) {
+        if ((*vb)[q].first == v) {
+          (*vb)[q].second += b;
+          merged = true;
+        }
+      }
+      if (!merged) (*vb)[count++] = {v, b};
+    }
+    for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
+      for (int y = x + 1; y < count; ++y) {
+        if ((*vb)[y].first < (*vb)[x].first) std::swap((*vb)[x], (*vb)[y]);
+      }
+    }
+    return count;
+  };
+  // The CSR arrays are written in place (no intermediate copies): row
+  // 3i+a holds, for each vertex v_k, the three entries b_k·T_k(a, 0..2)
+  // (eqs 17–18). Offsets first (counts on the threads, a serial prefix
+  // sum), then the entries of each vertex on the threads.
+  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
+                          3 * static_cast<Eigen::Index>(ns));
+  int* outer = m.outerIndexPtr();
+  outer[0] = 0;
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Weights vb{};
+    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * weights(i, &vb);
+  });
+  for (int i = 0; i < nt; ++i) {
+    const int n = outer[3 * i + 1];
+    outer[3 * i + 1] = outer[3 * i] + n;
+    outer[3 * i + 2] = outer[3 * i + 1] + n;
+    outer[3 * i + 3] = outer[3 * i + 2] + n;
+  }
+  m.resizeNonZeros(outer[3 * nt]);
+  int* inner = m.innerIndexPtr();
+  float* values = m.valuePtr();
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Weights vb{};
+    for (int i = begin; i < end; ++i) {
+      const int count = weights(i, &vb);
+      for (int a = 0; a < 3; ++a) {
+        int k = outer[3 * i + a];
         for (int q = 0; q < count; ++q) {
-          if (vb[q].first == v) {
-            vb[q].second += b;
-            merged = true;
+          const auto [v, b] = vb[q];
+          for (int c = 0; c < 3; ++c, ++k) {
+            inner[k] = 3 * v + c;
+            values[k] = static_cast<float>(b * transforms[v](a, c));
           }
         }
-        if (!merged) vb[count++] = {v, b};
-      }
-      for (int x = 0; x < count; ++x) {  // at most 3: a bubble sort
-        for (int y = x + 1; y < count; ++y) {
-          if (vb[y].first < vb[x].first) std::swap(vb[x], vb[y]);
-        }
       }
     }
-    for (int a = 0; a < 3; ++a) {
-      for (int q = 0; q < count; ++q) {
-        const auto [v, b] = vb[q];
-        for (int c = 0; c < 3; ++c) {
-          inner.push_back(3 * v + c);
-          values.push_back(static_cast<float>(b * transforms[v](a, c)));
-        }
-      }
-      outer[3 * i + a + 1] = static_cast<int>(inner.size());
-    }
-  }
-  return Eigen::Map<const CloneOperator::Matrix>(
-      3 * nt, 3 * ns, static_cast<Eigen::Index>(inner.size()), outer.data(),
-      inner.data(), values.data());
+  });
+  return m;
 }
 
 class CloneBuilder {
@@ -213,12 +242,23 @@ class CloneBuilder {
   CloneOperator Run() {
     const auto start = Clock::now();
     Validate();
+    // The target-only work (mesh validation, the spatial index of the whole
+    // target) runs on a second thread while the lips and the morph are
+    // computed; its results are used in Project() and at the end.
+    BackgroundJoiner joiner{&background_};
+    if (internal::ResolveThreads(o_.num_threads) > 1) {
+      background_ = std::thread([this] { RunTargetJobs(); });
+    } else {
+      RunTargetJobs();
+    }
     FindLips();
     Morph();
     Project();
     AlignAndBind();
     Adjust();
     Assemble();
+    joiner.Join();
+    FinishValidation();
     s_.seconds_total = Seconds(start);
     return std::move(op_);
   }
@@ -229,6 +269,16 @@ class CloneBuilder {
     LogWarning(w);
   }
 
+  // Joins the background thread on every exit path (an exception in the
+  // main stages must not leave a joinable std::thread behind).
+  struct BackgroundJoiner {
+    std::thread* t;
+    void Join() {
+      if (t->joinable()) t->join();
+    }
+    ~BackgroundJoiner() { Join(); }
+  };
+
   void Validate() {
     std::string why;
     if (!o_.Check(&why)) throw InvalidInputError("clone options: " + why);
@@ -238,21 +288,49 @@ class CloneBuilder {
     s_.num_landmarks = static_cast<int>(pairs_.names.size());
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
-    const auto start = Clock::now();
-    const ValidationReport report = ValidateMesh(target_.topology, target_.positions);
-    s_.seconds_validation = Seconds(start);
-    if (!report.non_manifold_edges.empty()) {
-      Warn("target mesh has " + std::to_string(report.non_manifold_edges.size()) +
-           " non-manifold edges");
+  }
+
+  // Target-only jobs (possibly on the background thread): touches only
+  // report_, target_surface_, background_error_ and seconds_validation.
+  void RunTargetJobs() {
+    try {
+      const auto start = Clock::now();
+      report_ = ValidateMesh(target_.topology, target_.positions);
+      s_.seconds_validation = Seconds(start);
+      if (o_.project_source) {
+        target_surface_.emplace(target_.topology, target_.positions);
+      }
+    } catch (...) {
+      background_error_ = std::current_exception();
     }
-    if (!report.inconsistent_orientation_edges.empty()) {
-      Warn("target mesh is not consistently oriented (" +
-           std::to_string(report.inconsistent_orientation_edges.size()) +
-           " edges)");
+  }
+
+  // The validation warnings come first in the summary, as when the
+  // validation ran before everything else.
+  void FinishValidation() {
+    if (background_error_) std::rethrow_exception(background_error_);
+    std::vector<std::string> w;
+    if (!report_.non_manifold_edges.empty()) {
+      w.push_back("target mesh has " +
+                  std::to_string(report_.non_manifold_edges.size()) +
+                  " non-manifold edges");
     }
-    if (report.SeemsInward()) {
-      Warn("target mesh seems oriented inward");
+    if (!report_.inconsistent_orientation_edges.empty()) {
+      w.push_back("target mesh is not consistently oriented (" +
+                  std::to_string(report_.inconsistent_orientation_edges.size()) +
+                  " edges)");
     }
+    if (report_.SeemsInward()) w.push_back("target mesh seems oriented inward");
+    for (const std::string& m : w) LogWarning(m);
+    s_.warnings.insert(s_.warnings.begin(), w.begin(), w.end());
+  }
+
+  // The background target surface, waited for (the only place the main
+  // thread reads it before the final join).
+  const ProjectionSurface* WaitForTargetSurface() {
+    if (background_.joinable()) background_.join();
+    if (background_error_) std::rethrow_exception(background_error_);
+    return target_surface_ ? &*target_surface_ : nullptr;
   }
 
   std::optional<Vec3> Corner(const LandmarkSet& set, const std::string& name) {
@@ -264,10 +342,14 @@ class CloneBuilder {
   void FindLips() {
     const auto start = Clock::now();
     if (o_.use_lip_contact_line) {
-      op_.source_lips_ = FindLipLines(source_, Corner(sl_, o_.lip_corner_right),
-                                      Corner(sl_, o_.lip_corner_left), o_.lips);
-      op_.target_lips_ = FindLipLines(target_, Corner(tl_, o_.lip_corner_right),
-                                      Corner(tl_, o_.lip_corner_left), o_.lips);
+      const auto sr = Corner(sl_, o_.lip_corner_right);
+      const auto sl = Corner(sl_, o_.lip_corner_left);
+      const auto tr = Corner(tl_, o_.lip_corner_right);
+      const auto tl = Corner(tl_, o_.lip_corner_left);
+      internal::ParallelInvoke(
+          o_.num_threads,
+          [&] { op_.source_lips_ = FindLipLines(source_, sr, sl, o_.lips); },
+          [&] { op_.target_lips_ = FindLipLines(target_, tr, tl, o_.lips); });
       if (op_.source_lips_.found() != op_.target_lips_.found()) {
         Warn(std::string("lip contact line found on the ") +
              (op_.source_lips_.found() ? "source" : "target") +
@@ -278,8 +360,16 @@ class CloneBuilder {
     }
     s_.source_lips = KindName(op_.source_lips_.kind);
     s_.target_lips = KindName(op_.target_lips_.kind);
-    op_.source_labels_ = LabelLipRegions(source_, op_.source_lips_, o_.lips);
-    op_.target_labels_ = LabelLipRegions(target_, op_.target_lips_, o_.lips);
+    internal::ParallelInvoke(
+        o_.num_threads,
+        [&] {
+          op_.source_labels_ =
+              LabelLipRegions(source_, op_.source_lips_, o_.lips);
+        },
+        [&] {
+          op_.target_labels_ =
+              LabelLipRegions(target_, op_.target_lips_, o_.lips);
+        });
     s_.seconds_lips += Seconds(start);
   }
 
@@ -340,7 +430,17 @@ class CloneBuilder {
     s_.gcv_iterations = ms.iterations;
     s_.max_landmark_residual = ms.max_landmark_residual;
     if (o_.icp_iterations > 0) RefineByClosestPoints(S, D, names);
-    morphed_ = morph.Apply(source_.positions);
+    // Row by row as RbfMorph::Apply(Vertices) does, over the threads.
+    morphed_.resize(source_.positions.rows(), 3);
+    internal::ParallelChunks(
+        static_cast<int>(source_.positions.rows()), o_.num_threads, 256,
+        [&](int, int begin, int end) {
+          for (int i = begin; i < end; ++i) {
+            morphed_.row(i) =
+                morph.Apply(Vec3(source_.positions.row(i).transpose()))
+                    .transpose();
+          }
+        });
     if (!morphed_.allFinite()) {
       throw SolverError("RBF morph produced non-finite positions");
     }
@@ -397,8 +497,10 @@ class CloneBuilder {
                                  const MeshTopology& onto_topo,
                                  const Vertices& onto_pos,
                                  const std::vector<int>& onto_labels,
-                                 bool closest_only) {
+                                 bool closest_only,
+                                 const ProjectionSurface* full_surface = nullptr) {
     CylindricalProjectionOptions po = o_.projection;
+    po.num_threads = o_.num_threads;
     ProjectionAxis axis = MakeAxis(po, target_.positions);
     if (closest_only) {
       // A zero-length radial ray never hits: every point takes its closest
@@ -416,10 +518,13 @@ class CloneBuilder {
       const std::vector<int>& which = groups[side + 1];
       if (which.empty()) continue;
       const bool restrict = side != 0;
-      const ProjectionSurface surface(
-          onto_topo, onto_pos,
-          restrict ? AllowedTriangles(onto_topo, onto_labels, side)
-                   : std::vector<char>{});
+      std::optional<ProjectionSurface> own;
+      if (restrict || !full_surface) {
+        own.emplace(onto_topo, onto_pos,
+                    restrict ? AllowedTriangles(onto_topo, onto_labels, side)
+                             : std::vector<char>{});
+      }
+      const ProjectionSurface& surface = own ? *own : *full_surface;
       ProjectionResult r = ProjectCylindrical(points, which, surface, axis, po);
       for (int i : which) {
         all.points[i] = r.points[i];
@@ -439,9 +544,9 @@ class CloneBuilder {
   void Project() {
     const auto start = Clock::now();
     if (o_.project_source) {
-      const ProjectionResult r =
-          ProjectBySide(morphed_, op_.source_labels_, target_.topology,
-                        target_.positions, op_.target_labels_, false);
+      const ProjectionResult r = ProjectBySide(
+          morphed_, op_.source_labels_, target_.topology, target_.positions,
+          op_.target_labels_, false, WaitForTargetSurface());
       op_.deformed_source_ = r.positions;
       s_.forward_ray_hits = r.num_ray_hits;
       s_.forward_misses = r.num_misses;
@@ -544,8 +649,12 @@ class CloneBuilder {
 
   void Assemble() {
     const auto start = Clock::now();
-    op_.matrix_ = AssembleCloneMatrix(source_.topology, op_.bindings_,
-                                      op_.transforms_);
+    // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
+    // tens of MB of fresh pages otherwise).
+    CloneOperator::Matrix m = AssembleCloneMatrix(
+        source_.topology, op_.bindings_, op_.transforms_, o_.num_threads);
+    op_.matrix_.swap(m);
+    op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
     s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
@@ -559,6 +668,10 @@ class CloneBuilder {
   const CloneOptions& o_;
   CloneSummary& s_;
   LandmarkPairs pairs_;
+  std::thread background_;
+  std::exception_ptr background_error_;
+  ValidationReport report_;
+  std::optional<ProjectionSurface> target_surface_;
   RbfMorph morph_;
   Vertices morphed_;
   CloneOperator op_;
@@ -596,11 +709,160 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
   return out;
 }
 
+void CloneOperator::BuildCompact(int num_threads) {
+  compact_.clear();
+  const int nt = static_cast<int>(matrix_.rows() / 3);
+  if (matrix_.rows() != 3 * static_cast<Eigen::Index>(nt) || nt == 0 ||
+      !matrix_.isCompressed()) {
+    return;
+  }
+  const int* outer = matrix_.outerIndexPtr();
+  const int* inner = matrix_.innerIndexPtr();
+  const float* val = matrix_.valuePtr();
+  std::vector<CompactBlock> blocks((static_cast<std::size_t>(nt) + kLanes - 1) /
+                                   kLanes);
+  // Fills one vertex; false if its rows are not the one-triangle pattern:
+  // the three rows of a vertex must hold the same vertices, as whole column
+  // triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes); anything
+  // else keeps the CSR product.
+  auto fill = [&](int i) {
+    CompactBlock& blk = blocks[i / kLanes];
+    const int lane = i % kLanes;
+    const int n = outer[3 * i + 1] - outer[3 * i];
+    if (n % 3 != 0 || n > 9) return false;
+    const int count = n / 3;
+    for (int a = 0; a < 3; ++a) {
+      const int b = outer[3 * i + a];
+      if (outer[3 * i + a + 1] - b != n) return false;
+      for (int q = 0; q < count; ++q) {
+        const int col = inner[b + 3 * q];
+        if (col % 3 != 0 || inner[b + 3 * q + 1] != col + 1 ||
+            inner[b + 3 * q + 2] != col + 2) {
+          return false;
+        }
+        if (a == 0) {
+          blk.v[q][lane] = col / 3;
+        } else if (blk.v[q][lane] != col / 3) {
+          return false;
+        }
+        for (int c = 0; c < 3; ++c) {
+          blk.m[9 * a + 3 * q + c][lane] = val[b + 3 * q + c];
+        }
+      }
+    }
+    if (count > 0) {
+      blk.unbound &= ~(1 << lane);
+      for (int q = count; q < 3; ++q) blk.v[q][lane] = blk.v[0][lane];
+    }
+    return true;
+  };
+  const int nb = static_cast<int>(blocks.size());
+  std::vector<char> ok(static_cast<std::size_t>(internal::ResolveThreads(num_threads)), 1);
+  const int used = internal::ParallelChunks(nb, num_threads, 256, [&](int chunk, int begin, int end) {
+    for (int k = begin; k < end; ++k) {
+      CompactBlock& blk = blocks[k];
+      std::memset(blk.v, 0, sizeof(blk.v));
+      std::memset(blk.m, 0, sizeof(blk.m));
+      blk.unbound = (1 << kLanes) - 1;
+      const int last = std::min(nt, (k + 1) * kLanes);
+      for (int i = k * kLanes; i < last && ok[chunk]; ++i) ok[chunk] = fill(i);
+    }
+  });
+  for (int c = 0; c < used; ++c) {
+    if (!ok[c]) return;
+  }
+  compact_ = std::move(blocks);
+}
+
+namespace {
+
+// The block kernel, inlined into a plain (SSE2) and an AVX2 copy. Each
+// output sums its 9 terms in the CSR order (slot, then coordinate) with
+// separate multiplies and adds (no FMA contraction: the AVX2 copy does not
+// enable FMA), and the zero-padded slots add +0 after the real terms, so
+// the result equals the CSR product's bit for bit on either path.
+template <typename Block, int L>
+inline __attribute__((always_inline)) void ApplyBlocksBody(
+    const Block* blocks, std::size_t num_blocks, std::size_t nt,
+    const float* source_motion, float* target_motion) {
+  for (std::size_t b = 0; b < num_blocks; ++b) {
+    const Block& blk = blocks[b];
+    float g[9][L];
+    for (int q = 0; q < 3; ++q) {
+      for (int l = 0; l < L; ++l) {
+        const float* x =
+            source_motion + 3 * static_cast<std::size_t>(blk.v[q][l]);
+        g[3 * q][l] = x[0];
+        g[3 * q + 1][l] = x[1];
+        g[3 * q + 2][l] = x[2];
+      }
+    }
+    float s[3][L];
+    for (int a = 0; a < 3; ++a) {
+      for (int l = 0; l < L; ++l) s[a][l] = blk.m[9 * a][l] * g[0][l];
+      for (int k = 1; k < 9; ++k) {
+        for (int l = 0; l < L; ++l) s[a][l] += blk.m[9 * a + k][l] * g[k][l];
+      }
+    }
+    if (blk.unbound) {
+      for (int l = 0; l < L; ++l) {
+        if (blk.unbound & (1 << l)) s[0][l] = s[1][l] = s[2][l] = 0.0f;
+      }
+    }
+    const std::size_t first = static_cast<std::size_t>(L) * b;
+    const int lanes = static_cast<int>(std::min<std::size_t>(L, nt - first));
+    float* out = target_motion + 3 * first;
+    for (int l = 0; l < lanes; ++l) {
+      out[3 * l] = s[0][l];
+      out[3 * l + 1] = s[1][l];
+      out[3 * l + 2] = s[2][l];
+    }
+  }
+}
+
+template <typename Block, int L>
+void ApplyBlocksDefault(const Block* blocks, std::size_t num_blocks,
+                        std::size_t nt, const float* x, float* y) {
+  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define EXCLONE_CLONE_HAVE_AVX2_KERNEL 1
+template <typename Block, int L>
+__attribute__((target("avx2"))) void ApplyBlocksAvx2(
+    const Block* blocks, std::size_t num_blocks, std::size_t nt,
+    const float* x, float* y) {
+  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
+}
+
+bool CpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
+}  // namespace
+
 void CloneOperator::Apply(const float* source_motion,
                           float* target_motion) const {
-  const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
-  Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
-  y.noalias() = matrix_ * x;
+  if (compact_.empty()) {
+    const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
+    Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
+    y.noalias() = matrix_ * x;
+    return;
+  }
+  // 120 bytes of operator per target vertex, streamed once; the source
+  // motion (12 bytes per source vertex) stays in cache.
+  const std::size_t nt = static_cast<std::size_t>(num_target_vertices());
+#ifdef EXCLONE_CLONE_HAVE_AVX2_KERNEL
+  if (CpuHasAvx2()) {
+    ApplyBlocksAvx2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
+                                          source_motion, target_motion);
+    return;
+  }
+#endif
+  ApplyBlocksDefault<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
+                                           source_motion, target_motion);
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {
@@ -734,6 +996,7 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   }
   op.matrix_ = Eigen::Map<const Matrix>(3 * nt, 3 * ns, nnz, outer.data(),
                                         inner.data(), values.data());
+  op.BuildCompact();
   return op;
 }
 
