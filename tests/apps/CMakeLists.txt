@@ -26,9 +26,11 @@ add_test(NAME apps.SlurmShards.ArrayEqualsLocalRun
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(apps.SlurmShards.ArrayEqualsLocalRun PROPERTIES
   SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS apps)
+
 # Rendered video sessions: viewer (VTK) + capture_video (OpenCV), under
 # xvfb-run; skipped with a message without a display.
 if(EXCLONE_HAVE_VTK AND EXCLONE_HAVE_OPENCV)
   exclone_add_test(NAME apps_video XVFB
     SRCS video_session_test.cpp
     LINK_LIBS exclone_cli)
+endif()
