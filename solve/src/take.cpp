@@ -16,6 +16,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/core/log.h"
+#include "exclone/core/transform.h"
 #include "exclone/solve/binding.h"
 
 namespace exclone::solve {
@@ -98,6 +99,59 @@ Matched MatchLabels(const MarkerSequence& s, const MarkerMap& map,
   return m;
 }
 
+// The neutral frame a map implies when it does not name one: the solve
+// takes marker motion relative to the neutral as motion relative to the
+// source's neutral shape, so the neutral is the frame whose face markers
+// best match their bound sites under a similarity (scale, pose). Density
+// or centrality of the take (FindNeutralFrame) cannot tell a rest pose
+// from the frames easing out of it; the bound shape can. Among frames with
+// the most driving markers visible; -1 if fewer than 4 are.
+int NeutralFrameByBinding(const MarkerSequence& s, const Mesh& source,
+                          const MarkerMap& map, const Matched& matched) {
+  const int m = static_cast<int>(matched.driving.size());
+  Vertices bound(m, 3);
+  for (int j = 0; j < m; ++j) {
+    bound.row(j) = map.markers[matched.driving_entry[j]]
+                       .binding.Position(source.topology, source.positions)
+                       .transpose();
+  }
+  int most = 0;
+  std::vector<int> count(s.num_frames(), 0);
+  for (int f = 0; f < s.num_frames(); ++f) {
+    for (MarkerId id : matched.driving) count[f] += s.IsValid(f, id);
+    most = std::max(most, count[f]);
+  }
+  if (most < 4) return -1;
+  int best = -1;
+  double best_rms = std::numeric_limits<double>::infinity();
+  for (int f = 0; f < s.num_frames(); ++f) {
+    if (count[f] < most) continue;
+    Vertices from = Vertices::Zero(m, 3);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(m);
+    for (int j = 0; j < m; ++j) {
+      if (!s.IsValid(f, matched.driving[j])) continue;
+      from.row(j) = s.Position(f, matched.driving[j]).transpose();
+      w[j] = 1.0;
+    }
+    try {
+      const Sim3 fit = FitSimilarity(from, bound, w);
+      double r2 = 0;
+      for (int j = 0; j < m; ++j) {
+        if (w[j] == 0) continue;
+        const Vec3 p = from.row(j).transpose();
+        r2 += (fit.Apply(p) - bound.row(j).transpose()).squaredNorm();
+      }
+      if (r2 < best_rms) {
+        best_rms = r2;
+        best = f;
+      }
+    } catch (const InvalidInputError&) {
+      // Degenerate (collinear) markers in this frame: not a candidate.
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
@@ -131,7 +185,8 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   } else if (map.neutral_frame && *map.neutral_frame < nf) {
     out.neutral_frame = *map.neutral_frame;
   } else {
-    out.neutral_frame = FindNeutralFrame(s, matched.rigid);
+    out.neutral_frame = NeutralFrameByBinding(s, source, map, matched);
+    if (out.neutral_frame < 0) out.neutral_frame = FindNeutralFrame(s, matched.rigid);
   }
   if (out.neutral_frame < 0 || out.neutral_frame >= nf) {
     throw InvalidInputError("solve: neutral frame " +
@@ -190,9 +245,40 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     source_from_head = map.source_from_capture->scale *
                        map.source_from_capture->rotation.toRotationMatrix();
   } else {
-    out.warnings.push_back(
-        "the map has no source_from_capture: marker motion is used as is "
-        "(capture axes and mm taken as mesh axes and units)");
+    // Without it, mm in capture axes would be read as mesh units in mesh
+    // axes (a cm mesh would move 10× too far, in the wrong directions). The
+    // bound sites and the neutral markers are correspondences: fit it.
+    Vertices bound(m, 3);
+    for (int j = 0; j < m; ++j) {
+      bound.row(j) = Evaluate(source.topology, source.positions, sites[j]).transpose();
+    }
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(m);
+    Vertices from = neutral;
+    for (int j = 0; j < m; ++j) {
+      if (neutral.row(j).allFinite()) w[j] = 1.0;
+      else from.row(j).setZero();
+    }
+    try {
+      const Sim3 fitted = FitSimilarity(from, bound, w);
+      source_from_head = fitted.scale * fitted.rotation.toRotationMatrix();
+      double r2 = 0;
+      for (int j = 0; j < m; ++j) {
+        if (w[j] == 0) continue;
+        const Vec3 p = from.row(j).transpose();
+        r2 += (fitted.Apply(p) - bound.row(j).transpose()).squaredNorm();
+      }
+      std::ostringstream os;
+      os << "the map has no source_from_capture: fitted from the neutral "
+            "markers and their bindings (scale "
+         << fitted.scale << " mesh units per mm, RMS "
+         << std::sqrt(r2 / std::max(1.0, w.sum())) << " mesh units)";
+      out.warnings.push_back(os.str());
+    } catch (const InvalidInputError&) {
+      out.warnings.push_back(
+          "the map has no source_from_capture and the neutral markers do not "
+          "fix one: marker motion is used as is (capture axes and mm taken "
+          "as mesh axes and units)");
+    }
   }
   MarkerFitSolver solver(source, sites, weights, source_from_head, options.fit);
   out.kernel_radius = solver.kernel_radius();

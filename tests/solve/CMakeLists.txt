@@ -9,7 +9,8 @@ exclone_add_test(NAME solve
     marker_map_test.cpp
     stabilisation_test.cpp
     surface_distance_test.cpp
+    synth_recording_accuracy_test.cpp
     synthetic_face.cpp
     take_test.cpp
-  LINK_LIBS exclone::solve Ceres::ceres
+  LINK_LIBS exclone::solve exclone::synth Ceres::ceres
   INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/solve/src ${CMAKE_CURRENT_SOURCE_DIR})

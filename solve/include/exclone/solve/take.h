@@ -29,7 +29,9 @@ struct SolveTakeOptions {
   /// frame) in a frame is taken as a tracking error (swap, ghost) and drops
   /// out of that frame (counted in num_implausible_samples).
   double max_displacement_mm = 80.0;
-  /// The neutral frame; < 0: the map's, else the frame of least deformation.
+  /// The neutral frame; < 0: the map's, else the frame whose face markers
+  /// best match their bound sites under a similarity (the source's neutral
+  /// shape), else FindNeutralFrame.
   int neutral_frame = -1;
   ProgressCallback progress;
   bool Check(std::string* why = nullptr) const;
