@@ -88,8 +88,10 @@ int RunSolveImpl(const SolveCommandOptions& o) {
             << " mm, head residual RMS " << sol.head.rms_residual_mm
             << " mm (max " << sol.head.max_residual_mm << ")\n"
             << sol.num_unsolved_frames << " frames without enough markers, "
-            << sol.num_rejections << " rejected samples, "
-            << sol.num_frames_with_flips << " frames with flipped triangles\n"
+            << sol.num_rejections << " rejected samples, " << sol.num_outliers
+            << " outliers dropped, "
+            << sol.num_frames_with_flips << " frames with flipped triangles ("
+            << sol.num_frames_with_turns << " with triangles turned > 90°)\n"
             << "setup " << sol.setup_seconds << " s, solve " << sol.solve_seconds
             << " s (" << sol.frames.size() / std::max(sol.solve_seconds, 1e-9)
             << " frames/s)\nwrote " << dir.string() << "\n";

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -30,6 +32,9 @@ bool MarkerFitOptions::Check(std::string* why) const {
   if (!std::isfinite(pin_distance)) return fail("pin_distance must be finite");
   if (!(pin_distance_factor > 0)) return fail("pin_distance_factor must be > 0");
   if (!(membrane >= 0) || !std::isfinite(membrane)) return fail("membrane must be >= 0");
+  if (!(corner_join_fraction >= 0 && corner_join_fraction < 0.5)) {
+    return fail("corner_join_fraction must be in [0, 0.5)");
+  }
   if (!(kernel_radius_factor > 0)) return fail("kernel_radius_factor must be > 0");
   if (!(kernel_cutoff > 0)) return fail("kernel_cutoff must be > 0");
   if (!(loss_scale_mm > 0) || !std::isfinite(loss_scale_mm)) {
@@ -43,8 +48,110 @@ bool MarkerFitOptions::Check(std::string* why) const {
     return fail("temporal_weight must be finite and >= 0");
   }
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (!(outlier_threshold_mm >= 0) || !std::isfinite(outlier_threshold_mm)) {
+    return fail("outlier_threshold_mm must be finite and >= 0");
+  }
   if (min_markers < 1) return fail("min_markers must be >= 1");
   return true;
+}
+
+namespace {
+
+// Boundary loops of a triangle mesh (edges used by one triangle), as vertex
+// cycles; vertices where the boundary is not manifold end a walk.
+std::vector<std::vector<int>> BoundaryLoops(const Triangles& T, int nv) {
+  std::map<std::pair<int, int>, int> uses;
+  for (int t = 0; t < T.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = T(t, k), b = T(t, (k + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::vector<std::vector<int>> next(nv);
+  for (const auto& [e, n] : uses) {
+    if (n != 1) continue;
+    next[e.first].push_back(e.second);
+    next[e.second].push_back(e.first);
+  }
+  std::vector<char> seen(nv, 0);
+  std::vector<std::vector<int>> loops;
+  for (int v = 0; v < nv; ++v) {
+    if (seen[v] || next[v].size() != 2) continue;
+    std::vector<int> loop = {v};
+    seen[v] = 1;
+    int prev = v, cur = next[v][0];
+    while (cur != v && !seen[cur] && next[cur].size() == 2) {
+      loop.push_back(cur);
+      seen[cur] = 1;
+      const int n = next[cur][0] == prev ? next[cur][1] : next[cur][0];
+      prev = cur;
+      cur = n;
+    }
+    if (cur == v && loop.size() >= 8) loops.push_back(loop);
+  }
+  return loops;
+}
+
+}  // namespace
+
+std::vector<std::pair<int, int>> SlitCornerPairs(const Triangles& T,
+                                                 const Vertices& X,
+                                                 double fraction) {
+  std::vector<std::pair<int, int>> pairs;
+  for (const std::vector<int>& loop : BoundaryLoops(T, static_cast<int>(X.rows()))) {
+    const int n = static_cast<int>(loop.size());
+    // Corners: the two loop vertices farthest apart (mouth corners, canthi).
+    int ia = 0, ib = 0;
+    double best = -1;
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const double d = (X.row(loop[i]) - X.row(loop[j])).squaredNorm();
+        if (d > best) {
+          best = d;
+          ia = i;
+          ib = j;
+        }
+      }
+    }
+    // The two sides from corner a to corner b, with arc length from a.
+    std::vector<int> side[2];
+    for (int i = ia; i != ib; i = (i + 1) % n) side[0].push_back(loop[i]);
+    side[0].push_back(loop[ib]);
+    for (int i = ia; i != ib; i = (i + n - 1) % n) side[1].push_back(loop[i]);
+    side[1].push_back(loop[ib]);
+    std::vector<double> arc[2];
+    for (int k = 0; k < 2; ++k) {
+      arc[k].push_back(0);
+      for (std::size_t i = 1; i < side[k].size(); ++i) {
+        arc[k].push_back(arc[k].back() +
+                         (X.row(side[k][i]) - X.row(side[k][i - 1])).norm());
+      }
+    }
+    const double len0 = arc[0].back(), len1 = arc[1].back();
+    // Pair vertices at the same relative arc from either corner, within
+    // `fraction` of the side's length, where the sides are close (gap below
+    // 2.5× the arc from the corner and 15 % of the corner-to-corner width).
+    for (std::size_t i = 1; i + 1 < side[0].size(); ++i) {
+      const double t = arc[0][i] / len0;
+      const double from_corner = std::min(t, 1 - t);
+      if (from_corner > fraction) continue;
+      std::size_t best_j = 1;
+      double best_dt = 1e300;
+      for (std::size_t j = 1; j + 1 < side[1].size(); ++j) {
+        const double dt = std::abs(arc[1][j] / len1 - t);
+        if (dt < best_dt) {
+          best_dt = dt;
+          best_j = j;
+        }
+      }
+      const int a = side[0][i], b = side[1][best_j];
+      const double gap = (X.row(a) - X.row(b)).norm();
+      if (gap < 2.5 * from_corner * len0 && gap < 0.15 * std::sqrt(best)) {
+        pairs.emplace_back(a, b);
+      }
+    }
+  }
+  return pairs;
 }
 
 struct MarkerFitSolver::Impl {
@@ -79,7 +186,63 @@ struct MarkerFitSolver::Impl {
   void BuildBiharmonic(const Mesh& source, const std::vector<SurfacePoint>& sites,
                        const Eigen::MatrixXd& D_vertices, double median_nn);
   void BuildProblem();
+  std::vector<int> LeaveOneOutOutliers() const;
 };
+
+// A marker the smooth field of the others cannot come near (a swap, a
+// ghost) is dropped before the fit: the robust loss alone cannot do it, as
+// the field interpolates any single marker with a small residual. With the
+// smoothness uᵀSu over the visible markers (invisible ones eliminated: the
+// Schur complement H = S_vv − S_vi S_ii⁻¹ S_iv), the value the others
+// predict for marker k is the minimiser over u_k alone, so its
+// leave-one-out residual is (H δ)_k / H_kk. The worst marker above the
+// threshold goes, and the test repeats.
+std::vector<int> MarkerFitSolver::Impl::LeaveOneOutOutliers() const {
+  std::vector<int> out;
+  std::vector<char> on(m, 0);
+  for (int j = 0; j < m; ++j) on[j] = visible[j];
+  const double limit = options.outlier_threshold_mm;
+  for (;;) {
+    std::vector<int> vis, inv;
+    for (int j = 0; j < m; ++j) (on[j] ? vis : inv).push_back(j);
+    if (static_cast<int>(vis.size()) <= std::max(options.min_markers, 3)) break;
+    const int nvis = static_cast<int>(vis.size()), ninv = static_cast<int>(inv.size());
+    Eigen::MatrixXd H(nvis, nvis);
+    for (int a = 0; a < nvis; ++a) {
+      for (int b = 0; b < nvis; ++b) H(a, b) = P(vis[a], vis[b]);
+    }
+    if (ninv > 0) {
+      Eigen::MatrixXd Sii(ninv, ninv), Svi(nvis, ninv);
+      for (int a = 0; a < ninv; ++a) {
+        for (int b = 0; b < ninv; ++b) Sii(a, b) = P(inv[a], inv[b]);
+        Sii(a, a) += 1e-12 * std::max(1.0, P.diagonal().mean());
+      }
+      for (int a = 0; a < nvis; ++a) {
+        for (int b = 0; b < ninv; ++b) Svi(a, b) = P(vis[a], inv[b]);
+      }
+      H -= Svi * Sii.ldlt().solve(Svi.transpose());
+    }
+    Eigen::MatrixXd delta(nvis, 3);
+    for (int a = 0; a < nvis; ++a) {
+      for (int c = 0; c < 3; ++c) delta(a, c) = targets[3 * vis[a] + c];
+    }
+    const Eigen::MatrixXd r = H * delta;
+    int worst = -1;
+    double worst_norm = limit;
+    for (int a = 0; a < nvis; ++a) {
+      if (!(H(a, a) > 0)) continue;
+      const double e = r.row(a).norm() / H(a, a);
+      if (e > worst_norm) {
+        worst_norm = e;
+        worst = a;
+      }
+    }
+    if (worst < 0) break;
+    on[vis[worst]] = 0;
+    out.push_back(vis[worst]);
+  }
+  return out;
+}
 
 void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
                                          const std::vector<SurfacePoint>& sites) {
@@ -256,6 +419,23 @@ void MarkerFitSolver::Impl::BuildBiharmonic(
       lt.emplace_back(v, v, -w);
     }
   }
+  if (options.corner_join_fraction > 0) {
+    double mean_w = 0;
+    int count = 0;
+    for (const Triplet& t : lt) {
+      if (t.row() != t.col()) {
+        mean_w += std::abs(t.value());
+        ++count;
+      }
+    }
+    mean_w = count ? mean_w / count : 1.0;
+    for (const auto& [a, b] : SlitCornerPairs(T, X, options.corner_join_fraction)) {
+      lt.emplace_back(a, b, mean_w);
+      lt.emplace_back(b, a, mean_w);
+      lt.emplace_back(a, a, -mean_w);
+      lt.emplace_back(b, b, -mean_w);
+    }
+  }
   Sparse L(nv, nv);
   L.setFromTriplets(lt.begin(), lt.end());
   const double mean_mass = std::max(mass.mean(), 1e-300);
@@ -392,6 +572,15 @@ FrameFit MarkerFitSolver::SolveFrame(const Vertices& displacements_in_head,
     }
     if (ok) ++fit.num_markers;
   }
+  std::vector<int> outliers;
+  if (s.options.outlier_threshold_mm > 0) {
+    outliers = s.LeaveOneOutOutliers();
+    for (int j : outliers) {
+      s.visible[j] = false;
+      d[j] = 0.0;
+      --fit.num_markers;
+    }
+  }
   fit.site_values = Vertices::Zero(m, 3);
   if (fit.num_markers < s.options.min_markers) {
     fit.displacements = Vertices::Zero(s.nv, 3);
@@ -464,6 +653,7 @@ FrameFit MarkerFitSolver::SolveFrame(const Vertices& displacements_in_head,
     }
   }
   fit.rms_residual_mm = std::sqrt(sum2 / fit.num_markers);
+  fit.outliers = outliers;
   // Dense product: (#V×M)(M×3) in head mm, then into mesh units.
   fit.displacements = (s.A * fit.site_values) * s.source_from_head.transpose();
   fit.solved = true;

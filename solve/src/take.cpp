@@ -10,6 +10,7 @@
 #include <numeric>
 #include <sstream>
 
+#include <Eigen/SVD>
 #include <nlohmann/json.hpp>
 
 #include "exclone/core/atomic_file.h"
@@ -99,6 +100,55 @@ Matched MatchLabels(const MarkerSequence& s, const MarkerMap& map,
   return m;
 }
 
+// A triangle whose normal turned more than 90° is inverted only if the
+// surface around it did not turn with it: compare its normal with the
+// neutral normal rotated by the best-fit rotation (Kabsch) of the 1-rings
+// of its corners, neutral → frame. Only called for turned triangles.
+bool IsInverted(const Mesh& source, const Vertices& positions, int t,
+                const Vec3& neutral_normal, const Vec3& normal) {
+  const MeshTopology& topo = source.topology;
+  std::vector<int> ring;
+  for (int c = 0; c < 3; ++c) {
+    const int v = topo.triangles()(t, c);
+    ring.push_back(v);
+    for (int w : topo.VertexNeighbors(VertexId(v))) ring.push_back(w);
+  }
+  std::sort(ring.begin(), ring.end());
+  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
+  for (int v : ring) {
+    c0 += source.positions.row(v).transpose();
+    c1 += positions.row(v).transpose();
+  }
+  c0 /= ring.size();
+  c1 /= ring.size();
+  Mat3 cov = Mat3::Zero();
+  for (int v : ring) {
+    cov += (positions.row(v).transpose() - c1) *
+           (source.positions.row(v).transpose() - c0).transpose();
+  }
+  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  const Mat3 rotation = svd.matrixU() * d * svd.matrixV().transpose();
+  return normal.dot(rotation * neutral_normal) < 0;
+}
+
+TriangleFlips CountFlips(const Mesh& source, const Vertices& neutral_normals,
+                         const Vertices& positions) {
+  TriangleFlips flips;
+  const Vertices normals = TriangleNormals(source.topology, positions);
+  for (int t = 0; t < normals.rows(); ++t) {
+    if (normals.row(t).dot(neutral_normals.row(t)) >= 0) continue;
+    ++flips.turned;
+    if (IsInverted(source, positions, t, neutral_normals.row(t).transpose(),
+                   normals.row(t).transpose())) {
+      ++flips.flipped;
+    }
+  }
+  return flips;
+}
+
 // The neutral frame a map implies when it does not name one: the solve
 // takes marker motion relative to the neutral as motion relative to the
 // source's neutral shape, so the neutral is the frame whose face markers
@@ -153,6 +203,16 @@ int NeutralFrameByBinding(const MarkerSequence& s, const Mesh& source,
 }
 
 }  // namespace
+
+TriangleFlips CountFlippedTriangles(const Mesh& neutral, const Vertices& positions) {
+  if (positions.rows() != neutral.positions.rows()) {
+    throw InvalidInputError("CountFlippedTriangles: " + std::to_string(positions.rows()) +
+                            " positions for a mesh of " +
+                            std::to_string(neutral.positions.rows()) + " vertices");
+  }
+  return CountFlips(neutral, TriangleNormals(neutral.topology, neutral.positions),
+                    positions);
+}
 
 TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
                        const MarkerMap& map, const SolveTakeOptions& options) {
@@ -353,6 +413,8 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     r.head_valid = out.head.poses[f].valid;
     r.head_rms_mm = out.head.poses[f].rms_residual_mm;
     for (int j : fit.rejected) r.rejected.push_back(out.labels[j]);
+    for (int j : fit.outliers) r.outliers.push_back(out.labels[j]);
+    out.num_outliers += static_cast<int>(fit.outliers.size());
     out.num_rejections += static_cast<int>(fit.rejected.size());
     if (!fit.solved) ++out.num_unsolved_frames;
     Vertices positions = source.positions + fit.displacements;
@@ -364,11 +426,11 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     r.max_displacement = (positions - source.positions).rowwise().norm().maxCoeff();
     out.max_vertex_displacement = std::max(out.max_vertex_displacement, r.max_displacement);
     if (r.max_displacement > 0) {
-      const Vertices normals = TriangleNormals(source.topology, positions);
-      for (int t = 0; t < normals.rows(); ++t) {
-        if (normals.row(t).dot(neutral_normals.row(t)) < 0) ++r.flipped_triangles;
-      }
+      const TriangleFlips flips = CountFlips(source, neutral_normals, positions);
+      r.turned_triangles = flips.turned;
+      r.flipped_triangles = flips.flipped;
       if (r.flipped_triangles > 0) ++out.num_frames_with_flips;
+      if (r.turned_triangles > 0) ++out.num_frames_with_turns;
     }
     out.animation.frames.row(f) =
         Eigen::Map<const Eigen::RowVectorXd>(positions.data(), 3 * nv).cast<float>();
@@ -407,12 +469,14 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   j["kernel_radius"] = sol.kernel_radius;
   j["frames_without_enough_markers"] = sol.num_unsolved_frames;
   j["num_rejections"] = sol.num_rejections;
+  j["num_outliers_dropped"] = sol.num_outliers;
   j["non_finite_samples_dropped"] = sol.num_non_finite_samples;
   j["implausible_samples_dropped"] = sol.num_implausible_samples;
   j["max_marker_motion_mm"] = sol.max_marker_motion_mm;
   j["max_marker_motion"] = sol.max_marker_motion;
   j["max_vertex_displacement"] = sol.max_vertex_displacement;
   j["frames_with_flipped_triangles"] = sol.num_frames_with_flips;
+  j["frames_with_turned_triangles"] = sol.num_frames_with_turns;
   j["missing_labels"] = sol.missing_labels;
   j["unmapped_labels"] = sol.unmapped_labels;
   j["never_visible"] = sol.never_visible;
@@ -440,10 +504,12 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                       {"rms_residual_mm", r.rms_residual_mm},
                       {"max_residual_mm", r.max_residual_mm},
                       {"rejected", r.rejected},
+                      {"outliers", r.outliers},
                       {"head_valid", r.head_valid},
                       {"head_rms_mm", r.head_rms_mm},
                       {"max_displacement", r.max_displacement},
-                      {"flipped_triangles", r.flipped_triangles}});
+                      {"flipped_triangles", r.flipped_triangles},
+                      {"turned_triangles", r.turned_triangles}});
   }
   j["marker_rms_residual_mm"] = n ? std::sqrt(sum2 / n) : 0.0;
   j["worst_frame_rms_residual_mm"] = worst;

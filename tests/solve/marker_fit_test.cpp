@@ -104,8 +104,10 @@ TEST_F(MarkerFitTest, RobustLossRejectsAnOutlierMarker) {
   delta(bad, 2) += 40.0;
   const std::vector<bool> all(num_sites(), true);
   // λ from GCV on smooth frames with 1 mm noise: smoothing set for noise,
-  // under which an isolated 40 mm spike cannot be fitted.
+  // under which an isolated 40 mm spike cannot be fitted. (The
+  // leave-one-out test would drop the spike before the fit: off here.)
   MarkerFitOptions o;
+  o.outlier_threshold_mm = 0;
   {
     MarkerFitSolver probe(face_->mesh, take_->sites, {}, kMmToCm);
     std::mt19937 rng(42);
@@ -131,6 +133,33 @@ TEST_F(MarkerFitTest, RobustLossRejectsAnOutlierMarker) {
   // Huber's influence is bounded: the outlier's site moves less toward the
   // outlier than with the quadratic loss.
   EXPECT_LT(fit.site_values(bad, 2), q.site_values(bad, 2));
+}
+
+// With an interpolating fit (λ ≈ 0, as GCV picks on clean data) the robust
+// loss sees no residual and the spike tears the face; the leave-one-out
+// test drops it, and only it.
+TEST_F(MarkerFitTest, LeaveOneOutDropsASwappedMarkerEvenWhenInterpolating) {
+  Vertices delta(num_sites(), 3);
+  for (int j = 0; j < num_sites(); ++j) {
+    const Vec3 p = Evaluate(face_->mesh.topology, face_->mesh.positions,
+                            take_->sites[j]);
+    delta.row(j) << 0.5 * p.x(), 0.3 * p.y(), 0.0;  // mm, smooth
+  }
+  const int bad = 9;
+  delta(bad, 2) += 40.0;
+  const std::vector<bool> all(num_sites(), true);
+  MarkerFitOptions o;
+  o.regularization = 1e-9;
+  MarkerFitSolver solver(face_->mesh, take_->sites, {}, kMmToCm, o);
+  const FrameFit fit = solver.SolveFrame(delta, all);
+  ASSERT_EQ(fit.outliers.size(), 1u);
+  EXPECT_EQ(fit.outliers[0], bad);
+  EXPECT_EQ(fit.num_markers, num_sites() - 1);
+  // The dropped site follows the smooth field: far below the 40 mm spike.
+  EXPECT_LT(std::abs(fit.site_values(bad, 2)), 5.0);
+  o.outlier_threshold_mm = 0;
+  MarkerFitSolver plain(face_->mesh, take_->sites, {}, kMmToCm, o);
+  EXPECT_GT(plain.SolveFrame(delta, all).site_values(bad, 2), 35.0);
 }
 
 TEST_F(MarkerFitTest, MissingMarkersDropOutAndTooFewAreFlagged) {

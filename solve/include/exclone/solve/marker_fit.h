@@ -33,6 +33,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -73,6 +74,14 @@ struct MarkerFitOptions {
   /// membrane stiffness damps the thin shell's overshoot at free edges (the
   /// lip line, eye openings).
   double membrane = 0.01;
+  /// kBiharmonic: slits of the mesh (boundary loops whose two sides nearly
+  /// touch: the mouth, the eyes) are joined in the smoothness operator near
+  /// their corners, over this fraction of each side's length from each
+  /// corner (0: off). An open slit is a crack: where its sides move apart
+  /// (the jaw opens) the thin shell's field is singular at the crack's tip
+  /// and the small triangles of the mouth corners turn inside out. Skin is
+  /// continuous round the corners; only the middle of a slit opens.
+  double corner_join_fraction = 0.15;
 
   /// kRbf: radial kernel φ (core/rbf.h). Gaussian decays to zero away from the
   /// markers, so parts of the face without markers stay still.
@@ -88,6 +97,11 @@ struct MarkerFitOptions {
 
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale_mm = 2.0;  ///< residual (mm) where the loss turns robust
+  /// A visible marker whose leave-one-out residual (its measured
+  /// displacement minus the one the smooth field of the other markers gives
+  /// it) exceeds this (mm) is dropped from the frame as a tracking error
+  /// (swap, ghost), worst first, re-testing after each; 0: off.
+  double outlier_threshold_mm = 25.0;
   /// A marker whose fitted residual exceeds this (mm) is reported rejected.
   double rejection_threshold_mm = 6.0;
 
@@ -114,8 +128,19 @@ struct FrameFit {
   double rms_residual_mm = 0;  ///< RMS ‖u_j − δ_j‖ over visible markers
   double max_residual_mm = 0;
   std::vector<int> rejected;  ///< markers with residual > rejection threshold
+  /// Markers dropped by the leave-one-out test (outlier_threshold_mm).
+  std::vector<int> outliers;
   int iterations = 0;         ///< Ceres iterations (0: closed form accepted)
 };
+
+/// Vertex pairs joined across slits by MarkerFitOptions::corner_join_fraction
+/// (exposed for tests): for every boundary loop of T, its corners are the
+/// two loop vertices farthest apart; vertices of the two sides at the same
+/// relative arc length from a corner, within `fraction` of it, are paired
+/// when their gap is below 2.5× that arc and 15 % of the loop's width.
+std::vector<std::pair<int, int>> SlitCornerPairs(const Triangles& T,
+                                                 const Vertices& X,
+                                                 double fraction);
 
 class MarkerFitSolver {
  public:

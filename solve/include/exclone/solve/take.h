@@ -43,11 +43,19 @@ struct FrameReport {
   double rms_residual_mm = 0;
   double max_residual_mm = 0;
   std::vector<std::string> rejected;  ///< labels over the rejection threshold
+  std::vector<std::string> outliers;  ///< labels dropped by the leave-one-out test
   bool head_valid = false;
   double head_rms_mm = 0;    ///< rigid-marker residual of the head pose
   double max_displacement = 0;  ///< largest vertex displacement, mesh units
-  /// Triangles whose normal turned by more than 90° from the neutral's.
+  /// Triangles turned inside out: the normal points against the neutral
+  /// normal carried along by the local rotation of the surface around the
+  /// triangle (best-fit rotation of its vertices' 1-rings, neutral → frame).
   int flipped_triangles = 0;
+  /// Triangles whose normal turned by more than 90° from the neutral's in
+  /// the source frame (includes rotations the skin really makes: the inner
+  /// lips and the mouth corners' creases turn that far when the jaw opens;
+  /// ICT's own jawOpen at 0.5 turns 14). A superset of flipped_triangles.
+  int turned_triangles = 0;
 };
 
 struct TakeSolution {
@@ -60,9 +68,11 @@ struct TakeSolution {
   double kernel_radius = 0;   ///< mesh units
   int num_unsolved_frames = 0;
   int num_rejections = 0;     ///< (frame, marker) pairs over the threshold
+  int num_outliers = 0;       ///< (frame, marker) pairs dropped as outliers
   int num_non_finite_samples = 0;  ///< valid samples with NaN/inf, dropped
   int num_implausible_samples = 0;  ///< over max_displacement_mm, dropped
   int num_frames_with_flips = 0;   ///< frames with any flipped triangle
+  int num_frames_with_turns = 0;   ///< frames with any turned triangle
   double max_vertex_displacement = 0;  ///< over all frames, mesh units
   /// Largest displacement of any driving marker (mm, head frame) and the
   /// same in mesh units: no vertex should move much further.
@@ -75,6 +85,17 @@ struct TakeSolution {
   double setup_seconds = 0;
   double solve_seconds = 0;
 };
+
+/// Triangles of `positions` (same topology as `neutral`, #V×3) turned by more
+/// than 90° from the neutral's normals (`turned`), and among them those
+/// turned inside out relative to the surface around them (`flipped`; see
+/// FrameReport).
+struct TriangleFlips {
+  int turned = 0;
+  int flipped = 0;
+};
+/// \pre positions.rows() == neutral.positions.rows().
+TriangleFlips CountFlippedTriangles(const Mesh& neutral, const Vertices& positions);
 
 /// Solves every frame of a take.
 /// \throws InvalidInputError if the map does not fit the mesh (names the
