@@ -4,6 +4,7 @@ exclone_add_test(NAME clone
     landmarks_test.cpp
     rbf_morph_test.cpp
     clone_operator_test.cpp
+    clone_kernels_test.cpp
     evaluate_test.cpp
     ict_clone_test.cpp
     clone_job_test.cpp
@@ -16,7 +17,7 @@ exclone_add_test(NAME clone_landmarks
     landmark_search_test.cpp
   LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
 
-# The fully automatic ICT → remeshed identity pipeline (slow: two operator
+# The fully automatic ICT → remeshed identity pipeline (two operator
 # builds and 110 evaluations).
 exclone_add_test(NAME clone_automatic
   SRCS
