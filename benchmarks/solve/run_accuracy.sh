@@ -1,0 +1,25 @@
+#!/bin/sh
+# Issue 6 measurements (solve/README.md). Run from the repository root after
+#   cmake --build build/release -j2 --target exclone exclone_solve_tests solve_benchmark
+set -e
+B=build/release
+DATA=${EXCLONE_SHARED_DATA:-../shared/data}
+OUT=${1:-/tmp/exclone_solve_accuracy}
+mkdir -p "$OUT"
+# 1 + 2: built-in tour and ICT take (accuracy tables print as [.. accuracy] lines).
+$B/tests/solve/exclone_solve_tests --gtest_also_run_disabled_tests \
+  --gtest_filter='SynthRecordingAccuracy.*:IctAccuracyTest.*' | grep 'accuracy\]\|lips\]'
+# 3: Facial-Sing onto ICT, automatic binding.
+C3D=$DATA/mocap/c3d/c3dorg_sample29/Facial-Sing.c3d
+ICT=$DATA/faces/ict_facekit/neutral.obj
+$B/apps/exclone bind --recording "$C3D" --source "$ICT" --first-vertex 0 \
+  --last-vertex 9408 --out "$OUT/sing_map.json" --report "$OUT/sing_bind.json"
+/usr/bin/time -f 'cpu %U s user %S s sys, wall %e s' $B/apps/exclone solve \
+  --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" --out "$OUT/sing"
+xvfb-run -a $B/apps/exclone render --source "$ICT" \
+  --source-animation "$OUT/sing/animation.pc2" --out "$OUT/sing_render" \
+  --frames 575,837,1087,1500 --sheet-frames 575,837,1087,1500 --columns 2 \
+  --width 640 --height 480
+# 4: per-frame speed (CPU time is the number to read under load).
+$B/benchmarks/solve_benchmark --benchmark_format=json \
+  --benchmark_out="$OUT/solve_benchmark.json"
