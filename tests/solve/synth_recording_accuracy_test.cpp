@@ -111,7 +111,7 @@ TEST(SynthRecordingAccuracy, SolveFindsRestFrameUnitsAndFrame) {
   EXPECT_LT(worst, kSiteToleranceCm);
 }
 
-// The target (< 10 %) is not met: measured 30.5 % (solve/README.md;
+// The target (< 10 %) is not met: measured 28.9 % (solve/README.md;
 // most of it is the skin under the jaw, which follows the jaw's rotation
 // beyond the last markers). Run with --gtest_also_run_disabled_tests.
 TEST(SynthRecordingAccuracy, DISABLED_TourNoiseFreeBelowTenPercent) {
@@ -136,7 +136,7 @@ TEST(SynthRecordingAccuracy, TourNoisyStaysBounded) {
             << 100 * e << " % (lambda " << sol.regularization << ", head RMS "
             << sol.head.rms_residual_mm << " mm)\n";
   EXPECT_TRUE(sol.animation.frames.allFinite());
-  // Regression bound at the measured 60.5 % (head-pose noise from five close
+  // Regression bound at the measured 59.8 % (head-pose noise from five close
   // rigid markers moves the whole face; see solve/README.md).
   EXPECT_LT(e, 0.65);
 }

@@ -75,7 +75,7 @@ class TakeTest : public ::testing::Test {
 test::SyntheticFace* TakeTest::face_ = nullptr;
 
 // The target (< 10 % noise-free) is not met on this mask: measured
-// 50.7 % (solve/README.md has the built-in tour's 30.5 %); run with
+// 50.7 % (solve/README.md has the built-in tour's 28.9 %); run with
 // --gtest_also_run_disabled_tests.
 TEST_F(TakeTest, DISABLED_NoiseFreeErrorBelowTenPercent) {
   const test::SyntheticTake take = test::MakeSyntheticTake(*face_);
