@@ -17,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include "exclone/solve/marker_fit.h"
 #include "exclone/solve/take.h"
 #include "exclone/synth/procedural_head.h"
 #include "exclone/synth/synthetic_recording.h"
@@ -139,6 +140,42 @@ TEST(SynthRecordingAccuracy, TourNoisyStaysBounded) {
   // Regression bound at the measured 59.8 % (head-pose noise from five close
   // rigid markers moves the whole face; see solve/README.md).
   EXPECT_LT(e, 0.65);
+}
+
+}  // namespace
+}  // namespace exclone::solve
+
+namespace exclone::solve {
+namespace {
+
+// The procedural head's contact line is a closed slit (the two lips are
+// duplicated vertices at the same positions): the corner joining finds it
+// and pairs an upper-lip copy with its lower-lip twin, near the corners only.
+TEST(SlitCornerPairs, JoinTheProceduralHeadsLipsNearTheCorners) {
+  const synth::SynthHead head = synth::MakeHead();
+  const auto pairs =
+      SlitCornerPairs(head.mesh.topology.triangles(), head.mesh.positions, 0.15);
+  // Other boundary loops (the neck opening) may be joined too, far from any
+  // marker (pinned); the test is about the lips.
+  int lip_pairs = 0;
+  const double width = (head.mesh.positions.row(head.mouth_corner_left.value()) -
+                        head.mesh.positions.row(head.mouth_corner_right.value()))
+                           .norm();
+  for (const auto& [a, b] : pairs) {
+    if (head.lip_side[a] == 0 && head.lip_side[b] == 0) continue;
+    ++lip_pairs;
+    EXPECT_EQ(head.lip_side[a] * head.lip_side[b], -1) << a << " " << b;
+    EXPECT_LT((head.mesh.positions.row(a) - head.mesh.positions.row(b)).norm(),
+              0.05 * width);
+    // Near a corner: within ~15 % of the half-perimeter of either one.
+    const double to_corner = std::min(
+        (head.mesh.positions.row(a) -
+         head.mesh.positions.row(head.mouth_corner_left.value())).norm(),
+        (head.mesh.positions.row(a) -
+         head.mesh.positions.row(head.mouth_corner_right.value())).norm());
+    EXPECT_LT(to_corner, 0.2 * width);
+  }
+  EXPECT_GE(lip_pairs, 2);  // at least one pair at each corner
 }
 
 }  // namespace
