@@ -723,8 +723,15 @@ class LandmarkSearcher {
   // Rule 8. Bottom of the nose (top of the furrow): from the nose tip down
   // toward the centre of the lips to the local minimum z; on the way, the
   // vertex with the biggest angle formed by its two neighbours.
+  // The centreline section first (the same curve on every tessellation);
+  // where it runs into the mouth or finds no bend (a flat upper lip) the
+  // edge walk with its chord fallback.
   void Rule08NoseBottom() {
     if (!Needs("nose_bottom", {"nose_tip"})) return;
+    if (NoseBottomSection("nose_bottom", Vec3(0, -1, 0), "the centreline", 8,
+                          /*report_missing=*/false, kSectionSpans)) {
+      return;
+    }
     NoseBottom("nose_bottom", Vec3(0, -1, 0), 8);
   }
 
@@ -805,16 +812,31 @@ class LandmarkSearcher {
   // angle formed by two neighbours", the sharpest concave bend (the nose
   // meeting the cheek).
   void NoseBottomSide(const std::string& name, double side, int rule) {
-    const Vec3 h = Downward(side, o_.nose_side_walk_angle_deg).normalized();
+    NoseBottomSection(name, Downward(side, o_.nose_side_walk_angle_deg),
+                      std::string("the side of the nose, ") +
+                          (side > 0 ? "left" : "right"),
+                      rule, /*report_missing=*/true, kSectionSpans);
+  }
+
+  // The section rule for the nose bottoms (8–10) along horizontal
+  // direction h from the tip. False if nothing was found (reported missing
+  // only with report_missing).
+  bool NoseBottomSection(const std::string& name, const Vec3& direction,
+                         const std::string& where, int rule,
+                         bool report_missing, double spans) {
+    const Vec3 h = direction.normalized();
+    const auto fail = [&](const std::string& reason) {
+      if (report_missing) Missing(name, reason);
+      return false;
+    };
     bool ran_off = false;
     const std::vector<SectionPoint> sec =
         FrontSection(result_.found[result_.Find("nose_tip")].position, h,
                      o_.nose_walk_length * diagonal_, &ran_off);
     const int n = static_cast<int>(sec.size());
     if (n < 3) {
-      return Missing(name, "rule " + std::to_string(rule) +
-                               ": the section down the side of the nose "
-                               "leaves the mesh at once");
+      return fail("rule " + std::to_string(rule) + ": the section down " +
+                  where + " leaves the mesh at once");
     }
     // First local min of z, confirmed by the hysteresis.
     const double hyst = o_.extremum_hysteresis * diagonal_;
@@ -834,11 +856,10 @@ class LandmarkSearcher {
     if (!confirmed) {
       low = n - 1;
       if (ran_off) {
-        return Missing(name, "rule " + std::to_string(rule) +
-                                 ": the section down the side of the nose "
-                                 "runs into a hole or the mesh's edge " +
-                                 Fmt("%.2f from the tip", sec[low].arc) +
-                                 ", before any local min z");
+        return fail("rule " + std::to_string(rule) + ": the section down " +
+                    where + " runs into a hole or the mesh's edge " +
+                    Fmt("%.2f from the tip", sec[low].arc) +
+                    ", before any local min z");
       } else {
         note = "; no local min z within nose_walk_length of the tip (the "
                "cheek recedes): the bend up to there";
@@ -847,7 +868,7 @@ class LandmarkSearcher {
     } else {
       confidence = std::max(0.25, std::min(1.0, turn / (4 * hyst)));
     }
-    const double span = kSectionSpans * o_.bend_span * diagonal_;
+    const double span = spans * o_.bend_span * diagonal_;
     int best = -1;
     double best_bend = 0;
     for (int i = 1; i <= low; ++i) {
@@ -871,20 +892,19 @@ class LandmarkSearcher {
       }
     }
     if (best < 0) {
-      return Missing(name, "rule " + std::to_string(rule) +
-                               ": no concave bend on the section from "
-                               "nose_tip down to the " +
-                               (side > 0 ? "left" : "right") +
-                               " before the local min z");
+      return fail("rule " + std::to_string(rule) +
+                  ": no concave bend on the section from nose_tip down " +
+                  where + " before the local min z");
     }
     FoundPoint(name, sec[best].position, sec[best].vertex,
                "rule " + std::to_string(rule) +
-                   ": section of the surface from nose_tip down to the " +
-                   (side > 0 ? "left" : "right") + " to the local min z (" +
+                   ": section of the surface from nose_tip down " + where +
+                   ", to the local min z (" +
                    Fmt("%.2f along", sec[low].arc) + "), sharpest concave "
                    "bend " + Fmt("%.0f deg", best_bend) +
                    Fmt(" at %.2f", sec[best].arc) + note,
                confidence * std::min(1.0, best_bend / 45.0));
+    return true;
   }
 
   void NoseBottom(const std::string& name, const Vec3& direction, int rule) {

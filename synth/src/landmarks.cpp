@@ -109,30 +109,10 @@ Vec2 AnglesOf(const Vec3& p) {
   return Vec2(std::atan2(p.x(), p.z()), std::asin(std::clamp(p.y() / r, -1.0, 1.0)));
 }
 
-// The first surface crossing of the ray from `origin` (inside the head)
-// along unit `u`: |q| = Radius(direction of q), by stepping then bisection.
-Vec3 RayHit(const StyleParams& sp, const Vec3& origin, const Vec3& u) {
-  const auto outside = [&](double t) {
-    const Vec3 q = origin + t * u;
-    const Vec2 te = AnglesOf(q);
-    return q.norm() - Radius(sp, te.x(), te.y());
-  };
-  double lo = 0, hi = 0.05;
-  while (outside(hi) < 0 && hi < 100) {
-    lo = hi;
-    hi += 0.05;
-  }
-  for (int i = 0; i < 60; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (outside(mid) < 0 ? lo : hi) = mid;
-  }
-  return origin + 0.5 * (lo + hi) * u;
-}
-
 // Rules 9 and 10 as the paper states them, on the analytic surface along
 // the curve clone's mesh search walks (clone/src/landmark_search.cpp): the
-// section of the surface by the vertical plane through the nose tip whose
-// horizontal direction points down to that side at 45°. From the tip along
+// front sheet of the surface's section by the vertical plane through the nose tip whose
+// horizontal unit direction h points down to that side at 45°. From the tip along
 // that section to the first local minimum of z, or to `walk` of arc (the
 // bottom of the nose is on the nose; the built-in cheeks recede faster than
 // the nose side, so there is no local minimum on the nose); in that range
@@ -141,22 +121,31 @@ Vec3 RayHit(const StyleParams& sp, const Vec3& origin, const Vec3& u) {
 // angle at the point between the section points `span` of arc before and
 // after it. ComputeLandmarks passes the search's defaults (12 % and 1.2 % of
 // the head's bounding-box diagonal).
-Vec3 NoseBottomSide(const StyleParams& sp, const Vec3& tip, double side,
-                    double walk, double span) {
-  const double a = 45.0 * 3.14159265358979323846 / 180.0;
-  const Vec3 h = Vec3(side * std::cos(a), -std::sin(a), 0);  // unit
-  const Vec3 z = Vec3::UnitZ();
-  // The plane's point closest to the head centre, and the section as rays
-  // from it, swept from the tip toward +h.
-  const Vec3 n = h.cross(z);
-  const Vec3 centre = n * n.dot(tip);
-  const Vec3 rel = tip - centre;
-  const double phi_tip = std::atan2(rel.dot(z), rel.dot(h));
+// Rule 8 is the same along the centreline (h straight down).
+Vec3 NoseBottomAlong(const StyleParams& sp, const Vec3& tip, const Vec3& h,
+                     double walk, double span) {
+  // The front of the surface along the section: at every step along h, the
+  // first surface crossing of a ray cast toward −z from in front (what the
+  // mesh search ray-casts), found by stepping in then bisecting.
+  const auto inside = [&](const Vec3& q) {
+    const Vec2 te = AnglesOf(q);
+    return q.norm() < Radius(sp, te.x(), te.y());
+  };
   std::vector<Vec3> section;
   std::vector<double> arc;
-  for (int i = 0; i <= kPathSamples; ++i) {
-    const double phi = phi_tip - 1.4 * i / kPathSamples;
-    const Vec3 q = RayHit(sp, centre, std::cos(phi) * h + std::sin(phi) * z);
+  double z_prev = tip.z();
+  for (int i = 0; i <= 4 * kPathSamples; ++i) {
+    const Vec3 q0 = tip + (0.25 * walk / kPathSamples) * i * h;
+    double hi = z_prev + 2.0;
+    while (inside(Vec3(q0.x(), q0.y(), hi))) hi += 2.0;
+    double lo = hi;
+    while (!inside(Vec3(q0.x(), q0.y(), lo)) && lo > -100) lo -= 0.02;
+    for (int k = 0; k < 50; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (inside(Vec3(q0.x(), q0.y(), mid)) ? lo : hi) = mid;
+    }
+    const Vec3 q(q0.x(), q0.y(), 0.5 * (lo + hi));
+    z_prev = q.z();
     arc.push_back(section.empty() ? 0.0
                                   : arc.back() + (q - section.back()).norm());
     section.push_back(q);
@@ -213,7 +202,6 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
   const Vec2 top = te[4];
   te[5] = Along(Line(top, Vec2(0.36, 0.20)), sp, false);   // eye_socket_left
   te[6] = Along(Line(top, Vec2(-0.36, 0.20)), sp, false);  // eye_socket_right
-  te[7] = Along(Line(tip, Vec2(0, em)), sp, false);        // nose_bottom
   const Vec3 tip_point = PointAt(sp, tip);
   {
     // The diagonal of the analytic surface's box (sampled on a fixed grid,
@@ -226,8 +214,11 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
     }
     const double diagonal = box.diagonal().norm();
     const double walk = 0.12 * diagonal, span = 2 * 0.012 * diagonal;
-    te[8] = AnglesOf(NoseBottomSide(sp, tip_point, +1, walk, span));  // left
-    te[9] = AnglesOf(NoseBottomSide(sp, tip_point, -1, walk, span));  // right
+    const double a = 45.0 * 3.14159265358979323846 / 180.0;
+    const Vec3 left(std::cos(a), -std::sin(a), 0), right(-left.x(), left.y(), 0);
+    te[7] = AnglesOf(NoseBottomAlong(sp, tip_point, -Vec3::UnitY(), walk, span));
+    te[8] = AnglesOf(NoseBottomAlong(sp, tip_point, left, walk, span));
+    te[9] = AnglesOf(NoseBottomAlong(sp, tip_point, right, walk, span));
   }
   te[10] = Along(Line(Vec2(0, em), te[7]), sp, true);  // lip_top
   Vec2 sulcus, pogonion;

@@ -294,11 +294,10 @@ TEST(ProceduralHead, LandmarksFollowTheFace) {
     // The nose top is a dip between the eyes, in front of the sockets.
     EXPECT_LT(p("nose_top").z(), p("nose_tip").z() - 1.5);
     EXPECT_GT(p("nose_top").z(), p("eye_socket_left").z());
-    // Nose bottom is a local minimum of z. The chin is the menton, where
-    // the chin faces half down: further toward (0, -1, 1) than the lower
-    // lip's border above it.
-    EXPECT_LT(p("nose_bottom").z(), p("nose_tip").z());
-    EXPECT_LT(p("nose_bottom").z(), p("lip_top").z());
+    // Nose bottom is the bend under the nose, behind the tip. The chin is
+    // the menton, where the chin faces half down: further toward
+    // (0, -1, 1) than the lower lip's border above it.
+    EXPECT_LT(p("nose_bottom").z(), p("nose_tip").z() - 1.0);
     EXPECT_GT(p("chin").z() - p("chin").y(),
               p("lip_bottom").z() - p("lip_bottom").y());
     EXPECT_LT(p("throat").z(), p("chin").z() - 2.0);
