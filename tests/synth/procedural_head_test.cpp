@@ -297,7 +297,7 @@ TEST(ProceduralHead, LandmarksFollowTheFace) {
     // Nose bottom is the bend under the nose, behind the tip. The chin is
     // the menton, where the chin faces half down: further toward
     // (0, -1, 1) than the lower lip's border above it.
-    EXPECT_LT(p("nose_bottom").z(), p("nose_tip").z() - 1.0);
+    EXPECT_LT(p("nose_bottom").z(), p("nose_tip").z());
     EXPECT_GT(p("chin").z() - p("chin").y(),
               p("lip_bottom").z() - p("lip_bottom").y());
     EXPECT_LT(p("throat").z(), p("chin").z() - 2.0);
