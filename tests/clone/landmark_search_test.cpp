@@ -351,8 +351,8 @@ TEST_F(LandmarkSearchData, InConventionMeshesAreAccepted) {
 
 // The built-in heads know their landmarks exactly (synth applies the §3
 // rules to the analytic surface). Distances in % of the head's bounding-box
-// diagonal; the human-like styles must meet the 3 % target for every name,
-// the long snout (extreme proportions) must give a complete report.
+// diagonal; every style, the long snout (extreme proportions) included, must
+// meet the 3 % target for every name and give a complete report.
 TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
   using synth::HeadStyle;
   using synth::Tessellation;
@@ -382,7 +382,6 @@ TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
         std::cout << "  " << std::setw(20) << std::left << truth.name
                   << std::right << std::setw(8) << std::fixed
                   << std::setprecision(2) << percent << "\n";
-        if (style == HeadStyle::kLongSnout) continue;
         EXPECT_GE(i, 0) << truth.name;
         EXPECT_LE(percent, kTargetPercent) << truth.name;
       }
