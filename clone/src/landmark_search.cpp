@@ -23,6 +23,12 @@
 //    vertices, and adds the mouth corners and evenly spaced lip-line points.
 #include "exclone/clone/landmark_search.h"
 
+#include "exclone/clone/orientation.h"
+#include "exclone/core/aabb_tree.h"
+#include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -33,12 +39,6 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-
-#include "exclone/clone/orientation.h"
-#include "exclone/core/aabb_tree.h"
-#include "exclone/core/atomic_file.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/geometry.h"
 
 namespace exclone::clone {
 namespace {
@@ -60,9 +60,9 @@ struct Path {
 
 // A local extremum of z along a walk.
 struct Extremum {
-  int index = -1;         // into the path, -1: none
-  bool confirmed = false; // the profile turned back by the hysteresis
-  double turn = 0;        // how far it turned back (mesh units)
+  int index = -1;          // into the path, -1: none
+  bool confirmed = false;  // the profile turned back by the hysteresis
+  double turn = 0;         // how far it turned back (mesh units)
 };
 
 // The lip contact line (rule 11): both lips from the subject's right corner
@@ -184,9 +184,7 @@ class LandmarkSearcher {
 
   // ---- shared tools -------------------------------------------------------
 
-  void Warn(const std::string& message) {
-    result_.warnings.push_back(message);
-  }
+  void Warn(const std::string& message) { result_.warnings.push_back(message); }
 
   Vec3 P(int v) const { return p_.row(v).transpose(); }
 
@@ -197,7 +195,9 @@ class LandmarkSearcher {
     return f.vertex >= 0 ? f.vertex : f.nearest_vertex;
   }
 
-  void Found(const std::string& name, int vertex, const std::string& method,
+  void Found(const std::string& name,
+             int vertex,
+             const std::string& method,
              double confidence) {
     const LandmarkSet one = LandmarksFromVertices(mesh_, {vertex}, {name});
     FoundLandmark lm;
@@ -245,8 +245,8 @@ class LandmarkSearcher {
       if (!active_[v] || (P(v) - P(best)).norm() < 0.05 * diagonal_) continue;
       runner_up = std::max(runner_up, direction.dot(P(v)));
     }
-    const double gap = std::isfinite(runner_up) ? best_value - runner_up
-                                                : 0.02 * diagonal_;
+    const double gap =
+        std::isfinite(runner_up) ? best_value - runner_up : 0.02 * diagonal_;
     return {best, gap / (0.02 * diagonal_)};
   }
 
@@ -256,7 +256,8 @@ class LandmarkSearcher {
   // direction) minus its distance from that plane in mean edge lengths.
   // Ends when no neighbour progresses, at a boundary vertex (after the
   // start), or after max_walk_steps.
-  Path WalkAlong(const std::string& rule, int start,
+  Path WalkAlong(const std::string& rule,
+                 int start,
                  const std::vector<Vec3>& directions,
                  double max_y = std::numeric_limits<double>::infinity(),
                  double max_arc = std::numeric_limits<double>::infinity()) {
@@ -270,7 +271,9 @@ class LandmarkSearcher {
 
   // One phase per direction, each continuing where the previous one made
   // no more progress (e.g. first forward off the inner lip edge, then up).
-  Path Walk(int start, const std::vector<Vec3>& directions, double max_y,
+  Path Walk(int start,
+            const std::vector<Vec3>& directions,
+            double max_y,
             double max_arc) const {
     const Vec3 origin = P(start);
     Path path;
@@ -399,8 +402,11 @@ class LandmarkSearcher {
   // an extremum with index −1. Accepts an unconfirmed extremum only when the
   // walk ran into a boundary (a hole: the paper's meshes have none) after
   // the extremum moved off `from`.
-  Extremum WalkedExtremum(const std::string& name, const Path& path, int from,
-                          int sign, std::string* note) {
+  Extremum WalkedExtremum(const std::string& name,
+                          const Path& path,
+                          int from,
+                          int sign,
+                          std::string* note) {
     Extremum x = LocalExtremum(path, from, sign);
     const char* what = sign < 0 ? "local min z" : "local max z";
     // An extremum at the start is no find: the profile ran the wrong way
@@ -415,8 +421,9 @@ class LandmarkSearcher {
       double height = 0;
       const int i = FurthestFromChord(path, from, last, sign, &height);
       if (i > from && height > o_.extremum_hysteresis * diagonal_) {
-        *note = std::string("; no turn-back along the walk: the point "
-                            "furthest ") +
+        *note = std::string(
+                    "; no turn-back along the walk: the point "
+                    "furthest ") +
                 (sign < 0 ? "below" : "above") + " the chord to its end" +
                 Fmt(" (%.2f)", height);
         x.index = i;
@@ -426,14 +433,16 @@ class LandmarkSearcher {
     }
     if (path.hit_bound && x.index > from &&
         x.index + 1 < static_cast<int>(path.vertices.size())) {
-      *note = "; the walk reached its height limit before the profile "
-              "turned back fully";
+      *note =
+          "; the walk reached its height limit before the profile "
+          "turned back fully";
       return x;
     }
     if (path.hit_boundary && x.index > from &&
         x.index + 1 < static_cast<int>(path.vertices.size())) {
-      *note = "; the walk ended at a boundary before the profile turned "
-              "back fully";
+      *note =
+          "; the walk ended at a boundary before the profile turned "
+          "back fully";
       return x;
     }
     if (path.hit_boundary && x.index > from) {
@@ -487,8 +496,8 @@ class LandmarkSearcher {
 
   // The walk point between path indices a and b furthest in z above
   // (sign +1) or below (−1) the straight chord from a to b.
-  int FurthestFromChord(const Path& path, int a, int b, int sign,
-                        double* height) const {
+  int FurthestFromChord(
+      const Path& path, int a, int b, int sign, double* height) const {
     const Vec3 pa = P(path.vertices[a]), pb = P(path.vertices[b]);
     Vec3 d = pb - pa;
     d.z() = 0;
@@ -531,7 +540,10 @@ class LandmarkSearcher {
   // (lower z than) the chord between the points a bend span before and
   // after it: the bottom of the nose is a valley of the profile (nose
   // meeting lip or cheek), not the rounded tip or wing. *degrees < 0: none.
-  int SharpestBend(const Path& path, int first, int last, double* degrees,
+  int SharpestBend(const Path& path,
+                   int first,
+                   int last,
+                   double* degrees,
                    bool concave = false) const {
     int best = first;
     *degrees = -1;
@@ -582,11 +594,11 @@ class LandmarkSearcher {
       if (active_[w]) box.extend(P(w));
     }
     if (std::abs(midline_x_ - box.center().x()) > 0.1 * box.sizes().x()) {
-      Warn("the highest-z vertex is " +
-           Fmt("%.0f %% of the width", 100 * std::abs(midline_x_ -
-                                                      box.center().x()) /
-                                           box.sizes().x()) +
-           " off the centre of the bounding box: not a human-like nose?");
+      Warn(
+          "the highest-z vertex is " +
+          Fmt("%.0f %% of the width",
+              100 * std::abs(midline_x_ - box.center().x()) / box.sizes().x()) +
+          " off the centre of the bounding box: not a human-like nose?");
     }
   }
 
@@ -605,13 +617,17 @@ class LandmarkSearcher {
   // apart. The landmark is the centroid of the cap within extreme_cap of
   // the extreme, put on the surface (the extreme vertex is kept as
   // nearest_vertex).
-  void FoundCap(const std::string& name, int v, const Vec3& direction,
-                std::string method, double confidence) {
+  void FoundCap(const std::string& name,
+                int v,
+                const Vec3& direction,
+                std::string method,
+                double confidence) {
     const double top = direction.dot(P(v));
     Vec3 centroid = Vec3::Zero();
     int count = 0;
     for (int w = 0; w < mesh_.num_vertices(); ++w) {
-      if (active_[w] && direction.dot(P(w)) >= top - o_.extreme_cap * diagonal_) {
+      if (active_[w] &&
+          direction.dot(P(w)) >= top - o_.extreme_cap * diagonal_) {
         centroid += P(w);
         ++count;
       }
@@ -636,8 +652,11 @@ class LandmarkSearcher {
 
   // A landmark at a surface point near `position` (snapped onto the mesh),
   // with `near` as its nearest vertex.
-  void FoundPoint(const std::string& name, const Vec3& position, int near,
-                  const std::string& method, double confidence) {
+  void FoundPoint(const std::string& name,
+                  const Vec3& position,
+                  int near,
+                  const std::string& method,
+                  double confidence) {
     if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
     const auto hit = tree_->ClosestPoint(position);
     if (!hit) return Found(name, near, method, confidence);
@@ -670,7 +689,8 @@ class LandmarkSearcher {
   // ridge, the vertex with the local minimum z-value.
   void Rule05NoseTop() {
     if (!Needs("nose_top", {"nose_tip"})) return;
-    const Path path = WalkAlong("nose_top", VertexOf("nose_tip"), Vec3::UnitY());
+    const Path path =
+        WalkAlong("nose_top", VertexOf("nose_tip"), Vec3::UnitY());
     const Extremum plain = LocalExtremum(path, 0, -1);
     if (!plain.confirmed) {
       // A forehead that recedes faster than the bridge has no local min z
@@ -683,7 +703,8 @@ class LandmarkSearcher {
         Found("nose_top", path.vertices[i],
               "rule 5: walk up the ridge from nose_tip; no local min z (the "
               "forehead recedes): the deepest point under the chords from "
-              "the tip (" + Steps(path, i) + Fmt(", %.2f deep)", depth),
+              "the tip (" +
+                  Steps(path, i) + Fmt(", %.2f deep)", depth),
               std::min(1.0, depth / (4 * o_.extremum_hysteresis * diagonal_)) *
                   0.8);
         return;
@@ -759,8 +780,10 @@ class LandmarkSearcher {
   // toward −z from in front of the mesh at start + s·h; up to max_arc of
   // section length. This is the surface's section by the vertical plane
   // through `start` along h (its front sheet), whatever the tessellation.
-  std::vector<SectionPoint> FrontSection(const Vec3& start, const Vec3& h,
-                                         double max_arc, bool* ran_off) {
+  std::vector<SectionPoint> FrontSection(const Vec3& start,
+                                         const Vec3& h,
+                                         double max_arc,
+                                         bool* ran_off) {
     if (!tree_) tree_ = std::make_unique<AabbTree>(mesh_.topology, p_);
     const double z_front = BoundingBox(p_).max().z() + 0.1 * diagonal_;
     const double ds = std::max(0.25 * mean_edge_, 1e-4 * diagonal_);
@@ -793,9 +816,10 @@ class LandmarkSearcher {
       sp.point.triangle = hit->triangle;
       sp.point.barycentric = hit->barycentric;
       sp.vertex = best;
-      sp.arc = section.empty() ? 0.0
-                               : section.back().arc +
-                                     (hit->point - section.back().position).norm();
+      sp.arc = section.empty()
+                   ? 0.0
+                   : section.back().arc +
+                         (hit->point - section.back().position).norm();
       if (sp.arc > max_arc) break;
       section.push_back(sp);
     }
@@ -812,18 +836,21 @@ class LandmarkSearcher {
   // angle formed by two neighbours", the sharpest concave bend (the nose
   // meeting the cheek).
   void NoseBottomSide(const std::string& name, double side, int rule) {
-    NoseBottomSection(name, Downward(side, o_.nose_side_walk_angle_deg),
-                      std::string("the side of the nose, ") +
-                          (side > 0 ? "left" : "right"),
-                      rule, /*report_missing=*/true, kSectionSpans);
+    NoseBottomSection(
+        name, Downward(side, o_.nose_side_walk_angle_deg),
+        std::string("the side of the nose, ") + (side > 0 ? "left" : "right"),
+        rule, /*report_missing=*/true, kSectionSpans);
   }
 
   // The section rule for the nose bottoms (8–10) along horizontal
   // direction h from the tip. False if nothing was found (reported missing
   // only with report_missing).
-  bool NoseBottomSection(const std::string& name, const Vec3& direction,
-                         const std::string& where, int rule,
-                         bool report_missing, double spans) {
+  bool NoseBottomSection(const std::string& name,
+                         const Vec3& direction,
+                         const std::string& where,
+                         int rule,
+                         bool report_missing,
+                         double spans) {
     const Vec3 h = direction.normalized();
     const auto fail = [&](const std::string& reason) {
       if (report_missing) Missing(name, reason);
@@ -861,8 +888,9 @@ class LandmarkSearcher {
                     Fmt("%.2f from the tip", sec[low].arc) +
                     ", before any local min z");
       } else {
-        note = "; no local min z within nose_walk_length of the tip (the "
-               "cheek recedes): the bend up to there";
+        note =
+            "; no local min z within nose_walk_length of the tip (the "
+            "cheek recedes): the bend up to there";
         confidence = 0.5;
       }
     } else {
@@ -899,10 +927,11 @@ class LandmarkSearcher {
     FoundPoint(name, sec[best].position, sec[best].vertex,
                "rule " + std::to_string(rule) +
                    ": section of the surface from nose_tip down " + where +
-                   ", to the local min z (" +
-                   Fmt("%.2f along", sec[low].arc) + "), sharpest concave "
-                   "bend " + Fmt("%.0f deg", best_bend) +
-                   Fmt(" at %.2f", sec[best].arc) + note,
+                   ", to the local min z (" + Fmt("%.2f along", sec[low].arc) +
+                   "), sharpest concave "
+                   "bend " +
+                   Fmt("%.0f deg", best_bend) + Fmt(" at %.2f", sec[best].arc) +
+                   note,
                confidence * std::min(1.0, best_bend / 45.0));
     return true;
   }
@@ -922,8 +951,10 @@ class LandmarkSearcher {
     double bend = 0;
     const int i = SharpestBend(path, 1, x.index, &bend, /*concave=*/true);
     if (bend <= 0) {
-      return Missing(name, "no concave bend between nose_tip and the local "
-                           "min z (" + Steps(path, x.index) + ")");
+      return Missing(name,
+                     "no concave bend between nose_tip and the local "
+                     "min z (" +
+                         Steps(path, x.index) + ")");
     }
     Found(name, path.vertices[i],
           "rule " + std::to_string(rule) + ": walk down from nose_tip to the " +
@@ -966,7 +997,8 @@ class LandmarkSearcher {
     std::vector<std::string> names = {"mouth_corner_right",
                                       "mouth_corner_left"};
     for (const char* side : {"lip_upper_", "lip_lower_"}) {
-      for (int k = 0; k < o_.lip_points_per_side; ++k) names.push_back(LipName(side, k));
+      for (int k = 0; k < o_.lip_points_per_side; ++k)
+        names.push_back(LipName(side, k));
     }
     return names;
   }
@@ -975,7 +1007,8 @@ class LandmarkSearcher {
   }
 
   // Evenly spaced by arc length strictly between the corners.
-  void LipPoints(const std::string& prefix, const std::vector<int>& line,
+  void LipPoints(const std::string& prefix,
+                 const std::vector<int>& line,
                  const std::string& how) {
     std::vector<double> arc{0};
     for (std::size_t i = 1; i < line.size(); ++i) {
@@ -988,7 +1021,8 @@ class LandmarkSearcher {
       for (std::size_t i = 0; i < line.size(); ++i) {
         if (std::abs(arc[i] - s) < std::abs(arc[best] - s)) best = i;
       }
-      const double error = std::abs(arc[best] - s) / std::max(arc.back(), 1e-300);
+      const double error =
+          std::abs(arc[best] - s) / std::max(arc.back(), 1e-300);
       Found(LipName(prefix, k), line[best],
             how + Fmt(", %.0f %% of the way from the right corner",
                       100.0 * (k + 1) / (n + 1)),
@@ -1012,8 +1046,8 @@ class LandmarkSearcher {
       int upper, lower;
     };
     std::vector<Pair> pairs;
-    for (const auto& g : DuplicateVertexGroups(p_, o_.duplicate_tolerance *
-                                                       diagonal_)) {
+    for (const auto& g :
+         DuplicateVertexGroups(p_, o_.duplicate_tolerance * diagonal_)) {
       if (g.size() != 2) continue;
       const int a = g[0].value(), b = g[1].value();
       if (!active_[a] || !active_[b] || P(a).y() >= y_limit) continue;
@@ -1024,7 +1058,8 @@ class LandmarkSearcher {
     if (pairs.size() < 3) return false;
     // The largest chain of pairs whose upper copies are joined by edges.
     std::map<int, int> pair_of_upper;
-    for (std::size_t i = 0; i < pairs.size(); ++i) pair_of_upper[pairs[i].upper] = i;
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      pair_of_upper[pairs[i].upper] = i;
     std::vector<int> label(pairs.size(), -1);
     std::vector<int> best_chain;
     for (std::size_t s = 0; s < pairs.size(); ++s) {
@@ -1146,7 +1181,8 @@ class LandmarkSearcher {
   int LipCentre(const std::vector<int>& line) const {
     int best = line.front();
     for (int v : line) {
-      if (std::abs(P(v).x() - midline_x_) < std::abs(P(best).x() - midline_x_)) {
+      if (std::abs(P(v).x() - midline_x_) <
+          std::abs(P(best).x() - midline_x_)) {
         best = v;
       }
     }
@@ -1161,12 +1197,12 @@ class LandmarkSearcher {
     }
     // The top of the lip is below the bottom of the nose: the walk stops
     // there rather than climbing the nose.
-    const double lip_top_max_y =
-        Has("nose_bottom") ? P(VertexOf("nose_bottom")).y()
-                           : std::numeric_limits<double>::infinity();
+    const double lip_top_max_y = Has("nose_bottom")
+                                     ? P(VertexOf("nose_bottom")).y()
+                                     : std::numeric_limits<double>::infinity();
     const Path path = WalkAlong("lip_top", LipCentre(lips_.upper),
                                 std::vector<Vec3>{Vec3::UnitZ(), Vec3::UnitY()},
-                  lip_top_max_y);
+                                lip_top_max_y);
     const Extremum plain = LocalExtremum(path, 0, 1);
     if (!plain.confirmed && path.hit_bound && path.vertices.size() > 2) {
       // The profile rises all the way to the nose (a flat upper lip): the
@@ -1179,8 +1215,8 @@ class LandmarkSearcher {
         Found("lip_top", path.vertices[i],
               "rule 12: walk up the centreline from the upper lip line to "
               "nose_bottom; no local max z (the profile keeps rising): the "
-              "point furthest above the chord (" + Steps(path, i) +
-                  Fmt(", %.2f)", height),
+              "point furthest above the chord (" +
+                  Steps(path, i) + Fmt(", %.2f)", height),
               0.5 * std::min(1.0, height / (4 * o_.extremum_hysteresis *
                                             diagonal_)));
         return;
@@ -1191,7 +1227,8 @@ class LandmarkSearcher {
     if (x.index < 0) return;
     Found("lip_top", path.vertices[x.index],
           "rule 12: walk up the centreline from the upper lip line, local "
-          "max z (" + Steps(path, x.index) + ")" + note,
+          "max z (" +
+              Steps(path, x.index) + ")" + note,
           ExtremumConfidence(x));
   }
 
@@ -1213,16 +1250,17 @@ class LandmarkSearcher {
     if (lips_.kind == "none") {
       return Missing("lip_bottom", "needs the lip contact line (rule 11)");
     }
-    const Path path = WalkAlong("lip_bottom", LipCentre(lips_.lower),
-                                std::vector<Vec3>{Vec3::UnitZ(), -Vec3::UnitY()});
+    const Path path =
+        WalkAlong("lip_bottom", LipCentre(lips_.lower),
+                  std::vector<Vec3>{Vec3::UnitZ(), -Vec3::UnitY()});
     std::string note;
     const Extremum top = WalkedExtremum("lip_bottom", path, 0, 1, &note);
     if (top.index < 0) return;
     const Extremum x = WalkedExtremum("lip_bottom", path, top.index, -1, &note);
     if (x.index < 0) return;
     sulcus_vertex_ = path.vertices[x.index];
-    const double z_half = 0.5 * (P(path.vertices[top.index]).z() +
-                                 P(path.vertices[x.index]).z());
+    const double z_half =
+        0.5 * (P(path.vertices[top.index]).z() + P(path.vertices[x.index]).z());
     Vec3 border = P(path.vertices[x.index]);
     int near = x.index;
     for (int i = top.index; i < x.index; ++i) {
@@ -1236,11 +1274,12 @@ class LandmarkSearcher {
     }
     FoundPoint("lip_bottom", border, path.vertices[near],
                "rule 13: walk down the centreline from the lower lip line to "
-               "the local min z (" + Steps(path, x.index) +
-                   ") after the local max z (step " +
+               "the local min z (" +
+                   Steps(path, x.index) + ") after the local max z (step " +
                    std::to_string(top.index) +
                    "); the lower lip's border half-way down from that max to "
-                   "that min" + note,
+                   "that min" +
+                   note,
                ExtremumConfidence(x));
   }
 
@@ -1279,9 +1318,11 @@ class LandmarkSearcher {
     }
     Found("chin", path.vertices[x.index],
           "rule 14: walk down the centreline from the dip below the lip, "
-          "local max z (step " + std::to_string(forward.index) +
+          "local max z (step " +
+              std::to_string(forward.index) +
               "), then on to where the chin faces half down, the local max "
-              "of z - y (" + Steps(path, x.index) + ")" +
+              "of z - y (" +
+              Steps(path, x.index) + ")" +
               (x.confirmed ? "" : ", the end of the mesh there") + note,
           x.confirmed ? ExtremumConfidence(x) : 0.5 * ExtremumConfidence(x));
   }
@@ -1299,14 +1340,14 @@ class LandmarkSearcher {
         pogonion_vertex_ >= 0 ? pogonion_vertex_ : VertexOf("chin");
     const Path p = WalkAlong("throat", start, Vec3(0, -1, -0.7));
     const Extremum x = LocalExtremum(p, 0, -1);
-    const int last = x.confirmed ? x.index
-                                 : static_cast<int>(p.vertices.size()) - 1;
+    const int last =
+        x.confirmed ? x.index : static_cast<int>(p.vertices.size()) - 1;
     const double drop = P(p.vertices.front()).y() - P(p.vertices[last]).y();
     if (drop < 0.05 * diagonal_) {
-      return Missing("throat",
-                     "the centreline below the chin ends after " +
-                         Fmt("%.1f %% of the diagonal", 100 * drop / diagonal_) +
-                         " (a face mask or a cut under the chin)");
+      return Missing(
+          "throat", "the centreline below the chin ends after " +
+                        Fmt("%.1f %% of the diagonal", 100 * drop / diagonal_) +
+                        " (a face mask or a cut under the chin)");
     }
     // The two sharpest bends at least 2 bend spans apart.
     std::vector<std::pair<double, int>> bends;
@@ -1324,8 +1365,7 @@ class LandmarkSearcher {
       }
     }
     int throat = first;
-    if (second >= 0 &&
-        P(p.vertices[second]).z() < P(p.vertices[first]).z()) {
+    if (second >= 0 && P(p.vertices[second]).z() < P(p.vertices[first]).z()) {
       throat = second;
     }
     if (p.hit_boundary && !x.confirmed &&
@@ -1354,8 +1394,8 @@ class LandmarkSearcher {
   std::vector<std::vector<int>> neighbors_;
   LipLine lips_;
   std::unique_ptr<AabbTree> tree_;  // for FoundCap, built on first use
-  int sulcus_vertex_ = -1;    // rule 13's local min z (start of rule 14)
-  int pogonion_vertex_ = -1;  // rule 14's local max z (start of rule 15)
+  int sulcus_vertex_ = -1;          // rule 13's local min z (start of rule 14)
+  int pogonion_vertex_ = -1;        // rule 14's local max z (start of rule 15)
 };
 
 }  // namespace
@@ -1419,7 +1459,8 @@ std::string LandmarkSearchResult::BriefReport() const {
   os << found.size() << " landmarks found (" << manual << " manual), "
      << missing.size() << " missing; lip contact line: " << lips << "; "
      << degenerate_triangles << " degenerate triangles skipped\n";
-  for (const auto& m : missing) os << "  missing " << m.name << ": " << m.reason << "\n";
+  for (const auto& m : missing)
+    os << "  missing " << m.name << ": " << m.reason << "\n";
   for (const auto& w : warnings) os << "  warning: " << w << "\n";
   return os.str();
 }
@@ -1434,8 +1475,9 @@ LandmarkSearchResult SearchLandmarks(const Mesh& mesh,
     throw InvalidInputError("landmark search: the mesh has no faces");
   }
   if (mesh.topology.num_vertices() != mesh.num_vertices()) {
-    throw InvalidInputError("landmark search: topology and positions differ "
-                            "in vertex count");
+    throw InvalidInputError(
+        "landmark search: topology and positions differ "
+        "in vertex count");
   }
   if (!mesh.positions.allFinite()) {
     throw InvalidInputError("landmark search: non-finite vertex positions");
@@ -1487,7 +1529,8 @@ std::string AutomaticCorrespondences::BriefReport() const {
 }
 
 AutomaticCorrespondences FindCorrespondences(
-    const Mesh& source, const Mesh& target,
+    const Mesh& source,
+    const Mesh& target,
     const FindLandmarksOptions& source_options,
     const FindLandmarksOptions& target_options) {
   AutomaticCorrespondences c;
@@ -1497,8 +1540,7 @@ AutomaticCorrespondences FindCorrespondences(
   const LandmarkSet t = c.target_search.ToLandmarkSet();
   const double s_eps = 1e-6 * c.source_search.diagonal;
   const double t_eps = 1e-6 * c.target_search.diagonal;
-  const auto coincides = [](const LandmarkSet& set, const Vec3& p,
-                            double eps) {
+  const auto coincides = [](const LandmarkSet& set, const Vec3& p, double eps) {
     for (const Landmark& lm : set.landmarks) {
       if ((lm.position - p).norm() <= eps) return true;
     }
@@ -1594,7 +1636,8 @@ std::string LandmarkSearchJson(const LandmarkSearchResult& result) {
 void WriteLandmarkSearch(const std::filesystem::path& path,
                          const LandmarkSearchResult& result) {
   const std::string text = LandmarkSearchJson(result);
-  WriteFileAtomically(path, [&](std::ostream& os) { os << text; }, false);
+  WriteFileAtomically(
+      path, [&](std::ostream& os) { os << text; }, false);
 }
 
 }  // namespace exclone::clone

@@ -10,9 +10,8 @@
 #include <limits>
 #include <vector>
 
-#include <Eigen/Geometry>  // cross
-
 #include "head_model.h"
+#include <Eigen/Geometry>  // cross
 
 namespace exclone::synth::internal {
 namespace {
@@ -106,24 +105,28 @@ Path Line(Vec2 a, Vec2 b) {
 // (θ, e) of the direction of p.
 Vec2 AnglesOf(const Vec3& p) {
   const double r = p.norm();
-  return Vec2(std::atan2(p.x(), p.z()), std::asin(std::clamp(p.y() / r, -1.0, 1.0)));
+  return Vec2(std::atan2(p.x(), p.z()),
+              std::asin(std::clamp(p.y() / r, -1.0, 1.0)));
 }
 
 // Rules 9 and 10 as the paper states them, on the analytic surface along
 // the curve clone's mesh search walks (clone/src/landmark_search.cpp): the
-// front sheet of the surface's section by the vertical plane through the nose tip whose
-// horizontal unit direction h points down to that side at 45°. From the tip along
-// that section to the first local minimum of z, or to `walk` of arc (the
-// bottom of the nose is on the nose; the built-in cheeks recede faster than
-// the nose side, so there is no local minimum on the nose); in that range
+// front sheet of the surface's section by the vertical plane through the nose
+// tip whose horizontal unit direction h points down to that side at 45°. From
+// the tip along that section to the first local minimum of z, or to `walk` of
+// arc (the bottom of the nose is on the nose; the built-in cheeks recede faster
+// than the nose side, so there is no local minimum on the nose); in that range
 // "the vertex with the biggest angle formed by two neighbours": the sharpest
 // concave bend of the section (the nose meeting the cheek), 180° minus the
 // angle at the point between the section points `span` of arc before and
 // after it. ComputeLandmarks passes the search's defaults (12 % and 1.2 % of
 // the head's bounding-box diagonal).
 // Rule 8 is the same along the centreline (h straight down).
-Vec3 NoseBottomAlong(const StyleParams& sp, const Vec3& tip, const Vec3& h,
-                     double walk, double span) {
+Vec3 NoseBottomAlong(const StyleParams& sp,
+                     const Vec3& tip,
+                     const Vec3& h,
+                     double walk,
+                     double span) {
   // The front of the surface along the section: at every step along h, the
   // first surface crossing of a ray cast toward −z from in front (what the
   // mesh search ray-casts), found by stepping in then bisecting.
@@ -154,9 +157,8 @@ Vec3 NoseBottomAlong(const StyleParams& sp, const Vec3& tip, const Vec3& h,
   const int count = static_cast<int>(section.size());
   int last = count - 1;
   for (int i = 1; i + 1 < count; ++i) {
-    if (arc[i] > walk ||
-        (section[i].z() <= section[i - 1].z() &&
-         section[i].z() < section[i + 1].z())) {
+    if (arc[i] > walk || (section[i].z() <= section[i - 1].z() &&
+                          section[i].z() < section[i + 1].z())) {
       last = i;
       break;
     }
@@ -215,8 +217,10 @@ std::vector<SynthLandmark> ComputeLandmarks(const SynthHead& head) {
     const double diagonal = box.diagonal().norm();
     const double walk = 0.12 * diagonal, span = 2 * 0.012 * diagonal;
     const double a = 45.0 * 3.14159265358979323846 / 180.0;
-    const Vec3 left(std::cos(a), -std::sin(a), 0), right(-left.x(), left.y(), 0);
-    te[7] = AnglesOf(NoseBottomAlong(sp, tip_point, -Vec3::UnitY(), walk, span));
+    const Vec3 left(std::cos(a), -std::sin(a), 0),
+        right(-left.x(), left.y(), 0);
+    te[7] =
+        AnglesOf(NoseBottomAlong(sp, tip_point, -Vec3::UnitY(), walk, span));
     te[8] = AnglesOf(NoseBottomAlong(sp, tip_point, left, walk, span));
     te[9] = AnglesOf(NoseBottomAlong(sp, tip_point, right, walk, span));
   }

@@ -2,6 +2,15 @@
 // landmark vertices (regions_and_landmarks.txt, dlib order), MediaPipe's
 // landmark ids (vertex id = landmark id), plus bad input that must give clear
 // reports (no mouth, several components, holes, odd proportions).
+#include "exclone/clone/landmark_search.h"
+
+#include "exclone/clone/landmarks.h"
+#include "exclone/clone/orientation.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/synth/procedural_head.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -14,17 +23,9 @@
 #include <tuple>
 #include <vector>
 
+#include "test_support.h"
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-
-#include "exclone/clone/landmark_search.h"
-#include "exclone/clone/landmarks.h"
-#include "exclone/clone/orientation.h"
-#include "exclone/core/errors.h"
-#include "exclone/core/geometry.h"
-#include "exclone/core/mesh_io.h"
-#include "exclone/synth/procedural_head.h"
-#include "test_support.h"
 
 namespace exclone::clone {
 namespace {
@@ -36,28 +37,31 @@ constexpr double kTargetPercent = 3.0;
 
 // Our names → dlib 68 indices (0-based; subject's right = −X).
 const std::map<std::string, int>& DlibReference() {
-  static const std::map<std::string, int> kMap = {
-      {"chin", 8},
-      {"nose_top", 27},
-      {"nose_tip", 30},
-      {"nose_bottom", 33},
-      {"nose_bottom_right", 31},
-      {"nose_bottom_left", 35},
-      {"eye_socket_right", 39},
-      {"eye_socket_left", 42},
-      {"mouth_corner_right", 48},
-      {"mouth_corner_left", 54},
-      {"lip_top", 51},
-      {"lip_bottom", 57}};
+  static const std::map<std::string, int> kMap = {{"chin", 8},
+                                                  {"nose_top", 27},
+                                                  {"nose_tip", 30},
+                                                  {"nose_bottom", 33},
+                                                  {"nose_bottom_right", 31},
+                                                  {"nose_bottom_left", 35},
+                                                  {"eye_socket_right", 39},
+                                                  {"eye_socket_left", 42},
+                                                  {"mouth_corner_right", 48},
+                                                  {"mouth_corner_left", 54},
+                                                  {"lip_top", 51},
+                                                  {"lip_bottom", 57}};
   return kMap;
 }
 
 // Our names → MediaPipe landmark ids (= vertex ids of the canonical face).
 const std::map<std::string, int>& MediaPipeReference() {
-  static const std::map<std::string, int> kMap = {
-      {"nose_tip", 4},   {"nose_top", 168},          {"chin", 152},
-      {"mouth_corner_right", 61}, {"mouth_corner_left", 291},
-      {"lip_top", 0},    {"lip_bottom", 17},         {"nose_bottom", 2}};
+  static const std::map<std::string, int> kMap = {{"nose_tip", 4},
+                                                  {"nose_top", 168},
+                                                  {"chin", 152},
+                                                  {"mouth_corner_right", 61},
+                                                  {"mouth_corner_left", 291},
+                                                  {"lip_top", 0},
+                                                  {"lip_bottom", 17},
+                                                  {"nose_bottom", 2}};
   return kMap;
 }
 
@@ -92,7 +96,8 @@ struct Row {
 
 // Distance of each referenced landmark to its reference vertex, in % of
 // `diagonal`; prints the table.
-std::vector<Row> Score(const std::string& label, const Mesh& mesh,
+std::vector<Row> Score(const std::string& label,
+                       const Mesh& mesh,
                        const LandmarkSearchResult& r,
                        const std::map<std::string, int>& reference_vertex,
                        double diagonal) {
@@ -104,10 +109,10 @@ std::vector<Row> Score(const std::string& label, const Mesh& mesh,
     row.name = name;
     const int i = r.Find(name);
     if (i >= 0) {
-      row.percent = 100 *
-                    (r.found[i].position - mesh.positions.row(v).transpose())
-                        .norm() /
-                    diagonal;
+      row.percent =
+          100 *
+          (r.found[i].position - mesh.positions.row(v).transpose()).norm() /
+          diagonal;
     }
     std::cout << "  " << std::setw(20) << std::left << name << std::right
               << std::setw(8) << std::fixed << std::setprecision(2)
@@ -154,8 +159,7 @@ TEST_F(LandmarkSearchData, IctNeutralMatchesMultiPie) {
   std::cout << r.BriefReport();
   EXPECT_EQ(r.lips, "open_slit");
   EXPECT_GE(r.found.size(), 20u);
-  ExpectWithinTarget(
-      Score("ICT neutral", mesh, r, ref, IctFaceDiagonal(mesh)));
+  ExpectWithinTarget(Score("ICT neutral", mesh, r, ref, IctFaceDiagonal(mesh)));
   ExpectCentrelineOrder(r);
   // The slit's corners are ICT's documented mouth corners.
   EXPECT_EQ(r.found[r.Find("mouth_corner_right")].vertex, 6648);
@@ -205,8 +209,8 @@ TEST_F(LandmarkSearchData, MediaPipeFilledMouthReportsLipRulesMissing) {
       SharedData("faces/mediapipe_canonical_face/canonical_face_model.obj"));
   const LandmarkSearchResult r = SearchLandmarks(mesh);
   EXPECT_EQ(r.lips, "none");
-  for (const char* name : {"mouth_corner_left", "lip_top", "lip_bottom",
-                           "chin", "throat", "lip_upper_00"}) {
+  for (const char* name : {"mouth_corner_left", "lip_top", "lip_bottom", "chin",
+                           "throat", "lip_upper_00"}) {
     EXPECT_LT(r.Find(name), 0) << name;
     bool reported = false;
     for (const auto& m : r.missing) reported |= m.name == name;
@@ -219,9 +223,11 @@ TEST_F(LandmarkSearchData, MediaPipeFilledMouthReportsLipRulesMissing) {
     const int i = r.Find(name);
     ASSERT_GE(i, 0) << name;
     const int ref = MediaPipeReference().at(name);
-    EXPECT_LE(100 * (r.found[i].position - mesh.positions.row(ref).transpose())
-                        .norm() / diagonal,
-              kTargetPercent)
+    EXPECT_LE(
+        100 *
+            (r.found[i].position - mesh.positions.row(ref).transpose()).norm() /
+            diagonal,
+        kTargetPercent)
         << name;
   }
 }
@@ -266,8 +272,10 @@ TEST_F(LandmarkSearchData, EverySharedFaceGivesACompleteReport) {
             f.position.isApprox(mesh.positions.row(f.vertex).transpose()));
       } else {  // a surface point (rules 2-4): on its triangle
         ASSERT_TRUE(f.point.triangle.is_valid()) << f.name;
-        EXPECT_LT((Evaluate(mesh.topology, mesh.positions, f.point) -
-                   f.position).norm(), 1e-9);
+        EXPECT_LT(
+            (Evaluate(mesh.topology, mesh.positions, f.point) - f.position)
+                .norm(),
+            1e-9);
       }
       EXPECT_GE(f.confidence, 0);
       EXPECT_LE(f.confidence, 1);
@@ -311,8 +319,7 @@ TEST_F(LandmarkSearchData, RandomlyRotatedIctIsOrientedBack) {
     // The detected frame undoes the rotation (up to a few degrees).
     const Mat3 recovered = e.convention_from_mesh * rotation;
     EXPECT_LT((recovered - Mat3::Identity()).norm(), 0.1);
-    const Mesh oriented =
-        RotateMesh(rotated, e.convention_from_mesh, e.center);
+    const Mesh oriented = RotateMesh(rotated, e.convention_from_mesh, e.center);
     const LandmarkSearchResult r = SearchLandmarks(oriented);
     for (const char* name : {"nose_tip", "nose_top", "mouth_corner_left",
                              "mouth_corner_right", "chin"}) {
@@ -358,27 +365,30 @@ TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
   using synth::Tessellation;
   for (HeadStyle style : {HeadStyle::kHuman, HeadStyle::kBigEars,
                           HeadStyle::kWideMouth, HeadStyle::kLongSnout}) {
-    for (Tessellation tess : {Tessellation::kRegular, Tessellation::kJittered}) {
+    for (Tessellation tess :
+         {Tessellation::kRegular, Tessellation::kJittered}) {
       synth::HeadOptions options;
       options.style = style;
       options.tessellation = tess;
       const synth::SynthHead head = synth::MakeHead(options);
-      const std::string label = synth::StyleName(style) + "/" +
-                                synth::TessellationName(tess);
+      const std::string label =
+          synth::StyleName(style) + "/" + synth::TessellationName(tess);
       SCOPED_TRACE(label);
       const LandmarkSearchResult r = SearchLandmarks(head.mesh);
       EXPECT_EQ(r.lips, "duplicated");
       EXPECT_EQ(r.found.size() + r.missing.size(),
                 16u + 2u * LandmarkSearchOptions{}.lip_points_per_side);
-      const double diagonal = BoundingBox(head.mesh.positions).diagonal().norm();
+      const double diagonal =
+          BoundingBox(head.mesh.positions).diagonal().norm();
       std::cout << "built-in head " << label << " (% of diagonal " << diagonal
                 << "): " << r.BriefReport();
       for (const synth::SynthLandmark& truth : head.landmarks) {
         const int i = r.Find(truth.name);
         const double percent =
-            i < 0 ? -1
-                  : 100 * (r.found[i].position - truth.surface_position).norm() /
-                        diagonal;
+            i < 0
+                ? -1
+                : 100 * (r.found[i].position - truth.surface_position).norm() /
+                      diagonal;
         std::cout << "  " << std::setw(20) << std::left << truth.name
                   << std::right << std::setw(8) << std::fixed
                   << std::setprecision(2) << percent << "\n";
@@ -401,8 +411,8 @@ TEST(LandmarkSearch, FeaturelessGridTerminatesAndReports) {
   }
   for (int i = 0; i + 1 < n; ++i) {
     for (int j = 0; j + 1 < n; ++j) {
-      quads.push_back({i * n + j, i * n + j + 1, (i + 1) * n + j + 1,
-                       (i + 1) * n + j});
+      quads.push_back(
+          {i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j});
     }
   }
   Mesh mesh{MeshTopology::FromPolygons(n * n, quads), p};
@@ -463,8 +473,10 @@ TEST(LandmarkSearch, HolesWhereTheRulesWalkGiveACompleteReport) {
                            "mouth_corner_left", "lip_top"}) {
     const int i = r.Find(name);
     ASSERT_GE(i, 0) << name;
-    EXPECT_LE(100 * (r.found[i].position -
-                     head.Landmark(name).surface_position).norm() / diagonal,
+    EXPECT_LE(100 *
+                  (r.found[i].position - head.Landmark(name).surface_position)
+                      .norm() /
+                  diagonal,
               kTargetPercent)
         << name;
   }
@@ -477,7 +489,8 @@ TEST(LandmarkSearch, HolesWhereTheRulesWalkGiveACompleteReport) {
   // Where the surface is gone no landmark is put: a found chin or left
   // nose bottom lies on the rim of its hole at least, not inside it.
   for (const auto& [name, centre, radius] :
-       {std::tuple{"chin", chin, 0.04}, {"nose_bottom_left", nose_left, 0.03}}) {
+       {std::tuple{"chin", chin, 0.04},
+        {"nose_bottom_left", nose_left, 0.03}}) {
     const int i = r.Find(name);
     if (i >= 0) {
       EXPECT_GT((r.found[i].position - centre).norm(), 0.5 * radius * diagonal)

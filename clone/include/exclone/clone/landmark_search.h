@@ -16,9 +16,13 @@
 //   rule 5  nose_top            from nose_tip up the ridge: local min z
 //   rule 6  eye_socket_left     from nose_top down to the left: local min z
 //   rule 7  eye_socket_right    ... to the right
-//   rule 8  nose_bottom         from nose_tip down the centreline to the
-//                               local min z; the sharpest bend on the way
-//   rule 9  nose_bottom_left    ... down to the left side of the nose
+//   rule 8  nose_bottom         from nose_tip down the centreline (the front
+//                               sheet of the surface's vertical section,
+//                               ray-cast) to the local min z; before it the
+//                               sharpest concave bend (a surface point)
+//   rule 9  nose_bottom_left    ... the section 45° down to the left side of
+//                               the nose (to the local min z, or to
+//                               nose_walk_length where the cheek recedes)
 //   rule 10 nose_bottom_right   ... down to the right side
 //   rule 11 mouth_corner_left, mouth_corner_right, lip_upper_NN,
 //           lip_lower_NN        the lip contact line: duplicated vertices
@@ -44,18 +48,19 @@
 //
 // Walks follow mesh edges (MeshTopology::VertexNeighbors), one vertex per
 // step, never revisit a vertex and stop after max_walk_steps, so they always
-// end. Edges that are the very short edge of a degenerate triangle are not
-// walked (the paper: "we skip degenerate triangles that have one very short
-// edge compared to the other two edges").
+// end; the sections of rules 8–10 take at most max_walk_steps ray casts. Edges
+// that are the very short edge of a degenerate triangle are not walked (the
+// paper: "we skip degenerate triangles that have one very short edge compared
+// to the other two edges").
 #pragma once
-
-#include <filesystem>
-#include <string>
-#include <vector>
 
 #include "exclone/clone/landmarks.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
+
+#include <filesystem>
+#include <string>
+#include <vector>
 
 namespace exclone::clone {
 
@@ -101,22 +106,23 @@ struct LandmarkSearchOptions {
 
 /// A walk a rule took (LandmarkSearchOptions::record_walks).
 struct LandmarkWalk {
-  std::string rule;          ///< the landmark name it was for
-  std::vector<int> vertices; ///< from the start vertex on
+  std::string rule;           ///< the landmark name it was for
+  std::vector<int> vertices;  ///< from the start vertex on
 };
 
 /// One landmark found by a rule or given by hand.
 struct FoundLandmark {
   std::string name;
   /// Vertex id; -1 for a surface point (manual non-vertex entries, and
-  /// the cap centroids of rules 2–4, see extreme_cap, and lip_bottom).
+  /// the cap centroids of rules 2–4, see extreme_cap, the nose bottoms of
+  /// rules 8–10 and lip_bottom).
   int vertex = -1;
-  int nearest_vertex = -1;          ///< for surface points: a vertex near it
-  Vec3 position = Vec3::Zero();     ///< mesh units, the mesh's frame
-  std::string method;               ///< how it was found (rule, walk)
-  double confidence = 0;            ///< 0..1; manual entries: 1
+  int nearest_vertex = -1;       ///< for surface points: a vertex near it
+  Vec3 position = Vec3::Zero();  ///< mesh units, the mesh's frame
+  std::string method;            ///< how it was found (rule, walk)
+  double confidence = 0;         ///< 0..1; manual entries: 1
   bool manual = false;
-  SurfacePoint point;               ///< where it lies on the triangulation
+  SurfacePoint point;  ///< where it lies on the triangulation
 };
 
 /// A landmark a rule could not find, with the reason.
@@ -126,14 +132,14 @@ struct MissingLandmark {
 };
 
 struct LandmarkSearchResult {
-  std::vector<FoundLandmark> found;    ///< in rule order
+  std::vector<FoundLandmark> found;  ///< in rule order
   std::vector<MissingLandmark> missing;
   /// "duplicated", "open_slit" or "none": how rule 11 found the lips.
   std::string lips = "none";
-  int degenerate_triangles = 0;        ///< skipped by the walks
-  double diagonal = 0;                 ///< bounding-box diagonal, mesh units
+  int degenerate_triangles = 0;  ///< skipped by the walks
+  double diagonal = 0;           ///< bounding-box diagonal, mesh units
   std::vector<std::string> warnings;
-  std::vector<LandmarkWalk> walks;     ///< only with record_walks
+  std::vector<LandmarkWalk> walks;  ///< only with record_walks
 
   /// Index into `found` of a name, or -1.
   int Find(const std::string& name) const;
@@ -181,15 +187,16 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
 /// coincides with an earlier landmark on either mesh (duplicated lip
 /// copies), which would make the RBF system singular.
 struct AutomaticCorrespondences {
-  LandmarkSet source, target;          ///< same names, same order
+  LandmarkSet source, target;  ///< same names, same order
   LandmarkSearchResult source_search, target_search;
-  std::vector<std::string> dropped;    ///< names found on one side only,
-                                       ///< or coincident
+  std::vector<std::string> dropped;  ///< names found on one side only,
+                                     ///< or coincident
   std::string BriefReport() const;
 };
 /// 	hrows as FindLandmarks (for either mesh).
 AutomaticCorrespondences FindCorrespondences(
-    const Mesh& source, const Mesh& target,
+    const Mesh& source,
+    const Mesh& target,
     const FindLandmarksOptions& source_options = {},
     const FindLandmarksOptions& target_options = {});
 
