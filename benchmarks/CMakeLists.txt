@@ -35,3 +35,7 @@ if(EXCLONE_HAVE_VTK)
 endif()
 exclone_add_benchmark(clone_benchmark
   LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+# Accuracy of the clone operator on issue 3's cases 2–4 (JSON lines; not a
+# Google Benchmark: it measures errors, not time).
+exclone_add_benchmark(clone_accuracy
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)

@@ -84,31 +84,53 @@ bool RbfMorphOptions::Check(std::string* why) const {
 GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
                        const RbfMorphOptions& options) {
   GcvRegression r;
-  // HHᵀ is n×n symmetric positive semi-definite; its eigenvalues are those of
-  // HᵀH (plus zeros), which is all eqs 6–9 need.
-  const Eigen::MatrixXd HHt = H * H.transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(HHt);
-  if (eig.info() != Eigen::Success) {
-    throw SolverError("RBF morph: eigen-decomposition of HH^T failed");
+  // Eqs 6–9 need the spectrum of HHᵀ and the projections of y on its
+  // eigenvectors. They come from the thin SVD H = U Σ Vᵀ (u_i = σ_i²,
+  // z = Uᵀy) rather than from an eigen-decomposition of HHᵀ: forming HHᵀ
+  // squares the condition number, and multiquadric systems are badly
+  // conditioned (≈1e8 for 70 face landmarks), so the old route lost the
+  // interpolation (λ = 0) to truncated eigenvalues. The n − r directions
+  // outside range(H) have u = 0: they add their part of y to eᵀe and 1 each
+  // to n − γ.
+  Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  if (svd.info() != Eigen::Success) {
+    throw SolverError("RBF morph: singular value decomposition failed");
   }
-  const Eigen::VectorXd u = eig.eigenvalues().cwiseMax(0.0);
-  const Eigen::MatrixXd& U = eig.eigenvectors();
-  const Eigen::VectorXd z = U.transpose() * y;
-  const double u_max = std::max(u.maxCoeff(), 1e-300);
+  const Eigen::VectorXd sigma = svd.singularValues();
+  const double sigma_max = sigma.size() ? std::max(sigma[0], 1e-300) : 1e-300;
+  // Singular values below this are numerically zero (treated as u = 0).
+  const double sigma_floor = 1e-13 * sigma_max;
+  const Eigen::VectorXd z = svd.matrixU().transpose() * y;
+  const double y_outside =
+      std::max(0.0, y.squaredNorm() - z.squaredNorm());  // ‖y‖² off range(U)
+  const Eigen::Index n = H.rows();
+  Eigen::VectorXd u(sigma.size());
+  for (Eigen::Index i = 0; i < sigma.size(); ++i) {
+    u[i] = sigma[i] > sigma_floor ? sigma[i] * sigma[i] : 0.0;
+  }
+  const double extra_dof = static_cast<double>(n - sigma.size());
+  const double u_max = sigma_max * sigma_max;
   const double lambda_min = 1e-14 * u_max, lambda_max = 1e14 * u_max;
+  auto terms = [&](double lambda) {
+    GcvTerms t = EvaluateGcv(u, z, lambda);
+    t.ete += y_outside;
+    t.n_minus_gamma += extra_dof;
+    t.gcv = static_cast<double>(n) * t.ete / (t.n_minus_gamma * t.n_minus_gamma);
+    return t;
+  };
 
   double lambda = options.lambda;
   int it = 0;
   if (options.estimate_lambda) {
     lambda = std::clamp(lambda, lambda_min, lambda_max);
-    double gcv = EvaluateGcv(u, z, lambda).gcv;
+    double gcv = terms(lambda).gcv;
     for (it = 1; it <= options.gcv_max_iterations; ++it) {
-      const GcvTerms t = EvaluateGcv(u, z, lambda);
+      const GcvTerms t = terms(lambda);
       if (!(t.wAw > 0) || !(t.n_minus_gamma > 0)) break;  // y ⟂ range(H)
       // (5): λ = η eᵀe / ((n − γ) wᵀA⁻¹w)
       const double next = std::clamp(
           t.eta * t.ete / (t.n_minus_gamma * t.wAw), lambda_min, lambda_max);
-      const double next_gcv = EvaluateGcv(u, z, next).gcv;
+      const double next_gcv = terms(next).gcv;
       lambda = next;
       const bool converged = std::abs(next_gcv - gcv) < options.gcv_tolerance;
       gcv = next_gcv;
@@ -116,18 +138,18 @@ GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
     }
     r.gcv = gcv;
   } else {
-    r.gcv = lambda > 0 ? EvaluateGcv(u, z, lambda).gcv
+    r.gcv = lambda > 0 ? terms(lambda).gcv
                        : std::numeric_limits<double>::quiet_NaN();
   }
   r.lambda = lambda;
   r.iterations = std::min(it, options.gcv_max_iterations);
-  // w = (HᵀH + λI)⁻¹Hᵀy = Hᵀ(HHᵀ + λI)⁻¹y; at λ = 0 the pseudo-inverse.
-  Eigen::VectorXd coef(u.size());
-  for (Eigen::Index i = 0; i < u.size(); ++i) {
-    const double d = u[i] + lambda;
-    coef[i] = d > 1e-14 * u_max ? z[i] / d : 0.0;
+  // w = (HᵀH + λI)⁻¹Hᵀy = V diag(σ/(σ² + λ)) Uᵀy; at λ = 0 the
+  // pseudo-inverse.
+  Eigen::VectorXd coef(sigma.size());
+  for (Eigen::Index i = 0; i < sigma.size(); ++i) {
+    coef[i] = sigma[i] > sigma_floor ? sigma[i] * z[i] / (u[i] + lambda) : 0.0;
   }
-  r.weights = H.transpose() * (U * coef);
+  r.weights = svd.matrixV() * coef;
   return r;
 }
 
@@ -217,10 +239,14 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
     }
   }
 
-  // The affine term: y = Hw + Pa. Projecting onto the orthogonal complement
-  // Q of P's columns removes a, leaving a ridge regression of Qᵀy on QᵀH
-  // (the same eqs 4–9 with n − 4 samples); a is then the least-squares fit
-  // of the residual.
+  // The affine term: y = Hw + Pa with the side conditions Pᵀw = 0 (the
+  // standard multiquadric-plus-linear interpolant; without them the
+  // multiquadrics grow like |x| away from the landmarks and the morph
+  // swings by centimetres behind the head and under the chin). w = Qc with
+  // Q an orthonormal basis of null(Pᵀ) meets the conditions; Qᵀ removes a,
+  // leaving the ridge regression of Qᵀy on QᵀHQ (the same eqs 4–9 with
+  // n − 4 samples and parameters); a is then the least-squares fit of the
+  // residual y − Hw (exact when λ = 0).
   Eigen::MatrixXd P(n, 4);
   P.col(0).setOnes();
   P.rightCols(3) = source_points;
@@ -241,7 +267,8 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
     const Eigen::MatrixXd full_q = p_qr.householderQ();
     Q = full_q.rightCols(n - 4);
   }
-  const Eigen::MatrixXd H_fit = options.affine ? Eigen::MatrixXd(Q.transpose() * H) : H;
+  const Eigen::MatrixXd H_fit =
+      options.affine ? Eigen::MatrixXd(Q.transpose() * H * Q) : H;
 
   morph.weights_.resize(n, 3);
   RbfMorphSummary s;
@@ -253,9 +280,9 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
       throw SolverError("RBF morph: the regression for coordinate " +
                         std::to_string(c) + " is singular");
     }
-    morph.weights_.col(c) = r.weights;
+    morph.weights_.col(c) = options.affine ? Eigen::VectorXd(Q * r.weights) : r.weights;
     if (options.affine) {
-      const Eigen::VectorXd rest = y - H * r.weights;
+      const Eigen::VectorXd rest = y - H * morph.weights_.col(c);
       morph.affine_.col(c) = p_qr.solve(rest);
     }
     s.lambda[c] = r.lambda;

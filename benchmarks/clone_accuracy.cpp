@@ -1,0 +1,323 @@
+// Clone accuracy (issue 3, cases 2–4): builds the operator for each case and
+// configuration, clones the 8 issue expressions and prints the paper's eq. 20
+// per expression and its mean as JSON. For cases 3 and 4 it also measures the
+// correspondence itself against the benchmark's truth (binding.tsv: where
+// each target vertex lies on the original ICT surface): the distance from
+// the source point a target vertex is bound to (eq. 18) to the true one.
+//
+//   clone_accuracy [--case 2|3|4]... [--config NAME]... [key=value]...
+//
+// Without --case: 2, 3, 4. Without --config: "default". key=value overrides
+// options after the configuration is applied (see Override()). Data from
+// $EXCLONE_SHARED_DATA, else the configured EXCLONE_SHARED_DATA.
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "exclone/clone/clone_operator.h"
+#include "exclone/clone/evaluate.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/synth/procedural_head.h"
+
+namespace {
+
+using namespace exclone;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::vector<std::string> kExpressions = {
+    "jawOpen",     "mouthSmile_L", "browInnerUp_L", "eyeBlink_L",
+    "mouthPucker", "mouthFrown_R", "cheekPuff_L",   "noseSneer_L"};
+
+fs::path DataDir() {
+  if (const char* env = std::getenv("EXCLONE_SHARED_DATA")) return env;
+  return EXCLONE_SHARED_DATA_DEFAULT;
+}
+
+struct IctFacts {
+  std::vector<int> landmarks;  // 68 Multi-PIE + the two mouth corners
+  std::vector<std::string> names;
+};
+IctFacts ReadFacts(const fs::path& regions) {
+  IctFacts f;
+  std::ifstream in(regions);
+  std::string line;
+  int right = -1, left = -1;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    int v;
+    if (key == "landmarks_multipie68") {
+      while (ss >> v) f.landmarks.push_back(v);
+    } else if (key == "mouth_corner_right_subject") {
+      ss >> right;
+    } else if (key == "mouth_corner_left_subject") {
+      ss >> left;
+    }
+  }
+  for (std::size_t i = 0; i < f.landmarks.size(); ++i) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "mp68_%02d", static_cast<int>(i));
+    f.names.push_back(name);
+  }
+  f.landmarks.push_back(right);
+  f.names.push_back("mouth_corner_right");
+  f.landmarks.push_back(left);
+  f.names.push_back("mouth_corner_left");
+  return f;
+}
+
+// Landmarks given as positions (the issue: read at the same ICT ids of the
+// original-topology mesh of the person) snapped onto a remeshed target.
+clone::LandmarkSet PositionLandmarks(const Mesh& target, const Vertices& at,
+                                     const IctFacts& f) {
+  json j;
+  j["landmarks"] = json::array();
+  for (std::size_t i = 0; i < f.landmarks.size(); ++i) {
+    const auto p = at.row(f.landmarks[i]);
+    j["landmarks"].push_back({{"name", f.names[i]}, {"position", {p.x(), p.y(), p.z()}}});
+  }
+  return clone::ParseLandmarks(j.dump(), "landmarks", target);
+}
+
+struct Case {
+  std::string name;
+  Mesh source, target;
+  clone::LandmarkSet source_landmarks, target_landmarks;
+  std::vector<std::string> expressions;
+  std::vector<Vertices> source_deltas;    // per expression, #source×3
+  std::vector<Vertices> reference;        // per expression, target positions
+  Vertices true_source_point;             // per target vertex (may be empty)
+};
+
+Case IctCase(int which) {
+  const fs::path d = DataDir();
+  const fs::path ict = d / "faces/ict_facekit";
+  const fs::path bench =
+      d / (which == 3 ? "bench/ict_remeshed/identity_sample"
+                      : "bench/ict_affine/identity_sample");
+  Case c;
+  c.name = "case" + std::to_string(which);
+  c.source = ReadObj(ict / "neutral.obj");
+  c.target = ReadObj(bench / "target.obj");
+  const IctFacts f = ReadFacts(ict / "regions_and_landmarks.txt");
+  c.source_landmarks = clone::LandmarksFromVertices(c.source, f.landmarks, f.names);
+  const Vertices at =
+      ReadObj(which == 3 ? ict / "identities/identity_sample.obj"
+                         : bench / "identity_affine.obj")
+          .positions;
+  c.target_landmarks = PositionLandmarks(c.target, at, f);
+  for (const std::string& e : kExpressions) {
+    c.expressions.push_back(e);
+    c.source_deltas.push_back(ReadObjPositions(ict / "expressions" / (e + ".obj"),
+                                               c.source.num_vertices()) -
+                              c.source.positions);
+    c.reference.push_back(ReadObjPositions(bench / "reference" / (e + ".obj"),
+                                           c.target.num_vertices()));
+  }
+  // The truth of the correspondence: binding.tsv weights on the source.
+  std::ifstream in(d / "bench/ict_remeshed/identity_sample/binding.tsv");
+  std::string line;
+  c.true_source_point.setZero(c.target.num_vertices(), 3);
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      header = true;
+      continue;
+    }
+    std::istringstream ss(line);
+    int t, face, tri, v0, v1, v2;
+    double w0, w1, w2;
+    ss >> t >> face >> tri >> v0 >> v1 >> v2 >> w0 >> w1 >> w2;
+    c.true_source_point.row(t) = w0 * c.source.positions.row(v0) +
+                                 w1 * c.source.positions.row(v1) +
+                                 w2 * c.source.positions.row(v2);
+  }
+  return c;
+}
+
+clone::LandmarkSet SynthLandmarks(const synth::SynthHead& h, bool exact) {
+  json j;
+  j["landmarks"] = json::array();
+  for (const synth::SynthLandmark& l : h.landmarks) {
+    if (exact) {
+      const Vec3& p = l.surface_position;
+      j["landmarks"].push_back({{"name", l.name}, {"position", {p.x(), p.y(), p.z()}}});
+    } else {
+      j["landmarks"].push_back({{"name", l.name}, {"vertex", l.vertex.value()}});
+    }
+  }
+  return clone::ParseLandmarks(j.dump(), "landmarks", h.mesh);
+}
+
+// Built-in human head, regular → jittered tessellation; reference = the
+// analytic expressions evaluated on the jittered head. `exact`: landmarks at
+// the analytic surface points (else the nearest vertex on each mesh, as
+// `exclone synth head` writes them).
+Case SynthCase(bool exact) {
+  synth::HeadOptions a, b;
+  b.tessellation = synth::Tessellation::kJittered;
+  const synth::SynthHead ha = synth::MakeHead(a), hb = synth::MakeHead(b);
+  Case c;
+  c.name = exact ? "case2" : "case2_vertex_landmarks";
+  c.source = ha.mesh;
+  c.target = hb.mesh;
+  c.source_landmarks = SynthLandmarks(ha, exact);
+  c.target_landmarks = SynthLandmarks(hb, exact);
+  for (int i = 0; i < ha.expressions.size(); ++i) {
+    c.expressions.push_back(ha.expressions.names[i]);
+    c.source_deltas.push_back(ha.expressions.deltas[i]);
+    c.reference.push_back(hb.mesh.positions + hb.expressions.deltas[i]);
+  }
+  return c;
+}
+
+using Config = std::function<void(clone::CloneOptions&)>;
+
+std::map<std::string, Config> Configs() {
+  std::map<std::string, Config> m;
+  m["default"] = [](clone::CloneOptions&) {};
+  m["naive"] = [](clone::CloneOptions& o) { o = clone::NaiveBaselineOptions(); };
+  return m;
+}
+
+bool Override(clone::CloneOptions& o, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string k = kv.substr(0, eq);
+  const std::string v = kv.substr(eq + 1);
+  const double x = std::atof(v.c_str());
+  const bool b = v == "1" || v == "true";
+  if (k == "affine") o.morph.affine = b;
+  else if (k == "gcv") o.morph.estimate_lambda = b;
+  else if (k == "lambda") o.morph.lambda = x;
+  else if (k == "shape") o.morph.shape = x;
+  else if (k == "project") o.project_source = b;
+  else if (k == "closest") o.reverse = b ? clone::ReverseProjection::kClosestPoint
+                                         : clone::ReverseProjection::kCylindrical;
+  else if (k == "lips") o.use_lip_contact_line = b;
+  else if (k == "lip_points") o.lip_points_in_morph = b;
+  else if (k == "direction") o.adjustment.adjust_direction = b;
+  else if (k == "magnitude") o.adjustment.adjust_magnitude = b;
+  else if (k == "icp") o.icp_iterations = static_cast<int>(x);
+  else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
+  else if (k == "estimator") {
+    o.estimator = v == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian
+                  : v == "global-affine" ? clone::AdjustmentEstimator::kGlobalAffine
+                                         : clone::AdjustmentEstimator::kFramesAndBoxes;
+  } else if (k == "jacobian_smoothing") o.jacobian_smoothing_passes = static_cast<int>(x);
+  else return false;
+  return true;
+}
+
+json RunCase(const Case& c, const clone::CloneOptions& o) {
+  clone::CloneSummary s;
+  const clone::CloneOperator op = clone::CloneOperator::Build(
+      c.source, c.source_landmarks, c.target, c.target_landmarks, o, &s);
+  json r;
+  r["case"] = c.name;
+  r["build_seconds"] = s.seconds_total;
+  r["forward_misses"] = s.forward_misses;
+  r["forward_far_hits"] = s.forward_far_hits;
+  r["reverse_misses"] = s.reverse_misses;
+  r["reverse_far_hits"] = s.reverse_far_hits;
+  r["lips"] = s.source_lips + "/" + s.target_lips;
+  std::vector<clone::ExpressionError> errors;
+  for (std::size_t e = 0; e < c.expressions.size(); ++e) {
+    const Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);
+    errors.push_back(clone::EvaluateExpression(c.target.positions, c.reference[e],
+                                               result, {}, c.expressions[e]));
+    r["eq20"][c.expressions[e]] = errors.back().percent_of_motion;
+  }
+  r["mean_eq20"] = clone::Summarise(errors).mean_percent_of_motion;
+  if (c.true_source_point.rows() == c.target.num_vertices()) {
+    // Where each target vertex is bound on the source (eq. 18) vs the truth.
+    const Triangles& t = c.source.topology.triangles();
+    std::vector<double> d(c.target.num_vertices());
+    double sum = 0;
+    for (int i = 0; i < c.target.num_vertices(); ++i) {
+      const SurfacePoint& sp = op.target_bindings()[i];
+      Vec3 p = Vec3::Zero();
+      for (int k = 0; k < 3; ++k) {
+        p += sp.barycentric[k] *
+             c.source.positions.row(t(sp.triangle.value(), k)).transpose();
+      }
+      d[i] = (p - c.true_source_point.row(i).transpose()).norm();
+      sum += d[i];
+    }
+    std::vector<double> sorted = d;
+    std::sort(sorted.begin(), sorted.end());
+    r["binding_error_cm"] = {{"mean", sum / d.size()},
+                             {"median", sorted[sorted.size() / 2]},
+                             {"p95", sorted[sorted.size() * 95 / 100]},
+                             {"max", sorted.back()}};
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> cases;
+  std::vector<std::string> configs, overrides;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--case" && i + 1 < argc) {
+      cases.push_back(std::atoi(argv[++i]));
+    } else if (a == "--config" && i + 1 < argc) {
+      configs.push_back(argv[++i]);
+    } else {
+      overrides.push_back(a);
+    }
+  }
+  if (cases.empty()) cases = {2, 3, 4};
+  if (configs.empty()) configs = {"default"};
+  const auto known = Configs();
+  try {
+    for (int which : cases) {
+      std::vector<Case> cs;
+      if (which == 2) {
+        cs.push_back(SynthCase(true));
+        cs.push_back(SynthCase(false));
+      } else {
+        cs.push_back(IctCase(which));
+      }
+      for (const Case& c : cs) {
+        for (const std::string& name : configs) {
+          clone::CloneOptions o;
+          const auto it = known.find(name);
+          if (it == known.end()) {
+            std::cerr << "unknown configuration " << name << "\n";
+            return 2;
+          }
+          it->second(o);
+          for (const std::string& kv : overrides) {
+            if (!Override(o, kv)) {
+              std::cerr << "bad override " << kv << "\n";
+              return 2;
+            }
+          }
+          json r = RunCase(c, o);
+          r["config"] = name;
+          r["overrides"] = overrides;
+          std::cout << r.dump() << std::endl;
+        }
+      }
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "clone_accuracy: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
