@@ -98,7 +98,61 @@ struct Case {
   std::vector<Vertices> source_deltas;    // per expression, #source×3
   std::vector<Vertices> reference;        // per expression, target positions
   Vertices true_source_point;             // per target vertex (may be empty)
+  /// Case 2: eq. 20 of the source deltas interpolated linearly at the exact
+  /// (u, v) of each target vertex (the floor any binding can reach).
+  std::vector<clone::ExpressionError> interpolation_floor;
 };
+
+// Barycentric lookup of every target vertex's (u, v) in the source's (u, v)
+// triangles (as tests/synth/expressions_test.cpp does); unlocated vertices
+// (the u seam, the pole fan) keep their exact delta.
+std::vector<clone::ExpressionError> InterpolationFloor(
+    const synth::SynthHead& from, const synth::SynthHead& to) {
+  const Triangles& tris = from.mesh.topology.triangles();
+  constexpr int kBuckets = 128;
+  std::vector<std::vector<int>> buckets(kBuckets * kBuckets);
+  auto bucket = [](double x) {
+    return std::clamp(static_cast<int>(x * kBuckets), 0, kBuckets - 1);
+  };
+  for (int t = 0; t < tris.rows(); ++t) {
+    Eigen::AlignedBox2d box;
+    bool pole = false;
+    for (int k = 0; k < 3; ++k) {
+      box.extend(from.parameters[tris(t, k)]);
+      pole |= tris(t, k) == 0;
+    }
+    if (pole || box.sizes().x() > 0.5) continue;
+    for (int i = bucket(box.min().x()); i <= bucket(box.max().x()); ++i)
+      for (int j = bucket(box.min().y()); j <= bucket(box.max().y()); ++j)
+        buckets[i * kBuckets + j].push_back(t);
+  }
+  std::vector<clone::ExpressionError> errors;
+  for (int e = 0; e < from.expressions.size(); ++e) {
+    const Vertices& d = from.expressions.deltas[e];
+    Vertices result = to.mesh.positions + to.expressions.deltas[e];
+    for (int v = 0; v < to.mesh.num_vertices(); ++v) {
+      Vec2 q = to.parameters[v];
+      q.y() -= 1e-9 * to.lip_side[v];
+      for (int t : buckets[bucket(q.x()) * kBuckets + bucket(q.y())]) {
+        const Vec2 a = from.parameters[tris(t, 0)];
+        const Vec2 b = from.parameters[tris(t, 1)];
+        const Vec2 c = from.parameters[tris(t, 2)];
+        Eigen::Matrix2d m;
+        m << b - a, c - a;
+        const Vec2 w = m.inverse() * (q - a);
+        if (w.minCoeff() < -1e-12 || w.sum() > 1 + 1e-12) continue;
+        result.row(v) = to.mesh.positions.row(v) +
+                        (1 - w.sum()) * d.row(tris(t, 0)) +
+                        w.x() * d.row(tris(t, 1)) + w.y() * d.row(tris(t, 2));
+        break;
+      }
+    }
+    errors.push_back(clone::EvaluateExpression(
+        to.mesh.positions, to.mesh.positions + to.expressions.deltas[e], result,
+        {}, to.expressions.names[e]));
+  }
+  return errors;
+}
 
 Case IctCase(int which) {
   const fs::path d = DataDir();
@@ -180,6 +234,7 @@ Case SynthCase(bool exact) {
     c.source_deltas.push_back(ha.expressions.deltas[i]);
     c.reference.push_back(hb.mesh.positions + hb.expressions.deltas[i]);
   }
+  c.interpolation_floor = InterpolationFloor(ha, hb);
   return c;
 }
 
@@ -241,6 +296,13 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
     r["eq20"][c.expressions[e]] = errors.back().percent_of_motion;
   }
   r["mean_eq20"] = clone::Summarise(errors).mean_percent_of_motion;
+  if (!c.interpolation_floor.empty()) {
+    for (const auto& e : c.interpolation_floor) {
+      r["interpolation_floor"]["eq20"][e.name] = e.percent_of_motion;
+    }
+    r["interpolation_floor"]["mean_eq20"] =
+        clone::Summarise(c.interpolation_floor).mean_percent_of_motion;
+  }
   if (c.true_source_point.rows() == c.target.num_vertices()) {
     // Where each target vertex is bound on the source (eq. 18) vs the truth.
     const Triangles& t = c.source.topology.triangles();
