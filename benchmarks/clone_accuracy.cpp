@@ -265,6 +265,8 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "lip_points") o.lip_points_in_morph = b;
   else if (k == "direction") o.adjustment.adjust_direction = b;
   else if (k == "magnitude") o.adjustment.adjust_magnitude = b;
+  else if (k == "loops") o.boundary_loop_points = b;
+  else if (k == "loop_spacing") o.boundary.spacing = x;
   else if (k == "icp") o.icp_iterations = static_cast<int>(x);
   else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
   else if (k == "estimator") {
@@ -288,6 +290,7 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   r["reverse_misses"] = s.reverse_misses;
   r["reverse_far_hits"] = s.reverse_far_hits;
   r["lips"] = s.source_lips + "/" + s.target_lips;
+  r["boundary"] = {s.num_boundary_loops, s.num_boundary_correspondences};
   std::vector<clone::ExpressionError> errors;
   for (std::size_t e = 0; e < c.expressions.size(); ++e) {
     const Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);
@@ -317,6 +320,22 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
       }
       d[i] = (p - c.true_source_point.row(i).transpose()).norm();
       sum += d[i];
+    }
+    if (const char* dump = std::getenv("CLONE_ACCURACY_DUMP")) {
+      // Per target vertex: position, binding error (cm), |reference motion|
+      // and |error| of each expression (cm), for offline analysis.
+      std::ofstream out(dump);
+      std::vector<Vertices> cloned;
+      for (const Vertices& m : c.source_deltas) cloned.push_back(op.ApplyMotion(m));
+      for (int i = 0; i < c.target.num_vertices(); ++i) {
+        out << c.target.positions.row(i) << " " << d[i];
+        for (std::size_t e = 0; e < c.expressions.size(); ++e) {
+          const Vec3 m = (c.reference[e].row(i) - c.target.positions.row(i)).transpose();
+          const Vec3 res = cloned[e].row(i).transpose();
+          out << " " << m.norm() << " " << (res - m).norm();
+        }
+        out << "\n";
+      }
     }
     std::vector<double> sorted = d;
     std::sort(sorted.begin(), sorted.end());

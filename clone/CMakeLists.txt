@@ -8,6 +8,7 @@ exclone_add_library(NAME clone
     src/cylindrical_projection.cpp
     src/motion_adjustment.cpp
     src/lip_contact_line.cpp
+    src/boundary_correspondence.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
     src/landmark_search.cpp

@@ -13,6 +13,7 @@
 
 #include <Eigen/QR>
 
+#include "exclone/clone/boundary_correspondence.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -87,6 +88,10 @@ bool CloneOptions::Check(std::string* why) const {
   }
   if (!projection.Check(&w)) {
     if (why) *why = "projection: " + w;
+    return false;
+  }
+  if (!boundary.Check(&w)) {
+    if (why) *why = "boundary: " + w;
     return false;
   }
   if (!adjustment.Check(&w)) {
@@ -334,6 +339,7 @@ class CloneBuilder {
     }
     RbfMorphSummary ms;
     morph_ = RbfMorph::Fit(S, D, o_.morph, &ms, names);
+    if (o_.boundary_loop_points) AddBoundaryLoops(&S, &D, &names, &ms);
     const RbfMorph& morph = morph_;
     s_.lambda = ms.lambda;
     s_.gcv = ms.gcv;
@@ -345,6 +351,31 @@ class CloneBuilder {
       throw SolverError("RBF morph produced non-finite positions");
     }
     s_.seconds_morph = Seconds(start);
+  }
+
+  // Points along matched boundary loops (neck cut, eye openings, an open
+  // slit not already paired as lip lines) become extra centres; refit.
+  void AddBoundaryLoops(Vertices* S, Vertices* D, std::vector<std::string>* names,
+                        RbfMorphSummary* ms) {
+    std::vector<char> skip(source_.num_vertices(), 0);
+    if (o_.lip_points_in_morph && op_.source_lips_.found()) {
+      for (int v : op_.source_lips_.upper) skip[v] = 1;
+      for (int v : op_.source_lips_.lower) skip[v] = 1;
+    }
+    const BoundaryPairs bp =
+        MatchBoundaryLoops(source_, morph_.Apply(source_.positions), target_,
+                           skip, *S, o_.boundary);
+    s_.num_boundary_loops = bp.loops_matched;
+    s_.num_boundary_correspondences = static_cast<int>(bp.source.rows());
+    if (bp.source.rows() == 0) return;
+    const Eigen::Index n = S->rows(), k = bp.source.rows();
+    Vertices S2(n + k, 3), D2(n + k, 3);
+    S2 << *S, bp.source;
+    D2 << *D, bp.target;
+    *S = std::move(S2);
+    *D = std::move(D2);
+    names->insert(names->end(), bp.names.begin(), bp.names.end());
+    morph_ = RbfMorph::Fit(*S, *D, o_.morph, ms, *names);
   }
 
   // Non-rigid ICP: farthest-point samples of the source (seeded by the

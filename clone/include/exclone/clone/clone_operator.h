@@ -20,6 +20,7 @@
 
 #include <Eigen/SparseCore>
 
+#include "exclone/clone/boundary_correspondence.h"
 #include "exclone/clone/cylindrical_projection.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/lip_contact_line.h"
@@ -74,6 +75,11 @@ struct CloneOptions {
   /// lip_point_stride-th source lip vertex is used (1: all, the paper).
   bool lip_points_in_morph = true;
   int lip_point_stride = 1;
+  /// Pair points along matched boundary loops (neck cut, eye openings, an
+  /// open mouth slit not paired as lip lines) as extra RBF correspondences
+  /// (boundary_correspondence.h; not in the paper).
+  bool boundary_loop_points = false;
+  BoundaryCorrespondenceOptions boundary;
   /// Correspondence refinement (non-rigid ICP, not in the paper): after the
   /// landmark morph, icp_samples farthest-point-sampled source vertices are
   /// added as extra RBF centres whose targets are the closest target-surface
@@ -100,6 +106,8 @@ struct CloneSummary {
   int num_target_vertices = 0;
   int num_landmarks = 0;             ///< matched by name
   int num_lip_correspondences = 0;   ///< added by eq. 19
+  int num_boundary_loops = 0;        ///< boundary loops matched
+  int num_boundary_correspondences = 0;  ///< loop points added
   Eigen::Vector3d lambda = Eigen::Vector3d::Zero();  ///< RBF λ per x, y, z
   Eigen::Vector3d gcv = Eigen::Vector3d::Zero();     ///< RBF GCV per x, y, z
   Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
