@@ -268,6 +268,7 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "loops") o.boundary_loop_points = b;
   else if (k == "loop_spacing") o.boundary.spacing = x;
   else if (k == "icp") o.icp_iterations = static_cast<int>(x);
+  else if (k == "icp_plane") o.icp_point_to_plane = b;
   else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
   else if (k == "estimator") {
     o.estimator = v == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian

@@ -407,11 +407,30 @@ class CloneBuilder {
       S2.row(S.rows() + i) = P.row(samples[i]);
       if (!names2.empty()) names2.push_back("icp_" + std::to_string(i));
     }
+    const Vertices normals = o_.icp_point_to_plane
+                                 ? VertexNormals(target_.topology, target_.positions)
+                                 : Vertices();
+    const Triangles& tt = target_.topology.triangles();
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
         const auto hit = tree.ClosestPoint(q);
-        D2.row(S.rows() + i) = (hit ? hit->point : q).transpose();
+        Vec3 goal = hit ? hit->point : q;
+        if (hit && o_.icp_point_to_plane) {
+          // Move only along the target's (interpolated) normal: the
+          // tangential position stays the smooth morph's, instead of the
+          // closest point's, which jumps across facets.
+          Vec3 nrm = Vec3::Zero();
+          for (int k = 0; k < 3; ++k) {
+            nrm += hit->barycentric[k] *
+                   normals.row(tt(hit->triangle.value(), k)).transpose();
+          }
+          if (nrm.norm() > 0) {
+            nrm.normalize();
+            goal = q + (hit->point - q).dot(nrm) * nrm;
+          }
+        }
+        D2.row(S.rows() + i) = goal.transpose();
       }
       RbfMorphSummary ms;
       morph_ = RbfMorph::Fit(S2, D2, o_.morph, &ms, names2);

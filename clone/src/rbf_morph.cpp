@@ -62,6 +62,21 @@ GcvTerms EvaluateGcv(const Eigen::VectorXd& u, const Eigen::VectorXd& z,
   return t;
 }
 
+// Eqs 6–9 need the spectrum of HHᵀ and the projections of y on its
+// eigenvectors. They come from the thin SVD H = U Σ Vᵀ (u_i = σ_i²,
+// z = Uᵀy) rather than from an eigen-decomposition of HHᵀ: forming HHᵀ
+// squares the condition number, and multiquadric systems are badly
+// conditioned (≈1e8 for 70 face landmarks), so that route lost the
+// interpolation (λ = 0) to truncated eigenvalues. One decomposition serves
+// the three coordinates.
+Eigen::BDCSVD<Eigen::MatrixXd> DecomposeDesign(const Eigen::MatrixXd& H) {
+  Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  if (svd.info() != Eigen::Success) {
+    throw SolverError("RBF morph: singular value decomposition failed");
+  }
+  return svd;
+}
+
 }  // namespace
 
 bool RbfMorphOptions::Check(std::string* why) const {
@@ -81,21 +96,23 @@ bool RbfMorphOptions::Check(std::string* why) const {
   return true;
 }
 
+// Eqs 4–9 for one target column, from the decomposition of its design.
+static GcvRegression RidgeGcvFromSvd(const Eigen::BDCSVD<Eigen::MatrixXd>& svd,
+                                     Eigen::Index n, const Eigen::VectorXd& y,
+                                     const RbfMorphOptions& options);
+
 GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
                        const RbfMorphOptions& options) {
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd = DecomposeDesign(H);
+  return RidgeGcvFromSvd(svd, H.rows(), y, options);
+}
+
+static GcvRegression RidgeGcvFromSvd(const Eigen::BDCSVD<Eigen::MatrixXd>& svd,
+                                     Eigen::Index n, const Eigen::VectorXd& y,
+                                     const RbfMorphOptions& options) {
   GcvRegression r;
-  // Eqs 6–9 need the spectrum of HHᵀ and the projections of y on its
-  // eigenvectors. They come from the thin SVD H = U Σ Vᵀ (u_i = σ_i²,
-  // z = Uᵀy) rather than from an eigen-decomposition of HHᵀ: forming HHᵀ
-  // squares the condition number, and multiquadric systems are badly
-  // conditioned (≈1e8 for 70 face landmarks), so the old route lost the
-  // interpolation (λ = 0) to truncated eigenvalues. The n − r directions
-  // outside range(H) have u = 0: they add their part of y to eᵀe and 1 each
-  // to n − γ.
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  if (svd.info() != Eigen::Success) {
-    throw SolverError("RBF morph: singular value decomposition failed");
-  }
+  // The n − r directions outside range(H) have u = 0: they add their part
+  // of y to eᵀe and 1 each to n − γ.
   const Eigen::VectorXd sigma = svd.singularValues();
   const double sigma_max = sigma.size() ? std::max(sigma[0], 1e-300) : 1e-300;
   // Singular values below this are numerically zero (treated as u = 0).
@@ -103,7 +120,6 @@ GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
   const Eigen::VectorXd z = svd.matrixU().transpose() * y;
   const double y_outside =
       std::max(0.0, y.squaredNorm() - z.squaredNorm());  // ‖y‖² off range(U)
-  const Eigen::Index n = H.rows();
   Eigen::VectorXd u(sigma.size());
   for (Eigen::Index i = 0; i < sigma.size(); ++i) {
     u[i] = sigma[i] > sigma_floor ? sigma[i] * sigma[i] : 0.0;
@@ -272,10 +288,11 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
 
   morph.weights_.resize(n, 3);
   RbfMorphSummary s;
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd = DecomposeDesign(H_fit);
   for (int c = 0; c < 3; ++c) {
     const Eigen::VectorXd y = target_points.col(c);
     const Eigen::VectorXd y_fit = options.affine ? Eigen::VectorXd(Q.transpose() * y) : y;
-    const GcvRegression r = RidgeGcv(H_fit, y_fit, options);
+    const GcvRegression r = RidgeGcvFromSvd(svd, H_fit.rows(), y_fit, options);
     if (!r.weights.allFinite()) {
       throw SolverError("RBF morph: the regression for coordinate " +
                         std::to_string(c) + " is singular");

@@ -87,6 +87,9 @@ struct CloneOptions {
   /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
   int icp_iterations = 0;
   int icp_samples = 300;
+  /// ICP targets move the morphed sample along the target normal at its
+  /// closest point only (point-to-plane) instead of onto the closest point.
+  bool icp_point_to_plane = false;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
