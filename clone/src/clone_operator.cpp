@@ -59,21 +59,18 @@ void CheckMesh(const Mesh& mesh, const std::string& what) {
   }
 }
 
-// Allowed triangles for points of lip label `side`: the triangles of the
-// mouth region (a vertex labelled either lip) without any vertex of the
-// other lip. Lip-labelled points lie near the mouth, so the region is all
-// they need, and the trees over it stay small.
+// Allowed triangles for points of lip label `side`: every triangle without
+// a vertex of the other lip. (Restricting them to the labelled mouth region
+// as well pinned points near the region's edge, e.g. under the nose, to
+// that edge whenever the two meshes' regions differ in extent.)
 std::vector<char> AllowedTriangles(const MeshTopology& topo,
                                    const std::vector<int>& labels, int side) {
   const Triangles& t = topo.triangles();
   std::vector<char> ok(t.rows(), 0);
   for (Eigen::Index i = 0; i < t.rows(); ++i) {
-    bool in_region = false, other = false;
-    for (int k = 0; k < 3; ++k) {
-      in_region |= labels[t(i, k)] != 0;
-      other |= labels[t(i, k)] == -side;
-    }
-    ok[i] = in_region && !other;
+    bool other = false;
+    for (int k = 0; k < 3; ++k) other |= labels[t(i, k)] == -side;
+    ok[i] = !other;
   }
   return ok;
 }
