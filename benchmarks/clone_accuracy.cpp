@@ -244,6 +244,7 @@ std::map<std::string, Config> Configs() {
   std::map<std::string, Config> m;
   m["default"] = [](clone::CloneOptions&) {};
   m["naive"] = [](clone::CloneOptions& o) { o = clone::NaiveBaselineOptions(); };
+  m["paper"] = [](clone::CloneOptions& o) { o = clone::PaperOptions(); };
   return m;
 }
 
@@ -273,6 +274,9 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "estimator") {
     o.estimator = v == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian
                   : v == "global-affine" ? clone::AdjustmentEstimator::kGlobalAffine
+                  : v == "none"          ? (o.adjustment.adjust_direction = false,
+                                            o.adjustment.adjust_magnitude = false,
+                                            clone::AdjustmentEstimator::kGlobalAffine)
                                          : clone::AdjustmentEstimator::kFramesAndBoxes;
   } else if (k == "jacobian_smoothing") o.jacobian_smoothing_passes = static_cast<int>(x);
   else return false;
@@ -369,7 +373,18 @@ int main(int argc, char** argv) {
   try {
     for (int which : cases) {
       std::vector<Case> cs;
-      if (which == 2) {
+      if (which == 1) {
+        // ICT self-clone: source = target = neutral.obj.
+        Case c = IctCase(3);
+        c.name = "case1";
+        c.target = c.source;
+        c.target_landmarks = c.source_landmarks;
+        for (std::size_t e = 0; e < c.expressions.size(); ++e) {
+          c.reference[e] = c.source.positions + c.source_deltas[e];
+        }
+        c.true_source_point = c.source.positions;
+        cs.push_back(std::move(c));
+      } else if (which == 2) {
         cs.push_back(SynthCase(true));
         cs.push_back(SynthCase(false));
       } else {

@@ -21,7 +21,8 @@ int RunClone(int argc, char** argv) {
   bool affine = false, naive = false, no_lips = false, no_projection = false,
        no_direction = false, no_magnitude = false, closest = false;
   double lambda = -1;
-  std::string estimator = "paper";
+  std::string estimator;
+  bool paper = false, pure = false, cylindrical = false, no_loops = false;
   bool no_lip_points = false, gcv = false;
   int icp_iterations = -1, icp_samples = 0;
   int jacobian_smoothing = 0;
@@ -39,9 +40,21 @@ int RunClone(int argc, char** argv) {
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--save-operator", save, "save the built operator here");
   app.add_option("--frame-rate", o.frame_rate, "frame rate recorded for PC2 input");
+  app.add_flag("--paper", paper,
+               "the paper's section 2 exactly: pure multiquadrics, cylindrical "
+               "projection both ways, frames + boxes adjustment, lip lines; no "
+               "boundary loops, no ICP (other flags then modify it)");
   app.add_flag("--affine", affine,
-               "add an affine term to the RBF morph (reproduces affine maps; "
-               "not in the paper)");
+               "add the affine term to the RBF morph (the default; with "
+               "--paper)");
+  app.add_flag("--pure-multiquadric", pure,
+               "the paper's morph without the affine term");
+  app.add_flag("--cylindrical", cylindrical,
+               "project the morphed source and the target vertices with the "
+               "paper's cylindrical projection (default: morph + closest point)");
+  app.add_flag("--no-boundary-loops", no_loops,
+               "do not pair the boundary loops (neck cut, eye openings, open "
+               "slit) as extra RBF correspondences");
   double rbf_shape = -1;
   app.add_option("--rbf-shape", rbf_shape,
                  "constant Hardy shape s (mesh units); default: each centre's "
@@ -49,9 +62,10 @@ int RunClone(int argc, char** argv) {
   app.add_option("--lambda", lambda,
                  "fixed ridge lambda instead of the GCV estimate (0: interpolate)");
   app.add_option("--icp-iterations", icp_iterations,
-                 "closest-point refinement passes of the RBF morph (0: off)");
+                 "closest-point refinement passes of the RBF morph (default 3; "
+                 "0: off)");
   app.add_option("--icp-samples", icp_samples,
-                 "farthest-point source samples added per refinement pass");
+                 "farthest-point source samples added (default 1000)");
   app.add_flag("--gcv", gcv, "estimate lambda by GCV (the default; use with --naive)");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
@@ -61,10 +75,11 @@ int RunClone(int argc, char** argv) {
                "keep the lip handling but do not add the lip lines to the RBF "
                "correspondences");
   app.add_option("--estimator", estimator,
-                 "motion adjustment: paper (frames + boxes, eqs 11-16), "
-                 "jacobian (polar split of the RBF morph's Jacobian) or "
-                 "global-affine (landmark affine fit)")
-      ->check(CLI::IsMember({"paper", "jacobian", "global-affine"}));
+                 "motion adjustment: global-affine (default: polar split of the "
+                 "landmarks' affine fit), paper (frames + boxes, eqs 11-16), "
+                 "jacobian (polar split of the RBF morph's Jacobian) or none "
+                 "(copy the motion)")
+      ->check(CLI::IsMember({"paper", "jacobian", "global-affine", "none"}));
   app.add_option("--jacobian-smoothing", jacobian_smoothing,
                  "1-ring smoothing passes of the Jacobians (--estimator jacobian)");
   app.add_flag("--no-projection", no_projection,
@@ -90,9 +105,16 @@ int RunClone(int argc, char** argv) {
   o.animation = anim;
   o.out = out;
   o.save_operator = save;
+  if (paper) o.clone = clone::PaperOptions();
   if (naive) o.clone = clone::NaiveBaselineOptions();
   o.clone.morph.shape = rbf_shape;
   if (affine) o.clone.morph.affine = true;
+  if (pure) o.clone.morph.affine = false;
+  if (cylindrical) {
+    o.clone.project_source = true;
+    o.clone.reverse = clone::ReverseProjection::kCylindrical;
+  }
+  if (no_loops) o.clone.boundary_loop_points = false;
   if (gcv) {
     o.clone.morph.estimate_lambda = true;
     o.clone.morph.lambda = 1e-2;
@@ -109,6 +131,11 @@ int RunClone(int argc, char** argv) {
     o.clone.estimator = clone::AdjustmentEstimator::kMorphJacobian;
   } else if (estimator == "global-affine") {
     o.clone.estimator = clone::AdjustmentEstimator::kGlobalAffine;
+  } else if (estimator == "paper") {
+    o.clone.estimator = clone::AdjustmentEstimator::kFramesAndBoxes;
+  } else if (estimator == "none") {
+    o.clone.adjustment.adjust_direction = false;
+    o.clone.adjustment.adjust_magnitude = false;
   }
   o.clone.jacobian_smoothing_passes = jacobian_smoothing;
   if (no_projection) o.clone.project_source = false;

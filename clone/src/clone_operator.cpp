@@ -124,6 +124,22 @@ CloneOptions NaiveBaselineOptions() {
   o.adjustment.adjust_direction = false;
   o.adjustment.adjust_magnitude = false;
   o.use_lip_contact_line = false;
+  o.boundary_loop_points = false;
+  o.icp_iterations = 0;
+  return o;
+}
+
+CloneOptions PaperOptions() {
+  CloneOptions o;
+  o.morph = RbfMorphOptions{};  // pure multiquadrics, Hardy s_j, GCV λ
+  o.project_source = true;
+  o.reverse = ReverseProjection::kCylindrical;
+  o.estimator = AdjustmentEstimator::kFramesAndBoxes;
+  o.adjustment = MotionAdjustmentOptions{};
+  o.use_lip_contact_line = true;
+  o.lip_points_in_morph = true;
+  o.boundary_loop_points = false;
+  o.icp_iterations = 0;
   return o;
 }
 
@@ -387,10 +403,13 @@ class CloneBuilder {
     for (int v = 0; v < n; ++v) {
       d2(v) = (S.rowwise() - P.row(v)).rowwise().squaredNorm().minCoeff();
     }
+    // Samples stop short of the existing centres (and of duplicated
+    // vertices): two centres closer than this make the system singular.
+    const double min_gap = 1e-3 * BoundingBox(P).diagonal().norm();
     std::vector<int> samples;
     for (int i = 0; i < k; ++i) {
       int best = 0;
-      if (d2.maxCoeff(&best) <= 0) break;
+      if (d2.maxCoeff(&best) <= min_gap * min_gap) break;
       samples.push_back(best);
       d2 = d2.cwiseMin((P.rowwise() - P.row(best)).rowwise().squaredNorm());
     }

@@ -116,9 +116,10 @@ TEST(CloneOperator, AnisotropicTargetIsFollowedByTheAdjustments) {
   auto rms = [&](const Vertices& got) {
     return std::sqrt((got - expected).rowwise().squaredNorm().mean());
   };
+  CloneOptions frames = WithAffine();
+  frames.estimator = AdjustmentEstimator::kFramesAndBoxes;
   const double adjusted =
-      rms(CloneOperator::Build(head.mesh, sl, target, tl, WithAffine())
-              .ApplyMotion(m));
+      rms(CloneOperator::Build(head.mesh, sl, target, tl, frames).ApplyMotion(m));
   CloneOptions plain = WithAffine();
   plain.adjustment.adjust_direction = false;
   plain.adjustment.adjust_magnitude = false;
@@ -150,7 +151,7 @@ TEST(CloneOperator, ApplyEqualsThePerVertexFormula) {
   const test::TestHead src = test::MakeTestHead(18, 24, false);
   const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
   const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
-  CloneOptions o;  // the paper's defaults: pure multiquadrics, GCV λ
+  const CloneOptions o = PaperOptions();  // pure multiquadrics, GCV λ
   CloneSummary s;
   const CloneOperator op =
       CloneOperator::Build(src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,

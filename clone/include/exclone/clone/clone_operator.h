@@ -56,10 +56,18 @@ enum class AdjustmentEstimator {
 };
 
 struct CloneOptions {
-  RbfMorphOptions morph;
+  /// The default morph adds the affine term to the paper's multiquadrics
+  /// (λ by GCV, Hardy s_j): it reproduces the identity and any affine map
+  /// of the landmarks, which the pure morph does not (PaperOptions()).
+  RbfMorphOptions morph{/*estimate_lambda=*/true, /*lambda=*/1e-2,
+                        /*gcv_tolerance=*/1e-6, /*gcv_max_iterations=*/500,
+                        /*affine=*/true, /*shape=*/-1.0};
   CylindricalProjectionOptions projection;
   MotionAdjustmentOptions adjustment;
-  AdjustmentEstimator estimator = AdjustmentEstimator::kFramesAndBoxes;
+  /// Default: kGlobalAffine (measured best on issue 3's cases 3–4 and the
+  /// one that carries units, pose and anisotropic scale of any target);
+  /// the paper's is kFramesAndBoxes (PaperOptions()).
+  AdjustmentEstimator estimator = AdjustmentEstimator::kGlobalAffine;
   /// kMorphJacobian: passes of 1-ring averaging of the Jacobians over the
   /// source mesh before the polar split (the RBF's Jacobian varies at the
   /// scale of the landmark spacing; the paper smooths its factors too).
@@ -67,8 +75,12 @@ struct CloneOptions {
   LipOptions lips;
   /// Project the morphed source onto the target (§2.1.2). false: the
   /// deformed source is the morph alone.
-  bool project_source = true;
-  ReverseProjection reverse = ReverseProjection::kCylindrical;
+  /// Default off: the morph alone is the deformed source and each target
+  /// vertex takes its closest point on it (the paper's cylindrical
+  /// projection both ways costs 1–3 points of eq. 20 on issue 3's cases:
+  /// radial rays slide tangentially where the face is oblique to the axis).
+  bool project_source = false;
+  ReverseProjection reverse = ReverseProjection::kClosestPoint;
   /// Handle the lip contact line (§2.3) when it is found on both meshes.
   bool use_lip_contact_line = true;
   /// Add the lip lines' points to the RBF correspondences (eq. 19). Every
@@ -78,15 +90,15 @@ struct CloneOptions {
   /// Pair points along matched boundary loops (neck cut, eye openings, an
   /// open mouth slit not paired as lip lines) as extra RBF correspondences
   /// (boundary_correspondence.h; not in the paper).
-  bool boundary_loop_points = false;
+  bool boundary_loop_points = true;
   BoundaryCorrespondenceOptions boundary;
   /// Correspondence refinement (non-rigid ICP, not in the paper): after the
   /// landmark morph, icp_samples farthest-point-sampled source vertices are
   /// added as extra RBF centres whose targets are the closest target-surface
   /// points to their morphed positions; the morph is refitted (λ as in
   /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
-  int icp_iterations = 0;
-  int icp_samples = 300;
+  int icp_iterations = 3;
+  int icp_samples = 1000;
   /// ICP targets move the morphed sample along the target normal at its
   /// closest point only (point-to-plane) instead of onto the closest point.
   bool icp_point_to_plane = false;
@@ -103,6 +115,13 @@ struct CloneOptions {
 /// source, closest point from each target vertex to the warped source, and
 /// the unadjusted motion copied with barycentric weights; no lip handling.
 CloneOptions NaiveBaselineOptions();
+
+/// The paper's §2 exactly: pure Hardy multiquadrics (s_j = nearest other
+/// centre, λ by GCV), cylindrical projection of the morphed source and of
+/// the target vertices, frames-and-boxes direction and magnitude
+/// adjustment (eqs 11–16), lip contact lines with eq. 19 points; no
+/// boundary loops, no ICP.
+CloneOptions PaperOptions();
 
 struct CloneSummary {
   int num_source_vertices = 0;
