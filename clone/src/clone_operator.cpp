@@ -448,8 +448,32 @@ class CloneBuilder {
         }
         D2.row(S.rows() + i) = goal.transpose();
       }
+      // Samples whose goal coincides with another centre's target (several
+      // samples snap to one mouth-corner vertex) would make the system
+      // singular: keep the first of each.
+      const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
+      std::vector<Eigen::Index> keep;
+      for (Eigen::Index r = 0; r < S2.rows(); ++r) {
+        bool clash = false;
+        if (r >= S.rows()) {
+          for (Eigen::Index q : keep) {
+            if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
+              clash = true;
+              break;
+            }
+          }
+        }
+        if (!clash) keep.push_back(r);
+      }
+      Vertices S3(keep.size(), 3), D3(keep.size(), 3);
+      std::vector<std::string> names3;
+      for (std::size_t r = 0; r < keep.size(); ++r) {
+        S3.row(r) = S2.row(keep[r]);
+        D3.row(r) = D2.row(keep[r]);
+        if (!names2.empty()) names3.push_back(names2[keep[r]]);
+      }
       RbfMorphSummary ms;
-      morph_ = RbfMorph::Fit(S2, D2, o_.morph, &ms, names2);
+      morph_ = RbfMorph::Fit(S3, D3, o_.morph, &ms, names3);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;
