@@ -520,8 +520,10 @@ class CloneBuilder {
       all.num_far_hits += r.num_far_hits;
     }
     if (closest_only) {
+      // The closest point is the method here, not a fallback: no misses.
       all.num_far_hits = 0;
       all.num_ray_hits = 0;
+      all.num_misses = 0;
     }
     return all;
   }
