@@ -3,6 +3,7 @@
 add_library(exclone_cli OBJECT
   cli_support.cpp
   command_registry.cpp
+  commands/batch.cpp
   commands/bind.cpp
   commands/clone.cpp
   commands/controls.cpp
@@ -15,6 +16,7 @@ add_library(exclone_cli OBJECT
   commands/inspect.cpp
   commands/landmarks.cpp
   commands/orient.cpp
+  commands/run.cpp
   commands/solve.cpp
   commands/synth_head.cpp
   commands/synth_recording.cpp
@@ -28,14 +30,17 @@ target_link_libraries(exclone_cli PUBLIC
   exclone::interchange
   exclone::capture
   exclone::solve
+  exclone::pipeline
   CLI11::CLI11
   nlohmann_json::nlohmann_json
 )
 target_compile_definitions(exclone_cli PRIVATE
-  EXCLONE_VERSION="${PROJECT_VERSION}")
+  EXCLONE_VERSION="${PROJECT_VERSION}"
+  EXCLONE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(EXCLONE_HAVE_VTK)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_VIEWER=1)
-  target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp)
+  target_sources(exclone_cli PRIVATE commands/render.cpp commands/view.cpp
+                                     view_scene.cpp)
   target_link_libraries(exclone_cli PUBLIC exclone::viewer)
   if(EXCLONE_HAVE_OPENCV)
     # Video output of `exclone render` (OpenCV stays out of viewer/).
@@ -46,8 +51,15 @@ endif()
 if(EXCLONE_HAVE_OPENCV)
   target_compile_definitions(exclone_cli PRIVATE EXCLONE_HAVE_OPENCV=1)
   # `exclone track` exists only when video capture is built.
-  target_sources(exclone_cli PRIVATE commands/track.cpp)
+  target_sources(exclone_cli PRIVATE commands/track.cpp
+                                     commands/solve_monocular.cpp
+                                     commands/video_eval.cpp)
   target_link_libraries(exclone_cli PUBLIC exclone::capture_video)
+  if(EXCLONE_HAVE_VTK)
+    # Rendered test recordings need both the viewer and the video writer.
+    target_sources(exclone_cli PRIVATE commands/synth_video.cpp
+                                       commands/video_sheet.cpp)
+  endif()
 endif()
 exclone_set_warnings(exclone_cli)
 
