@@ -32,3 +32,4 @@ if(EXCLONE_HAVE_VTK AND EXCLONE_HAVE_OPENCV)
   exclone_add_test(NAME apps_video XVFB
     SRCS video_session_test.cpp
     LINK_LIBS exclone_cli)
+endif()
