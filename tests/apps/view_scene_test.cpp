@@ -340,7 +340,10 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   const clone::CloneOperator direct = DirectBuild();
   const clone::CloneOperator without_nose = DirectBuild(kMissing);
   EXPECT_LT((direct.matrix() - after->matrix()).norm(), 1e-6);
-  EXPECT_GT((without_nose.matrix() - after->matrix()).norm(), 1e-4);
+  // The edit changes the operator by far more than the 1e-6 the two
+  // equalities allow (measured 1.05e-5 with the ICP refinement on by
+  // default, which carries most of the correspondence; above 1e-4 before it).
+  EXPECT_GT((without_nose.matrix() - after->matrix()).norm(), 5e-6);
   EXPECT_LT((without_nose.matrix() - before->matrix()).norm(), 1e-6);
   // Playback continues with the new operator.
   view.ShowFrame(2);

@@ -4,6 +4,8 @@
 // hits reported, clear errors for bad job files. Contact sheets are drawn
 // when a display is available (the tests run under xvfb-run) and are then
 // part of the byte comparisons; without one they are skipped by the library.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <map>
@@ -72,9 +74,11 @@ std::string TinyJob() {
 class BatchTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    // CreateTestDir() needs a running test; the suite shares one folder.
+    // CreateTestDir() needs a running test; the suite shares one folder,
+    // one per process: ctest runs each test in its own process, in
+    // parallel, and each sets the suite up again.
     root_ = new fs::path(fs::temp_directory_path() / "exclone_tests" /
-                         "PipelineBatchSuite");
+                         ("PipelineBatchSuite-" + std::to_string(::getpid())));
     fs::remove_all(*root_);
     fs::create_directories(*root_);
     WriteFileAtomically(*root_ / "job.json",
@@ -84,7 +88,11 @@ class BatchTest : public ::testing::Test {
     o.jobs = 2;
     *local_ = RunBatch(ReadBatchJob(*root_ / "job.json"), o);
   }
-  static void TearDownTestSuite() { delete root_; }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(*root_, ec);
+    delete root_;
+  }
   static BatchJob Job() { return ReadBatchJob(*root_ / "job.json"); }
 
   static fs::path* root_;
