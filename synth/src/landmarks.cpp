@@ -134,16 +134,23 @@ Vec3 NoseBottomAlong(const StyleParams& sp,
     const Vec2 te = AnglesOf(q);
     return q.norm() < Radius(sp, te.x(), te.y());
   };
+  // Consecutive section points are walk / kSectionSamples apart (≈ 3e-3 cm
+  // on the built-in heads) and the front sheet is continuous along a path
+  // that walks down and sideways off the nose tip, so each search starts
+  // 0.5 cm in front of the previous point's depth instead of far in front:
+  // that and the sample count were 4 s per head (8,000 samples × ~150
+  // surface evaluations each).
+  constexpr int kSectionSamples = 1500;
   std::vector<Vec3> section;
   std::vector<double> arc;
   double z_prev = tip.z();
-  for (int i = 0; i <= 4 * kPathSamples; ++i) {
-    const Vec3 q0 = tip + (0.25 * walk / kPathSamples) * i * h;
-    double hi = z_prev + 2.0;
-    while (inside(Vec3(q0.x(), q0.y(), hi))) hi += 2.0;
+  for (int i = 0; i <= 2 * kSectionSamples; ++i) {
+    const Vec3 q0 = tip + (walk / kSectionSamples) * i * h;
+    double hi = z_prev + 0.5;
+    while (inside(Vec3(q0.x(), q0.y(), hi))) hi += 0.5;
     double lo = hi;
     while (!inside(Vec3(q0.x(), q0.y(), lo)) && lo > -100) lo -= 0.02;
-    for (int k = 0; k < 50; ++k) {
+    for (int k = 0; k < 40; ++k) {
       const double mid = 0.5 * (lo + hi);
       (inside(Vec3(q0.x(), q0.y(), mid)) ? lo : hi) = mid;
     }
