@@ -129,36 +129,6 @@ OperatorFigures FiguresFromSummary(const json& s) {
 
 }  // namespace
 
-Sim3 FitCaptureToSource(const MarkerSequence& sequence, const Mesh& source,
-                        const solve::MarkerMap& map) {
-  int neutral = map.neutral_frame.value_or(-1);
-  if (neutral < 0 || neutral >= sequence.num_frames()) {
-    neutral = solve::FindNeutralFrame(sequence,
-                                      solve::FindRigidMarkers(sequence));
-  }
-  std::vector<Vec3> from, to;
-  for (int j = 0; j < sequence.num_markers(); ++j) {
-    const int e = map.Find(sequence.labels[j]);
-    if (e < 0 || !map.markers[e].binding.is_bound() ||
-        map.markers[e].role == solve::MarkerRole::kIgnore ||
-        !sequence.valid(neutral, j)) {
-      continue;
-    }
-    from.push_back(sequence.positions.block<1, 3>(neutral, 3 * j).transpose());
-    to.push_back(map.markers[e].binding.Position(source.topology, source.positions));
-  }
-  if (from.size() < 3) {
-    throw InvalidInputError("marker map: fewer than 3 bound markers visible in "
-                            "the neutral frame " + std::to_string(neutral));
-  }
-  Vertices a(from.size(), 3), b(to.size(), 3);
-  for (std::size_t i = 0; i < from.size(); ++i) {
-    a.row(i) = from[i].transpose();
-    b.row(i) = to[i].transpose();
-  }
-  return FitSimilarity(a, b);
-}
-
 bool PipelineOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -193,17 +163,9 @@ SolvedRecording SolveRecording(const RecordingInput& recording,
     map.CheckAgainstMesh(source.mesh.topology, source.mesh.positions,
                          recording.map ? recording.map_path.string()
                                        : recording.spec);
-    if (!map.source_from_capture) {
-      // Maps made by the synthetic recorder bind markers but carry no
-      // capture-to-mesh similarity; without it the solve would take capture
-      // mm for mesh units (10x the motion on a cm head). Fit it on the
-      // neutral frame instead (Umeyama, markers to their bound points).
-      map.source_from_capture = FitCaptureToSource(recording.sequence, source.mesh, map);
-      out.warnings.push_back(
-          (recording.map ? recording.map_path.string() : recording.spec) +
-          ": no source_from_capture; fitted on the neutral frame (scale " +
-          std::to_string(map.source_from_capture->scale) + ")");
-    }
+    // A map without source_from_capture (the synthetic recorder's) is
+    // completed by solve::SolveTake, which fits it on its neutral frame and
+    // says so in the solution's warnings.
   } else {
     const solve::BindingResult b =
         solve::BindMarkers(recording.sequence, source.mesh, options.binding);

@@ -16,7 +16,6 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
-#include "exclone/core/log.h"
 #include "exclone/core/transform.h"
 #include "exclone/solve/binding.h"
 
@@ -454,7 +453,8 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
                            std::to_string(options.fit.min_markers) +
                            " visible markers (neutral face kept)");
   }
-  for (const std::string& w : out.warnings) LogWarning("solve: ", w);
+  // The warnings are returned, not logged: every caller (exclone solve,
+  // the pipeline) reports them once, from the solution.
   return out;
 }
 

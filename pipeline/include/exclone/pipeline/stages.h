@@ -55,13 +55,6 @@ struct PipelineOptions {
   bool Check(std::string* why = nullptr) const;
 };
 
-/// The similarity mapping capture mm onto the source mesh for a map that
-/// lacks one: Umeyama fit of the markers of the neutral frame (the map's,
-/// else solve::FindNeutralFrame) to their bound points on the source.
-/// \throws InvalidInputError with fewer than 3 usable markers.
-Sim3 FitCaptureToSource(const MarkerSequence& sequence, const Mesh& source,
-                        const solve::MarkerMap& map);
-
 /// A solved recording (the source animation).
 struct SolvedRecording {
   Animation animation;  ///< source mesh per frame, head-stabilised

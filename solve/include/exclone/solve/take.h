@@ -81,6 +81,7 @@ struct TakeSolution {
   std::vector<std::string> missing_labels;  ///< in the map, not recorded
   std::vector<std::string> unmapped_labels;  ///< recorded, not in the map
   std::vector<std::string> never_visible;    ///< mapped, never seen
+  /// What the caller should report (not logged by SolveTake).
   std::vector<std::string> warnings;
   double setup_seconds = 0;
   double solve_seconds = 0;
