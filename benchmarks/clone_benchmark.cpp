@@ -29,6 +29,7 @@
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/landmark_search.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 
@@ -55,36 +56,6 @@ double ProcessCpuSeconds() {
 double LoadAverage() {
   double l[1] = {0};
   return getloadavg(l, 1) == 1 ? l[0] : -1;
-}
-
-// Midpoint subdivision: every triangle into four (vertices stay on the
-// piecewise-linear surface, so the landmarks snap the same).
-Mesh Subdivide(const Mesh& m) {
-  const Triangles& t = m.topology.triangles();
-  std::map<std::pair<int, int>, int> mid;
-  std::vector<Vec3> p;
-  for (int i = 0; i < m.num_vertices(); ++i) p.push_back(m.positions.row(i).transpose());
-  auto midpoint = [&](int a, int b) {
-    const auto key = std::minmax(a, b);
-    auto it = mid.find(key);
-    if (it != mid.end()) return it->second;
-    p.push_back(0.5 * (p[a] + p[b]));
-    return mid[key] = static_cast<int>(p.size()) - 1;
-  };
-  Triangles out(4 * t.rows(), 3);
-  for (Eigen::Index i = 0; i < t.rows(); ++i) {
-    const int a = t(i, 0), b = t(i, 1), c = t(i, 2);
-    const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-    out.row(4 * i) << a, ab, ca;
-    out.row(4 * i + 1) << ab, b, bc;
-    out.row(4 * i + 2) << ca, bc, c;
-    out.row(4 * i + 3) << ab, bc, ca;
-  }
-  Mesh s;
-  s.positions.resize(static_cast<Eigen::Index>(p.size()), 3);
-  for (std::size_t i = 0; i < p.size(); ++i) s.positions.row(i) = p[i].transpose();
-  s.topology = MeshTopology::FromTriangles(static_cast<int>(p.size()), out);
-  return s;
 }
 
 // The 68 Multi-PIE vertices + mouth corners of ICT's regions file; on the
@@ -176,7 +147,7 @@ Case* GetCase(int k) {
     c->name = "synth_head_r" + std::to_string(ho.resolution);
   } else {
     Mesh t = ReadObj(DataDir() / "bench/ict_remeshed/identity_sample/target.obj");
-    for (int i = 3; i < k; ++i) t = Subdivide(t);
+    for (int i = 3; i < k; ++i) t = SubdivideMidpoint(t);
     c->target = std::move(t);
     c->source_landmarks = IctLandmarks(s.source, true);
     c->target_landmarks = IctLandmarks(c->target, false);

@@ -22,6 +22,7 @@
 //     --benchmark_format=json --benchmark_out=playback.json
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/landmarks.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/viewer/viewer.h"
@@ -56,42 +57,6 @@ double ProcessCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-// One 1→4 midpoint subdivision of a triangle mesh.
-Mesh Subdivide(const Mesh& mesh) {
-  const Triangles& tris = mesh.topology.triangles();
-  std::map<std::pair<int, int>, int> midpoint;
-  std::vector<Vec3> points;
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
-    points.push_back(mesh.positions.row(v).transpose());
-  }
-  auto mid = [&](int a, int b) {
-    const auto key = std::minmax(a, b);
-    auto it = midpoint.find(key);
-    if (it != midpoint.end()) return it->second;
-    points.push_back(0.5 * (points[a] + points[b]));
-    const int id = static_cast<int>(points.size()) - 1;
-    midpoint.emplace(key, id);
-    return id;
-  };
-  Triangles out(4 * tris.rows(), 3);
-  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
-    const int a = tris(t, 0), b = tris(t, 1), c = tris(t, 2);
-    const int ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
-    out.row(4 * t) << a, ab, ca;
-    out.row(4 * t + 1) << ab, b, bc;
-    out.row(4 * t + 2) << ca, bc, c;
-    out.row(4 * t + 3) << ab, bc, ca;
-  }
-  Mesh result;
-  result.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    result.positions.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
-  }
-  result.topology =
-      MeshTopology::FromTriangles(static_cast<int>(points.size()), out);
-  return result;
 }
 
 // ICT's 68 Multi-PIE landmarks + mouth corners: vertex ids on the source;
@@ -156,7 +121,7 @@ const Fixture& GetFixture() {
   const fs::path op_file = dir / "ict_to_target_119k.op";
   const fs::path anim_file = dir / "source.pc2";
   if (!fs::exists(target_file) || !fs::exists(op_file)) {
-    const Mesh target = Subdivide(Subdivide(ReadMesh(target_path)));
+    const Mesh target = SubdivideMidpoint(SubdivideMidpoint(ReadMesh(target_path)));
     clone::CloneOptions options;
     options.morph.affine = true;
     const clone::CloneOperator op =

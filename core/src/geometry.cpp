@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <unordered_map>
 
 namespace exclone {
 namespace {
@@ -200,6 +202,44 @@ double OutwardFacingFraction(const MeshTopology& topology,
     if (fa.row(f).dot((fc - c).transpose()) > 0) out += area;
   }
   return total > 0 ? out / total : 1.0;
+}
+
+Mesh SubdivideMidpoint(const Mesh& mesh) {
+  const Triangles& tris = mesh.topology.triangles();
+  const Eigen::Index n = mesh.positions.rows();
+  // Edge (lo, hi) -> midpoint id; the key packs both ids in 64 bits.
+  std::unordered_map<std::uint64_t, int> midpoint;
+  midpoint.reserve(static_cast<std::size_t>(2 * tris.rows()));
+  std::vector<Vec3> added;
+  auto mid = [&](int a, int b) {
+    const auto [lo, hi] = std::minmax(a, b);
+    const std::uint64_t key =
+        (static_cast<std::uint64_t>(lo) << 32) | static_cast<std::uint32_t>(hi);
+    const auto [it, inserted] =
+        midpoint.emplace(key, static_cast<int>(n + added.size()));
+    if (inserted) added.push_back(0.5 * (Row(mesh.positions, a) +
+                                         Row(mesh.positions, b)));
+    return it->second;
+  };
+  Triangles out(4 * tris.rows(), 3);
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const int a = tris(t, 0), b = tris(t, 1), c = tris(t, 2);
+    const int ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+    out.row(4 * t) << a, ab, ca;
+    out.row(4 * t + 1) << ab, b, bc;
+    out.row(4 * t + 2) << ca, bc, c;
+    out.row(4 * t + 3) << ab, bc, ca;
+  }
+  Mesh result;
+  result.positions.resize(n + static_cast<Eigen::Index>(added.size()), 3);
+  result.positions.topRows(n) = mesh.positions;
+  for (std::size_t i = 0; i < added.size(); ++i) {
+    result.positions.row(n + static_cast<Eigen::Index>(i)) =
+        added[i].transpose();
+  }
+  result.topology = MeshTopology::FromTriangles(
+      static_cast<int>(result.positions.rows()), out);
+  return result;
 }
 
 }  // namespace exclone

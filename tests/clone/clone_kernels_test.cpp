@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "test_heads.h"
 #include "test_support.h"
@@ -253,32 +254,8 @@ TEST(CloneKernels, SubdividedRemeshedTargetIsTheSameAsTheSerialUnboundedBuild) {
   const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
   const Mesh remeshed =
       ReadObj(test::SharedData("bench/ict_remeshed/identity_sample/target.obj"));
-  const Triangles& t = remeshed.topology.triangles();
-  std::map<std::pair<int, int>, int> mid;
-  std::vector<Vec3> p;
-  for (int i = 0; i < remeshed.num_vertices(); ++i) {
-    p.push_back(remeshed.positions.row(i).transpose());
-  }
-  auto midpoint = [&](int a, int b) {
-    const auto key = std::minmax(a, b);
-    const auto it = mid.find(key);
-    if (it != mid.end()) return it->second;
-    p.push_back(0.5 * (p[a] + p[b]));
-    return mid[key] = static_cast<int>(p.size()) - 1;
-  };
-  Triangles out(4 * t.rows(), 3);
-  for (Eigen::Index i = 0; i < t.rows(); ++i) {
-    const int a = t(i, 0), b = t(i, 1), c = t(i, 2);
-    const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-    out.row(4 * i) << a, ab, ca;
-    out.row(4 * i + 1) << ab, b, bc;
-    out.row(4 * i + 2) << ca, bc, c;
-    out.row(4 * i + 3) << ab, bc, ca;
-  }
-  Mesh target;
-  target.positions.resize(static_cast<Eigen::Index>(p.size()), 3);
-  for (std::size_t i = 0; i < p.size(); ++i) target.positions.row(i) = p[i].transpose();
-  target.topology = MeshTopology::FromTriangles(static_cast<int>(p.size()), out);
+  // Midpoint subdivision keeps the remeshed surface (and its landmarks).
+  const Mesh target = SubdivideMidpoint(remeshed);
   std::vector<int> ids;
   std::vector<std::string> names;
   IctLandmarkIds(&ids, &names);

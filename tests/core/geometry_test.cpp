@@ -126,5 +126,34 @@ TEST(Geometry, DuplicateGroupsEqualBruteForceComponents) {
   EXPECT_EQ(DuplicateVertexGroups(p, tol), expected);
 }
 
+TEST(Geometry, MidpointSubdivisionKeepsTheSurfaceAndAddsOneVertexPerEdge) {
+  // A cube's 12 triangles have 18 edges: V' = 8 + 18, F' = 4 · 12; the new
+  // vertices lie on the old triangles, so area, volume and orientation are
+  // unchanged, and an edge midpoint is the mean of its two ends.
+  const Mesh cube = test::MakeCube();
+  const Mesh s = SubdivideMidpoint(cube);
+  ASSERT_EQ(s.num_vertices(), 8 + 18);
+  ASSERT_EQ(s.topology.triangles().rows(), 48);
+  EXPECT_TRUE(s.positions.topRows(8).isApprox(cube.positions));
+  EXPECT_NEAR(SurfaceArea(s.topology, s.positions), 6.0, kTol);
+  EXPECT_NEAR(SignedVolume(s.topology, s.positions), 1.0, kTol);
+  EXPECT_TRUE(s.topology.BoundaryLoops().empty());
+  const Triangles& t = cube.topology.triangles();
+  const Triangles& u = s.topology.triangles();
+  for (Eigen::Index k = 0; k < t.rows(); ++k) {
+    // Corner a of triangle k keeps its corner in child 4k; its neighbours
+    // there are the midpoints of ab and ca.
+    EXPECT_EQ(u(4 * k, 0), t(k, 0));
+    const Vec3 ab = 0.5 * (cube.positions.row(t(k, 0)) +
+                           cube.positions.row(t(k, 1))).transpose();
+    EXPECT_TRUE(test::MatrixNear(s.positions.row(u(4 * k, 1)),
+                                 ab.transpose(), kTol));
+  }
+  // Twice: 26 + 72 edges' midpoints (48 triangles have 72 edges).
+  const Mesh s2 = SubdivideMidpoint(s);
+  EXPECT_EQ(s2.num_vertices(), 26 + 72);
+  EXPECT_NEAR(SignedVolume(s2.topology, s2.positions), 1.0, kTol);
+}
+
 }  // namespace
 }  // namespace exclone

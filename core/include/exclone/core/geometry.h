@@ -56,4 +56,14 @@ double SignedVolume(const MeshTopology& topology, const Vertices& positions);
 double OutwardFacingFraction(const MeshTopology& topology,
                              const Vertices& positions);
 
+/// One 1→4 midpoint subdivision of the mesh's triangulation (polygons are
+/// split as `topology.triangles()` splits them). Vertices 0..V−1 keep their
+/// ids and positions; every edge's midpoint is appended once, in the order
+/// the edges are first met (triangle by triangle, edges ab, bc, ca). Triangle
+/// t = (a, b, c) becomes 4t..4t+3 = (a, ab, ca), (ab, b, bc), (ca, bc, c),
+/// (ab, bc, ca), so orientation and the piecewise-linear surface are kept
+/// exactly (the new vertices lie on the old triangles).
+/// \pre mesh.positions is #V×3 and matches mesh.topology.
+Mesh SubdivideMidpoint(const Mesh& mesh);
+
 }  // namespace exclone
