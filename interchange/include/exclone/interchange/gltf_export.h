@@ -39,7 +39,10 @@ struct DenseAnimationOptions {
   /// kPcaBasis: largest allowed per-vertex error (mesh units; 1e-3 cm =
   /// 0.01 mm for the ICT and built-in heads).
   double max_error = 1e-3;
-  int max_components = 64;  ///< kPcaBasis: cap on K
+  /// kPcaBasis: cap on K (K ≤ #frames always). A solved-and-cloned take
+  /// is linear in its markers' displacements, so K ≈ 3 × #markers (≈ 120)
+  /// reproduces it; 64 left ≈ 0.9 mm errors on the demo's targets.
+  int max_components = 256;
   bool Check(std::string* why = nullptr) const;
 };
 
