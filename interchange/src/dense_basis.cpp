@@ -1,6 +1,9 @@
 // Greedy principal motion basis with a measured error bound (dense_basis.h).
-// The directions come from the eigenvectors of the #frames×#frames Gram
-// matrix D·Dᵀ (cheap: #frames ≪ 3·#V), but each one is re-orthogonalised
+// The directions are the leading left singular vectors of D: for short
+// takes the eigenvectors of the #frames×#frames Gram matrix D·Dᵀ; for long
+// ones (3,000 frames of a real take: the Gram matrix and its
+// eigendecomposition took ~1 min) a randomised range finder. Each one is
+// re-orthogonalised
 // and the weights are projections of the current residual, so the residual
 // and hence the reported error are exact whatever the Gram matrix's
 // rounding.
@@ -10,9 +13,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 
 namespace exclone::interchange {
 namespace {
@@ -33,6 +38,44 @@ void VertexErrors(const RowMatrix& r, double* max_error, double* rms) {
   }
   *max_error = std::sqrt(worst);
   *rms = std::sqrt(sum / std::max<double>(1, double(r.rows()) * nv));
+}
+
+// Orthonormal basis (#rows×#cols) of the columns of y.
+Eigen::MatrixXd Orthonormalise(const Eigen::MatrixXd& y) {
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(y);
+  return qr.householderQ() * Eigen::MatrixXd::Identity(y.rows(), y.cols());
+}
+
+// #F×L: left singular directions of d (#F×3V), largest singular value first,
+// at least `wanted` of them (fewer only if d has fewer rows or columns).
+Eigen::MatrixXd LeftDirections(const RowMatrix& d, int wanted) {
+  const Eigen::Index nf = d.rows();
+  const Eigen::Index l = std::min<Eigen::Index>(
+      {static_cast<Eigen::Index>(wanted) + 10, nf, d.cols()});
+  if (nf <= 2 * l) {
+    const Eigen::MatrixXd gram = d * d.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
+    return eig.eigenvectors().rowwise().reverse();  // eigenvalues ascend
+  }
+  // Halko, Martinsson & Tropp 2011 (algorithm 4.4): the range of D·Ω for a
+  // Gaussian Ω with 10 extra columns and two power iterations, then the
+  // exact SVD of the small projection QᵀD. Seeded: the same take gives the
+  // same file. A direction it gets slightly wrong only costs one more
+  // component: the greedy loop measures the true residual.
+  std::mt19937 rng(20011);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd omega(d.cols(), l);
+  for (Eigen::Index j = 0; j < l; ++j) {
+    for (Eigen::Index i = 0; i < d.cols(); ++i) omega(i, j) = normal(rng);
+  }
+  Eigen::MatrixXd q = Orthonormalise(d * omega);
+  for (int it = 0; it < 2; ++it) {
+    const Eigen::MatrixXd z = Orthonormalise(d.transpose() * q);
+    q = Orthonormalise(d * z);
+  }
+  const Eigen::MatrixXd b = q.transpose() * d;  // L×3V
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(b * b.transpose());
+  return q * eig.eigenvectors().rowwise().reverse();
 }
 
 }  // namespace
@@ -58,9 +101,8 @@ MorphBasis CompressMotion(const Animation& animation,
   for (int v = 0; v < nv; ++v) {
     for (int c = 0; c < 3; ++c) d.col(3 * v + c).array() -= neutral(v, c);
   }
-  const Eigen::MatrixXd gram = d * d.transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
   const int cap = std::min({max_components, nf, 3 * nv});
+  const Eigen::MatrixXd directions = LeftDirections(d, cap);
 
   MorphBasis out;
   std::vector<Eigen::RowVectorXd> basis;
@@ -68,9 +110,8 @@ MorphBasis CompressMotion(const Animation& animation,
   RowMatrix residual = d;
   double err = 0, rms = 0;
   VertexErrors(residual, &err, &rms);
-  for (int k = 0; k < cap && err > max_error; ++k) {
-    // Eigenvalues ascend: take them from the top.
-    const Eigen::VectorXd u = eig.eigenvectors().col(nf - 1 - k);
+  for (int k = 0; k < cap && k < directions.cols() && err > max_error; ++k) {
+    const Eigen::VectorXd u = directions.col(k);
     Eigen::RowVectorXd b = u.transpose() * d;
     for (const auto& prev : basis) b -= b.dot(prev) * prev;
     const double norm = b.norm();

@@ -55,5 +55,30 @@ TEST(DenseBasis, ReportsWhenTheCapIsTooSmall) {
   EXPECT_GT(b.max_error, 1e-6);
 }
 
+// A long take (more frames than twice the cap) takes the randomised range
+// finder instead of the #frames² Gram matrix: it must find the same rank-3
+// basis and meet the bound, checked by reconstructing in double.
+TEST(DenseBasis, LongTakeFindsTheRankThroughTheRandomisedRangeFinder) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-10, 10);
+  Vertices neutral(300, 3);
+  for (Eigen::Index i = 0; i < neutral.size(); ++i) neutral.data()[i] = u(rng);
+  const Animation a = LowRank(neutral, 1500);
+  const MorphBasis b = CompressMotion(a, neutral, 1e-4, 16);
+  EXPECT_LE(b.basis.rows(), 4);
+  EXPECT_TRUE(b.met_tolerance);
+  double worst = 0;
+  for (int t = 0; t < a.num_frames(); ++t) {
+    const Eigen::RowVectorXd r =
+        b.weights.row(t).cast<double>() * b.basis.cast<double>();
+    for (int v = 0; v < neutral.rows(); ++v) {
+      const Vec3 p =
+          neutral.row(v).transpose() + r.segment<3>(3 * v).transpose();
+      worst = std::max(worst, (p - a.Frame(t).row(v).transpose()).norm());
+    }
+  }
+  EXPECT_LE(worst, 1e-4);
+}
+
 }  // namespace
 }  // namespace exclone::interchange
