@@ -16,7 +16,6 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
-#include "exclone/core/log.h"
 #include "exclone/solve/stabilisation.h"
 
 namespace exclone::solve {
@@ -584,7 +583,7 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
     result.markers.push_back(rep);
   }
   result.mean_distance_mm = count ? sum / count : 0.0;
-  for (const std::string& w : result.warnings) LogWarning("binding: ", w);
+  // Returned, not logged: callers (exclone bind, the pipeline) report them.
   return result;
 }
 

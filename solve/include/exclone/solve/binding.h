@@ -72,7 +72,7 @@ struct BindingResult {
   double max_distance_mm = 0;
   int num_far = 0;
   double icp_rms_mm = 0;  ///< robust ICP RMS distance at convergence
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings;  ///< for the caller to report (not logged)
 };
 
 /// Pairwise-distance rigid set: the largest group of markers (≥ 3, all
