@@ -80,6 +80,54 @@ TEST(Render, LandmarkSphereAppearsAtItsProjectedPixel) {
   EXPECT_NEAR(grey[2], 128, 6);
 }
 
+// A target in other units and elsewhere (a dm mesh at (5, 3, 0) beside a
+// unit grid): the views share one camera, so view 1 is drawn scaled and
+// moved onto view 0's box. It must fill its view as view 0 does, and its
+// landmark must land where WorldToNdc(1) projects the mesh-unit position.
+TEST(Render, ViewInOtherUnitsAndPlaceIsFramedLikeTheFirst) {
+  EXCLONE_REQUIRE_DISPLAY();
+  constexpr int kN = 20;
+  Scene scene;
+  scene.view_titles = {"cm", "dm"};
+  scene.meshes.push_back(GridMesh(kN, "cm", 0));
+  SceneMesh small = GridMesh(kN, "dm", 1);
+  small.rest_positions *= 0.1;
+  small.rest_positions.rowwise() += Eigen::RowVector3d(5, 3, 0);
+  const int v = VertexAt(kN, 5, 14);
+  small.landmarks.push_back({"probe", VertexId(v), small.rest_positions.row(v)});
+  scene.meshes.push_back(small);
+  RenderOptions options = SmallOptions();
+  options.width = 800;
+  options.overlays.landmark_labels = false;
+  OffscreenRenderer renderer(scene, options);
+  const Image image = renderer.Render(0);
+  // Grey columns of each view: the same width within 2 pixels.
+  auto grey_extent = [&](int view) {
+    const PixelRect r = renderer.ViewRect(view);
+    int lo = r.width, hi = -1;  // columns relative to the view
+    for (int y = r.y; y < r.y + r.height; ++y) {
+      for (int x = r.x; x < r.x + r.width; ++x) {
+        const auto c = image.At(x, y);
+        if (std::abs(c[0] - 128) < 20 && std::abs(c[1] - 128) < 20 &&
+            std::abs(c[2] - 128) < 20) {
+          lo = std::min(lo, x - r.x);
+          hi = std::max(hi, x - r.x);
+        }
+      }
+    }
+    return std::make_pair(lo, hi);
+  };
+  const auto e0 = grey_extent(0), e1 = grey_extent(1);
+  ASSERT_GT(e0.second - e0.first, 100);
+  EXPECT_NEAR(e1.first, e0.first, 2);
+  EXPECT_NEAR(e1.second, e0.second, 2);
+  const Eigen::Vector2d px =
+      ProjectToPixel(renderer.WorldToNdc(1), renderer.ViewRect(1),
+                     small.rest_positions.row(v).transpose());
+  EXPECT_TRUE(test::IsMagenta(image.At(int(px.x()), int(px.y()))))
+      << "at " << px.transpose();
+}
+
 TEST(Render, CameraFramesTheFaceFromPlusZWithYUp) {
   EXCLONE_REQUIRE_DISPLAY();
   Scene scene;

@@ -15,6 +15,7 @@
 #include <vtkProperty.h>
 #include <vtkProperty2D.h>
 #include <vtkTextProperty.h>
+#include <vtkTransform.h>
 
 #include "exclone/core/errors.h"
 
@@ -214,10 +215,28 @@ ScenePipeline::ScenePipeline(Scene* scene, vtkRenderWindow* window,
 
   const Box3 box = ViewBox(*scene_, 0);
   box_diagonal_ = std::max(box.diagonal().norm(), 1e-9);
-  sphere_ = Ptr<vtkSphereSource>::New();
-  sphere_->SetRadius(options_.landmark_radius * box_diagonal_);
-  sphere_->SetThetaResolution(16);
-  sphere_->SetPhiResolution(12);
+  for (int v = 0; v < scene_->num_views(); ++v) {
+    DisplaySimilarity d;
+    const Box3 b = ViewBox(*scene_, v);
+    const double ratio = box_diagonal_ / std::max(b.diagonal().norm(), 1e-12);
+    const double apart = (b.center() - box.center()).norm() / box_diagonal_;
+    if (ratio < 2.0 / 3.0 || ratio > 1.5 || apart > 0.25) {
+      d.scale = ratio;
+      d.offset = box.center() - ratio * b.center();
+    }
+    d.matrix = Ptr<vtkMatrix4x4>::New();
+    for (int k = 0; k < 3; ++k) {
+      d.matrix->SetElement(k, k, d.scale);
+      d.matrix->SetElement(k, 3, d.offset[k]);
+    }
+    display_.push_back(d);
+    // Landmark spheres are a fixed fraction of view 0's box on screen.
+    auto sphere = Ptr<vtkSphereSource>::New();
+    sphere->SetRadius(options_.landmark_radius * box_diagonal_ / d.scale);
+    sphere->SetThetaResolution(16);
+    sphere->SetPhiResolution(12);
+    view_spheres_.push_back(sphere);
+  }
 
   meshes_.resize(scene_->meshes.size());
   for (int i = 0; i < static_cast<int>(meshes_.size()); ++i) BuildMesh(i);
@@ -339,6 +358,7 @@ void ScenePipeline::BuildMesh(int i) {
     prop->LightingOff();
   }
   if (m.is_overlay) a.actor->PickableOff();
+  a.actor->SetUserMatrix(display_[m.view].matrix);
   views_[m.view]->AddActor(a.actor);
   BuildLod(i);
 
@@ -347,7 +367,7 @@ void ScenePipeline::BuildMesh(int i) {
   a.landmark_points->SetPoints(Ptr<vtkPoints>::New());
   auto glyph = Ptr<vtkGlyph3D>::New();
   glyph->SetInputData(a.landmark_points);
-  glyph->SetSourceConnection(sphere_->GetOutputPort());
+  glyph->SetSourceConnection(view_spheres_[m.view]->GetOutputPort());
   glyph->ScalingOff();
   glyph->OrientOff();
   auto glyph_mapper = Ptr<vtkPolyDataMapper>::New();
@@ -360,6 +380,7 @@ void ScenePipeline::BuildMesh(int i) {
   a.landmark_actor->GetProperty()->SetAmbient(0.3);
   a.landmark_actor->GetProperty()->SetDiffuse(0.7);
   a.landmark_actor->PickableOff();
+  a.landmark_actor->SetUserMatrix(display_[m.view].matrix);
   views_[m.view]->AddActor(a.landmark_actor);
   a.label_mapper = Ptr<vtkLabeledDataMapper>::New();
   a.label_mapper->SetInputData(a.landmark_points);
@@ -369,6 +390,9 @@ void ScenePipeline::BuildMesh(int i) {
   a.label_mapper->GetLabelTextProperty()->SetColor(1, 1, 1);
   a.label_mapper->GetLabelTextProperty()->SetBold(false);
   a.label_mapper->GetLabelTextProperty()->SetShadow(true);
+  auto label_transform = Ptr<vtkTransform>::New();
+  label_transform->SetMatrix(display_[m.view].matrix);
+  a.label_mapper->SetTransform(label_transform);
   a.label_actor = Ptr<vtkActor2D>::New();
   a.label_actor->SetMapper(a.label_mapper);
   a.label_actor->PickableOff();
@@ -387,6 +411,7 @@ void ScenePipeline::BuildMesh(int i) {
   a.vector_actor->GetProperty()->LightingOff();
   a.vector_actor->GetProperty()->SetLineWidth(1.5);
   a.vector_actor->PickableOff();
+  a.vector_actor->SetUserMatrix(display_[m.view].matrix);
   views_[m.view]->AddActor(a.vector_actor);
 
   if (m.scalars.values.size() != 0) UpdateColours(i);
@@ -427,6 +452,7 @@ void ScenePipeline::BuildLod(int i) {
   a.lod_actor->SetProperty(a.actor->GetProperty());  // same look
   a.lod_actor->PickableOff();
   a.lod_actor->SetVisibility(false);
+  a.lod_actor->SetUserMatrix(display_[m.view].matrix);
   views_[m.view]->AddActor(a.lod_actor);
 }
 
@@ -436,9 +462,9 @@ void ScenePipeline::BuildMarkers(int i) {
   a.points = Ptr<vtkPolyData>::New();
   a.points->SetPoints(Ptr<vtkPoints>::New());
   auto sphere = Ptr<vtkSphereSource>::New();
-  sphere->SetRadius(s.radius > 0
-                        ? s.radius
-                        : 0.6 * options_.landmark_radius * box_diagonal_);
+  sphere->SetRadius(s.radius > 0 ? s.radius
+                                 : 0.6 * options_.landmark_radius *
+                                       box_diagonal_ / display_[s.view].scale);
   sphere->SetThetaResolution(s.radius > 0 ? 16 : 10);
   sphere->SetPhiResolution(s.radius > 0 ? 12 : 8);
   auto glyph = Ptr<vtkGlyph3D>::New();
@@ -453,6 +479,7 @@ void ScenePipeline::BuildMarkers(int i) {
   a.actor->GetProperty()->SetColor(s.color.r, s.color.g, s.color.b);
   if (!s.lighting) a.actor->GetProperty()->LightingOff();
   a.actor->PickableOff();
+  a.actor->SetUserMatrix(display_[s.view].matrix);
   views_[s.view]->AddActor(a.actor);
 }
 
@@ -655,8 +682,11 @@ void ScenePipeline::UpdateCorrespondenceLines() {
   auto lines = Ptr<vtkCellArray>::New();
   if (options_.overlays.correspondence_lines && !positions_.empty()) {
     auto to_display = [&](int mesh, VertexId v, double out[3]) {
-      vtkRenderer* r = views_[scene_->meshes[mesh].view];
-      const auto p = positions_[mesh].row(v.value());
+      const int view = scene_->meshes[mesh].view;
+      vtkRenderer* r = views_[view];
+      const Vec3 p = display_[view].scale *
+                         positions_[mesh].row(v.value()).transpose() +
+                     display_[view].offset;
       r->SetWorldPoint(p(0), p(1), p(2), 1.0);
       r->WorldToDisplay();
       r->GetDisplayPoint(out);
@@ -788,7 +818,10 @@ Eigen::Matrix4d ScenePipeline::WorldToNdc(int view) const {
   for (int i = 0; i < 4; ++i) {
     for (int j = 0; j < 4; ++j) out(i, j) = m->GetElement(i, j);
   }
-  return out;
+  Eigen::Matrix4d display = Eigen::Matrix4d::Identity();
+  display.topLeftCorner<3, 3>() *= display_.at(view).scale;
+  display.topRightCorner<3, 1>() = display_.at(view).offset;
+  return out * display;
 }
 
 PixelRect ScenePipeline::ViewRect(int view) const {

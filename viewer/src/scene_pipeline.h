@@ -22,6 +22,7 @@
 #include <vtkRenderer.h>
 #include <vtkScalarBarActor.h>
 #include <vtkSmartPointer.h>
+#include <vtkMatrix4x4.h>
 #include <vtkSphereSource.h>
 #include <vtkStringArray.h>
 #include <vtkTextActor.h>
@@ -105,8 +106,21 @@ class ScenePipeline {
   /// Mesh index of an actor or -1.
   int MeshOfActor(vtkProp* prop) const;
 
+  /// Mesh coordinates of view `view` → NDC: the shared camera after the
+  /// view's display similarity (DisplayFromMesh).
   Eigen::Matrix4d WorldToNdc(int view) const;
   PixelRect ViewRect(int view) const;
+  /// Where a view's meshes are drawn: display = scale·mesh + offset. The
+  /// identity unless the view's box is a different size (ratio outside
+  /// [2/3, 3/2]) or place (centres > 1/4 diagonal apart) than view 0's: a
+  /// dm MakeHuman next to a cm ICT head, or a scan in metres at y = 1.6. The
+  /// views share one camera, so each is then drawn scaled and moved onto
+  /// view 0's box; data, picking results and saved landmarks stay in mesh
+  /// units.
+  double display_scale(int view) const { return display_[view].scale; }
+  Vec3 MeshFromDisplay(int view, const Vec3& p) const {
+    return (p - display_[view].offset) / display_[view].scale;
+  }
 
  private:
   struct MeshActors {
@@ -159,6 +173,13 @@ class ScenePipeline {
   bool lod_active_ = false;
   SetFrameTimes last_times_;
   double box_diagonal_ = 1.0;
+  struct DisplaySimilarity {
+    double scale = 1.0;
+    Vec3 offset = Vec3::Zero();
+    Ptr<vtkMatrix4x4> matrix;  ///< the same as a VTK user matrix
+  };
+  std::vector<DisplaySimilarity> display_;
+  std::vector<Ptr<vtkSphereSource>> view_spheres_;
   bool fixed_clipping_ = false;
   std::vector<Vertices> positions_;
   Ptr<vtkCamera> camera_;
@@ -168,7 +189,6 @@ class ScenePipeline {
   Ptr<vtkRenderer> strip_;
   std::vector<MeshActors> meshes_;
   std::vector<MarkerActors> markers_;
-  Ptr<vtkSphereSource> sphere_;
   Ptr<vtkPolyData> lines_;
   Ptr<vtkActor2D> lines_actor_;
   Ptr<vtkScalarBarActor> legend_;

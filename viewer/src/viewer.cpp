@@ -374,7 +374,8 @@ bool Viewer::Impl::PickVertex(int* mesh, int* vertex) {
   if (cell >= sm.topology.num_faces()) return false;
   double world[3];
   picker->GetPickPosition(world);
-  const Vec3 p(world[0], world[1], world[2]);
+  const Vec3 p =
+      pipeline->MeshFromDisplay(sm.view, Vec3(world[0], world[1], world[2]));
   const Vertices& positions = pipeline->positions()[m];
   int best = -1;
   double best_d = 0;

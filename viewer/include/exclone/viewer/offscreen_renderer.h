@@ -111,9 +111,12 @@ class OffscreenRenderer {
   /// Changes the bottom-left caption for the following renders.
   void SetCaption(const std::string& caption);
 
-  /// World → normalised device coordinates ([-1, 1]², y up) of a view's
-  /// camera as last rendered: ndc = (M·[p;1]).xyz / w. 4×4, row-major
-  /// meaning, column vectors.
+  /// Mesh coordinates of a view's meshes → normalised device coordinates
+  /// ([-1, 1]², y up) as last rendered: ndc = (M·[p;1]).xyz / w. 4×4,
+  /// column vectors. Includes the view's display similarity: a view whose
+  /// meshes differ from view 0's in size (ratio outside [2/3, 3/2]) or
+  /// place (centres more than 1/4 of view 0's box diagonal apart) is drawn
+  /// scaled and moved onto view 0's box, since all views share one camera.
   Eigen::Matrix4d WorldToNdc(int view) const;
   /// Where view `view` lies in the image.
   PixelRect ViewRect(int view) const;
