@@ -16,6 +16,7 @@
 
 #include <Eigen/QR>
 
+#include "exclone/clone/boundary_correspondence.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -62,21 +63,18 @@ void CheckMesh(const Mesh& mesh, const std::string& what) {
   }
 }
 
-// Allowed triangles for points of lip label `side`: the triangles of the
-// mouth region (a vertex labelled either lip) without any vertex of the
-// other lip. Lip-labelled points lie near the mouth, so the region is all
-// they need, and the trees over it stay small.
+// Allowed triangles for points of lip label `side`: every triangle without
+// a vertex of the other lip. (Restricting them to the labelled mouth region
+// as well pinned points near the region's edge, e.g. under the nose, to
+// that edge whenever the two meshes' regions differ in extent.)
 std::vector<char> AllowedTriangles(const MeshTopology& topo,
                                    const std::vector<int>& labels, int side) {
   const Triangles& t = topo.triangles();
   std::vector<char> ok(t.rows(), 0);
   for (Eigen::Index i = 0; i < t.rows(); ++i) {
-    bool in_region = false, other = false;
-    for (int k = 0; k < 3; ++k) {
-      in_region |= labels[t(i, k)] != 0;
-      other |= labels[t(i, k)] == -side;
-    }
-    ok[i] = in_region && !other;
+    bool other = false;
+    for (int k = 0; k < 3; ++k) other |= labels[t(i, k)] == -side;
+    ok[i] = !other;
   }
   return ok;
 }
@@ -91,6 +89,10 @@ bool CloneOptions::Check(std::string* why) const {
   }
   if (!projection.Check(&w)) {
     if (why) *why = "projection: " + w;
+    return false;
+  }
+  if (!boundary.Check(&w)) {
+    if (why) *why = "boundary: " + w;
     return false;
   }
   if (!adjustment.Check(&w)) {
@@ -130,6 +132,22 @@ CloneOptions NaiveBaselineOptions() {
   o.adjustment.adjust_direction = false;
   o.adjustment.adjust_magnitude = false;
   o.use_lip_contact_line = false;
+  o.boundary_loop_points = false;
+  o.icp_iterations = 0;
+  return o;
+}
+
+CloneOptions PaperOptions() {
+  CloneOptions o;
+  o.morph = RbfMorphOptions{};  // pure multiquadrics, Hardy s_j, GCV λ
+  o.project_source = true;
+  o.reverse = ReverseProjection::kCylindrical;
+  o.estimator = AdjustmentEstimator::kFramesAndBoxes;
+  o.adjustment = MotionAdjustmentOptions{};
+  o.use_lip_contact_line = true;
+  o.lip_points_in_morph = true;
+  o.boundary_loop_points = false;
+  o.icp_iterations = 0;
   return o;
 }
 
@@ -424,6 +442,7 @@ class CloneBuilder {
     }
     RbfMorphSummary ms;
     morph_ = RbfMorph::Fit(S, D, o_.morph, &ms, names);
+    if (o_.boundary_loop_points) AddBoundaryLoops(&S, &D, &names, &ms);
     const RbfMorph& morph = morph_;
     s_.lambda = ms.lambda;
     s_.gcv = ms.gcv;
@@ -447,6 +466,31 @@ class CloneBuilder {
     s_.seconds_morph = Seconds(start);
   }
 
+  // Points along matched boundary loops (neck cut, eye openings, an open
+  // slit not already paired as lip lines) become extra centres; refit.
+  void AddBoundaryLoops(Vertices* S, Vertices* D, std::vector<std::string>* names,
+                        RbfMorphSummary* ms) {
+    std::vector<char> skip(source_.num_vertices(), 0);
+    if (o_.lip_points_in_morph && op_.source_lips_.found()) {
+      for (int v : op_.source_lips_.upper) skip[v] = 1;
+      for (int v : op_.source_lips_.lower) skip[v] = 1;
+    }
+    const BoundaryPairs bp =
+        MatchBoundaryLoops(source_, morph_.Apply(source_.positions), target_,
+                           skip, *S, o_.boundary);
+    s_.num_boundary_loops = bp.loops_matched;
+    s_.num_boundary_correspondences = static_cast<int>(bp.source.rows());
+    if (bp.source.rows() == 0) return;
+    const Eigen::Index n = S->rows(), k = bp.source.rows();
+    Vertices S2(n + k, 3), D2(n + k, 3);
+    S2 << *S, bp.source;
+    D2 << *D, bp.target;
+    *S = std::move(S2);
+    *D = std::move(D2);
+    names->insert(names->end(), bp.names.begin(), bp.names.end());
+    morph_ = RbfMorph::Fit(*S, *D, o_.morph, ms, *names);
+  }
+
   // Non-rigid ICP: farthest-point samples of the source (seeded by the
   // landmark centres, so samples fill the gaps between them) pulled onto
   // their closest target points, refitted with the landmarks.
@@ -459,10 +503,13 @@ class CloneBuilder {
     for (int v = 0; v < n; ++v) {
       d2(v) = (S.rowwise() - P.row(v)).rowwise().squaredNorm().minCoeff();
     }
+    // Samples stop short of the existing centres (and of duplicated
+    // vertices): two centres closer than this make the system singular.
+    const double min_gap = 1e-3 * BoundingBox(P).diagonal().norm();
     std::vector<int> samples;
     for (int i = 0; i < k; ++i) {
       int best = 0;
-      if (d2.maxCoeff(&best) <= 0) break;
+      if (d2.maxCoeff(&best) <= min_gap * min_gap) break;
       samples.push_back(best);
       d2 = d2.cwiseMin((P.rowwise() - P.row(best)).rowwise().squaredNorm());
     }
@@ -476,14 +523,57 @@ class CloneBuilder {
       S2.row(S.rows() + i) = P.row(samples[i]);
       if (!names2.empty()) names2.push_back("icp_" + std::to_string(i));
     }
+    const Vertices normals = o_.icp_point_to_plane
+                                 ? VertexNormals(target_.topology, target_.positions)
+                                 : Vertices();
+    const Triangles& tt = target_.topology.triangles();
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
         const auto hit = tree.ClosestPoint(q);
-        D2.row(S.rows() + i) = (hit ? hit->point : q).transpose();
+        Vec3 goal = hit ? hit->point : q;
+        if (hit && o_.icp_point_to_plane) {
+          // Move only along the target's (interpolated) normal: the
+          // tangential position stays the smooth morph's, instead of the
+          // closest point's, which jumps across facets.
+          Vec3 nrm = Vec3::Zero();
+          for (int k = 0; k < 3; ++k) {
+            nrm += hit->barycentric[k] *
+                   normals.row(tt(hit->triangle.value(), k)).transpose();
+          }
+          if (nrm.norm() > 0) {
+            nrm.normalize();
+            goal = q + (hit->point - q).dot(nrm) * nrm;
+          }
+        }
+        D2.row(S.rows() + i) = goal.transpose();
+      }
+      // Samples whose goal coincides with another centre's target (several
+      // samples snap to one mouth-corner vertex) would make the system
+      // singular: keep the first of each.
+      const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
+      std::vector<Eigen::Index> keep;
+      for (Eigen::Index r = 0; r < S2.rows(); ++r) {
+        bool clash = false;
+        if (r >= S.rows()) {
+          for (Eigen::Index q : keep) {
+            if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
+              clash = true;
+              break;
+            }
+          }
+        }
+        if (!clash) keep.push_back(r);
+      }
+      Vertices S3(keep.size(), 3), D3(keep.size(), 3);
+      std::vector<std::string> names3;
+      for (std::size_t r = 0; r < keep.size(); ++r) {
+        S3.row(r) = S2.row(keep[r]);
+        D3.row(r) = D2.row(keep[r]);
+        if (!names2.empty()) names3.push_back(names2[keep[r]]);
       }
       RbfMorphSummary ms;
-      morph_ = RbfMorph::Fit(S2, D2, o_.morph, &ms, names2);
+      morph_ = RbfMorph::Fit(S3, D3, o_.morph, &ms, names3);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;
@@ -535,8 +625,10 @@ class CloneBuilder {
       all.num_far_hits += r.num_far_hits;
     }
     if (closest_only) {
+      // The closest point is the method here, not a fallback: no misses.
       all.num_far_hits = 0;
       all.num_ray_hits = 0;
+      all.num_misses = 0;
     }
     return all;
   }

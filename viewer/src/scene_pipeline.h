@@ -44,19 +44,45 @@ struct PipelineOptions {
   double landmark_radius = 0.012;
   /// Fraction of the window height kept free at the bottom (slider).
   double bottom_margin = 0.0;
+  /// Recompute vertex normals every frame (false: keep the rest normals).
+  bool recompute_normals = true;
+  /// Surface meshes with more vertices than this get a coarser proxy
+  /// (about this many vertices) drawn instead while playing (0: none).
+  int playback_lod_vertices = 0;
 };
 
 /// Copies #V×3 doubles into float VTK points.
 void CopyPositions(const Vertices& positions, vtkPoints* points);
+
+/// CPU time of the whole process (all threads, llvmpipe's included) and
+/// wall-clock time, seconds.
+struct Stopwatch {
+  double cpu = 0;
+  double wall = 0;
+  static Stopwatch Now();
+};
+
+/// Times of the last SetFrame(), milliseconds.
+struct SetFrameTimes {
+  double positions_cpu_ms = 0, positions_wall_ms = 0;
+  double update_cpu_ms = 0, update_wall_ms = 0;
+};
 
 class ScenePipeline {
  public:
   ScenePipeline(Scene* scene, vtkRenderWindow* window, PipelineOptions options);
   ~ScenePipeline();
 
-  /// Updates geometry, colours and overlays for `frame`.
-  void SetFrame(int frame);
+  /// Updates geometry, colours and overlays for `frame`. With `lod`, meshes
+  /// that have a playback proxy show (and update) only the proxy.
+  void SetFrame(int frame, bool lod = false);
+  bool lod_active() const { return lod_active_; }
+  /// Vertices of the playback proxy of mesh i (0: none).
+  int LodVertices(int i) const {
+    return static_cast<int>(meshes_[i].lod_vertices.size());
+  }
   int frame() const { return frame_; }
+  const SetFrameTimes& last_times() const { return last_times_; }
   const std::vector<Vertices>& positions() const { return positions_; }
 
   /// Applies overlay switches (visibility only; cheap).
@@ -68,6 +94,8 @@ class ScenePipeline {
   /// Frames the face of view 0 (FrameFace) on the shared camera.
   void ResetCamera();
   Camera camera() const;
+  /// Puts the shared camera at a calibrated pinhole (see PinholeView).
+  void SetPinholeCamera(const PinholeView& view);
 
   vtkRenderer* view_renderer(int view) const { return views_[view]; }
   vtkRenderer* overlay_renderer() const { return overlay_; }
@@ -97,6 +125,14 @@ class ScenePipeline {
     // Motion vectors.
     Ptr<vtkPolyData> vectors;
     Ptr<vtkActor> vector_actor;
+    // Playback proxy: a subset of the vertices (lod_vertices, ids into the
+    // mesh) and triangles over them (indices into lod_vertices).
+    std::vector<int> lod_vertices;
+    Triangles lod_triangles;
+    Ptr<vtkPoints> lod_points;
+    Ptr<vtkFloatArray> lod_normals;
+    Ptr<vtkPolyData> lod_poly;
+    Ptr<vtkActor> lod_actor;
   };
   struct MarkerActors {
     Ptr<vtkPolyData> points;
@@ -104,6 +140,7 @@ class ScenePipeline {
   };
 
   void BuildMesh(int i);
+  void BuildLod(int i);
   void BuildMarkers(int i);
   void BuildLegend();
   void LayoutViewports();
@@ -119,7 +156,10 @@ class ScenePipeline {
   vtkRenderWindow* window_;
   PipelineOptions options_;
   int frame_ = -1;
+  bool lod_active_ = false;
+  SetFrameTimes last_times_;
   double box_diagonal_ = 1.0;
+  bool fixed_clipping_ = false;
   std::vector<Vertices> positions_;
   Ptr<vtkCamera> camera_;
   std::vector<Ptr<vtkRenderer>> views_;
