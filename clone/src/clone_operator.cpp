@@ -527,6 +527,11 @@ class CloneBuilder {
                                  ? VertexNormals(target_.topology, target_.positions)
                                  : Vertices();
     const Triangles& tt = target_.topology.triangles();
+    // The centres change only when the kept set does (usually never after
+    // the first iteration): the system (H and its decomposition, the costly
+    // part) is reused and each refit is O(n²).
+    std::optional<RbfMorphSystem> system;
+    std::vector<Eigen::Index> system_keep;
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
@@ -565,15 +570,20 @@ class CloneBuilder {
         }
         if (!clash) keep.push_back(r);
       }
-      Vertices S3(keep.size(), 3), D3(keep.size(), 3);
-      std::vector<std::string> names3;
-      for (std::size_t r = 0; r < keep.size(); ++r) {
-        S3.row(r) = S2.row(keep[r]);
-        D3.row(r) = D2.row(keep[r]);
-        if (!names2.empty()) names3.push_back(names2[keep[r]]);
+      Vertices D3(keep.size(), 3);
+      for (std::size_t r = 0; r < keep.size(); ++r) D3.row(r) = D2.row(keep[r]);
+      if (!system || keep != system_keep) {
+        Vertices S3(keep.size(), 3);
+        std::vector<std::string> names3;
+        for (std::size_t r = 0; r < keep.size(); ++r) {
+          S3.row(r) = S2.row(keep[r]);
+          if (!names2.empty()) names3.push_back(names2[keep[r]]);
+        }
+        system.emplace(S3, o_.morph, names3);
+        system_keep = keep;
       }
       RbfMorphSummary ms;
-      morph_ = RbfMorph::Fit(S3, D3, o_.morph, &ms, names3);
+      morph_ = system->Fit(D3, &ms);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
@@ -77,6 +78,41 @@ Eigen::BDCSVD<Eigen::MatrixXd> DecomposeDesign(const Eigen::MatrixXd& H) {
   return svd;
 }
 
+// The GCV re-estimation of λ (eq. 5) until GCV (eq. 4) changes by less
+// than the tolerance, from terms(λ) → GcvTerms; λ kept within 1e∓14 of the
+// largest eigenvalue u_max of HHᵀ. Fills lambda, gcv and iterations.
+template <typename Terms>
+GcvRegression IterateGcv(const Terms& terms, double u_max,
+                         const RbfMorphOptions& options) {
+  GcvRegression r;
+  const double lambda_min = 1e-14 * u_max, lambda_max = 1e14 * u_max;
+  double lambda = options.lambda;
+  int it = 0;
+  if (options.estimate_lambda) {
+    lambda = std::clamp(lambda, lambda_min, lambda_max);
+    double gcv = terms(lambda).gcv;
+    for (it = 1; it <= options.gcv_max_iterations; ++it) {
+      const GcvTerms t = terms(lambda);
+      if (!(t.wAw > 0) || !(t.n_minus_gamma > 0)) break;  // y ⟂ range(H)
+      // (5): λ = η eᵀe / ((n − γ) wᵀA⁻¹w)
+      const double next = std::clamp(
+          t.eta * t.ete / (t.n_minus_gamma * t.wAw), lambda_min, lambda_max);
+      const double next_gcv = terms(next).gcv;
+      lambda = next;
+      const bool converged = std::abs(next_gcv - gcv) < options.gcv_tolerance;
+      gcv = next_gcv;
+      if (converged) break;
+    }
+    r.gcv = gcv;
+  } else {
+    r.gcv = lambda > 0 ? terms(lambda).gcv
+                       : std::numeric_limits<double>::quiet_NaN();
+  }
+  r.lambda = lambda;
+  r.iterations = std::min(it, options.gcv_max_iterations);
+  return r;
+}
+
 }  // namespace
 
 bool RbfMorphOptions::Check(std::string* why) const {
@@ -110,7 +146,6 @@ GcvRegression RidgeGcv(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
 static GcvRegression RidgeGcvFromSvd(const Eigen::BDCSVD<Eigen::MatrixXd>& svd,
                                      Eigen::Index n, const Eigen::VectorXd& y,
                                      const RbfMorphOptions& options) {
-  GcvRegression r;
   // The n − r directions outside range(H) have u = 0: they add their part
   // of y to eᵀe and 1 each to n − γ.
   const Eigen::VectorXd sigma = svd.singularValues();
@@ -125,8 +160,6 @@ static GcvRegression RidgeGcvFromSvd(const Eigen::BDCSVD<Eigen::MatrixXd>& svd,
     u[i] = sigma[i] > sigma_floor ? sigma[i] * sigma[i] : 0.0;
   }
   const double extra_dof = static_cast<double>(n - sigma.size());
-  const double u_max = sigma_max * sigma_max;
-  const double lambda_min = 1e-14 * u_max, lambda_max = 1e14 * u_max;
   auto terms = [&](double lambda) {
     GcvTerms t = EvaluateGcv(u, z, lambda);
     t.ete += y_outside;
@@ -134,31 +167,8 @@ static GcvRegression RidgeGcvFromSvd(const Eigen::BDCSVD<Eigen::MatrixXd>& svd,
     t.gcv = static_cast<double>(n) * t.ete / (t.n_minus_gamma * t.n_minus_gamma);
     return t;
   };
-
-  double lambda = options.lambda;
-  int it = 0;
-  if (options.estimate_lambda) {
-    lambda = std::clamp(lambda, lambda_min, lambda_max);
-    double gcv = terms(lambda).gcv;
-    for (it = 1; it <= options.gcv_max_iterations; ++it) {
-      const GcvTerms t = terms(lambda);
-      if (!(t.wAw > 0) || !(t.n_minus_gamma > 0)) break;  // y ⟂ range(H)
-      // (5): λ = η eᵀe / ((n − γ) wᵀA⁻¹w)
-      const double next = std::clamp(
-          t.eta * t.ete / (t.n_minus_gamma * t.wAw), lambda_min, lambda_max);
-      const double next_gcv = terms(next).gcv;
-      lambda = next;
-      const bool converged = std::abs(next_gcv - gcv) < options.gcv_tolerance;
-      gcv = next_gcv;
-      if (converged) break;
-    }
-    r.gcv = gcv;
-  } else {
-    r.gcv = lambda > 0 ? terms(lambda).gcv
-                       : std::numeric_limits<double>::quiet_NaN();
-  }
-  r.lambda = lambda;
-  r.iterations = std::min(it, options.gcv_max_iterations);
+  GcvRegression r = IterateGcv(terms, sigma_max * sigma_max, options);
+  const double lambda = r.lambda;
   // w = (HᵀH + λI)⁻¹Hᵀy = V diag(σ/(σ² + λ)) Uᵀy; at λ = 0 the
   // pseudo-inverse.
   Eigen::VectorXd coef(sigma.size());
@@ -223,6 +233,248 @@ void CheckLandmarkGeometry(const Vertices& points,
   }
 }
 
+namespace {
+
+// The ridge regression of one target column on a square design H_fit,
+// from its bidiagonalisation H_fit = U B Vᵀ (Householder, 8/3 m³ flops,
+// about a third of the SVD with vectors, and done once per centre set).
+// Per λ the GCV terms of eqs 6–9 then cost O(m): the spectrum terms η and
+// n − γ from the singular values of B; eᵀe = ‖c − Bx‖² and
+// wᵀA⁻¹w = ‖R⁻ᵀx‖² from x = (BᵀB + λI)⁻¹Bᵀc, c = Uᵀy, solved by Givens
+// rotations of [B; √λ I] into the upper bidiagonal R (RᵀR = BᵀB + λI;
+// Eldén 1977), so nothing squares the condition number of H. Needs λ > 0.
+class BidiagonalRidge {
+ public:
+  explicit BidiagonalRidge(const Eigen::MatrixXd& H) : bd_(H) {
+    const Eigen::Index m = H.rows();
+    auto band = bd_.bidiagonal();  // a copy: diagonal<1>() is not const
+    d_ = band.diagonal();
+    e_ = m > 1 ? Eigen::VectorXd(band.diagonal<1>()) : Eigen::VectorXd();
+    // The singular values of B are the nonnegative eigenvalues of the
+    // Golub–Kahan matrix (zero diagonal, off-diagonal d0 e0 d1 e1 … d_m−1),
+    // found to an absolute eps·σ_max as by the SVD (BᵀB would lose the small
+    // ones to eps·σ_max²).
+    Eigen::VectorXd diag = Eigen::VectorXd::Zero(2 * m);
+    Eigen::VectorXd sub(2 * m - 1);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      sub[2 * i] = d_[i];
+      if (i + 1 < m) sub[2 * i + 1] = e_[i];
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> tgk;
+    tgk.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
+    if (tgk.info() != Eigen::Success) {
+      throw SolverError("RBF morph: singular values of the design failed");
+    }
+    const Eigen::VectorXd ev = tgk.eigenvalues();  // ascending
+    const double sigma_max = std::max(ev[2 * m - 1], 1e-300);
+    // As in RidgeGcvFromSvd: below 1e-13 σ_max a singular value is zero.
+    const double sigma_floor = 1e-13 * sigma_max;
+    u_.resize(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const double sigma = std::abs(ev[2 * m - 1 - i]);
+      u_[i] = sigma > sigma_floor ? sigma * sigma : 0.0;
+    }
+    u_max_ = sigma_max * sigma_max;
+  }
+
+  GcvRegression Solve(const Eigen::VectorXd& y,
+                      const RbfMorphOptions& options) const {
+    const Eigen::Index m = d_.size();
+    const Eigen::VectorXd c = bd_.householderU().adjoint() * y;
+    Eigen::VectorXd x(m), rd(m), re(std::max<Eigen::Index>(m - 1, 0)), rc(m);
+    // x(λ) and R(λ) into x, rd, re.
+    auto solve = [&](double lambda) {
+      const double mu = std::sqrt(lambda);
+      double t = mu, g = 0;  // the λ-row's entry at column i and its rhs
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double r = std::hypot(d_[i], t);
+        const double cs = d_[i] / r, sn = t / r;
+        rd[i] = r;
+        rc[i] = cs * c[i] + sn * g;
+        g = cs * g - sn * c[i];
+        if (i + 1 < m) {
+          re[i] = cs * e_[i];
+          const double f = -sn * e_[i];  // fill of the λ-row at column i+1
+          const double t2 = std::hypot(f, mu);
+          g *= f / t2;  // merged with the next λ-row (rhs 0)
+          t = t2;
+        }
+      }
+      x[m - 1] = rc[m - 1] / rd[m - 1];
+      for (Eigen::Index i = m - 2; i >= 0; --i) {
+        x[i] = (rc[i] - re[i] * x[i + 1]) / rd[i];
+      }
+    };
+    auto terms = [&](double lambda) {
+      GcvTerms t;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double dd = u_[i] + lambda;
+        t.eta += u_[i] / (dd * dd);     // (6)
+        t.n_minus_gamma += lambda / dd;  // (9)
+      }
+      solve(lambda);
+      double v = 0;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double bx = d_[i] * x[i] + (i + 1 < m ? e_[i] * x[i + 1] : 0.0);
+        const double res = c[i] - bx;
+        t.ete += res * res;  // (7): ‖y − Hw‖²
+        v = (x[i] - (i > 0 ? re[i - 1] * v : 0.0)) / rd[i];
+        t.wAw += v * v;  // (8): ‖R⁻ᵀx‖²
+      }
+      t.gcv = static_cast<double>(m) * t.ete /
+              (t.n_minus_gamma * t.n_minus_gamma);  // (4)
+      return t;
+    };
+    GcvRegression r = IterateGcv(terms, u_max_, options);
+    solve(r.lambda);
+    r.weights = bd_.householderV() * x;
+    return r;
+  }
+
+ private:
+  // householderV() is not const in Eigen 3.4.
+  mutable Eigen::internal::UpperBidiagonalization<Eigen::MatrixXd> bd_;
+  Eigen::VectorXd d_, e_, u_;
+  double u_max_ = 0;
+};
+
+}  // namespace
+
+struct RbfMorphSystem::Impl {
+  RbfMorphOptions options;
+  std::vector<std::string> names;
+  Vertices centres;
+  Eigen::VectorXd shapes;
+  Eigen::MatrixXd H;
+  Eigen::HouseholderQR<Eigen::MatrixXd> p_qr;  // of P = [1 x y z] (affine)
+  std::optional<BidiagonalRidge> ridge;               // λ > 0
+  std::optional<Eigen::BDCSVD<Eigen::MatrixXd>> svd;  // λ = 0
+};
+
+RbfMorphSystem::RbfMorphSystem(const Vertices& source_points,
+                               const RbfMorphOptions& options,
+                               const std::vector<std::string>& names)
+    : impl_(std::make_unique<Impl>()) {
+  std::string why;
+  if (!options.Check(&why)) {
+    throw InvalidInputError("RBF morph options: " + why);
+  }
+  CheckLandmarkGeometry(source_points, names, "source");
+  Impl& s = *impl_;
+  s.options = options;
+  s.names = names;
+  const int n = static_cast<int>(source_points.rows());
+  s.centres = source_points;
+  s.shapes = options.shape > 0
+                 ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, options.shape))
+                 : HardyShapes(source_points);
+  s.H.resize(n, n);
+  for (int j = 0; j < n; ++j) {
+    const double s2 = s.shapes[j] * s.shapes[j];
+    for (int i = 0; i < n; ++i) {
+      const double r2 =
+          (source_points.row(i) - source_points.row(j)).squaredNorm();
+      s.H(i, j) = std::sqrt(r2 + s2);
+    }
+  }
+
+  // The affine term: y = Hw + Pa with the side conditions Pᵀw = 0 (the
+  // standard multiquadric-plus-linear interpolant; without them the
+  // multiquadrics grow like |x| away from the landmarks and the morph
+  // swings by centimetres behind the head and under the chin). w = Qc with
+  // Q an orthonormal basis of null(Pᵀ) meets the conditions; Qᵀ removes a,
+  // leaving the ridge regression of Qᵀy on QᵀHQ (the same eqs 4–9 with
+  // n − 4 samples and parameters); a is then the least-squares fit of the
+  // residual y − Hw (exact when λ = 0). Q is the last n − 4 columns of
+  // P's Householder Q: applied as 4 reflections (O(n²)), never formed.
+  Eigen::MatrixXd H_fit;
+  if (options.affine) {
+    if (n < 5) {
+      throw InvalidInputError(
+          "RBF morph: the affine term needs at least 5 landmarks");
+    }
+    Eigen::MatrixXd P(n, 4);
+    P.col(0).setOnes();
+    P.rightCols(3) = source_points;
+    s.p_qr.compute(P);
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> rank_check(P);
+    if (rank_check.rank() < 4) {
+      throw SolverError(
+          "RBF morph: the source landmarks are coplanar: the affine term is "
+          "singular");
+    }
+    Eigen::MatrixXd QtHQ = s.H;
+    QtHQ.applyOnTheLeft(s.p_qr.householderQ().adjoint());
+    QtHQ.applyOnTheRight(s.p_qr.householderQ());
+    H_fit = QtHQ.bottomRightCorner(n - 4, n - 4);
+  } else {
+    H_fit = s.H;
+  }
+  if (options.estimate_lambda || options.lambda > 0) {
+    s.ridge.emplace(H_fit);
+  } else {
+    s.svd.emplace(DecomposeDesign(H_fit));
+  }
+}
+
+RbfMorphSystem::~RbfMorphSystem() = default;
+RbfMorphSystem::RbfMorphSystem(RbfMorphSystem&&) noexcept = default;
+RbfMorphSystem& RbfMorphSystem::operator=(RbfMorphSystem&&) noexcept = default;
+
+const Vertices& RbfMorphSystem::centres() const { return impl_->centres; }
+
+RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
+                             RbfMorphSummary* summary) const {
+  const Impl& s = *impl_;
+  const Eigen::Index n = s.centres.rows();
+  if (target_points.rows() != n) {
+    throw InvalidInputError("RBF morph: " + std::to_string(n) +
+                            " source landmarks vs " +
+                            std::to_string(target_points.rows()) + " target");
+  }
+  CheckLandmarkGeometry(target_points, s.names, "target");
+  const bool affine = s.options.affine;
+  const Eigen::Index m = affine ? n - 4 : n;
+
+  RbfMorph morph;
+  morph.centres_ = s.centres;
+  morph.shapes_ = s.shapes;
+  morph.weights_.resize(n, 3);
+  RbfMorphSummary sum;
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::VectorXd y = target_points.col(c);
+    Eigen::VectorXd y_fit = y;
+    if (affine) {
+      y_fit.applyOnTheLeft(s.p_qr.householderQ().adjoint());
+      y_fit = Eigen::VectorXd(y_fit.tail(m));
+    }
+    const GcvRegression r = s.ridge ? s.ridge->Solve(y_fit, s.options)
+                                    : RidgeGcvFromSvd(*s.svd, m, y_fit, s.options);
+    if (!r.weights.allFinite()) {
+      throw SolverError("RBF morph: the regression for coordinate " +
+                        std::to_string(c) + " is singular");
+    }
+    if (affine) {
+      Eigen::VectorXd w = Eigen::VectorXd::Zero(n);
+      w.tail(m) = r.weights;
+      w.applyOnTheLeft(s.p_qr.householderQ());
+      morph.weights_.col(c) = w;
+      const Eigen::VectorXd rest = y - s.H * w;
+      morph.affine_.col(c) = s.p_qr.solve(rest);
+    } else {
+      morph.weights_.col(c) = r.weights;
+    }
+    sum.lambda[c] = r.lambda;
+    sum.gcv[c] = r.gcv;
+    sum.iterations[c] = r.iterations;
+  }
+  const Vertices fitted = morph.Apply(s.centres);
+  sum.max_landmark_residual =
+      (fitted - target_points).rowwise().norm().maxCoeff();
+  if (summary) *summary = sum;
+  return morph;
+}
+
 RbfMorph RbfMorph::Fit(const Vertices& source_points,
                        const Vertices& target_points,
                        const RbfMorphOptions& options,
@@ -238,78 +490,10 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
                             " source landmarks vs " +
                             std::to_string(target_points.rows()) + " target");
   }
+  // Both sides checked before the system's own errors (affine term).
   CheckLandmarkGeometry(source_points, names, "source");
   CheckLandmarkGeometry(target_points, names, "target");
-
-  RbfMorph morph;
-  const int n = static_cast<int>(source_points.rows());
-  morph.centres_ = source_points;
-  morph.shapes_ = options.shape > 0
-                      ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, options.shape))
-                      : HardyShapes(source_points);
-  Eigen::MatrixXd H(n, n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const double r2 = (source_points.row(i) - source_points.row(j)).squaredNorm();
-      H(i, j) = std::sqrt(r2 + morph.shapes_[j] * morph.shapes_[j]);
-    }
-  }
-
-  // The affine term: y = Hw + Pa with the side conditions Pᵀw = 0 (the
-  // standard multiquadric-plus-linear interpolant; without them the
-  // multiquadrics grow like |x| away from the landmarks and the morph
-  // swings by centimetres behind the head and under the chin). w = Qc with
-  // Q an orthonormal basis of null(Pᵀ) meets the conditions; Qᵀ removes a,
-  // leaving the ridge regression of Qᵀy on QᵀHQ (the same eqs 4–9 with
-  // n − 4 samples and parameters); a is then the least-squares fit of the
-  // residual y − Hw (exact when λ = 0).
-  Eigen::MatrixXd P(n, 4);
-  P.col(0).setOnes();
-  P.rightCols(3) = source_points;
-  Eigen::MatrixXd Q;
-  Eigen::HouseholderQR<Eigen::MatrixXd> p_qr;
-  if (options.affine) {
-    if (n < 5) {
-      throw InvalidInputError(
-          "RBF morph: the affine term needs at least 5 landmarks");
-    }
-    p_qr.compute(P);
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> rank_check(P);
-    if (rank_check.rank() < 4) {
-      throw SolverError(
-          "RBF morph: the source landmarks are coplanar: the affine term is "
-          "singular");
-    }
-    const Eigen::MatrixXd full_q = p_qr.householderQ();
-    Q = full_q.rightCols(n - 4);
-  }
-  const Eigen::MatrixXd H_fit =
-      options.affine ? Eigen::MatrixXd(Q.transpose() * H * Q) : H;
-
-  morph.weights_.resize(n, 3);
-  RbfMorphSummary s;
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd = DecomposeDesign(H_fit);
-  for (int c = 0; c < 3; ++c) {
-    const Eigen::VectorXd y = target_points.col(c);
-    const Eigen::VectorXd y_fit = options.affine ? Eigen::VectorXd(Q.transpose() * y) : y;
-    const GcvRegression r = RidgeGcvFromSvd(svd, H_fit.rows(), y_fit, options);
-    if (!r.weights.allFinite()) {
-      throw SolverError("RBF morph: the regression for coordinate " +
-                        std::to_string(c) + " is singular");
-    }
-    morph.weights_.col(c) = options.affine ? Eigen::VectorXd(Q * r.weights) : r.weights;
-    if (options.affine) {
-      const Eigen::VectorXd rest = y - H * morph.weights_.col(c);
-      morph.affine_.col(c) = p_qr.solve(rest);
-    }
-    s.lambda[c] = r.lambda;
-    s.gcv[c] = r.gcv;
-    s.iterations[c] = r.iterations;
-  }
-  const Vertices fitted = morph.Apply(source_points);
-  s.max_landmark_residual = (fitted - target_points).rowwise().norm().maxCoeff();
-  if (summary) *summary = s;
-  return morph;
+  return RbfMorphSystem(source_points, options, names).Fit(target_points, summary);
 }
 
 Vec3 RbfMorph::Apply(const Vec3& p) const {

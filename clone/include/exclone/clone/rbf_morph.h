@@ -5,6 +5,7 @@
 // λ re-estimated by generalised cross-validation (Orr 1996).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -93,10 +94,45 @@ class RbfMorph {
   const Eigen::VectorXd& shapes() const { return shapes_; }
 
  private:
+  friend class RbfMorphSystem;
   Vertices centres_;
   Eigen::VectorXd shapes_;
   Eigen::MatrixXd weights_;  ///< n×3
   Eigen::Matrix<double, 4, 3> affine_ = Eigen::Matrix<double, 4, 3>::Zero();
+};
+
+/// The centre-only part of a morph fit: the design matrix H of the source
+/// points, the affine projector and the decomposition of the regression
+/// system (with λ > 0: a bidiagonalisation H = U B Vᵀ and the singular
+/// values of B; λ = 0: the SVD). Built once, it fits any targets at the same
+/// centres in O(n²) each: the non-rigid ICP refits its samples' targets
+/// several times at fixed centres. RbfMorph::Fit(S, D) equals
+/// RbfMorphSystem(S).Fit(D).
+class RbfMorphSystem {
+ public:
+  /// \throws InvalidInputError for invalid options or bad source points
+  ///         (CheckLandmarkGeometry; the affine term needs ≥ 5); SolverError
+  ///         for coplanar centres with the affine term or a failed
+  ///         decomposition.
+  /// \param names optional landmark names for error messages (empty or n).
+  explicit RbfMorphSystem(const Vertices& source_points,
+                          const RbfMorphOptions& options = {},
+                          const std::vector<std::string>& names = {});
+  ~RbfMorphSystem();
+  RbfMorphSystem(RbfMorphSystem&&) noexcept;
+  RbfMorphSystem& operator=(RbfMorphSystem&&) noexcept;
+
+  /// Trains the morph onto target points (#n×3, one per centre, same order).
+  /// \throws InvalidInputError for a size mismatch or bad target points;
+  ///         SolverError when a regression is singular.
+  RbfMorph Fit(const Vertices& target_points,
+               RbfMorphSummary* summary = nullptr) const;
+
+  const Vertices& centres() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace exclone::clone
