@@ -10,13 +10,18 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <future>
+#include <numeric>
 #include <optional>
 #include <sstream>
 #include <thread>
 
 #include <Eigen/QR>
 
+#include <Eigen/Geometry>  // aabb_tree.h uses AlignedBox3d without including it
+
 #include "exclone/clone/boundary_correspondence.h"
+#include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -309,8 +314,19 @@ class CloneBuilder {
   }
 
   // Target-only jobs (possibly on the background thread): touches only
-  // report_, target_surface_, background_error_ and seconds_validation.
+  // icp_tree_, report_, target_surface_, background_error_ and
+  // seconds_validation. The ICP's spatial index of the target comes first:
+  // the main thread needs it soonest (after the lips and landmark morph).
   void RunTargetJobs() {
+    try {
+      if (o_.icp_iterations > 0) {
+        icp_tree_.emplace(target_.topology, target_.positions);
+      }
+      icp_tree_ready_.set_value();
+    } catch (...) {
+      icp_tree_ready_.set_exception(std::current_exception());
+      return;
+    }
     try {
       const auto start = Clock::now();
       report_ = ValidateMesh(target_.topology, target_.positions);
@@ -514,7 +530,6 @@ class CloneBuilder {
       d2 = d2.cwiseMin((P.rowwise() - P.row(best)).rowwise().squaredNorm());
     }
     const int m = static_cast<int>(samples.size());
-    const AabbTree tree(target_.topology, target_.positions);
     Vertices S2(S.rows() + m, 3), D2(S.rows() + m, 3);
     S2.topRows(S.rows()) = S;
     D2.topRows(S.rows()) = D;
@@ -527,11 +542,32 @@ class CloneBuilder {
                                  ? VertexNormals(target_.topology, target_.positions)
                                  : Vertices();
     const Triangles& tt = target_.topology.triangles();
-    // The centres change only when the kept set does (usually never after
-    // the first iteration): the system (H and its decomposition, the costly
-    // part) is reused and each refit is O(n²).
+    auto system_for = [&](const std::vector<Eigen::Index>& keep) {
+      Vertices S3(keep.size(), 3);
+      std::vector<std::string> names3;
+      for (std::size_t r = 0; r < keep.size(); ++r) {
+        S3.row(r) = S2.row(keep[r]);
+        if (!names2.empty()) names3.push_back(names2[keep[r]]);
+      }
+      return RbfMorphSystem(S3, o_.morph, names3);
+    };
+    // The centres change only when the kept set does: the system (H and
+    // its decomposition, nearly all of a refit's cost) is reused and the
+    // refit is O(n²). The kept set is most often all rows, so with a second
+    // thread that system is built there meanwhile (the first iteration's
+    // goals, and its own system when a clash removed samples, are found
+    // here); unused, it only cost CPU time.
+    std::vector<Eigen::Index> all_rows(S2.rows());
+    std::iota(all_rows.begin(), all_rows.end(), Eigen::Index{0});
+    std::future<RbfMorphSystem> all_rows_system;
+    if (internal::ResolveThreads(o_.num_threads) > 1) {
+      all_rows_system = std::async(std::launch::async,
+                                   [&] { return system_for(all_rows); });
+    }
     std::optional<RbfMorphSystem> system;
     std::vector<Eigen::Index> system_keep;
+    icp_tree_ready_future_.get();  // rethrows the tree's construction error
+    const AabbTree& tree = *icp_tree_;
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
@@ -573,13 +609,11 @@ class CloneBuilder {
       Vertices D3(keep.size(), 3);
       for (std::size_t r = 0; r < keep.size(); ++r) D3.row(r) = D2.row(keep[r]);
       if (!system || keep != system_keep) {
-        Vertices S3(keep.size(), 3);
-        std::vector<std::string> names3;
-        for (std::size_t r = 0; r < keep.size(); ++r) {
-          S3.row(r) = S2.row(keep[r]);
-          if (!names2.empty()) names3.push_back(names2[keep[r]]);
+        if (keep == all_rows && all_rows_system.valid()) {
+          system.emplace(all_rows_system.get());  // rethrows its error
+        } else {
+          system.emplace(system_for(keep));
         }
-        system.emplace(S3, o_.morph, names3);
         system_keep = keep;
       }
       RbfMorphSummary ms;
@@ -772,6 +806,10 @@ class CloneBuilder {
   LandmarkPairs pairs_;
   std::thread background_;
   std::exception_ptr background_error_;
+  std::optional<AabbTree> icp_tree_;  // of the target, for the ICP
+  std::promise<void> icp_tree_ready_;
+  std::shared_future<void> icp_tree_ready_future_ =
+      icp_tree_ready_.get_future().share();
   ValidationReport report_;
   std::optional<ProjectionSurface> target_surface_;
   RbfMorph morph_;
