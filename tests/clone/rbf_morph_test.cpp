@@ -124,6 +124,70 @@ TEST(RbfMorph, GcvIterationFindsTheBruteForceMinimum) {
   EXPECT_TRUE(test::MatrixNear(r.weights, w, 1e-8 * w.norm()));
 }
 
+// RbfMorph::Fit with λ by GCV runs the bidiagonal solver (Givens on
+// [B; √λI], singular values from the Golub–Kahan matrix); RidgeGcv runs the
+// SVD of the same design. Without the affine term the morph's design is H
+// itself, so the two must find the same λ, GCV and weights, and the morph
+// evaluated at the centres must equal H·w.
+TEST(RbfMorph, BidiagonalGcvAgreesWithTheSvdRoute) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0, 0.3);
+  const int n = 60;
+  const Vertices src = RandomPoints(n, 5);
+  Vertices dst = SmoothWarp(src);
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
+  }
+  RbfMorphOptions o;
+  o.lambda = 1.0;
+  RbfMorphSummary summary;
+  const RbfMorph morph = RbfMorph::Fit(src, dst, o, &summary);
+  const Eigen::VectorXd s = morph.shapes();
+  Eigen::MatrixXd H(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      H(i, j) = std::sqrt((src.row(i) - src.row(j)).squaredNorm() + s[j] * s[j]);
+    }
+  }
+  const Vertices fitted = morph.Apply(src);
+  for (int c = 0; c < 3; ++c) {
+    const GcvRegression r = RidgeGcv(H, dst.col(c), o);
+    ASSERT_GT(summary.iterations[c], 1) << "GCV must iterate for the test";
+    EXPECT_NEAR(summary.lambda[c], r.lambda, 1e-8 * r.lambda) << "coordinate " << c;
+    EXPECT_NEAR(summary.gcv[c], r.gcv, 1e-8 * r.gcv) << "coordinate " << c;
+    const Eigen::VectorXd Hw = H * r.weights;
+    EXPECT_TRUE(test::MatrixNear(Eigen::VectorXd(fitted.col(c)), Hw,
+                                 1e-8 * Hw.norm()))
+        << "coordinate " << c;
+  }
+}
+
+// A system built once fits several target sets exactly as a fresh fit does
+// (the ICP refits at fixed centres), with and without the affine term.
+TEST(RbfMorph, SystemRefitsEqualFreshFits) {
+  const Vertices src = RandomPoints(50, 6);
+  const Vertices probe = RandomPoints(20, 8);
+  for (const bool affine : {false, true}) {
+    RbfMorphOptions o;
+    o.affine = affine;
+    const RbfMorphSystem system(src, o);
+    for (unsigned seed : {21u, 22u}) {
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> noise(0, 0.2);
+      Vertices dst = SmoothWarp(src);
+      for (int i = 0; i < dst.rows(); ++i) {
+        for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
+      }
+      RbfMorphSummary a, b;
+      const Vertices from_system = system.Fit(dst, &a).Apply(probe);
+      const Vertices fresh = RbfMorph::Fit(src, dst, o, &b).Apply(probe);
+      EXPECT_EQ(from_system, fresh) << "affine " << affine << " seed " << seed;
+      EXPECT_EQ(a.lambda, b.lambda);
+      EXPECT_EQ(a.gcv, b.gcv);
+    }
+  }
+}
+
 TEST(RbfMorph, BadLandmarksGiveClearErrors) {
   Vertices three = RandomPoints(3, 5);
   EXPECT_THROW(RbfMorph::Fit(three, three), InvalidInputError);
