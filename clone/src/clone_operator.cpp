@@ -11,7 +11,6 @@
 #include <cstring>
 #include <exception>
 #include <future>
-#include <numeric>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -542,35 +541,17 @@ class CloneBuilder {
                                  ? VertexNormals(target_.topology, target_.positions)
                                  : Vertices();
     const Triangles& tt = target_.topology.triangles();
-    auto system_for = [&](const std::vector<Eigen::Index>& keep) {
-      Vertices S3(keep.size(), 3);
-      std::vector<std::string> names3;
-      for (std::size_t r = 0; r < keep.size(); ++r) {
-        S3.row(r) = S2.row(keep[r]);
-        if (!names2.empty()) names3.push_back(names2[keep[r]]);
-      }
-      return RbfMorphSystem(S3, o_.morph, names3);
-    };
-    // The centres change only when the kept set does: the system (H and
-    // its decomposition, nearly all of a refit's cost) is reused and the
-    // refit is O(n²). The kept set is most often all rows, so with a second
-    // thread that system is built there meanwhile (the first iteration's
-    // goals, and its own system when a clash removed samples, are found
-    // here); unused, it only cost CPU time.
-    std::vector<Eigen::Index> all_rows(S2.rows());
-    std::iota(all_rows.begin(), all_rows.end(), Eigen::Index{0});
-    std::future<RbfMorphSystem> all_rows_system;
-    if (internal::ResolveThreads(o_.num_threads) > 1) {
-      all_rows_system = std::async(std::launch::async,
-                                   [&] { return system_for(all_rows); });
-    }
-    std::optional<RbfMorphSystem> system;
-    std::vector<Eigen::Index> system_keep;
+    // The centres (landmarks and samples) stay the same in every
+    // iteration, so the system (H and its decomposition, nearly all of a
+    // refit's cost) is built once and each refit is O(n²).
     icp_tree_ready_future_.get();  // rethrows the tree's construction error
     const AabbTree& tree = *icp_tree_;
+    const RbfMorphSystem system(S2, o_.morph, names2);
+    Vertices morphed_samples(m, 3);
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
+        morphed_samples.row(i) = q.transpose();
         const auto hit = tree.ClosestPoint(q);
         Vec3 goal = hit ? hit->point : q;
         if (hit && o_.icp_point_to_plane) {
@@ -589,35 +570,23 @@ class CloneBuilder {
         }
         D2.row(S.rows() + i) = goal.transpose();
       }
-      // Samples whose goal coincides with another centre's target (several
-      // samples snap to one mouth-corner vertex) would make the system
-      // singular: keep the first of each.
+      // A sample whose goal coincides with an earlier centre's target
+      // (several samples snap to one mouth-corner vertex) would pull two
+      // centres onto one point (a fold; at one place exactly, a singular
+      // system): it stays where the current morph puts it this iteration.
+      // (Before: it was dropped, which changed the centre set and needed a
+      // new decomposition per iteration.)
       const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
-      std::vector<Eigen::Index> keep;
-      for (Eigen::Index r = 0; r < S2.rows(); ++r) {
-        bool clash = false;
-        if (r >= S.rows()) {
-          for (Eigen::Index q : keep) {
-            if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
-              clash = true;
-              break;
-            }
+      for (Eigen::Index r = S.rows(); r < S2.rows(); ++r) {
+        for (Eigen::Index q = 0; q < r; ++q) {
+          if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
+            D2.row(r) = morphed_samples.row(r - S.rows());
+            break;
           }
         }
-        if (!clash) keep.push_back(r);
-      }
-      Vertices D3(keep.size(), 3);
-      for (std::size_t r = 0; r < keep.size(); ++r) D3.row(r) = D2.row(keep[r]);
-      if (!system || keep != system_keep) {
-        if (keep == all_rows && all_rows_system.valid()) {
-          system.emplace(all_rows_system.get());  // rethrows its error
-        } else {
-          system.emplace(system_for(keep));
-        }
-        system_keep = keep;
       }
       RbfMorphSummary ms;
-      morph_ = system->Fit(D3, &ms);
+      morph_ = system.Fit(D2, &ms);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;
