@@ -46,3 +46,8 @@ exclone_add_benchmark(clone_benchmark
 # Google Benchmark: it measures errors, not time).
 exclone_add_benchmark(clone_accuracy
   LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
+
+# Issue 3 case 5 / issue 4: ICT onto other faces with automatic landmarks
+# (flips, lip gaps), printed as JSON.
+exclone_add_benchmark(clone_targets
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)

@@ -228,11 +228,17 @@ class LandmarkSearcher {
   // The active vertex with the largest value of direction·p, and how
   // isolated it is: the gap to the best vertex more than 5 % of the
   // diagonal away, relative to 2 % of the diagonal (1 = clearly unique).
-  std::pair<int, double> Extreme(const Vec3& direction) const {
+  std::pair<int, double> Extreme(
+      const Vec3& direction,
+      double min_y = -std::numeric_limits<double>::infinity(),
+      double max_y = std::numeric_limits<double>::infinity()) const {
     int best = -1;
     double best_value = -std::numeric_limits<double>::infinity();
+    const auto in_band = [&](int v) {
+      return P(v).y() >= min_y && P(v).y() <= max_y;
+    };
     for (int v = 0; v < mesh_.num_vertices(); ++v) {
-      if (!active_[v]) continue;
+      if (!active_[v] || !in_band(v)) continue;
       const double value = direction.dot(P(v));
       if (value > best_value) {
         best_value = value;
@@ -242,7 +248,10 @@ class LandmarkSearcher {
     if (best < 0) return {-1, 0.0};
     double runner_up = -std::numeric_limits<double>::infinity();
     for (int v = 0; v < mesh_.num_vertices(); ++v) {
-      if (!active_[v] || (P(v) - P(best)).norm() < 0.05 * diagonal_) continue;
+      if (!active_[v] || !in_band(v) ||
+          (P(v) - P(best)).norm() < 0.05 * diagonal_) {
+        continue;
+      }
       runner_up = std::max(runner_up, direction.dot(P(v)));
     }
     const double gap =
@@ -621,12 +630,14 @@ class LandmarkSearcher {
                 int v,
                 const Vec3& direction,
                 std::string method,
-                double confidence) {
+                double confidence,
+                double min_y = -std::numeric_limits<double>::infinity(),
+                double max_y = std::numeric_limits<double>::infinity()) {
     const double top = direction.dot(P(v));
     Vec3 centroid = Vec3::Zero();
     int count = 0;
     for (int w = 0; w < mesh_.num_vertices(); ++w) {
-      if (active_[w] &&
+      if (active_[w] && P(w).y() >= min_y && P(w).y() <= max_y &&
           direction.dot(P(w)) >= top - o_.extreme_cap * diagonal_) {
         centroid += P(w);
         ++count;
@@ -679,10 +690,27 @@ class LandmarkSearcher {
   // Rule 4. The other side: the vertex with the lowest x-value.
   void Rule04SideRight() { Side("side_right", -1.0, "rule 4: lowest x"); }
 
+  // The paper's meshes are heads; ours may carry a neck and shoulders (ICT,
+  // busts), whose extreme x is the shoulder, centimetres below the ear.
+  // The ears lie at about the height of the nose: the search is kept to
+  // the band from a quarter of the nose-tip-to-head-top height H below the
+  // nose tip to H/2 above it (a head alone has its extreme x there anyway).
   void Side(const std::string& name, double sign, const std::string& method) {
-    const auto [v, isolation] = Extreme(Vec3(sign, 0, 0));
-    if (v < 0) return Missing(name, "no vertex on a face");
-    FoundCap(name, v, Vec3(sign, 0, 0), method, isolation);
+    double min_y = -std::numeric_limits<double>::infinity();
+    double max_y = std::numeric_limits<double>::infinity();
+    std::string how = method;
+    if (Has("nose_tip") && Has("head_top")) {
+      const double nose = P(VertexOf("nose_tip")).y();
+      const double h = result_.found[result_.Find("head_top")].position.y() - nose;
+      if (h > 0) {
+        min_y = nose - 0.25 * h;
+        max_y = nose + 0.5 * h;
+        how += " at ear height (nose tip − H/4 .. + H/2, H = nose tip to head top)";
+      }
+    }
+    const auto [v, isolation] = Extreme(Vec3(sign, 0, 0), min_y, max_y);
+    if (v < 0) return Missing(name, "no vertex on a face at ear height");
+    FoundCap(name, v, Vec3(sign, 0, 0), how, isolation, min_y, max_y);
   }
 
   // Rule 5. Top of the nose (between the eyes): from the nose tip up the

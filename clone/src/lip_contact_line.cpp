@@ -297,6 +297,28 @@ std::vector<int> LabelLipRegions(const Mesh& mesh, const LipLines& lines,
   return label;
 }
 
+LipSeparation MeasureLipSeparation(const Vertices& positions,
+                                   const LipLines& lines, const Vec3& up,
+                                   double margin) {
+  LipSeparation r;
+  if (!lines.found() || lines.upper.empty() || lines.lower.empty()) return r;
+  const Vec3 u = up.normalized();
+  // Parameters of the deformed lines (arc length changes as the lips move,
+  // but the correspondence along them is the neutral one).
+  constexpr int kSamples = 21;
+  r.min = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < kSamples; ++k) {
+    const double s = margin + (1.0 - 2.0 * margin) * k / (kSamples - 1);
+    const Vec3 a = PointAtParameter(positions, lines.upper, lines.upper_param, s);
+    const Vec3 b = PointAtParameter(positions, lines.lower, lines.lower_param, s);
+    const double gap = (a - b).dot(u);
+    r.min = std::min(r.min, gap);
+    r.mean += gap / kSamples;
+  }
+  r.valid = true;
+  return r;
+}
+
 int CountFlippedTriangles(const MeshTopology& topology, const Vertices& before,
                           const Vertices& after) {
   const Triangles& t = topology.triangles();

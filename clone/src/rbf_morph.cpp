@@ -184,7 +184,8 @@ double GcvDirect(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
 
 void CheckLandmarkGeometry(const Vertices& points,
                            const std::vector<std::string>& names,
-                           const std::string& what) {
+                           const std::string& what,
+                           bool check_coincident) {
   const int n = static_cast<int>(points.rows());
   if (n < 4) {
     throw InvalidInputError("RBF morph: " + std::to_string(n) + " " + what +
@@ -203,7 +204,7 @@ void CheckLandmarkGeometry(const Vertices& points,
     throw InvalidInputError("RBF morph: all " + what +
                             " landmarks are at one point");
   }
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; check_coincident && i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       if ((points.row(i) - points.row(j)).norm() <= 1e-9 * spread) {
         throw InvalidInputError("RBF morph: " + what + " landmarks " +
@@ -239,7 +240,12 @@ RbfMorph RbfMorph::Fit(const Vertices& source_points,
                             std::to_string(target_points.rows()) + " target");
   }
   CheckLandmarkGeometry(source_points, names, "source");
-  CheckLandmarkGeometry(target_points, names, "target");
+  // Only coincident *source* points make H singular (it is built on the
+  // source centres). Two source points may well map to one target point:
+  // an open lip slit (ICT) onto a closed mouth whose two lips are
+  // duplicated vertices at one place.
+  CheckLandmarkGeometry(target_points, names, "target",
+                        /*check_coincident=*/false);
 
   RbfMorph morph;
   const int n = static_cast<int>(source_points.rows());

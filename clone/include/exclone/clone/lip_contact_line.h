@@ -86,6 +86,21 @@ Vertices AlignLipLines(const Mesh& target, const LipLines& target_lines,
                        const LipLines& onto_lines, const LipOptions& options,
                        LipAlignmentSummary* summary = nullptr);
 
+/// Separation of the lips of a deformed mesh (same topology as the mesh the
+/// lines were found on): for parameters s in [margin, 1 − margin] (21 evenly
+/// spaced), (upper(s) − lower(s))·up with both lines interpolated by eq. 19
+/// at s on `positions`. Positive: the upper lip is above the lower one;
+/// negative: they cross.
+struct LipSeparation {
+  double min = 0;   ///< smallest gap (mesh units)
+  double mean = 0;  ///< mean gap (mesh units)
+  bool valid = false;  ///< false when the lines are not found
+};
+LipSeparation MeasureLipSeparation(const Vertices& positions,
+                                   const LipLines& lines,
+                                   const Vec3& up = Vec3::UnitY(),
+                                   double margin = 0.2);
+
 /// Number of triangles whose normal turned by more than 90° from `before`
 /// to `after` (same topology).
 int CountFlippedTriangles(const MeshTopology& topology, const Vertices& before,

@@ -61,12 +61,17 @@ double GcvDirect(const Eigen::MatrixXd& H, const Eigen::VectorXd& y,
                  double lambda);
 
 /// Checks that landmark points can train a morph: at least 4, finite, no two
-/// closer than 1e-9 of their spread, not all (nearly) in one plane.
+/// closer than 1e-9 of their spread (with check_coincident), not all
+/// (nearly) in one plane.
 /// \param what "source" or "target", for the message.
+/// \param check_coincident false for target points: only coincident source
+///        centres make the system singular; two source points may map to
+///        one target point (an open lip slit onto a closed mouth).
 /// \throws InvalidInputError naming the offending landmarks.
 void CheckLandmarkGeometry(const Vertices& points,
                            const std::vector<std::string>& names,
-                           const std::string& what);
+                           const std::string& what,
+                           bool check_coincident = true);
 
 /// The trained morph x ↦ f(x) (source frame → target frame).
 class RbfMorph {
