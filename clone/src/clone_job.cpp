@@ -108,7 +108,10 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     BlendshapeSet cloned;
     for (int i = 0; i < shapes.size(); ++i) {
       cloned.names.push_back(shapes.names[i]);
-      cloned.deltas.push_back(op.ApplyMotion(shapes.deltas[i]));
+      // Linear: blendshapes are mixed downstream, and the lip contact push
+      // is only right on the mixed frame.
+      cloned.deltas.push_back(
+          op.ApplyMotion(shapes.deltas[i], /*lip_contact=*/false));
       if (progress && !progress({"clone blendshapes", std::size_t(i + 1),
                                  std::size_t(shapes.size())})) {
         throw InvalidInputError("clone: cancelled");

@@ -115,6 +115,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "num_threads must be >= 0";
     return false;
   }
+  if (!contact.Check(&w)) {
+    if (why) *why = "contact: " + w;
+    return false;
+  }
   if (!lips.Check(&w)) {
     if (why) *why = "lips: " + w;
     return false;
@@ -165,7 +169,8 @@ std::string CloneSummary::BriefReport() const {
      << " misses, " << reverse_far_hits << " far\n"
      << "lips: source " << source_lips << ", target " << target_lips
      << ", flipped " << lip_flipped_before << " -> " << lip_flipped_after
-     << " (" << lip_propagation_rings << " rings)\n"
+     << " (" << lip_propagation_rings << " rings), contact pushes "
+     << lip_contact_vertices << " vertices\n"
      << "scale outliers replaced " << adjustment.num_outlier_factors
      << ", mean scale " << adjustment.mean_scale.transpose() << "\n"
      << "time " << seconds_total << " s (morph " << seconds_morph
@@ -388,6 +393,11 @@ class CloneBuilder {
           op_.target_labels_ =
               LabelLipRegions(target_, op_.target_lips_, o_.lips);
         });
+    if (o_.lip_contact && op_.target_lips_.found()) {
+      op_.lip_contact_ = BuildLipContact(target_, op_.target_lips_,
+                                         o_.lips.up, o_.contact);
+      s_.lip_contact_vertices = static_cast<int>(op_.lip_contact_.vertex.size());
+    }
     s_.seconds_lips += Seconds(start);
   }
 
@@ -783,7 +793,8 @@ CloneOperator CloneOperator::Build(const Mesh& source,
       .Run();
 }
 
-Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
+Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
+                                    bool lip_contact) const {
   if (source_motion.rows() != num_source_vertices()) {
     throw InvalidInputError("clone operator: motion has " +
                             std::to_string(source_motion.rows()) +
@@ -796,6 +807,13 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion) const {
           .cast<float>();
   Eigen::VectorXf y(3 * num_target_vertices());
   Apply(x.data(), y.data());
+  if (lip_contact && !lip_contact_.empty()) {
+    const Eigen::VectorXf t0 =
+        Eigen::Map<const Eigen::VectorXd>(target_neutral_.data(),
+                                          target_neutral_.size())
+            .cast<float>();
+    lip_contact_.Resolve(t0.data(), y.data());
+  }
   Vertices out(num_target_vertices(), 3);
   Eigen::Map<Eigen::VectorXd>(out.data(), out.size()) = y.cast<double>();
   return out;
@@ -980,6 +998,7 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
   for (int f = 0; f < source.num_frames(); ++f) {
     motion = source.frames.row(f).transpose() - s0;
     Apply(motion.data(), result.data());
+    lip_contact_.Resolve(t0.data(), result.data());
     out.frames.row(f) = (t0 + result).transpose();
   }
   return out;
@@ -987,6 +1006,7 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
 
 namespace {
 constexpr char kMagic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '1'};
+constexpr char kContactTag[4] = {'L', 'I', 'P', 'C'};
 
 template <typename T>
 void Put(std::ostream& os, const T& v) {
@@ -1034,6 +1054,26 @@ void CloneOperator::Save(const std::filesystem::path& path) const {
     PutArray(os, matrix_.valuePtr(), static_cast<std::size_t>(nnz));
     PutArray(os, source_neutral_.data(), static_cast<std::size_t>(source_neutral_.size()));
     PutArray(os, target_neutral_.data(), static_cast<std::size_t>(target_neutral_.size()));
+    if (!lip_contact_.empty()) {
+      // "LIPC", int32 #samples, int32 #pushed, int32 passes, up (3 double),
+      // per sample 4 int32 + 2 float, per pushed vertex int32 + 2 float.
+      const LipContact& c = lip_contact_;
+      os.write(kContactTag, sizeof(kContactTag));
+      const std::int32_t k = static_cast<std::int32_t>(c.upper0.size());
+      const std::int32_t m = static_cast<std::int32_t>(c.vertex.size());
+      Put(os, k);
+      Put(os, m);
+      Put(os, static_cast<std::int32_t>(c.passes));
+      PutArray(os, c.up.data(), 3);
+      for (const auto* a : {&c.upper0, &c.upper1, &c.lower0, &c.lower1}) {
+        PutArray(os, a->data(), a->size());
+      }
+      PutArray(os, c.upper_t.data(), c.upper_t.size());
+      PutArray(os, c.lower_t.data(), c.lower_t.size());
+      PutArray(os, c.vertex.data(), c.vertex.size());
+      PutArray(os, c.at.data(), c.at.size());
+      PutArray(os, c.weight.data(), c.weight.size());
+    }
   });
 }
 
@@ -1082,6 +1122,50 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   op.target_neutral_.resize(nt, 3);
   r.Get(op.source_neutral_.data(), static_cast<std::size_t>(op.source_neutral_.size()));
   r.Get(op.target_neutral_.data(), static_cast<std::size_t>(op.target_neutral_.size()));
+  if (r.size() - r.pos() >= sizeof(kContactTag)) {
+    char tag[sizeof(kContactTag)];
+    r.Get(tag, sizeof(tag));
+    if (std::memcmp(tag, kContactTag, sizeof(tag)) != 0) {
+      throw IoError(name + ": unknown section at byte " +
+                    std::to_string(r.pos() - sizeof(tag)));
+    }
+    LipContact& c = op.lip_contact_;
+    std::int32_t k = 0, m = 0, passes = 0;
+    r.Get(&k);
+    r.Get(&m);
+    r.Get(&passes);
+    if (k < 2 || m < 0 || m > nt || passes < 1 ||
+        static_cast<long long>(k) * 24 + m * 12LL >
+            static_cast<long long>(r.size() - r.pos())) {
+      throw IoError(name + ": inconsistent lip contact section");
+    }
+    r.Get(c.up.data(), 3);
+    c.passes = passes;
+    for (auto* a : {&c.upper0, &c.upper1, &c.lower0, &c.lower1}) {
+      a->resize(k);
+      r.Get(a->data(), a->size());
+      for (int v : *a) {
+        if (v < 0 || v >= nt) throw IoError(name + ": lip contact vertex out of range");
+      }
+    }
+    c.upper_t.resize(k);
+    c.lower_t.resize(k);
+    r.Get(c.upper_t.data(), c.upper_t.size());
+    r.Get(c.lower_t.data(), c.lower_t.size());
+    c.vertex.resize(m);
+    c.at.resize(m);
+    c.weight.resize(m);
+    r.Get(c.vertex.data(), c.vertex.size());
+    r.Get(c.at.data(), c.at.size());
+    r.Get(c.weight.data(), c.weight.size());
+    for (int i = 0; i < m; ++i) {
+      if (c.vertex[i] < 0 || c.vertex[i] >= nt || !(c.at[i] >= 0) ||
+          !(c.at[i] <= k - 1) || !std::isfinite(c.weight[i])) {
+        throw IoError(name + ": corrupt lip contact entry " + std::to_string(i));
+      }
+    }
+    if (!c.up.allFinite()) throw IoError(name + ": corrupt lip contact section");
+  }
   if (r.pos() != r.size()) {
     throw IoError(name + ": " + std::to_string(r.size() - r.pos()) +
                   " unexpected trailing bytes");

@@ -319,6 +319,163 @@ LipSeparation MeasureLipSeparation(const Vertices& positions,
   return r;
 }
 
+bool LipContactOptions::Check(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (samples < 2) return fail("lip contact samples must be >= 2");
+  if (!(falloff > 0)) return fail("lip contact falloff must be > 0");
+  if (passes < 1) return fail("lip contact passes must be >= 1");
+  return true;
+}
+
+namespace {
+
+// The two vertices of `line` that bracket parameter s, and the weight of
+// the second (eq. 19).
+void Bracket(const std::vector<int>& line, const std::vector<double>& param,
+             double s, int* v0, int* v1, float* t) {
+  const auto it = std::upper_bound(param.begin(), param.end(), s);
+  std::size_t n1 = static_cast<std::size_t>(it - param.begin());
+  n1 = std::clamp<std::size_t>(n1, 1, line.size() - 1);
+  const std::size_t n0 = n1 - 1;
+  const double span = param[n1] - param[n0];
+  *v0 = line[n0];
+  *v1 = line[n1];
+  *t = span > 0 ? static_cast<float>(std::clamp((s - param[n0]) / span, 0.0, 1.0))
+                : 0.0f;
+}
+
+}  // namespace
+
+LipContact BuildLipContact(const Mesh& mesh, const LipLines& lines,
+                           const Vec3& up, const LipContactOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InvalidInputError("lip contact: " + why);
+  LipContact c;
+  if (!lines.found() || lines.upper.size() < 2 || lines.lower.size() < 2) {
+    return c;
+  }
+  c.up = up.normalized();
+  c.passes = options.passes;
+  const int k = options.samples;
+  for (int i = 0; i < k; ++i) {
+    const double s = static_cast<double>(i) / (k - 1);
+    int a, b;
+    float t;
+    Bracket(lines.upper, lines.upper_param, s, &a, &b, &t);
+    c.upper0.push_back(a);
+    c.upper1.push_back(b);
+    c.upper_t.push_back(t);
+    Bracket(lines.lower, lines.lower_param, s, &a, &b, &t);
+    c.lower0.push_back(a);
+    c.lower1.push_back(b);
+    c.lower_t.push_back(t);
+  }
+  const Vertices& p = mesh.positions;
+  const int n = mesh.num_vertices();
+  const double width =
+      (p.row(lines.corner_left) - p.row(lines.corner_right)).norm();
+  const double radius = options.falloff * width;
+  if (!(radius > 0)) return LipContact{};
+  // Per lip: Dijkstra from its line (corners excluded), remembering the
+  // parameter of the line vertex each distance started from.
+  auto run = [&](const std::vector<int>& line, const std::vector<double>& param,
+                 std::vector<double>* d, std::vector<double>* at) {
+    d->assign(n, std::numeric_limits<double>::infinity());
+    at->assign(n, 0.0);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> q;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const int v = line[i];
+      if (v == lines.corner_left || v == lines.corner_right) continue;
+      (*d)[v] = 0;
+      (*at)[v] = param[i];
+      q.push({0.0, v});
+    }
+    while (!q.empty()) {
+      const auto [dv, v] = q.top();
+      q.pop();
+      if (dv > (*d)[v]) continue;
+      for (int u : mesh.topology.VertexNeighbors(VertexId(v))) {
+        const double du = dv + (p.row(u) - p.row(v)).norm();
+        if (du < (*d)[u] && du < radius) {
+          (*d)[u] = du;
+          (*at)[u] = (*at)[v];
+          q.push({du, u});
+        }
+      }
+    }
+  };
+  std::vector<double> du, dl, su, sl;
+  run(lines.upper, lines.upper_param, &du, &su);
+  run(lines.lower, lines.lower_param, &dl, &sl);
+  for (int v = 0; v < n; ++v) {
+    if (v == lines.corner_left || v == lines.corner_right) continue;
+    const bool upper = du[v] < radius && du[v] <= dl[v];
+    const bool lower = dl[v] < radius && dl[v] < du[v];
+    if (!upper && !lower) continue;
+    const double d = upper ? du[v] : dl[v];
+    const double s = upper ? su[v] : sl[v];
+    const double w = (1 - d / radius) * (1 - d / radius);
+    c.vertex.push_back(v);
+    c.at.push_back(static_cast<float>(s * (k - 1)));
+    c.weight.push_back(static_cast<float>(upper ? w : -w));
+  }
+  // The duplicated members of a closed mouth sit on both lines at distance
+  // 0 from both: the loop above gives them to the upper lip; put each
+  // lower-line vertex back on its own lip.
+  std::vector<char> on_lower(n, 0);
+  for (int v : lines.lower) on_lower[v] = 1;
+  for (int v : lines.upper) on_lower[v] = 0;
+  for (std::size_t i = 0; i < c.vertex.size(); ++i) {
+    if (on_lower[c.vertex[i]]) c.weight[i] = -std::abs(c.weight[i]);
+  }
+  return c;
+}
+
+int LipContact::Resolve(const float* neutral, float* motion) const {
+  if (empty()) return 0;
+  const std::size_t k = upper0.size();
+  std::vector<float> deficit(k);
+  const float ux = static_cast<float>(up.x()), uy = static_cast<float>(up.y()),
+              uz = static_cast<float>(up.z());
+  auto height = [&](int v) {
+    const std::size_t i = 3 * static_cast<std::size_t>(v);
+    return (neutral[i] + motion[i]) * ux + (neutral[i + 1] + motion[i + 1]) * uy +
+           (neutral[i + 2] + motion[i + 2]) * uz;
+  };
+  int overlapping = 0;
+  for (int pass = 0; pass < passes; ++pass) {
+    bool any = false;
+    for (std::size_t j = 0; j < k; ++j) {
+      const float hu = (1 - upper_t[j]) * height(upper0[j]) +
+                       upper_t[j] * height(upper1[j]);
+      const float hl = (1 - lower_t[j]) * height(lower0[j]) +
+                       lower_t[j] * height(lower1[j]);
+      deficit[j] = std::max(0.0f, hl - hu);
+      if (deficit[j] > 0) {
+        any = true;
+        if (pass == 0) ++overlapping;
+      }
+    }
+    if (!any) break;
+    for (std::size_t i = 0; i < vertex.size(); ++i) {
+      const std::size_t j0 = std::min(static_cast<std::size_t>(at[i]), k - 2);
+      const float t = std::clamp(at[i] - static_cast<float>(j0), 0.0f, 1.0f);
+      const float push =
+          0.5f * weight[i] * ((1 - t) * deficit[j0] + t * deficit[j0 + 1]);
+      if (push == 0) continue;
+      const std::size_t at = 3 * static_cast<std::size_t>(vertex[i]);
+      motion[at] += push * ux;
+      motion[at + 1] += push * uy;
+      motion[at + 2] += push * uz;
+    }
+  }
+  return overlapping;
+}
+
 int CountFlippedTriangles(const MeshTopology& topology, const Vertices& before,
                           const Vertices& after) {
   const Triangles& t = topology.triangles();

@@ -84,6 +84,12 @@ struct CloneOptions {
   ReverseProjection reverse = ReverseProjection::kClosestPoint;
   /// Handle the lip contact line (§2.3) when it is found on both meshes.
   bool use_lip_contact_line = true;
+  /// Keep the target's lips from passing through each other when a frame is
+  /// applied (LipContact, lip_contact_line.h; not in the paper): ApplyMotion
+  /// and ApplyAnimation push overlapping lips apart after the sparse
+  /// product. Needs the lip lines on both meshes.
+  bool lip_contact = true;
+  LipContactOptions contact;
   /// Add the lip lines' points to the RBF correspondences (eq. 19). Every
   /// lip_point_stride-th source lip vertex is used (1: all, the paper).
   bool lip_points_in_morph = true;
@@ -149,6 +155,7 @@ struct CloneSummary {
   int lip_flipped_before = 0;  ///< triangles flipped by the lip alignment
   int lip_flipped_after = 0;   ///< still flipped after propagation
   int lip_propagation_rings = 0;
+  int lip_contact_vertices = 0;  ///< target vertices the lip contact moves
   MotionAdjustmentSummary adjustment;
   std::size_t nonzeros = 0;
   std::vector<std::string> warnings;  ///< also sent to LogWarning
@@ -191,9 +198,13 @@ class CloneOperator {
   const Vertices& target_neutral() const { return target_neutral_; }
 
   /// Target motion (#target×3) for a source motion (#source×3, displacements
-  /// from the source neutral).
+  /// from the source neutral): the sparse product, then (with lip_contact,
+  /// when the operator has contact data) the lip contact push. The push is
+  /// not linear: blendshapes meant to be mixed later are cloned with
+  /// lip_contact = false and the contact applied to the mixed frame.
   /// \throws InvalidInputError if the row count differs.
-  Vertices ApplyMotion(const Vertices& source_motion) const;
+  Vertices ApplyMotion(const Vertices& source_motion,
+                       bool lip_contact = true) const;
   /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
   /// (xyz interleaved, float). The hot path: a fixed-stride kernel over the
   /// compact layout (see compact_bytes()); the result equals the CSR
@@ -209,12 +220,14 @@ class CloneOperator {
     return compact_.size() * sizeof(CompactBlock);
   }
   /// Clones an animation of absolute source positions (#V_source per frame)
-  /// into absolute target positions: target_neutral + M·(frame − source_neutral).
+  /// into absolute target positions: target_neutral + M·(frame − source_neutral),
+  /// with the lip contact push per frame.
   /// \throws InvalidInputError if the vertex count differs.
   Animation ApplyAnimation(const Animation& source) const;
 
   /// Saves to a binary file (atomically): magic "EXCLONEOP1", sizes, the
-  /// CSR matrix (float), both neutrals (double).
+  /// CSR matrix (float), both neutrals (double), then the lip contact
+  /// section if there is one (tag "LIPC"; files without it still load).
   void Save(const std::filesystem::path& path) const;
   /// \throws IoError naming the file on a wrong magic, truncation or
   ///         inconsistent sizes/indices.
@@ -232,6 +245,8 @@ class CloneOperator {
   const LipLines& target_lips() const { return target_lips_; }
   const std::vector<int>& source_lip_labels() const { return source_labels_; }
   const std::vector<int>& target_lip_labels() const { return target_labels_; }
+  /// The target's lip contact data (empty: no push). Kept by Save/Load.
+  const LipContact& lip_contact() const { return lip_contact_; }
 
  private:
   // Eight target vertices (lanes) side by side, so that one SIMD operation
@@ -256,6 +271,7 @@ class CloneOperator {
   Vertices deformed_source_;
   LipLines source_lips_, target_lips_;
   std::vector<int> source_labels_, target_labels_;
+  LipContact lip_contact_;
   friend class CloneBuilder;
 };
 

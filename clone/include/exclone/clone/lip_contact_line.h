@@ -101,6 +101,59 @@ LipSeparation MeasureLipSeparation(const Vertices& positions,
                                    const Vec3& up = Vec3::UnitY(),
                                    double margin = 0.2);
 
+/// Lip contact (not in the paper; its meshes all have closed mouths). A
+/// linear transfer copies the source's lip motion: where the source's
+/// neutral lips are further apart than the target's (ICT's open slit,
+/// ≈ 0.9 cm, onto a closed mouth), a source motion that closes the lips
+/// (mouthClose + jawOpen) pushes the target's lips through each other by
+/// the difference, and no linear operator can both open a closed mouth on
+/// jawOpen and keep it closed on mouthClose + jawOpen. Lips are solids in
+/// contact: after the linear product, wherever the upper lip line comes
+/// below the lower one (along `up`), both lips are pushed apart by half the
+/// overlap each, fading with surface distance from their line.
+struct LipContactOptions {
+  /// Samples along the lips (normalised arc length, corners included).
+  int samples = 33;
+  /// The push fades to zero at this fraction of the mouth width (surface
+  /// distance from the lip line): w = (1 − d/R)².
+  double falloff = 0.35;
+  /// Passes of the push (each removes most of what is left; the pushed
+  /// line vertices sit between samples).
+  int passes = 6;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+/// The precomputed contact data of one mesh's lip lines.
+struct LipContact {
+  Vec3 up = Vec3::UnitY();
+  /// Per sample: the two bracketing vertices of each line and the weight of
+  /// the second (eq. 19 at the sample's parameter).
+  std::vector<int> upper0, upper1, lower0, lower1;
+  std::vector<float> upper_t, lower_t;
+  /// Pushed vertices: id, where along the lips its push is read (in
+  /// samples, 0 .. #samples − 1: the overlap is interpolated between the
+  /// two nearest), signed weight (+ upper lip: pushed along up; − lower
+  /// lip: against it).
+  std::vector<int> vertex;
+  std::vector<float> at, weight;
+  int passes = 6;
+
+  bool empty() const { return vertex.empty(); }
+
+  /// Adds the push to `motion` (3·#V floats, xyz interleaved, displacement
+  /// from `neutral`, 3·#V floats). Returns the number of samples where the
+  /// lips overlapped before the push.
+  int Resolve(const float* neutral, float* motion) const;
+};
+
+/// Builds the contact data for `lines` found on `mesh` (empty if the lines
+/// are not found). Pushed are the vertices within the falloff of their
+/// lip's line by surface (edge-path) distance, the corners excluded.
+LipContact BuildLipContact(const Mesh& mesh, const LipLines& lines,
+                           const Vec3& up = Vec3::UnitY(),
+                           const LipContactOptions& options = {});
+
 /// Number of triangles whose normal turned by more than 90° from `before`
 /// to `after` (same topology).
 int CountFlippedTriangles(const MeshTopology& topology, const Vertices& before,
