@@ -264,6 +264,7 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
                                          : clone::ReverseProjection::kCylindrical;
   else if (k == "lips") o.use_lip_contact_line = b;
   else if (k == "lip_points") o.lip_points_in_morph = b;
+  else if (k == "contact") o.lip_contact = b;
   else if (k == "direction") o.adjustment.adjust_direction = b;
   else if (k == "magnitude") o.adjustment.adjust_magnitude = b;
   else if (k == "loops") o.boundary_loop_points = b;

@@ -23,3 +23,11 @@ exclone_add_test(NAME clone_automatic
   SRCS
     automatic_pipeline_test.cpp
   LINK_LIBS exclone::clone)
+
+# Lips of cloned expressions with automatic landmarks (issue 3 case 5):
+# built-in heads always, ICT onto the built-in heads, MakeHuman and
+# MediaPipe when ../shared/data is present (eight operator builds).
+exclone_add_test(NAME clone_lips
+  SRCS
+    lip_gap_test.cpp
+  LINK_LIBS exclone::clone exclone::synth)
