@@ -701,44 +701,6 @@ class CloneBuilder {
     return X.bottomRows(3).transpose();
   }
 
-  // Least squares [A | t] from the source vertices to their morphed
-  // positions, over the vertices inside the landmarks' bounding box (the
-  // face the landmarks span, not a neck or shoulders), weighted by vertex
-  // area: the average linear part of the dense correspondence.
-  Mat3 DenseAffine() const {
-    Box3 box;
-    for (int i = 0; i < pairs_.source.rows(); ++i) {
-      box.extend(Vec3(pairs_.source.row(i).transpose()));
-    }
-    const Vec3 margin = 0.05 * box.sizes();
-    const Vec3 lo = box.min() - margin, hi = box.max() + margin;
-    // A third of each incident triangle's area.
-    const Triangles& tris = source_.topology.triangles();
-    const Vertices& sp = source_.positions;
-    Eigen::VectorXd area = Eigen::VectorXd::Zero(source_.num_vertices());
-    for (Eigen::Index t = 0; t < tris.rows(); ++t) {
-      const Vec3 a = sp.row(tris(t, 0)).transpose();
-      const double third =
-          (sp.row(tris(t, 1)).transpose() - a)
-              .cross(sp.row(tris(t, 2)).transpose() - a)
-              .norm() /
-          6.0;
-      for (int k = 0; k < 3; ++k) area[tris(t, k)] += third;
-    }
-    Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
-    Eigen::Matrix<double, 4, 3> AtB = Eigen::Matrix<double, 4, 3>::Zero();
-    for (int v = 0; v < source_.num_vertices(); ++v) {
-      const Vec3 p = source_.positions.row(v).transpose();
-      if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
-      Eigen::Vector4d a;
-      a << 1.0, p;
-      AtA += area[v] * a * a.transpose();
-      AtB += area[v] * a * morphed_.row(v);
-    }
-    const Eigen::Matrix<double, 4, 3> X = AtA.ldlt().solve(AtB);
-    return X.bottomRows(3).transpose();
-  }
-
   void Adjust() {
     const auto start = Clock::now();
     std::vector<std::vector<int>> shared;
@@ -753,8 +715,7 @@ class CloneBuilder {
       op_.transforms_.assign(n, Mat3::Identity());
       std::vector<Mat3> J(n);
       if (o_.estimator == AdjustmentEstimator::kGlobalAffine) {
-        const Mat3 A = std::getenv("EXCLONE_AFFINE_DENSE") ? DenseAffine()
-                                                           : LandmarkAffine();
+        const Mat3 A = LandmarkAffine();
         std::fill(J.begin(), J.end(), A);
       } else {
         for (int v = 0; v < n; ++v) {

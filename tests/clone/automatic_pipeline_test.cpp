@@ -79,8 +79,12 @@ double MeanEq20(const CloneOperator& op, const Mesh& source,
     const Vertices e = ReadObjPositions(expressions / (name + ".obj"),
                                         source.num_vertices());
     const Vertices ref = ReadObjPositions(entry.path(), target.num_vertices());
+    // The linear operator (no lip contact push): ICT's reference crosses
+    // its own lips on some single shapes (mouthClose), which the push
+    // would undo; the ratio measures the correspondence.
     const Vertices result =
-        target.positions + op.ApplyMotion(e - source.positions);
+        target.positions +
+        op.ApplyMotion(e - source.positions, /*lip_contact=*/false);
     errors.push_back(
         EvaluateExpression(target.positions, ref, result, {}, name));
   }
@@ -93,6 +97,11 @@ double MeanEq20(const CloneOperator& op, const Mesh& source,
 // loops, ICP, global-affine T) hand-given landmarks improve to 6.98 % but
 // automatic ones give 16.08 %, ratio 2.30: the global-affine T fitted to the
 // 25 automatic landmarks (side_left lands near the shoulder on ICT) is off.
+// 2026-12-13 (session 3), rules 3–4 searched at ear height (side_left was on
+// ICT's shoulder): hand-given 6.98 %, automatic 11.55 %, ratio 1.65 (with
+// the lip contact push in ApplyMotion: 7.49 / 12.05 %, 1.61; the global
+// affine T fitted to the dense morph instead of the landmarks: 7.58 /
+// 11.79 %, 1.55, and worse on cases 3–4, so not adopted).
 // Disabled until the ratio is back under 1.2 (issue 4).
 TEST(AutomaticPipeline,
      DISABLED_IctToRemeshedIdentityWithinBoundOfHandLandmarks) {

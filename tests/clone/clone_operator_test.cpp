@@ -348,6 +348,27 @@ TEST(CloneOperator, LipsStaySeparatedOnAClosedMouth) {
     }
     EXPECT_LT(mt(v, 1), -0.3) << "lower lip vertex " << v;
   }
+
+  // The reverse (lower lip up through the upper one): the linear product
+  // crosses the lips, the lip contact keeps them touching (gap ≥ 0 up to
+  // the sampling, 0.5 % of the mouth width); the saved operator keeps it.
+  ASSERT_FALSE(op.lip_contact().empty());
+  const Vertices& t0 = dst.mesh.positions;
+  const double width = (t0.row(op.target_lips().corner_left) -
+                        t0.row(op.target_lips().corner_right)).norm();
+  const LipSeparation linear = MeasureLipSeparation(
+      t0 + op.ApplyMotion(-m, /*lip_contact=*/false), op.target_lips());
+  const Vertices pushed = op.ApplyMotion(-m);
+  const LipSeparation contact = MeasureLipSeparation(t0 + pushed, op.target_lips());
+  ASSERT_TRUE(linear.valid && contact.valid);
+  EXPECT_LT(linear.min, -0.3);
+  EXPECT_GE(contact.min, -0.005 * width);
+  EXPECT_EQ(CountFlippedTriangles(dst.mesh.topology, t0, t0 + pushed), 0);
+  const auto path = test::CreateTestDir() / "lips_op.bin";
+  op.Save(path);
+  const CloneOperator back = CloneOperator::Load(path);
+  EXPECT_EQ(back.lip_contact().vertex, op.lip_contact().vertex);
+  EXPECT_TRUE(test::MatrixNear(back.ApplyMotion(-m), pushed, 0));
 }
 
 TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
