@@ -163,7 +163,8 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
                {"flipped_before", s.lip_flipped_before},
                {"flipped_after", s.lip_flipped_after},
                {"flips_fixed", s.lip_flipped_before - s.lip_flipped_after},
-               {"propagation_rings", s.lip_propagation_rings}};
+               {"propagation_rings", s.lip_propagation_rings},
+               {"contact_vertices", s.lip_contact_vertices}};
   j["adjustment"] = {{"outlier_factors", s.adjustment.num_outlier_factors},
                      {"degenerate_boxes", s.adjustment.num_degenerate_boxes},
                      {"degenerate_frames", s.adjustment.num_degenerate_frames},
