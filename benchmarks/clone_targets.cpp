@@ -156,7 +156,7 @@ json RunTarget(const Mesh& source, const std::vector<Vertices>& motions,
         }
         const Vertices m = op.ApplyMotion(motions[2]);
         const Vec3 sm = Evaluate(source.topology, motions[2], b);
-        std::cerr << " | jaw motion target " << m.row(v) << " source "
+        std::cerr << " | mouthClose+jawOpen motion: target " << m.row(v) << " source "
                   << sm.transpose() << "\n";
       }
     }
