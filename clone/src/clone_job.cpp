@@ -108,7 +108,10 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     BlendshapeSet cloned;
     for (int i = 0; i < shapes.size(); ++i) {
       cloned.names.push_back(shapes.names[i]);
-      cloned.deltas.push_back(op.ApplyMotion(shapes.deltas[i]));
+      // Linear: blendshapes are mixed downstream, and the lip contact push
+      // is only right on the mixed frame.
+      cloned.deltas.push_back(
+          op.ApplyMotion(shapes.deltas[i], /*lip_contact=*/false));
       if (progress && !progress({"clone blendshapes", std::size_t(i + 1),
                                  std::size_t(shapes.size())})) {
         throw InvalidInputError("clone: cancelled");
@@ -160,7 +163,8 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
                {"flipped_before", s.lip_flipped_before},
                {"flipped_after", s.lip_flipped_after},
                {"flips_fixed", s.lip_flipped_before - s.lip_flipped_after},
-               {"propagation_rings", s.lip_propagation_rings}};
+               {"propagation_rings", s.lip_propagation_rings},
+               {"contact_vertices", s.lip_contact_vertices}};
   j["adjustment"] = {{"outlier_factors", s.adjustment.num_outlier_factors},
                      {"degenerate_boxes", s.adjustment.num_degenerate_boxes},
                      {"degenerate_frames", s.adjustment.num_degenerate_frames},
