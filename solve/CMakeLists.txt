@@ -10,6 +10,7 @@ exclone_add_library(NAME solve
     src/stabilisation.cpp
     src/surface_distance.cpp
     src/take.cpp
+    src/trajectory_smoothing.cpp
   PUBLIC_LINK_LIBS exclone::core
   PRIVATE_LINK_LIBS Ceres::ceres nlohmann_json::nlohmann_json
 )

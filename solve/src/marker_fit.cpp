@@ -9,6 +9,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <ceres/loss_function.h>
@@ -52,6 +53,7 @@ bool MarkerFitOptions::Check(std::string* why) const {
     return fail("outlier_threshold_mm must be finite and >= 0");
   }
   if (min_markers < 1) return fail("min_markers must be >= 1");
+  if (rotation_neighbours < 2) return fail("rotation_neighbours must be >= 2");
   return true;
 }
 
@@ -165,6 +167,12 @@ struct MarkerFitSolver::Impl {
   Eigen::MatrixXd P;        // M×M smoothness matrix S of the header
   Eigen::MatrixXd A;        // #V×M dense operator
   int num_pinned = 0;
+  // First-order interpolation (options.first_order): site and vertex
+  // positions in the head frame (mm, centred), and per site its
+  // neighbourhood (site ids, Kabsch weights).
+  Eigen::MatrixXd site_head;    // M×3
+  Eigen::MatrixXd vertex_head;  // #V×3
+  std::vector<std::vector<std::pair<int, double>>> neighbourhood;
 
   // Ceres state, updated per frame through pointers held by the functors.
   std::vector<double> u;         // 3M
@@ -186,6 +194,9 @@ struct MarkerFitSolver::Impl {
   void BuildBiharmonic(const Mesh& source, const std::vector<SurfacePoint>& sites,
                        const Eigen::MatrixXd& D_vertices, double median_nn);
   void BuildProblem();
+  void BuildFirstOrder(const Mesh& source, const Vertices& site_pos,
+                       const Eigen::MatrixXd& D_sites);
+  Vertices FirstOrderField(const Vertices& U) const;
   std::vector<int> LeaveOneOutOutliers() const;
 };
 
@@ -294,6 +305,7 @@ void MarkerFitSolver::Impl::BuildKernels(const Mesh& source,
   } else {
     BuildBiharmonic(source, sites, D_vertices, median_nn);
   }
+  if (options.first_order) BuildFirstOrder(source, site_pos, D_sites);
   // Normalise S to trace M so λ is comparable across meshes, units and
   // interpolations (λ = 1: smoothness and data weigh alike on average).
   P *= m / std::max(P.trace(), 1e-300);
@@ -383,6 +395,79 @@ void MarkerFitSolver::Impl::BuildRbf(const Mesh& source,
     }
   }
   A = G * P;
+}
+
+// Positions in the head frame (the inverse of source_from_head, centred on
+// the sites: only differences x − b_j enter) and each site's neighbourhood:
+// itself and its nearest sites by surface distance, Gaussian weights on the
+// distance with the farthest neighbour's distance as width.
+void MarkerFitSolver::Impl::BuildFirstOrder(const Mesh& source,
+                                            const Vertices& site_pos,
+                                            const Eigen::MatrixXd& D_sites) {
+  const Mat3 head_from_source = source_from_head.inverse();
+  const Eigen::RowVector3d centre = site_pos.colwise().mean();
+  site_head = (site_pos.rowwise() - centre) * head_from_source.transpose();
+  vertex_head =
+      (source.positions.rowwise() - centre) * head_from_source.transpose();
+  const int k = std::min(options.rotation_neighbours, m - 1);
+  neighbourhood.assign(m, {});
+  for (int j = 0; j < m; ++j) {
+    std::vector<std::pair<double, int>> by_distance;
+    for (int i = 0; i < m; ++i) {
+      if (i != j && std::isfinite(D_sites(i, j))) {
+        by_distance.emplace_back(D_sites(i, j), i);
+      }
+    }
+    std::sort(by_distance.begin(), by_distance.end());
+    if (static_cast<int>(by_distance.size()) > k) by_distance.resize(k);
+    const double width = by_distance.empty() ? 1.0 : by_distance.back().first;
+    neighbourhood[j].emplace_back(j, 1.0);
+    for (const auto& [dist, i] : by_distance) {
+      const double r = dist / std::max(width, 1e-300);
+      neighbourhood[j].emplace_back(i, std::exp(-r * r));
+    }
+  }
+}
+
+// d = Σ_j A_j(x) [u_j + G_j (x − b_j)], G_j = R_j − I, evaluated as one
+// dense product A [C | G⁰ | G¹ | G²] (#V×12) with C_j = u_j − G_j b_j and
+// Gᵇ_j = column b of G_j, then d_v = (AC)_v + Σ_b x_vb (AGᵇ)_v.
+Vertices MarkerFitSolver::Impl::FirstOrderField(const Vertices& U) const {
+  Eigen::MatrixXd coeff(m, 12);
+  for (int j = 0; j < m; ++j) {
+    // Kabsch: the rotation taking the neighbourhood's neutral sites to
+    // their displaced positions (weighted, centred).
+    Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
+    double wsum = 0;
+    for (const auto& [i, w] : neighbourhood[j]) {
+      c0 += w * site_head.row(i).transpose();
+      c1 += w * (site_head.row(i) + U.row(i)).transpose();
+      wsum += w;
+    }
+    c0 /= wsum;
+    c1 /= wsum;
+    Mat3 cov = Mat3::Zero();
+    for (const auto& [i, w] : neighbourhood[j]) {
+      cov += w * ((site_head.row(i) + U.row(i)).transpose() - c1) *
+             (site_head.row(i).transpose() - c0).transpose();
+    }
+    Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Mat3 flip = Mat3::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) {
+      flip(2, 2) = -1;
+    }
+    const Mat3 G = svd.matrixU() * flip * svd.matrixV().transpose() -
+                   Mat3::Identity();
+    const Vec3 cj = U.row(j).transpose() - G * site_head.row(j).transpose();
+    coeff.block<1, 3>(j, 0) = cj.transpose();
+    for (int b = 0; b < 3; ++b) coeff.block<1, 3>(j, 3 + 3 * b) = G.col(b).transpose();
+  }
+  const Eigen::MatrixXd Y = A * coeff;
+  Vertices d = Y.leftCols<3>();
+  for (int b = 0; b < 3; ++b) {
+    d += vertex_head.col(b).asDiagonal() * Y.middleCols<3>(3 + 3 * b);
+  }
+  return d;
 }
 
 // Thin-shell interpolation: minimise dᵀ Q d, Q = L M⁻¹ L, subject (by a
@@ -655,7 +740,12 @@ FrameFit MarkerFitSolver::SolveFrame(const Vertices& displacements_in_head,
   fit.rms_residual_mm = std::sqrt(sum2 / fit.num_markers);
   fit.outliers = outliers;
   // Dense product: (#V×M)(M×3) in head mm, then into mesh units.
-  fit.displacements = (s.A * fit.site_values) * s.source_from_head.transpose();
+  if (s.options.first_order) {
+    fit.displacements =
+        s.FirstOrderField(fit.site_values) * s.source_from_head.transpose();
+  } else {
+    fit.displacements = (s.A * fit.site_values) * s.source_from_head.transpose();
+  }
   fit.solved = true;
   std::copy(s.u.begin(), s.u.end(), s.previous.begin());
   s.has_previous = true;

@@ -23,7 +23,9 @@
 namespace exclone::solve {
 
 bool SolveTakeOptions::Check(std::string* why) const {
-  if (!fit.Check(why) || !stabilisation.Check(why)) return false;
+  if (!fit.Check(why) || !stabilisation.Check(why) || !smoothing.Check(why)) {
+    return false;
+  }
   if (gcv_frames < 1 || !(max_displacement_mm > 0)) {
     if (why) *why = "gcv_frames must be >= 1 and max_displacement_mm > 0";
     return false;
@@ -277,6 +279,17 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
         in_head[f].row(j) =
             head_from_capture.Apply(s.Position(f, matched.driving[j])).transpose();
       }
+    }
+  }
+  if (options.smooth_trajectories) {
+    // Before the neutral positions are taken: their noise would otherwise
+    // offset every frame of the take.
+    Eigen::MatrixXd track(nf, 3);
+    for (int j = 0; j < m; ++j) {
+      for (int f = 0; f < nf; ++f) track.row(f) = in_head[f].row(j);
+      const SmoothedTrajectory st = SmoothTrajectory(track, options.smoothing);
+      for (int f = 0; f < nf; ++f) in_head[f].row(j) = st.values.row(f);
+      out.smoothing_lambda.push_back(st.lambda);
     }
   }
   Vertices neutral(m, 3);

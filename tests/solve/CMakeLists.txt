@@ -13,5 +13,6 @@ exclone_add_test(NAME solve
     synth_recording_accuracy_test.cpp
     synthetic_face.cpp
     take_test.cpp
+    trajectory_smoothing_test.cpp
   LINK_LIBS exclone::solve exclone::synth Ceres::ceres
   INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/solve/src ${CMAKE_CURRENT_SOURCE_DIR})

@@ -220,6 +220,9 @@ TEST_F(IctAccuracyTest, NoiseAndDropouts) {
             << " %, lambda " << s.regularization << "\n";
   EXPECT_TRUE(s.animation.frames.allFinite());
   for (const FrameReport& r : s.frames) EXPECT_LT(r.rms_residual_mm, 2.0);
+  // Regression bound at the measured 37.7 % (56.7 % without the temporal
+  // smoothing of the head-frame trajectories, solve/README.md).
+  EXPECT_LT(e, 0.42);
 }
 
 // The lip test on ICT: upper-lip markers still, lower-lip markers

@@ -137,9 +137,10 @@ TEST(SynthRecordingAccuracy, TourNoisyStaysBounded) {
             << 100 * e << " % (lambda " << sol.regularization << ", head RMS "
             << sol.head.rms_residual_mm << " mm)\n";
   EXPECT_TRUE(sol.animation.frames.allFinite());
-  // Regression bound at the measured 59.8 % (head-pose noise from five close
-  // rigid markers moves the whole face; see solve/README.md).
-  EXPECT_LT(e, 0.65);
+  // Regression bound at the measured 35.6 % (59.8 % without the temporal
+  // smoothing of the head-frame trajectories: head-pose noise from five
+  // close rigid markers moved the whole face; see solve/README.md).
+  EXPECT_LT(e, 0.40);
 }
 
 }  // namespace

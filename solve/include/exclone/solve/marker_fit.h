@@ -83,6 +83,17 @@ struct MarkerFitOptions {
   /// continuous round the corners; only the middle of a slit opens.
   double corner_join_fraction = 0.15;
 
+  /// First-order (rotation-aware) interpolation: every site carries, besides
+  /// its displacement u_j, the rotation R_j of its neighbourhood (Kabsch fit
+  /// of the fitted site values of itself and its `rotation_neighbours`
+  /// nearest sites, surface distance), and the field is
+  ///   d(x) = Σ_j A_j(x) [u_j + (R_j − I)(x − b_j)],
+  /// still interpolating (A_j(b_k) = δ_jk) and exact for a rigid motion where
+  /// ΣA_j = 1. Skin beyond the last markers (under the jaw) then turns with
+  /// its markers instead of letting their displacement decay. Off: d = A u.
+  bool first_order = false;
+  int rotation_neighbours = 6;
+
   /// kRbf: radial kernel φ (core/rbf.h). Gaussian decays to zero away from the
   /// markers, so parts of the face without markers stay still.
   RbfKernel kernel = RbfKernel::kGaussian;

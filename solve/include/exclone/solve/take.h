@@ -15,6 +15,7 @@
 #include "exclone/solve/marker_fit.h"
 #include "exclone/solve/marker_map.h"
 #include "exclone/solve/stabilisation.h"
+#include "exclone/solve/trajectory_smoothing.h"
 
 namespace exclone::solve {
 
@@ -33,6 +34,11 @@ struct SolveTakeOptions {
   /// best match their bound sites under a similarity (the source's neutral
   /// shape), else FindNeutralFrame.
   int neutral_frame = -1;
+  /// Smooth every face marker's head-frame trajectory in time before the
+  /// fit (trajectory_smoothing.h: λ by GCV per marker, robust), which
+  /// removes measurement and head-pose noise the per-frame fit cannot.
+  bool smooth_trajectories = true;
+  TrajectorySmoothingOptions smoothing;
   ProgressCallback progress;
   bool Check(std::string* why = nullptr) const;
 };
@@ -71,6 +77,8 @@ struct TakeSolution {
   int num_outliers = 0;       ///< (frame, marker) pairs dropped as outliers
   int num_non_finite_samples = 0;  ///< valid samples with NaN/inf, dropped
   int num_implausible_samples = 0;  ///< over max_displacement_mm, dropped
+  /// Per driving marker, the temporal smoothing λ used (empty: off).
+  std::vector<double> smoothing_lambda;
   int num_frames_with_flips = 0;   ///< frames with any flipped triangle
   int num_frames_with_turns = 0;   ///< frames with any turned triangle
   double max_vertex_displacement = 0;  ///< over all frames, mesh units
