@@ -27,6 +27,7 @@ bool TrajectorySmoothingOptions::Check(std::string* why) const {
     return fail("need 0 < min_lambda <= max_lambda < inf");
   }
   if (robust_iterations < 0) return fail("robust_iterations must be >= 0");
+  if (max_gap_fill < 0) return fail("max_gap_fill must be >= 0");
   if (!(robust_c > 0) || !std::isfinite(robust_c)) return fail("robust_c must be > 0");
   if (!(min_robust_cutoff >= 0) || !std::isfinite(min_robust_cutoff)) {
     return fail("min_robust_cutoff must be finite and >= 0");
@@ -167,6 +168,21 @@ SmoothedTrajectory SmoothTrajectory(const Eigen::MatrixXd& samples,
   }
   for (int i = 0; i < n; ++i) {
     if (valid[i] != 0 && best.z.row(i).allFinite()) out.values.row(i) = best.z.row(i);
+  }
+  // Gaps of at most max_gap_fill missing frames between valid samples are
+  // filled from the fit (cubic-spline-like across the gap).
+  if (options.max_gap_fill > 0) {
+    int i = 0;
+    while (i < n) {
+      if (valid[i] != 0) { ++i; continue; }
+      int j = i;
+      while (j < n && valid[j] == 0) ++j;
+      if (i > 0 && j < n && j - i <= options.max_gap_fill) {
+        for (int k = i; k < j; ++k) out.values.row(k) = best.z.row(k);
+        out.num_filled += j - i;
+      }
+      i = j;
+    }
   }
   return out;
 }

@@ -1,6 +1,7 @@
 #include "exclone/solve/marker_fit.h"
 
 #include <cmath>
+#include <iostream>
 
 #include <gtest/gtest.h>
 
@@ -60,6 +61,50 @@ TEST_F(MarkerFitTest, InterpolatesMarkerDisplacementsWithoutRegularisation) {
   // corners is not possible, so check the site values and finiteness.
   EXPECT_TRUE(test::MatrixNear(fit.site_values, delta, 1e-6));
   EXPECT_TRUE(fit.displacements.allFinite());
+}
+
+// First-order interpolation: a translation has no rotation, so the field
+// equals the zeroth-order one; a rigid rotation of the whole layout is
+// reproduced better over the moving (unpinned) vertices, as every site's
+// neighbourhood rotation is the true one.
+TEST_F(MarkerFitTest, FirstOrderFollowsARigidRotation) {
+  MarkerFitOptions zeroth;
+  zeroth.regularization = 0.0;
+  zeroth.loss = RobustLoss::kNone;
+  MarkerFitOptions first = zeroth;
+  first.first_order = true;
+  MarkerFitSolver a(face_->mesh, take_->sites, {}, kMmToCm, zeroth);
+  MarkerFitSolver b(face_->mesh, take_->sites, {}, kMmToCm, first);
+  const std::vector<bool> all(num_sites(), true);
+  Vertices shift(num_sites(), 3);
+  shift.rowwise() = Eigen::RowVector3d(1.0, -2.0, 0.5);
+  EXPECT_TRUE(test::MatrixNear(a.SolveFrame(shift, all).displacements,
+                               b.SolveFrame(shift, all).displacements, 1e-9));
+  // 0.2 rad about +X through the sites' centroid (head frame, mm = 10 cm).
+  Vertices sites_mm(num_sites(), 3);
+  for (int j = 0; j < num_sites(); ++j) {
+    sites_mm.row(j) =
+        10.0 * Evaluate(face_->mesh.topology, face_->mesh.positions, take_->sites[j])
+                   .transpose();
+  }
+  const Eigen::RowVector3d c = sites_mm.colwise().mean();
+  const Mat3 g = Eigen::AngleAxisd(0.2, Vec3::UnitX()).toRotationMatrix() -
+                 Mat3::Identity();
+  const Vertices delta = (sites_mm.rowwise() - c) * g.transpose();
+  const Vertices da = a.SolveFrame(delta, all).displacements;
+  const Vertices db = b.SolveFrame(delta, all).displacements;
+  double ea = 0, eb = 0;
+  const Eigen::MatrixXd& A = a.dense_operator();
+  for (int v = 0; v < face_->mesh.num_vertices(); ++v) {
+    if (A.row(v).cwiseAbs().sum() == 0) continue;  // pinned
+    const Eigen::RowVector3d truth =
+        0.1 * ((10.0 * face_->mesh.positions.row(v) - c) * g.transpose());
+    ea += (da.row(v) - truth).squaredNorm();
+    eb += (db.row(v) - truth).squaredNorm();
+  }
+  std::cout << "[first order] rigid rotation, RMS error ratio first/zeroth "
+            << std::sqrt(eb / ea) << "\n";
+  EXPECT_LT(eb, 0.5 * ea);
 }
 
 // The lip test: upper-lip markers still, lower-lip markers moving

@@ -101,6 +101,27 @@ TEST(SmoothTrajectory, MissingRowsStayMissing) {
   }
 }
 
+// With max_gap_fill, short gaps between valid samples are filled from the
+// fit (on a line: the line), longer gaps and the ends stay missing.
+TEST(SmoothTrajectory, FillsShortGapsOnly) {
+  const int n = 100;
+  Eigen::MatrixXd y(n, 3);
+  for (int t = 0; t < n; ++t) y.row(t) << t, 2.0 * t, -t;
+  for (int t = 20; t < 24; ++t) y.row(t).setConstant(kNaN);  // 4 frames
+  for (int t = 50; t < 60; ++t) y.row(t).setConstant(kNaN);  // 10 frames
+  y.row(0).setConstant(kNaN);                                // an end
+  TrajectorySmoothingOptions o;
+  o.max_gap_fill = 5;
+  const SmoothedTrajectory s = SmoothTrajectory(y, o);
+  EXPECT_EQ(s.num_filled, 4);
+  for (int t = 20; t < 24; ++t) {
+    ASSERT_TRUE(s.values.row(t).allFinite()) << t;
+    EXPECT_LT((s.values.row(t) - Eigen::RowVector3d(t, 2.0 * t, -t)).norm(), 1e-6);
+  }
+  EXPECT_FALSE(s.values.row(55).allFinite());
+  EXPECT_FALSE(s.values.row(0).allFinite());
+}
+
 TEST(SmoothTrajectory, BadOptionsThrowAndTinyInputPassesThrough) {
   TrajectorySmoothingOptions o;
   o.min_lambda = 0;

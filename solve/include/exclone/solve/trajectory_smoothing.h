@@ -32,14 +32,19 @@ struct TrajectorySmoothingOptions {
   /// The cutoff is at least this (samples' units; the take uses
   /// mm): on clean data σ ≈ 0 and every fast sample would be cut.
   double min_robust_cutoff = 10.0;
+  /// Gaps of at most this many missing frames between valid samples are
+  /// filled from the smooth fit (0: missing rows stay missing).
+  int max_gap_fill = 0;
   bool Check(std::string* why = nullptr) const;
 };
 
 struct SmoothedTrajectory {
-  /// n×3 smoothed positions; rows missing in the input stay NaN.
+  /// n×3 smoothed positions; rows missing in the input stay NaN unless
+  /// filled (max_gap_fill).
   Eigen::MatrixXd values;
   double lambda = 0;  ///< the λ used (last pass)
   int num_downweighted = 0;  ///< samples given zero robust weight
+  int num_filled = 0;        ///< missing rows filled in (max_gap_fill)
 };
 
 /// Smooths one trajectory.
