@@ -91,7 +91,11 @@ struct MarkerFitOptions {
   /// still interpolating (A_j(b_k) = δ_jk) and exact for a rigid motion where
   /// ΣA_j = 1. Skin beyond the last markers (under the jaw) then turns with
   /// its markers instead of letting their displacement decay. Off: d = A u.
+  /// Measured (solve/README.md): worse on ICT (30.6–33.8 % vs 28.8 %) and
+  /// on the tour with < 16 neighbours, as non-rigid neighbourhoods (lids,
+  /// lips) give spurious rotations; 770 vs 2890 frames/s. Hence off.
   bool first_order = false;
+  /// Sites (besides itself) in each site's Kabsch neighbourhood (≥ 2).
   int rotation_neighbours = 6;
 
   /// kRbf: radial kernel φ (core/rbf.h). Gaussian decays to zero away from the
