@@ -201,8 +201,9 @@ TEST_F(VideoSession, MonocularAndTwoCameraSolvesRunOnTrackedVideo) {
 }
 
 // Target not met: on this small session (480×360, 31 frames) the dense
-// error against the truth is 148 % (two cameras) and 126 % (monocular) —
-// worse than the neutral face — because tracking errors of a few samples
+// error against the truth is 61.3 % (two cameras; 85.7 % before SolveTake's
+// trajectory smoothing, 148 % when this was first measured) and 117.8 %
+// (monocular) — worse than the neutral face — because tracking errors of a few samples
 // (2D max 76 px, 3D max 51 mm; medians 0.44 px / 0.62 mm) bend the face.
 // With the truth's own markers the solves score 29 % (3D) and 74 %
 // (monocular) on recordings/video (README there). Run with
