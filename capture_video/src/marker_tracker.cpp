@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <utility>
 
 #include <opencv2/video/tracking.hpp>
 
@@ -26,6 +28,13 @@ bool MarkerTrackerOptions::Check(std::string* why) const {
   if (!(gate_px > 0) || !(max_gate_px >= gate_px) ||
       !(gate_growth_px_per_frame >= 0) || !(label_gate_px > 0)) {
     return fail("gates must be positive, with max_gate_px >= gate_px");
+  }
+  if (neighbours < 1) return fail("neighbours must be >= 1");
+  if (!(max_flow_forward_backward_px > 0)) {
+    return fail("max_flow_forward_backward_px must be > 0");
+  }
+  if (!(reacquire_ambiguity_ratio >= 1)) {
+    return fail("reacquire_ambiguity_ratio must be >= 1");
   }
   if (min_track_frames < 1) return fail("min_track_frames must be >= 1");
   if (max_frames < 0) return fail("max_frames must be >= 0");
@@ -65,6 +74,7 @@ void MarkerTracker::StartTrack(const std::string& label, bool labelled,
   t.label = label;
   t.labelled = labelled;
   t.last = at;
+  t.reckoned = at;
   t.last_frame = last_frame;
   tracks_.push_back(t);
 }
@@ -85,11 +95,17 @@ void MarkerTracker::PredictWithFlow(std::vector<Vec2>* predicted,
     const Track& t = tracks_[i];
     const int since = frame_ - t.last_frame;  // ≥ 1
     if (t.last_frame < 0) {
-      (*predicted)[i] = t.last;
+      (*predicted)[i] = t.reckoned;
       (*gate)[i] = options_.label_gate_px +
                    options_.gate_growth_px_per_frame * frame_;
+    } else if (since == 1) {
+      (*predicted)[i] = t.last + t.velocity;
+      (*gate)[i] = options_.gate_px;
     } else {
-      (*predicted)[i] = t.last + t.velocity * since;
+      // Lost for a while: the neighbours' motion, not the marker's own
+      // velocity from before it vanished (an occluded dot keeps moving
+      // with the face, and a dark feature near where it vanished does not).
+      (*predicted)[i] = t.reckoned;
       (*gate)[i] =
           options_.gate_px + options_.gate_growth_px_per_frame * (since - 1);
     }
@@ -113,13 +129,99 @@ void MarkerTracker::PredictWithFlow(std::vector<Vec2>* predicted,
       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20,
                        0.03),
       cv::OPTFLOW_USE_INITIAL_FLOW);
+  // Forward–backward check: flow that does not return to its start locked
+  // onto something else (an occluding edge, a neighbouring dot).
+  std::vector<cv::Point2f> back = from;
+  std::vector<unsigned char> back_status;
+  cv::calcOpticalFlowPyrLK(
+      pyramid_, previous_pyramid_, to, back, back_status, error, window,
+      options_.flow_pyramid_levels,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20,
+                       0.03),
+      cv::OPTFLOW_USE_INITIAL_FLOW);
+  const double max_fb = options_.max_flow_forward_backward_px;
   for (std::size_t k = 0; k < which.size(); ++k) {
-    if (!status[k]) continue;
+    if (!status[k] || !back_status[k]) continue;
     const Vec2 p(to[k].x, to[k].y);
+    const Vec2 returned(back[k].x, back[k].y);
+    const Vec2 start(from[k].x, from[k].y);
     if (p.allFinite() && p.x() >= 0 && p.y() >= 0 && p.x() < width_ &&
-        p.y() < height_) {
+        p.y() < height_ && (returned - start).squaredNorm() <= max_fb * max_fb) {
       (*flowed)[which[k]] = p;
     }
+  }
+}
+
+void MarkerTracker::Assign(const std::vector<int>& rows,
+                           const std::vector<Blob>& blobs,
+                           const std::vector<Vec2>& predicted,
+                           const std::vector<Vec2>& flowed,
+                           const std::vector<double>& gate, bool reacquire,
+                           std::vector<char>* used,
+                           std::vector<int>* match) const {
+  std::vector<int> cols;
+  for (int j = 0; j < static_cast<int>(blobs.size()); ++j) {
+    if (!(*used)[j]) cols.push_back(j);
+  }
+  if (rows.empty() || cols.empty()) return;
+  const double refused = 2.0;  // > 1: outside every gate
+  Eigen::MatrixXd cost(rows.size(), cols.size());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const int i = rows[r];
+    double nearest = std::numeric_limits<double>::infinity(), second = nearest;
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      const Vec2& at = blobs[cols[c]].center;
+      // Either prediction may be right: flow fails on blurred or
+      // textureless dots, and is dragged away by an occluder's edge moving
+      // past the dot, where constant velocity still holds.
+      const double dist = std::min((at - predicted[i]).norm(),
+                                   (at - flowed[i]).norm());
+      cost(r, c) = dist / gate[i];
+      if (dist < nearest) {
+        second = nearest;
+        nearest = dist;
+      } else if (dist < second) {
+        second = dist;
+      }
+    }
+    // Re-acquiring after a gap: two free dots near the prediction and no
+    // clear favourite means the prediction cannot tell them apart; a gap is
+    // better than a track that follows the wrong dot from here on.
+    if (reacquire && second <= gate[i] &&
+        second < options_.reacquire_ambiguity_ratio * nearest) {
+      cost.row(r).setConstant(refused);
+    }
+  }
+  const std::vector<int> m = AssignGated(cost);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    if (m[r] < 0) continue;
+    (*match)[rows[r]] = cols[m[r]];
+    (*used)[cols[m[r]]] = 1;
+  }
+}
+
+void MarkerTracker::ReckonLostTracks(
+    const std::vector<std::pair<int, Vec2>>& moved) {
+  if (moved.empty()) return;
+  const int k_max = std::min<int>(options_.neighbours, int(moved.size()));
+  std::vector<std::pair<double, int>> by_distance(moved.size());
+  std::vector<double> dx(k_max), dy(k_max);
+  for (Track& t : tracks_) {
+    if (t.last_frame == frame_) continue;
+    for (std::size_t k = 0; k < moved.size(); ++k) {
+      by_distance[k] = {
+          (tracks_[moved[k].first].last - t.reckoned).squaredNorm(), int(k)};
+    }
+    std::partial_sort(by_distance.begin(), by_distance.begin() + k_max,
+                      by_distance.end());
+    for (int k = 0; k < k_max; ++k) {
+      dx[k] = moved[by_distance[k].second].second.x();
+      dy[k] = moved[by_distance[k].second].second.y();
+    }
+    // Median per axis: one neighbour on a wrong dot does not drag it.
+    std::nth_element(dx.begin(), dx.begin() + k_max / 2, dx.end());
+    std::nth_element(dy.begin(), dy.begin() + k_max / 2, dy.end());
+    t.reckoned += Vec2(dx[k_max / 2], dy[k_max / 2]);
   }
 }
 
@@ -148,26 +250,25 @@ void MarkerTracker::Process(const cv::Mat& frame) {
   PredictWithFlow(&predicted, &flowed, &gate);
   const int n = static_cast<int>(tracks_.size());
   const int d = static_cast<int>(blobs.size());
-  Eigen::MatrixXd cost(n, d);
+  // Tracks seen in the previous frame have the best predictions (flow), so
+  // they choose first; lost tracks and unmatched labels get what is left.
+  std::vector<int> continuing, lost;
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < d; ++j) {
-      // Either prediction may be right: flow fails on blurred or textureless
-      // dots, and is dragged away by an occluder's edge moving past the
-      // dot, where constant velocity still holds.
-      cost(i, j) = std::min((blobs[j].center - predicted[i]).norm(),
-                            (blobs[j].center - flowed[i]).norm()) /
-                   gate[i];
-    }
+    const int last = tracks_[i].last_frame;
+    (last >= 0 && last == frame_ - 1 ? continuing : lost).push_back(i);
   }
-  const std::vector<int> match = AssignGated(cost);
   std::vector<char> used(d, 0);
+  std::vector<int> match(n, -1);
+  Assign(continuing, blobs, predicted, flowed, gate, false, &used, &match);
+  Assign(lost, blobs, predicted, flowed, gate, true, &used, &match);
   std::vector<Sample> samples;
+  std::vector<std::pair<int, Vec2>> moved;
   for (int i = 0; i < n; ++i) {
     if (match[i] < 0) continue;
     Track& t = tracks_[i];
     const Blob& b = blobs[match[i]];
-    used[match[i]] = 1;
     if (t.last_frame == frame_ - 1 && t.last_frame >= 0) {
+      moved.emplace_back(i, b.center - t.last);
       // Smoothed so one noisy centroid does not throw the next prediction.
       t.velocity = 0.5 * t.velocity + 0.5 * (b.center - t.last);
     } else {
@@ -175,10 +276,12 @@ void MarkerTracker::Process(const cv::Mat& frame) {
       t.velocity.setZero();
     }
     t.last = b.center;
+    t.reckoned = b.center;
     t.last_frame = frame_;
     ++t.valid_frames;
     samples.push_back({i, b.center, float(b.area_px)});
   }
+  ReckonLostTracks(moved);
   if (frame_ == 0 && labelled_) {
     for (const Track& t : tracks_) labels_not_found_ += t.last_frame != 0;
   }

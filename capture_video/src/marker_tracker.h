@@ -28,6 +28,9 @@ class MarkerTracker {
     std::string label;
     bool labelled = false;
     Vec2 last = Vec2::Zero();      ///< last matched position (px)
+    /// Where the marker should be now while it is lost: `last` moved by its
+    /// tracked neighbours' displacements since (px).
+    Vec2 reckoned = Vec2::Zero();
     Vec2 velocity = Vec2::Zero();  ///< px/frame, from consecutive matches
     int last_frame = -1;           ///< frame of the last match (−1: never)
     int valid_frames = 0;
@@ -42,6 +45,17 @@ class MarkerTracker {
   /// optical-flow position where flow succeeded (else `predicted`).
   void PredictWithFlow(std::vector<Vec2>* predicted, std::vector<Vec2>* flowed,
                        std::vector<double>* gate);
+  /// Moves every lost track's `reckoned` position by the median
+  /// displacement of its nearest tracks matched in this and the previous
+  /// frame (`moved`: track index and displacement, px).
+  void ReckonLostTracks(const std::vector<std::pair<int, Vec2>>& moved);
+  /// Matches `rows` (track indices) to the detections not yet `used`;
+  /// `reacquire` rows refuse an ambiguous nearest detection.
+  void Assign(const std::vector<int>& rows, const std::vector<Blob>& blobs,
+              const std::vector<Vec2>& predicted,
+              const std::vector<Vec2>& flowed, const std::vector<double>& gate,
+              bool reacquire, std::vector<char>* used,
+              std::vector<int>* match) const;
   void StartTrack(const std::string& label, bool labelled, const Vec2& at,
                   int last_frame);
 

@@ -1,10 +1,13 @@
 // 2D marker tracking in video: painted or retro-reflective dots are found in
 // every frame as bright, dark or coloured blobs with sub-pixel
 // (intensity-weighted) centroids, followed with pyramidal Lucas–Kanade
-// optical flow as the motion prediction, and matched one-to-one to the new
-// detections by the Hungarian method inside a gate. A marker that is not
-// detected (occluded) gets a gap and is re-acquired near its last position
-// with a gate that widens while it stays lost.
+// optical flow as the motion prediction (forward–backward checked), and
+// matched one-to-one to the new detections by the Hungarian method inside a
+// gate: first the tracks seen in the previous frame, then the lost ones
+// among the detections left. A marker that is not detected (occluded) gets
+// a gap; its predicted position moves with its tracked neighbours, and it
+// is re-acquired there with a gate that widens while it stays lost, but only
+// when the nearest free detection is unambiguous (else the gap goes on).
 //
 // 2D tracks are returned as a MarkerSequence whose "positions" are pixels:
 // x right, y down, the centre of the top-left pixel at (0, 0) (OpenCV's
@@ -56,13 +59,24 @@ struct MarkerTrackerOptions {
   /// Largest distance (px) between a track's predicted position and the
   /// detection it is matched to.
   double gate_px = 10;
-  /// While a track is lost its gate grows by this per frame (px) ...
-  double gate_growth_px_per_frame = 3;
+  /// While a track is lost its predicted position follows its neighbours'
+  /// motion (the median displacement of the `neighbours` nearest tracked
+  /// markers, frame by frame), and its gate grows by this per frame (px) ...
+  double gate_growth_px_per_frame = 1;
   /// ... up to this (px).
   double max_gate_px = 40;
   /// Frame 0: largest distance (px) between a label's position and the
   /// detection it names.
   double label_gate_px = 15;
+  /// Tracked neighbours whose motion carries a lost track's prediction.
+  int neighbours = 5;
+  /// Forward–backward check of the optical flow: a flow whose backward flow
+  /// misses its start by more than this (px) is not used as a prediction.
+  double max_flow_forward_backward_px = 1.0;
+  /// A lost track (or a label in frame 0) is re-acquired only when no
+  /// second free detection lies within its gate and within this factor of
+  /// the nearest one's distance; otherwise it stays a gap (ambiguous).
+  double reacquire_ambiguity_ratio = 2.0;
   /// Without labels: unmatched detections start new tracks named t000, ...
   /// Tracks shorter than min_track_frames are dropped at the end.
   bool start_new_tracks = true;
