@@ -64,7 +64,7 @@ struct MarkerTrackerOptions {
   /// markers, frame by frame), and its gate grows by this per frame (px) ...
   double gate_growth_px_per_frame = 1;
   /// ... up to this (px).
-  double max_gate_px = 40;
+  double max_gate_px = 20;
   /// Frame 0: largest distance (px) between a label's position and the
   /// detection it names.
   double label_gate_px = 15;
