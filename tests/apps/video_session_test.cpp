@@ -135,11 +135,10 @@ TEST_F(VideoSession, TracksLandOnTheProjectedMarkers) {
   }
 }
 
-// Target not met since main's landmark changes (d3d3703) moved the default
-// markers closer together: p95 2.45 px (camera 0) / 1.48 px (camera 1)
-// from swapped or ghost tracks (max 76 px). Run with
-// --gtest_also_run_disabled_tests to measure.
-TEST_F(VideoSession, DISABLED_NinetyFifthPercentileBelowOnePointFivePixels) {
+// The project's target. Met since the tracker predicts lost markers from
+// their neighbours' motion and refuses ambiguous re-acquires (measured
+// p95 1.38 / 1.19 px; before: 2.45 / 1.48 px from swapped tracks).
+TEST_F(VideoSession, NinetyFifthPercentileBelowOnePointFivePixels) {
   EXCLONE_REQUIRE_DISPLAY();
   for (int c = 0; c < 2; ++c) {
     const MarkerSequence truth = Project(session_->recording.clean_markers,
@@ -201,11 +200,13 @@ TEST_F(VideoSession, MonocularAndTwoCameraSolvesRunOnTrackedVideo) {
 }
 
 // Target not met: on this small session (480×360, 31 frames) the dense
-// error against the truth is 148 % (two cameras) and 126 % (monocular) —
-// worse than the neutral face — because tracking errors of a few samples
-// (2D max 76 px, 3D max 51 mm; medians 0.44 px / 0.62 mm) bend the face.
-// With the truth's own markers the solves score 29 % (3D) and 74 %
-// (monocular) on recordings/video (README there). Run with
+// error against the truth is 86 % (two cameras) and 84 % (monocular) —
+// better than the neutral face since the tracker stopped swapping tracks
+// (before: 148 % / 126 %), but short of the targets: the remaining 2D
+// errors (max 13–16 px: two dots merging into one blob and separating
+// swapped, dots at the silhouette) still bend the face. With the truth's
+// own markers the solves score 29 % (3D) and 74 % (monocular) on
+// recordings/video (README there). Run with
 // --gtest_also_run_disabled_tests to measure.
 TEST_F(VideoSession, DISABLED_DenseErrorBeatsTheNeutralFace) {
   EXCLONE_REQUIRE_DISPLAY();
