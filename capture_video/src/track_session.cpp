@@ -143,6 +143,14 @@ std::string TrackSessionResult::BriefReport() const {
                   face.frames_other_faces, face.cuts,
                   face.seconds > 0 ? face.num_frames / face.seconds : 0.0);
     os << line;
+    os << "face tracklets (frames: identity distance, * followed):";
+    for (const FaceTrackingSummary::Tracklet& t : face.tracklets) {
+      std::snprintf(line, sizeof(line), " %d-%d: %.2f%s", t.first_frame,
+                    t.last_frame, t.identity_distance,
+                    t.followed ? "*" : "");
+      os << line;
+    }
+    os << "\n";
   }
   return os.str();
 }

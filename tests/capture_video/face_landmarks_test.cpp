@@ -103,6 +103,12 @@ Jitter StillJitter(const MarkerSequence& lm) {
   return j;
 }
 
+Vec2 LandmarkCentroid(const MarkerSequence& lm, int f) {
+  Vec2 c = Vec2::Zero();
+  for (int i = 0; i < 68; ++i) c += lm.Position(f, MarkerId(i)).head<2>();
+  return c / 68.0;
+}
+
 TEST(FaceLandmarks, MegamindClip) {
   EXCLONE_REQUIRE_SHARED_DATA();
   const auto path = test::SharedData("video/Megamind.avi");
@@ -147,6 +153,58 @@ TEST(FaceLandmarks, MegamindClip) {
   if (jr.samples > 0) {
     EXPECT_LT(js.rms_px, jr.rms_px);
   }
+  // Frames 1–71 are one shot of the woman in front, a man small in the
+  // background right (looked at: her face spans x ≈ 200–370 px, his
+  // x ≈ 430–550). The followed face is hers in every frame that has one.
+  for (int f = 0; f < s.num_frames; ++f) {
+    if (!smooth.IsValid(f, MarkerId(30))) continue;
+    EXPECT_LT(LandmarkCentroid(smooth, f).x(), 400) << "frame " << f;
+  }
+}
+
+// The whole clip, four shots (looked at frame by frame; cuts before frames
+// 98, 154 and 200; frame 0 is black): the woman (frames 1–97), the man
+// (98–153), the woman (154–199), the man in glasses close up (200–269).
+// Followed is the first frame's largest face, the woman: her shots have
+// her, and the man's shots are marked without the face, however good his
+// detections are (before identity by shape and colour per tracklet the
+// follower switched to him at the cuts).
+TEST(FaceLandmarks, MegamindClipFollowsOneCharacterThroughCuts) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const auto path = test::SharedData("video/Megamind.avi");
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path;
+  if (!MarkerlessAvailable()) GTEST_SKIP() << "built without dlib";
+  FaceTrackerOptions options;
+  options.smoothing = false;
+  FaceTrackingSummary s;
+  const MarkerSequence lm = TrackFaceLandmarksInVideo(path, options, {}, &s);
+  ASSERT_EQ(s.num_frames, 270);
+  auto woman = [](int f) {
+    return (f >= 1 && f <= 97) || (f >= 154 && f <= 199);
+  };
+  int woman_frames = 0, woman_found = 0, man_found = 0;
+  for (int f = 0; f < s.num_frames; ++f) {
+    const bool found = lm.IsValid(f, MarkerId(30));
+    if (woman(f)) {
+      ++woman_frames;
+      woman_found += found;
+      // Shot 1: never the man in the background (x ≈ 430–550).
+      if (found && f <= 97) {
+        EXPECT_LT(LandmarkCentroid(lm, f).x(), 400) << "frame " << f;
+      }
+    } else {
+      man_found += found;
+      EXPECT_FALSE(found) << "frame " << f << " follows the other character";
+    }
+  }
+  std::printf("Megamind whole clip: woman's frames %d, followed in %d; man's "
+              "frames %d, followed in %d; %d cuts; %zu tracklets\n",
+              woman_frames, woman_found, s.num_frames - woman_frames,
+              man_found, s.cuts, s.tracklets.size());
+  // The detector misses her in a few frames (eyes closed, turned away).
+  EXPECT_GT(woman_found, 0.9 * woman_frames);
+  EXPECT_GE(s.cuts, 3);
+  EXPECT_EQ(s.frames_with_face, woman_found + man_found);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 // Markerless capture: 68 facial landmarks per video frame with dlib's
 // shape predictor (Kazemi & Sullivan 2014, trained on iBUG 300-W), a face
 // detector (dlib's HOG frontal detector or an OpenCV Haar cascade), one face
-// followed through shot cuts by position and colour appearance, and
+// followed through shot cuts by position and identity (face shape and
+// skin colour over each shot), and
 // One-Euro temporal smoothing (Casiez et al., CHI 2012).
 //
 // Output: a MarkerSequence of 2D landmarks labelled lm00..lm67 in the
@@ -48,12 +49,25 @@ struct FaceTrackerOptions {
   /// detections the box is carried from the previous landmarks (1: every
   /// frame). After a cut or a lost face the detector always runs.
   int redetect_interval = 1;
-  /// Faces whose HS-histogram Bhattacharyya distance to the followed face
-  /// exceeds this are another person (0 identical .. 1 disjoint).
-  double max_appearance_distance = 0.5;
-  /// A whole-frame grey-histogram Bhattacharyya distance above this between
-  /// consecutive frames is a shot cut.
+  /// Identity of a face (one tracklet: the face through consecutive frames
+  /// of one shot) against the followed one (the largest face of the first
+  /// frame with a face), over the tracklet's mean shape and median colour:
+  /// sqrt((shape / identity_shape_scale)² + (colour /
+  /// identity_colour_scale_lab)²), where shape is the RMS landmark distance
+  /// after similarity alignment in interocular distances and colour the
+  /// CIE Lab (OpenCV 8-bit) distance of the skin inside the landmarks.
+  /// Tracklets above max_identity_distance are another person.
+  double identity_shape_scale = 0.28;
+  double identity_colour_scale_lab = 8.4;
+  double max_identity_distance = 0.8;
+  /// A face missed by the detector for up to this many frames continues
+  /// its tracklet when found again at an overlapping box (same shot).
+  int max_gap_frames = 5;
+  /// A shot cut between consecutive frames: whole-frame grey-histogram
+  /// Bhattacharyya distance above cut_threshold, or mean absolute grey
+  /// difference above cut_mean_difference (grey levels 0..255).
   double cut_threshold = 0.35;
+  double cut_mean_difference = 30;
   /// One-Euro filter: cutoff at rest (Hz), speed coefficient (1/px), cutoff
   /// of the derivative (Hz). smoothing = false returns raw landmarks.
   bool smoothing = true;
@@ -75,6 +89,14 @@ struct FaceTrackingSummary {
   double frame_rate = 0;        ///< Hz, from the video
   int image_width = 0, image_height = 0;
   double seconds = 0;           ///< wall time
+  /// Every face tracklet: its first and last frame and its identity
+  /// distance to the followed face (FaceTrackerOptions; ≤ max: followed).
+  struct Tracklet {
+    int first_frame = 0, last_frame = 0;
+    double identity_distance = 0;
+    bool followed = false;  ///< the reference or within the distance
+  };
+  std::vector<Tracklet> tracklets;
 };
 
 /// True when exclone was built with dlib.
