@@ -61,6 +61,10 @@ int RunTrack(int argc, char** argv) {
                  "largest blob (px^2)");
   app.add_option("--gate", o.tracker.gate_px,
                  "largest frame-to-frame match distance (px)");
+  app.add_option("--gate-growth", o.tracker.gate_growth_px_per_frame,
+                 "a lost marker's gate grows by this per frame (px)");
+  app.add_option("--max-gate", o.tracker.max_gate_px,
+                 "largest gate of a lost marker (px)");
   app.add_option("--max-reprojection-error",
                  o.triangulation.max_reprojection_error_px,
                  "views beyond this (px) are outliers");

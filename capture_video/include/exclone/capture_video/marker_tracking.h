@@ -62,7 +62,7 @@ struct MarkerTrackerOptions {
   /// While a track is lost its predicted position follows its neighbours'
   /// motion (the median displacement of the `neighbours` nearest tracked
   /// markers, frame by frame), and its gate grows by this per frame (px) ...
-  double gate_growth_px_per_frame = 1;
+  double gate_growth_px_per_frame = 3;
   /// ... up to this (px).
   double max_gate_px = 20;
   /// Frame 0: largest distance (px) between a label's position and the
