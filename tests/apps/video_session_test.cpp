@@ -137,7 +137,7 @@ TEST_F(VideoSession, TracksLandOnTheProjectedMarkers) {
 
 // The project's target. Met since the tracker predicts lost markers from
 // their neighbours' motion and refuses ambiguous re-acquires (measured
-// p95 1.38 / 1.19 px; before: 2.45 / 1.48 px from swapped tracks).
+// p95 1.38 / 1.20 px; before: 2.45 / 1.48 px from swapped tracks).
 TEST_F(VideoSession, NinetyFifthPercentileBelowOnePointFivePixels) {
   EXCLONE_REQUIRE_DISPLAY();
   for (int c = 0; c < 2; ++c) {
