@@ -1,20 +1,20 @@
 #include "exclone/capture_video/face_landmarks.h"
 
+#include "exclone/core/errors.h"
+#include "exclone/core/log.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 
+#include "one_euro.h"
+#include "video_source.h"
 #include <Eigen/Dense>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
-
-#include "exclone/core/errors.h"
-#include "exclone/core/log.h"
-#include "one_euro.h"
-#include "video_source.h"
 
 #if EXCLONE_HAVE_DLIB
 #include <dlib/image_processing.h>
@@ -42,7 +42,8 @@ bool FaceTrackerOptions::Check(std::string* why) const {
       !(max_identity_distance >= 0)) {
     return fail("identity scales must be > 0 and max_identity_distance >= 0");
   }
-  if (!(cut_mean_difference > 0)) return fail("cut_mean_difference must be > 0");
+  if (!(cut_mean_difference > 0))
+    return fail("cut_mean_difference must be > 0");
   if (!(cut_threshold > 0 && cut_threshold <= 1)) {
     return fail("cut_threshold must be in (0, 1]");
   }
@@ -104,8 +105,7 @@ double Iou(const cv::Rect& a, const cv::Rect& b) {
 }
 
 cv::Rect ToCv(const dlib::rectangle& r) {
-  return cv::Rect(int(r.left()), int(r.top()), int(r.width()),
-                  int(r.height()));
+  return cv::Rect(int(r.left()), int(r.top()), int(r.width()), int(r.height()));
 }
 
 // The landmarks in a frame of the face's own: centroid at 0, the eye
@@ -137,8 +137,8 @@ double ShapeDistance(const Shape& a, const Shape& b) {
     d(1, 1) = -1;
     rot = svd.matrixU() * d * svd.matrixV().transpose();
   }
-  const double scale = (b * rot).cwiseProduct(a).sum() /
-                       std::max(b.squaredNorm(), 1e-12);
+  const double scale =
+      (b * rot).cwiseProduct(a).sum() / std::max(b.squaredNorm(), 1e-12);
   return std::sqrt((a - scale * b * rot).squaredNorm() / kNumLandmarks);
 }
 
@@ -167,7 +167,7 @@ struct Tracklet {
   std::vector<int> frames;
   std::vector<Shape> raw;  ///< landmarks per frame (px)
   std::vector<cv::Rect> boxes;
-  std::vector<Shape> shapes;            ///< NormalisedShape per frame
+  std::vector<Shape> shapes;             ///< NormalisedShape per frame
   std::vector<Eigen::Vector3d> colours;  ///< FaceColour per frame
   double largest_area = 0;
   bool alive = true;  ///< may still continue into the next frame
@@ -206,8 +206,7 @@ struct Tracklet {
 // without the face.
 class FaceFollower {
  public:
-  explicit FaceFollower(const FaceTrackerOptions& options)
-      : options_(options) {
+  explicit FaceFollower(const FaceTrackerOptions& options) : options_(options) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(options.shape_predictor, ec)) {
       throw IoError("shape predictor '" + options.shape_predictor.string() +
@@ -261,12 +260,14 @@ class FaceFollower {
     for (int i : alive) {
       any_in_last_frame |= tracklets_[i].frames.back() == frame_ - 1;
     }
-    const bool detect = cut || !any_in_last_frame ||
-                        frames_since_detection_ + 1 >= options_.redetect_interval;
+    const bool detect =
+        cut || !any_in_last_frame ||
+        frames_since_detection_ + 1 >= options_.redetect_interval;
     if (detect) {
       boxes = DetectFaces(bgr);
       ++s->detector_runs;
-      s->max_faces_in_frame = std::max(s->max_faces_in_frame, int(boxes.size()));
+      s->max_faces_in_frame =
+          std::max(s->max_faces_in_frame, int(boxes.size()));
       frames_since_detection_ = 0;
     } else {
       // Between detections every face carries its box from its landmarks.
@@ -283,9 +284,9 @@ class FaceFollower {
     std::vector<char> taken(tracklets_.size(), 0);
     for (std::size_t k = 0; k < boxes.size(); ++k) {
       const cv::Rect& box = boxes[k];
-      const dlib::full_object_detection d = predictor_(
-          image, dlib::rectangle(box.x, box.y, box.x + box.width - 1,
-                                 box.y + box.height - 1));
+      const dlib::full_object_detection d =
+          predictor_(image, dlib::rectangle(box.x, box.y, box.x + box.width - 1,
+                                            box.y + box.height - 1));
       Shape raw;
       for (int i = 0; i < kNumLandmarks; ++i) {
         raw(i, 0) = double(d.part(i).x());
@@ -315,10 +316,9 @@ class FaceFollower {
         // How the detector's box sits on the landmarks' box, so boxes
         // carried between detections look like the detector's to the model.
         const cv::Rect lm = LandmarkBox(raw);
-        box_from_landmarks_ = {double(box.x - lm.x) / lm.width,
-                               double(box.y - lm.y) / lm.height,
-                               double(box.width) / lm.width,
-                               double(box.height) / lm.height};
+        box_from_landmarks_ = {
+            double(box.x - lm.x) / lm.width, double(box.y - lm.y) / lm.height,
+            double(box.width) / lm.width, double(box.height) / lm.height};
       }
       t.frames.push_back(frame_);
       t.raw.push_back(raw);
@@ -332,7 +332,8 @@ class FaceFollower {
 
   /// Chooses the followed face's tracklets; `found[f]` says whether frame
   /// f has it, `landmarks[f]` its raw landmarks.
-  void Select(std::vector<Shape>* landmarks, std::vector<char>* found,
+  void Select(std::vector<Shape>* landmarks,
+              std::vector<char>* found,
               std::vector<char>* other_faces) {
     landmarks->assign(frame_, Shape::Zero());
     found->assign(frame_, 0);
@@ -341,11 +342,12 @@ class FaceFollower {
     for (Tracklet& t : tracklets_) t.Describe();
     // Reference: the largest face of the first frame with a face.
     int reference = -1;
-    const int first = std::min_element(tracklets_.begin(), tracklets_.end(),
-                                       [](const Tracklet& a,
-                                          const Tracklet& b) {
-                                         return a.frames[0] < b.frames[0];
-                                       })->frames[0];
+    const int first =
+        std::min_element(tracklets_.begin(), tracklets_.end(),
+                         [](const Tracklet& a, const Tracklet& b) {
+                           return a.frames[0] < b.frames[0];
+                         })
+            ->frames[0];
     double largest = -1;
     for (int i = 0; i < int(tracklets_.size()); ++i) {
       const Tracklet& t = tracklets_[i];
@@ -394,13 +396,14 @@ class FaceFollower {
   double IdentityDistance(const Tracklet& ref, const Tracklet& t) const {
     const double shape = ShapeDistance(ref.mean_shape, t.mean_shape) /
                          options_.identity_shape_scale;
-    double colour = (ref.colour - t.colour).norm() /
-                     options_.identity_colour_scale_lab;
+    double colour =
+        (ref.colour - t.colour).norm() / options_.identity_colour_scale_lab;
     if (!std::isfinite(colour)) colour = 0;
     return std::sqrt(shape * shape + colour * colour);
   }
   static cv::Rect LandmarkBox(const Shape& p) {
-    const Eigen::Vector2d lo = p.colwise().minCoeff(), hi = p.colwise().maxCoeff();
+    const Eigen::Vector2d lo = p.colwise().minCoeff(),
+                          hi = p.colwise().maxCoeff();
     return cv::Rect(int(lo.x()), int(lo.y()), std::max(1, int(hi.x() - lo.x())),
                     std::max(1, int(hi.y() - lo.y())));
   }
@@ -544,8 +547,9 @@ MarkerSequence TrackFaceLandmarksInVideo(const std::filesystem::path& video,
   out.metadata["units"] = "px";
   out.metadata["video"] = video.string();
   out.metadata["landmarks"] = "dlib 68 (Multi-PIE order)";
-  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                            start).count();
+  s.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   if (s.frames_without_face > 0) {
     LogWarning("video '", video.string(), "': no followed face in ",
                s.frames_without_face, " of ", s.num_frames, " frames");

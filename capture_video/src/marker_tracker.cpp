@@ -1,15 +1,15 @@
 #include "marker_tracker.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <utility>
 
-#include <opencv2/video/tracking.hpp>
-
 #include "assignment.h"
-#include "exclone/core/errors.h"
+#include <opencv2/video/tracking.hpp>
 
 namespace exclone {
 
@@ -68,8 +68,10 @@ MarkerTracker::MarkerTracker(const MarkerTrackerOptions& options,
   }
 }
 
-void MarkerTracker::StartTrack(const std::string& label, bool labelled,
-                               const Vec2& at, int last_frame) {
+void MarkerTracker::StartTrack(const std::string& label,
+                               bool labelled,
+                               const Vec2& at,
+                               int last_frame) {
   Track t;
   t.label = label;
   t.labelled = labelled;
@@ -96,8 +98,8 @@ void MarkerTracker::PredictWithFlow(std::vector<Vec2>* predicted,
     const int since = frame_ - t.last_frame;  // ≥ 1
     if (t.last_frame < 0) {
       (*predicted)[i] = t.reckoned;
-      (*gate)[i] = options_.label_gate_px +
-                   options_.gate_growth_px_per_frame * frame_;
+      (*gate)[i] =
+          options_.label_gate_px + options_.gate_growth_px_per_frame * frame_;
     } else if (since == 1) {
       (*predicted)[i] = t.last + t.velocity;
       (*gate)[i] = options_.gate_px;
@@ -109,8 +111,8 @@ void MarkerTracker::PredictWithFlow(std::vector<Vec2>* predicted,
       (*gate)[i] =
           options_.gate_px + options_.gate_growth_px_per_frame * (since - 1);
     }
-    (*gate)[i] = std::min((*gate)[i], std::max(options_.max_gate_px,
-                                               options_.label_gate_px));
+    (*gate)[i] = std::min(
+        (*gate)[i], std::max(options_.max_gate_px, options_.label_gate_px));
     if (t.last_frame == frame_ - 1 && t.last_frame >= 0 &&
         !previous_pyramid_.empty()) {
       from.emplace_back(float(t.last.x()), float(t.last.y()));
@@ -146,7 +148,8 @@ void MarkerTracker::PredictWithFlow(std::vector<Vec2>* predicted,
     const Vec2 returned(back[k].x, back[k].y);
     const Vec2 start(from[k].x, from[k].y);
     if (p.allFinite() && p.x() >= 0 && p.y() >= 0 && p.x() < width_ &&
-        p.y() < height_ && (returned - start).squaredNorm() <= max_fb * max_fb) {
+        p.y() < height_ &&
+        (returned - start).squaredNorm() <= max_fb * max_fb) {
       (*flowed)[which[k]] = p;
     }
   }
@@ -156,7 +159,8 @@ void MarkerTracker::Assign(const std::vector<int>& rows,
                            const std::vector<Blob>& blobs,
                            const std::vector<Vec2>& predicted,
                            const std::vector<Vec2>& flowed,
-                           const std::vector<double>& gate, bool reacquire,
+                           const std::vector<double>& gate,
+                           bool reacquire,
                            std::vector<char>* used,
                            std::vector<int>* match) const {
   std::vector<int> cols;
@@ -174,8 +178,8 @@ void MarkerTracker::Assign(const std::vector<int>& rows,
       // Either prediction may be right: flow fails on blurred or
       // textureless dots, and is dragged away by an occluder's edge moving
       // past the dot, where constant velocity still holds.
-      const double dist = std::min((at - predicted[i]).norm(),
-                                   (at - flowed[i]).norm());
+      const double dist =
+          std::min((at - predicted[i]).norm(), (at - flowed[i]).norm());
       cost(r, c) = dist / gate[i];
       if (dist < nearest) {
         second = nearest;

@@ -2,13 +2,13 @@
 // (tests and the benchmark feed it cv::Mat frames directly).
 #pragma once
 
+#include "exclone/capture_video/marker_tracking.h"
+
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "blob_detector.h"
-#include "exclone/capture_video/marker_tracking.h"
+#include <opencv2/core.hpp>
 
 namespace exclone::video {
 
@@ -27,7 +27,7 @@ class MarkerTracker {
   struct Track {
     std::string label;
     bool labelled = false;
-    Vec2 last = Vec2::Zero();      ///< last matched position (px)
+    Vec2 last = Vec2::Zero();  ///< last matched position (px)
     /// Where the marker should be now while it is lost: `last` moved by its
     /// tracked neighbours' displacements since (px).
     Vec2 reckoned = Vec2::Zero();
@@ -43,7 +43,8 @@ class MarkerTracker {
   };
   /// `predicted`: constant velocity from the last match; `flowed`: the
   /// optical-flow position where flow succeeded (else `predicted`).
-  void PredictWithFlow(std::vector<Vec2>* predicted, std::vector<Vec2>* flowed,
+  void PredictWithFlow(std::vector<Vec2>* predicted,
+                       std::vector<Vec2>* flowed,
                        std::vector<double>* gate);
   /// Moves every lost track's `reckoned` position by the median
   /// displacement of its nearest tracks matched in this and the previous
@@ -51,12 +52,17 @@ class MarkerTracker {
   void ReckonLostTracks(const std::vector<std::pair<int, Vec2>>& moved);
   /// Matches `rows` (track indices) to the detections not yet `used`;
   /// `reacquire` rows refuse an ambiguous nearest detection.
-  void Assign(const std::vector<int>& rows, const std::vector<Blob>& blobs,
+  void Assign(const std::vector<int>& rows,
+              const std::vector<Blob>& blobs,
               const std::vector<Vec2>& predicted,
-              const std::vector<Vec2>& flowed, const std::vector<double>& gate,
-              bool reacquire, std::vector<char>* used,
+              const std::vector<Vec2>& flowed,
+              const std::vector<double>& gate,
+              bool reacquire,
+              std::vector<char>* used,
               std::vector<int>* match) const;
-  void StartTrack(const std::string& label, bool labelled, const Vec2& at,
+  void StartTrack(const std::string& label,
+                  bool labelled,
+                  const Vec2& at,
                   int last_frame);
 
   MarkerTrackerOptions options_;

@@ -1,14 +1,14 @@
 #include "exclone/capture_video/face_landmarks.h"
 
+#include "exclone/core/errors.h"
+
 #include <cmath>
 #include <cstdio>
 
-#include <gtest/gtest.h>
-#include <opencv2/videoio.hpp>
-
-#include "exclone/core/errors.h"
 #include "one_euro.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
+#include <opencv2/videoio.hpp>
 
 namespace exclone {
 namespace {
@@ -117,7 +117,8 @@ TEST(FaceLandmarks, MegamindClip) {
   FaceTrackerOptions options;
   options.max_frames = 72;  // 3 s of video: two dlib runs stay under 30 s
   FaceTrackingSummary s;
-  const MarkerSequence smooth = TrackFaceLandmarksInVideo(path, options, {}, &s);
+  const MarkerSequence smooth =
+      TrackFaceLandmarksInVideo(path, options, {}, &s);
   options.smoothing = false;
   FaceTrackingSummary raw_summary;
   const MarkerSequence raw =
@@ -145,8 +146,8 @@ TEST(FaceLandmarks, MegamindClip) {
       ASSERT_EQ(smooth.IsValid(f, MarkerId(i)), raw.IsValid(f, MarkerId(i)));
       if (!smooth.IsValid(f, MarkerId(i))) continue;
       const Vec3 p = smooth.Position(f, MarkerId(i));
-      EXPECT_TRUE(p.x() > -50 && p.x() < s.image_width + 50 &&
-                  p.y() > -50 && p.y() < s.image_height + 50);
+      EXPECT_TRUE(p.x() > -50 && p.x() < s.image_width + 50 && p.y() > -50 &&
+                  p.y() < s.image_height + 50);
       EXPECT_EQ(p.z(), 0.0);
     }
   }
@@ -197,10 +198,11 @@ TEST(FaceLandmarks, MegamindClipFollowsOneCharacterThroughCuts) {
       EXPECT_FALSE(found) << "frame " << f << " follows the other character";
     }
   }
-  std::printf("Megamind whole clip: woman's frames %d, followed in %d; man's "
-              "frames %d, followed in %d; %d cuts; %zu tracklets\n",
-              woman_frames, woman_found, s.num_frames - woman_frames,
-              man_found, s.cuts, s.tracklets.size());
+  std::printf(
+      "Megamind whole clip: woman's frames %d, followed in %d; man's "
+      "frames %d, followed in %d; %d cuts; %zu tracklets\n",
+      woman_frames, woman_found, s.num_frames - woman_frames, man_found, s.cuts,
+      s.tracklets.size());
   // The detector misses her in a few frames (eyes closed, turned away).
   EXPECT_GT(woman_found, 0.9 * woman_frames);
   EXPECT_GE(s.cuts, 3);

@@ -17,12 +17,12 @@
 // TrackFaceLandmarksInVideo throws InvalidInputError saying how to enable it.
 #pragma once
 
+#include "exclone/core/markers.h"
+#include "exclone/core/progress.h"
+
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include "exclone/core/markers.h"
-#include "exclone/core/progress.h"
 
 namespace exclone {
 
@@ -86,9 +86,9 @@ struct FaceTrackingSummary {
   int cuts = 0;                 ///< shot cuts detected
   int detector_runs = 0;
   int max_faces_in_frame = 0;
-  double frame_rate = 0;        ///< Hz, from the video
+  double frame_rate = 0;  ///< Hz, from the video
   int image_width = 0, image_height = 0;
-  double seconds = 0;           ///< wall time
+  double seconds = 0;  ///< wall time
   /// Every face tracklet: its first and last frame and its identity
   /// distance to the followed face (FaceTrackerOptions; ≤ max: followed).
   struct Tracklet {
@@ -110,7 +110,8 @@ std::vector<std::string> FaceLandmarkLabels();
 ///         it) or on bad options; IoError if the video or a model file
 ///         cannot be read or the video has no frames.
 MarkerSequence TrackFaceLandmarksInVideo(
-    const std::filesystem::path& video, const FaceTrackerOptions& options = {},
+    const std::filesystem::path& video,
+    const FaceTrackerOptions& options = {},
     const ProgressCallback& progress = {},
     FaceTrackingSummary* summary = nullptr);
 

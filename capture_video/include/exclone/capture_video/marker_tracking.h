@@ -15,16 +15,16 @@
 // detected blob's area in px², camera_masks are 0.
 #pragma once
 
+#include "exclone/capture_video/camera.h"
+#include "exclone/core/markers.h"
+#include "exclone/core/progress.h"
+#include "exclone/core/types.h"
+
 #include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include "exclone/capture_video/camera.h"
-#include "exclone/core/markers.h"
-#include "exclone/core/progress.h"
-#include "exclone/core/types.h"
 
 namespace exclone {
 
@@ -118,15 +118,15 @@ struct TrackingSummary {
   int num_frames = 0;
   int num_tracks = 0;
   int image_width = 0, image_height = 0;
-  double frame_rate = 0;                ///< from the video (Hz), 0 if unknown
-  std::int64_t detections = 0;          ///< blobs found over all frames
-  std::int64_t matched = 0;             ///< (frame, track) samples filled
-  std::int64_t gaps = 0;                ///< (frame, track) samples missing
-  int frames_without_detections = 0;    ///< frames with no blob at all
-  int labels_not_found = 0;             ///< labels with no blob in frame 0
-  int reacquired = 0;                   ///< gaps that ended with a match
-  int tracks_dropped = 0;               ///< too-short unlabelled tracks
-  double seconds = 0;                   ///< wall time
+  double frame_rate = 0;              ///< from the video (Hz), 0 if unknown
+  std::int64_t detections = 0;        ///< blobs found over all frames
+  std::int64_t matched = 0;           ///< (frame, track) samples filled
+  std::int64_t gaps = 0;              ///< (frame, track) samples missing
+  int frames_without_detections = 0;  ///< frames with no blob at all
+  int labels_not_found = 0;           ///< labels with no blob in frame 0
+  int reacquired = 0;                 ///< gaps that ended with a match
+  int tracks_dropped = 0;             ///< too-short unlabelled tracks
+  double seconds = 0;                 ///< wall time
 };
 
 /// Tracks the markers of one video file.
