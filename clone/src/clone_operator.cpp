@@ -10,13 +10,17 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <future>
 #include <optional>
 #include <sstream>
 #include <thread>
 
 #include <Eigen/QR>
 
+#include <Eigen/Geometry>  // aabb_tree.h uses AlignedBox3d without including it
+
 #include "exclone/clone/boundary_correspondence.h"
+#include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
@@ -309,8 +313,19 @@ class CloneBuilder {
   }
 
   // Target-only jobs (possibly on the background thread): touches only
-  // report_, target_surface_, background_error_ and seconds_validation.
+  // icp_tree_, report_, target_surface_, background_error_ and
+  // seconds_validation. The ICP's spatial index of the target comes first:
+  // the main thread needs it soonest (after the lips and landmark morph).
   void RunTargetJobs() {
+    try {
+      if (o_.icp_iterations > 0) {
+        icp_tree_.emplace(target_.topology, target_.positions);
+      }
+      icp_tree_ready_.set_value();
+    } catch (...) {
+      icp_tree_ready_.set_exception(std::current_exception());
+      return;
+    }
     try {
       const auto start = Clock::now();
       report_ = ValidateMesh(target_.topology, target_.positions);
@@ -514,7 +529,6 @@ class CloneBuilder {
       d2 = d2.cwiseMin((P.rowwise() - P.row(best)).rowwise().squaredNorm());
     }
     const int m = static_cast<int>(samples.size());
-    const AabbTree tree(target_.topology, target_.positions);
     Vertices S2(S.rows() + m, 3), D2(S.rows() + m, 3);
     S2.topRows(S.rows()) = S;
     D2.topRows(S.rows()) = D;
@@ -527,9 +541,17 @@ class CloneBuilder {
                                  ? VertexNormals(target_.topology, target_.positions)
                                  : Vertices();
     const Triangles& tt = target_.topology.triangles();
+    // The centres (landmarks and samples) stay the same in every
+    // iteration, so the system (H and its decomposition, nearly all of a
+    // refit's cost) is built once and each refit is O(n²).
+    icp_tree_ready_future_.get();  // rethrows the tree's construction error
+    const AabbTree& tree = *icp_tree_;
+    const RbfMorphSystem system(S2, o_.morph, names2);
+    Vertices morphed_samples(m, 3);
     for (int it = 0; it < o_.icp_iterations; ++it) {
       for (int i = 0; i < m; ++i) {
         const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
+        morphed_samples.row(i) = q.transpose();
         const auto hit = tree.ClosestPoint(q);
         Vec3 goal = hit ? hit->point : q;
         if (hit && o_.icp_point_to_plane) {
@@ -548,32 +570,23 @@ class CloneBuilder {
         }
         D2.row(S.rows() + i) = goal.transpose();
       }
-      // Samples whose goal coincides with another centre's target (several
-      // samples snap to one mouth-corner vertex) would make the system
-      // singular: keep the first of each.
+      // A sample whose goal coincides with an earlier centre's target
+      // (several samples snap to one mouth-corner vertex) would pull two
+      // centres onto one point (a fold; at one place exactly, a singular
+      // system): it stays where the current morph puts it this iteration.
+      // (Before: it was dropped, which changed the centre set and needed a
+      // new decomposition per iteration.)
       const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
-      std::vector<Eigen::Index> keep;
-      for (Eigen::Index r = 0; r < S2.rows(); ++r) {
-        bool clash = false;
-        if (r >= S.rows()) {
-          for (Eigen::Index q : keep) {
-            if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
-              clash = true;
-              break;
-            }
+      for (Eigen::Index r = S.rows(); r < S2.rows(); ++r) {
+        for (Eigen::Index q = 0; q < r; ++q) {
+          if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
+            D2.row(r) = morphed_samples.row(r - S.rows());
+            break;
           }
         }
-        if (!clash) keep.push_back(r);
-      }
-      Vertices S3(keep.size(), 3), D3(keep.size(), 3);
-      std::vector<std::string> names3;
-      for (std::size_t r = 0; r < keep.size(); ++r) {
-        S3.row(r) = S2.row(keep[r]);
-        D3.row(r) = D2.row(keep[r]);
-        if (!names2.empty()) names3.push_back(names2[keep[r]]);
       }
       RbfMorphSummary ms;
-      morph_ = RbfMorph::Fit(S3, D3, o_.morph, &ms, names3);
+      morph_ = system.Fit(D2, &ms);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;
@@ -762,6 +775,10 @@ class CloneBuilder {
   LandmarkPairs pairs_;
   std::thread background_;
   std::exception_ptr background_error_;
+  std::optional<AabbTree> icp_tree_;  // of the target, for the ICP
+  std::promise<void> icp_tree_ready_;
+  std::shared_future<void> icp_tree_ready_future_ =
+      icp_tree_ready_.get_future().share();
   ValidationReport report_;
   std::optional<ProjectionSurface> target_surface_;
   RbfMorph morph_;
