@@ -15,6 +15,7 @@
 #include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 namespace exclone::cli {
 namespace {
@@ -24,9 +25,12 @@ namespace {
 class InterchangeCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    // CreateTestDir() needs a running test; the suite shares one folder.
-    dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() /
-                                     "exclone_tests" / "InterchangeCli.suite");
+    // CreateTestDir() needs a running test; the suite shares one folder per
+    // process (ctest runs the tests in parallel processes, each setting the
+    // suite up: one shared folder would race).
+    dir_ = new std::filesystem::path(
+        std::filesystem::temp_directory_path() / "exclone_tests" /
+        ("InterchangeCli.suite-" + std::to_string(::getpid())));
     std::filesystem::remove_all(*dir_);
     std::filesystem::create_directories(*dir_);
     ::testing::internal::CaptureStdout();
@@ -44,7 +48,12 @@ class InterchangeCli : public ::testing::Test {
       a.SetFrame(t, head.positions + (t / 11.0) * (jaw - head.positions));
     WritePc2(*dir_ / "jaw.pc2", a);
   }
-  static void TearDownTestSuite() { delete dir_; }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    if (dir_) std::filesystem::remove_all(*dir_, ec);
+    delete dir_;
+    dir_ = nullptr;
+  }
   static std::filesystem::path* dir_;
 };
 std::filesystem::path* InterchangeCli::dir_ = nullptr;

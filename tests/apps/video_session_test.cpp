@@ -20,6 +20,7 @@
 #include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 namespace exclone::cli {
 namespace {
@@ -59,38 +60,61 @@ class VideoSession : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     if (!viewer::DisplayAvailable()) return;
-    // CreateTestDir() needs a running test; the suite shares one folder.
-    dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() /
-                                     "exclone_tests" / "VideoSession");
+    // CreateTestDir() needs a running test; the suite shares one folder per
+    // process: ctest runs each test in its own process, two at a time, and
+    // each sets the suite up (one shared folder raced on the video files).
+    dir_ = new std::filesystem::path(
+        std::filesystem::temp_directory_path() / "exclone_tests" /
+        ("VideoSession-" + std::to_string(::getpid())));
     std::error_code ec;
     std::filesystem::remove_all(*dir_, ec);
     std::filesystem::create_directories(*dir_);
-    SynthVideoOptions o;
-    o.out = *dir_;
-    o.resolution = 64;
-    o.duration = 1.5;
-    o.frame_rate = 20;
-    o.width = 480;
-    o.height = 360;
-    o.focal_px = 750;
-    session_ = new SynthVideoResult(RunSynthVideoImpl(o));
-    TrackSessionOptions t;
-    t.videos = session_->videos;
-    t.calibration = session_->calibration;
-    t.marker_map = session_->labels_map;
-    t.tracker.detector.polarity = BlobPolarity::kDark;
-    t.tracker.detector.threshold = 60;
-    tracked_ = new TrackSessionResult(RunTrackSession(t));
+    // An exception here would make gtest skip every test of the suite;
+    // keep it and fail each test with it instead.
+    try {
+      SynthVideoOptions o;
+      o.out = *dir_;
+      o.resolution = 64;
+      o.duration = 1.5;
+      o.frame_rate = 20;
+      o.width = 480;
+      o.height = 360;
+      o.focal_px = 750;
+      session_ = new SynthVideoResult(RunSynthVideoImpl(o));
+      TrackSessionOptions t;
+      t.videos = session_->videos;
+      t.calibration = session_->calibration;
+      t.marker_map = session_->labels_map;
+      t.tracker.detector.polarity = BlobPolarity::kDark;
+      t.tracker.detector.threshold = 60;
+      tracked_ = new TrackSessionResult(RunTrackSession(t));
+    } catch (const std::exception& e) {
+      setup_error_ = new std::string(e.what());
+    }
   }
   static void TearDownTestSuite() {
     delete tracked_;
     delete session_;
+    delete setup_error_;
+    if (dir_) {
+      std::error_code ec;
+      std::filesystem::remove_all(*dir_, ec);
+    }
     delete dir_;
+    tracked_ = nullptr;
+    session_ = nullptr;
+    setup_error_ = nullptr;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (setup_error_) FAIL() << "rendering the test session: " << *setup_error_;
   }
   static std::filesystem::path* dir_;
   static SynthVideoResult* session_;
   static TrackSessionResult* tracked_;
+  static std::string* setup_error_;
 };
+std::string* VideoSession::setup_error_ = nullptr;
 std::filesystem::path* VideoSession::dir_ = nullptr;
 SynthVideoResult* VideoSession::session_ = nullptr;
 TrackSessionResult* VideoSession::tracked_ = nullptr;
