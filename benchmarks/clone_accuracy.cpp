@@ -5,9 +5,11 @@
 // each target vertex lies on the original ICT surface): the distance from
 // the source point a target vertex is bound to (eq. 18) to the true one.
 //
-//   clone_accuracy [--case 2|3|4]... [--config NAME]... [key=value]...
+//   clone_accuracy [--case 2|3|4|5]... [--config NAME]... [key=value]...
 //
-// Without --case: 2, 3, 4. Without --config: "default". key=value overrides
+// Case 5 is case 3 with the §3 automatic landmarks (FindCorrespondences on
+// both meshes, issue 4) instead of the 70 hand-given ones. Without --case:
+// 2, 3, 4. Without --config: "default". key=value overrides
 // options after the configuration is applied (see Override()). Data from
 // $EXCLONE_SHARED_DATA, else the configured EXCLONE_SHARED_DATA.
 #include <algorithm>
@@ -25,6 +27,7 @@
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/evaluate.h"
+#include "exclone/clone/landmark_search.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 
@@ -272,6 +275,8 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "icp") o.icp_iterations = static_cast<int>(x);
   else if (k == "icp_plane") o.icp_point_to_plane = b;
   else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
+  else if (k == "icp_lambda_start") o.icp_lambda_start = x;
+  else if (k == "icp_lambda_end") o.icp_lambda_end = x;
   else if (k == "estimator") {
     o.estimator = v == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian
                   : v == "global-affine" ? clone::AdjustmentEstimator::kGlobalAffine
@@ -384,6 +389,14 @@ int main(int argc, char** argv) {
           c.reference[e] = c.source.positions + c.source_deltas[e];
         }
         c.true_source_point = c.source.positions;
+        cs.push_back(std::move(c));
+      } else if (which == 5) {
+        Case c = IctCase(3);
+        c.name = "case3_automatic";
+        const clone::AutomaticCorrespondences a =
+            clone::FindCorrespondences(c.source, c.target);
+        c.source_landmarks = a.source;
+        c.target_landmarks = a.target;
         cs.push_back(std::move(c));
       } else if (which == 2) {
         cs.push_back(SynthCase(true));

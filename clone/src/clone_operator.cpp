@@ -111,6 +111,11 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "icp_iterations must be >= 0 and icp_samples >= 1";
     return false;
   }
+  if (!(icp_lambda_start > 0) || !std::isfinite(icp_lambda_start) ||
+      !(icp_lambda_end > 0) || !std::isfinite(icp_lambda_end)) {
+    if (why) *why = "icp_lambda_start and icp_lambda_end must be finite and > 0";
+    return false;
+  }
   if (lip_point_stride < 1) {
     if (why) *why = "lip_point_stride must be >= 1";
     return false;
@@ -557,11 +562,22 @@ class CloneBuilder {
     icp_tree_ready_future_.get();  // rethrows the tree's construction error
     const AabbTree& tree = *icp_tree_;
     const RbfMorphSystem system(S2, o_.morph, names2);
+    // The samples under the current morph: the landmark morph's first, then
+    // each refit's values at its own centres (H·W, no re-evaluation).
     Vertices morphed_samples(m, 3);
+    for (int i = 0; i < m; ++i) {
+      morphed_samples.row(i) =
+          morph_.Apply(Vec3(P.row(samples[i]).transpose())).transpose();
+    }
+    Vertices fitted;
+    const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
+    const double target_gap2 = target_gap * target_gap;
     for (int it = 0; it < o_.icp_iterations; ++it) {
-      for (int i = 0; i < m; ++i) {
-        const Vec3 q = morph_.Apply(Vec3(P.row(samples[i]).transpose()));
-        morphed_samples.row(i) = q.transpose();
+      // Independent queries, each into its own row: the result does not
+      // depend on the threads.
+      internal::ParallelChunks(m, o_.num_threads, 128, [&](int, int begin, int end) {
+      for (int i = begin; i < end; ++i) {
+        const Vec3 q = morphed_samples.row(i).transpose();
         const auto hit = tree.ClosestPoint(q);
         Vec3 goal = hit ? hit->point : q;
         if (hit && o_.icp_point_to_plane) {
@@ -580,23 +596,28 @@ class CloneBuilder {
         }
         D2.row(S.rows() + i) = goal.transpose();
       }
+      });
       // A sample whose goal coincides with an earlier centre's target
       // (several samples snap to one mouth-corner vertex) would pull two
       // centres onto one point (a fold; at one place exactly, a singular
       // system): it stays where the current morph puts it this iteration.
       // (Before: it was dropped, which changed the centre set and needed a
       // new decomposition per iteration.)
-      const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
       for (Eigen::Index r = S.rows(); r < S2.rows(); ++r) {
         for (Eigen::Index q = 0; q < r; ++q) {
-          if ((D2.row(q) - D2.row(r)).norm() < target_gap) {
+          if ((D2.row(q) - D2.row(r)).squaredNorm() < target_gap2) {
             D2.row(r) = morphed_samples.row(r - S.rows());
             break;
           }
         }
       }
+      const int last = o_.icp_iterations - 1;
+      const double frac = last > 0 ? static_cast<double>(it) / last : 1.0;
+      const double scale = std::pow(o_.icp_lambda_start, 1.0 - frac) *
+                           std::pow(o_.icp_lambda_end, frac);
       RbfMorphSummary ms;
-      morph_ = system.Fit(D2, &ms);
+      morph_ = system.Fit(D2, &ms, scale, &fitted);
+      morphed_samples = fitted.bottomRows(m);
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;

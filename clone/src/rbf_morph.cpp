@@ -246,7 +246,8 @@ namespace {
 // Eldén 1977), so nothing squares the condition number of H. Needs λ > 0.
 class BidiagonalRidge {
  public:
-  explicit BidiagonalRidge(const Eigen::MatrixXd& H) : bd_(H) {
+  explicit BidiagonalRidge(const Eigen::MatrixXd& H)
+      : bd_(H), vt_(bd_.householder().transpose()) {
     const Eigen::Index m = H.rows();
     auto band = bd_.bidiagonal();  // a copy: diagonal<1>() is not const
     d_ = band.diagonal();
@@ -278,10 +279,51 @@ class BidiagonalRidge {
     u_max_ = sigma_max * sigma_max;
   }
 
-  GcvRegression Solve(const Eigen::VectorXd& y,
-                      const RbfMorphOptions& options) const {
+  // Uᵀ Y and V X for the three coordinates together, one reflection at a
+  // time (each reflector read once for all columns). Eigen's own
+  // application either takes one column at a time (reading the n × n
+  // reflectors three times) or, for several columns, its blocked form,
+  // whose triangular factors cost O(n² · 48): both several times this.
+  // Storage (Eigen's UpperBidiagonalization): U's reflector k is
+  // [1; h(k+1:n, k)] with τ = h(k, k), on rows k…n−1; V's is
+  // [1; h(k, k+2:n)ᵀ] with τ = h(k, k+1), on rows k+1…n−1.
+  Eigen::MatrixXd ApplyUt(const Eigen::MatrixXd& Y) const {
+    const Eigen::MatrixXd& h = bd_.householder();
+    const Eigen::Index n = h.rows();
+    Eigen::MatrixXd C = Y;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double tau = h(k, k);
+      if (tau == 0) continue;
+      const Eigen::Index len = n - k - 1;
+      Eigen::RowVectorXd w = C.row(k);
+      if (len > 0) w.noalias() += h.col(k).tail(len).transpose() * C.bottomRows(len);
+      w *= tau;
+      C.row(k) -= w;
+      if (len > 0) C.bottomRows(len).noalias() -= h.col(k).tail(len) * w;
+    }
+    return C;
+  }
+  Eigen::MatrixXd ApplyV(const Eigen::MatrixXd& X) const {
+    const Eigen::Index n = vt_.rows();
+    Eigen::MatrixXd W = X;
+    for (Eigen::Index k = n - 2; k >= 0; --k) {
+      const double tau = vt_(k + 1, k);
+      if (tau == 0) continue;
+      const Eigen::Index len = n - k - 2;
+      Eigen::RowVectorXd w = W.row(k + 1);
+      if (len > 0) w.noalias() += vt_.col(k).tail(len).transpose() * W.bottomRows(len);
+      w *= tau;
+      W.row(k + 1) -= w;
+      if (len > 0) W.bottomRows(len).noalias() -= vt_.col(k).tail(len) * w;
+    }
+    return W;
+  }
+
+  /// The regression from c = Uᵀy; `weights` holds x (w = V x).
+  GcvRegression SolveProjected(const Eigen::VectorXd& c,
+                               const RbfMorphOptions& options,
+                               double lambda_scale) const {
     const Eigen::Index m = d_.size();
-    const Eigen::VectorXd c = bd_.householderU().adjoint() * y;
     Eigen::VectorXd x(m), rd(m), re(std::max<Eigen::Index>(m - 1, 0)), rc(m);
     // x(λ) and R(λ) into x, rd, re.
     auto solve = [&](double lambda) {
@@ -327,14 +369,20 @@ class BidiagonalRidge {
       return t;
     };
     GcvRegression r = IterateGcv(terms, u_max_, options);
+    if (lambda_scale != 1.0) {
+      r.lambda *= lambda_scale;
+      r.gcv = terms(r.lambda).gcv;
+    }
     solve(r.lambda);
-    r.weights = bd_.householderV() * x;
+    r.weights = x;
     return r;
   }
 
  private:
   // householderV() is not const in Eigen 3.4.
   mutable Eigen::internal::UpperBidiagonalization<Eigen::MatrixXd> bd_;
+  // hᵀ: V's reflectors (rows of h) as contiguous columns.
+  Eigen::MatrixXd vt_;
   Eigen::VectorXd d_, e_, u_;
   double u_max_ = 0;
 };
@@ -425,8 +473,13 @@ RbfMorphSystem& RbfMorphSystem::operator=(RbfMorphSystem&&) noexcept = default;
 const Vertices& RbfMorphSystem::centres() const { return impl_->centres; }
 
 RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
-                             RbfMorphSummary* summary) const {
+                             RbfMorphSummary* summary,
+                             double lambda_scale,
+                             Vertices* fitted_centres) const {
   const Impl& s = *impl_;
+  if (!(lambda_scale > 0) || !std::isfinite(lambda_scale)) {
+    throw InvalidInputError("RBF morph: lambda_scale must be finite and > 0");
+  }
   const Eigen::Index n = s.centres.rows();
   if (target_points.rows() != n) {
     throw InvalidInputError("RBF morph: " + std::to_string(n) +
@@ -442,39 +495,50 @@ RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
   RbfMorph morph;
   morph.centres_ = s.centres;
   morph.shapes_ = s.shapes;
-  morph.weights_.resize(n, 3);
   RbfMorphSummary sum;
+  // The three coordinates go through each orthogonal factor together (one
+  // blocked Householder application instead of three).
+  Eigen::MatrixXd Y_fit = target_points;
+  if (affine) {
+    Y_fit.applyOnTheLeft(s.p_qr.householderQ().adjoint());  // 4 reflections
+    Y_fit = Eigen::MatrixXd(Y_fit.bottomRows(m));
+  }
+  Eigen::MatrixXd W_fit(m, 3);
+  const Eigen::MatrixXd C = s.ridge ? s.ridge->ApplyUt(Y_fit) : Eigen::MatrixXd();
   for (int c = 0; c < 3; ++c) {
-    const Eigen::VectorXd y = target_points.col(c);
-    Eigen::VectorXd y_fit = y;
-    if (affine) {
-      y_fit.applyOnTheLeft(s.p_qr.householderQ().adjoint());
-      y_fit = Eigen::VectorXd(y_fit.tail(m));
-    }
-    const GcvRegression r = s.ridge ? s.ridge->Solve(y_fit, s.options)
-                                    : RidgeGcvFromSvd(*s.svd, m, y_fit, s.options);
+    // λ = 0 (the SVD path) is exact interpolation: no scale applies.
+    const GcvRegression r =
+        s.ridge ? s.ridge->SolveProjected(C.col(c), s.options, lambda_scale)
+                : RidgeGcvFromSvd(*s.svd, m, Y_fit.col(c), s.options);
     if (!r.weights.allFinite()) {
       throw SolverError("RBF morph: the regression for coordinate " +
                         std::to_string(c) + " is singular");
     }
-    if (affine) {
-      Eigen::VectorXd w = Eigen::VectorXd::Zero(n);
-      w.tail(m) = r.weights;
-      w.applyOnTheLeft(s.p_qr.householderQ());
-      morph.weights_.col(c) = w;
-      const Eigen::VectorXd rest = y - s.H * w;
-      morph.affine_.col(c) = s.p_qr.solve(rest);
-    } else {
-      morph.weights_.col(c) = r.weights;
-    }
+    W_fit.col(c) = r.weights;
     sum.lambda[c] = r.lambda;
     sum.gcv[c] = r.gcv;
     sum.iterations[c] = r.iterations;
   }
-  const Vertices fitted = morph.Apply(s.centres);
+  if (s.ridge) {
+    W_fit = s.ridge->ApplyV(W_fit);
+  }
+  if (affine) {
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(n, 3);
+    W.bottomRows(m) = W_fit;
+    W.applyOnTheLeft(s.p_qr.householderQ());
+    morph.weights_ = W;
+  } else {
+    morph.weights_ = W_fit;
+  }
+  // f at the centres from H (a product, not n² square roots again).
+  Vertices fitted = s.H * morph.weights_;
+  if (affine) morph.affine_ = s.p_qr.solve(Eigen::MatrixXd(target_points - fitted));
+  fitted.rowwise() += morph.affine_.row(0);
+  fitted += s.centres * morph.affine_.bottomRows(3);
   sum.max_landmark_residual =
       (fitted - target_points).rowwise().norm().maxCoeff();
   if (summary) *summary = sum;
+  if (fitted_centres) *fitted_centres = std::move(fitted);
   return morph;
 }
 

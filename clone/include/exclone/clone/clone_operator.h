@@ -109,6 +109,14 @@ struct CloneOptions {
   /// ICP targets move the morphed sample along the target normal at its
   /// closest point only (point-to-plane) instead of onto the closest point.
   bool icp_point_to_plane = false;
+  /// Stiffness annealing: ICP iteration k of K (k = 0 … K−1) refits with
+  /// the GCV λ scaled by icp_lambda_start^(1−k/(K−1)) ·
+  /// icp_lambda_end^(k/(K−1)): a stiff morph first (the large-scale
+  /// alignment, the landmarks held only loosely), relaxed towards
+  /// icp_lambda_end × the GCV λ (GCV alone over-fits the closest points'
+  /// tangential noise). Both 1: every iteration at the GCV λ.
+  double icp_lambda_start = 1.0;
+  double icp_lambda_end = 1.0;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";

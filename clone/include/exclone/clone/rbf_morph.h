@@ -130,8 +130,15 @@ class RbfMorphSystem {
   /// Trains the morph onto target points (#n×3, one per centre, same order).
   /// \throws InvalidInputError for a size mismatch or bad target points;
   ///         SolverError when a regression is singular.
+  /// \param lambda_scale multiplies the λ used for the weights (the GCV
+  ///        estimate, or the fixed λ): > 1 a stiffer, smoother morph (the
+  ///        ICP's early iterations), 1 the options' λ. Must be > 0.
+  /// \param fitted_centres if not null: the morph at the centres (#n×3,
+  ///        = Apply(centres()) up to rounding), from H·W.
   RbfMorph Fit(const Vertices& target_points,
-               RbfMorphSummary* summary = nullptr) const;
+               RbfMorphSummary* summary = nullptr,
+               double lambda_scale = 1.0,
+               Vertices* fitted_centres = nullptr) const;
 
   const Vertices& centres() const;
 
