@@ -104,7 +104,10 @@ struct CloneOptions {
   /// added as extra RBF centres whose targets are the closest target-surface
   /// points to their morphed positions; the morph is refitted (λ as in
   /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
-  int icp_iterations = 3;
+  /// Default: 8 iterations annealed from 1e7 to 30 × the GCV λ (measured
+  /// best on issue 3's cases 2–4 and the automatic landmarks, 2026-12-13:
+  /// clone/README.md "Correspondence refinement").
+  int icp_iterations = 8;
   int icp_samples = 1000;
   /// ICP targets move the morphed sample along the target normal at its
   /// closest point only (point-to-plane) instead of onto the closest point.
@@ -115,8 +118,8 @@ struct CloneOptions {
   /// alignment, the landmarks held only loosely), relaxed towards
   /// icp_lambda_end × the GCV λ (GCV alone over-fits the closest points'
   /// tangential noise). Both 1: every iteration at the GCV λ.
-  double icp_lambda_start = 1.0;
-  double icp_lambda_end = 1.0;
+  double icp_lambda_start = 1e7;
+  double icp_lambda_end = 30.0;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
