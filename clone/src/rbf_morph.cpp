@@ -244,6 +244,11 @@ namespace {
 // wᵀA⁻¹w = ‖R⁻ᵀx‖² from x = (BᵀB + λI)⁻¹Bᵀc, c = Uᵀy, solved by Givens
 // rotations of [B; √λ I] into the upper bidiagonal R (RᵀR = BᵀB + λI;
 // Eldén 1977), so nothing squares the condition number of H. Needs λ > 0.
+// sqrt(a² + b²) without std::hypot's overflow guards (a third of the GCV
+// iteration's time): the entries here are singular values and √λ, far
+// from the double range's ends (λ is clamped to 1e±14 of σ_max²).
+inline double Norm2(double a, double b) { return std::sqrt(a * a + b * b); }
+
 class BidiagonalRidge {
  public:
   explicit BidiagonalRidge(const Eigen::MatrixXd& H)
@@ -330,7 +335,7 @@ class BidiagonalRidge {
       const double mu = std::sqrt(lambda);
       double t = mu, g = 0;  // the λ-row's entry at column i and its rhs
       for (Eigen::Index i = 0; i < m; ++i) {
-        const double r = std::hypot(d_[i], t);
+        const double r = Norm2(d_[i], t);
         const double cs = d_[i] / r, sn = t / r;
         rd[i] = r;
         rc[i] = cs * c[i] + sn * g;
@@ -338,7 +343,7 @@ class BidiagonalRidge {
         if (i + 1 < m) {
           re[i] = cs * e_[i];
           const double f = -sn * e_[i];  // fill of the λ-row at column i+1
-          const double t2 = std::hypot(f, mu);
+          const double t2 = Norm2(f, mu);
           g *= f / t2;  // merged with the next λ-row (rhs 0)
           t = t2;
         }
