@@ -102,9 +102,14 @@ double MeanEq20(const CloneOperator& op, const Mesh& source,
 // the lip contact push in ApplyMotion: 7.49 / 12.05 %, 1.61; the global
 // affine T fitted to the dense morph instead of the landmarks: 7.58 /
 // 11.79 %, 1.55, and worse on cases 3–4, so not adopted).
-// Disabled until the ratio is back under 1.2 (issue 4).
-TEST(AutomaticPipeline,
-     DISABLED_IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
+// 2026-12-13 (session 4), the ICP annealed (8 iterations, λ from 1e7 to
+// 30 × GCV; before: 3 at the GCV λ): hand-given 6.61 %, automatic 7.42 %,
+// ratio 1.12 (enabled). With T = identity in both (adjust_direction =
+// adjust_magnitude = false, the truth on this case): 3.72 / 5.82 %, ratio
+// 1.56 (before: 4.05 / 10.42 %, 2.57): the correspondence gap is halved,
+// not closed; the default global-affine T costs the hand-given operator
+// more, which narrows the default ratio.
+TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
   EXCLONE_REQUIRE_SHARED_DATA();
   const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
   const Mesh identity = ReadObj(
