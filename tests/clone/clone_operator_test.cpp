@@ -68,6 +68,28 @@ TEST(CloneOperator, ClosestPointRefinementKeepsASelfCloneExact) {
   o.icp_iterations = 1;
   o.icp_samples = 0;
   EXPECT_FALSE(o.Check());
+  o.icp_samples = 40;
+  o.icp_lambda_start = 0;
+  EXPECT_FALSE(o.Check());
+  o.icp_lambda_start = 1;
+  o.icp_lambda_end = std::nan("");
+  EXPECT_FALSE(o.Check());
+}
+
+// The same with the default (GCV, annealed) ICP: the affine term makes the
+// landmark morph of a self-clone the identity at any λ, every sample then
+// lies on the target, and no refit may move it.
+TEST(CloneOperator, AnnealedRefinementKeepsASelfCloneExact) {
+  const test::TestHead head = test::MakeTestHead(20, 28, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  CloneOptions o;
+  o.icp_samples = 40;
+  ASSERT_GT(o.icp_iterations, 1);
+  ASSERT_GT(o.icp_lambda_start, o.icp_lambda_end);
+  const CloneOperator op = CloneOperator::Build(head.mesh, lm, head.mesh, lm, o);
+  EXPECT_TRUE(test::MatrixNear(op.deformed_source(), head.mesh.positions, 1e-6));
+  const Vertices m = SmoothMotion(head.mesh.positions);
+  EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m, /*lip_contact=*/false), m, 1e-5));
 }
 
 // Target = a rotated and uniformly scaled copy of the source. The

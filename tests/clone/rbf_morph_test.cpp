@@ -4,6 +4,7 @@
 #include <random>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <gtest/gtest.h>
 
 #include "exclone/core/errors.h"
@@ -186,6 +187,54 @@ TEST(RbfMorph, SystemRefitsEqualFreshFits) {
       EXPECT_EQ(a.gcv, b.gcv);
     }
   }
+}
+
+// The ICP's stiffness annealing: lambda_scale multiplies the GCV λ. Scale 1
+// is the plain fit; a huge scale leaves only the affine term, i.e. the
+// least-squares affine map of the landmarks (computed here independently);
+// the landmark residual grows with the stiffness. The values at the centres
+// returned by Fit equal Apply(centres).
+TEST(RbfMorph, LambdaScaleStiffensTowardsTheAffineFit) {
+  const Vertices src = RandomPoints(60, 11);
+  const Vertices probe = RandomPoints(25, 12);
+  std::mt19937 rng(13);
+  std::normal_distribution<double> noise(0, 0.05);
+  Vertices dst = SmoothWarp(src);
+  for (int i = 0; i < dst.rows(); ++i) {
+    for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
+  }
+  RbfMorphOptions o;
+  o.affine = true;
+  const RbfMorphSystem system(src, o);
+  RbfMorphSummary plain, one;
+  Vertices at_centres;
+  EXPECT_EQ(system.Fit(dst, &one, 1.0, &at_centres).Apply(probe),
+            system.Fit(dst, &plain).Apply(probe));
+  EXPECT_TRUE(test::MatrixNear(at_centres, system.Fit(dst).Apply(src),
+                               1e-9 * dst.norm()));
+
+  Eigen::MatrixXd P(src.rows(), 4);
+  P.col(0).setOnes();
+  P.rightCols(3) = src;
+  const Eigen::MatrixXd X = P.colPivHouseholderQr().solve(Eigen::MatrixXd(dst));
+  Eigen::MatrixXd Q(probe.rows(), 4);
+  Q.col(0).setOnes();
+  Q.rightCols(3) = probe;
+  const Vertices affine = Q * X;
+  RbfMorphSummary stiff;
+  const Vertices very_stiff = system.Fit(dst, &stiff, 1e12).Apply(probe);
+  EXPECT_TRUE(test::MatrixNear(very_stiff, affine, 1e-6 * affine.norm()));
+  EXPECT_NEAR(stiff.lambda[0], 1e12 * plain.lambda[0], 1e-6 * stiff.lambda[0]);
+
+  double previous = -1;
+  for (double scale : {1.0, 1e2, 1e4, 1e6}) {
+    RbfMorphSummary s;
+    system.Fit(dst, &s, scale);
+    EXPECT_GT(s.max_landmark_residual, previous) << "scale " << scale;
+    previous = s.max_landmark_residual;
+  }
+  EXPECT_THROW(system.Fit(dst, nullptr, 0.0), InvalidInputError);
+  EXPECT_THROW(system.Fit(dst, nullptr, std::nan("")), InvalidInputError);
 }
 
 TEST(RbfMorph, BadLandmarksGiveClearErrors) {
