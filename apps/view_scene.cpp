@@ -185,13 +185,7 @@ viewer::FrameMapper LiveCloneMapper(OperatorPtr op) {
       3 * static_cast<std::size_t>(op->num_source_vertices()));
   auto out = std::make_shared<std::vector<float>>(
       3 * static_cast<std::size_t>(op->num_target_vertices()));
-  // The lip contact push (as CloneOperator::ApplyMotion does) reads the
-  // target neutral as floats.
-  auto target_rest = std::make_shared<std::vector<float>>(out->size());
-  for (std::size_t i = 0; i < target_rest->size(); ++i) {
-    (*target_rest)[i] = static_cast<float>(op->target_neutral().data()[i]);
-  }
-  return [op, motion, out, target_rest](const Vertices& frame) -> Vertices {
+  return [op, motion, out](const Vertices& frame) -> Vertices {
     if (frame.rows() != op->num_source_vertices()) {
       throw InvalidInputError("live cloning: source frame has " +
                               std::to_string(frame.rows()) +
@@ -205,9 +199,7 @@ viewer::FrameMapper LiveCloneMapper(OperatorPtr op) {
       m[i] = static_cast<float>(p[i] - rest[i]);
     }
     op->Apply(m, out->data());
-    if (!op->lip_contact().empty()) {
-      op->lip_contact().Resolve(target_rest->data(), out->data());
-    }
+    op->lip_contact().Resolve(out->data());
     Vertices target(op->num_target_vertices(), 3);
     const double* t_rest = op->target_neutral().data();
     double* t = target.data();

@@ -828,13 +828,7 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
           .cast<float>();
   Eigen::VectorXf y(3 * num_target_vertices());
   Apply(x.data(), y.data());
-  if (lip_contact && !lip_contact_.empty()) {
-    const Eigen::VectorXf t0 =
-        Eigen::Map<const Eigen::VectorXd>(target_neutral_.data(),
-                                          target_neutral_.size())
-            .cast<float>();
-    lip_contact_.Resolve(t0.data(), y.data());
-  }
+  if (lip_contact) lip_contact_.Resolve(y.data());
   Vertices out(num_target_vertices(), 3);
   Eigen::Map<Eigen::VectorXd>(out.data(), out.size()) = y.cast<double>();
   return out;
@@ -1019,7 +1013,7 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
   for (int f = 0; f < source.num_frames(); ++f) {
     motion = source.frames.row(f).transpose() - s0;
     Apply(motion.data(), result.data());
-    lip_contact_.Resolve(t0.data(), result.data());
+    lip_contact_.Resolve(result.data());
     out.frames.row(f) = (t0 + result).transpose();
   }
   return out;
@@ -1186,6 +1180,7 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
       }
     }
     if (!c.up.allFinite()) throw IoError(name + ": corrupt lip contact section");
+    c.SetNeutral(op.target_neutral_);
   }
   if (r.pos() != r.size()) {
     throw IoError(name + ": " + std::to_string(r.size() - r.pos()) +

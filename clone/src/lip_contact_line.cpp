@@ -432,28 +432,51 @@ LipContact BuildLipContact(const Mesh& mesh, const LipLines& lines,
   for (std::size_t i = 0; i < c.vertex.size(); ++i) {
     if (on_lower[c.vertex[i]]) c.weight[i] = -std::abs(c.weight[i]);
   }
+  c.SetNeutral(mesh.positions);
   return c;
 }
 
-int LipContact::Resolve(const float* neutral, float* motion) const {
+void LipContact::SetNeutral(const Vertices& neutral) {
+  const std::size_t k = upper0.size();
+  upper_h0.resize(k);
+  lower_h0.resize(k);
+  auto height = [&](int v) { return neutral.row(v).dot(up.transpose()); };
+  for (std::size_t j = 0; j < k; ++j) {
+    upper_h0[j] = static_cast<float>((1 - upper_t[j]) * height(upper0[j]) +
+                                     upper_t[j] * height(upper1[j]));
+    lower_h0[j] = static_cast<float>((1 - lower_t[j]) * height(lower0[j]) +
+                                     lower_t[j] * height(lower1[j]));
+  }
+}
+
+int LipContact::Resolve(float* motion) const {
   if (empty()) return 0;
   const std::size_t k = upper0.size();
-  std::vector<float> deficit(k);
+  // The deficits live on the stack for the usual sample counts (33 by
+  // default): Resolve runs once per frame in live playback.
+  constexpr std::size_t kStack = 256;
+  float stack[kStack];
+  std::vector<float> heap;
+  float* deficit = stack;
+  if (k > kStack) {
+    heap.resize(k);
+    deficit = heap.data();
+  }
   const float ux = static_cast<float>(up.x()), uy = static_cast<float>(up.y()),
               uz = static_cast<float>(up.z());
-  auto height = [&](int v) {
+  // Height change of vertex v along up (the neutral heights are stored).
+  auto lift = [&](int v) {
     const std::size_t i = 3 * static_cast<std::size_t>(v);
-    return (neutral[i] + motion[i]) * ux + (neutral[i + 1] + motion[i + 1]) * uy +
-           (neutral[i + 2] + motion[i + 2]) * uz;
+    return motion[i] * ux + motion[i + 1] * uy + motion[i + 2] * uz;
   };
   int overlapping = 0;
   for (int pass = 0; pass < passes; ++pass) {
     bool any = false;
     for (std::size_t j = 0; j < k; ++j) {
-      const float hu = (1 - upper_t[j]) * height(upper0[j]) +
-                       upper_t[j] * height(upper1[j]);
-      const float hl = (1 - lower_t[j]) * height(lower0[j]) +
-                       lower_t[j] * height(lower1[j]);
+      const float hu = upper_h0[j] + (1 - upper_t[j]) * lift(upper0[j]) +
+                       upper_t[j] * lift(upper1[j]);
+      const float hl = lower_h0[j] + (1 - lower_t[j]) * lift(lower0[j]) +
+                       lower_t[j] * lift(lower1[j]);
       deficit[j] = std::max(0.0f, hl - hu);
       if (deficit[j] > 0) {
         any = true;

@@ -131,6 +131,10 @@ struct LipContact {
   /// the second (eq. 19 at the sample's parameter).
   std::vector<int> upper0, upper1, lower0, lower1;
   std::vector<float> upper_t, lower_t;
+  /// Per sample: the neutral mesh's height (· up, mesh units) of the upper
+  /// and of the lower line there. Set by SetNeutral() (BuildLipContact and
+  /// CloneOperator::Load call it), so that Resolve needs the motion only.
+  std::vector<float> upper_h0, lower_h0;
   /// Pushed vertices: id, where along the lips its push is read (in
   /// samples, 0 .. #samples − 1: the overlap is interpolated between the
   /// two nearest), signed weight (+ upper lip: pushed along up; − lower
@@ -141,10 +145,15 @@ struct LipContact {
 
   bool empty() const { return vertex.empty(); }
 
-  /// Adds the push to `motion` (3·#V floats, xyz interleaved, displacement
-  /// from `neutral`, 3·#V floats). Returns the number of samples where the
-  /// lips overlapped before the push.
-  int Resolve(const float* neutral, float* motion) const;
+  /// Reads the samples' neutral heights from `neutral` (#V×3, the mesh the
+  /// lines were found on). \pre the sample vertex ids are < #V.
+  void SetNeutral(const Vertices& neutral);
+
+  /// Adds the push to `motion` (3·#V floats, xyz interleaved: the
+  /// displacement from the neutral given to SetNeutral). Returns the number
+  /// of samples where the lips overlapped before the push. No allocation
+  /// for up to 256 samples.
+  int Resolve(float* motion) const;
 };
 
 /// Builds the contact data for `lines` found on `mesh` (empty if the lines
