@@ -95,6 +95,7 @@ class FrameProblem {
                Pose* pose,
                std::vector<Vec3>* u,
                const std::vector<Vec3>& previous,
+               const std::vector<Vec3>& centre,
                bool pose_only,
                int* iterations) const {
     ceres::Problem::Options po;
@@ -125,9 +126,10 @@ class FrameProblem {
             (head_from_camera * pose->Apply(m.neutral)).normalized();
         const double gamma = previous.empty() ? 0.0 : o_.temporal_weight;
         const Vec3 prev = previous.empty() ? Vec3::Zero() : previous[i];
+        const Vec3 c = centre.empty() ? Vec3::Zero() : centre[i];
         problem.AddResidualBlock(
             SitePriorCost::Create(ray, o_.depth_weight, o_.displacement_weight,
-                                  prev, gamma),
+                                  prev, gamma, c),
             nullptr, ub[i].data());
       }
     }
@@ -216,6 +218,98 @@ double Rms(const std::vector<double>& e) {
   return e.empty() ? 0.0 : std::sqrt(s / e.size());
 }
 
+// One frame's fit, kept between the passes.
+struct FrameState {
+  bool solved = false;
+  Pose pose;
+  std::vector<Vec3> u;            // per marker (0 for rigid ones), mm
+  std::vector<Observation> used;  // after the rejections
+  int iterations = 0;
+  int rejected = 0;
+};
+
+double Median(std::vector<double>* v) {
+  const std::size_t h = v->size() / 2;
+  std::nth_element(v->begin(), v->begin() + h, v->end());
+  const double hi = (*v)[h];
+  if (v->size() % 2 == 1) return hi;
+  return 0.5 * (hi + *std::max_element(v->begin(), v->begin() + h));
+}
+
+// Per marker, per coordinate median of u over `frames`, using the frames
+// in which the marker was observed (its u elsewhere is the prior's guess);
+// a marker never observed there keeps 0.
+std::vector<Vec3> SiteMedian(const std::vector<SolveMarker>& markers,
+                             const std::vector<FrameState>& states,
+                             const std::vector<int>& frames) {
+  const int nm = static_cast<int>(markers.size());
+  std::vector<std::vector<bool>> seen(frames.size(),
+                                      std::vector<bool>(nm, false));
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    for (const Observation& ob : states[frames[k]].used) {
+      seen[k][ob.marker] = true;
+    }
+  }
+  std::vector<Vec3> u0(nm, Vec3::Zero());
+  std::vector<double> c[3];
+  for (int i = 0; i < nm; ++i) {
+    if (!markers[i].drives) continue;
+    for (auto& v : c) v.clear();
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      if (!seen[k][i]) continue;
+      for (int d = 0; d < 3; ++d) c[d].push_back(states[frames[k]].u[i][d]);
+    }
+    if (c[0].empty()) continue;
+    for (int d = 0; d < 3; ++d) u0[i][d] = Median(&c[d]);
+  }
+  return u0;
+}
+
+// The densest configuration (MonocularNeutral::kAuto): the solved frame
+// whose k-th nearest solved frame (weighted RMS site distance) is closest,
+// k = 10 % of the solved frames; returns the frame and, in *neighbours,
+// it and its k nearest frames. At most ~1000 candidate frames (a stride
+// over long takes) are scored against all solved frames.
+int DensestFrame(const std::vector<SolveMarker>& markers,
+                 const std::vector<FrameState>& states,
+                 const std::vector<int>& solved,
+                 std::vector<int>* neighbours) {
+  const int n = static_cast<int>(solved.size());
+  const int k = std::max(1, static_cast<int>(std::lround(0.1 * n)));
+  std::vector<int> drive;
+  for (std::size_t i = 0; i < markers.size(); ++i) {
+    if (markers[i].drives) drive.push_back(static_cast<int>(i));
+  }
+  // Configurations as rows (weighted by the site weight, so the jaw
+  // contour's sliding landmarks count less).
+  Eigen::MatrixXd x(n, 3 * drive.size());
+  for (int a = 0; a < n; ++a) {
+    for (std::size_t j = 0; j < drive.size(); ++j) {
+      x.row(a).segment<3>(3 * j) =
+          std::sqrt(markers[drive[j]].weight) *
+          states[solved[a]].u[drive[j]].transpose();
+    }
+  }
+  const int stride = std::max(1, (n + 999) / 1000);
+  double best = std::numeric_limits<double>::infinity();
+  int best_a = 0;
+  std::vector<std::pair<double, int>> d(n), best_d;
+  for (int a = 0; a < n; a += stride) {
+    for (int b = 0; b < n; ++b) d[b] = {(x.row(a) - x.row(b)).squaredNorm(), b};
+    // d[a] = 0 is the frame itself: the k-th neighbour is the (k+1)-th.
+    const int kk = std::min(k, n - 1);
+    std::nth_element(d.begin(), d.begin() + kk, d.end());
+    if (d[kk].first < best) {
+      best = d[kk].first;
+      best_a = a;
+      best_d.assign(d.begin(), d.begin() + kk + 1);
+    }
+  }
+  neighbours->clear();
+  for (const auto& [dist, b] : best_d) neighbours->push_back(solved[b]);
+  return solved[best_a];
+}
+
 }  // namespace
 
 Vec2 PinholeCamera::Project(const Vec3& point_in_world, bool* in_front) const {
@@ -245,6 +339,20 @@ bool PinholeCamera::Check(std::string* why) const {
   return true;
 }
 
+const char* MonocularNeutralName(MonocularNeutral mode) {
+  switch (mode) {
+    case MonocularNeutral::kOff:
+      return "off";
+    case MonocularNeutral::kFrame:
+      return "frame";
+    case MonocularNeutral::kMedian:
+      return "median";
+    case MonocularNeutral::kAuto:
+      return "auto";
+  }
+  return "?";
+}
+
 bool MonocularFitOptions::Check(std::string* why) const {
   std::string inner;
   if (!fit.Check(&inner)) return Fail(why, "dense fit: " + inner);
@@ -269,6 +377,10 @@ bool MonocularFitOptions::Check(std::string* why) const {
   if (!(poor_fit_px > 0)) return Fail(why, "poor_fit_px must be > 0");
   if (!(max_site_motion_mm > 0)) {
     return Fail(why, "max_site_motion_mm must be > 0");
+  }
+  if (neutral == MonocularNeutral::kFrame && neutral_frame < 0) {
+    return Fail(why, "neutral mode 'frame' needs neutral_frame >= 0 (got " +
+                         std::to_string(neutral_frame) + ")");
   }
   return true;
 }
@@ -366,18 +478,17 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
 
   const double max_w = camera.image_width > 0 ? camera.image_width : 1e9;
   const double max_h = camera.image_height > 0 ? camera.image_height : 1e9;
-  FrameProblem frame_problem(markers, k, options);
-  bool have_pose = false;
-  Pose pose;
-  std::vector<Vec3> u(nm, Vec3::Zero()), previous_u;
-  double sum2 = 0;
-  std::int64_t count = 0;
+  if (options.neutral == MonocularNeutral::kFrame &&
+      options.neutral_frame >= nf) {
+    throw InvalidInputError(
+        "monocular solve: neutral frame " +
+        std::to_string(options.neutral_frame) + " is outside the tracks (" +
+        std::to_string(nf) + " frames, 0-based)");
+  }
+  // The observations of every frame (the passes share them).
+  std::vector<std::vector<Observation>> frame_obs(nf);
   int out_of_image = 0;
-  Vertices site_u(sites.size(), 3);
-  std::vector<bool> site_visible(sites.size());
   for (int f = 0; f < nf; ++f) {
-    MonocularFrameReport& rep = out.frames[f];
-    std::vector<Observation> obs;
     for (int i = 0; i < nm; ++i) {
       const int c = markers[i].track;
       if (!tracks_2d.IsValid(f, MarkerId(c))) continue;
@@ -388,53 +499,33 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
         ++out_of_image;
         continue;
       }
-      obs.push_back({i, p.head<2>()});
+      frame_obs[f].push_back({i, p.head<2>()});
     }
-    rep.num_markers = static_cast<int>(obs.size());
-    if (rep.num_markers < options.min_markers) {
-      // Too few markers (no face in the frame): neutral face, pose held.
-      ++out.num_unsolved_frames;
-      out.animation.SetFrame(f, source.positions);
-      out.markers_in_head[f] = neutral_markers;
-      out.world_from_head[f] =
-          f > 0 ? out.world_from_head[f - 1] : world_from_camera;
-      previous_u.clear();
-      have_pose = false;  // after a gap (a cut), start afresh
-      continue;
-    }
+  }
 
-    int iterations = 0;
-    if (!have_pose) {
-      // Fresh start: the best pose-only fit over a few starting poses.
-      double best = std::numeric_limits<double>::infinity();
-      Pose best_pose;
-      std::vector<Vec3> zero(nm, Vec3::Zero());
-      for (Pose p : InitialPoses(markers, obs, k, mesh_from_head_rotation)) {
-        int it = 0;
-        const double cost =
-            frame_problem.Solve(obs, &p, &zero, {}, /*pose_only=*/true, &it);
-        iterations += it;
-        if (cost < best) {
-          best = cost;
-          best_pose = p;
-        }
-      }
-      pose = best_pose;
-      std::fill(u.begin(), u.end(), Vec3::Zero());
-    }
-    const Pose start = pose;
+  FrameProblem frame_problem(markers, k, options);
+  // The joint fit of one frame from `pose` and `u`, priors centred on
+  // `centre` (empty: 0), with the rejection of sites bent further than
+  // max_site_motion_mm from the centre (tracking errors): their
+  // observations drop out and the frame is refitted from its start pose.
+  auto fit_frame = [&](const std::vector<Observation>& all_obs,
+                       const std::vector<Vec3>& previous,
+                       const std::vector<Vec3>& centre, FrameState* st) {
+    std::vector<Observation> obs = all_obs;
+    const Pose start = st->pose;
     int it = 0;
-    frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false, &it);
-    iterations += it;
-    // Tracking errors: a site bent far from neutral to follow its track.
-    // Drop those observations and refit from the frame's starting pose.
+    frame_problem.Solve(obs, &st->pose, &st->u, previous, centre,
+                        /*pose_only=*/false, &it);
+    st->iterations += it;
+    st->rejected = 0;
     for (int round = 0; round < 2; ++round) {
       std::vector<Observation> kept;
       for (const Observation& ob : obs) {
+        const Vec3 c = centre.empty() ? Vec3::Zero() : centre[ob.marker];
         if (markers[ob.marker].drives &&
-            u[ob.marker].norm() > options.max_site_motion_mm) {
-          ++rep.num_rejected;
-          u[ob.marker].setZero();
+            (st->u[ob.marker] - c).norm() > options.max_site_motion_mm) {
+          ++st->rejected;
+          st->u[ob.marker] = c;
         } else {
           kept.push_back(ob);
         }
@@ -444,18 +535,150 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
         break;
       }
       obs.swap(kept);
-      pose = start;
-      frame_problem.Solve(obs, &pose, &u, previous_u, /*pose_only=*/false, &it);
-      iterations += it;
+      st->pose = start;
+      frame_problem.Solve(obs, &st->pose, &st->u, previous, centre,
+                          /*pose_only=*/false, &it);
+      st->iterations += it;
     }
-    out.num_rejected_samples += rep.num_rejected;
-    rep.num_markers = static_cast<int>(obs.size());
-    have_pose = true;
-    previous_u = u;
+    st->used = std::move(obs);
+    st->solved = true;
+  };
 
-    const std::vector<double> err = frame_problem.Errors(obs, pose, u);
+  const bool two_pass = options.neutral != MonocularNeutral::kOff &&
+                        options.recentre_priors;
+  const std::size_t total_steps = std::size_t(nf) * (two_pass ? 2 : 1);
+  bool cancelled = false;
+  auto report_progress = [&](std::size_t step, const char* what) {
+    if (!progress || cancelled) return;
+    if (!progress({what, step, total_steps})) {
+      cancelled = true;
+      out.warnings.push_back(std::string("cancelled during the ") + what);
+    }
+  };
+
+  // Pass 1: priors centred on the source's neutral (u = 0).
+  std::vector<FrameState> states(nf);
+  {
+    bool have_pose = false;
+    Pose pose;
+    std::vector<Vec3> u(nm, Vec3::Zero()), previous_u;
+    for (int f = 0; f < nf && !cancelled; ++f) {
+      const std::vector<Observation>& obs = frame_obs[f];
+      if (static_cast<int>(obs.size()) < options.min_markers) {
+        previous_u.clear();
+        have_pose = false;  // after a gap (a cut), start afresh
+        report_progress(f + 1, "monocular solve");
+        continue;
+      }
+      FrameState& st = states[f];
+      if (!have_pose) {
+        // Fresh start: the best pose-only fit over a few starting poses.
+        double best = std::numeric_limits<double>::infinity();
+        Pose best_pose;
+        std::vector<Vec3> zero(nm, Vec3::Zero());
+        for (Pose p : InitialPoses(markers, obs, k, mesh_from_head_rotation)) {
+          int it = 0;
+          const double cost = frame_problem.Solve(obs, &p, &zero, {}, {},
+                                                  /*pose_only=*/true, &it);
+          st.iterations += it;
+          if (cost < best) {
+            best = cost;
+            best_pose = p;
+          }
+        }
+        pose = best_pose;
+        std::fill(u.begin(), u.end(), Vec3::Zero());
+      }
+      st.pose = pose;
+      st.u = u;
+      fit_frame(obs, previous_u, {}, &st);
+      pose = st.pose;
+      u = st.u;
+      have_pose = true;
+      previous_u = u;
+      report_progress(f + 1, "monocular solve");
+    }
+  }
+
+  // The per-actor neutral u0 from pass 1.
+  std::vector<Vec3> u0(nm, Vec3::Zero());
+  out.neutral_mode = options.neutral;
+  if (options.neutral != MonocularNeutral::kOff && !cancelled) {
+    std::vector<int> solved;
+    for (int f = 0; f < nf; ++f) {
+      if (states[f].solved) solved.push_back(f);
+    }
+    if (options.neutral == MonocularNeutral::kFrame) {
+      const int f = options.neutral_frame;
+      if (!states[f].solved) {
+        throw InvalidInputError(
+            "monocular solve: neutral frame " + std::to_string(f) +
+            " is not solved (" + std::to_string(frame_obs[f].size()) +
+            " markers visible, " + std::to_string(options.min_markers) +
+            " needed): pick a frame with the face in view");
+      }
+      u0 = SiteMedian(markers, states, {f});
+      out.neutral_frame = f;
+    } else if (solved.empty()) {
+      out.warnings.push_back("no solved frame: no per-actor neutral");
+    } else if (options.neutral == MonocularNeutral::kMedian) {
+      u0 = SiteMedian(markers, states, solved);
+    } else {
+      std::vector<int> neighbours;
+      out.neutral_frame = DensestFrame(markers, states, solved, &neighbours);
+      u0 = SiteMedian(markers, states, neighbours);
+    }
+  }
+  out.neutral_offset_in_head = Vertices::Zero(nm, 3);
+  {
+    double s2 = 0;
+    for (int i = 0; i < nm; ++i) {
+      out.neutral_offset_in_head.row(i) = u0[i].transpose();
+      s2 += u0[i].squaredNorm();
+    }
+    out.rms_neutral_offset_mm = std::sqrt(s2 / sites.size());
+  }
+
+  // Pass 2: every solved frame refitted from its pass-1 pose and u with the
+  // depth and β priors centred on u0 (the actor's neutral).
+  if (two_pass && !cancelled && out.rms_neutral_offset_mm > 0) {
+    std::vector<Vec3> previous_u;
+    for (int f = 0; f < nf && !cancelled; ++f) {
+      if (!states[f].solved) {
+        previous_u.clear();
+      } else {
+        fit_frame(frame_obs[f], previous_u, u0, &states[f]);
+        previous_u = states[f].u;
+      }
+      report_progress(std::size_t(nf) + f + 1, "monocular solve, pass 2");
+    }
+  }
+
+  // Outputs: the neutral-relative displacement u − u0.
+  double sum2 = 0;
+  std::int64_t count = 0;
+  Vertices site_u(sites.size(), 3);
+  std::vector<bool> site_visible(sites.size());
+  for (int f = 0; f < nf; ++f) {
+    MonocularFrameReport& rep = out.frames[f];
+    const FrameState& st = states[f];
+    rep.num_markers = static_cast<int>(frame_obs[f].size());
+    if (!st.solved) {
+      // Too few markers (no face in the frame) or cancelled: neutral face,
+      // pose held.
+      if (rep.num_markers < options.min_markers) ++out.num_unsolved_frames;
+      out.animation.SetFrame(f, source.positions);
+      out.markers_in_head[f] = neutral_markers;
+      out.world_from_head[f] =
+          f > 0 ? out.world_from_head[f - 1] : world_from_camera;
+      continue;
+    }
+    rep.num_rejected = st.rejected;
+    out.num_rejected_samples += rep.num_rejected;
+    rep.num_markers = static_cast<int>(st.used.size());
+    const std::vector<double> err = frame_problem.Errors(st.used, st.pose, st.u);
     rep.solved = true;
-    rep.iterations = iterations;
+    rep.iterations = st.iterations;
     rep.rms_reprojection_px = Rms(err);
     rep.max_reprojection_px = *std::max_element(err.begin(), err.end());
     rep.poor_fit = rep.rms_reprojection_px > options.poor_fit_px;
@@ -463,35 +686,27 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
     for (double e : err) sum2 += e * e;
     count += static_cast<std::int64_t>(err.size());
 
-    // Dense face from the fitted site displacements (the 3D solve's fit).
+    // Dense face from the site displacements (the 3D solve's fit).
     std::vector<bool> seen(nm, false);
-    for (const Observation& ob : obs) seen[ob.marker] = true;
+    for (const Observation& ob : st.used) seen[ob.marker] = true;
     double motion2 = 0;
+    Vertices in_head = neutral_markers;
     for (int i = 0; i < nm; ++i) {
       if (markers[i].site < 0) continue;
-      site_u.row(markers[i].site) = u[i].transpose();
+      const Vec3 e = st.u[i] - u0[i];
+      site_u.row(markers[i].site) = e.transpose();
       site_visible[markers[i].site] = seen[i];
-      motion2 += u[i].squaredNorm();
+      motion2 += e.squaredNorm();
+      in_head.row(i) += e.transpose();
     }
     rep.rms_site_motion_mm = std::sqrt(motion2 / sites.size());
     const FrameFit fit = dense.SolveFrame(site_u, site_visible);
     out.animation.SetFrame(f, source.positions + fit.displacements);
-
-    Vertices in_head = neutral_markers;
-    for (int i = 0; i < nm; ++i) {
-      if (markers[i].drives) in_head.row(i) += u[i].transpose();
-    }
     out.markers_in_head[f] = in_head;
     Rigid3 camera_from_head;
-    camera_from_head.rotation = pose.rotation();
-    camera_from_head.translation = pose.translation();
+    camera_from_head.rotation = st.pose.rotation();
+    camera_from_head.translation = st.pose.translation();
     out.world_from_head[f] = world_from_camera * camera_from_head;
-
-    if (progress &&
-        !progress({"monocular solve", std::size_t(f + 1), std::size_t(nf)})) {
-      out.warnings.push_back("cancelled after frame " + std::to_string(f));
-      break;
-    }
   }
   out.rms_reprojection_px = count ? std::sqrt(sum2 / count) : 0.0;
   if (out_of_image > 0) {
@@ -569,6 +784,10 @@ std::string MonocularSummaryJson(const MonocularSolution& s) {
   j["num_poor_frames"] = s.num_poor_frames;
   j["num_rejected_samples"] = s.num_rejected_samples;
   j["rms_reprojection_px"] = s.rms_reprojection_px;
+  j["neutral"] = {{"mode", MonocularNeutralName(s.neutral_mode)},
+                  {"frame", s.neutral_frame >= 0 ? nlohmann::json(s.neutral_frame)
+                                                 : nlohmann::json(nullptr)},
+                  {"rms_offset_mm", s.rms_neutral_offset_mm}};
   j["solve_seconds"] = s.solve_seconds;
   j["warnings"] = s.warnings;
   nlohmann::json per = nlohmann::json::array();

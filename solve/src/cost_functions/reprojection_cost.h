@@ -84,37 +84,46 @@ class ReprojectionCost {
   double sqrt_weight_;
 };
 
-/// Prior on a site displacement u (mm): [α·(rᵀu); β·u; γ·(u − u_prev)]
-/// ∈ R⁵ with r the unit viewing ray (head frame), in px-equivalents.
+/// Prior on a site displacement u (mm):
+///   [α·(rᵀ(u − c)); β·(u − c); γ·(u − u_prev)] ∈ R⁷
+/// with r the unit viewing ray (head frame) and c the centre the priors pull
+/// toward (0: the source's neutral; the per-actor neutral offset u0 in the
+/// second pass of the monocular solve), in px-equivalents.
 class SitePriorCost {
  public:
   SitePriorCost(const Eigen::Vector3d& ray,
                 double depth_weight,
                 double displacement_weight,
                 const Eigen::Vector3d& previous,
-                double temporal_weight)
+                double temporal_weight,
+                const Eigen::Vector3d& centre = Eigen::Vector3d::Zero())
       : ray_(ray),
         alpha_(depth_weight),
         beta_(displacement_weight),
         previous_(previous),
-        gamma_(temporal_weight) {}
+        gamma_(temporal_weight),
+        centre_(centre) {}
 
-  static ceres::CostFunction* Create(const Eigen::Vector3d& ray,
-                                     double depth_weight,
-                                     double displacement_weight,
-                                     const Eigen::Vector3d& previous,
-                                     double temporal_weight) {
+  static ceres::CostFunction* Create(
+      const Eigen::Vector3d& ray,
+      double depth_weight,
+      double displacement_weight,
+      const Eigen::Vector3d& previous,
+      double temporal_weight,
+      const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
     return new ceres::AutoDiffCostFunction<SitePriorCost, 7, 3>(
         new SitePriorCost(ray, depth_weight, displacement_weight, previous,
-                          temporal_weight));
+                          temporal_weight, centre));
   }
 
   template <typename T>
   bool operator()(const T* u, T* r) const {
+    T d[3];
+    for (int c = 0; c < 3; ++c) d[c] = u[c] - T(centre_[c]);
     r[0] = T(alpha_) *
-           (T(ray_.x()) * u[0] + T(ray_.y()) * u[1] + T(ray_.z()) * u[2]);
+           (T(ray_.x()) * d[0] + T(ray_.y()) * d[1] + T(ray_.z()) * d[2]);
     for (int c = 0; c < 3; ++c) {
-      r[1 + c] = T(beta_) * u[c];
+      r[1 + c] = T(beta_) * d[c];
       r[4 + c] = T(gamma_) * (u[c] - T(previous_[c]));
     }
     return true;
@@ -125,6 +134,7 @@ class SitePriorCost {
   double alpha_, beta_;
   Eigen::Vector3d previous_;
   double gamma_;
+  Eigen::Vector3d centre_;
 };
 
 }  // namespace exclone::solve

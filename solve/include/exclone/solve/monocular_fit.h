@@ -67,6 +67,29 @@ struct PinholeCamera {
   bool Check(std::string* why = nullptr) const;
 };
 
+/// How the per-actor neutral offset u0 is found (see SolveMonocular).
+enum class MonocularNeutral {
+  /// No per-actor neutral: u0 = 0, the actor's face shape relative to the
+  /// source's neutral is reported as expression (the behaviour before).
+  kOff,
+  /// u0 = the first-pass u of MonocularFitOptions::neutral_frame (a frame
+  /// the user knows to be at rest).
+  kFrame,
+  /// u0 = the per-site median of the first-pass u over the solved frames:
+  /// right when the actor is at rest in more than half of the frames.
+  kMedian,
+  /// The default: the densest configuration of the take. Each solved frame's
+  /// sites form one configuration; the frame whose k-th nearest
+  /// configuration is closest (k = 10 % of the solved frames, the RMS site
+  /// distance) lies where the take dwells longest, and u0 is the per-site
+  /// median of u over that frame and its k nearest frames. Right when rest
+  /// is the take's most frequent state, even if under half of it.
+  kAuto,
+};
+
+/// "off", "frame", "median", "auto".
+const char* MonocularNeutralName(MonocularNeutral mode);
+
 struct MonocularFitOptions {
   /// The dense stage (operator A, smoothness λ, robust loss in mm): the
   /// displacements found here are handed to MarkerFitSolver::SolveFrame.
@@ -94,6 +117,14 @@ struct MonocularFitOptions {
   /// Frames whose RMS reprojection error after the fit exceeds this (px)
   /// are counted as poor fits (still solved).
   double poor_fit_px = 5.0;
+  /// Per-actor neutral (see MonocularNeutral and SolveMonocular).
+  MonocularNeutral neutral = MonocularNeutral::kAuto;
+  /// kFrame: the frame at rest, 0-based index into the tracks (the
+  /// "frame" of summary.json's per_frame). It must be a solved frame.
+  int neutral_frame = -1;
+  /// With a neutral offset: refit every frame with the priors (depth, β)
+  /// centred on u0 instead of 0 (pass 2). Off: pass 1 only, u0 subtracted.
+  bool recentre_priors = true;
   bool Check(std::string* why = nullptr) const;
 };
 
@@ -105,7 +136,8 @@ struct MonocularFrameReport {
   bool poor_fit = false;  ///< rms over options.poor_fit_px
   int num_rejected = 0;   ///< observations dropped (max_site_motion_mm)
   int iterations = 0;
-  /// RMS ‖u‖ of the fitted sites (mm, head frame): how far from neutral.
+  /// RMS ‖u − u0‖ of the fitted sites (mm, head frame): how far from the
+  /// actor's neutral (from the source's neutral when the neutral is off).
   double rms_site_motion_mm = 0;
 };
 
@@ -114,9 +146,18 @@ struct MonocularSolution {
   /// world_from_head per frame (mm; rotation, translation); unsolved frames
   /// repeat the previous pose.
   std::vector<Rigid3> world_from_head;
-  /// Per frame #M×3 marker positions in the head frame (mm), neutral +
-  /// fitted displacement (NaN rows never: unsolved frames keep neutral).
+  /// Per frame #M×3 marker positions in the head frame (mm), the source's
+  /// neutral + the neutral-relative displacement u − u0 (NaN rows never:
+  /// unsolved frames keep neutral).
   std::vector<Vertices> markers_in_head;
+  /// The per-actor neutral used: mode, frame (kFrame, kAuto: the frame the
+  /// estimate centres on; −1 otherwise), u0 per marker in solver order
+  /// (#M×3, mm, head frame; zero rows for rigid markers and kOff) and its
+  /// RMS norm over the face sites (mm).
+  MonocularNeutral neutral_mode = MonocularNeutral::kOff;
+  int neutral_frame = -1;
+  Vertices neutral_offset_in_head;
+  double rms_neutral_offset_mm = 0;
   std::vector<MonocularFrameReport> frames;
   std::vector<std::string> labels;           ///< markers used, in solver order
   std::vector<std::string> unmapped_labels;  ///< tracked, not in the map
@@ -131,6 +172,20 @@ struct MonocularSolution {
 
 /// Solves every frame of 2D tracks (pixels, z ignored; a MarkerSequence as
 /// `exclone track` writes for one video) onto the source face.
+///
+/// Per-actor neutral: the actor's face is not the source's, so at rest the
+/// fitted u_j is the actor's identity offset u0_j, not 0. Pass 1 fits every
+/// frame as above (priors centred on 0); u0 is then estimated from the
+/// pass-1 u (options.neutral); pass 2 (options.recentre_priors) refits each
+/// frame from its pass-1 pose with the depth and β priors centred on u0
+/// (α rᵀ(u − u0), β (u − u0)), so they pull toward the actor's neutral and
+/// the part of u0 along a turned head's viewing ray is not re-fitted as
+/// expression. The outputs (dense animation, markers_in_head,
+/// rms_site_motion_mm, max_site_motion_mm) use u − u0: the source face is at
+/// its neutral when the actor is at rest. The pose is fitted with u, so it
+/// is the actor's head pose, not moved to absorb u0.
+/// \throws InvalidInputError also for options.neutral == kFrame with a
+///         neutral_frame outside the tracks or not solved (too few markers).
 /// \param tracks_2d labels matching the map's (others are reported unmapped).
 /// \param map bindings of the markers on `source`; rigid markers anchor the
 ///        pose, face/lip markers also deform, ignored markers are skipped.
