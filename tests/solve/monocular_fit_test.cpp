@@ -6,6 +6,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/solve/take.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -277,6 +278,234 @@ TEST_F(MonocularTest, BadInputThrows) {
   const test::SyntheticFace other = test::MakeSyntheticFace(1.0);
   EXPECT_THROW(SolveMonocular(tracks, other.mesh, map, camera),
                InvalidInputError);
+}
+
+// A different actor: the source's sites moved by a smooth identity offset
+// (cm, source frame): the face 7 % wider and 6 % shorter about its centre,
+// and a 2.5 mm bump in depth around the nose. Its RMS over the synthetic
+// take's sites is ≈ 4 mm (printed by the test).
+Vec3 IdentityOffset(const Vec3& p, const Vec3& centre) {
+  const Vec3 d = p - centre;
+  return Vec3(0.07 * d.x(), -0.06 * d.y(),
+              0.25 * std::exp(-(p.x() * p.x() + (p.y() - 1.0) *
+                                                     (p.y() - 1.0)) / 8.0));
+}
+
+// What the identity test measures of a solve (mm, head frame).
+struct IdentityScore {
+  double rest_rms_mm = 0;    // RMS site motion over the rest hold
+  double expr_rms_err = 0;   // RMS ‖solved − true motion‖ over later frames
+  double expr_rms_true = 0;  // RMS ‖true motion‖ over those frames
+  double dense = 0;          // dense error / motion (RelativeError)
+  double worst_pose_mm = 0;  // pose error at the neutral markers
+};
+
+class MonocularIdentityTest : public MonocularTest {
+ protected:
+  // The synthetic take performed by the actor (identity offset added to
+  // every face marker, moved with the head), projected by FrontCamera.
+  void Build(int num_frames) {
+    test::SyntheticTakeOptions to;
+    to.num_frames = num_frames;
+    take_ = test::MakeSyntheticTake(*face_, to);
+    map_ = TrueMap(*face_, take_);
+    camera_ = FrontCamera(take_);
+    const Sim3& cfs = take_.capture_from_source;
+    const int ns = static_cast<int>(take_.sites.size());
+    Vec3 centre = Vec3::Zero();
+    std::vector<Vec3> site(ns);
+    for (int j = 0; j < ns; ++j) {
+      site[j] = Evaluate(face_->mesh.topology, face_->mesh.positions,
+                         take_.sites[j]);
+      centre += site[j] / ns;
+    }
+    MarkerSequence actor = take_.sequence;
+    double off2 = 0;
+    for (int j = 0; j < ns; ++j) {
+      const Vec3 d_head =
+          cfs.scale * (cfs.rotation * IdentityOffset(site[j], centre));
+      identity_in_head_.push_back(d_head);
+      off2 += d_head.squaredNorm();
+      const MarkerId m = *actor.FindMarker(take_.face_labels[j]);
+      for (int f = 0; f < actor.num_frames(); ++f) {
+        const Rigid3& head = take_.head_motion[f];
+        actor.SetPosition(
+            f, m, actor.Position(f, m) + head.rotation * d_head);
+      }
+    }
+    identity_rms_mm_ = std::sqrt(off2 / ns);
+    tracks_ = Project(actor, camera_);
+    hold_ = to.num_frames / 10;
+  }
+
+  IdentityScore Score(const MonocularSolution& s) const {
+    const Sim3& cfs = take_.capture_from_source;
+    IdentityScore r;
+    double rest2 = 0, err2 = 0, true2 = 0;
+    int nrest = 0, nexpr = 0;
+    for (std::size_t i = 0; i < s.labels.size(); ++i) {
+      const auto it = std::find(take_.face_labels.begin(),
+                                take_.face_labels.end(), s.labels[i]);
+      const SurfacePoint& sp = take_.sites[it - take_.face_labels.begin()];
+      const Vec3 n = Evaluate(face_->mesh.topology, face_->mesh.positions, sp);
+      const Vec3 n_head = cfs.Apply(n);
+      for (int f = 0; f < tracks_.num_frames(); ++f) {
+        const Vec3 got = s.markers_in_head[f].row(i).transpose() - n_head;
+        if (f <= hold_) {
+          rest2 += got.squaredNorm();
+          ++nrest;
+        } else {
+          const Vec3 e = Evaluate(face_->mesh.topology, take_.truth[f], sp);
+          const Vec3 truth = cfs.scale * (cfs.rotation * (e - n));
+          err2 += (got - truth).squaredNorm();
+          true2 += truth.squaredNorm();
+          ++nexpr;
+        }
+      }
+    }
+    r.rest_rms_mm = std::sqrt(rest2 / nrest);
+    r.expr_rms_err = std::sqrt(err2 / nexpr);
+    r.expr_rms_true = std::sqrt(true2 / nexpr);
+    r.dense = RelativeError(take_, face_->mesh, s.animation);
+    for (int f = 0; f < tracks_.num_frames(); ++f) {
+      for (int j = 0; j < s.markers_in_head[0].rows(); ++j) {
+        const Vec3 p = s.markers_in_head[0].row(j).transpose();
+        r.worst_pose_mm = std::max(
+            r.worst_pose_mm, (s.world_from_head[f].Apply(p) -
+                              take_.head_motion[f].Apply(p)).norm());
+      }
+    }
+    return r;
+  }
+
+  static void Print(const char* what, const IdentityScore& r) {
+    std::cout << "[monocular identity] " << what << ": rest RMS "
+              << r.rest_rms_mm << " mm, expression error "
+              << r.expr_rms_err << " mm RMS (true motion " << r.expr_rms_true
+              << " mm), dense " << 100 * r.dense << " %, pose worst "
+              << r.worst_pose_mm << " mm\n";
+  }
+
+  test::SyntheticTake take_;
+  MarkerMap map_;
+  PinholeCamera camera_;
+  MarkerSequence tracks_;
+  std::vector<Vec3> identity_in_head_;
+  double identity_rms_mm_ = 0;
+  int hold_ = 0;
+};
+
+TEST_F(MonocularIdentityTest, PerActorNeutralRemovesTheIdentityOffset) {
+  Build(40);
+  std::cout << "[monocular identity] identity offset RMS " << identity_rms_mm_
+            << " mm\n";
+  MonocularFitOptions off;
+  off.neutral = MonocularNeutral::kOff;
+  const MonocularSolution s_off =
+      SolveMonocular(tracks_, face_->mesh, map_, camera_, off);
+  const IdentityScore r_off = Score(s_off);
+  Print("off", r_off);
+  EXPECT_EQ(s_off.neutral_mode, MonocularNeutral::kOff);
+  EXPECT_DOUBLE_EQ(s_off.rms_neutral_offset_mm, 0.0);
+  // Without a per-actor neutral the actor's face shape is taken for
+  // expression: at rest the sites sit where the actor's do (measured
+  // 3.26 mm RMS of the 3.40 mm offset; the part along the rays is held by
+  // the depth prior).
+  EXPECT_GT(r_off.rest_rms_mm, 0.5 * identity_rms_mm_);
+
+  const MonocularSolution s_auto =
+      SolveMonocular(tracks_, face_->mesh, map_, camera_);  // default: auto
+  const IdentityScore r_auto = Score(s_auto);
+  Print("auto", r_auto);
+  EXPECT_EQ(s_auto.neutral_mode, MonocularNeutral::kAuto);
+  std::cout << "[monocular identity] auto: centred on frame "
+            << s_auto.neutral_frame << ", RMS |u0| "
+            << s_auto.rms_neutral_offset_mm << " mm\n";
+  // The take opens with a rest hold (frames 0..hold): the densest
+  // configuration is that hold, and the solved rest is the source's neutral
+  // (measured 0.002 mm), the offset found is the seen part of the identity.
+  EXPECT_LE(s_auto.neutral_frame, hold_);
+  EXPECT_LT(r_auto.rest_rms_mm, 0.05 * identity_rms_mm_);
+  EXPECT_NEAR(s_auto.rms_neutral_offset_mm, r_off.rest_rms_mm,
+              0.1 * identity_rms_mm_);
+  // The expression follows the true motion clearly better (measured 1.50 vs
+  // 3.48 mm RMS error for 2.30 mm of true motion) and the dense face too
+  // (72 % vs 200 %: without it, the offset alone exceeds the motion).
+  EXPECT_LT(r_auto.expr_rms_err, 0.6 * r_off.expr_rms_err);
+  EXPECT_LT(r_auto.expr_rms_err, r_auto.expr_rms_true);
+  EXPECT_LT(r_auto.dense, 0.5 * r_off.dense);
+  // The pose does not absorb the offset: no worse than for the source's
+  // own identity (RecoversPoseAndFaceFromExactTracks: 18 mm), better than
+  // with the priors pulling the actor's face to the source's (30 mm).
+  EXPECT_LT(r_auto.worst_pose_mm, 25.0);
+  EXPECT_LT(r_auto.worst_pose_mm, r_off.worst_pose_mm);
+  EXPECT_NE(MonocularSummaryJson(s_auto).find("\"mode\": \"auto\""),
+            std::string::npos);
+
+  MonocularFitOptions one_pass;
+  one_pass.recentre_priors = false;
+  const IdentityScore r_one = Score(
+      SolveMonocular(tracks_, face_->mesh, map_, camera_, one_pass));
+  Print("auto, priors not recentred (one pass)", r_one);
+  // Subtracting u0 without refitting leaves the priors pulling toward the
+  // source's face (and the pose biased by it): measured 1.97 mm error,
+  // dense 97 %, pose 31 mm, against 1.50 mm, 72 %, 18 mm with pass 2.
+  EXPECT_LT(r_auto.expr_rms_err, 0.9 * r_one.expr_rms_err);
+  EXPECT_LT(r_auto.dense, r_one.dense - 0.1);
+  EXPECT_LT(r_auto.worst_pose_mm, r_one.worst_pose_mm);
+
+  MonocularFitOptions frame;
+  frame.neutral = MonocularNeutral::kFrame;
+  frame.neutral_frame = 1;
+  const MonocularSolution s_frame =
+      SolveMonocular(tracks_, face_->mesh, map_, camera_, frame);
+  const IdentityScore r_frame = Score(s_frame);
+  Print("frame 1", r_frame);
+  EXPECT_EQ(s_frame.neutral_frame, 1);
+  EXPECT_LT(r_frame.rest_rms_mm, 0.05 * identity_rms_mm_);
+  EXPECT_LT(r_frame.expr_rms_err, 0.6 * r_off.expr_rms_err);
+
+  MonocularFitOptions median;
+  median.neutral = MonocularNeutral::kMedian;
+  const IdentityScore r_median = Score(
+      SolveMonocular(tracks_, face_->mesh, map_, camera_, median));
+  Print("median", r_median);
+  // The expressions are on in most frames of this take, so the per-site
+  // median is pulled toward them (measured rest 1.18 mm) where the densest
+  // configuration finds the hold.
+  EXPECT_LT(r_auto.rest_rms_mm, r_median.rest_rms_mm);
+  EXPECT_LT(r_median.expr_rms_err, r_off.expr_rms_err);
+}
+
+TEST_F(MonocularIdentityTest, NeutralFrameOutOfRangeOrUnsolvedThrows) {
+  Build(6);
+  MonocularFitOptions o;
+  o.neutral = MonocularNeutral::kFrame;
+  o.neutral_frame = -1;
+  std::string why;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("neutral_frame"), std::string::npos) << why;
+  EXPECT_THROW(SolveMonocular(tracks_, face_->mesh, map_, camera_, o),
+               InvalidInputError);
+  o.neutral_frame = tracks_.num_frames();  // one past the end
+  try {
+    SolveMonocular(tracks_, face_->mesh, map_, camera_, o);
+    ADD_FAILURE() << "no throw for a neutral frame past the end";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the tracks"),
+              std::string::npos)
+        << e.what();
+  }
+  MarkerSequence gap = tracks_;
+  for (int m = 0; m < gap.num_markers(); ++m) gap.SetInvalid(2, MarkerId(m));
+  o.neutral_frame = 2;  // no markers there: not solved
+  try {
+    SolveMonocular(gap, face_->mesh, map_, camera_, o);
+    ADD_FAILURE() << "no throw for an unsolved neutral frame";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not solved"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(LandmarkMap, SixtyEightVerticesInMultiPieOrder) {
