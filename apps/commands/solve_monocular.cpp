@@ -2,7 +2,8 @@
 // markerless) drive the source face (solve/monocular_fit.h). Writes
 //   DIR/animation.pc2     dense source animation (head-fixed)
 //   DIR/head_pose.csv     world_from_head per frame (mm)
-//   DIR/summary.json      per-frame reprojection residuals (px)
+//   DIR/summary.json      per-frame reprojection residuals (px), the
+//                         per-actor neutral used
 //   DIR/tracks2d.csv      the 2D tracks used (markerless: the landmarks)
 #include "exclone/capture_video/camera.h"
 #include "exclone/capture_video/face_landmarks.h"
@@ -38,6 +39,11 @@ struct SolveMonocularCommandOptions {
   double lambda = 1e-3;
   double mesh_units_per_mm = 0.1;
   int max_frames = 0;
+  /// Per-actor neutral: auto | median | frame | off (--neutral-frame N
+  /// alone means frame).
+  std::string neutral = "auto";
+  int neutral_frame = -1;
+  bool no_recentre = false;
   bool progress = true;
 };
 
@@ -148,6 +154,28 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
   mo.max_site_motion_mm = o.max_site_motion_mm;
   mo.fit.regularization = o.lambda;
   mo.mesh_units_per_mm = o.mesh_units_per_mm;
+  mo.recentre_priors = !o.no_recentre;
+  mo.neutral_frame = o.neutral_frame;
+  if (o.neutral_frame >= 0 && o.neutral != "auto" && o.neutral != "frame") {
+    throw InvalidInputError("--neutral-frame " +
+                            std::to_string(o.neutral_frame) +
+                            " conflicts with --neutral " + o.neutral);
+  }
+  if (o.neutral == "frame" || o.neutral_frame >= 0) {
+    if (o.neutral_frame < 0) {
+      throw InvalidInputError("--neutral frame needs --neutral-frame N");
+    }
+    mo.neutral = solve::MonocularNeutral::kFrame;
+  } else if (o.neutral == "auto") {
+    mo.neutral = solve::MonocularNeutral::kAuto;
+  } else if (o.neutral == "median") {
+    mo.neutral = solve::MonocularNeutral::kMedian;
+  } else if (o.neutral == "off") {
+    mo.neutral = solve::MonocularNeutral::kOff;
+  } else {
+    throw InvalidInputError("--neutral " + o.neutral +
+                            ": expected auto, median, frame or off");
+  }
   ProgressBar bar("solve", /*force=*/false);
   const solve::MonocularSolution sol =
       solve::SolveMonocular(tracks, source, map, camera, mo,
@@ -187,7 +215,10 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
             << " markers, " << sol.num_unsolved_frames << " frames unsolved, "
             << sol.num_poor_frames << " poor fits, " << sol.num_rejected_samples
             << " samples rejected\nreprojection RMS " << sol.rms_reprojection_px
-            << " px, solve " << sol.solve_seconds << " s\nwrote "
+            << " px, solve " << sol.solve_seconds << " s\nper-actor neutral: "
+            << solve::MonocularNeutralName(sol.neutral_mode);
+  if (sol.neutral_frame >= 0) std::cout << " (frame " << sol.neutral_frame << ")";
+  std::cout << ", RMS offset " << sol.rms_neutral_offset_mm << " mm\nwrote "
             << dir.string() << "\n";
   return 0;
 }
@@ -237,6 +268,17 @@ int RunSolveMonocular(int argc, char** argv) {
                  "when the map has no source_from_capture (0.1: cm mesh)")
       ->capture_default_str();
   app.add_option("--max-frames", o.max_frames, "markerless: stop after N");
+  app.add_option("--neutral", o.neutral,
+                 "per-actor neutral: auto (the take's densest configuration), "
+                 "median (per-site median), frame (--neutral-frame), off")
+      ->check(CLI::IsMember({"auto", "median", "frame", "off"}))
+      ->capture_default_str();
+  app.add_option("--neutral-frame", o.neutral_frame,
+                 "0-based frame where the actor is at rest: its shape is the "
+                 "actor's neutral (implies --neutral frame)");
+  app.add_flag("--no-recentre", o.no_recentre,
+               "subtract the neutral without refitting with the priors "
+               "centred on it (one pass)");
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   return RunSolveMonocularImpl(o);
 }

@@ -12,7 +12,10 @@
 #include <iostream>
 
 #include "cost_functions/reprojection_cost.h"
+#include "exclone/core/mesh_io.h"
+#include "ict_take.h"
 #include "synthetic_face.h"
+#include "test_support.h"
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
@@ -506,6 +509,141 @@ TEST_F(MonocularIdentityTest, NeutralFrameOutOfRangeOrUnsolvedThrows) {
     EXPECT_NE(std::string(e.what()).find("not solved"), std::string::npos)
         << e.what();
   }
+}
+
+// A real other identity with dlib's 68 landmarks: ICT's identity_sample
+// (another person, same topology) performs ICT's own blendshapes (the
+// model's answer for "expression on that identity") after a rest hold,
+// turning its head, seen by one camera; solved onto ICT's neutral.
+TEST(MonocularIct, PerActorNeutralOnAnotherIdentity) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const auto dir = test::SharedData("faces/ict_facekit");
+  const test::IctFace face = test::LoadIctFace(dir);
+  const Vertices identity = ReadObjPositions(
+      dir / "identities" / "identity_sample.obj", face.mesh.num_vertices());
+  const MarkerMap map = LandmarkMarkerMap(face.landmarks, face.mesh.topology,
+                                          face.mesh.positions);
+  const std::vector<std::pair<std::string, double>> performance = {
+      {"jawOpen", 0.5},         {"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8},
+      {"browInnerUp_L", 0.9},   {"browInnerUp_R", 0.9},
+      {"mouthPucker", 0.6}};
+  const int nf = 24, hold = 5;
+  // Head frame = ICT cm × 10 (mm); the camera 600 mm in front of the
+  // landmarks' centre, looking along −Z, +Y up.
+  Vec3 c = Vec3::Zero();
+  for (int v : face.landmarks) c += 10.0 * face.mesh.positions.row(v).transpose();
+  c /= 68.0;
+  PinholeCamera camera;
+  camera.image_width = 640;
+  camera.image_height = 480;
+  camera.fx = camera.fy = 1000;
+  camera.cx = 320;
+  camera.cy = 240;
+  camera.rotation = Vec3(1, -1, -1).asDiagonal();
+  camera.translation = -camera.rotation * (c + Vec3(0, 0, 600));
+  MarkerSequence tracks;
+  for (const MarkerMapEntry& e : map.markers) tracks.labels.push_back(e.label);
+  tracks.descriptions.assign(68, "");
+  tracks.frame_rate = 30;
+  tracks.Allocate(nf);
+  std::vector<std::vector<Vec3>> true_motion(nf);  // mm, head frame
+  double id2 = 0;
+  for (int f = 0; f < nf; ++f) {
+    const double t = f <= hold ? 0.0 : double(f - hold) / (nf - 1 - hold);
+    Rigid3 world_from_head;
+    world_from_head.rotation =
+        Eigen::AngleAxisd(0.25 * std::sin(2 * M_PI * f / nf), Vec3::UnitY()) *
+        Eigen::AngleAxisd(0.08 * std::sin(4 * M_PI * f / nf), Vec3::UnitX());
+    world_from_head.translation = c - world_from_head.rotation * c;
+    for (int i = 0; i < 68; ++i) {
+      const int v = face.landmarks[i];
+      Vec3 e = Vec3::Zero();
+      for (std::size_t k = 0; k < performance.size(); ++k) {
+        const double w = performance[k].second *
+                         std::pow(std::sin(M_PI * t * (1 + 0.5 * k)), 2);
+        e += w * face.shapes.deltas[face.shapes.Find(performance[k].first)]
+                     .row(v)
+                     .transpose();
+      }
+      true_motion[f].push_back(10.0 * e);
+      const Vec3 actor = 10.0 * (identity.row(v).transpose() + e);
+      if (f == 0) {
+        id2 += (10.0 * (identity.row(v) - face.mesh.positions.row(v)))
+                   .squaredNorm();
+      }
+      const Vec2 px = camera.Project(world_from_head.Apply(actor));
+      tracks.SetPosition(f, MarkerId(i), Vec3(px.x(), px.y(), 0));
+    }
+  }
+  const double identity_rms = std::sqrt(id2 / 68);
+
+  // Errors over the 68 landmarks (mm, head frame); *err_xy leaves out the
+  // head frame's z (≈ the camera axis: the head turns by at most 14°).
+  auto score = [&](const MonocularSolution& s, double* rest, double* err,
+                   double* truth, double* err_xy) {
+    double r2 = 0, e2 = 0, t2 = 0, xy2 = 0;
+    int nr = 0, ne = 0;
+    for (int f = 0; f < nf; ++f) {
+      for (int i = 0; i < 68; ++i) {
+        const Vec3 got = (s.markers_in_head[f].row(i) -
+                          10.0 * face.mesh.positions.row(face.landmarks[i]))
+                             .transpose();
+        if (f <= hold) {
+          r2 += got.squaredNorm();
+          ++nr;
+        } else {
+          e2 += (got - true_motion[f][i]).squaredNorm();
+          xy2 += (got - true_motion[f][i]).head<2>().squaredNorm();
+          t2 += true_motion[f][i].squaredNorm();
+          ++ne;
+        }
+      }
+    }
+    *rest = std::sqrt(r2 / nr);
+    *err = std::sqrt(e2 / ne);
+    *truth = std::sqrt(t2 / ne);
+    *err_xy = std::sqrt(xy2 / ne);
+  };
+  MonocularFitOptions off;
+  off.neutral = MonocularNeutral::kOff;
+  const MonocularSolution s_off =
+      SolveMonocular(tracks, face.mesh, map, camera, off);
+  const MonocularSolution s_auto =
+      SolveMonocular(tracks, face.mesh, map, camera);
+  MonocularFitOptions one;
+  one.recentre_priors = false;
+  const MonocularSolution s_one =
+      SolveMonocular(tracks, face.mesh, map, camera, one);
+  double rest_off, err_off, rest_auto, err_auto, rest_one, err_one, truth;
+  double xy_off, xy_auto, xy_one;
+  score(s_off, &rest_off, &err_off, &truth, &xy_off);
+  score(s_auto, &rest_auto, &err_auto, &truth, &xy_auto);
+  score(s_one, &rest_one, &err_one, &truth, &xy_one);
+  std::cout << "[monocular ICT identity] landmark identity offset RMS "
+            << identity_rms << " mm; rest RMS off " << rest_off << " / auto "
+            << rest_auto << " / one pass " << rest_one
+            << " mm; expression error off " << err_off << " / auto "
+            << err_auto << " / one pass " << err_one
+            << " mm RMS (true motion " << truth << " mm), of it in x, y: off "
+            << xy_off << " / auto " << xy_auto << " / one pass " << xy_one
+            << " mm; auto frame "
+            << s_auto.neutral_frame << ", RMS |u0| "
+            << s_auto.rms_neutral_offset_mm << " mm; reprojection RMS "
+            << s_auto.rms_reprojection_px << " px\n";
+  EXPECT_EQ(s_auto.num_unsolved_frames, 0);
+  EXPECT_TRUE(s_auto.animation.frames.allFinite());
+  EXPECT_LE(s_auto.neutral_frame, hold);
+  // Of the 3.2 mm landmark offset, the pose and the depth prior absorb most
+  // without a per-actor neutral; 1.33 mm RMS stays as motion at rest
+  // (measured), 0.10 mm with it.
+  EXPECT_GT(rest_off, 0.3 * identity_rms);
+  EXPECT_LT(rest_auto, 0.2 * rest_off);
+  // The expression error is dominated by what one camera cannot see (the
+  // depth of the jaw and lip motion: 3.4 of the 4.2 mm), so the gain is
+  // smaller here: measured 4.35 → 4.16 mm, in x, y 2.72 → 2.46 mm.
+  EXPECT_LT(err_auto, err_off);
+  EXPECT_LT(xy_auto, 0.95 * xy_off);
+  EXPECT_LT(err_auto, truth);
 }
 
 TEST(LandmarkMap, SixtyEightVerticesInMultiPieOrder) {
