@@ -14,6 +14,8 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <string>
 
 #include "commands/synth_video.h"
 #include "commands/video_eval.h"
@@ -210,7 +212,10 @@ DenseErrors SolveBoth(const SynthVideoResult& session,
   std::cout << "[rendered session] dense error / motion: two cameras "
             << 100 * e.two_cameras << " %, monocular " << 100 * e.monocular
             << " %; monocular reprojection RMS " << e.reprojection_px << " px, "
-            << mono.num_rejected_samples << " samples rejected\n";
+            << mono.num_rejected_samples << " samples rejected; per-actor "
+            << "neutral " << solve::MonocularNeutralName(mono.neutral_mode)
+            << " frame " << mono.neutral_frame << ", RMS |u0| "
+            << mono.rms_neutral_offset_mm << " mm\n";
   return e;
 }
 
@@ -254,6 +259,39 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
             0);
   EXPECT_TRUE(std::filesystem::exists(out / "animation.pc2"));
   EXPECT_TRUE(std::filesystem::exists(out / "summary.json"));
+  {
+    std::ifstream in(out / "summary.json");
+    const std::string text((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"mode\": \"auto\""), std::string::npos);
+  }
+  // The per-actor neutral from a given frame, and one outside the take.
+  EXPECT_EQ(RunCommand("solve-monocular",
+                       {"--tracks2d", tracks, "--camera",
+                        session_->calibration.string(), "--source",
+                        session_->head.string(), "--map",
+                        session_->solve_map.string(), "--neutral-frame", "0",
+                        "--out", (*dir_ / "mono_frame0").string()}),
+            0);
+  {
+    std::ifstream in(*dir_ / "mono_frame0" / "summary.json");
+    const std::string text((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"mode\": \"frame\""), std::string::npos);
+    EXPECT_NE(text.find("\"frame\": 0,"), std::string::npos);
+  }
+  try {
+    RunCommand("solve-monocular",
+               {"--tracks2d", tracks, "--camera",
+                session_->calibration.string(), "--source",
+                session_->head.string(), "--map", session_->solve_map.string(),
+                "--neutral-frame", "100000", "--out", out.string()});
+    ADD_FAILURE() << "no error for a neutral frame outside the take";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("neutral frame 100000"),
+              std::string::npos)
+        << e.what();
+  }
   // A camera index the rig does not have.
   EXPECT_THROW(
       RunCommand(
