@@ -229,8 +229,9 @@ TEST_F(VideoSession, MonocularAndTwoCameraSolvesRunOnTrackedVideo) {
 }
 
 // Target not met: on this small session (480×360, 31 frames) the dense
-// error against the truth is 60.5 % (two cameras) and 84.4 %
-// (monocular) with both the tracker that no longer swaps tracks and
+// error against the truth is 60.5 % (two cameras) and 82.2 %
+// (monocular with the per-actor neutral, auto: centred on frame 29,
+// RMS |u0| 1.29 mm of tracking bias; 84.4 % with it off) with both the tracker that no longer swaps tracks and
 // SolveTake's trajectory smoothing (each alone: 86 % / 84 % and 61.3 % /
 // 117.8 %; 148 % / 126 % when this was first measured): the remaining 2D
 // errors (max 13–16 px: two dots merging into one blob and separating
