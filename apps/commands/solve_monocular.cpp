@@ -217,7 +217,8 @@ int RunSolveMonocularImpl(const SolveMonocularCommandOptions& o) {
             << " samples rejected\nreprojection RMS " << sol.rms_reprojection_px
             << " px, solve " << sol.solve_seconds << " s\nper-actor neutral: "
             << solve::MonocularNeutralName(sol.neutral_mode);
-  if (sol.neutral_frame >= 0) std::cout << " (frame " << sol.neutral_frame << ")";
+  if (sol.neutral_frame >= 0)
+    std::cout << " (frame " << sol.neutral_frame << ")";
   std::cout << ", RMS offset " << sol.rms_neutral_offset_mm << " mm\nwrote "
             << dir.string() << "\n";
   return 0;

@@ -285,9 +285,8 @@ int DensestFrame(const std::vector<SolveMarker>& markers,
   Eigen::MatrixXd x(n, 3 * drive.size());
   for (int a = 0; a < n; ++a) {
     for (std::size_t j = 0; j < drive.size(); ++j) {
-      x.row(a).segment<3>(3 * j) =
-          std::sqrt(markers[drive[j]].weight) *
-          states[solved[a]].u[drive[j]].transpose();
+      x.row(a).segment<3>(3 * j) = std::sqrt(markers[drive[j]].weight) *
+                                   states[solved[a]].u[drive[j]].transpose();
     }
   }
   const int stride = std::max(1, (n + 999) / 1000);
@@ -480,10 +479,10 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
   const double max_h = camera.image_height > 0 ? camera.image_height : 1e9;
   if (options.neutral == MonocularNeutral::kFrame &&
       options.neutral_frame >= nf) {
-    throw InvalidInputError(
-        "monocular solve: neutral frame " +
-        std::to_string(options.neutral_frame) + " is outside the tracks (" +
-        std::to_string(nf) + " frames, 0-based)");
+    throw InvalidInputError("monocular solve: neutral frame " +
+                            std::to_string(options.neutral_frame) +
+                            " is outside the tracks (" + std::to_string(nf) +
+                            " frames, 0-based)");
   }
   // The observations of every frame (the passes share them).
   std::vector<std::vector<Observation>> frame_obs(nf);
@@ -544,8 +543,8 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
     st->solved = true;
   };
 
-  const bool two_pass = options.neutral != MonocularNeutral::kOff &&
-                        options.recentre_priors;
+  const bool two_pass =
+      options.neutral != MonocularNeutral::kOff && options.recentre_priors;
   const std::size_t total_steps = std::size_t(nf) * (two_pass ? 2 : 1);
   bool cancelled = false;
   auto report_progress = [&](std::size_t step, const char* what) {
@@ -676,7 +675,8 @@ MonocularSolution SolveMonocular(const MarkerSequence& tracks_2d,
     rep.num_rejected = st.rejected;
     out.num_rejected_samples += rep.num_rejected;
     rep.num_markers = static_cast<int>(st.used.size());
-    const std::vector<double> err = frame_problem.Errors(st.used, st.pose, st.u);
+    const std::vector<double> err =
+        frame_problem.Errors(st.used, st.pose, st.u);
     rep.solved = true;
     rep.iterations = st.iterations;
     rep.rms_reprojection_px = Rms(err);
@@ -784,10 +784,11 @@ std::string MonocularSummaryJson(const MonocularSolution& s) {
   j["num_poor_frames"] = s.num_poor_frames;
   j["num_rejected_samples"] = s.num_rejected_samples;
   j["rms_reprojection_px"] = s.rms_reprojection_px;
-  j["neutral"] = {{"mode", MonocularNeutralName(s.neutral_mode)},
-                  {"frame", s.neutral_frame >= 0 ? nlohmann::json(s.neutral_frame)
-                                                 : nlohmann::json(nullptr)},
-                  {"rms_offset_mm", s.rms_neutral_offset_mm}};
+  j["neutral"] = {
+      {"mode", MonocularNeutralName(s.neutral_mode)},
+      {"frame", s.neutral_frame >= 0 ? nlohmann::json(s.neutral_frame)
+                                     : nlohmann::json(nullptr)},
+      {"rms_offset_mm", s.rms_neutral_offset_mm}};
   j["solve_seconds"] = s.solve_seconds;
   j["warnings"] = s.warnings;
   nlohmann::json per = nlohmann::json::array();

@@ -16,13 +16,13 @@
 #include <iostream>
 #include <iterator>
 #include <string>
+#include <unistd.h>
 
 #include "commands/synth_video.h"
 #include "commands/video_eval.h"
 #include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 namespace exclone::cli {
 namespace {
@@ -231,13 +231,13 @@ TEST_F(VideoSession, MonocularAndTwoCameraSolvesRunOnTrackedVideo) {
 // Target not met: on this small session (480×360, 31 frames) the dense
 // error against the truth is 60.5 % (two cameras) and 82.2 %
 // (monocular with the per-actor neutral, auto: centred on frame 29,
-// RMS |u0| 1.29 mm of tracking bias; 84.4 % with it off) with both the tracker that no longer swaps tracks and
-// SolveTake's trajectory smoothing (each alone: 86 % / 84 % and 61.3 % /
-// 117.8 %; 148 % / 126 % when this was first measured): the remaining 2D
-// errors (max 13–16 px: two dots merging into one blob and separating
-// swapped, dots at the silhouette) still bend the face. With the truth's
-// own markers the solves score 29 % (3D) and 74 % (monocular) on
-// recordings/video (README there). Run with
+// RMS |u0| 1.29 mm of tracking bias; 84.4 % with it off) with both the tracker
+// that no longer swaps tracks and SolveTake's trajectory smoothing (each alone:
+// 86 % / 84 % and 61.3 % / 117.8 %; 148 % / 126 % when this was first
+// measured): the remaining 2D errors (max 13–16 px: two dots merging into one
+// blob and separating swapped, dots at the silhouette) still bend the face.
+// With the truth's own markers the solves score 29 % (3D) and 74 % (monocular)
+// on recordings/video (README there). Run with
 // --gtest_also_run_disabled_tests to measure.
 TEST_F(VideoSession, DISABLED_DenseErrorBeatsTheNeutralFace) {
   EXCLONE_REQUIRE_DISPLAY();

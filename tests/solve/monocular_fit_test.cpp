@@ -4,6 +4,7 @@
 #include "exclone/solve/monocular_fit.h"
 
 #include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
 #include "exclone/solve/take.h"
 
 #include <algorithm>
@@ -12,7 +13,6 @@
 #include <iostream>
 
 #include "cost_functions/reprojection_cost.h"
-#include "exclone/core/mesh_io.h"
 #include "ict_take.h"
 #include "synthetic_face.h"
 #include "test_support.h"
@@ -289,15 +289,15 @@ TEST_F(MonocularTest, BadInputThrows) {
 // take's sites is ≈ 4 mm (printed by the test).
 Vec3 IdentityOffset(const Vec3& p, const Vec3& centre) {
   const Vec3 d = p - centre;
-  return Vec3(0.07 * d.x(), -0.06 * d.y(),
-              0.25 * std::exp(-(p.x() * p.x() + (p.y() - 1.0) *
-                                                     (p.y() - 1.0)) / 8.0));
+  return Vec3(
+      0.07 * d.x(), -0.06 * d.y(),
+      0.25 * std::exp(-(p.x() * p.x() + (p.y() - 1.0) * (p.y() - 1.0)) / 8.0));
 }
 
 // What the identity test measures of a solve (mm, head frame).
 struct IdentityScore {
-  double rest_rms_mm = 0;    // RMS site motion over the rest hold
-  double expr_rms_err = 0;   // RMS ‖solved − true motion‖ over later frames
+  double rest_rms_mm = 0;   // RMS site motion over the rest hold
+  double expr_rms_err = 0;  // RMS ‖solved − true motion‖ over later frames
   double expr_rms_true = 0;  // RMS ‖true motion‖ over those frames
   double dense = 0;          // dense error / motion (RelativeError)
   double worst_pose_mm = 0;  // pose error at the neutral markers
@@ -318,8 +318,8 @@ class MonocularIdentityTest : public MonocularTest {
     Vec3 centre = Vec3::Zero();
     std::vector<Vec3> site(ns);
     for (int j = 0; j < ns; ++j) {
-      site[j] = Evaluate(face_->mesh.topology, face_->mesh.positions,
-                         take_.sites[j]);
+      site[j] =
+          Evaluate(face_->mesh.topology, face_->mesh.positions, take_.sites[j]);
       centre += site[j] / ns;
     }
     MarkerSequence actor = take_.sequence;
@@ -332,8 +332,7 @@ class MonocularIdentityTest : public MonocularTest {
       const MarkerId m = *actor.FindMarker(take_.face_labels[j]);
       for (int f = 0; f < actor.num_frames(); ++f) {
         const Rigid3& head = take_.head_motion[f];
-        actor.SetPosition(
-            f, m, actor.Position(f, m) + head.rotation * d_head);
+        actor.SetPosition(f, m, actor.Position(f, m) + head.rotation * d_head);
       }
     }
     identity_rms_mm_ = std::sqrt(off2 / ns);
@@ -374,8 +373,9 @@ class MonocularIdentityTest : public MonocularTest {
       for (int j = 0; j < s.markers_in_head[0].rows(); ++j) {
         const Vec3 p = s.markers_in_head[0].row(j).transpose();
         r.worst_pose_mm = std::max(
-            r.worst_pose_mm, (s.world_from_head[f].Apply(p) -
-                              take_.head_motion[f].Apply(p)).norm());
+            r.worst_pose_mm,
+            (s.world_from_head[f].Apply(p) - take_.head_motion[f].Apply(p))
+                .norm());
       }
     }
     return r;
@@ -383,10 +383,10 @@ class MonocularIdentityTest : public MonocularTest {
 
   static void Print(const char* what, const IdentityScore& r) {
     std::cout << "[monocular identity] " << what << ": rest RMS "
-              << r.rest_rms_mm << " mm, expression error "
-              << r.expr_rms_err << " mm RMS (true motion " << r.expr_rms_true
-              << " mm), dense " << 100 * r.dense << " %, pose worst "
-              << r.worst_pose_mm << " mm\n";
+              << r.rest_rms_mm << " mm, expression error " << r.expr_rms_err
+              << " mm RMS (true motion " << r.expr_rms_true << " mm), dense "
+              << 100 * r.dense << " %, pose worst " << r.worst_pose_mm
+              << " mm\n";
   }
 
   test::SyntheticTake take_;
@@ -447,8 +447,8 @@ TEST_F(MonocularIdentityTest, PerActorNeutralRemovesTheIdentityOffset) {
 
   MonocularFitOptions one_pass;
   one_pass.recentre_priors = false;
-  const IdentityScore r_one = Score(
-      SolveMonocular(tracks_, face_->mesh, map_, camera_, one_pass));
+  const IdentityScore r_one =
+      Score(SolveMonocular(tracks_, face_->mesh, map_, camera_, one_pass));
   Print("auto, priors not recentred (one pass)", r_one);
   // Subtracting u0 without refitting leaves the priors pulling toward the
   // source's face (and the pose biased by it): measured 1.97 mm error,
@@ -470,8 +470,8 @@ TEST_F(MonocularIdentityTest, PerActorNeutralRemovesTheIdentityOffset) {
 
   MonocularFitOptions median;
   median.neutral = MonocularNeutral::kMedian;
-  const IdentityScore r_median = Score(
-      SolveMonocular(tracks_, face_->mesh, map_, camera_, median));
+  const IdentityScore r_median =
+      Score(SolveMonocular(tracks_, face_->mesh, map_, camera_, median));
   Print("median", r_median);
   // The expressions are on in most frames of this take, so the per-site
   // median is pulled toward them (measured rest 1.18 mm) where the densest
@@ -524,14 +524,14 @@ TEST(MonocularIct, PerActorNeutralOnAnotherIdentity) {
   const MarkerMap map = LandmarkMarkerMap(face.landmarks, face.mesh.topology,
                                           face.mesh.positions);
   const std::vector<std::pair<std::string, double>> performance = {
-      {"jawOpen", 0.5},         {"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8},
-      {"browInnerUp_L", 0.9},   {"browInnerUp_R", 0.9},
-      {"mouthPucker", 0.6}};
+      {"jawOpen", 0.5},       {"mouthSmile_L", 0.8},  {"mouthSmile_R", 0.8},
+      {"browInnerUp_L", 0.9}, {"browInnerUp_R", 0.9}, {"mouthPucker", 0.6}};
   const int nf = 24, hold = 5;
   // Head frame = ICT cm × 10 (mm); the camera 600 mm in front of the
   // landmarks' centre, looking along −Z, +Y up.
   Vec3 c = Vec3::Zero();
-  for (int v : face.landmarks) c += 10.0 * face.mesh.positions.row(v).transpose();
+  for (int v : face.landmarks)
+    c += 10.0 * face.mesh.positions.row(v).transpose();
   c /= 68.0;
   PinholeCamera camera;
   camera.image_width = 640;
@@ -622,11 +622,10 @@ TEST(MonocularIct, PerActorNeutralOnAnotherIdentity) {
   std::cout << "[monocular ICT identity] landmark identity offset RMS "
             << identity_rms << " mm; rest RMS off " << rest_off << " / auto "
             << rest_auto << " / one pass " << rest_one
-            << " mm; expression error off " << err_off << " / auto "
-            << err_auto << " / one pass " << err_one
-            << " mm RMS (true motion " << truth << " mm), of it in x, y: off "
-            << xy_off << " / auto " << xy_auto << " / one pass " << xy_one
-            << " mm; auto frame "
+            << " mm; expression error off " << err_off << " / auto " << err_auto
+            << " / one pass " << err_one << " mm RMS (true motion " << truth
+            << " mm), of it in x, y: off " << xy_off << " / auto " << xy_auto
+            << " / one pass " << xy_one << " mm; auto frame "
             << s_auto.neutral_frame << ", RMS |u0| "
             << s_auto.rms_neutral_offset_mm << " mm; reprojection RMS "
             << s_auto.rms_reprojection_px << " px\n";
