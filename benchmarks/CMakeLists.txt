@@ -7,7 +7,8 @@ add_executable(solve_benchmark
   ${PROJECT_SOURCE_DIR}/tests/solve/ict_take.cpp
   ${PROJECT_SOURCE_DIR}/tests/solve/synthetic_face.cpp)
 target_include_directories(solve_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/tests/solve)
-target_link_libraries(solve_benchmark PRIVATE exclone::solve benchmark::benchmark)
+target_link_libraries(solve_benchmark PRIVATE exclone::solve exclone_ict_facts
+  benchmark::benchmark)
 exclone_set_warnings(solve_benchmark)
 # One executable per <name>.cpp, linked to the libraries it measures. Data
 # comes from $EXCLONE_SHARED_DATA, else the configured EXCLONE_SHARED_DATA.
@@ -34,8 +35,8 @@ if(EXCLONE_HAVE_VTK)
   # scene as `exclone view` does (apps/view_scene.h), hence exclone_cli.
   add_executable(viewer_playback_benchmark viewer/viewer_playback_benchmark.cpp)
   target_link_libraries(viewer_playback_benchmark PRIVATE exclone_cli
-    exclone::viewer exclone::clone nlohmann_json::nlohmann_json
-    benchmark::benchmark)
+    exclone::viewer exclone::clone exclone_ict_facts
+    nlohmann_json::nlohmann_json benchmark::benchmark)
   target_compile_definitions(viewer_playback_benchmark PRIVATE
     EXCLONE_SHARED_DATA_DEFAULT="${EXCLONE_SHARED_DATA}")
   exclone_set_warnings(viewer_playback_benchmark)

@@ -32,12 +32,11 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
 
+#include "ict_facts.h"
 #include "view_scene.h"
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
@@ -62,31 +61,21 @@ double ProcessCpuSeconds() {
 // ICT's 68 Multi-PIE landmarks + mouth corners: vertex ids on the source;
 // on the target the identity's positions at those ids, snapped onto it.
 clone::LandmarkSet IctLandmarks(const Mesh& mesh, bool source) {
-  std::ifstream in(SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
   static const Vertices identity = ReadObjPositions(
       SharedData("faces/ict_facekit/identities/identity_sample.obj"));
   nlohmann::json list = nlohmann::json::array();
-  auto add = [&](const std::string& name, int v) {
+  std::vector<int> ids;
+  std::vector<std::string> names;
+  test::ReadIctFacts(SharedData("faces/ict_facekit/regions_and_landmarks.txt"))
+      .HandLandmarks(&ids, &names);
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const int v = ids[i];
     if (source) {
-      list.push_back({{"name", name}, {"vertex", v}});
+      list.push_back({{"name", names[i]}, {"vertex", v}});
     } else {
       list.push_back(
-          {{"name", name},
+          {{"name", names[i]},
            {"position", {identity(v, 0), identity(v, 1), identity(v, 2)}}});
-    }
-  };
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      for (int i = 0; ss >> v; ++i) add("mp68_" + std::to_string(i), v);
-    } else if (key == "mouth_corner_right_subject" && ss >> v) {
-      add("mouth_corner_right", v);
-    } else if (key == "mouth_corner_left_subject" && ss >> v) {
-      add("mouth_corner_left", v);
     }
   }
   nlohmann::json doc;

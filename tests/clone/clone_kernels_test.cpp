@@ -8,7 +8,6 @@
 #include <fstream>
 #include <map>
 #include <random>
-#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -17,6 +16,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "test_heads.h"
+#include "ict_facts.h"
 #include "test_support.h"
 
 namespace exclone::clone {
@@ -193,26 +193,8 @@ TEST(CloneKernels, ForeignMatrixStructureFallsBackToTheCsrProduct) {
 
 // The 68 Multi-PIE vertices + mouth corners of ICT's regions file.
 void IctLandmarkIds(std::vector<int>* ids, std::vector<std::string>* names) {
-  std::ifstream in(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      while (ss >> v) {
-        names->push_back("mp68_" + std::to_string(ids->size()));
-        ids->push_back(v);
-      }
-    } else if (key == "mouth_corner_right_subject" && ss >> v) {
-      names->push_back("mouth_corner_right");
-      ids->push_back(v);
-    } else if (key == "mouth_corner_left_subject" && ss >> v) {
-      names->push_back("mouth_corner_left");
-      ids->push_back(v);
-    }
-  }
+  test::ReadIctFacts(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"))
+      .HandLandmarks(ids, names);
 }
 
 void ExpectSameAsSerialUnbounded(const Mesh& source, const LandmarkSet& sl,

@@ -1,13 +1,12 @@
 // Cloning tests on the real ICT-FaceKit face (skipped without shared data).
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/evaluate.h"
 #include "exclone/core/mesh_io.h"
+#include "ict_facts.h"
 #include "test_support.h"
 
 namespace exclone::clone {
@@ -19,38 +18,23 @@ struct IctFacts {
   std::vector<int> landmarks;
   std::vector<int> mouth_loop;
   int corner_right = -1, corner_left = -1;
+  std::vector<int> hand_ids;  ///< 68 Multi-PIE + mouth corners
+  std::vector<std::string> hand_names;
 };
 IctFacts ReadFacts() {
+  const test::IctFacts facts = test::ReadIctFacts(
+      test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
   IctFacts f;
-  std::ifstream in(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      while (ss >> v) f.landmarks.push_back(v);
-    } else if (key == "boundary_mouth_slit") {
-      while (ss >> v) f.mouth_loop.push_back(v);
-    } else if (key == "mouth_corner_right_subject") {
-      ss >> f.corner_right;
-    } else if (key == "mouth_corner_left_subject") {
-      ss >> f.corner_left;
-    }
-  }
+  f.landmarks = facts.MultiPie68();
+  f.mouth_loop = facts.MouthSlit();
+  f.corner_right = facts.MouthCornerRight();
+  f.corner_left = facts.MouthCornerLeft();
+  facts.HandLandmarks(&f.hand_ids, &f.hand_names);
   return f;
 }
 
 LandmarkSet IctLandmarks(const Mesh& mesh, const IctFacts& f) {
-  std::vector<int> ids = f.landmarks;
-  std::vector<std::string> names;
-  for (std::size_t i = 0; i < ids.size(); ++i) names.push_back("mp68_" + std::to_string(i));
-  ids.push_back(f.corner_right);
-  names.push_back("mouth_corner_right");
-  ids.push_back(f.corner_left);
-  names.push_back("mouth_corner_left");
-  return LandmarksFromVertices(mesh, ids, names);
+  return LandmarksFromVertices(mesh, f.hand_ids, f.hand_names);
 }
 
 class IctClone : public ::testing::Test {

@@ -13,16 +13,15 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
 #include <random>
-#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "ict_facts.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -66,19 +65,8 @@ const std::map<std::string, int>& MediaPipeReference() {
 }
 
 std::vector<int> IctMultiPie68() {
-  std::ifstream in(SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream is(line);
-    std::string key;
-    is >> key;
-    if (key != "landmarks_multipie68") continue;
-    std::vector<int> ids;
-    int v;
-    while (is >> v) ids.push_back(v);
-    return ids;
-  }
-  return {};
+  return test::ReadIctFacts(SharedData("faces/ict_facekit/regions_and_landmarks.txt"))
+      .MultiPie68();
 }
 
 // The box of ICT's "Face" region (vertices 0..9408, ICT's own definition),

@@ -2,34 +2,16 @@
 // loops must equal the ordered cycles listed in regions_and_landmarks.txt
 // (computed independently of exclone), up to start and direction.
 #include <algorithm>
-#include <fstream>
-#include <map>
-#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "exclone/core/mesh_io.h"
 #include "exclone/core/validation.h"
+#include "ict_facts.h"
 #include "test_support.h"
 
 namespace exclone {
 namespace {
-
-std::map<std::string, std::vector<int>> ReadIctFacts(
-    const std::filesystem::path& path) {
-  std::map<std::string, std::vector<int>> facts;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    int v;
-    while (ls >> v) facts[key].push_back(v);
-  }
-  return facts;
-}
 
 // True if b is a rotation of a, or of a reversed.
 bool SameCycle(std::vector<int> a, const std::vector<int>& b) {
@@ -48,8 +30,8 @@ bool SameCycle(std::vector<int> a, const std::vector<int>& b) {
 TEST(IctTopology, BoundaryLoopsMatchTheListedCycles) {
   EXCLONE_REQUIRE_SHARED_DATA();
   const Mesh mesh = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));
-  const auto facts =
-      ReadIctFacts(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
+  const test::IctFacts facts =
+      test::ReadIctFacts(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
   const auto loops = mesh.topology.BoundaryLoops();
   ASSERT_EQ(loops.size(), 4u);
   std::vector<std::size_t> lengths;
@@ -59,7 +41,7 @@ TEST(IctTopology, BoundaryLoopsMatchTheListedCycles) {
   for (const char* name : {"boundary_eye_left_subject",
                            "boundary_eye_right_subject", "boundary_mouth_slit",
                            "boundary_neck_cut"}) {
-    const auto& expected = facts.at(name);
+    const auto& expected = facts.List(name);
     bool found = false;
     for (const auto& l : loops) {
       std::vector<int> ids;

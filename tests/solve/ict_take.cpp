@@ -1,32 +1,15 @@
 #include "ict_take.h"
 
 #include <cmath>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
+#include "ict_facts.h"
 
 namespace exclone::test {
 namespace {
-
-std::vector<int> ReadList(const std::filesystem::path& file, const std::string& key) {
-  std::ifstream in(file);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream is(line);
-    std::string k;
-    is >> k;
-    if (k != key) continue;
-    std::vector<int> out;
-    int v;
-    while (is >> v) out.push_back(v);
-    return out;
-  }
-  throw IoError(file.string() + ": no line '" + key + "'");
-}
 
 // The face-region vertex (0..9408) closest to p.
 int ClosestFaceVertex(const IctFace& f, const Vec3& p) {
@@ -48,8 +31,9 @@ IctFace LoadIctFace(const std::filesystem::path& folder) {
   IctFace f;
   f.mesh = ReadObj(folder / "neutral.obj");
   f.shapes = ReadBlendshapeFolder(folder / "expressions", f.mesh.positions);
-  f.landmarks = ReadList(folder / "regions_and_landmarks.txt", "landmarks_multipie68");
-  f.mouth_loop = ReadList(folder / "regions_and_landmarks.txt", "boundary_mouth_slit");
+  const IctFacts facts = ReadIctFacts(folder / "regions_and_landmarks.txt");
+  f.landmarks = facts.MultiPie68();
+  f.mouth_loop = facts.MouthSlit();
   return f;
 }
 
