@@ -22,16 +22,15 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/pipeline/contact_sheet.h"
+#include "clock.h"
 
 namespace exclone::pipeline {
 namespace fs = std::filesystem;
 using nlohmann::json;
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
+using internal::Clock;
+using internal::Since;
 
 // ---- job file ---------------------------------------------------------------
 

@@ -16,16 +16,15 @@
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 #include "exclone/interchange/gltf_export.h"
+#include "clock.h"
 
 namespace exclone::pipeline {
 namespace fs = std::filesystem;
 using nlohmann::json;
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
+using internal::Clock;
+using internal::Since;
 
 // Bumped whenever the operator's file format or build changes meaning, so
 // stale cache entries are never reused.
