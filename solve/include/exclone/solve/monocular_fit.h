@@ -83,7 +83,9 @@ enum class MonocularNeutral {
   /// configuration is closest (k = 10 % of the solved frames, the RMS site
   /// distance) lies where the take dwells longest, and u0 is the per-site
   /// median of u over that frame and its k nearest frames. Right when rest
-  /// is the take's most frequent state, even if under half of it.
+  /// is the take's most frequent state, even if under half of it; on a take
+  /// that holds an expression longer than rest (no rest hold, singing) it
+  /// centres on that expression: give kFrame (solve/README.md §3c).
   kAuto,
 };
 
