@@ -25,6 +25,7 @@
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/evaluate.h"
+#include "exclone/clone/motion_gradient.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 
@@ -101,13 +102,25 @@ struct Case {
   /// Case 2: eq. 20 of the source deltas interpolated linearly at the exact
   /// (u, v) of each target vertex (the floor any binding can reach).
   std::vector<clone::ExpressionError> interpolation_floor;
+  /// The same location, gradient-corrected interpolation (motion_gradient.h:
+  /// Σ b_k [m_k + ½ G_k (p − x_k)]): the floor of CloneOptions::interpolation
+  /// = kGradientCorrected.
+  std::vector<clone::ExpressionError> gradient_floor;
 };
 
 // Barycentric lookup of every target vertex's (u, v) in the source's (u, v)
 // triangles (as tests/synth/expressions_test.cpp does); unlocated vertices
-// (the u seam, the pole fan) keep their exact delta.
+// (the u seam, the pole fan) keep their exact delta. `gradient_corrected`:
+// the source deltas are interpolated at that point with the gradient
+// correction (motion_gradient.h) instead of linearly.
 std::vector<clone::ExpressionError> InterpolationFloor(
-    const synth::SynthHead& from, const synth::SynthHead& to) {
+    const synth::SynthHead& from, const synth::SynthHead& to,
+    bool gradient_corrected) {
+  const clone::GradientStencil stencil =
+      gradient_corrected ? clone::ComputeGradientStencil(from.mesh.topology,
+                                                         from.mesh.positions)
+                         : clone::GradientStencil{};
+  std::vector<std::pair<int, double>> weights;
   const Triangles& tris = from.mesh.topology.triangles();
   constexpr int kBuckets = 128;
   std::vector<std::vector<int>> buckets(kBuckets * kBuckets);
@@ -141,9 +154,19 @@ std::vector<clone::ExpressionError> InterpolationFloor(
         m << b - a, c - a;
         const Vec2 w = m.inverse() * (q - a);
         if (w.minCoeff() < -1e-12 || w.sum() > 1 + 1e-12) continue;
-        result.row(v) = to.mesh.positions.row(v) +
-                        (1 - w.sum()) * d.row(tris(t, 0)) +
-                        w.x() * d.row(tris(t, 1)) + w.y() * d.row(tris(t, 2));
+        if (gradient_corrected) {
+          weights.clear();
+          clone::GradientCorrectedWeights(
+              stencil, from.mesh.positions,
+              {tris(t, 0), tris(t, 1), tris(t, 2)},
+              Vec3(1 - w.sum(), w.x(), w.y()), &weights);
+          result.row(v) = to.mesh.positions.row(v);
+          for (const auto& [u, x] : weights) result.row(v) += x * d.row(u);
+        } else {
+          result.row(v) = to.mesh.positions.row(v) +
+                          (1 - w.sum()) * d.row(tris(t, 0)) +
+                          w.x() * d.row(tris(t, 1)) + w.y() * d.row(tris(t, 2));
+        }
         break;
       }
     }
@@ -234,7 +257,8 @@ Case SynthCase(bool exact) {
     c.source_deltas.push_back(ha.expressions.deltas[i]);
     c.reference.push_back(hb.mesh.positions + hb.expressions.deltas[i]);
   }
-  c.interpolation_floor = InterpolationFloor(ha, hb);
+  c.interpolation_floor = InterpolationFloor(ha, hb, false);
+  c.gradient_floor = InterpolationFloor(ha, hb, true);
   return c;
 }
 
@@ -311,6 +335,13 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
     }
     r["interpolation_floor"]["mean_eq20"] =
         clone::Summarise(c.interpolation_floor).mean_percent_of_motion;
+  }
+  if (!c.gradient_floor.empty()) {
+    for (const auto& e : c.gradient_floor) {
+      r["gradient_floor"]["eq20"][e.name] = e.percent_of_motion;
+    }
+    r["gradient_floor"]["mean_eq20"] =
+        clone::Summarise(c.gradient_floor).mean_percent_of_motion;
   }
   if (c.true_source_point.rows() == c.target.num_vertices()) {
     // Where each target vertex is bound on the source (eq. 18) vs the truth.

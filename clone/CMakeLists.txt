@@ -9,6 +9,7 @@ exclone_add_library(NAME clone
     src/motion_adjustment.cpp
     src/lip_contact_line.cpp
     src/boundary_correspondence.cpp
+    src/motion_gradient.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
     src/landmark_search.cpp
