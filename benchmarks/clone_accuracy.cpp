@@ -296,6 +296,14 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "icp") o.icp_iterations = static_cast<int>(x);
   else if (k == "icp_plane") o.icp_point_to_plane = b;
   else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
+  else if (k == "gradient_boundary") o.gradient.boundary_vertices = b;
+  else if (k == "gradient_min_ratio") o.gradient.min_eigenvalue_ratio = x;
+  else if (k == "interpolation") {
+    if (v != "linear" && v != "gradient") return false;
+    o.interpolation = v == "gradient"
+                          ? clone::MotionInterpolation::kGradientCorrected
+                          : clone::MotionInterpolation::kLinear;
+  }
   else if (k == "estimator") {
     o.estimator = v == "jacobian"        ? clone::AdjustmentEstimator::kMorphJacobian
                   : v == "global-affine" ? clone::AdjustmentEstimator::kGlobalAffine
@@ -321,6 +329,8 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   r["reverse_far_hits"] = s.reverse_far_hits;
   r["lips"] = s.source_lips + "/" + s.target_lips;
   r["boundary"] = {s.num_boundary_loops, s.num_boundary_correspondences};
+  r["nonzeros"] = s.nonzeros;
+  r["gradient_fallback_vertices"] = s.gradient_fallback_vertices;
   std::vector<clone::ExpressionError> errors;
   for (std::size_t e = 0; e < c.expressions.size(); ++e) {
     const Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);

@@ -166,6 +166,15 @@ clone::CloneOptions Options(int k, int threads) {
   o.morph.affine = true;
   o.lip_points_in_morph = k >= 3;
   o.num_threads = threads;
+  // EXCLONE_BENCH_INTERPOLATION=linear|gradient overrides the default
+  // CloneOptions::interpolation (to measure both with the same binary).
+  if (const char* e = std::getenv("EXCLONE_BENCH_INTERPOLATION")) {
+    const std::string v = e;
+    if (v == "linear") o.interpolation = clone::MotionInterpolation::kLinear;
+    if (v == "gradient") {
+      o.interpolation = clone::MotionInterpolation::kGradientCorrected;
+    }
+  }
   return o;
 }
 

@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>  // aabb_tree.h uses AlignedBox3d without including it
 
 #include "exclone/clone/boundary_correspondence.h"
+#include "exclone/clone/motion_gradient.h"
 #include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -115,6 +116,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "lip_point_stride must be >= 1";
     return false;
   }
+  if (!gradient.Check(&w)) {
+    if (why) *why = "gradient: " + w;
+    return false;
+  }
   if (num_threads < 0) {
     if (why) *why = "num_threads must be >= 0";
     return false;
@@ -142,6 +147,7 @@ CloneOptions NaiveBaselineOptions() {
   o.use_lip_contact_line = false;
   o.boundary_loop_points = false;
   o.icp_iterations = 0;
+  o.interpolation = MotionInterpolation::kLinear;
   return o;
 }
 
@@ -156,6 +162,7 @@ CloneOptions PaperOptions() {
   o.lip_points_in_morph = true;
   o.boundary_loop_points = false;
   o.icp_iterations = 0;
+  o.interpolation = MotionInterpolation::kLinear;
   return o;
 }
 
@@ -252,6 +259,104 @@ CloneOperator::Matrix AssembleCloneMatrix(
           for (int c = 0; c < 3; ++c, ++k) {
             inner[k] = 3 * v + c;
             values[k] = static_cast<float>(b * transforms[v](a, c));
+          }
+        }
+      }
+    }
+  });
+  return m;
+}
+
+CloneOperator::Matrix AssembleCloneMatrix(
+    const MeshTopology& source_topology, const Vertices& source_positions,
+    const std::vector<SurfacePoint>& target_bindings,
+    const std::vector<Mat3>& transforms, const GradientStencil& stencil,
+    int num_threads, const std::vector<int>& source_labels,
+    const std::vector<int>& target_labels) {
+  const bool labelled =
+      !source_labels.empty() && target_labels.size() == target_bindings.size();
+  const int nt = static_cast<int>(target_bindings.size());
+  const int ns = source_topology.num_vertices();
+  const Triangles& tris = source_topology.triangles();
+  // Per target vertex, the 3×3 blocks by source vertex: corner k adds
+  // T_k times the scalar weights of b_k [m_k + ½ G_k (p − x_k)]
+  // (GradientCorrectedCornerWeights); blocks of one vertex are summed, then
+  // sorted by vertex. As in the linear assembly, computed twice (count,
+  // fill) into per-thread scratch.
+  struct Scratch {
+    std::vector<std::pair<int, double>> corner;
+    std::vector<std::pair<int, Mat3>> blocks;
+  };
+  auto rows = [&](int i, Scratch* sc) {
+    sc->blocks.clear();
+    const SurfacePoint& sp = target_bindings[i];
+    if (!sp.triangle.is_valid()) return 0;
+    Vec3 p = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      p += sp.barycentric[k] *
+           source_positions.row(tris(sp.triangle.value(), k)).transpose();
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(sp.triangle.value(), k);
+      const double b = sp.barycentric[k];
+      if (b == 0.0) continue;
+      // A lip-labelled target vertex never reaches a source vertex of the
+      // other lip (as its triangle does not): such a corner (a vertex
+      // beside the other lip's region, near a mouth corner) has G = 0.
+      bool other_lip = false;
+      if (labelled && target_labels[i] != 0) {
+        for (int k2 = stencil.offset[v]; k2 < stencil.offset[v + 1]; ++k2) {
+          other_lip |= source_labels[stencil.neighbor[k2]] == -target_labels[i];
+        }
+      }
+      if (other_lip) {
+        sc->corner.assign(1, {v, b});
+      } else {
+        GradientCorrectedCornerWeights(stencil, source_positions, v, b, p,
+                                       &sc->corner);
+      }
+      for (const auto& [u, w] : sc->corner) {
+        if (w == 0.0) continue;
+        auto it = std::find_if(sc->blocks.begin(), sc->blocks.end(),
+                               [u = u](const auto& e) { return e.first == u; });
+        if (it == sc->blocks.end()) {
+          sc->blocks.emplace_back(u, w * transforms[v]);
+        } else {
+          it->second += w * transforms[v];
+        }
+      }
+    }
+    std::sort(sc->blocks.begin(), sc->blocks.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    return static_cast<int>(sc->blocks.size());
+  };
+  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
+                          3 * static_cast<Eigen::Index>(ns));
+  int* outer = m.outerIndexPtr();
+  outer[0] = 0;
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Scratch sc;
+    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * rows(i, &sc);
+  });
+  for (int i = 0; i < nt; ++i) {
+    const int n = outer[3 * i + 1];
+    outer[3 * i + 1] = outer[3 * i] + n;
+    outer[3 * i + 2] = outer[3 * i + 1] + n;
+    outer[3 * i + 3] = outer[3 * i + 2] + n;
+  }
+  m.resizeNonZeros(outer[3 * nt]);
+  int* inner = m.innerIndexPtr();
+  float* values = m.valuePtr();
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Scratch sc;
+    for (int i = begin; i < end; ++i) {
+      rows(i, &sc);
+      for (int a = 0; a < 3; ++a) {
+        int k = outer[3 * i + a];
+        for (const auto& [v, block] : sc.blocks) {
+          for (int c = 0; c < 3; ++c, ++k) {
+            inner[k] = 3 * v + c;
+            values[k] = static_cast<float>(block(a, c));
           }
         }
       }
@@ -770,8 +875,27 @@ class CloneBuilder {
     const auto start = Clock::now();
     // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
     // tens of MB of fresh pages otherwise).
-    CloneOperator::Matrix m = AssembleCloneMatrix(
-        source_.topology, op_.bindings_, op_.transforms_, o_.num_threads);
+    auto assemble = [&]() -> CloneOperator::Matrix {
+      if (o_.interpolation != MotionInterpolation::kGradientCorrected) {
+        return AssembleCloneMatrix(source_.topology, op_.bindings_,
+                                   op_.transforms_, o_.num_threads);
+      }
+      // Source lip labels keep every gradient on its own lip (the mesh's
+      // 1-ring already stops at an open slit and at duplicated lip lines;
+      // the labels also exclude a mouth corner touching both).
+      const GradientStencil stencil = ComputeGradientStencil(
+          source_.topology, source_.positions, o_.gradient,
+          op_.source_labels_);
+      for (int v = 0; v < stencil.num_vertices(); ++v) {
+        s_.gradient_fallback_vertices +=
+            stencil.offset[v + 1] == stencil.offset[v];
+      }
+      return AssembleCloneMatrix(source_.topology, source_.positions,
+                                 op_.bindings_, op_.transforms_, stencil,
+                                 o_.num_threads, op_.source_labels_,
+                                 op_.target_labels_);
+    };
+    CloneOperator::Matrix m = assemble();
     op_.matrix_.swap(m);
     op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;

@@ -30,7 +30,8 @@ Mat3 GradientStencil::Gradient(const Vertices& motion, int i) const {
 
 GradientStencil ComputeGradientStencil(const MeshTopology& topology,
                                        const Vertices& positions,
-                                       const GradientStencilOptions& options) {
+                                       const GradientStencilOptions& options,
+                                       const std::vector<int>& side_labels) {
   std::string why;
   if (!options.Check(&why)) {
     throw InvalidInputError("gradient stencil: " + why);
@@ -42,15 +43,37 @@ GradientStencil ComputeGradientStencil(const MeshTopology& topology,
                             " positions for " + std::to_string(n) +
                             " vertices");
   }
+  if (!side_labels.empty() && static_cast<int>(side_labels.size()) != n) {
+    throw InvalidInputError("gradient stencil: " +
+                            std::to_string(side_labels.size()) +
+                            " side labels for " + std::to_string(n) +
+                            " vertices");
+  }
   const Vertices normals = VertexNormals(topology, positions);
   GradientStencil s;
   s.offset.reserve(static_cast<std::size_t>(n) + 1);
+  std::vector<char> boundary(static_cast<std::size_t>(n), 0);
+  if (!options.boundary_vertices) {
+    for (const Edge& e : topology.edges()) {
+      if (e.num_faces == 1) boundary[e.v0] = boundary[e.v1] = 1;
+    }
+  }
   std::vector<Eigen::Vector2d> a;
+  std::vector<int> ring;
   for (int i = 0; i < n; ++i) {
-    const IndexRange ring = topology.VertexNeighbors(VertexId(i));
+    ring.clear();
+    bool upper = false, lower = false;
+    const int side = side_labels.empty() ? 0 : side_labels[i];
+    for (int j : topology.VertexNeighbors(VertexId(i))) {
+      const int sj = side_labels.empty() ? 0 : side_labels[j];
+      upper |= sj > 0;
+      lower |= sj < 0;
+      if (side * sj >= 0) ring.push_back(j);
+    }
     const Vec3 xi = positions.row(i).transpose();
     Vec3 nrm = normals.row(i).transpose();
-    if (!(nrm.norm() > 0) || ring.size() < 2) {
+    if (!(nrm.norm() > 0) || ring.size() < 2 || boundary[i] ||
+        (side == 0 && upper && lower)) {
       s.offset.push_back(static_cast<int>(s.neighbor.size()));
       continue;
     }

@@ -26,6 +26,7 @@
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/lip_contact_line.h"
 #include "exclone/clone/motion_adjustment.h"
+#include "exclone/clone/motion_gradient.h"
 #include "exclone/clone/rbf_morph.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_topology.h"
@@ -54,6 +55,24 @@ enum class AdjustmentEstimator {
   /// decomposition as above). Follows a global rotation and anisotropic
   /// scale of the target and nothing local. Not in the paper.
   kGlobalAffine,
+};
+
+/// How the source motion is interpolated inside the source triangle a
+/// target vertex is bound to (eq. 18).
+enum class MotionInterpolation {
+  /// The paper: m_t = Σ_k b_k T_k m_k over the triangle's 3 vertices.
+  kLinear,
+  /// m_t = Σ_k b_k T_k [m_k + ½ G_k (p − x_k)], p = Σ_k b_k x_k the bound
+  /// point on the source neutral triangle, x_k its vertices, G_k the
+  /// motion's surface gradient at x_k (3×3, least squares over the 1-ring
+  /// edges in the tangent plane, G_k n_k = 0; motion_gradient.h). Exact for
+  /// quadratic fields where G is exact (linear interpolation errs by
+  /// +½ Σ b_k d_kᵀ H d_k, the Taylor blend by −½ of it). Still linear in
+  /// the motion: each row reaches the 1-rings of the triangle's vertices.
+  /// Vertices whose 1-ring spans fewer than two tangent directions, and
+  /// mouth corners touching both lips, have G = 0; no gradient takes a
+  /// neighbour from the other lip (lip labels). Not in the paper.
+  kGradientCorrected,
 };
 
 struct CloneOptions {
@@ -113,6 +132,10 @@ struct CloneOptions {
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
   std::string lip_corner_left = "mouth_corner_left";
+  /// Interpolation of the source motion inside the bound triangle.
+  MotionInterpolation interpolation = MotionInterpolation::kLinear;
+  /// The 1-ring gradients of kGradientCorrected.
+  GradientStencilOptions gradient;
   /// Threads for the build (0: one per hardware thread). The operator does
   /// not depend on it (every per-vertex result has its own slot).
   int num_threads = 0;
@@ -158,6 +181,8 @@ struct CloneSummary {
   int lip_contact_vertices = 0;  ///< target vertices the lip contact moves
   MotionAdjustmentSummary adjustment;
   std::size_t nonzeros = 0;
+  /// kGradientCorrected: source vertices without a gradient (G = 0).
+  int gradient_fallback_vertices = 0;
   std::vector<std::string> warnings;  ///< also sent to LogWarning
   // Wall-clock seconds per stage.
   double seconds_validation = 0, seconds_morph = 0, seconds_projection = 0, seconds_lips = 0,
@@ -283,5 +308,22 @@ CloneOperator::Matrix AssembleCloneMatrix(
     const MeshTopology& source_topology,
     const std::vector<SurfacePoint>& target_bindings,
     const std::vector<Mat3>& transforms, int num_threads = 0);
+
+/// The gradient-corrected operator (MotionInterpolation::kGradientCorrected):
+/// rows 3i..3i+2 = Σ_k b_k T_{v_k} [E_{v_k} + ½ Σ_j s_kj (E_j − E_{v_k})],
+/// s_kj = g_{v_k j}·(p − x_{v_k}), E_v the 3×3 identity at the columns of
+/// source vertex v; blocks of the same vertex merged, columns sorted.
+/// \param source_positions the source neutral (#source×3) the stencil was
+///        built on.
+/// \param source_labels, target_labels lip labels (+1 upper, −1 lower, 0)
+///        or empty: a corner whose stencil reaches a source vertex labelled
+///        opposite to the target vertex is interpolated linearly, so no row
+///        of a lip vertex has a column of the other lip.
+CloneOperator::Matrix AssembleCloneMatrix(
+    const MeshTopology& source_topology, const Vertices& source_positions,
+    const std::vector<SurfacePoint>& target_bindings,
+    const std::vector<Mat3>& transforms, const GradientStencil& stencil,
+    int num_threads = 0, const std::vector<int>& source_labels = {},
+    const std::vector<int>& target_labels = {});
 
 }  // namespace exclone::clone

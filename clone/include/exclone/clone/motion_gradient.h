@@ -47,6 +47,12 @@ struct GradientStencilOptions {
   /// its tangent-plane edge scatter Σ a aᵀ is below this fraction of the
   /// larger.
   double min_eigenvalue_ratio = 1e-3;
+  /// Give boundary vertices (on an edge with one face: a neck cut, an eye
+  /// opening, an open slit, a duplicated lip line) a stencil from their
+  /// one-sided 1-ring. false (default): G = 0 there (linear interpolation;
+  /// measured better on issue 3 cases 2–4: one-sided fits at eyelid margins
+  /// and lip lines extrapolate).
+  bool boundary_vertices = false;
 
   bool Check(std::string* why = nullptr) const;
 };
@@ -55,11 +61,17 @@ struct GradientStencilOptions {
 /// Each vertex uses the mesh's own 1-ring (VertexNeighbors), so gradients
 /// never reach across an open slit or between the copies of a duplicated
 /// vertex line.
+/// \param side_labels empty, or per vertex +1 / −1 / 0 (the lip labels of
+///        LabelLipRegions): a labelled vertex ignores neighbours with the
+///        opposite label, and an unlabelled vertex with neighbours of both
+///        labels (a mouth corner) gets no stencil, so no gradient mixes the
+///        upper and the lower lip.
 /// \pre positions.rows() == topology.num_vertices(), finite.
 /// \throws InvalidInputError if the sizes differ or the options are invalid.
 GradientStencil ComputeGradientStencil(const MeshTopology& topology,
                                        const Vertices& positions,
-                                       const GradientStencilOptions& options = {});
+                                       const GradientStencilOptions& options = {},
+                                       const std::vector<int>& side_labels = {});
 
 /// Scalar weights w_v of the gradient-corrected interpolation at
 /// p = Σ_k b_k x_k on triangle `corners`: m(p) = Σ_v w_v m_v. Appended to
