@@ -1235,7 +1235,11 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   r.Get(&ns);
   r.Get(&nt);
   r.Get(&nnz);
-  if (ns <= 0 || nt <= 0 || nnz < 0 || nnz > 27LL * nt ||
+  // At most every entry of the 3·nt × 3·ns matrix, int32-indexable (a
+  // linear operator has ≤ 27 per target vertex, a gradient-corrected one
+  // the 1-rings of its triangle); the file-size test bounds the allocation.
+  if (ns <= 0 || nt <= 0 || nnz < 0 || nnz > 2147483647LL ||
+      nnz / (3LL * nt) > 3LL * ns ||
       (3LL * nt + 1) * 4 + nnz * 8 + (ns + nt) * 24LL > static_cast<long long>(r.size())) {
     throw IoError(name + ": inconsistent sizes in the header (source " +
                   std::to_string(ns) + ", target " + std::to_string(nt) +

@@ -257,5 +257,162 @@ TEST(MotionGradient, DegenerateRingsAndBadInputs) {
                InvalidInputError);
 }
 
+// A smooth motion over the test heads (mesh units ~0.1–0.5), as in
+// clone_operator_test.cpp.
+Vertices SmoothMotion(const Vertices& p) {
+  Vertices m(p.rows(), 3);
+  for (int i = 0; i < p.rows(); ++i) {
+    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
+    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
+                                  0.1 + 0.05 * std::sin(0.4 * z));
+  }
+  return m;
+}
+
+CloneOptions Corrected() {
+  CloneOptions o;
+  o.interpolation = MotionInterpolation::kGradientCorrected;
+  return o;
+}
+
+// The operator's rows are Σ_k b_k T_k [m_k + ½ G_k (p − x_k)] (the formula
+// written out from the bindings, the transforms and the stencil's G); the
+// rows have more than 3 source vertices, so Apply is the CSR product; Save
+// and Load keep it; on a self-clone (every binding at a vertex, p = x_k) the
+// correction vanishes and the motion is reproduced.
+TEST(GradientCorrectedOperator, RowsAreTheFormulaAndSurviveSaveAndLoad) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  CloneSummary s;
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh, L), Corrected(), &s);
+  EXPECT_EQ(op.compact_bytes(), 0u);
+  EXPECT_GT(s.nonzeros, 27u * dst.mesh.num_vertices());
+  const GradientStencil st = ComputeGradientStencil(src.mesh.topology, src.mesh.positions);
+  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Triangles& tris = src.mesh.topology.triangles();
+  Vertices expected(dst.mesh.num_vertices(), 3);
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const SurfacePoint& b = op.target_bindings()[i];
+    ASSERT_TRUE(b.triangle.is_valid());
+    Vec3 p = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      p += b.barycentric[k] * src.mesh.positions.row(tris(b.triangle.value(), k)).transpose();
+    }
+    Vec3 mt = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(b.triangle.value(), k);
+      const Vec3 d = p - src.mesh.positions.row(v).transpose();
+      mt += b.barycentric[k] * (op.transforms()[v] *
+                                (m.row(v).transpose() + 0.5 * st.Gradient(m, v) * d));
+    }
+    expected.row(i) = mt.transpose();
+  }
+  const Vertices got = op.ApplyMotion(m, /*lip_contact=*/false);
+  EXPECT_TRUE(test::MatrixNear(got, expected, 1e-5));
+  // Apply is the CSR product.
+  const Eigen::VectorXf x =
+      Eigen::Map<const Eigen::VectorXd>(m.data(), m.size()).cast<float>();
+  Eigen::VectorXf y(3 * dst.mesh.num_vertices());
+  op.Apply(x.data(), y.data());
+  const Eigen::VectorXf csr = op.matrix() * x;
+  EXPECT_LE((y - csr).cwiseAbs().maxCoeff(), 1e-6f);
+  const auto path = test::CreateTestDir() / "gradient_op.bin";
+  op.Save(path);
+  const CloneOperator back = CloneOperator::Load(path);
+  EXPECT_EQ(back.matrix().nonZeros(), op.matrix().nonZeros());
+  EXPECT_TRUE(test::MatrixNear(back.ApplyMotion(m), op.ApplyMotion(m), 0));
+
+  const CloneOperator self = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), src.mesh,
+      test::TestHeadLandmarks(src.mesh), Corrected());
+  EXPECT_TRUE(test::MatrixNear(self.ApplyMotion(m), m, 1e-5));
+}
+
+// Cross-tessellation of the same analytic head (T ≈ I): the motion cloned
+// onto the finer target against the field evaluated at the target
+// vertices (the truth), corrected vs linear.
+TEST(GradientCorrectedOperator, CrossTessellationIsCloserToTheTruth) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false);
+  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
+  const LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
+  CloneOptions linear;
+  const CloneOperator a = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, linear);
+  const CloneOperator b = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, Corrected());
+  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices truth = SmoothMotion(dst.mesh.positions);
+  const double el = (a.ApplyMotion(m) - truth).rowwise().norm().mean();
+  const double eg = (b.ApplyMotion(m) - truth).rowwise().norm().mean();
+  // Measured: 3.9e-3 linear, 8.0e-4 corrected (the rest: the binding and
+  // T, the same in both).
+  EXPECT_LT(eg, 0.3 * el);
+}
+
+// Closed mouth (duplicated contact line): with the 1-ring weights no row
+// of an upper-lip target vertex may reach a lower-lip source vertex or vice
+// versa (truth from the construction of the heads, as in
+// clone_operator_test.cpp), a jaw-opening motion keeps the upper lip still,
+// and the lip contact still separates crossing lips.
+TEST(GradientCorrectedOperator, LipsStaySeparatedOnAClosedMouth) {
+  const test::TestHead src = test::MakeTestHead(24, 32, true, 4);
+  const test::TestHead dst = test::MakeTestHead(30, 40, true, 5, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  CloneSummary s;
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh, L), Corrected(), &s);
+  ASSERT_EQ(s.source_lips, "duplicated");
+  ASSERT_EQ(s.target_lips, "duplicated");
+  EXPECT_EQ(op.compact_bytes(), 0u);
+  auto side = [](const test::TestHead& h, int v) {
+    if (v >= h.num_original_vertices) return -1;  // a lower-lip copy
+    if (v == 0 || v == h.num_original_vertices - 1) return 0;
+    const int i = 1 + (v - 1) / h.sectors, j = (v - 1) % h.sectors;
+    if (std::abs(h.SignedSector(j)) > h.mouth_half_width - 1) return 0;
+    if (i >= h.mouth_ring - 1 && i <= h.mouth_ring) return 1;
+    if (i > h.mouth_ring && i <= h.mouth_ring + 2) return -1;
+    return 0;
+  };
+  const auto& M = op.matrix();
+  int checked = 0;
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const int ts = side(dst, i);
+    if (ts == 0) continue;
+    for (CloneOperator::Matrix::InnerIterator it(M, 3 * i); it; ++it) {
+      const int v = it.col() / 3;
+      ASSERT_NE(side(src, v), -ts)
+          << "target " << (ts > 0 ? "upper" : "lower") << "-lip vertex " << i
+          << " is driven by source vertex " << v << " of the other lip";
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+  Vertices m = Vertices::Zero(src.mesh.num_vertices(), 3);
+  for (int v = 0; v < src.mesh.num_vertices(); ++v) {
+    const Vec3 p = src.mesh.positions.row(v).transpose();
+    const bool lower = v >= src.num_original_vertices || (p.y() < -1e-9 && p.z() > 0);
+    if (lower) m(v, 1) = -0.5;
+  }
+  const Vertices mt = op.ApplyMotion(m);
+  for (int j = -(dst.mouth_half_width - 2); j <= dst.mouth_half_width - 2; ++j) {
+    const int upper = dst.Id(dst.mouth_ring, j);
+    EXPECT_LT(mt.row(upper).norm(), 0.05) << "upper lip vertex " << upper;
+  }
+  ASSERT_FALSE(op.lip_contact().empty());
+  const Vertices& t0 = dst.mesh.positions;
+  const double width = (t0.row(op.target_lips().corner_left) -
+                        t0.row(op.target_lips().corner_right)).norm();
+  const LipSeparation linear = MeasureLipSeparation(
+      t0 + op.ApplyMotion(-m, /*lip_contact=*/false), op.target_lips());
+  const LipSeparation contact =
+      MeasureLipSeparation(t0 + op.ApplyMotion(-m), op.target_lips());
+  ASSERT_TRUE(linear.valid && contact.valid);
+  EXPECT_LT(linear.min, -0.3);
+  EXPECT_GE(contact.min, -0.005 * width);
+}
+
 }  // namespace
 }  // namespace exclone::clone
