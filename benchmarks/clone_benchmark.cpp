@@ -365,6 +365,175 @@ BENCHMARK(BM_CloneApply)
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
+// A prototype (not in the library) of a factored apply for
+// MotionInterpolation::kGradientCorrected, to size the kernel the CSR
+// fallback leaves on the table: per frame, first per *source* vertex
+// a_v = T_v m_v and H_v = T_v G_v (G_v = Σ_j (m_j − m_v) g_vjᵀ), then per
+// target vertex y = Σ_k b_k a_{v_k} + H_{v_k} c_k with c_k = ½ b_k (p − x_k)
+// (0 where the assembly interpolates that corner linearly). Scalar float
+// loops; `max_relative_difference` compares it with the operator's own
+// CSR product.
+struct FactoredGradientApply {
+  int ns = 0, nt = 0;
+  std::vector<int> off, nbr;  // stencil CSR
+  std::vector<float> g;       // 3 per stencil entry
+  std::vector<float> T;       // 9 per source vertex
+  std::vector<int> v;         // 3 per target vertex
+  std::vector<float> w;       // per target vertex and corner: b, c (4)
+  std::vector<float> a, H;    // per source vertex: 3, 9 (scratch)
+
+  FactoredGradientApply(const clone::CloneOperator& op, const Mesh& source) {
+    ns = source.num_vertices();
+    nt = op.num_target_vertices();
+    const clone::GradientStencil st = clone::ComputeGradientStencil(
+        source.topology, source.positions, {}, op.source_lip_labels());
+    off = st.offset;
+    nbr = st.neighbor;
+    for (const Vec3& x : st.weight) {
+      for (int c = 0; c < 3; ++c) g.push_back(static_cast<float>(x[c]));
+    }
+    for (const Mat3& t : op.transforms()) {
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) T.push_back(static_cast<float>(t(r, c)));
+    }
+    const Triangles& tris = source.topology.triangles();
+    const auto& sl = op.source_lip_labels();
+    const auto& tl = op.target_lip_labels();
+    v.assign(3 * static_cast<std::size_t>(nt), 0);
+    w.assign(12 * static_cast<std::size_t>(nt), 0.0f);
+    for (int i = 0; i < nt; ++i) {
+      const SurfacePoint& sp = op.target_bindings()[i];
+      if (!sp.triangle.is_valid()) continue;
+      Vec3 p = Vec3::Zero();
+      for (int k = 0; k < 3; ++k) {
+        p += sp.barycentric[k] *
+             source.positions.row(tris(sp.triangle.value(), k)).transpose();
+      }
+      for (int k = 0; k < 3; ++k) {
+        const int u = tris(sp.triangle.value(), k);
+        const double b = sp.barycentric[k];
+        bool other = false;
+        if (!tl.empty() && !sl.empty() && tl[i] != 0) {
+          for (int q = st.offset[u]; q < st.offset[u + 1]; ++q) {
+            other |= sl[st.neighbor[q]] == -tl[i];
+          }
+        }
+        const Vec3 c = other ? Vec3::Zero().eval()
+                             : (0.5 * b * (p - source.positions.row(u).transpose())).eval();
+        v[3 * i + k] = u;
+        float* wi = &w[12 * static_cast<std::size_t>(i) + 4 * k];
+        wi[0] = static_cast<float>(b);
+        for (int d = 0; d < 3; ++d) wi[1 + d] = static_cast<float>(c[d]);
+      }
+    }
+    a.resize(3 * static_cast<std::size_t>(ns));
+    H.resize(9 * static_cast<std::size_t>(ns));
+  }
+
+  std::size_t bytes() const {
+    return (nbr.size() + off.size()) * sizeof(int) + g.size() * sizeof(float) +
+           T.size() * sizeof(float) + v.size() * sizeof(int) +
+           w.size() * sizeof(float) + (a.size() + H.size()) * 2 * sizeof(float) +
+           (3 * static_cast<std::size_t>(ns) + 3 * static_cast<std::size_t>(nt)) *
+               sizeof(float);
+  }
+
+  void Apply(const float* x, float* y) {
+    for (int s = 0; s < ns; ++s) {
+      const float* ms = x + 3 * s;
+      float G[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+      for (int q = off[s]; q < off[s + 1]; ++q) {
+        const float* mj = x + 3 * nbr[q];
+        const float* gq = &g[3 * static_cast<std::size_t>(q)];
+        for (int r = 0; r < 3; ++r) {
+          const float dm = mj[r] - ms[r];
+          G[3 * r] += dm * gq[0];
+          G[3 * r + 1] += dm * gq[1];
+          G[3 * r + 2] += dm * gq[2];
+        }
+      }
+      const float* t = &T[9 * static_cast<std::size_t>(s)];
+      float* as = &a[3 * static_cast<std::size_t>(s)];
+      float* hs = &H[9 * static_cast<std::size_t>(s)];
+      for (int r = 0; r < 3; ++r) {
+        as[r] = t[3 * r] * ms[0] + t[3 * r + 1] * ms[1] + t[3 * r + 2] * ms[2];
+        for (int c = 0; c < 3; ++c) {
+          hs[3 * r + c] = t[3 * r] * G[c] + t[3 * r + 1] * G[3 + c] + t[3 * r + 2] * G[6 + c];
+        }
+      }
+    }
+    for (int i = 0; i < nt; ++i) {
+      float out[3] = {0, 0, 0};
+      for (int k = 0; k < 3; ++k) {
+        const int u = v[3 * i + k];
+        const float* wi = &w[12 * static_cast<std::size_t>(i) + 4 * k];
+        const float* au = &a[3 * static_cast<std::size_t>(u)];
+        const float* hu = &H[9 * static_cast<std::size_t>(u)];
+        for (int r = 0; r < 3; ++r) {
+          out[r] += wi[0] * au[r] + hu[3 * r] * wi[1] + hu[3 * r + 1] * wi[2] +
+                    hu[3 * r + 2] * wi[3];
+        }
+      }
+      y[3 * i] = out[0];
+      y[3 * i + 1] = out[1];
+      y[3 * i + 2] = out[2];
+    }
+  }
+};
+
+std::map<int, std::unique_ptr<clone::CloneOperator>>& GradientOps() {
+  static std::map<int, std::unique_ptr<clone::CloneOperator>> m;
+  return m;
+}
+
+// Args: case. The gradient-corrected operator of the case (whatever
+// EXCLONE_BENCH_INTERPOLATION says), applied by the factored prototype.
+void BM_GradientFactoredApply(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  Case* c = GetCase(k);
+  if (!c) {
+    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
+    return;
+  }
+  auto& op = GradientOps()[k];
+  if (!op) {
+    clone::CloneOptions o = Options(k, 0);
+    o.interpolation = clone::MotionInterpolation::kGradientCorrected;
+    op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
+        Data().source, c->source_landmarks, c->target, c->target_landmarks, o));
+  }
+  FactoredGradientApply f(*op, Data().source);
+  const auto& m = op->matrix();
+  std::vector<float> x(static_cast<std::size_t>(m.cols())), y(static_cast<std::size_t>(m.rows()));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.01f * static_cast<float>(i % 97);
+  auto apply = [&] {
+    f.Apply(x.data(), y.data());
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+  };
+  for (auto _ : state) apply();
+  double best = 1e30;
+  const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / static_cast<double>(f.bytes())));
+  for (int round = 0; round < 15; ++round) best = std::min(best, MeanSecondsPerCall(apply, reps));
+  const Eigen::VectorXf ref = m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
+  const float diff =
+      (Eigen::Map<const Eigen::VectorXf>(y.data(), m.rows()) - ref).cwiseAbs().maxCoeff();
+  state.SetLabel(c->name + " gradient factored");
+  state.counters["target_vertices"] = op->num_target_vertices();
+  state.counters["bytes_per_frame"] = static_cast<double>(f.bytes());
+  state.counters["frames_per_second"] =
+      benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["best_frames_per_second"] = 1.0 / best;
+  state.counters["max_relative_difference"] = diff / ref.cwiseAbs().maxCoeff();
+  state.counters["load_average_1min"] = LoadAverage();
+}
+BENCHMARK(BM_GradientFactoredApply)
+    ->DenseRange(0, 2)
+    ->Arg(4)
+    ->Arg(5)
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
 }  // namespace
 
 BENCHMARK_MAIN();
