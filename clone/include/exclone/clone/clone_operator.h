@@ -239,7 +239,8 @@ class CloneOperator {
   /// indices (int32) and the combined 3×9 row block [b1·T1 | b2·T2 | b3·T3]
   /// (float), 120 bytes, interleaved in blocks of 8 vertices (the last
   /// block padded; 4 bytes per block for a flag word, plus alignment). 0 when the matrix does not have the
-  /// one-triangle-per-vertex structure (a foreign file) and Apply falls back
+  /// one-triangle-per-vertex structure (a foreign file, or the rows of
+  /// MotionInterpolation::kGradientCorrected) and Apply falls back
   /// to the CSR product.
   std::size_t compact_bytes() const {
     return compact_.size() * sizeof(CompactBlock);
