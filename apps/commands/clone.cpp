@@ -21,7 +21,7 @@ int RunClone(int argc, char** argv) {
   bool affine = false, naive = false, no_lips = false, no_projection = false,
        no_direction = false, no_magnitude = false, closest = false;
   double lambda = -1;
-  std::string estimator;
+  std::string estimator, interpolation;
   bool paper = false, pure = false, cylindrical = false, no_loops = false;
   bool no_lip_points = false, gcv = false;
   int icp_iterations = -1, icp_samples = 0;
@@ -80,6 +80,11 @@ int RunClone(int argc, char** argv) {
                  "jacobian (polar split of the RBF morph's Jacobian) or none "
                  "(copy the motion)")
       ->check(CLI::IsMember({"paper", "jacobian", "global-affine", "none"}));
+  app.add_option("--interpolation", interpolation,
+                 "motion inside a source triangle: linear (default, barycentric, "
+                 "eq. 18) or gradient (barycentric plus half the 1-ring motion "
+                 "gradients: smoother on dense targets, a larger operator)")
+      ->check(CLI::IsMember({"linear", "gradient"}));
   app.add_option("--jacobian-smoothing", jacobian_smoothing,
                  "1-ring smoothing passes of the Jacobians (--estimator jacobian)");
   app.add_flag("--no-projection", no_projection,
@@ -136,6 +141,11 @@ int RunClone(int argc, char** argv) {
   } else if (estimator == "none") {
     o.clone.adjustment.adjust_direction = false;
     o.clone.adjustment.adjust_magnitude = false;
+  }
+  if (interpolation == "gradient") {
+    o.clone.interpolation = clone::MotionInterpolation::kGradientCorrected;
+  } else if (interpolation == "linear") {
+    o.clone.interpolation = clone::MotionInterpolation::kLinear;
   }
   o.clone.jacobian_smoothing_passes = jacobian_smoothing;
   if (no_projection) o.clone.project_source = false;

@@ -63,5 +63,47 @@ TEST(Cli, InfoNamesTheFileOfABrokenMesh) {
   }
 }
 
+// `exclone clone --interpolation gradient` end to end: built-in head,
+// regular → jittered tessellation, scored by `exclone evaluate` against the
+// analytic expressions evaluated on the jittered head (independent of the
+// operator). The gradient-corrected motion must beat the linear one there
+// (clone/README.md, exact landmarks: 1.6 % against 3.3 % mean eq. 20).
+TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
+  const auto dir = test::CreateTestDir();
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
+  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  auto mean_eq20 = [&](const std::string& interpolation) {
+    const std::string out = (dir / ("out_" + interpolation)).string();
+    EXPECT_EQ(RunCommand("clone", {"--source", a + "/head.obj", "--source-landmarks",
+                                   a + "/landmarks.json", "--target", b + "/head.obj",
+                                   "--target-landmarks", b + "/landmarks.json",
+                                   "--blendshapes", a + "/expressions", "--out", out,
+                                   "--interpolation", interpolation}),
+              0);
+    ::testing::internal::CaptureStdout();
+    const int rc = RunCommand("evaluate", {"--result", out, "--reference",
+                                           b + "/expressions", "--mesh",
+                                           b + "/head.obj", "--json"});
+    const std::string text = ::testing::internal::GetCapturedStdout();
+    EXPECT_EQ(rc, 0);
+    return nlohmann::json::parse(text);
+  };
+  const nlohmann::json linear = mean_eq20("linear");
+  const nlohmann::json gradient = mean_eq20("gradient");
+  ASSERT_TRUE(linear.contains("mean_eq20_percent") && gradient.contains("mean_eq20_percent"));
+  const double el = linear["mean_eq20_percent"], eg = gradient["mean_eq20_percent"];
+  // Measured 2026-12-13 with the nearest-vertex landmarks `synth head`
+  // writes: linear 8.39 %, gradient 7.55 %. The brow bumps, narrower than
+  // a few source triangles, are where linear interpolation loses most.
+  EXPECT_LT(eg, el);
+  const auto& brow_l = linear["expressions"][0];
+  const auto& brow_g = gradient["expressions"][0];
+  ASSERT_EQ(brow_l["name"], "brow_furrow");
+  ASSERT_EQ(brow_g["name"], "brow_furrow");
+  EXPECT_LT(brow_g["eq20_percent"].get<double>(),
+            0.75 * brow_l["eq20_percent"].get<double>());
+}
+
 }  // namespace
 }  // namespace exclone::cli
