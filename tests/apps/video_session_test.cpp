@@ -14,13 +14,15 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <string>
+#include <unistd.h>
 
 #include "commands/synth_video.h"
 #include "commands/video_eval.h"
 #include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 namespace exclone::cli {
 namespace {
@@ -210,7 +212,10 @@ DenseErrors SolveBoth(const SynthVideoResult& session,
   std::cout << "[rendered session] dense error / motion: two cameras "
             << 100 * e.two_cameras << " %, monocular " << 100 * e.monocular
             << " %; monocular reprojection RMS " << e.reprojection_px << " px, "
-            << mono.num_rejected_samples << " samples rejected\n";
+            << mono.num_rejected_samples << " samples rejected; per-actor "
+            << "neutral " << solve::MonocularNeutralName(mono.neutral_mode)
+            << " frame " << mono.neutral_frame << ", RMS |u0| "
+            << mono.rms_neutral_offset_mm << " mm\n";
   return e;
 }
 
@@ -224,14 +229,15 @@ TEST_F(VideoSession, MonocularAndTwoCameraSolvesRunOnTrackedVideo) {
 }
 
 // Target not met: on this small session (480×360, 31 frames) the dense
-// error against the truth is 60.5 % (two cameras) and 84.4 %
-// (monocular) with both the tracker that no longer swaps tracks and
-// SolveTake's trajectory smoothing (each alone: 86 % / 84 % and 61.3 % /
-// 117.8 %; 148 % / 126 % when this was first measured): the remaining 2D
-// errors (max 13–16 px: two dots merging into one blob and separating
-// swapped, dots at the silhouette) still bend the face. With the truth's
-// own markers the solves score 29 % (3D) and 74 % (monocular) on
-// recordings/video (README there). Run with
+// error against the truth is 60.5 % (two cameras) and 82.2 %
+// (monocular with the per-actor neutral, auto: centred on frame 29,
+// RMS |u0| 1.29 mm of tracking bias; 84.4 % with it off) with both the tracker
+// that no longer swaps tracks and SolveTake's trajectory smoothing (each alone:
+// 86 % / 84 % and 61.3 % / 117.8 %; 148 % / 126 % when this was first
+// measured): the remaining 2D errors (max 13–16 px: two dots merging into one
+// blob and separating swapped, dots at the silhouette) still bend the face.
+// With the truth's own markers the solves score 29 % (3D) and 74 % (monocular)
+// on recordings/video (README there). Run with
 // --gtest_also_run_disabled_tests to measure.
 TEST_F(VideoSession, DISABLED_DenseErrorBeatsTheNeutralFace) {
   EXCLONE_REQUIRE_DISPLAY();
@@ -254,6 +260,39 @@ TEST_F(VideoSession, CliSolveMonocularAndBadCalibration) {
             0);
   EXPECT_TRUE(std::filesystem::exists(out / "animation.pc2"));
   EXPECT_TRUE(std::filesystem::exists(out / "summary.json"));
+  {
+    std::ifstream in(out / "summary.json");
+    const std::string text((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"mode\": \"auto\""), std::string::npos);
+  }
+  // The per-actor neutral from a given frame, and one outside the take.
+  EXPECT_EQ(RunCommand("solve-monocular",
+                       {"--tracks2d", tracks, "--camera",
+                        session_->calibration.string(), "--source",
+                        session_->head.string(), "--map",
+                        session_->solve_map.string(), "--neutral-frame", "0",
+                        "--out", (*dir_ / "mono_frame0").string()}),
+            0);
+  {
+    std::ifstream in(*dir_ / "mono_frame0" / "summary.json");
+    const std::string text((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"mode\": \"frame\""), std::string::npos);
+    EXPECT_NE(text.find("\"frame\": 0,"), std::string::npos);
+  }
+  try {
+    RunCommand("solve-monocular",
+               {"--tracks2d", tracks, "--camera",
+                session_->calibration.string(), "--source",
+                session_->head.string(), "--map", session_->solve_map.string(),
+                "--neutral-frame", "100000", "--out", out.string()});
+    ADD_FAILURE() << "no error for a neutral frame outside the take";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("neutral frame 100000"),
+              std::string::npos)
+        << e.what();
+  }
   // A camera index the rig does not have.
   EXPECT_THROW(
       RunCommand(
