@@ -15,6 +15,10 @@
 #include <sstream>
 #include <thread>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include <Eigen/QR>
 
 #include <Eigen/Geometry>  // aabb_tree.h uses AlignedBox3d without including it
@@ -852,6 +856,9 @@ void CloneOperator::BuildCompact(int num_threads) {
   const float* val = matrix_.valuePtr();
   std::vector<CompactBlock> blocks((static_cast<std::size_t>(nt) + kLanes - 1) /
                                    kLanes);
+  // A 16-byte load at offset o reads floats o..o+3; o + 4 > last_x runs past
+  // the motion (padding lanes read vertex 0: flagged too if it is the last).
+  const int last_x = static_cast<int>(matrix_.cols());
   // Fills one vertex; false if its rows are not the one-triangle pattern:
   // the three rows of a vertex must hold the same vertices, as whole column
   // triples 3v, 3v+1, 3v+2 (what AssembleCloneMatrix writes); anything
@@ -872,8 +879,8 @@ void CloneOperator::BuildCompact(int num_threads) {
           return false;
         }
         if (a == 0) {
-          blk.v[q][lane] = col / 3;
-        } else if (blk.v[q][lane] != col / 3) {
+          blk.offset[q][lane] = col;
+        } else if (blk.offset[q][lane] != col) {
           return false;
         }
         for (int c = 0; c < 3; ++c) {
@@ -883,7 +890,10 @@ void CloneOperator::BuildCompact(int num_threads) {
     }
     if (count > 0) {
       blk.unbound &= ~(1 << lane);
-      for (int q = count; q < 3; ++q) blk.v[q][lane] = blk.v[0][lane];
+      for (int q = count; q < 3; ++q) blk.offset[q][lane] = blk.offset[0][lane];
+    }
+    for (int q = 0; q < 3; ++q) {
+      if (blk.offset[q][lane] + 4 > last_x) blk.reads_last_vertex = 1;
     }
     return true;
   };
@@ -892,9 +902,10 @@ void CloneOperator::BuildCompact(int num_threads) {
   const int used = internal::ParallelChunks(nb, num_threads, 256, [&](int chunk, int begin, int end) {
     for (int k = begin; k < end; ++k) {
       CompactBlock& blk = blocks[k];
-      std::memset(blk.v, 0, sizeof(blk.v));
+      std::memset(blk.offset, 0, sizeof(blk.offset));
       std::memset(blk.m, 0, sizeof(blk.m));
       blk.unbound = (1 << kLanes) - 1;
+      blk.reads_last_vertex = 0;
       const int last = std::min(nt, (k + 1) * kLanes);
       for (int i = k * kLanes; i < last && ok[chunk]; ++i) ok[chunk] = fill(i);
     }
@@ -907,63 +918,218 @@ void CloneOperator::BuildCompact(int num_threads) {
 
 namespace {
 
-// The block kernel, inlined into a plain (SSE2) and an AVX2 copy. Each
-// output sums its 9 terms in the CSR order (slot, then coordinate) with
-// separate multiplies and adds (no FMA contraction: the AVX2 copy does not
-// enable FMA), and the zero-padded slots add +0 after the real terms, so
-// the result equals the CSR product's bit for bit on either path.
+// Every kernel below sums each output's 9 terms in the CSR order (slot,
+// then coordinate) with separate multiplies and adds (no FMA contraction:
+// the AVX2 copy does not enable FMA), and the zero-padded slots add +0
+// after the real terms, so the result equals the CSR product's bit for bit
+// on every path.
+
+// One block of `lanes` (≤ L) vertices, portable: 4-byte loads of the source
+// coordinates, loops the compiler vectorises. The whole kernel on non-x86
+// targets; on x86 the last (partial) block and blocks that read the last
+// source vertex.
 template <typename Block, int L>
-inline __attribute__((always_inline)) void ApplyBlocksBody(
-    const Block* blocks, std::size_t num_blocks, std::size_t nt,
-    const float* source_motion, float* target_motion) {
+inline __attribute__((always_inline)) void ApplyBlockPortable(
+    const Block& blk, int lanes, const float* source_motion, float* out) {
+  float g[9][L];
+  for (int q = 0; q < 3; ++q) {
+    for (int l = 0; l < L; ++l) {
+      const float* x = source_motion + blk.offset[q][l];
+      g[3 * q][l] = x[0];
+      g[3 * q + 1][l] = x[1];
+      g[3 * q + 2][l] = x[2];
+    }
+  }
+  float s[3][L];
+  for (int a = 0; a < 3; ++a) {
+    for (int l = 0; l < L; ++l) s[a][l] = blk.m[9 * a][l] * g[0][l];
+    for (int k = 1; k < 9; ++k) {
+      for (int l = 0; l < L; ++l) s[a][l] += blk.m[9 * a + k][l] * g[k][l];
+    }
+  }
+  if (blk.unbound) {
+    for (int l = 0; l < L; ++l) {
+      if (blk.unbound & (1 << l)) s[0][l] = s[1][l] = s[2][l] = 0.0f;
+    }
+  }
+  for (int l = 0; l < lanes; ++l) {
+    out[3 * l] = s[0][l];
+    out[3 * l + 1] = s[1][l];
+    out[3 * l + 2] = s[2][l];
+  }
+}
+
+inline int BlockLanes(std::size_t b, std::size_t nt, int lanes) {
+  return static_cast<int>(std::min<std::size_t>(lanes, nt - lanes * b));
+}
+
+template <typename Block, int L>
+void ApplyBlocksPortable(const Block* blocks, std::size_t num_blocks,
+                         std::size_t nt, const float* x, float* y) {
+  for (std::size_t b = 0; b < num_blocks; ++b) {
+    ApplyBlockPortable<Block, L>(blocks[b], BlockLanes(b, nt, L), x,
+                                 y + 3 * L * b);
+  }
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define EXCLONE_CLONE_HAVE_X86_KERNELS 1
+
+// Why these kernels are written out: the portable loop gathers the 72
+// source coordinates of a block with 72 4-byte loads and ≈75 shuffles
+// (inserts), and writes the xyz-interleaved output through the stack. Here
+// each source vertex is one 16-byte load (x, y, z and a float that is
+// dropped) and four of them are transposed in registers (4 unpacks, 3
+// shuffles per 4 or 8 vertices); the output is interleaved in registers
+// (6 shuffles, plus 3 lane permutes for AVX2). The operator stream is
+// prefetched a few blocks ahead: at 100k target vertices (14 MB per frame,
+// beyond the L2) the kernel otherwise waits on it.
+
+// Blocks ahead of the one being applied whose cache lines are prefetched
+// (≈4 KB; measured: 4 and 8 alike, both far better than none at 100k).
+constexpr std::size_t kPrefetchBlocks = 4;
+
+template <typename Block>
+inline __attribute__((always_inline)) void PrefetchBlock(const Block* blk) {
+  const char* p = reinterpret_cast<const char*>(blk);
+  for (std::size_t i = 0; i < sizeof(Block); i += 64) {
+    _mm_prefetch(p + i, _MM_HINT_T0);
+  }
+}
+
+// Source vertices o[0..3] (offsets of their x) as x, y, z vectors.
+inline __attribute__((always_inline)) void Gather4(const float* x,
+                                                   const std::int32_t* o,
+                                                   __m128* gx, __m128* gy,
+                                                   __m128* gz) {
+  const __m128 a0 = _mm_loadu_ps(x + o[0]);
+  const __m128 a1 = _mm_loadu_ps(x + o[1]);
+  const __m128 a2 = _mm_loadu_ps(x + o[2]);
+  const __m128 a3 = _mm_loadu_ps(x + o[3]);
+  const __m128 t0 = _mm_unpacklo_ps(a0, a1);  // x0 x1 y0 y1
+  const __m128 t1 = _mm_unpacklo_ps(a2, a3);  // x2 x3 y2 y3
+  const __m128 t2 = _mm_unpackhi_ps(a0, a1);  // z0 z1 .  .
+  const __m128 t3 = _mm_unpackhi_ps(a2, a3);  // z2 z3 .  .
+  *gx = _mm_movelh_ps(t0, t1);
+  *gy = _mm_movehl_ps(t1, t0);
+  *gz = _mm_movelh_ps(t2, t3);
+}
+
+// x0..3, y0..3, z0..3 → x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3.
+inline __attribute__((always_inline)) void Interleave4(__m128 x, __m128 y,
+                                                       __m128 z, float* out) {
+  const __m128 rxy = _mm_shuffle_ps(x, y, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m128 ryz = _mm_shuffle_ps(y, z, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m128 rzx = _mm_shuffle_ps(z, x, _MM_SHUFFLE(3, 1, 2, 0));
+  _mm_storeu_ps(out, _mm_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0)));
+  _mm_storeu_ps(out + 4, _mm_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0)));
+  _mm_storeu_ps(out + 8, _mm_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1)));
+}
+
+// SSE2 (the x86-64 baseline): a full block as two halves of 4 lanes.
+template <typename Block, int L>
+void ApplyBlocksSse2(const Block* blocks, std::size_t num_blocks,
+                     std::size_t nt, const float* x, float* y) {
+  static_assert(L == 8, "the x86 kernels are written for 8 lanes");
   for (std::size_t b = 0; b < num_blocks; ++b) {
     const Block& blk = blocks[b];
-    float g[9][L];
-    for (int q = 0; q < 3; ++q) {
-      for (int l = 0; l < L; ++l) {
-        const float* x =
-            source_motion + 3 * static_cast<std::size_t>(blk.v[q][l]);
-        g[3 * q][l] = x[0];
-        g[3 * q + 1][l] = x[1];
-        g[3 * q + 2][l] = x[2];
-      }
+    if (b + kPrefetchBlocks < num_blocks) {
+      PrefetchBlock(&blocks[b + kPrefetchBlocks]);
     }
-    float s[3][L];
-    for (int a = 0; a < 3; ++a) {
-      for (int l = 0; l < L; ++l) s[a][l] = blk.m[9 * a][l] * g[0][l];
-      for (int k = 1; k < 9; ++k) {
-        for (int l = 0; l < L; ++l) s[a][l] += blk.m[9 * a + k][l] * g[k][l];
-      }
+    float* out = y + 3 * L * b;
+    const int lanes = BlockLanes(b, nt, L);
+    if (lanes < L || blk.reads_last_vertex) {
+      ApplyBlockPortable<Block, L>(blk, lanes, x, out);
+      continue;
     }
-    if (blk.unbound) {
-      for (int l = 0; l < L; ++l) {
-        if (blk.unbound & (1 << l)) s[0][l] = s[1][l] = s[2][l] = 0.0f;
+    for (int h = 0; h < 2; ++h) {
+      __m128 g[9];
+      for (int q = 0; q < 3; ++q) {
+        Gather4(x, &blk.offset[q][4 * h], &g[3 * q], &g[3 * q + 1],
+                &g[3 * q + 2]);
       }
-    }
-    const std::size_t first = static_cast<std::size_t>(L) * b;
-    const int lanes = static_cast<int>(std::min<std::size_t>(L, nt - first));
-    float* out = target_motion + 3 * first;
-    for (int l = 0; l < lanes; ++l) {
-      out[3 * l] = s[0][l];
-      out[3 * l + 1] = s[1][l];
-      out[3 * l + 2] = s[2][l];
+      __m128 s[3];
+      for (int a = 0; a < 3; ++a) {
+        s[a] = _mm_mul_ps(_mm_load_ps(&blk.m[9 * a][4 * h]), g[0]);
+        for (int k = 1; k < 9; ++k) {
+          s[a] = _mm_add_ps(
+              s[a], _mm_mul_ps(_mm_load_ps(&blk.m[9 * a + k][4 * h]), g[k]));
+        }
+      }
+      if (blk.unbound) {
+        const __m128i bits = _mm_setr_epi32(1 << (4 * h), 2 << (4 * h),
+                                            4 << (4 * h), 8 << (4 * h));
+        const __m128 keep = _mm_castsi128_ps(_mm_cmpeq_epi32(
+            _mm_and_si128(_mm_set1_epi32(blk.unbound), bits),
+            _mm_setzero_si128()));
+        for (int a = 0; a < 3; ++a) s[a] = _mm_and_ps(s[a], keep);
+      }
+      Interleave4(s[0], s[1], s[2], out + 12 * h);
     }
   }
 }
 
 template <typename Block, int L>
-void ApplyBlocksDefault(const Block* blocks, std::size_t num_blocks,
-                        std::size_t nt, const float* x, float* y) {
-  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
-}
-
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define EXCLONE_CLONE_HAVE_AVX2_KERNEL 1
-template <typename Block, int L>
 __attribute__((target("avx2"))) void ApplyBlocksAvx2(
     const Block* blocks, std::size_t num_blocks, std::size_t nt,
     const float* x, float* y) {
-  ApplyBlocksBody<Block, L>(blocks, num_blocks, nt, x, y);
+  static_assert(L == 8, "the x86 kernels are written for 8 lanes");
+  for (std::size_t b = 0; b < num_blocks; ++b) {
+    const Block& blk = blocks[b];
+    if (b + kPrefetchBlocks < num_blocks) {
+      PrefetchBlock(&blocks[b + kPrefetchBlocks]);
+    }
+    float* out = y + 3 * L * b;
+    const int lanes = BlockLanes(b, nt, L);
+    if (lanes < L || blk.reads_last_vertex) {
+      ApplyBlockPortable<Block, L>(blk, lanes, x, out);
+      continue;
+    }
+    // Lanes l and l + 4 share a register: the in-lane transposes then give
+    // x0..x7 in order.
+    __m256 g[9];
+    for (int q = 0; q < 3; ++q) {
+      const std::int32_t* o = blk.offset[q];
+      __m256 a[4];
+      for (int l = 0; l < 4; ++l) {
+        a[l] = _mm256_insertf128_ps(
+            _mm256_castps128_ps256(_mm_loadu_ps(x + o[l])),
+            _mm_loadu_ps(x + o[l + 4]), 1);
+      }
+      const __m256 t0 = _mm256_unpacklo_ps(a[0], a[1]);
+      const __m256 t1 = _mm256_unpacklo_ps(a[2], a[3]);
+      const __m256 t2 = _mm256_unpackhi_ps(a[0], a[1]);
+      const __m256 t3 = _mm256_unpackhi_ps(a[2], a[3]);
+      g[3 * q] = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+      g[3 * q + 1] = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+      g[3 * q + 2] = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    }
+    __m256 s[3];
+    for (int a = 0; a < 3; ++a) {
+      s[a] = _mm256_mul_ps(_mm256_load_ps(blk.m[9 * a]), g[0]);
+      for (int k = 1; k < 9; ++k) {
+        s[a] = _mm256_add_ps(
+            s[a], _mm256_mul_ps(_mm256_load_ps(blk.m[9 * a + k]), g[k]));
+      }
+    }
+    if (blk.unbound) {
+      const __m256i bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+      const __m256 keep = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
+          _mm256_and_si256(_mm256_set1_epi32(blk.unbound), bits),
+          _mm256_setzero_si256()));
+      for (int a = 0; a < 3; ++a) s[a] = _mm256_and_ps(s[a], keep);
+    }
+    // Per 128-bit lane as Interleave4, then the halves put in order.
+    const __m256 rxy = _mm256_shuffle_ps(s[0], s[1], _MM_SHUFFLE(2, 0, 2, 0));
+    const __m256 ryz = _mm256_shuffle_ps(s[1], s[2], _MM_SHUFFLE(3, 1, 3, 1));
+    const __m256 rzx = _mm256_shuffle_ps(s[2], s[0], _MM_SHUFFLE(3, 1, 2, 0));
+    const __m256 r0 = _mm256_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0));
+    const __m256 r1 = _mm256_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0));
+    const __m256 r2 = _mm256_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1));
+    _mm256_storeu_ps(out, _mm256_permute2f128_ps(r0, r1, 0x20));
+    _mm256_storeu_ps(out + 8, _mm256_permute2f128_ps(r2, r0, 0x30));
+    _mm256_storeu_ps(out + 16, _mm256_permute2f128_ps(r1, r2, 0x31));
+  }
 }
 
 bool CpuHasAvx2() {
@@ -985,15 +1151,18 @@ void CloneOperator::Apply(const float* source_motion,
   // 120 bytes of operator per target vertex, streamed once; the source
   // motion (12 bytes per source vertex) stays in cache.
   const std::size_t nt = static_cast<std::size_t>(num_target_vertices());
-#ifdef EXCLONE_CLONE_HAVE_AVX2_KERNEL
+#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
   if (CpuHasAvx2()) {
     ApplyBlocksAvx2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
                                           source_motion, target_motion);
-    return;
+  } else {
+    ApplyBlocksSse2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
+                                          source_motion, target_motion);
   }
+#else
+  ApplyBlocksPortable<CompactBlock, kLanes>(compact_.data(), compact_.size(),
+                                            nt, source_motion, target_motion);
 #endif
-  ApplyBlocksDefault<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
-                                           source_motion, target_motion);
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {

@@ -257,9 +257,14 @@ class CloneOperator {
   // bit in `unbound` set (their output is written as 0).
   static constexpr int kLanes = 8;
   struct alignas(32) CompactBlock {
-    float m[27][kLanes];        ///< m[9a + 3q + c][lane] = (b_q T_q)(a, c)
-    std::int32_t v[3][kLanes];  ///< v[q][lane]
-    std::int32_t unbound = 0;   ///< bit `lane`
+    float m[27][kLanes];  ///< m[9a + 3q + c][lane] = (b_q T_q)(a, c)
+    /// offset[q][lane] = 3·v_q: where source vertex v_q's x is in the motion.
+    std::int32_t offset[3][kLanes];
+    std::int32_t unbound = 0;  ///< bit `lane`
+    /// 1: a lane reads the last source vertex, whose 16-byte load (x, y, z
+    /// and one float more) would run past the motion: the kernels gather
+    /// this block with 4-byte loads.
+    std::int32_t reads_last_vertex = 0;
   };
   void BuildCompact(int num_threads = 0);
 
