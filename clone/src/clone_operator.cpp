@@ -986,12 +986,15 @@ void ApplyBlocksPortable(const Block* blocks, std::size_t num_blocks,
 // beyond the L2) the kernel otherwise waits on it.
 
 // Blocks ahead of the one being applied whose cache lines are prefetched
-// (≈4 KB; measured: 4 and 8 alike, both far better than none at 100k).
-constexpr std::size_t kPrefetchBlocks = 4;
+// into L1 (8 blocks, ≈8 KB; see the clone README for the distances tried).
+constexpr std::size_t kPrefetchBlocks = 8;
 
 template <typename Block>
-inline __attribute__((always_inline)) void PrefetchBlock(const Block* blk) {
-  const char* p = reinterpret_cast<const char*>(blk);
+inline __attribute__((always_inline)) void PrefetchAhead(const Block* blocks,
+                                                         std::size_t b,
+                                                         std::size_t n) {
+  if (b + kPrefetchBlocks >= n) return;
+  const char* p = reinterpret_cast<const char*>(blocks + b + kPrefetchBlocks);
   for (std::size_t i = 0; i < sizeof(Block); i += 64) {
     _mm_prefetch(p + i, _MM_HINT_T0);
   }
@@ -1033,9 +1036,7 @@ void ApplyBlocksSse2(const Block* blocks, std::size_t num_blocks,
   static_assert(L == 8, "the x86 kernels are written for 8 lanes");
   for (std::size_t b = 0; b < num_blocks; ++b) {
     const Block& blk = blocks[b];
-    if (b + kPrefetchBlocks < num_blocks) {
-      PrefetchBlock(&blocks[b + kPrefetchBlocks]);
-    }
+    PrefetchAhead(blocks, b, num_blocks);
     float* out = y + 3 * L * b;
     const int lanes = BlockLanes(b, nt, L);
     if (lanes < L || blk.reads_last_vertex) {
@@ -1076,9 +1077,7 @@ __attribute__((target("avx2"))) void ApplyBlocksAvx2(
   static_assert(L == 8, "the x86 kernels are written for 8 lanes");
   for (std::size_t b = 0; b < num_blocks; ++b) {
     const Block& blk = blocks[b];
-    if (b + kPrefetchBlocks < num_blocks) {
-      PrefetchBlock(&blocks[b + kPrefetchBlocks]);
-    }
+    PrefetchAhead(blocks, b, num_blocks);
     float* out = y + 3 * L * b;
     const int lanes = BlockLanes(b, nt, L);
     if (lanes < L || blk.reads_last_vertex) {
@@ -1140,8 +1139,34 @@ bool CpuHasAvx2() {
 
 }  // namespace
 
+bool CloneOperator::KernelAvailable(Kernel kernel) {
+  switch (kernel) {
+    case Kernel::kAuto:
+    case Kernel::kPortable:
+      return true;
+#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
+    case Kernel::kSse2:
+      return true;
+    case Kernel::kAvx2:
+      return CpuHasAvx2();
+#endif
+    default:
+      return false;
+  }
+}
+
 void CloneOperator::Apply(const float* source_motion,
                           float* target_motion) const {
+  Apply(source_motion, target_motion, Kernel::kAuto);
+}
+
+void CloneOperator::Apply(const float* source_motion, float* target_motion,
+                          Kernel kernel) const {
+  if (!KernelAvailable(kernel)) {
+    throw InvalidInputError(
+        "clone operator: the requested Apply kernel is not available on this "
+        "CPU or build");
+  }
   if (compact_.empty()) {
     const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
     Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
@@ -1151,18 +1176,25 @@ void CloneOperator::Apply(const float* source_motion,
   // 120 bytes of operator per target vertex, streamed once; the source
   // motion (12 bytes per source vertex) stays in cache.
   const std::size_t nt = static_cast<std::size_t>(num_target_vertices());
+  const CompactBlock* blocks = compact_.data();
+  const std::size_t nb = compact_.size();
 #ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
-  if (CpuHasAvx2()) {
-    ApplyBlocksAvx2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
-                                          source_motion, target_motion);
-  } else {
-    ApplyBlocksSse2<CompactBlock, kLanes>(compact_.data(), compact_.size(), nt,
-                                          source_motion, target_motion);
+  if (kernel == Kernel::kAuto) {
+    kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
   }
-#else
-  ApplyBlocksPortable<CompactBlock, kLanes>(compact_.data(), compact_.size(),
-                                            nt, source_motion, target_motion);
+  if (kernel == Kernel::kAvx2) {
+    ApplyBlocksAvx2<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
+                                          target_motion);
+    return;
+  }
+  if (kernel == Kernel::kSse2) {
+    ApplyBlocksSse2<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
+                                          target_motion);
+    return;
+  }
 #endif
+  ApplyBlocksPortable<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
+                                            target_motion);
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {

@@ -3,12 +3,17 @@
 // build with plain unbounded queries (the straightforward loop over the
 // vertices), and the compact Apply kernel against a plain loop over the
 // CSR entries and the per-vertex formula Σ b_k T_k m_k (eqs 17–18).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
+
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -81,6 +86,22 @@ std::vector<float> CsrProduct(const CloneOperator::Matrix& m,
   return y;
 }
 
+using Kernel = CloneOperator::Kernel;
+
+// Every kernel available here gives the same bits as `expected`.
+void ExpectKernelsAgree(const CloneOperator& op, const std::vector<float>& x,
+                        const std::vector<float>& expected) {
+  for (Kernel k : {Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+    if (!CloneOperator::KernelAvailable(k)) continue;
+    std::vector<float> y(expected.size(), std::nanf(""));
+    op.Apply(x.data(), y.data(), k);
+    for (std::size_t i = 0; i < y.size(); ++i) {
+      ASSERT_EQ(y[i], expected[i]) << "kernel " << static_cast<int>(k)
+                                   << ", row " << i;
+    }
+  }
+}
+
 // The kernel against the CSR loop (same float terms in the same order:
 // equal to 1e-12, i.e. exactly) and against eqs 17–18 in double from the
 // bindings and transforms (the float storage: relative 1e-6).
@@ -94,6 +115,7 @@ void ExpectApplyMatchesReferences(const CloneOperator& op,
   for (std::size_t i = 0; i < y.size(); ++i) {
     ASSERT_NEAR(y[i], csr[i], 1e-12) << "row " << i;
   }
+  ExpectKernelsAgree(op, x, y);
   const Triangles& tris = source_topology.triangles();
   double max_motion = 0, max_error = 0;
   for (int i = 0; i < op.num_target_vertices(); ++i) {
@@ -189,6 +211,99 @@ TEST(CloneKernels, ForeignMatrixStructureFallsBackToTheCsrProduct) {
   std::vector<float> y(6, 99.0f);
   op.Apply(x.data(), y.data());
   EXPECT_EQ(y, (std::vector<float>{10, 0, 0, 0, 0, -3}));
+}
+
+// Writes an operator file whose target vertex i is driven by the source
+// vertices drivers[i] (sorted; empty: unbound), values from `seed`.
+void WriteOneTriangleOperator(const std::filesystem::path& path, int ns,
+                              const std::vector<std::vector<int>>& drivers,
+                              unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  std::vector<int> outer = {0}, inner;
+  std::vector<float> values;
+  for (const std::vector<int>& vs : drivers) {
+    for (int a = 0; a < 3; ++a) {
+      for (int v : vs) {
+        for (int c = 0; c < 3; ++c) {
+          inner.push_back(3 * v + c);
+          values.push_back(u(rng));
+        }
+      }
+      outer.push_back(static_cast<int>(inner.size()));
+    }
+  }
+  std::ofstream os(path, std::ios::binary);
+  const char magic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '1'};
+  os.write(magic, 10);
+  const std::int32_t nt = static_cast<std::int32_t>(drivers.size());
+  const std::int64_t nnz = static_cast<std::int64_t>(inner.size());
+  os.write(reinterpret_cast<const char*>(&ns), 4);
+  os.write(reinterpret_cast<const char*>(&nt), 4);
+  os.write(reinterpret_cast<const char*>(&nnz), 8);
+  os.write(reinterpret_cast<const char*>(outer.data()), 4 * outer.size());
+  os.write(reinterpret_cast<const char*>(inner.data()), 4 * inner.size());
+  os.write(reinterpret_cast<const char*>(values.data()), 4 * values.size());
+  const std::vector<double> neutral(3 * static_cast<std::size_t>(ns + nt), 0.0);
+  os.write(reinterpret_cast<const char*>(neutral.data()), 8 * neutral.size());
+}
+
+// Floats that end exactly where an inaccessible page begins: a kernel that
+// reads (or writes) one float past them crashes.
+class GuardedFloats {
+ public:
+  explicit GuardedFloats(std::size_t n) : n_(n) {
+    page_ = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    bytes_ = ((n * sizeof(float) + page_ - 1) / page_ + 1) * page_;
+    base_ = static_cast<char*>(mmap(nullptr, bytes_, PROT_READ | PROT_WRITE,
+                                    MAP_PRIVATE | MAP_ANONYMOUS, -1, 0));
+    if (base_ == MAP_FAILED) base_ = nullptr;
+    if (base_) mprotect(base_ + bytes_ - page_, page_, PROT_NONE);
+  }
+  ~GuardedFloats() {
+    if (base_) munmap(base_, bytes_);
+  }
+  bool ok() const { return base_ != nullptr; }
+  float* data() {
+    return reinterpret_cast<float*>(base_ + bytes_ - page_) - n_;
+  }
+
+ private:
+  std::size_t n_, page_ = 0, bytes_ = 0;
+  char* base_ = nullptr;
+};
+
+// 17 target vertices = two full blocks of 8 and one of 1: the first reads
+// only source vertices 0–2 (the 16-byte loads), the second also the last
+// source vertex 3 in one lane (a flagged block) and has an unbound lane.
+// With the motion and the result each right before an inaccessible page,
+// every kernel must give the CSR product exactly.
+TEST(CloneKernels, KernelsStayInsideTheMotionAndTheResult) {
+  const int ns = 4;
+  std::vector<std::vector<int>> drivers = {
+      {0, 1, 2}, {1}, {0, 2}, {2}, {0, 1}, {0, 1, 2}, {1, 2}, {0},
+      {0, 1, 2}, {2}, {}, {1, 3}, {0}, {0, 1, 2}, {1, 2}, {2},
+      {2, 3}};
+  const auto path = test::CreateTestDir() / "compact.bin";
+  WriteOneTriangleOperator(path, ns, drivers, 11);
+  const CloneOperator op = CloneOperator::Load(path);
+  ASSERT_GT(op.compact_bytes(), 0u);
+  GuardedFloats x(3 * ns), y(3 * drivers.size());
+  ASSERT_TRUE(x.ok() && y.ok());
+  const std::vector<float> motion = RandomMotion(ns, 5);
+  std::copy(motion.begin(), motion.end(), x.data());
+  const std::vector<float> csr = CsrProduct(op.matrix(), motion);
+  for (Kernel k :
+       {Kernel::kAuto, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+    if (!CloneOperator::KernelAvailable(k)) continue;
+    std::fill(y.data(), y.data() + csr.size(), std::nanf(""));
+    op.Apply(x.data(), y.data(), k);
+    for (std::size_t i = 0; i < csr.size(); ++i) {
+      ASSERT_EQ(y.data()[i], csr[i]) << "kernel " << static_cast<int>(k)
+                                     << ", row " << i;
+    }
+  }
+  EXPECT_EQ(csr[30], 0.0f);  // the unbound vertex 10
 }
 
 // The 68 Multi-PIE vertices + mouth corners of ICT's regions file.

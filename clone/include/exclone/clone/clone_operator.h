@@ -210,6 +210,20 @@ class CloneOperator {
   /// compact layout (see compact_bytes()); the result equals the CSR
   /// product matrix()·x bit for bit (same float terms, same order).
   void Apply(const float* source_motion, float* target_motion) const;
+  /// The kernels of the compact layout (all give the same bits).
+  enum class Kernel {
+    kAuto,      ///< AVX2 if the CPU has it, else SSE2 (x86-64), else portable
+    kAvx2,      ///< x86-64 with AVX2 (checked at run time)
+    kSse2,      ///< x86-64 baseline
+    kPortable,  ///< plain C++ loops (the compiler's vectorisation)
+  };
+  /// Whether `kernel` runs on this CPU and build.
+  static bool KernelAvailable(Kernel kernel);
+  /// Apply with a chosen kernel (tests and benchmarks compare them); the
+  /// CSR product whatever the kernel when there is no compact form.
+  /// \throws InvalidInputError if !KernelAvailable(kernel).
+  void Apply(const float* source_motion, float* target_motion,
+             Kernel kernel) const;
   /// Bytes of the layout Apply streams: per target vertex 3 source vertex
   /// indices (int32) and the combined 3×9 row block [b1·T1 | b2·T2 | b3·T3]
   /// (float), 120 bytes, interleaved in blocks of 8 vertices (the last
