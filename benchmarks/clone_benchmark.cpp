@@ -296,7 +296,8 @@ struct Triad {
   double bytes() const { return 3.0 * static_cast<double>(a.size()) * sizeof(float); }
 };
 
-// Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product).
+// Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product,
+// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2).
 void BM_CloneApply(benchmark::State& state) {
   const clone::CloneOperator* op = GetOp(static_cast<int>(state.range(0)));
   if (!op) {
@@ -304,6 +305,13 @@ void BM_CloneApply(benchmark::State& state) {
     return;
   }
   const bool csr = state.range(1) == 1;
+  const clone::CloneOperator::Kernel kernel =
+      state.range(1) == 2 ? clone::CloneOperator::Kernel::kSse2
+                          : clone::CloneOperator::Kernel::kAuto;
+  if (!clone::CloneOperator::KernelAvailable(kernel)) {
+    state.SkipWithError("the SSE2 kernel is not available on this CPU/build");
+    return;
+  }
   const auto& m = op->matrix();
   std::vector<float> x(static_cast<std::size_t>(m.cols())), y(static_cast<std::size_t>(m.rows()));
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.01f * static_cast<float>(i % 97);
@@ -312,7 +320,7 @@ void BM_CloneApply(benchmark::State& state) {
       Eigen::Map<Eigen::VectorXf>(y.data(), m.rows()).noalias() =
           m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
     } else {
-      op->Apply(x.data(), y.data());
+      op->Apply(x.data(), y.data(), kernel);
     }
     benchmark::DoNotOptimize(y.data());
     benchmark::ClobberMemory();
@@ -337,7 +345,7 @@ void BM_CloneApply(benchmark::State& state) {
   }
   best_triad = std::min(best_triad, best_triad_sse2);
   state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
-                 (csr ? " csr" : " compact"));
+                 (csr ? " csr" : state.range(1) == 2 ? " compact sse2" : " compact"));
   state.counters["target_vertices"] = op->num_target_vertices();
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
@@ -353,6 +361,8 @@ void BM_CloneApply(benchmark::State& state) {
 }
 BENCHMARK(BM_CloneApply)
     ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}})
+    ->Args({1, 2})
+    ->Args({2, 2})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
