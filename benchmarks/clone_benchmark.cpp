@@ -344,8 +344,10 @@ void BM_CloneApply(benchmark::State& state) {
     }
   }
   best_triad = std::min(best_triad, best_triad_sse2);
-  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
-                 (csr ? " csr" : state.range(1) == 2 ? " compact sse2" : " compact"));
+  const char* kernel_name = csr                    ? " csr"
+                            : state.range(1) == 2 ? " compact sse2"
+                                                  : " compact";
+  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name + kernel_name);
   state.counters["target_vertices"] = op->num_target_vertices();
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
