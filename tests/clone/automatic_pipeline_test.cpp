@@ -108,7 +108,9 @@ double MeanEq20(const CloneOperator& op, const Mesh& source,
 // adjust_magnitude = false, the truth on this case): 3.72 / 5.82 %, ratio
 // 1.56 (before: 4.05 / 10.42 %, 2.57): the correspondence gap is halved,
 // not closed; the default global-affine T costs the hand-given operator
-// more, which narrows the default ratio.
+// more, which narrows the default ratio. The end stiffness then lowered to
+// 10 × GCV (fewer folds on the targets without a reference): hand-given
+// 6.57 %, automatic 7.63 %, ratio 1.16.
 TEST(AutomaticPipeline, IctToRemeshedIdentityWithinBoundOfHandLandmarks) {
   EXCLONE_REQUIRE_SHARED_DATA();
   const Mesh source = ReadObj(test::SharedData("faces/ict_facekit/neutral.obj"));

@@ -123,9 +123,10 @@ struct CloneOptions {
   /// added as extra RBF centres whose targets are the closest target-surface
   /// points to their morphed positions; the morph is refitted (λ as in
   /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
-  /// Default: 8 iterations annealed from 1e7 to 30 × the GCV λ (measured
-  /// best on issue 3's cases 2–4 and the automatic landmarks, 2026-12-13:
-  /// clone/README.md "Correspondence refinement").
+  /// Default: 8 iterations annealed from 1e7 to 10 × the GCV λ (measured
+  /// on issue 3's cases 2–5 and the flipped triangles of the targets
+  /// without a reference, 2026-12-13: clone/README.md "Correspondence
+  /// refinement").
   int icp_iterations = 8;
   int icp_samples = 1000;
   /// ICP targets move the morphed sample along the target normal at its
@@ -138,7 +139,7 @@ struct CloneOptions {
   /// icp_lambda_end × the GCV λ (GCV alone over-fits the closest points'
   /// tangential noise). Both 1: every iteration at the GCV λ.
   double icp_lambda_start = 1e7;
-  double icp_lambda_end = 30.0;
+  double icp_lambda_end = 10.0;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
