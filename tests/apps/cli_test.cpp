@@ -95,9 +95,9 @@ TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
   const double el = linear["mean_eq20_percent"], eg = gradient["mean_eq20_percent"];
   // Measured 2026-12-13 with the nearest-vertex landmarks `synth head`
   // writes: linear 8.39 %, gradient 7.55 %; with the annealed ICP (session
-  // 4): linear 4.80 %, gradient 3.55 % (brow_furrow 7.16 → 3.53 %). The
-  // brow bumps, narrower than a few source triangles, are where linear
-  // interpolation loses most.
+  // 4, ending at 10 × GCV): linear 4.90 %, gradient 3.68 % (brow_furrow
+  // 7.18 → 3.60 %). The brow bumps, narrower than a few source triangles,
+  // are where linear interpolation loses most.
   EXPECT_LT(eg, el);
   const auto& brow_l = linear["expressions"][0];
   const auto& brow_g = gradient["expressions"][0];
