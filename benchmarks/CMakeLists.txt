@@ -42,11 +42,11 @@ if(EXCLONE_HAVE_VTK)
   exclone_set_warnings(viewer_playback_benchmark)
 endif()
 exclone_add_benchmark(clone_benchmark
-  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
+  LINK_LIBS exclone::clone exclone::synth exclone_ict_facts nlohmann_json::nlohmann_json)
 # Accuracy of the clone operator on issue 3's cases 1–4 (JSON lines; not a
 # Google Benchmark: it measures errors, not time).
 exclone_add_benchmark(clone_accuracy
-  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
+  LINK_LIBS exclone::clone exclone::synth exclone_ict_facts nlohmann_json::nlohmann_json)
 
 # Issue 3 case 5 / issue 4: ICT onto other faces with automatic landmarks
 # (flips, lip gaps), printed as JSON.

@@ -31,6 +31,7 @@
 #include "exclone/clone/motion_gradient.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
+#include "ict_facts.h"
 
 namespace {
 
@@ -53,31 +54,7 @@ struct IctFacts {
 };
 IctFacts ReadFacts(const fs::path& regions) {
   IctFacts f;
-  std::ifstream in(regions);
-  std::string line;
-  int right = -1, left = -1;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      while (ss >> v) f.landmarks.push_back(v);
-    } else if (key == "mouth_corner_right_subject") {
-      ss >> right;
-    } else if (key == "mouth_corner_left_subject") {
-      ss >> left;
-    }
-  }
-  for (std::size_t i = 0; i < f.landmarks.size(); ++i) {
-    char name[16];
-    std::snprintf(name, sizeof(name), "mp68_%02d", static_cast<int>(i));
-    f.names.push_back(name);
-  }
-  f.landmarks.push_back(right);
-  f.names.push_back("mouth_corner_right");
-  f.landmarks.push_back(left);
-  f.names.push_back("mouth_corner_left");
+  test::ReadIctFacts(regions).HandLandmarks(&f.landmarks, &f.names);
   return f;
 }
 

@@ -32,6 +32,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
+#include "ict_facts.h"
 
 #include <nlohmann/json.hpp>
 
@@ -62,22 +63,13 @@ double LoadAverage() {
 // source as vertex ids, on a target as the identity's positions at the same
 // ids, snapped onto the target (read at run time: data stays in shared/).
 std::vector<std::pair<std::string, int>> IctLandmarkIds() {
-  std::ifstream in(DataDir() / "faces/ict_facekit/regions_and_landmarks.txt");
+  const fs::path file = DataDir() / "faces/ict_facekit/regions_and_landmarks.txt";
   std::vector<std::pair<std::string, int>> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      for (int i = 0; ss >> v; ++i) out.push_back({"mp68_" + std::to_string(i), v});
-    } else if (key == "mouth_corner_right_subject" && ss >> v) {
-      out.push_back({"mouth_corner_right", v});
-    } else if (key == "mouth_corner_left_subject" && ss >> v) {
-      out.push_back({"mouth_corner_left", v});
-    }
-  }
+  if (!fs::exists(file)) return out;
+  std::vector<int> ids;
+  std::vector<std::string> names;
+  test::ReadIctFacts(file).HandLandmarks(&ids, &names);
+  for (std::size_t i = 0; i < ids.size(); ++i) out.push_back({names[i], ids[i]});
   return out;
 }
 

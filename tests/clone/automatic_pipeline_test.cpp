@@ -5,9 +5,7 @@
 // mouth corners, read on identity_sample and snapped onto the target).
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -16,6 +14,7 @@
 #include "exclone/clone/landmark_search.h"
 #include "exclone/core/aabb_tree.h"
 #include "exclone/core/mesh_io.h"
+#include "ict_facts.h"
 #include "test_support.h"
 
 namespace exclone::clone {
@@ -27,32 +26,11 @@ namespace fs = std::filesystem;
 constexpr double kMaxRatio = 1.2;
 
 LandmarkSet HandLandmarks(const Mesh& ict_topology_mesh, const Mesh& on) {
-  std::ifstream in(
-      test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"));
-  std::string line;
   std::vector<int> ids;
-  int right = -1, left = -1;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string key;
-    ss >> key;
-    int v;
-    if (key == "landmarks_multipie68") {
-      while (ss >> v) ids.push_back(v);
-    } else if (key == "mouth_corner_right_subject") {
-      ss >> right;
-    } else if (key == "mouth_corner_left_subject") {
-      ss >> left;
-    }
-  }
   std::vector<std::string> names;
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    names.push_back("mp68_" + std::to_string(i));
-  }
-  ids.push_back(right);
-  names.push_back("mouth_corner_right");
-  ids.push_back(left);
-  names.push_back("mouth_corner_left");
+  test::ReadIctFacts(
+      test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"))
+      .HandLandmarks(&ids, &names);
   LandmarkSet set = LandmarksFromVertices(ict_topology_mesh, ids, names);
   if (&ict_topology_mesh == &on) return set;
   // Snap each position onto the other mesh (as a "position" entry would).
