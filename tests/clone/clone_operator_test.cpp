@@ -326,16 +326,7 @@ TEST(CloneOperator, LipsStaySeparatedOnAClosedMouth) {
   EXPECT_GT(s.num_lip_correspondences, 0);
 
   // Independent truth from the construction of the heads.
-  auto side = [](const test::TestHead& h, int v) {
-    // +1 upper lip, −1 lower lip, 0 elsewhere (mouth interior only).
-    if (v >= h.num_original_vertices) return -1;  // a lower-lip copy
-    if (v == 0 || v == h.num_original_vertices - 1) return 0;
-    const int i = 1 + (v - 1) / h.sectors, j = (v - 1) % h.sectors;
-    if (std::abs(h.SignedSector(j)) > h.mouth_half_width - 1) return 0;
-    if (i >= h.mouth_ring - 1 && i <= h.mouth_ring) return 1;
-    if (i > h.mouth_ring && i <= h.mouth_ring + 2) return -1;
-    return 0;
-  };
+  auto side = [](const test::TestHead& h, int v) { return h.LipSide(v); };
   const auto& M = op.matrix();
   int checked = 0;
   for (int i = 0; i < dst.mesh.num_vertices(); ++i) {

@@ -367,15 +367,7 @@ TEST(GradientCorrectedOperator, LipsStaySeparatedOnAClosedMouth) {
   ASSERT_EQ(s.source_lips, "duplicated");
   ASSERT_EQ(s.target_lips, "duplicated");
   EXPECT_EQ(op.compact_bytes(), 0u);
-  auto side = [](const test::TestHead& h, int v) {
-    if (v >= h.num_original_vertices) return -1;  // a lower-lip copy
-    if (v == 0 || v == h.num_original_vertices - 1) return 0;
-    const int i = 1 + (v - 1) / h.sectors, j = (v - 1) % h.sectors;
-    if (std::abs(h.SignedSector(j)) > h.mouth_half_width - 1) return 0;
-    if (i >= h.mouth_ring - 1 && i <= h.mouth_ring) return 1;
-    if (i > h.mouth_ring && i <= h.mouth_ring + 2) return -1;
-    return 0;
-  };
+  auto side = [](const test::TestHead& h, int v) { return h.LipSide(v); };
   const auto& M = op.matrix();
   int checked = 0;
   for (int i = 0; i < dst.mesh.num_vertices(); ++i) {

@@ -1,6 +1,7 @@
 #include "test_heads.h"
 
 #include <cmath>
+#include <cstdlib>
 
 #include <nlohmann/json.hpp>
 
@@ -25,6 +26,16 @@ int TestHead::Id(int i, int j) const {
 int TestHead::SignedSector(int j) const {
   int s = ((j % sectors) + sectors) % sectors;
   return s > sectors / 2 ? s - sectors : s;
+}
+
+int TestHead::LipSide(int v) const {
+  if (v >= num_original_vertices) return -1;  // a lower-lip copy
+  if (v == 0 || v == num_original_vertices - 1) return 0;
+  const int i = 1 + (v - 1) / sectors, j = (v - 1) % sectors;
+  if (std::abs(SignedSector(j)) > mouth_half_width - 1) return 0;
+  if (i >= mouth_ring - 1 && i <= mouth_ring) return 1;
+  if (i > mouth_ring && i <= mouth_ring + 2) return -1;
+  return 0;
 }
 
 TestHead MakeTestHead(int nu, int nv, bool mouth, int half, double ax,

@@ -22,6 +22,10 @@ struct TestHead {
   int Id(int i, int j) const;
   /// Sector index relative to the front, in (−nv/2, nv/2].
   int SignedSector(int j) const;
+  /// The lip a vertex belongs to by construction (the independent truth of
+  /// the lip tests): +1 upper lip, −1 lower lip (a duplicated lower-lip
+  /// copy included), 0 elsewhere and at the mouth corners.
+  int LipSide(int v) const;
 };
 
 /// nu rings, nv sectors, ellipsoid semi-axes (ax, ay, az) with a Gaussian
