@@ -10,6 +10,7 @@ exclone_add_library(NAME clone
     src/lip_contact_line.cpp
     src/boundary_correspondence.cpp
     src/motion_gradient.cpp
+    src/gradient_apply.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
     src/landmark_search.cpp

@@ -31,6 +31,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/log.h"
 #include "exclone/core/validation.h"
+#include "gradient_apply.h"
 #include "parallel.h"
 
 namespace exclone::clone {
@@ -200,6 +201,48 @@ std::string CloneSummary::BriefReport() const {
   return os.str();
 }
 
+namespace {
+
+// The CSR skeleton of both assemblies: target vertex i has rows 3i..3i+2,
+// each holding count(i) blocks of 3 columns (3v, 3v+1, 3v+2 of source
+// vertex v), the same blocks in every row. The arrays are written in place
+// (no intermediate copies): offsets first (counts on the threads, a serial
+// prefix sum), then fill(i, &scratch, inner, values, n) writes the entries
+// of vertex i on the threads, row a at inner/values + a·n (n = 3·count).
+// Both callbacks recompute what they need rather than store it: fresh
+// memory costs more here than the arithmetic. Scratch: per chunk.
+template <typename Scratch, typename Count, typename Fill>
+CloneOperator::Matrix AssembleRowBlocks(int nt, int ns, int num_threads,
+                                        Count&& count, Fill&& fill) {
+  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
+                          3 * static_cast<Eigen::Index>(ns));
+  int* outer = m.outerIndexPtr();
+  outer[0] = 0;
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Scratch sc{};
+    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * count(i, &sc);
+  });
+  for (int i = 0; i < nt; ++i) {
+    const int n = outer[3 * i + 1];
+    outer[3 * i + 1] = outer[3 * i] + n;
+    outer[3 * i + 2] = outer[3 * i + 1] + n;
+    outer[3 * i + 3] = outer[3 * i + 2] + n;
+  }
+  m.resizeNonZeros(outer[3 * nt]);
+  int* inner = m.innerIndexPtr();
+  float* values = m.valuePtr();
+  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
+    Scratch sc{};
+    for (int i = begin; i < end; ++i) {
+      const int k = outer[3 * i];
+      fill(i, &sc, inner + k, values + k, outer[3 * i + 1] - k);
+    }
+  });
+  return m;
+}
+
+}  // namespace
+
 CloneOperator::Matrix AssembleCloneMatrix(
     const MeshTopology& source_topology,
     const std::vector<SurfacePoint>& target_bindings,
@@ -209,8 +252,7 @@ CloneOperator::Matrix AssembleCloneMatrix(
   const Triangles& tris = source_topology.triangles();
   // Per target vertex, the vertices of its bound triangle (sorted, weights
   // of repeated vertices merged, zero weights dropped); unbound vertices
-  // get no motion. Computed twice (to count, then to fill) rather than
-  // stored: fresh memory costs more here than the arithmetic.
+  // get no motion.
   using Weights = std::array<std::pair<int, double>, 3>;
   auto weights = [&](int i, Weights* vb) {
     const SurfacePoint& sp = target_bindings[i];
@@ -236,44 +278,23 @@ CloneOperator::Matrix AssembleCloneMatrix(
     }
     return count;
   };
-  // The CSR arrays are written in place (no intermediate copies): row
-  // 3i+a holds, for each vertex v_k, the three entries b_k·T_k(a, 0..2)
-  // (eqs 17–18). Offsets first (counts on the threads, a serial prefix
-  // sum), then the entries of each vertex on the threads.
-  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
-                          3 * static_cast<Eigen::Index>(ns));
-  int* outer = m.outerIndexPtr();
-  outer[0] = 0;
-  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
-    Weights vb{};
-    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * weights(i, &vb);
-  });
-  for (int i = 0; i < nt; ++i) {
-    const int n = outer[3 * i + 1];
-    outer[3 * i + 1] = outer[3 * i] + n;
-    outer[3 * i + 2] = outer[3 * i + 1] + n;
-    outer[3 * i + 3] = outer[3 * i + 2] + n;
-  }
-  m.resizeNonZeros(outer[3 * nt]);
-  int* inner = m.innerIndexPtr();
-  float* values = m.valuePtr();
-  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
-    Weights vb{};
-    for (int i = begin; i < end; ++i) {
-      const int count = weights(i, &vb);
-      for (int a = 0; a < 3; ++a) {
-        int k = outer[3 * i + a];
-        for (int q = 0; q < count; ++q) {
-          const auto [v, b] = vb[q];
-          for (int c = 0; c < 3; ++c, ++k) {
-            inner[k] = 3 * v + c;
-            values[k] = static_cast<float>(b * transforms[v](a, c));
+  // Row 3i+a holds, for each vertex v_k, the three entries b_k·T_k(a, 0..2)
+  // (eqs 17–18).
+  return AssembleRowBlocks<Weights>(
+      nt, ns, num_threads, weights,
+      [&](int i, Weights* vb, int* inner, float* values, int n) {
+        const int count = weights(i, vb);
+        for (int a = 0; a < 3; ++a) {
+          int k = a * n;
+          for (int q = 0; q < count; ++q) {
+            const auto [v, b] = (*vb)[q];
+            for (int c = 0; c < 3; ++c, ++k) {
+              inner[k] = 3 * v + c;
+              values[k] = static_cast<float>(b * transforms[v](a, c));
+            }
           }
         }
-      }
-    }
-  });
-  return m;
+      });
 }
 
 CloneOperator::Matrix AssembleCloneMatrix(
@@ -290,8 +311,7 @@ CloneOperator::Matrix AssembleCloneMatrix(
   // Per target vertex, the 3×3 blocks by source vertex: corner k adds
   // T_k times the scalar weights of b_k [m_k + ½ G_k (p − x_k)]
   // (GradientCorrectedCornerWeights); blocks of one vertex are summed, then
-  // sorted by vertex. As in the linear assembly, computed twice (count,
-  // fill) into per-thread scratch.
+  // sorted by vertex.
   struct Scratch {
     std::vector<std::pair<int, double>> corner;
     std::vector<std::pair<int, Mat3>> blocks;
@@ -312,13 +332,8 @@ CloneOperator::Matrix AssembleCloneMatrix(
       // A lip-labelled target vertex never reaches a source vertex of the
       // other lip (as its triangle does not): such a corner (a vertex
       // beside the other lip's region, near a mouth corner) has G = 0.
-      bool other_lip = false;
-      if (labelled && target_labels[i] != 0) {
-        for (int k2 = stencil.offset[v]; k2 < stencil.offset[v + 1]; ++k2) {
-          other_lip |= source_labels[stencil.neighbor[k2]] == -target_labels[i];
-        }
-      }
-      if (other_lip) {
+      if (labelled && internal::CornerReachesOtherLip(
+                          stencil, v, source_labels, target_labels[i])) {
         sc->corner.assign(1, {v, b});
       } else {
         GradientCorrectedCornerWeights(stencil, source_positions, v, b, p,
@@ -339,39 +354,20 @@ CloneOperator::Matrix AssembleCloneMatrix(
               [](const auto& x, const auto& y) { return x.first < y.first; });
     return static_cast<int>(sc->blocks.size());
   };
-  CloneOperator::Matrix m(3 * static_cast<Eigen::Index>(nt),
-                          3 * static_cast<Eigen::Index>(ns));
-  int* outer = m.outerIndexPtr();
-  outer[0] = 0;
-  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
-    Scratch sc;
-    for (int i = begin; i < end; ++i) outer[3 * i + 1] = 3 * rows(i, &sc);
-  });
-  for (int i = 0; i < nt; ++i) {
-    const int n = outer[3 * i + 1];
-    outer[3 * i + 1] = outer[3 * i] + n;
-    outer[3 * i + 2] = outer[3 * i + 1] + n;
-    outer[3 * i + 3] = outer[3 * i + 2] + n;
-  }
-  m.resizeNonZeros(outer[3 * nt]);
-  int* inner = m.innerIndexPtr();
-  float* values = m.valuePtr();
-  internal::ParallelChunks(nt, num_threads, 1024, [&](int, int begin, int end) {
-    Scratch sc;
-    for (int i = begin; i < end; ++i) {
-      rows(i, &sc);
-      for (int a = 0; a < 3; ++a) {
-        int k = outer[3 * i + a];
-        for (const auto& [v, block] : sc.blocks) {
-          for (int c = 0; c < 3; ++c, ++k) {
-            inner[k] = 3 * v + c;
-            values[k] = static_cast<float>(block(a, c));
+  return AssembleRowBlocks<Scratch>(
+      nt, ns, num_threads, rows,
+      [&](int i, Scratch* sc, int* inner, float* values, int n) {
+        rows(i, sc);
+        for (int a = 0; a < 3; ++a) {
+          int k = a * n;
+          for (const auto& [v, block] : sc->blocks) {
+            for (int c = 0; c < 3; ++c, ++k) {
+              inner[k] = 3 * v + c;
+              values[k] = static_cast<float>(block(a, c));
+            }
           }
         }
-      }
-    }
-  });
-  return m;
+      });
 }
 
 class CloneBuilder {
@@ -915,6 +911,13 @@ class CloneBuilder {
         s_.gradient_fallback_vertices +=
             stencil.offset[v + 1] == stencil.offset[v];
       }
+      // The factored form Apply runs (gradient_apply.h); the matrix stays
+      // the reference (matrix(), Save) and the fallback of old files.
+      op_.gradient_ = std::make_shared<const internal::GradientApply>(
+          internal::MakeGradientFactors(
+              source_.topology, source_.positions, op_.bindings_,
+              op_.transforms_, stencil, op_.source_labels_,
+              op_.target_labels_));
       return AssembleCloneMatrix(source_.topology, source_.positions,
                                  op_.bindings_, op_.transforms_, stencil,
                                  o_.num_threads, op_.source_labels_,
@@ -1306,6 +1309,22 @@ void CloneOperator::Apply(const float* source_motion, float* target_motion,
         "clone operator: the requested Apply kernel is not available on this "
         "CPU or build");
   }
+  if (gradient_) {
+    using Simd = internal::GradientApply::Simd;
+    Simd simd = Simd::kPortable;
+#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
+    if (kernel == Kernel::kAuto) {
+      kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
+    }
+    if (kernel == Kernel::kAvx2 && internal::GradientAvx2Available()) {
+      simd = Simd::kAvx2;
+    } else if (kernel == Kernel::kSse2 && internal::GradientSse2Available()) {
+      simd = Simd::kSse2;
+    }
+#endif
+    gradient_->Apply(source_motion, target_motion, simd);
+    return;
+  }
   if (compact_.empty()) {
     const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
     Eigen::Map<Eigen::VectorXf> y(target_motion, matrix_.rows());
@@ -1334,6 +1353,14 @@ void CloneOperator::Apply(const float* source_motion, float* target_motion,
 #endif
   ApplyBlocksPortable<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
                                             target_motion);
+}
+
+std::size_t CloneOperator::gradient_bytes() const {
+  return gradient_ ? gradient_->layout_bytes() : 0;
+}
+
+std::size_t CloneOperator::gradient_scratch_bytes() const {
+  return gradient_ ? gradient_->scratch_bytes() : 0;
 }
 
 Animation CloneOperator::ApplyAnimation(const Animation& source) const {
@@ -1366,8 +1393,13 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
 }
 
 namespace {
+// Version 1: matrix, neutrals, optional LIPC. Version 2 (a gradient-
+// corrected operator with its factored form): the same plus a GRAD section
+// (older readers reject the file by its magic instead of misreading it).
 constexpr char kMagic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '1'};
+constexpr char kMagic2[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '2'};
 constexpr char kContactTag[4] = {'L', 'I', 'P', 'C'};
+constexpr char kGradientTag[4] = {'G', 'R', 'A', 'D'};
 
 template <typename T>
 void Put(std::ostream& os, const T& v) {
@@ -1404,7 +1436,7 @@ class Reader {
 
 void CloneOperator::Save(const std::filesystem::path& path) const {
   WriteFileAtomically(path, [&](std::ostream& os) {
-    os.write(kMagic, sizeof(kMagic));
+    os.write(gradient_ ? kMagic2 : kMagic, sizeof(kMagic));
     const std::int32_t ns = num_source_vertices(), nt = num_target_vertices();
     const std::int64_t nnz = matrix_.nonZeros();
     Put(os, ns);
@@ -1415,6 +1447,21 @@ void CloneOperator::Save(const std::filesystem::path& path) const {
     PutArray(os, matrix_.valuePtr(), static_cast<std::size_t>(nnz));
     PutArray(os, source_neutral_.data(), static_cast<std::size_t>(source_neutral_.size()));
     PutArray(os, target_neutral_.data(), static_cast<std::size_t>(target_neutral_.size()));
+    if (gradient_) {
+      // "GRAD", int32 #stencil entries, stencil offsets (#source + 1
+      // int32), neighbours (int32), g (3 float each), T (9 float per
+      // source vertex), per target vertex 3 corners (int32) and 12 floats
+      // (b, c per corner).
+      const internal::GradientFactors& f = gradient_->factors();
+      os.write(kGradientTag, sizeof(kGradientTag));
+      Put(os, static_cast<std::int32_t>(f.neighbor.size()));
+      PutArray(os, f.offset.data(), f.offset.size());
+      PutArray(os, f.neighbor.data(), f.neighbor.size());
+      PutArray(os, f.g.data(), f.g.size());
+      PutArray(os, f.t.data(), f.t.size());
+      PutArray(os, f.corner.data(), f.corner.size());
+      PutArray(os, f.w.data(), f.w.size());
+    }
     if (!lip_contact_.empty()) {
       // "LIPC", int32 #samples, int32 #pushed, int32 passes, up (3 double),
       // per sample 4 int32 + 2 float, per pushed vertex int32 + 2 float.
@@ -1443,7 +1490,13 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   Reader r(ReadFileToString(path), name);
   char magic[sizeof(kMagic)];
   r.Get(magic, sizeof(kMagic));
-  if (std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+  const bool version2 = std::memcmp(magic, kMagic2, sizeof(kMagic2)) == 0;
+  if (!version2 && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    if (std::memcmp(magic, kMagic, sizeof(kMagic) - 1) == 0) {
+      throw IoError(name + ": clone operator file version '" +
+                    std::string(1, magic[sizeof(kMagic) - 1]) +
+                    "' is not supported (this build reads versions 1 and 2)");
+    }
     throw IoError(name + ": not an exclone clone operator (bad magic at byte 0)");
   }
   std::int32_t ns = 0, nt = 0;
@@ -1487,6 +1540,40 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   op.target_neutral_.resize(nt, 3);
   r.Get(op.source_neutral_.data(), static_cast<std::size_t>(op.source_neutral_.size()));
   r.Get(op.target_neutral_.data(), static_cast<std::size_t>(op.target_neutral_.size()));
+  std::optional<internal::GradientFactors> factors;
+  if (version2) {
+    char tag[sizeof(kGradientTag)];
+    r.Get(tag, sizeof(tag));
+    if (std::memcmp(tag, kGradientTag, sizeof(tag)) != 0) {
+      throw IoError(name + ": missing gradient section at byte " +
+                    std::to_string(r.pos() - sizeof(tag)));
+    }
+    std::int32_t entries = 0;
+    r.Get(&entries);
+    if (entries < 0 ||
+        (ns + 1LL) * 4 + entries * 16LL + ns * 36LL + nt * 60LL >
+            static_cast<long long>(r.size() - r.pos())) {
+      throw IoError(name + ": inconsistent gradient section at byte " +
+                    std::to_string(r.pos()));
+    }
+    internal::GradientFactors& f = factors.emplace();
+    f.num_source = ns;
+    f.num_target = nt;
+    f.offset.resize(ns + 1);
+    f.neighbor.resize(entries);
+    f.g.resize(3 * static_cast<std::size_t>(entries));
+    f.t.resize(9 * static_cast<std::size_t>(ns));
+    f.corner.resize(3 * static_cast<std::size_t>(nt));
+    f.w.resize(12 * static_cast<std::size_t>(nt));
+    r.Get(f.offset.data(), f.offset.size());
+    r.Get(f.neighbor.data(), f.neighbor.size());
+    r.Get(f.g.data(), f.g.size());
+    r.Get(f.t.data(), f.t.size());
+    r.Get(f.corner.data(), f.corner.size());
+    r.Get(f.w.data(), f.w.size());
+    const std::string why = f.Validate();
+    if (!why.empty()) throw IoError(name + ": gradient section: " + why);
+  }
   if (r.size() - r.pos() >= sizeof(kContactTag)) {
     char tag[sizeof(kContactTag)];
     r.Get(tag, sizeof(tag));
@@ -1539,6 +1626,28 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   op.matrix_ = Eigen::Map<const Matrix>(3 * nt, 3 * ns, nnz, outer.data(),
                                         inner.data(), values.data());
   op.BuildCompact();
+  if (factors) {
+    op.gradient_ =
+        std::make_shared<const internal::GradientApply>(std::move(*factors));
+    // The factored form must be the matrix's operator: one probe motion
+    // through both (float rounding of a consistent pair: ≈1e-6 of the
+    // largest output; an edited or mismatched section: O(1)).
+    Eigen::VectorXf x(3 * static_cast<Eigen::Index>(ns));
+    for (Eigen::Index j = 0; j < x.size(); ++j) {
+      x(j) = static_cast<float>(std::sin(0.37 * static_cast<double>(j) + 0.1));
+    }
+    const Eigen::VectorXf expected = op.matrix_ * x;
+    Eigen::VectorXf y(expected.size());
+    op.gradient_->Apply(x.data(), y.data(),
+                        internal::GradientApply::Simd::kPortable);
+    const float scale = expected.cwiseAbs().maxCoeff();
+    const float diff = (y - expected).cwiseAbs().maxCoeff();
+    if (!(diff <= 1e-4f * scale + 1e-30f)) {
+      throw IoError(name + ": the gradient section does not match the matrix "
+                    "(probe difference " + std::to_string(diff) + " of " +
+                    std::to_string(scale) + ")");
+    }
+  }
   return op;
 }
 

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "test_heads.h"
@@ -136,6 +137,45 @@ void ExpectApplyMatchesReferences(const CloneOperator& op,
   EXPECT_LE(max_error, 1e-6 * max_motion);
 }
 
+// The factored gradient-corrected Apply (MotionInterpolation::
+// kGradientCorrected) against the CSR product accumulated in double: other
+// float terms in another order (G_s first, then the corners), so equal to
+// float rounding only. kFactoredTolerance: ≈100 float epsilons of the
+// largest output (measured ≈1e-7–1e-6); an operator that drops or
+// misplaces a term is off by O(1e-2) or more. Every kernel gives the same
+// bits.
+constexpr double kFactoredTolerance = 1e-5;
+
+void ExpectFactoredApplyMatchesCsr(const CloneOperator& op,
+                                   const std::vector<float>& x) {
+  ASSERT_GT(op.gradient_bytes(), 0u);
+  EXPECT_EQ(op.compact_bytes(), 0u);
+  const auto& m = op.matrix();
+  std::vector<double> ref(static_cast<std::size_t>(m.rows()), 0.0);
+  double scale = 0;
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    for (int k = m.outerIndexPtr()[r]; k < m.outerIndexPtr()[r + 1]; ++k) {
+      ref[r] += static_cast<double>(m.valuePtr()[k]) * x[m.innerIndexPtr()[k]];
+    }
+    scale = std::max(scale, std::abs(ref[r]));
+  }
+  ASSERT_GT(scale, 0.0);
+  std::vector<float> y(ref.size(), std::nanf(""));
+  op.Apply(x.data(), y.data());
+  double worst = 0;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    const double e = std::abs(y[i] - ref[i]);
+    if (!(e <= worst)) {
+      worst = e;
+      at = i;
+    }
+  }
+  EXPECT_LE(worst, kFactoredTolerance * scale)
+      << "row " << at << ": " << y[at] << " vs CSR " << ref[at];
+  ExpectKernelsAgree(op, x, y);
+}
+
 TEST(CloneKernels, ThreadsAndBoundedQueriesDoNotChangeTheOperator) {
   // A closed mouth: lip lines, lip-restricted projections, shared transforms.
   const test::TestHead src = test::MakeTestHead(26, 36, true, 4);
@@ -143,28 +183,43 @@ TEST(CloneKernels, ThreadsAndBoundedQueriesDoNotChangeTheOperator) {
   const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
   const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
   const LandmarkSet tl = test::TestHeadLandmarks(dst.mesh, L);
-  CloneOptions serial;
-  serial.num_threads = 1;
-  serial.projection.bounded_queries = false;
-  CloneSummary s1;
-  const CloneOperator op1 = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, serial, &s1);
-  ASSERT_NE(s1.source_lips, "none");
-  for (int threads : {2, 3}) {
-    CloneOptions o;
-    o.num_threads = threads;
-    CloneSummary s;
-    const CloneOperator op = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s);
-    ExpectSameOperator(op1, s1, op, s);
+  for (MotionInterpolation interpolation :
+       {MotionInterpolation::kLinear, MotionInterpolation::kGradientCorrected}) {
+    SCOPED_TRACE(interpolation == MotionInterpolation::kLinear ? "linear"
+                                                               : "gradient");
+    CloneOptions serial;
+    serial.interpolation = interpolation;
+    serial.num_threads = 1;
+    serial.projection.bounded_queries = false;
+    CloneSummary s1;
+    const CloneOperator op1 =
+        CloneOperator::Build(src.mesh, sl, dst.mesh, tl, serial, &s1);
+    ASSERT_NE(s1.source_lips, "none");
+    for (int threads : {2, 3}) {
+      CloneOptions o;
+      o.interpolation = interpolation;
+      o.num_threads = threads;
+      CloneSummary s;
+      const CloneOperator op = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s);
+      ExpectSameOperator(op1, s1, op, s);
+    }
+    if (interpolation == MotionInterpolation::kLinear) {
+      ExpectApplyMatchesReferences(op1, src.mesh.topology);
+    } else {
+      ExpectFactoredApplyMatchesCsr(op1,
+                                    RandomMotion(op1.num_source_vertices(), 7));
+    }
   }
-  ExpectApplyMatchesReferences(op1, src.mesh.topology);
 }
 
 TEST(CloneKernels, ApplyMatchesTheCsrProductAfterSaveAndLoad) {
   const test::TestHead src = test::MakeTestHead(18, 24, false);
   const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  CloneOptions linear;
+  linear.interpolation = MotionInterpolation::kLinear;
   const CloneOperator op = CloneOperator::Build(
       src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
-      test::TestHeadLandmarks(dst.mesh));
+      test::TestHeadLandmarks(dst.mesh), linear);
   // 23·31-ish target vertices: not a multiple of the 8-vertex block.
   ASSERT_NE(op.num_target_vertices() % 8, 0);
   EXPECT_GT(op.compact_bytes(), 0u);
@@ -174,6 +229,35 @@ TEST(CloneKernels, ApplyMatchesTheCsrProductAfterSaveAndLoad) {
   const CloneOperator back = CloneOperator::Load(path);
   EXPECT_EQ(back.compact_bytes(), op.compact_bytes());
   const std::vector<float> x = RandomMotion(op.num_source_vertices(), 3);
+  std::vector<float> y1(3 * static_cast<std::size_t>(op.num_target_vertices()));
+  std::vector<float> y2 = y1;
+  op.Apply(x.data(), y1.data());
+  back.Apply(x.data(), y2.data());
+  EXPECT_EQ(y1, y2);
+}
+
+// The default (gradient-corrected) operator: the factored Apply is the CSR
+// product to float rounding, with every kernel; Save and Load keep the
+// factored form (version-2 file) and its bits.
+TEST(CloneKernels, FactoredGradientApplyMatchesTheCsrProductAfterSaveAndLoad) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh));
+  ASSERT_NE(op.num_target_vertices() % 8, 0);
+  const std::vector<float> x = RandomMotion(op.num_source_vertices(), 3);
+  ExpectFactoredApplyMatchesCsr(op, x);
+  const auto path = test::CreateTestDir() / "gradient_op.bin";
+  op.Save(path);
+  {
+    std::ifstream is(path, std::ios::binary);
+    char magic[10];
+    is.read(magic, 10);
+    EXPECT_EQ(std::string(magic, 10), "EXCLONEOP2");
+  }
+  const CloneOperator back = CloneOperator::Load(path);
+  EXPECT_EQ(back.gradient_bytes(), op.gradient_bytes());
   std::vector<float> y1(3 * static_cast<std::size_t>(op.num_target_vertices()));
   std::vector<float> y2 = y1;
   op.Apply(x.data(), y1.data());
@@ -306,6 +390,178 @@ TEST(CloneKernels, KernelsStayInsideTheMotionAndTheResult) {
   EXPECT_EQ(csr[30], 0.0f);  // the unbound vertex 10
 }
 
+// A gradient-corrected operator written by hand as a version-2 file: the
+// factors (stencil g_sj, T_s, per target vertex 3 corners with b_k and
+// c_k) and the CSR matrix computed from them in double by the formula
+// rows(i) = Σ_k b_k T_k E_k + Σ_j (g_kj·c_k) T_k (E_j − E_k).
+struct HandFactors {
+  int ns = 0;
+  std::vector<int> offset{0}, neighbor, corner;
+  std::vector<float> g, t, w;
+};
+
+void WriteFactoredOperator(const std::filesystem::path& path,
+                           const HandFactors& f, bool version2,
+                           float tamper = 0.0f) {
+  const int nt = static_cast<int>(f.corner.size() / 3);
+  std::vector<int> outer = {0}, inner;
+  std::vector<float> values;
+  for (int i = 0; i < nt; ++i) {
+    std::map<int, Eigen::Matrix3d> blocks;
+    if (f.corner[3 * i] >= 0) {
+      for (int k = 0; k < 3; ++k) {
+        const int v = f.corner[3 * i + k];
+        Eigen::Matrix3d T;
+        for (int e = 0; e < 9; ++e) T(e / 3, e % 3) = f.t[9 * v + e];
+        const float* wk = &f.w[12 * i + 4 * k];
+        const Eigen::Vector3d c(wk[1], wk[2], wk[3]);
+        auto add = [&](int u, const Eigen::Matrix3d& B) {
+          auto it = blocks.find(u);
+          if (it == blocks.end()) {
+            blocks.emplace(u, B);
+          } else {
+            it->second += B;
+          }
+        };
+        add(v, static_cast<double>(wk[0]) * T);
+        for (int q = f.offset[v]; q < f.offset[v + 1]; ++q) {
+          const double sj = Eigen::Vector3d(f.g[3 * q], f.g[3 * q + 1],
+                                            f.g[3 * q + 2]).dot(c);
+          add(f.neighbor[q], sj * T);
+          add(v, -sj * T);
+        }
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      for (const auto& [v, B] : blocks) {
+        for (int c = 0; c < 3; ++c) {
+          inner.push_back(3 * v + c);
+          values.push_back(static_cast<float>(B(a, c)));
+        }
+      }
+      outer.push_back(static_cast<int>(inner.size()));
+    }
+  }
+  std::ofstream os(path, std::ios::binary);
+  const char magic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P',
+                          version2 ? '2' : '1'};
+  os.write(magic, 10);
+  auto put = [&](const auto* p, std::size_t n) {
+    os.write(reinterpret_cast<const char*>(p), sizeof(*p) * n);
+  };
+  const std::int32_t ns = f.ns, nt32 = nt;
+  const std::int64_t nnz = static_cast<std::int64_t>(inner.size());
+  put(&ns, 1);
+  put(&nt32, 1);
+  put(&nnz, 1);
+  put(outer.data(), outer.size());
+  put(inner.data(), inner.size());
+  put(values.data(), values.size());
+  const std::vector<double> neutral(3 * static_cast<std::size_t>(ns + nt), 0.0);
+  put(neutral.data(), neutral.size());
+  if (!version2) return;
+  os.write("GRAD", 4);
+  const std::int32_t entries = static_cast<std::int32_t>(f.neighbor.size());
+  put(&entries, 1);
+  put(f.offset.data(), f.offset.size());
+  put(f.neighbor.data(), f.neighbor.size());
+  put(f.g.data(), f.g.size());
+  put(f.t.data(), f.t.size());
+  put(f.corner.data(), f.corner.size());
+  std::vector<float> w = f.w;
+  w[5] += tamper;  // target 0, corner 1, c_x
+  put(w.data(), w.size());
+}
+
+// 20 source vertices, all in use: blocks of 8, 8 and 4 (+4 padding lanes);
+// rings of 0 (a boundary vertex: G = 0) to 5 neighbours, none reaching
+// vertex 19 from the first two blocks (their 16-byte loads end at most at
+// vertex 18's 4th float, inside the motion); the third block holds the last
+// vertex (a flagged block). 17 target vertices: a partial last block, one
+// unbound vertex, one corner interpolated linearly (c = 0). With the motion
+// and the result each right before an inaccessible page, every kernel must
+// match the CSR product (and each other); a version-1 file of the same
+// operator loads and runs the CSR product; a factored section that does
+// not match its matrix, and an unknown version, are refused.
+TEST(CloneKernels, FactoredKernelsStayInsideTheMotionAndTheResult) {
+  HandFactors f;
+  f.ns = 20;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int s = 0; s < f.ns; ++s) {
+    const int ring = s % 5 == 0 ? 0 : 2 + s % 4;
+    for (int q = 0; q < ring; ++q) {
+      f.neighbor.push_back(s < 16 ? (s + 1 + 3 * q) % 19 : (s + 1 + 3 * q) % 20);
+      for (int c = 0; c < 3; ++c) f.g.push_back(2.0f * u(rng));
+    }
+    f.offset.push_back(static_cast<int>(f.neighbor.size()));
+    for (int e = 0; e < 9; ++e) f.t.push_back(u(rng) + (e % 4 == 0 ? 1.0f : 0.0f));
+  }
+  const int nt = 17;
+  for (int i = 0; i < nt; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      f.corner.push_back(i == 10 ? -1 : (i + (k == 0 ? 0 : k == 1 ? 1 : 3)) % 20);
+      const bool linear = i == 4 && k == 2;
+      f.w.push_back(i == 10 ? 0.0f : 0.5f + 0.5f * u(rng));
+      for (int c = 0; c < 3; ++c) {
+        f.w.push_back(i == 10 || linear ? 0.0f : 0.5f * u(rng));
+      }
+    }
+  }
+  const auto dir = test::CreateTestDir();
+  WriteFactoredOperator(dir / "factored.bin", f, true);
+  const CloneOperator op = CloneOperator::Load(dir / "factored.bin");
+  ASSERT_GT(op.gradient_bytes(), 0u);
+  GuardedFloats x(3 * f.ns), y(3 * nt);
+  ASSERT_TRUE(x.ok() && y.ok());
+  const std::vector<float> motion = RandomMotion(f.ns, 5);
+  std::copy(motion.begin(), motion.end(), x.data());
+  const Eigen::VectorXd ref =
+      op.matrix().cast<double>() *
+      Eigen::Map<const Eigen::VectorXf>(motion.data(), 3 * f.ns).cast<double>();
+  const double scale = ref.cwiseAbs().maxCoeff();
+  std::vector<float> first;
+  for (Kernel k :
+       {Kernel::kAuto, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+    if (!CloneOperator::KernelAvailable(k)) continue;
+    std::fill(y.data(), y.data() + 3 * nt, std::nanf(""));
+    op.Apply(x.data(), y.data(), k);
+    std::vector<float> got(y.data(), y.data() + 3 * nt);
+    for (int i = 0; i < 3 * nt; ++i) {
+      ASSERT_NEAR(got[i], ref[i], kFactoredTolerance * scale)
+          << "kernel " << static_cast<int>(k) << ", row " << i;
+    }
+    if (first.empty()) first = got;
+    EXPECT_EQ(got, first) << "kernel " << static_cast<int>(k);
+  }
+  EXPECT_EQ(first[30], 0.0f);  // the unbound vertex 10
+  EXPECT_EQ(first[31], 0.0f);
+
+  WriteFactoredOperator(dir / "v1.bin", f, false);
+  const CloneOperator v1 = CloneOperator::Load(dir / "v1.bin");
+  EXPECT_EQ(v1.gradient_bytes(), 0u);
+  std::vector<float> yv1(3 * nt);
+  v1.Apply(motion.data(), yv1.data());
+  const Eigen::VectorXf csr =
+      op.matrix() * Eigen::Map<const Eigen::VectorXf>(motion.data(), 3 * f.ns);
+  EXPECT_EQ(yv1, std::vector<float>(csr.data(), csr.data() + csr.size()));
+
+  WriteFactoredOperator(dir / "tampered.bin", f, true, 0.25f);
+  EXPECT_THROW(CloneOperator::Load(dir / "tampered.bin"), IoError);
+  {
+    std::fstream fs(dir / "factored.bin",
+                    std::ios::binary | std::ios::in | std::ios::out);
+    fs.seekp(9);
+    fs.put('3');
+  }
+  try {
+    CloneOperator::Load(dir / "factored.bin");
+    ADD_FAILURE() << "a version-3 file loaded";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("version"), std::string::npos) << e.what();
+  }
+}
+
 // The 68 Multi-PIE vertices + mouth corners of ICT's regions file.
 void IctLandmarkIds(std::vector<int>* ids, std::vector<std::string>* names) {
   test::ReadIctFacts(test::SharedData("faces/ict_facekit/regions_and_landmarks.txt"))
@@ -313,8 +569,10 @@ void IctLandmarkIds(std::vector<int>* ids, std::vector<std::string>* names) {
 }
 
 void ExpectSameAsSerialUnbounded(const Mesh& source, const LandmarkSet& sl,
-                                 const Mesh& target, const LandmarkSet& tl) {
+                                 const Mesh& target, const LandmarkSet& tl,
+                                 MotionInterpolation interpolation) {
   CloneOptions o;
+  o.interpolation = interpolation;
   o.morph.affine = true;
   o.num_threads = 1;
   o.projection.bounded_queries = false;
@@ -325,7 +583,11 @@ void ExpectSameAsSerialUnbounded(const Mesh& source, const LandmarkSet& sl,
   o.projection.bounded_queries = true;
   const CloneOperator op2 = CloneOperator::Build(source, sl, target, tl, o, &s2);
   ExpectSameOperator(op1, s1, op2, s2);
-  ExpectApplyMatchesReferences(op2, source.topology);
+  if (interpolation == MotionInterpolation::kLinear) {
+    ExpectApplyMatchesReferences(op2, source.topology);
+  } else {
+    ExpectFactoredApplyMatchesCsr(op2, RandomMotion(op2.num_source_vertices(), 9));
+  }
 }
 
 // ICT → identity_sample (same topology, another person; open mouth slit):
@@ -339,8 +601,12 @@ TEST(CloneKernels, IctBuildIsTheSameAsTheSerialUnboundedBuild) {
   std::vector<std::string> names;
   IctLandmarkIds(&ids, &names);
   ASSERT_EQ(ids.size(), 70u);
-  ExpectSameAsSerialUnbounded(source, LandmarksFromVertices(source, ids, names),
-                              target, LandmarksFromVertices(target, ids, names));
+  for (MotionInterpolation interpolation :
+       {MotionInterpolation::kLinear, MotionInterpolation::kGradientCorrected}) {
+    ExpectSameAsSerialUnbounded(source, LandmarksFromVertices(source, ids, names),
+                                target, LandmarksFromVertices(target, ids, names),
+                                interpolation);
+  }
 }
 
 // The remeshed target split 1→4 (as the benchmark does): the four children
@@ -366,8 +632,12 @@ TEST(CloneKernels, SubdividedRemeshedTargetIsTheSameAsTheSerialUnboundedBuild) {
   }
   nlohmann::json doc;
   doc["landmarks"] = list;
-  ExpectSameAsSerialUnbounded(source, LandmarksFromVertices(source, ids, names),
-                              target, ParseLandmarks(doc.dump(), "target", target));
+  const LandmarkSet sl = LandmarksFromVertices(source, ids, names);
+  const LandmarkSet tl = ParseLandmarks(doc.dump(), "target", target);
+  for (MotionInterpolation interpolation :
+       {MotionInterpolation::kLinear, MotionInterpolation::kGradientCorrected}) {
+    ExpectSameAsSerialUnbounded(source, sl, target, tl, interpolation);
+  }
 }
 
 }  // namespace

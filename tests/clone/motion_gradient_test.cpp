@@ -276,9 +276,9 @@ CloneOptions Corrected() {
 }
 
 // The operator's rows are Σ_k b_k T_k [m_k + ½ G_k (p − x_k)] (the formula
-// written out from the bindings, the transforms and the stencil's G); the
-// rows have more than 3 source vertices, so Apply is the CSR product; Save
-// and Load keep it; on a self-clone (every binding at a vertex, p = x_k) the
+// written out from the bindings, the transforms and the stencil's G); Apply
+// (the factored form, gradient_apply.h) equals the CSR product to float
+// rounding; Save and Load keep it; on a self-clone (every binding at a vertex, p = x_k) the
 // correction vanishes and the motion is reproduced.
 TEST(GradientCorrectedOperator, RowsAreTheFormulaAndSurviveSaveAndLoad) {
   const test::TestHead src = test::MakeTestHead(18, 24, false);
@@ -312,7 +312,8 @@ TEST(GradientCorrectedOperator, RowsAreTheFormulaAndSurviveSaveAndLoad) {
   }
   const Vertices got = op.ApplyMotion(m, /*lip_contact=*/false);
   EXPECT_TRUE(test::MatrixNear(got, expected, 1e-5));
-  // Apply is the CSR product.
+  // Apply (factored) is the CSR product to float rounding.
+  EXPECT_GT(op.gradient_bytes(), 0u);
   const Eigen::VectorXf x =
       Eigen::Map<const Eigen::VectorXd>(m.data(), m.size()).cast<float>();
   Eigen::VectorXf y(3 * dst.mesh.num_vertices());
@@ -340,6 +341,7 @@ TEST(GradientCorrectedOperator, CrossTessellationIsCloserToTheTruth) {
   const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
   const LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
   CloneOptions linear;
+  linear.interpolation = MotionInterpolation::kLinear;
   const CloneOperator a = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, linear);
   const CloneOperator b = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, Corrected());
   const Vertices m = SmoothMotion(src.mesh.positions);
@@ -382,6 +384,36 @@ TEST(GradientCorrectedOperator, LipsStaySeparatedOnAClosedMouth) {
     ++checked;
   }
   EXPECT_GT(checked, 20);
+  // The factored Apply computes the same rows without the matrix: a motion
+  // on one lip's source vertices only (the rest exactly 0) leaves every
+  // target vertex of the other lip at exactly 0, with every kernel.
+  ASSERT_GT(op.gradient_bytes(), 0u);
+  for (int moving : {-1, 1}) {
+    std::vector<float> x(3 * static_cast<std::size_t>(src.mesh.num_vertices()), 0.0f);
+    for (int v = 0; v < src.mesh.num_vertices(); ++v) {
+      if (side(src, v) != moving) continue;
+      for (int c = 0; c < 3; ++c) x[3 * v + c] = 0.3f + 0.1f * static_cast<float>((v + c) % 5);
+    }
+    for (auto kernel : {CloneOperator::Kernel::kAvx2, CloneOperator::Kernel::kSse2,
+                        CloneOperator::Kernel::kPortable}) {
+      if (!CloneOperator::KernelAvailable(kernel)) continue;
+      std::vector<float> y(3 * static_cast<std::size_t>(dst.mesh.num_vertices()));
+      op.Apply(x.data(), y.data(), kernel);
+      int others = 0, moved = 0;
+      for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+        const double norm = std::abs(y[3 * i]) + std::abs(y[3 * i + 1]) + std::abs(y[3 * i + 2]);
+        if (side(dst, i) == -moving) {
+          ++others;
+          ASSERT_EQ(norm, 0.0) << "target vertex " << i << " of the other lip moves ("
+                               << "kernel " << static_cast<int>(kernel) << ")";
+        } else if (side(dst, i) == moving) {
+          moved += norm > 0;
+        }
+      }
+      EXPECT_GT(others, 10);
+      EXPECT_GT(moved, 10);
+    }
+  }
   Vertices m = Vertices::Zero(src.mesh.num_vertices(), 3);
   for (int v = 0; v < src.mesh.num_vertices(); ++v) {
     const Vec3 p = src.mesh.positions.row(v).transpose();

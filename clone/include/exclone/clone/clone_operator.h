@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@
 #include "exclone/core/mesh_topology.h"
 
 namespace exclone::clone {
+
+namespace internal {
+class GradientApply;  // clone/src/gradient_apply.h
+}
 
 /// How each target vertex finds its source triangle (eq. 18).
 enum class ReverseProjection {
@@ -145,7 +150,10 @@ struct CloneOptions {
   std::string lip_corner_right = "mouth_corner_right";
   std::string lip_corner_left = "mouth_corner_left";
   /// Interpolation of the source motion inside the bound triangle.
-  MotionInterpolation interpolation = MotionInterpolation::kLinear;
+  /// Default: kGradientCorrected (issue 3 case 2: 3.17 % → 1.40 %; applied
+  /// by the factored kernels at several thousand frames/s at 20k target
+  /// vertices, clone/README.md); the paper's is kLinear (PaperOptions()).
+  MotionInterpolation interpolation = MotionInterpolation::kGradientCorrected;
   /// The 1-ring gradients of kGradientCorrected.
   GradientStencilOptions gradient;
   /// Threads for the build (0: one per hardware thread). The operator does
@@ -243,11 +251,18 @@ class CloneOperator {
   Vertices ApplyMotion(const Vertices& source_motion,
                        bool lip_contact = true) const;
   /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
-  /// (xyz interleaved, float). The hot path: a fixed-stride kernel over the
-  /// compact layout (see compact_bytes()); the result equals the CSR
-  /// product matrix()·x bit for bit (same float terms, same order).
+  /// (xyz interleaved, float). The hot path. Linear operators: a
+  /// fixed-stride kernel over the compact layout (see compact_bytes()); the
+  /// result equals the CSR product matrix()·x bit for bit (same float
+  /// terms, same order). Gradient-corrected operators (built, or loaded
+  /// from a version-2 file): the factored form (see gradient_bytes()),
+  /// per frame the gradients G_s of the source vertices in use, then per
+  /// target vertex Σ_k b_k T_k m_k + T_k G_k c_k; equal to matrix()·x up to
+  /// float rounding (≈1e-6 of the largest output; other terms, another
+  /// order). Single-threaded; may be called from several threads at once.
   void Apply(const float* source_motion, float* target_motion) const;
-  /// The kernels of the compact layout (all give the same bits).
+  /// The kernels of the compact and the factored layouts (each layout's
+  /// kernels give the same bits).
   enum class Kernel {
     kAuto,      ///< AVX2 if the CPU has it, else SSE2 (x86-64), else portable
     kAvx2,      ///< x86-64 with AVX2 (checked at run time)
@@ -257,7 +272,8 @@ class CloneOperator {
   /// Whether `kernel` runs on this CPU and build.
   static bool KernelAvailable(Kernel kernel);
   /// Apply with a chosen kernel (tests and benchmarks compare them); the
-  /// CSR product whatever the kernel when there is no compact form.
+  /// CSR product whatever the kernel when there is no compact or factored
+  /// form.
   /// \throws InvalidInputError if !KernelAvailable(kernel).
   void Apply(const float* source_motion, float* target_motion,
              Kernel kernel) const;
@@ -271,18 +287,35 @@ class CloneOperator {
   std::size_t compact_bytes() const {
     return compact_.size() * sizeof(CompactBlock);
   }
+  /// Bytes of the factored gradient-corrected layout Apply streams per
+  /// frame: per source vertex in use T (3×3) and its 1-ring stencil (index
+  /// + 3 floats per neighbour, in 8-vertex slots padded to the block's
+  /// largest ring), per target vertex 3 corners (scratch row, b_k and
+  /// c_k = ½ b_k (p − x_k)). 0 when the operator has no factored form
+  /// (linear operators, files of version 1).
+  std::size_t gradient_bytes() const;
+  /// Bytes of the per-frame scratch of the factored form (12 floats per
+  /// source vertex in use: T_s m_s and T_s G_s), written by the gradient
+  /// pass and read back by the target pass; 0 without a factored form.
+  std::size_t gradient_scratch_bytes() const;
   /// Clones an animation of absolute source positions (#V_source per frame)
   /// into absolute target positions: target_neutral + M·(frame − source_neutral),
   /// with the lip contact push per frame.
   /// \throws InvalidInputError if the vertex count differs.
   Animation ApplyAnimation(const Animation& source) const;
 
-  /// Saves to a binary file (atomically): magic "EXCLONEOP1", sizes, the
-  /// CSR matrix (float), both neutrals (double), then the lip contact
-  /// section if there is one (tag "LIPC"; files without it still load).
+  /// Saves to a binary file (atomically): magic "EXCLONEOP1" (or
+  /// "EXCLONEOP2" when the operator has a factored gradient-corrected form),
+  /// sizes, the CSR matrix (float), both neutrals (double), then the
+  /// factored form (tag "GRAD", version 2 only) and the lip contact section
+  /// if there is one (tag "LIPC"; files without it still load).
   void Save(const std::filesystem::path& path) const;
-  /// \throws IoError naming the file on a wrong magic, truncation or
-  ///         inconsistent sizes/indices.
+  /// Reads versions 1 and 2. A version-1 file of a gradient-corrected
+  /// operator loads without its factored form (Apply then runs the CSR
+  /// product: the same result, ≈10× slower).
+  /// \throws IoError naming the file on a wrong magic, truncation,
+  ///         inconsistent sizes/indices, or a factored form whose product
+  ///         differs from the matrix's.
   static CloneOperator Load(const std::filesystem::path& path);
 
   // What the build found, for inspection and tests (empty after Load).
@@ -322,6 +355,9 @@ class CloneOperator {
 
   Matrix matrix_;
   std::vector<CompactBlock> compact_;
+  /// kGradientCorrected: the factored form Apply uses (immutable, shared
+  /// by copies).
+  std::shared_ptr<const internal::GradientApply> gradient_;
   Vertices source_neutral_, target_neutral_;
   std::vector<SurfacePoint> bindings_;
   std::vector<Mat3> transforms_;

@@ -1,0 +1,135 @@
+// Private helper of exclone::clone: the factored form of the
+// gradient-corrected operator (MotionInterpolation::kGradientCorrected,
+// motion_gradient.h) and its per-frame kernels.
+//
+// The assembled CSR matrix has ≈90 non-zeros per target vertex (the 1-rings
+// of the three corners, times 3×3), so its product streams ≈1 KB per target
+// vertex. Factored, the same operator is two passes per frame:
+//   1. per source vertex s in use (a corner of some target vertex):
+//        G_s = Σ_j (m_j − m_s) g_sjᵀ   (the 1-ring stencil, motion_gradient.h)
+//        a_s = T_s m_s,   H_s = T_s G_s   (12 floats into a scratch row)
+//   2. per target vertex i, corners k with weights b_k and
+//      c_k = ½ b_k (p − x_k) (c_k = 0 where the corner is interpolated
+//      linearly: lips, boundary and degenerate rings):
+//        y_i = Σ_k b_k a_k + H_k c_k
+//          = Σ_k b_k T_k [m_k + ½ G_k (p − x_k)]   (the CSR row, regrouped).
+// The operator data are ≈150 bytes per source vertex (stencil in 8-lane
+// ELL slots, T) and 60 per target vertex; the scratch (48 bytes per source
+// vertex in use) stays in cache.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "exclone/clone/motion_gradient.h"
+#include "exclone/core/mesh_topology.h"
+#include "exclone/core/types.h"
+
+namespace exclone::clone::internal {
+
+/// Whether corner vertex v of a target vertex labelled `target_label` (lip
+/// labels +1 / −1 / 0) must be interpolated linearly because its stencil
+/// reaches a source vertex of the other lip. Shared by the CSR assembly and
+/// the factored form, so both decide alike. `source_labels` empty: never.
+inline bool CornerReachesOtherLip(const GradientStencil& stencil, int v,
+                                  const std::vector<int>& source_labels,
+                                  int target_label) {
+  if (source_labels.empty() || target_label == 0) return false;
+  bool other = false;
+  for (int k = stencil.offset[v]; k < stencil.offset[v + 1]; ++k) {
+    other |= source_labels[stencil.neighbor[k]] == -target_label;
+  }
+  return other;
+}
+
+/// The factors, in the plain form Save writes (float, as the kernels use).
+struct GradientFactors {
+  int num_source = 0, num_target = 0;
+  std::vector<int> offset{0};  ///< stencil CSR, #source + 1
+  std::vector<int> neighbor;   ///< stencil neighbours
+  std::vector<float> g;        ///< 3 per stencil entry (g_sj)
+  std::vector<float> t;        ///< 9 per source vertex (T_s, row-major)
+  /// 3 per target vertex: the corner source vertices; all −1: unbound
+  /// (target motion 0).
+  std::vector<int> corner;
+  /// 12 per target vertex: per corner b, c_x, c_y, c_z.
+  std::vector<float> w;
+
+  /// Empty string if the sizes and indices are consistent, else what is
+  /// wrong (Load turns it into an IoError naming the file).
+  std::string Validate() const;
+};
+
+/// The factors of the operator AssembleCloneMatrix(…, stencil, …) builds
+/// from the same arguments (same corners, same linear corners).
+GradientFactors MakeGradientFactors(const MeshTopology& source_topology,
+                                    const Vertices& source_positions,
+                                    const std::vector<SurfacePoint>& bindings,
+                                    const std::vector<Mat3>& transforms,
+                                    const GradientStencil& stencil,
+                                    const std::vector<int>& source_labels,
+                                    const std::vector<int>& target_labels);
+
+/// The SIMD layout of GradientFactors and the kernels over it. Immutable
+/// after construction; Apply is safe to call from several threads at once
+/// (the scratch is per thread).
+class GradientApply {
+ public:
+  enum class Simd { kAvx2, kSse2, kPortable };
+  static constexpr int kLanes = 8;
+
+  explicit GradientApply(GradientFactors factors);
+
+  const GradientFactors& factors() const { return factors_; }
+  /// y (3·#target) = the operator times x (3·#source), with `simd` (the
+  /// caller checks that it runs here). All three give the same bits.
+  void Apply(const float* x, float* y, Simd simd) const;
+
+  /// Bytes of the layout one Apply streams (source blocks, stencil slots,
+  /// target blocks).
+  std::size_t layout_bytes() const;
+  /// Bytes of the scratch one Apply writes (pass 1) and reads back (pass 2).
+  std::size_t scratch_bytes() const {
+    return 12 * sizeof(float) * kLanes * source_blocks_.size();
+  }
+
+  // 8 source vertices in use (lanes); stencil slots padded to the block's
+  // largest ring with zero weights at the lane's own vertex.
+  struct alignas(32) SourceBlock {
+    float t[9][kLanes];            ///< T(r, c) at t[3r + c][lane]
+    std::int32_t self[kLanes];     ///< 3·s: where m_s is in the motion
+    std::int32_t slot_begin = 0;   ///< first slot in slots_
+    std::int32_t num_slots = 0;
+    /// 1: an offset + 4 floats runs past the motion (16-byte loads would
+    /// read past it): this block is gathered with 4-byte loads.
+    std::int32_t reads_last_vertex = 0;
+    std::int32_t pad[5] = {};
+  };
+  struct alignas(32) Slot {
+    std::int32_t offset[kLanes];  ///< 3·j
+    float g[3][kLanes];
+  };
+  // 8 target vertices; corner q of a lane reads scratch row `row[q]`
+  // (float offset, 12 per row).
+  struct alignas(32) TargetBlock {
+    float w[3][4][kLanes];  ///< corner q: b, c_x, c_y, c_z
+    std::int32_t row[3][kLanes];
+    std::int32_t unbound = 0;  ///< bit `lane`: output 0
+    std::int32_t pad[7] = {};
+  };
+
+ private:
+  GradientFactors factors_;
+  std::vector<SourceBlock> source_blocks_;
+  std::vector<Slot> slots_;
+  std::vector<TargetBlock> target_blocks_;
+};
+
+/// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).
+bool GradientAvx2Available();
+/// Whether this build has the SSE2 kernels.
+bool GradientSse2Available();
+
+}  // namespace exclone::clone::internal
