@@ -215,27 +215,38 @@ BENCHMARK(BM_CloneBuild)
     ->Iterations(3)
     ->UseRealTime();
 
-const clone::CloneOperator* GetOp(int k) {
+// The operator of case k with the given interpolation (built once).
+const clone::CloneOperator* GetOp(int k, clone::MotionInterpolation interpolation) {
   Case* c = GetCase(k);
   if (!c) return nullptr;
-  if (!c->op) {
-    c->op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
-        Data().source, c->source_landmarks, c->target, c->target_landmarks,
-        Options(k, 0)));
+  static std::map<std::pair<int, int>, std::unique_ptr<clone::CloneOperator>> ops;
+  auto& op = ops[{k, static_cast<int>(interpolation)}];
+  if (!op) {
+    clone::CloneOptions o = Options(k, 0);
+    o.interpolation = interpolation;
+    op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
+        Data().source, c->source_landmarks, c->target, c->target_landmarks, o));
   }
-  return c->op.get();
+  return op.get();
 }
 
-// What one Apply moves: the compact operator (or the CSR arrays when the
-// operator has no compact form), the source motion read once, the target
-// motion written once. Write-allocate reads are not counted (as in STREAM).
+// What one Apply moves: the compact operator, or the factored gradient
+// layout plus its scratch (written by the gradient pass, read back by the
+// target pass: counted twice), or the CSR arrays when the operator has
+// neither; the source motion read once, the target motion written once.
+// Gathers that hit a line already read count once; write-allocate reads
+// are not counted (as in STREAM).
 double ApplyBytes(const clone::CloneOperator& op) {
   const auto& m = op.matrix();
-  const double matrix_bytes =
-      op.compact_bytes() > 0
-          ? static_cast<double>(op.compact_bytes())
-          : static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
-                static_cast<double>(m.rows() + 1) * sizeof(int);
+  double matrix_bytes =
+      static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
+      static_cast<double>(m.rows() + 1) * sizeof(int);
+  if (op.compact_bytes() > 0) {
+    matrix_bytes = static_cast<double>(op.compact_bytes());
+  } else if (op.gradient_bytes() > 0) {
+    matrix_bytes = static_cast<double>(op.gradient_bytes()) +
+                   2.0 * static_cast<double>(op.gradient_scratch_bytes());
+  }
   return matrix_bytes + static_cast<double>(m.cols() + m.rows()) * sizeof(float);
 }
 
@@ -244,6 +255,14 @@ double CsrBytes(const clone::CloneOperator& op) {
   return static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
          static_cast<double>(m.rows() + 1) * sizeof(int) +
          static_cast<double>(m.cols() + m.rows()) * sizeof(float);
+}
+
+// Rounds of the best-of-N Apply measurements (EXCLONE_BENCH_ROUNDS, default
+// 15): more rounds find quieter moments on a loaded machine.
+int Rounds() {
+  const char* e = std::getenv("EXCLONE_BENCH_ROUNDS");
+  const int n = e ? std::atoi(e) : 15;
+  return n > 0 ? n : 15;
 }
 
 // Mean wall seconds per call of f over `reps` calls.
@@ -298,9 +317,15 @@ struct Triad {
 };
 
 // Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product,
-// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2).
+// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2),
+// interpolation (0 = linear: the compact kernels; 1 = gradient-corrected:
+// the factored kernels).
 void BM_CloneApply(benchmark::State& state) {
-  const clone::CloneOperator* op = GetOp(static_cast<int>(state.range(0)));
+  const bool gradient = state.range(2) == 1;
+  const clone::CloneOperator* op =
+      GetOp(static_cast<int>(state.range(0)),
+            gradient ? clone::MotionInterpolation::kGradientCorrected
+                     : clone::MotionInterpolation::kLinear);
   if (!op) {
     state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
     return;
@@ -329,12 +354,12 @@ void BM_CloneApply(benchmark::State& state) {
   for (auto _ : state) apply();
   const double bytes = csr ? CsrBytes(*op) : ApplyBytes(*op);
   // Alternating rounds of the kernel and the triad (same bytes), each
-  // round ≈ 10 ms; the best round of each is kept.
+  // round ≈ 10 ms; the best round of each is kept (Rounds()).
   Triad triad(bytes);
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
   const bool has_avx2 = HasAvx2();
   double best_apply = 1e30, best_triad = 1e30, best_triad_sse2 = 1e30;
-  for (int round = 0; round < 15; ++round) {
+  for (int round = 0; round < Rounds(); ++round) {
     best_apply = std::min(best_apply, MeanSecondsPerCall(apply, reps));
     triad.avx2 = false;
     best_triad_sse2 =
@@ -346,9 +371,10 @@ void BM_CloneApply(benchmark::State& state) {
   }
   best_triad = std::min(best_triad, best_triad_sse2);
   const char* kernel_name = csr                    ? " csr"
-                            : state.range(1) == 2 ? " compact sse2"
-                                                  : " compact";
-  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name + kernel_name);
+                            : state.range(1) == 2 ? " sse2"
+                                                  : " auto";
+  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
+                 (gradient ? " gradient" : " linear") + kernel_name);
   state.counters["target_vertices"] = op->num_target_vertices();
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
@@ -363,9 +389,10 @@ void BM_CloneApply(benchmark::State& state) {
   state.counters["load_average_1min"] = LoadAverage();
 }
 BENCHMARK(BM_CloneApply)
-    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}})
-    ->Args({1, 2})
-    ->Args({2, 2})
+    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}})
+    ->Args({1, 2, 0})
+    ->Args({2, 2, 0})
+    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2}, {1}})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
@@ -518,7 +545,7 @@ void BM_GradientFactoredApply(benchmark::State& state) {
   for (auto _ : state) apply();
   double best = 1e30;
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / static_cast<double>(f.bytes())));
-  for (int round = 0; round < 15; ++round) best = std::min(best, MeanSecondsPerCall(apply, reps));
+  for (int round = 0; round < Rounds(); ++round) best = std::min(best, MeanSecondsPerCall(apply, reps));
   const Eigen::VectorXf ref = m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
   const float diff =
       (Eigen::Map<const Eigen::VectorXf>(y.data(), m.rows()) - ref).cwiseAbs().maxCoeff();

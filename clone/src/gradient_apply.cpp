@@ -18,7 +18,9 @@ namespace {
 constexpr int kL = GradientApply::kLanes;
 using SourceBlock = GradientApply::SourceBlock;
 using Slot = GradientApply::Slot;
-using TargetBlock = GradientApply::TargetBlock;
+using TargetEntry = GradientApply::TargetEntry;
+using ScratchRow = GradientApply::ScratchRow;
+constexpr int kRow = 16;  // floats per scratch row
 }  // namespace
 
 std::string GradientFactors::Validate() const {
@@ -116,18 +118,19 @@ GradientApply::GradientApply(GradientFactors factors)
     : factors_(std::move(factors)) {
   const GradientFactors& f = factors_;
   const int ns = f.num_source, nt = f.num_target;
-  // The source vertices in use, in index order (neighbouring vertices
-  // share cache lines of the motion); row_of: their scratch row.
+  // The source vertices in use, in the order the target vertices first
+  // reach them: consecutive target vertices then read nearby scratch rows
+  // (and pass 1 writes the rows in that order). row_of: their scratch row.
   std::vector<int> row_of(static_cast<std::size_t>(ns), -1);
+  std::vector<int> used;
   for (int i = 0; i < nt; ++i) {
     if (f.corner[3 * i] < 0) continue;
-    for (int k = 0; k < 3; ++k) row_of[f.corner[3 * i + k]] = 0;
-  }
-  std::vector<int> used;
-  for (int s = 0; s < ns; ++s) {
-    if (row_of[s] == 0) {
-      row_of[s] = static_cast<int>(used.size());
-      used.push_back(s);
+    for (int k = 0; k < 3; ++k) {
+      const int v = f.corner[3 * i + k];
+      if (row_of[v] < 0) {
+        row_of[v] = static_cast<int>(used.size());
+        used.push_back(v);
+      }
     }
   }
   // At least one block, so that every target row reads inside the scratch.
@@ -171,30 +174,23 @@ GradientApply::GradientApply(GradientFactors factors)
       if (blk.self[l] + 4 > last_x) blk.reads_last_vertex = 1;
     }
   }
-  target_blocks_.resize((static_cast<std::size_t>(nt) + kL - 1) / kL);
-  for (std::size_t b = 0; b < target_blocks_.size(); ++b) {
-    TargetBlock& blk = target_blocks_[b];
-    std::memset(blk.w, 0, sizeof(blk.w));
-    std::memset(blk.row, 0, sizeof(blk.row));
-    blk.unbound = 0;
-    for (int l = 0; l < kL; ++l) {
-      const std::size_t i = kL * b + l;
-      if (i >= static_cast<std::size_t>(nt) || f.corner[3 * i] < 0) {
-        blk.unbound |= 1 << l;
-        continue;
-      }
-      for (int q = 0; q < 3; ++q) {
-        blk.row[q][l] = 12 * row_of[f.corner[3 * i + q]];
-        for (int e = 0; e < 4; ++e) blk.w[q][e][l] = f.w[12 * i + 4 * q + e];
-      }
+  targets_.resize(static_cast<std::size_t>(nt));
+  for (int i = 0; i < nt; ++i) {
+    TargetEntry& e = targets_[i];
+    std::memset(e.w, 0, sizeof(e.w));
+    e.row[0] = e.row[1] = e.row[2] = 0;
+    e.unbound = f.corner[3 * i] < 0;
+    if (e.unbound) continue;
+    for (int q = 0; q < 3; ++q) {
+      e.row[q] = kRow * row_of[f.corner[3 * i + q]];
+      for (int k = 0; k < 4; ++k) e.w[q][k] = f.w[12 * i + 4 * q + k];
     }
   }
 }
 
 std::size_t GradientApply::layout_bytes() const {
   return source_blocks_.size() * sizeof(SourceBlock) +
-         slots_.size() * sizeof(Slot) +
-         target_blocks_.size() * sizeof(TargetBlock);
+         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry);
 }
 
 namespace {
@@ -205,7 +201,10 @@ namespace {
 //   G[3r+c] = ((0 + dm_r g_c) + dm_r g_c) + …  over the slots,
 //   a_r     = (T_r0 m_0 + T_r1 m_1) + T_r2 m_2,
 //   H_rc    = (T_r0 G_0c + T_r1 G_1c) + T_r2 G_2c,
-//   y_r     = Σ_q (((y_r + b a_r) + H_r0 c_0) + H_r1 c_1) + H_r2 c_2.
+//   P_r,j   = (R0_r,j w0_j + R1_r,j w1_j) + R2_r,j w2_j over the corners,
+//             R = [a | H] (row r: a_r, H_r0, H_r1, H_r2), w = (b, c_x,
+//             c_y, c_z),
+//   y_r     = (P_r,0 + P_r,1) + (P_r,2 + P_r,3).
 
 // Pass 1 for one block with 4-byte loads: `rows` = its 8 scratch rows.
 inline __attribute__((always_inline)) void SourceBlockPortable(
@@ -227,57 +226,45 @@ inline __attribute__((always_inline)) void SourceBlockPortable(
     }
   }
   for (int l = 0; l < kL; ++l) {
-    float* out = rows + 12 * l;
+    float* out = rows + kRow * l;
     for (int r = 0; r < 3; ++r) {
       const float* t = &blk.t[3 * r][0];
-      out[r] = t[l] * m[0][l] + t[kL + l] * m[1][l] + t[2 * kL + l] * m[2][l];
+      out[4 * r] = t[l] * m[0][l] + t[kL + l] * m[1][l] + t[2 * kL + l] * m[2][l];
       for (int c = 0; c < 3; ++c) {
-        out[3 + 3 * r + c] = t[l] * G[c][l] + t[kL + l] * G[3 + c][l] +
+        out[4 * r + 1 + c] = t[l] * G[c][l] + t[kL + l] * G[3 + c][l] +
                              t[2 * kL + l] * G[6 + c][l];
       }
     }
   }
 }
 
-// Pass 2 for one block of `lanes` (≤ 8) target vertices.
-inline __attribute__((always_inline)) void TargetBlockPortable(
-    const TargetBlock& blk, int lanes, const float* scratch, float* out) {
-  float s[3][kL];
-  for (int a = 0; a < 3; ++a) {
-    for (int l = 0; l < kL; ++l) s[a][l] = 0.0f;
+// Pass 2 for one target vertex.
+inline __attribute__((always_inline)) void TargetPortable(
+    const TargetEntry& e, const float* scratch, float* out) {
+  if (e.unbound) {
+    out[0] = out[1] = out[2] = 0.0f;
+    return;
   }
+  float P[3][4];
   for (int q = 0; q < 3; ++q) {
-    for (int l = 0; l < kL; ++l) {
-      const float* row = scratch + blk.row[q][l];
-      const float b = blk.w[q][0][l], c0 = blk.w[q][1][l],
-                  c1 = blk.w[q][2][l], c2 = blk.w[q][3][l];
-      for (int a = 0; a < 3; ++a) {
-        s[a][l] = s[a][l] + b * row[a];
-        s[a][l] = s[a][l] + row[3 + 3 * a] * c0;
-        s[a][l] = s[a][l] + row[4 + 3 * a] * c1;
-        s[a][l] = s[a][l] + row[5 + 3 * a] * c2;
+    const float* row = scratch + e.row[q];
+    for (int r = 0; r < 3; ++r) {
+      for (int j = 0; j < 4; ++j) {
+        const float t = row[4 * r + j] * e.w[q][j];
+        P[r][j] = q == 0 ? t : P[r][j] + t;
       }
     }
   }
-  for (int l = 0; l < lanes; ++l) {
-    const bool zero = (blk.unbound >> l) & 1;
-    for (int a = 0; a < 3; ++a) out[3 * l + a] = zero ? 0.0f : s[a][l];
-  }
-}
-
-inline int Lanes(std::size_t b, std::size_t nt) {
-  return static_cast<int>(std::min<std::size_t>(kL, nt - kL * b));
+  for (int r = 0; r < 3; ++r) out[r] = (P[r][0] + P[r][1]) + (P[r][2] + P[r][3]);
 }
 
 void ApplyPortable(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-                   const TargetBlock* tb, std::size_t ntb, std::size_t nt,
-                   const float* x, float* scratch, float* y) {
+                   const TargetEntry* te, std::size_t nt, const float* x,
+                   float* scratch, float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
-    SourceBlockPortable(sb[b], slots, x, scratch + 12 * kL * b);
+    SourceBlockPortable(sb[b], slots, x, scratch + kRow * kL * b);
   }
-  for (std::size_t b = 0; b < ntb; ++b) {
-    TargetBlockPortable(tb[b], Lanes(b, nt), scratch, y + 3 * kL * b);
-  }
+  for (std::size_t i = 0; i < nt; ++i) TargetPortable(te[i], scratch, y + 3 * i);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -306,13 +293,61 @@ inline __attribute__((always_inline)) void Load4x4(const float* p,
   _MM_TRANSPOSE4_PS(v[0], v[1], v[2], v[3]);
 }
 
-// SSE2: each block as two halves of 4 lanes.
+// The 3×4 results [a | H] of 4 lanes (v: a_0..2, then H_rc at 3 + 3r + c)
+// into their scratch rows (rows + 16·lane), row by row: a_r, H_r0..2.
+inline __attribute__((always_inline)) void StoreRows4(const __m128 v[12],
+                                                      float* rows) {
+  for (int r = 0; r < 3; ++r) {
+    __m128 c0 = v[r], c1 = v[3 + 3 * r], c2 = v[4 + 3 * r], c3 = v[5 + 3 * r];
+    _MM_TRANSPOSE4_PS(c0, c1, c2, c3);
+    _mm_store_ps(rows + 4 * r, c0);
+    _mm_store_ps(rows + kRow + 4 * r, c1);
+    _mm_store_ps(rows + 2 * kRow + 4 * r, c2);
+    _mm_store_ps(rows + 3 * kRow + 4 * r, c3);
+  }
+}
+
+// Pass 2 of one target vertex: per row r of [a | H] the 4 products with
+// (b, c_x, c_y, c_z) summed over the corners, then each row's 4 sums added
+// (a transpose instead of SSE3's horizontal adds); x, y, z and a 4th float.
+inline __attribute__((always_inline)) __m128 TargetSse2(const TargetEntry& e,
+                                                        const float* scratch) {
+  __m128 P[4];
+  for (int q = 0; q < 3; ++q) {
+    const float* row = scratch + e.row[q];
+    const __m128 w = _mm_load_ps(e.w[q]);
+    for (int r = 0; r < 3; ++r) {
+      const __m128 t = _mm_mul_ps(_mm_load_ps(row + 4 * r), w);
+      P[r] = q == 0 ? t : _mm_add_ps(P[r], t);
+    }
+  }
+  P[3] = _mm_setzero_ps();
+  _MM_TRANSPOSE4_PS(P[0], P[1], P[2], P[3]);
+  return _mm_add_ps(_mm_add_ps(P[0], P[1]), _mm_add_ps(P[2], P[3]));
+}
+
+// Writes x, y, z of target vertex i: a 16-byte store (its 4th float lands
+// on the next vertex's x, rewritten right after) except for the last.
+inline __attribute__((always_inline)) void StoreXyz(__m128 r, bool last,
+                                                    float* out) {
+  if (!last) {
+    _mm_storeu_ps(out, r);
+    return;
+  }
+  alignas(16) float t[4];
+  _mm_store_ps(t, r);
+  out[0] = t[0];
+  out[1] = t[1];
+  out[2] = t[2];
+}
+
+// SSE2: pass 1 as two halves of 4 lanes.
 void ApplySse2(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-               const TargetBlock* tb, std::size_t ntb, std::size_t nt,
-               const float* x, float* scratch, float* y) {
+               const TargetEntry* te, std::size_t nt, const float* x,
+               float* scratch, float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
-    float* rows = scratch + 12 * kL * b;
+    float* rows = scratch + kRow * kL * b;
     if (blk.reads_last_vertex) {
       SourceBlockPortable(blk, slots, x, rows);
       continue;
@@ -349,47 +384,13 @@ void ApplySse2(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
               _mm_mul_ps(t2, G[6 + c]));
         }
       }
-      for (int k = 0; k < 3; ++k) {
-        _MM_TRANSPOSE4_PS(v[4 * k], v[4 * k + 1], v[4 * k + 2], v[4 * k + 3]);
-        for (int l = 0; l < 4; ++l) {
-          _mm_storeu_ps(rows + 12 * (l0 + l) + 4 * k, v[4 * k + l]);
-        }
-      }
+      StoreRows4(v, rows + kRow * l0);
     }
   }
-  for (std::size_t b = 0; b < ntb; ++b) {
-    const TargetBlock& blk = tb[b];
-    float* out = y + 3 * kL * b;
-    const int lanes = Lanes(b, nt);
-    float tail[3 * kL];
-    float* dst = lanes < kL ? tail : out;
-    for (int h = 0; h < 2; ++h) {
-      const int l0 = 4 * h;
-      __m128 s[3] = {_mm_setzero_ps(), _mm_setzero_ps(), _mm_setzero_ps()};
-      for (int q = 0; q < 3; ++q) {
-        __m128 v[12];
-        for (int k = 0; k < 3; ++k) Load4x4(scratch + 4 * k, &blk.row[q][l0], &v[4 * k]);
-        const __m128 bq = _mm_load_ps(&blk.w[q][0][l0]);
-        const __m128 c0 = _mm_load_ps(&blk.w[q][1][l0]);
-        const __m128 c1 = _mm_load_ps(&blk.w[q][2][l0]);
-        const __m128 c2 = _mm_load_ps(&blk.w[q][3][l0]);
-        for (int a = 0; a < 3; ++a) {
-          s[a] = _mm_add_ps(s[a], _mm_mul_ps(bq, v[a]));
-          s[a] = _mm_add_ps(s[a], _mm_mul_ps(v[3 + 3 * a], c0));
-          s[a] = _mm_add_ps(s[a], _mm_mul_ps(v[4 + 3 * a], c1));
-          s[a] = _mm_add_ps(s[a], _mm_mul_ps(v[5 + 3 * a], c2));
-        }
-      }
-      if (blk.unbound) {
-        const __m128i bits = _mm_setr_epi32(1 << l0, 2 << l0, 4 << l0, 8 << l0);
-        const __m128 keep = _mm_castsi128_ps(_mm_cmpeq_epi32(
-            _mm_and_si128(_mm_set1_epi32(blk.unbound), bits),
-            _mm_setzero_si128()));
-        for (int a = 0; a < 3; ++a) s[a] = _mm_and_ps(s[a], keep);
-      }
-      Interleave4(s[0], s[1], s[2], dst + 12 * h);
-    }
-    if (lanes < kL) std::memcpy(out, tail, sizeof(float) * 3 * lanes);
+  for (std::size_t i = 0; i < nt; ++i) {
+    const TargetEntry& e = te[i];
+    const __m128 r = e.unbound ? _mm_setzero_ps() : TargetSse2(e, scratch);
+    StoreXyz(r, i + 1 == nt, y + 3 * i);
   }
 }
 
@@ -412,13 +413,34 @@ Load8x4(const float* p, const std::int32_t* o, __m256 v[4]) {
   v[3] = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
 }
 
+// Pass 2 sums of one target vertex: rows (x | y) and (z | 0) of each
+// corner's [a | H] as two 8-wide loads times the weights broadcast to both
+// halves (no shuffles per corner).
+__attribute__((target("avx2"))) inline __attribute__((always_inline)) void
+TargetSumsAvx2(const TargetEntry& e, const float* scratch, __m256* xy,
+               __m256* z0) {
+  if (e.unbound) {
+    *xy = *z0 = _mm256_setzero_ps();
+    return;
+  }
+  for (int q = 0; q < 3; ++q) {
+    const float* row = scratch + e.row[q];
+    const __m256 w =
+        _mm256_broadcast_ps(reinterpret_cast<const __m128*>(e.w[q]));
+    const __m256 txy = _mm256_mul_ps(_mm256_load_ps(row), w);
+    const __m256 tz0 = _mm256_mul_ps(_mm256_load_ps(row + 8), w);
+    *xy = q == 0 ? txy : _mm256_add_ps(*xy, txy);
+    *z0 = q == 0 ? tz0 : _mm256_add_ps(*z0, tz0);
+  }
+}
+
 __attribute__((target("avx2"))) void ApplyAvx2(
     const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-    const TargetBlock* tb, std::size_t ntb, std::size_t nt, const float* x,
-    float* scratch, float* y) {
+    const TargetEntry* te, std::size_t nt, const float* x, float* scratch,
+    float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
-    float* rows = scratch + 12 * kL * b;
+    float* rows = scratch + kRow * kL * b;
     if (blk.reads_last_vertex) {
       SourceBlockPortable(blk, slots, x, rows);
       continue;
@@ -454,56 +476,51 @@ __attribute__((target("avx2"))) void ApplyAvx2(
             _mm256_mul_ps(t2, G[6 + c]));
       }
     }
-    // The transpose of Load8x4: lane l's 4 values in the low half of r[l],
-    // lane l + 4's in the high half.
-    for (int k = 0; k < 3; ++k) {
-      const __m256 t0 = _mm256_unpacklo_ps(v[4 * k], v[4 * k + 1]);
-      const __m256 t1 = _mm256_unpacklo_ps(v[4 * k + 2], v[4 * k + 3]);
-      const __m256 t2 = _mm256_unpackhi_ps(v[4 * k], v[4 * k + 1]);
-      const __m256 t3 = _mm256_unpackhi_ps(v[4 * k + 2], v[4 * k + 3]);
+    // Row r of [a | H] for the 8 lanes, transposed as Load8x4 (in
+    // reverse): lane l's a_r, H_r0..2 in the low half of r[l], lane l + 4's
+    // in the high half.
+    for (int j = 0; j < 3; ++j) {
+      const __m256 t0 = _mm256_unpacklo_ps(v[j], v[3 + 3 * j]);
+      const __m256 t1 = _mm256_unpacklo_ps(v[4 + 3 * j], v[5 + 3 * j]);
+      const __m256 t2 = _mm256_unpackhi_ps(v[j], v[3 + 3 * j]);
+      const __m256 t3 = _mm256_unpackhi_ps(v[4 + 3 * j], v[5 + 3 * j]);
       const __m256 r[4] = {_mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)),
                            _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
                            _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)),
                            _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2))};
       for (int l = 0; l < 4; ++l) {
-        _mm_storeu_ps(rows + 12 * l + 4 * k, _mm256_castps256_ps128(r[l]));
-        _mm_storeu_ps(rows + 12 * (l + 4) + 4 * k, _mm256_extractf128_ps(r[l], 1));
+        _mm_store_ps(rows + kRow * l + 4 * j, _mm256_castps256_ps128(r[l]));
+        _mm_store_ps(rows + kRow * (l + 4) + 4 * j,
+                     _mm256_extractf128_ps(r[l], 1));
       }
     }
   }
-  for (std::size_t b = 0; b < ntb; ++b) {
-    const TargetBlock& blk = tb[b];
-    float* out = y + 3 * kL * b;
-    const int lanes = Lanes(b, nt);
-    __m256 s[3] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
-    for (int q = 0; q < 3; ++q) {
-      __m256 v[12];
-      for (int k = 0; k < 3; ++k) Load8x4(scratch + 4 * k, blk.row[q], &v[4 * k]);
-      const __m256 bq = _mm256_load_ps(blk.w[q][0]);
-      const __m256 c0 = _mm256_load_ps(blk.w[q][1]);
-      const __m256 c1 = _mm256_load_ps(blk.w[q][2]);
-      const __m256 c2 = _mm256_load_ps(blk.w[q][3]);
-      for (int a = 0; a < 3; ++a) {
-        s[a] = _mm256_add_ps(s[a], _mm256_mul_ps(bq, v[a]));
-        s[a] = _mm256_add_ps(s[a], _mm256_mul_ps(v[3 + 3 * a], c0));
-        s[a] = _mm256_add_ps(s[a], _mm256_mul_ps(v[4 + 3 * a], c1));
-        s[a] = _mm256_add_ps(s[a], _mm256_mul_ps(v[5 + 3 * a], c2));
-      }
-    }
-    if (blk.unbound) {
-      const __m256i bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-      const __m256 keep = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
-          _mm256_and_si256(_mm256_set1_epi32(blk.unbound), bits),
-          _mm256_setzero_si256()));
-      for (int a = 0; a < 3; ++a) s[a] = _mm256_and_ps(s[a], keep);
-    }
-    float tail[3 * kL];
-    float* dst = lanes < kL ? tail : out;
-    Interleave4(_mm256_castps256_ps128(s[0]), _mm256_castps256_ps128(s[1]),
-                _mm256_castps256_ps128(s[2]), dst);
-    Interleave4(_mm256_extractf128_ps(s[0], 1), _mm256_extractf128_ps(s[1], 1),
-                _mm256_extractf128_ps(s[2], 1), dst + 12);
-    if (lanes < kL) std::memcpy(out, tail, sizeof(float) * 3 * lanes);
+  // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
+  // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of 8)
+  // and are stored as 3 whole vectors.
+  std::size_t i = 0;
+  for (; i + 4 <= nt; i += 4) {
+    __m256 xy[4], z0[4];
+    for (int k = 0; k < 4; ++k) TargetSumsAvx2(te[i + k], scratch, &xy[k], &z0[k]);
+    // hadd(hadd(A, B), hadd(C, D)): (xA, xB, xC, xD | yA, yB, yC, yD),
+    // each the pairwise sum (p0 + p1) + (p2 + p3); the same for z.
+    const __m256 vxy = _mm256_hadd_ps(_mm256_hadd_ps(xy[0], xy[1]),
+                                      _mm256_hadd_ps(xy[2], xy[3]));
+    const __m256 vz0 = _mm256_hadd_ps(_mm256_hadd_ps(z0[0], z0[1]),
+                                      _mm256_hadd_ps(z0[2], z0[3]));
+    Interleave4(_mm256_castps256_ps128(vxy), _mm256_extractf128_ps(vxy, 1),
+                _mm256_castps256_ps128(vz0), y + 3 * i);
+  }
+  for (; i < nt; ++i) {
+    __m256 xy, z0;
+    TargetSumsAvx2(te[i], scratch, &xy, &z0);
+    // h: (x0+x1, x2+x3, z0+z1, z2+z3 | y0+y1, y2+y3, ·, ·); h2 adds the
+    // pairs: (x, z, x, z | y, ·, y, ·).
+    const __m256 h = _mm256_hadd_ps(xy, z0);
+    const __m256 h2 = _mm256_hadd_ps(h, h);
+    StoreXyz(_mm_unpacklo_ps(_mm256_castps256_ps128(h2),
+                             _mm256_extractf128_ps(h2, 1)),
+             i + 1 == nt, y + 3 * i);
   }
 }
 #endif
@@ -530,27 +547,25 @@ bool GradientSse2Available() {
 void GradientApply::Apply(const float* x, float* y, Simd simd) const {
   // Per thread, grown once: a fresh buffer per frame would cost its page
   // faults every frame.
-  thread_local std::vector<float> scratch;
-  const std::size_t need = scratch_bytes() / sizeof(float);
-  if (scratch.size() < need) scratch.resize(need);
+  thread_local std::vector<ScratchRow> rows;
+  const std::size_t need = scratch_bytes() / sizeof(ScratchRow);
+  if (rows.size() < need) rows.resize(need);
+  float* scratch = rows.data()->v;
   const std::size_t nt = static_cast<std::size_t>(factors_.num_target);
 #ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
   if (simd == Simd::kAvx2) {
     ApplyAvx2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-              target_blocks_.data(), target_blocks_.size(), nt, x,
-              scratch.data(), y);
+              targets_.data(), nt, x, scratch, y);
     return;
   }
   if (simd == Simd::kSse2) {
     ApplySse2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-              target_blocks_.data(), target_blocks_.size(), nt, x,
-              scratch.data(), y);
+              targets_.data(), nt, x, scratch, y);
     return;
   }
 #endif
   ApplyPortable(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-                target_blocks_.data(), target_blocks_.size(), nt, x,
-                scratch.data(), y);
+                targets_.data(), nt, x, scratch, y);
 }
 
 }  // namespace exclone::clone::internal

@@ -13,9 +13,9 @@
 //      linearly: lips, boundary and degenerate rings):
 //        y_i = Σ_k b_k a_k + H_k c_k
 //          = Σ_k b_k T_k [m_k + ½ G_k (p − x_k)]   (the CSR row, regrouped).
-// The operator data are ≈150 bytes per source vertex (stencil in 8-lane
-// ELL slots, T) and 60 per target vertex; the scratch (48 bytes per source
-// vertex in use) stays in cache.
+// The operator data are ≈150 bytes per source vertex in use (stencil in
+// 8-lane ELL slots, T) and 64 per target vertex; the scratch (64 bytes per
+// source vertex in use) stays in cache.
 #pragma once
 
 #include <cstddef>
@@ -92,7 +92,7 @@ class GradientApply {
   std::size_t layout_bytes() const;
   /// Bytes of the scratch one Apply writes (pass 1) and reads back (pass 2).
   std::size_t scratch_bytes() const {
-    return 12 * sizeof(float) * kLanes * source_blocks_.size();
+    return sizeof(ScratchRow) * kLanes * source_blocks_.size();
   }
 
   // 8 source vertices in use (lanes); stencil slots padded to the block's
@@ -111,20 +111,28 @@ class GradientApply {
     std::int32_t offset[kLanes];  ///< 3·j
     float g[3][kLanes];
   };
-  // 8 target vertices; corner q of a lane reads scratch row `row[q]`
-  // (float offset, 12 per row).
-  struct alignas(32) TargetBlock {
-    float w[3][4][kLanes];  ///< corner q: b, c_x, c_y, c_z
-    std::int32_t row[3][kLanes];
-    std::int32_t unbound = 0;  ///< bit `lane`: output 0
-    std::int32_t pad[7] = {};
+  // Pass 1's result for one source vertex, one cache line: the 3×4 matrix
+  // [a | H] row by row (a_r, H_r0, H_r1, H_r2 for r = x, y, z), then 4
+  // floats never written (0).
+  struct alignas(64) ScratchRow {
+    float v[16];
+  };
+  // One target vertex, one cache line: corner q reads scratch row row[q]
+  // (a float offset, 16 per row) and multiplies each of its 3 rows by
+  // w[q] = (b, c_x, c_y, c_z); the 4 products of a row summed are the
+  // corner's b a_r + (H c)_r. Pass 2 needs no transposes: a row and w are
+  // both 4-wide vectors.
+  struct alignas(64) TargetEntry {
+    std::int32_t row[3];
+    std::int32_t unbound = 0;  ///< 1: output 0
+    float w[3][4];
   };
 
  private:
   GradientFactors factors_;
   std::vector<SourceBlock> source_blocks_;
   std::vector<Slot> slots_;
-  std::vector<TargetBlock> target_blocks_;
+  std::vector<TargetEntry> targets_;
 };
 
 /// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).
