@@ -81,9 +81,10 @@ int RunClone(int argc, char** argv) {
                  "(copy the motion)")
       ->check(CLI::IsMember({"paper", "jacobian", "global-affine", "none"}));
   app.add_option("--interpolation", interpolation,
-                 "motion inside a source triangle: linear (default, barycentric, "
-                 "eq. 18) or gradient (barycentric plus half the 1-ring motion "
-                 "gradients: smoother on dense targets, a larger operator)")
+                 "motion inside a source triangle: gradient (default: barycentric "
+                 "plus half the 1-ring motion gradients, closer across "
+                 "tessellations) or linear (the paper's barycentric eq. 18, "
+                 "a smaller operator)")
       ->check(CLI::IsMember({"linear", "gradient"}));
   app.add_option("--jacobian-smoothing", jacobian_smoothing,
                  "1-ring smoothing passes of the Jacobians (--estimator jacobian)");

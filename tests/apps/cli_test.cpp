@@ -67,20 +67,26 @@ TEST(Cli, InfoNamesTheFileOfABrokenMesh) {
 // regular → jittered tessellation, scored by `exclone evaluate` against the
 // analytic expressions evaluated on the jittered head (independent of the
 // operator). The gradient-corrected motion must beat the linear one there
-// (clone/README.md, exact landmarks: 1.6 % against 3.3 % mean eq. 20).
+// (clone/README.md, exact landmarks: 1.6 % against 3.3 % mean eq. 20), and
+// it is the default: `exclone clone` without --interpolation scores the
+// same as with --interpolation gradient.
 TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
   const auto dir = test::CreateTestDir();
   const std::string a = (dir / "a").string(), b = (dir / "b").string();
   ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
   ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
   auto mean_eq20 = [&](const std::string& interpolation) {
-    const std::string out = (dir / ("out_" + interpolation)).string();
-    EXPECT_EQ(RunCommand("clone", {"--source", a + "/head.obj", "--source-landmarks",
-                                   a + "/landmarks.json", "--target", b + "/head.obj",
-                                   "--target-landmarks", b + "/landmarks.json",
-                                   "--blendshapes", a + "/expressions", "--out", out,
-                                   "--interpolation", interpolation}),
-              0);
+    const std::string out =
+        (dir / ("out_" + (interpolation.empty() ? "default" : interpolation))).string();
+    std::vector<std::string> args = {"--source", a + "/head.obj", "--source-landmarks",
+                                     a + "/landmarks.json", "--target", b + "/head.obj",
+                                     "--target-landmarks", b + "/landmarks.json",
+                                     "--blendshapes", a + "/expressions", "--out", out};
+    if (!interpolation.empty()) {
+      args.push_back("--interpolation");
+      args.push_back(interpolation);
+    }
+    EXPECT_EQ(RunCommand("clone", args), 0);
     ::testing::internal::CaptureStdout();
     const int rc = RunCommand("evaluate", {"--result", out, "--reference",
                                            b + "/expressions", "--mesh",
@@ -91,8 +97,10 @@ TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
   };
   const nlohmann::json linear = mean_eq20("linear");
   const nlohmann::json gradient = mean_eq20("gradient");
+  const nlohmann::json by_default = mean_eq20("");
   ASSERT_TRUE(linear.contains("mean_eq20_percent") && gradient.contains("mean_eq20_percent"));
   const double el = linear["mean_eq20_percent"], eg = gradient["mean_eq20_percent"];
+  EXPECT_EQ(by_default["mean_eq20_percent"].get<double>(), eg);
   // Measured 2026-12-13 with the nearest-vertex landmarks `synth head`
   // writes: linear 8.39 %, gradient 7.55 %; with the annealed ICP (session
   // 4, ending at 10 × GCV): linear 4.90 %, gradient 3.68 % (brow_furrow
