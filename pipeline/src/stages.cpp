@@ -111,6 +111,11 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
                 o.use_lip_contact_line, o.lip_points_in_morph,
                 o.lip_point_stride, o.icp_iterations, o.icp_samples,
                 o.lip_corner_right, o.lip_corner_left};
+  // The interpolation changes the operator (its default changed from
+  // linear to gradient-corrected: a cached linear operator must not serve).
+  j["interpolation"] = {static_cast<int>(o.interpolation),
+                        o.gradient.min_eigenvalue_ratio,
+                        o.gradient.boundary_vertices};
   // num_threads is left out: the operator does not depend on it.
   return j.dump();
 }
