@@ -313,6 +313,10 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   r["boundary"] = {s.num_boundary_loops, s.num_boundary_correspondences};
   r["nonzeros"] = s.nonzeros;
   r["gradient_fallback_vertices"] = s.gradient_fallback_vertices;
+  r["morph_lambda"] = {s.lambda.x(), s.lambda.y(), s.lambda.z()};
+  r["morph_gcv"] = {s.gcv.x(), s.gcv.y(), s.gcv.z()};
+  r["morph_gcv_iterations"] = {s.gcv_iterations.x(), s.gcv_iterations.y(),
+                               s.gcv_iterations.z()};
   std::vector<clone::ExpressionError> errors;
   for (std::size_t e = 0; e < c.expressions.size(); ++e) {
     const Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);
