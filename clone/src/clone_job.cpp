@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 
 #include <nlohmann/json.hpp>
 
@@ -85,7 +86,20 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     LandmarkSet sl, tl;
     if (o.source_landmarks.empty()) {
       // No landmark files: the paper's §3 search on both meshes.
-      const AutomaticCorrespondences c = FindCorrespondences(source, target);
+      AutomaticCorrespondences c;
+      try {
+        c = FindCorrespondences(source, target);
+      } catch (const InvalidInputError& e) {
+        // "source mesh: …" / "target mesh: …" → the file's name.
+        std::string m = e.what();
+        for (const auto& [which, path] : {std::pair{"source mesh: ", &o.source},
+                                          std::pair{"target mesh: ", &o.target}}) {
+          if (m.rfind(which, 0) == 0) {
+            m = path->string() + ": " + m.substr(std::strlen(which));
+          }
+        }
+        throw InvalidInputError(m);
+      }
       fs::create_directories(o.out);
       WriteLandmarkSearch(o.out / "source_landmarks.json", c.source_search);
       WriteLandmarkSearch(o.out / "target_landmarks.json", c.target_search);

@@ -1562,8 +1562,17 @@ AutomaticCorrespondences FindCorrespondences(
     const FindLandmarksOptions& source_options,
     const FindLandmarksOptions& target_options) {
   AutomaticCorrespondences c;
-  c.source_search = FindLandmarks(source, source_options);
-  c.target_search = FindLandmarks(target, target_options);
+  // Name the mesh a search refused (the two searches fail alike).
+  const auto search = [](const Mesh& mesh, const FindLandmarksOptions& o,
+                         const char* which) {
+    try {
+      return FindLandmarks(mesh, o);
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(std::string(which) + " mesh: " + e.what());
+    }
+  };
+  c.source_search = search(source, source_options, "source");
+  c.target_search = search(target, target_options, "target");
   const LandmarkSet s = c.source_search.ToLandmarkSet();
   const LandmarkSet t = c.target_search.ToLandmarkSet();
   const double s_eps = 1e-6 * c.source_search.diagonal;

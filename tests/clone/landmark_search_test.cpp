@@ -4,6 +4,7 @@
 // reports (no mouth, several components, holes, odd proportions).
 #include "exclone/clone/landmark_search.h"
 
+#include "exclone/clone/clone_job.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/orientation.h"
 #include "exclone/core/errors.h"
@@ -13,6 +14,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -540,6 +542,48 @@ TEST(Orientation, AxisNames) {
 }
 
 // Debug aid: EXCLONE_DUMP_WALKS=<mesh relative path> prints every walk.
+// `exclone clone` without landmark files runs the search on both meshes; a
+// mesh it refuses is named by its file: here a target whose triangles all
+// have zero area (every vertex on the x axis), and a source turned upside
+// down (clearly not in the convention).
+TEST(LandmarkSearch, CloneJobNamesTheMeshTheSearchRefuses) {
+  const auto dir = test::CreateTestDir();
+  const synth::SynthHead head = synth::MakeHead({});
+  WriteObj(dir / "head.obj", head.mesh);
+  Mesh flat = head.mesh;
+  flat.positions.col(1).setZero();
+  flat.positions.col(2).setZero();
+  WriteObj(dir / "flat_target.obj", flat);
+  Mesh upside_down = head.mesh;
+  upside_down.positions.col(1) *= -1;
+  upside_down.positions.col(2) *= -1;
+  WriteObj(dir / "upside_down.obj", upside_down);
+  std::filesystem::create_directories(dir / "shapes");
+  ObjWriteOptions v_only;
+  v_only.write_faces = false;
+  WriteObj(dir / "shapes/rest.obj", head.mesh.topology, head.mesh.positions,
+           v_only);
+  const auto expect_named = [&](const char* source, const char* target,
+                                const char* named, const char* problem) {
+    CloneJobOptions o;
+    o.source = dir / source;
+    o.target = dir / target;
+    o.blendshapes = dir / "shapes";
+    o.out = dir / "out";
+    try {
+      RunCloneJob(o);
+      ADD_FAILURE() << "no error for " << named;
+    } catch (const InvalidInputError& err) {
+      const std::string m = err.what();
+      EXPECT_EQ(m.rfind((dir / named).string() + ": ", 0), 0u) << m;
+      EXPECT_NE(m.find(problem), std::string::npos) << m;
+    }
+  };
+  expect_named("head.obj", "flat_target.obj", "flat_target.obj", "zero area");
+  expect_named("upside_down.obj", "head.obj", "upside_down.obj",
+               "exclone orient");
+}
+
 TEST(LandmarkSearchDebug, DumpWalks) {
   const char* file = std::getenv("EXCLONE_DUMP_WALKS");
   if (!file) GTEST_SKIP() << "set EXCLONE_DUMP_WALKS to a shared mesh";

@@ -176,7 +176,7 @@ struct FindLandmarksOptions {
 /// The search as the CLI runs it: rotates the mesh by --up/--forward if
 /// given (else refuses a mesh clearly not in the convention), runs
 /// SearchLandmarks, and reports positions in the mesh's own frame.
-/// 	hrows InvalidInputError with a message naming `exclone orient`, `--up`
+/// \throws InvalidInputError with a message naming `exclone orient`, `--up`
 ///         and `--forward` for a refused mesh, and as SearchLandmarks.
 LandmarkSearchResult FindLandmarks(const Mesh& mesh,
                                    const FindLandmarksOptions& options = {});
@@ -193,7 +193,8 @@ struct AutomaticCorrespondences {
                                      ///< or coincident
   std::string BriefReport() const;
 };
-/// 	hrows as FindLandmarks (for either mesh).
+/// \throws InvalidInputError as FindLandmarks, the message starting
+///         with "source mesh: " or "target mesh: ".
 AutomaticCorrespondences FindCorrespondences(
     const Mesh& source,
     const Mesh& target,
