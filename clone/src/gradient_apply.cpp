@@ -46,8 +46,7 @@ std::string GradientFactors::Validate() const {
     for (int k = 0; k < 3; ++k) {
       const int v = corner[3 * i + k];
       if (unbound ? v != -1 : (v < 0 || v >= num_source)) {
-        return "corner of target vertex " + std::to_string(i) +
-               " out of range";
+        return "corner of target vertex " + std::to_string(i) + " out of range";
       }
     }
   }
@@ -99,12 +98,11 @@ GradientFactors MakeGradientFactors(const MeshTopology& source_topology,
       const int v = tris(sp.triangle.value(), k);
       const double b = sp.barycentric[k];
       const bool linear =
-          labelled && CornerReachesOtherLip(stencil, v, source_labels,
-                                            target_labels[i]);
-      const Vec3 c = linear ? Vec3::Zero().eval()
-                            : (0.5 * b *
-                               (p - source_positions.row(v).transpose()))
-                                  .eval();
+          labelled &&
+          CornerReachesOtherLip(stencil, v, source_labels, target_labels[i]);
+      const Vec3 c =
+          linear ? Vec3::Zero().eval()
+                 : (0.5 * b * (p - source_positions.row(v).transpose())).eval();
       f.corner[3 * i + k] = v;
       float* w = &f.w[12 * i + 4 * k];
       w[0] = static_cast<float>(b);
@@ -229,7 +227,8 @@ inline __attribute__((always_inline)) void SourceBlockPortable(
     float* out = rows + kRow * l;
     for (int r = 0; r < 3; ++r) {
       const float* t = &blk.t[3 * r][0];
-      out[4 * r] = t[l] * m[0][l] + t[kL + l] * m[1][l] + t[2 * kL + l] * m[2][l];
+      out[4 * r] =
+          t[l] * m[0][l] + t[kL + l] * m[1][l] + t[2 * kL + l] * m[2][l];
       for (int c = 0; c < 3; ++c) {
         out[4 * r + 1 + c] = t[l] * G[c][l] + t[kL + l] * G[3 + c][l] +
                              t[2 * kL + l] * G[6 + c][l];
@@ -239,8 +238,9 @@ inline __attribute__((always_inline)) void SourceBlockPortable(
 }
 
 // Pass 2 for one target vertex.
-inline __attribute__((always_inline)) void TargetPortable(
-    const TargetEntry& e, const float* scratch, float* out) {
+inline __attribute__((always_inline)) void TargetPortable(const TargetEntry& e,
+                                                          const float* scratch,
+                                                          float* out) {
   if (e.unbound) {
     out[0] = out[1] = out[2] = 0.0f;
     return;
@@ -255,16 +255,23 @@ inline __attribute__((always_inline)) void TargetPortable(
       }
     }
   }
-  for (int r = 0; r < 3; ++r) out[r] = (P[r][0] + P[r][1]) + (P[r][2] + P[r][3]);
+  for (int r = 0; r < 3; ++r)
+    out[r] = (P[r][0] + P[r][1]) + (P[r][2] + P[r][3]);
 }
 
-void ApplyPortable(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-                   const TargetEntry* te, std::size_t nt, const float* x,
-                   float* scratch, float* y) {
+void ApplyPortable(const SourceBlock* sb,
+                   std::size_t nsb,
+                   const Slot* slots,
+                   const TargetEntry* te,
+                   std::size_t nt,
+                   const float* x,
+                   float* scratch,
+                   float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
     SourceBlockPortable(sb[b], slots, x, scratch + kRow * kL * b);
   }
-  for (std::size_t i = 0; i < nt; ++i) TargetPortable(te[i], scratch, y + 3 * i);
+  for (std::size_t i = 0; i < nt; ++i)
+    TargetPortable(te[i], scratch, y + 3 * i);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -272,8 +279,10 @@ void ApplyPortable(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
 
 // x0..3, y0..3, z0..3 → x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3 (as the
 // linear kernels' Interleave4 in clone_operator.cpp).
-inline __attribute__((always_inline)) void Interleave4(__m128 x, __m128 y,
-                                                       __m128 z, float* out) {
+inline __attribute__((always_inline)) void Interleave4(__m128 x,
+                                                       __m128 y,
+                                                       __m128 z,
+                                                       float* out) {
   const __m128 rxy = _mm_shuffle_ps(x, y, _MM_SHUFFLE(2, 0, 2, 0));
   const __m128 ryz = _mm_shuffle_ps(y, z, _MM_SHUFFLE(3, 1, 3, 1));
   const __m128 rzx = _mm_shuffle_ps(z, x, _MM_SHUFFLE(3, 1, 2, 0));
@@ -328,7 +337,8 @@ inline __attribute__((always_inline)) __m128 TargetSse2(const TargetEntry& e,
 
 // Writes x, y, z of target vertex i: a 16-byte store (its 4th float lands
 // on the next vertex's x, rewritten right after) except for the last.
-inline __attribute__((always_inline)) void StoreXyz(__m128 r, bool last,
+inline __attribute__((always_inline)) void StoreXyz(__m128 r,
+                                                    bool last,
                                                     float* out) {
   if (!last) {
     _mm_storeu_ps(out, r);
@@ -342,9 +352,14 @@ inline __attribute__((always_inline)) void StoreXyz(__m128 r, bool last,
 }
 
 // SSE2: pass 1 as two halves of 4 lanes.
-void ApplySse2(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-               const TargetEntry* te, std::size_t nt, const float* x,
-               float* scratch, float* y) {
+void ApplySse2(const SourceBlock* sb,
+               std::size_t nsb,
+               const Slot* slots,
+               const TargetEntry* te,
+               std::size_t nt,
+               const float* x,
+               float* scratch,
+               float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
     float* rows = scratch + kRow * kL * b;
@@ -376,8 +391,9 @@ void ApplySse2(const SourceBlock* sb, std::size_t nsb, const Slot* slots,
         const __m128 t0 = _mm_load_ps(&blk.t[3 * r][l0]);
         const __m128 t1 = _mm_load_ps(&blk.t[3 * r + 1][l0]);
         const __m128 t2 = _mm_load_ps(&blk.t[3 * r + 2][l0]);
-        v[r] = _mm_add_ps(_mm_add_ps(_mm_mul_ps(t0, m[0]), _mm_mul_ps(t1, m[1])),
-                          _mm_mul_ps(t2, m[2]));
+        v[r] =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(t0, m[0]), _mm_mul_ps(t1, m[1])),
+                       _mm_mul_ps(t2, m[2]));
         for (int c = 0; c < 3; ++c) {
           v[3 + 3 * r + c] = _mm_add_ps(
               _mm_add_ps(_mm_mul_ps(t0, G[c]), _mm_mul_ps(t1, G[3 + c])),
@@ -417,7 +433,9 @@ Load8x4(const float* p, const std::int32_t* o, __m256 v[4]) {
 // corner's [a | H] as two 8-wide loads times the weights broadcast to both
 // halves (no shuffles per corner).
 __attribute__((target("avx2"))) inline __attribute__((always_inline)) void
-TargetSumsAvx2(const TargetEntry& e, const float* scratch, __m256* xy,
+TargetSumsAvx2(const TargetEntry& e,
+               const float* scratch,
+               __m256* xy,
                __m256* z0) {
   if (e.unbound) {
     *xy = *z0 = _mm256_setzero_ps();
@@ -434,10 +452,14 @@ TargetSumsAvx2(const TargetEntry& e, const float* scratch, __m256* xy,
   }
 }
 
-__attribute__((target("avx2"))) void ApplyAvx2(
-    const SourceBlock* sb, std::size_t nsb, const Slot* slots,
-    const TargetEntry* te, std::size_t nt, const float* x, float* scratch,
-    float* y) {
+__attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
+                                               std::size_t nsb,
+                                               const Slot* slots,
+                                               const TargetEntry* te,
+                                               std::size_t nt,
+                                               const float* x,
+                                               float* scratch,
+                                               float* y) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
     float* rows = scratch + kRow * kL * b;
@@ -496,12 +518,13 @@ __attribute__((target("avx2"))) void ApplyAvx2(
     }
   }
   // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
-  // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of 8)
-  // and are stored as 3 whole vectors.
+  // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
+  // 8) and are stored as 3 whole vectors.
   std::size_t i = 0;
   for (; i + 4 <= nt; i += 4) {
     __m256 xy[4], z0[4];
-    for (int k = 0; k < 4; ++k) TargetSumsAvx2(te[i + k], scratch, &xy[k], &z0[k]);
+    for (int k = 0; k < 4; ++k)
+      TargetSumsAvx2(te[i + k], scratch, &xy[k], &z0[k]);
     // hadd(hadd(A, B), hadd(C, D)): (xA, xB, xC, xD | yA, yB, yC, yD),
     // each the pairwise sum (p0 + p1) + (p2 + p3); the same for z.
     const __m256 vxy = _mm256_hadd_ps(_mm256_hadd_ps(xy[0], xy[1]),

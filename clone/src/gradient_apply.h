@@ -18,14 +18,14 @@
 // source vertex in use) stays in cache.
 #pragma once
 
+#include "exclone/clone/motion_gradient.h"
+#include "exclone/core/mesh_topology.h"
+#include "exclone/core/types.h"
+
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include "exclone/clone/motion_gradient.h"
-#include "exclone/core/mesh_topology.h"
-#include "exclone/core/types.h"
 
 namespace exclone::clone::internal {
 
@@ -33,7 +33,8 @@ namespace exclone::clone::internal {
 /// labels +1 / −1 / 0) must be interpolated linearly because its stencil
 /// reaches a source vertex of the other lip. Shared by the CSR assembly and
 /// the factored form, so both decide alike. `source_labels` empty: never.
-inline bool CornerReachesOtherLip(const GradientStencil& stencil, int v,
+inline bool CornerReachesOtherLip(const GradientStencil& stencil,
+                                  int v,
                                   const std::vector<int>& source_labels,
                                   int target_label) {
   if (source_labels.empty() || target_label == 0) return false;
@@ -98,9 +99,9 @@ class GradientApply {
   // 8 source vertices in use (lanes); stencil slots padded to the block's
   // largest ring with zero weights at the lane's own vertex.
   struct alignas(32) SourceBlock {
-    float t[9][kLanes];            ///< T(r, c) at t[3r + c][lane]
-    std::int32_t self[kLanes];     ///< 3·s: where m_s is in the motion
-    std::int32_t slot_begin = 0;   ///< first slot in slots_
+    float t[9][kLanes];           ///< T(r, c) at t[3r + c][lane]
+    std::int32_t self[kLanes];    ///< 3·s: where m_s is in the motion
+    std::int32_t slot_begin = 0;  ///< first slot in slots_
     std::int32_t num_slots = 0;
     /// 1: an offset + 4 floats runs past the motion (16-byte loads would
     /// read past it): this block is gathered with 4-byte loads.
