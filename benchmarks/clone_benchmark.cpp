@@ -5,12 +5,16 @@
 //        1→4 midpoint subdivisions (30k, 119k) with the 68 Multi-PIE
 //        landmarks + mouth corners (session 1's measurement).
 // Build: wall time per build, process CPU time of all threads per build
-// (`cpu_seconds_per_build`), stage wall times. Apply: frames/s and
-// effective GB/s of CloneOperator::Apply, with the bytes counted honestly
-// (compact operator + source motion read once + target motion written),
-// next to a STREAM triad a = b + s·c over the same number of bytes measured
-// alternately in the same run (`fraction_of_triad`, min time of each over
-// the rounds, so load from other processes hits both alike).
+// (`cpu_seconds_per_build`), stage wall times. Apply (BM_CloneApply/case/
+// kernel/interpolation): frames/s and effective GB/s of CloneOperator::Apply
+// for the linear operator (compact kernels) and the gradient-corrected one
+// (factored kernels), with the bytes counted honestly (the compact operator,
+// or the factored layout plus its scratch written and read back, + source
+// motion read once + target motion written), next to a STREAM triad
+// a = b + s·c over the same number of bytes measured alternately in the
+// same run (`fraction_of_triad`, min time of each over the rounds, so load
+// from other processes hits both alike; EXCLONE_BENCH_ROUNDS rounds,
+// default 15).
 //
 //   clone_benchmark --benchmark_format=json --benchmark_out=clone.json
 //   ($EXCLONE_SHARED_DATA or the configured EXCLONE_SHARED_DATA folder; the
@@ -215,27 +219,38 @@ BENCHMARK(BM_CloneBuild)
     ->Iterations(3)
     ->UseRealTime();
 
-const clone::CloneOperator* GetOp(int k) {
+// The operator of case k with the given interpolation (built once).
+const clone::CloneOperator* GetOp(int k, clone::MotionInterpolation interpolation) {
   Case* c = GetCase(k);
   if (!c) return nullptr;
-  if (!c->op) {
-    c->op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
-        Data().source, c->source_landmarks, c->target, c->target_landmarks,
-        Options(k, 0)));
+  static std::map<std::pair<int, int>, std::unique_ptr<clone::CloneOperator>> ops;
+  auto& op = ops[{k, static_cast<int>(interpolation)}];
+  if (!op) {
+    clone::CloneOptions o = Options(k, 0);
+    o.interpolation = interpolation;
+    op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
+        Data().source, c->source_landmarks, c->target, c->target_landmarks, o));
   }
-  return c->op.get();
+  return op.get();
 }
 
-// What one Apply moves: the compact operator (or the CSR arrays when the
-// operator has no compact form), the source motion read once, the target
-// motion written once. Write-allocate reads are not counted (as in STREAM).
+// What one Apply moves: the compact operator, or the factored gradient
+// layout plus its scratch (written by the gradient pass, read back by the
+// target pass: counted twice), or the CSR arrays when the operator has
+// neither; the source motion read once, the target motion written once.
+// Gathers that hit a line already read count once; write-allocate reads
+// are not counted (as in STREAM).
 double ApplyBytes(const clone::CloneOperator& op) {
   const auto& m = op.matrix();
-  const double matrix_bytes =
-      op.compact_bytes() > 0
-          ? static_cast<double>(op.compact_bytes())
-          : static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
-                static_cast<double>(m.rows() + 1) * sizeof(int);
+  double matrix_bytes =
+      static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
+      static_cast<double>(m.rows() + 1) * sizeof(int);
+  if (op.compact_bytes() > 0) {
+    matrix_bytes = static_cast<double>(op.compact_bytes());
+  } else if (op.gradient_bytes() > 0) {
+    matrix_bytes = static_cast<double>(op.gradient_bytes()) +
+                   2.0 * static_cast<double>(op.gradient_scratch_bytes());
+  }
   return matrix_bytes + static_cast<double>(m.cols() + m.rows()) * sizeof(float);
 }
 
@@ -244,6 +259,14 @@ double CsrBytes(const clone::CloneOperator& op) {
   return static_cast<double>(m.nonZeros()) * (sizeof(float) + sizeof(int)) +
          static_cast<double>(m.rows() + 1) * sizeof(int) +
          static_cast<double>(m.cols() + m.rows()) * sizeof(float);
+}
+
+// Rounds of the best-of-N Apply measurements (EXCLONE_BENCH_ROUNDS, default
+// 15): more rounds find quieter moments on a loaded machine.
+int Rounds() {
+  const char* e = std::getenv("EXCLONE_BENCH_ROUNDS");
+  const int n = e ? std::atoi(e) : 15;
+  return n > 0 ? n : 15;
 }
 
 // Mean wall seconds per call of f over `reps` calls.
@@ -298,9 +321,15 @@ struct Triad {
 };
 
 // Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product,
-// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2).
+// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2),
+// interpolation (0 = linear: the compact kernels; 1 = gradient-corrected:
+// the factored kernels).
 void BM_CloneApply(benchmark::State& state) {
-  const clone::CloneOperator* op = GetOp(static_cast<int>(state.range(0)));
+  const bool gradient = state.range(2) == 1;
+  const clone::CloneOperator* op =
+      GetOp(static_cast<int>(state.range(0)),
+            gradient ? clone::MotionInterpolation::kGradientCorrected
+                     : clone::MotionInterpolation::kLinear);
   if (!op) {
     state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
     return;
@@ -329,12 +358,12 @@ void BM_CloneApply(benchmark::State& state) {
   for (auto _ : state) apply();
   const double bytes = csr ? CsrBytes(*op) : ApplyBytes(*op);
   // Alternating rounds of the kernel and the triad (same bytes), each
-  // round ≈ 10 ms; the best round of each is kept.
+  // round ≈ 10 ms; the best round of each is kept (Rounds()).
   Triad triad(bytes);
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
   const bool has_avx2 = HasAvx2();
   double best_apply = 1e30, best_triad = 1e30, best_triad_sse2 = 1e30;
-  for (int round = 0; round < 15; ++round) {
+  for (int round = 0; round < Rounds(); ++round) {
     best_apply = std::min(best_apply, MeanSecondsPerCall(apply, reps));
     triad.avx2 = false;
     best_triad_sse2 =
@@ -346,9 +375,10 @@ void BM_CloneApply(benchmark::State& state) {
   }
   best_triad = std::min(best_triad, best_triad_sse2);
   const char* kernel_name = csr                    ? " csr"
-                            : state.range(1) == 2 ? " compact sse2"
-                                                  : " compact";
-  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name + kernel_name);
+                            : state.range(1) == 2 ? " sse2"
+                                                  : " auto";
+  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
+                 (gradient ? " gradient" : " linear") + kernel_name);
   state.counters["target_vertices"] = op->num_target_vertices();
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
@@ -363,178 +393,10 @@ void BM_CloneApply(benchmark::State& state) {
   state.counters["load_average_1min"] = LoadAverage();
 }
 BENCHMARK(BM_CloneApply)
-    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}})
-    ->Args({1, 2})
-    ->Args({2, 2})
-    ->Unit(benchmark::kMicrosecond)
-    ->UseRealTime();
-
-// A prototype (not in the library) of a factored apply for
-// MotionInterpolation::kGradientCorrected, to size the kernel the CSR
-// fallback leaves on the table: per frame, first per *source* vertex
-// a_v = T_v m_v and H_v = T_v G_v (G_v = Σ_j (m_j − m_v) g_vjᵀ), then per
-// target vertex y = Σ_k b_k a_{v_k} + H_{v_k} c_k with c_k = ½ b_k (p − x_k)
-// (0 where the assembly interpolates that corner linearly). Scalar float
-// loops; `max_relative_difference` compares it with the operator's own
-// CSR product.
-struct FactoredGradientApply {
-  int ns = 0, nt = 0;
-  std::vector<int> off, nbr;  // stencil CSR
-  std::vector<float> g;       // 3 per stencil entry
-  std::vector<float> T;       // 9 per source vertex
-  std::vector<int> v;         // 3 per target vertex
-  std::vector<float> w;       // per target vertex and corner: b, c (4)
-  std::vector<float> a, H;    // per source vertex: 3, 9 (scratch)
-
-  FactoredGradientApply(const clone::CloneOperator& op, const Mesh& source) {
-    ns = source.num_vertices();
-    nt = op.num_target_vertices();
-    const clone::GradientStencil st = clone::ComputeGradientStencil(
-        source.topology, source.positions, {}, op.source_lip_labels());
-    off = st.offset;
-    nbr = st.neighbor;
-    for (const Vec3& x : st.weight) {
-      for (int c = 0; c < 3; ++c) g.push_back(static_cast<float>(x[c]));
-    }
-    for (const Mat3& t : op.transforms()) {
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) T.push_back(static_cast<float>(t(r, c)));
-    }
-    const Triangles& tris = source.topology.triangles();
-    const auto& sl = op.source_lip_labels();
-    const auto& tl = op.target_lip_labels();
-    v.assign(3 * static_cast<std::size_t>(nt), 0);
-    w.assign(12 * static_cast<std::size_t>(nt), 0.0f);
-    for (int i = 0; i < nt; ++i) {
-      const SurfacePoint& sp = op.target_bindings()[i];
-      if (!sp.triangle.is_valid()) continue;
-      Vec3 p = Vec3::Zero();
-      for (int k = 0; k < 3; ++k) {
-        p += sp.barycentric[k] *
-             source.positions.row(tris(sp.triangle.value(), k)).transpose();
-      }
-      for (int k = 0; k < 3; ++k) {
-        const int u = tris(sp.triangle.value(), k);
-        const double b = sp.barycentric[k];
-        bool other = false;
-        if (!tl.empty() && !sl.empty() && tl[i] != 0) {
-          for (int q = st.offset[u]; q < st.offset[u + 1]; ++q) {
-            other |= sl[st.neighbor[q]] == -tl[i];
-          }
-        }
-        const Vec3 c = other ? Vec3::Zero().eval()
-                             : (0.5 * b * (p - source.positions.row(u).transpose())).eval();
-        v[3 * i + k] = u;
-        float* wi = &w[12 * static_cast<std::size_t>(i) + 4 * k];
-        wi[0] = static_cast<float>(b);
-        for (int d = 0; d < 3; ++d) wi[1 + d] = static_cast<float>(c[d]);
-      }
-    }
-    a.resize(3 * static_cast<std::size_t>(ns));
-    H.resize(9 * static_cast<std::size_t>(ns));
-  }
-
-  std::size_t bytes() const {
-    return (nbr.size() + off.size()) * sizeof(int) + g.size() * sizeof(float) +
-           T.size() * sizeof(float) + v.size() * sizeof(int) +
-           w.size() * sizeof(float) + (a.size() + H.size()) * 2 * sizeof(float) +
-           (3 * static_cast<std::size_t>(ns) + 3 * static_cast<std::size_t>(nt)) *
-               sizeof(float);
-  }
-
-  void Apply(const float* x, float* y) {
-    for (int s = 0; s < ns; ++s) {
-      const float* ms = x + 3 * s;
-      float G[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-      for (int q = off[s]; q < off[s + 1]; ++q) {
-        const float* mj = x + 3 * nbr[q];
-        const float* gq = &g[3 * static_cast<std::size_t>(q)];
-        for (int r = 0; r < 3; ++r) {
-          const float dm = mj[r] - ms[r];
-          G[3 * r] += dm * gq[0];
-          G[3 * r + 1] += dm * gq[1];
-          G[3 * r + 2] += dm * gq[2];
-        }
-      }
-      const float* t = &T[9 * static_cast<std::size_t>(s)];
-      float* as = &a[3 * static_cast<std::size_t>(s)];
-      float* hs = &H[9 * static_cast<std::size_t>(s)];
-      for (int r = 0; r < 3; ++r) {
-        as[r] = t[3 * r] * ms[0] + t[3 * r + 1] * ms[1] + t[3 * r + 2] * ms[2];
-        for (int c = 0; c < 3; ++c) {
-          hs[3 * r + c] = t[3 * r] * G[c] + t[3 * r + 1] * G[3 + c] + t[3 * r + 2] * G[6 + c];
-        }
-      }
-    }
-    for (int i = 0; i < nt; ++i) {
-      float out[3] = {0, 0, 0};
-      for (int k = 0; k < 3; ++k) {
-        const int u = v[3 * i + k];
-        const float* wi = &w[12 * static_cast<std::size_t>(i) + 4 * k];
-        const float* au = &a[3 * static_cast<std::size_t>(u)];
-        const float* hu = &H[9 * static_cast<std::size_t>(u)];
-        for (int r = 0; r < 3; ++r) {
-          out[r] += wi[0] * au[r] + hu[3 * r] * wi[1] + hu[3 * r + 1] * wi[2] +
-                    hu[3 * r + 2] * wi[3];
-        }
-      }
-      y[3 * i] = out[0];
-      y[3 * i + 1] = out[1];
-      y[3 * i + 2] = out[2];
-    }
-  }
-};
-
-std::map<int, std::unique_ptr<clone::CloneOperator>>& GradientOps() {
-  static std::map<int, std::unique_ptr<clone::CloneOperator>> m;
-  return m;
-}
-
-// Args: case. The gradient-corrected operator of the case (whatever
-// EXCLONE_BENCH_INTERPOLATION says), applied by the factored prototype.
-void BM_GradientFactoredApply(benchmark::State& state) {
-  const int k = static_cast<int>(state.range(0));
-  Case* c = GetCase(k);
-  if (!c) {
-    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
-    return;
-  }
-  auto& op = GradientOps()[k];
-  if (!op) {
-    clone::CloneOptions o = Options(k, 0);
-    o.interpolation = clone::MotionInterpolation::kGradientCorrected;
-    op = std::make_unique<clone::CloneOperator>(clone::CloneOperator::Build(
-        Data().source, c->source_landmarks, c->target, c->target_landmarks, o));
-  }
-  FactoredGradientApply f(*op, Data().source);
-  const auto& m = op->matrix();
-  std::vector<float> x(static_cast<std::size_t>(m.cols())), y(static_cast<std::size_t>(m.rows()));
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.01f * static_cast<float>(i % 97);
-  auto apply = [&] {
-    f.Apply(x.data(), y.data());
-    benchmark::DoNotOptimize(y.data());
-    benchmark::ClobberMemory();
-  };
-  for (auto _ : state) apply();
-  double best = 1e30;
-  const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / static_cast<double>(f.bytes())));
-  for (int round = 0; round < 15; ++round) best = std::min(best, MeanSecondsPerCall(apply, reps));
-  const Eigen::VectorXf ref = m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
-  const float diff =
-      (Eigen::Map<const Eigen::VectorXf>(y.data(), m.rows()) - ref).cwiseAbs().maxCoeff();
-  state.SetLabel(c->name + " gradient factored");
-  state.counters["target_vertices"] = op->num_target_vertices();
-  state.counters["bytes_per_frame"] = static_cast<double>(f.bytes());
-  state.counters["frames_per_second"] =
-      benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["best_frames_per_second"] = 1.0 / best;
-  state.counters["max_relative_difference"] = diff / ref.cwiseAbs().maxCoeff();
-  state.counters["load_average_1min"] = LoadAverage();
-}
-BENCHMARK(BM_GradientFactoredApply)
-    ->DenseRange(0, 2)
-    ->Arg(4)
-    ->Arg(5)
+    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}})
+    ->Args({1, 2, 0})
+    ->Args({2, 2, 0})
+    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2}, {1}})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 

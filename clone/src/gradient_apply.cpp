@@ -1,0 +1,594 @@
+// The factored gradient-corrected apply (gradient_apply.h): the layout and
+// the kernels of its two passes. Not in the paper (it computes the rows of
+// MotionInterpolation::kGradientCorrected, motion_gradient.h, without
+// assembling them).
+#include "gradient_apply.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+namespace exclone::clone::internal {
+
+namespace {
+constexpr int kL = GradientApply::kLanes;
+using SourceBlock = GradientApply::SourceBlock;
+using Slot = GradientApply::Slot;
+using TargetEntry = GradientApply::TargetEntry;
+using ScratchRow = GradientApply::ScratchRow;
+constexpr int kRow = 16;  // floats per scratch row
+}  // namespace
+
+std::string GradientFactors::Validate() const {
+  const std::size_t ns = static_cast<std::size_t>(num_source);
+  const std::size_t nt = static_cast<std::size_t>(num_target);
+  if (num_source <= 0 || num_target <= 0) return "no vertices";
+  if (offset.size() != ns + 1 || offset.front() != 0 ||
+      static_cast<std::size_t>(offset.back()) != neighbor.size()) {
+    return "stencil offsets do not match the stencil";
+  }
+  for (std::size_t i = 0; i < ns; ++i) {
+    if (offset[i + 1] < offset[i]) return "stencil offsets decrease";
+  }
+  for (int j : neighbor) {
+    if (j < 0 || j >= num_source) return "stencil neighbour out of range";
+  }
+  if (g.size() != 3 * neighbor.size() || t.size() != 9 * ns ||
+      corner.size() != 3 * nt || w.size() != 12 * nt) {
+    return "array sizes do not match the vertex counts";
+  }
+  for (std::size_t i = 0; i < nt; ++i) {
+    const bool unbound = corner[3 * i] == -1;
+    for (int k = 0; k < 3; ++k) {
+      const int v = corner[3 * i + k];
+      if (unbound ? v != -1 : (v < 0 || v >= num_source)) {
+        return "corner of target vertex " + std::to_string(i) + " out of range";
+      }
+    }
+  }
+  for (const std::vector<float>* a : {&g, &t, &w}) {
+    for (float x : *a) {
+      if (!std::isfinite(x)) return "non-finite coefficient";
+    }
+  }
+  return "";
+}
+
+GradientFactors MakeGradientFactors(const MeshTopology& source_topology,
+                                    const Vertices& source_positions,
+                                    const std::vector<SurfacePoint>& bindings,
+                                    const std::vector<Mat3>& transforms,
+                                    const GradientStencil& stencil,
+                                    const std::vector<int>& source_labels,
+                                    const std::vector<int>& target_labels) {
+  GradientFactors f;
+  f.num_source = source_topology.num_vertices();
+  f.num_target = static_cast<int>(bindings.size());
+  f.offset = stencil.offset;
+  f.neighbor = stencil.neighbor;
+  f.g.reserve(3 * stencil.weight.size());
+  for (const Vec3& x : stencil.weight) {
+    for (int c = 0; c < 3; ++c) f.g.push_back(static_cast<float>(x[c]));
+  }
+  f.t.reserve(9 * transforms.size());
+  for (const Mat3& m : transforms) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) f.t.push_back(static_cast<float>(m(r, c)));
+    }
+  }
+  // As in the CSR assembly: labels only when both sides have them.
+  const bool labelled =
+      !source_labels.empty() && target_labels.size() == bindings.size();
+  const Triangles& tris = source_topology.triangles();
+  f.corner.assign(3 * bindings.size(), -1);
+  f.w.assign(12 * bindings.size(), 0.0f);
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    const SurfacePoint& sp = bindings[i];
+    if (!sp.triangle.is_valid()) continue;
+    Vec3 p = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      p += sp.barycentric[k] *
+           source_positions.row(tris(sp.triangle.value(), k)).transpose();
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(sp.triangle.value(), k);
+      const double b = sp.barycentric[k];
+      const bool linear =
+          labelled &&
+          CornerReachesOtherLip(stencil, v, source_labels, target_labels[i]);
+      const Vec3 c =
+          linear ? Vec3::Zero().eval()
+                 : (0.5 * b * (p - source_positions.row(v).transpose())).eval();
+      f.corner[3 * i + k] = v;
+      float* w = &f.w[12 * i + 4 * k];
+      w[0] = static_cast<float>(b);
+      for (int d = 0; d < 3; ++d) w[1 + d] = static_cast<float>(c[d]);
+    }
+  }
+  return f;
+}
+
+GradientApply::GradientApply(GradientFactors factors)
+    : factors_(std::move(factors)) {
+  const GradientFactors& f = factors_;
+  const int ns = f.num_source, nt = f.num_target;
+  // The source vertices in use, in the order the target vertices first
+  // reach them: consecutive target vertices then read nearby scratch rows
+  // (and pass 1 writes the rows in that order). row_of: their scratch row.
+  std::vector<int> row_of(static_cast<std::size_t>(ns), -1);
+  std::vector<int> used;
+  for (int i = 0; i < nt; ++i) {
+    if (f.corner[3 * i] < 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int v = f.corner[3 * i + k];
+      if (row_of[v] < 0) {
+        row_of[v] = static_cast<int>(used.size());
+        used.push_back(v);
+      }
+    }
+  }
+  // At least one block, so that every target row reads inside the scratch.
+  const std::size_t nsb = std::max<std::size_t>(1, (used.size() + kL - 1) / kL);
+  source_blocks_.resize(nsb);
+  const int last_x = 3 * ns;
+  for (std::size_t b = 0; b < nsb; ++b) {
+    SourceBlock& blk = source_blocks_[b];
+    std::memset(blk.t, 0, sizeof(blk.t));
+    int lane_vertex[kL];
+    int ring = 0;
+    for (int l = 0; l < kL; ++l) {
+      const std::size_t u = kL * b + l;
+      // Padding lanes: vertex 0, T = 0 (their scratch rows are never read).
+      const int s = u < used.size() ? used[u] : 0;
+      lane_vertex[l] = s;
+      blk.self[l] = 3 * s;
+      if (u < used.size()) {
+        for (int e = 0; e < 9; ++e) blk.t[e][l] = f.t[9 * s + e];
+        ring = std::max(ring, f.offset[s + 1] - f.offset[s]);
+      }
+    }
+    blk.slot_begin = static_cast<std::int32_t>(slots_.size());
+    blk.num_slots = ring;
+    for (int q = 0; q < ring; ++q) {
+      Slot slot;
+      for (int l = 0; l < kL; ++l) {
+        const std::size_t u = kL * b + l;
+        const int s = lane_vertex[l];
+        const bool real = u < used.size() && q < f.offset[s + 1] - f.offset[s];
+        // A padded slot reads the lane's own vertex with g = 0.
+        slot.offset[l] = real ? 3 * f.neighbor[f.offset[s] + q] : 3 * s;
+        for (int c = 0; c < 3; ++c) {
+          slot.g[c][l] = real ? f.g[3 * (f.offset[s] + q) + c] : 0.0f;
+        }
+        if (slot.offset[l] + 4 > last_x) blk.reads_last_vertex = 1;
+      }
+      slots_.push_back(slot);
+    }
+    for (int l = 0; l < kL; ++l) {
+      if (blk.self[l] + 4 > last_x) blk.reads_last_vertex = 1;
+    }
+  }
+  targets_.resize(static_cast<std::size_t>(nt));
+  for (int i = 0; i < nt; ++i) {
+    TargetEntry& e = targets_[i];
+    std::memset(e.w, 0, sizeof(e.w));
+    e.row[0] = e.row[1] = e.row[2] = 0;
+    e.unbound = f.corner[3 * i] < 0;
+    if (e.unbound) continue;
+    for (int q = 0; q < 3; ++q) {
+      e.row[q] = kRow * row_of[f.corner[3 * i + q]];
+      for (int k = 0; k < 4; ++k) e.w[q][k] = f.w[12 * i + 4 * q + k];
+    }
+  }
+}
+
+std::size_t GradientApply::layout_bytes() const {
+  return source_blocks_.size() * sizeof(SourceBlock) +
+         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry);
+}
+
+namespace {
+
+// Every kernel evaluates the same float expressions in the same order
+// (separate multiplies and adds, no FMA: the AVX2 functions do not enable
+// it), so all give the same bits:
+//   G[3r+c] = ((0 + dm_r g_c) + dm_r g_c) + …  over the slots,
+//   a_r     = (T_r0 m_0 + T_r1 m_1) + T_r2 m_2,
+//   H_rc    = (T_r0 G_0c + T_r1 G_1c) + T_r2 G_2c,
+//   P_r,j   = (R0_r,j w0_j + R1_r,j w1_j) + R2_r,j w2_j over the corners,
+//             R = [a | H] (row r: a_r, H_r0, H_r1, H_r2), w = (b, c_x,
+//             c_y, c_z),
+//   y_r     = (P_r,0 + P_r,1) + (P_r,2 + P_r,3).
+
+// Pass 1 for one block with 4-byte loads: `rows` = its 8 scratch rows.
+inline __attribute__((always_inline)) void SourceBlockPortable(
+    const SourceBlock& blk, const Slot* slots, const float* x, float* rows) {
+  float m[3][kL], G[9][kL];
+  for (int l = 0; l < kL; ++l) {
+    for (int r = 0; r < 3; ++r) m[r][l] = x[blk.self[l] + r];
+  }
+  for (int e = 0; e < 9; ++e) {
+    for (int l = 0; l < kL; ++l) G[e][l] = 0.0f;
+  }
+  for (int q = 0; q < blk.num_slots; ++q) {
+    const Slot& s = slots[blk.slot_begin + q];
+    for (int r = 0; r < 3; ++r) {
+      for (int l = 0; l < kL; ++l) {
+        const float dm = x[s.offset[l] + r] - m[r][l];
+        for (int c = 0; c < 3; ++c) G[3 * r + c][l] += dm * s.g[c][l];
+      }
+    }
+  }
+  for (int l = 0; l < kL; ++l) {
+    float* out = rows + kRow * l;
+    for (int r = 0; r < 3; ++r) {
+      const float* t = &blk.t[3 * r][0];
+      out[4 * r] =
+          t[l] * m[0][l] + t[kL + l] * m[1][l] + t[2 * kL + l] * m[2][l];
+      for (int c = 0; c < 3; ++c) {
+        out[4 * r + 1 + c] = t[l] * G[c][l] + t[kL + l] * G[3 + c][l] +
+                             t[2 * kL + l] * G[6 + c][l];
+      }
+    }
+  }
+}
+
+// Pass 2 for one target vertex.
+inline __attribute__((always_inline)) void TargetPortable(const TargetEntry& e,
+                                                          const float* scratch,
+                                                          float* out) {
+  if (e.unbound) {
+    out[0] = out[1] = out[2] = 0.0f;
+    return;
+  }
+  float P[3][4];
+  for (int q = 0; q < 3; ++q) {
+    const float* row = scratch + e.row[q];
+    for (int r = 0; r < 3; ++r) {
+      for (int j = 0; j < 4; ++j) {
+        const float t = row[4 * r + j] * e.w[q][j];
+        P[r][j] = q == 0 ? t : P[r][j] + t;
+      }
+    }
+  }
+  for (int r = 0; r < 3; ++r)
+    out[r] = (P[r][0] + P[r][1]) + (P[r][2] + P[r][3]);
+}
+
+void ApplyPortable(const SourceBlock* sb,
+                   std::size_t nsb,
+                   const Slot* slots,
+                   const TargetEntry* te,
+                   std::size_t nt,
+                   const float* x,
+                   float* scratch,
+                   float* y) {
+  for (std::size_t b = 0; b < nsb; ++b) {
+    SourceBlockPortable(sb[b], slots, x, scratch + kRow * kL * b);
+  }
+  for (std::size_t i = 0; i < nt; ++i)
+    TargetPortable(te[i], scratch, y + 3 * i);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define EXCLONE_GRADIENT_HAVE_X86_KERNELS 1
+
+// x0..3, y0..3, z0..3 → x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3 (as the
+// linear kernels' Interleave4 in clone_operator.cpp).
+inline __attribute__((always_inline)) void Interleave4(__m128 x,
+                                                       __m128 y,
+                                                       __m128 z,
+                                                       float* out) {
+  const __m128 rxy = _mm_shuffle_ps(x, y, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m128 ryz = _mm_shuffle_ps(y, z, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m128 rzx = _mm_shuffle_ps(z, x, _MM_SHUFFLE(3, 1, 2, 0));
+  _mm_storeu_ps(out, _mm_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0)));
+  _mm_storeu_ps(out + 4, _mm_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0)));
+  _mm_storeu_ps(out + 8, _mm_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1)));
+}
+
+// Four 4-float rows at p + o[0..3] → v[k] = element k of the four rows.
+inline __attribute__((always_inline)) void Load4x4(const float* p,
+                                                   const std::int32_t* o,
+                                                   __m128 v[4]) {
+  v[0] = _mm_loadu_ps(p + o[0]);
+  v[1] = _mm_loadu_ps(p + o[1]);
+  v[2] = _mm_loadu_ps(p + o[2]);
+  v[3] = _mm_loadu_ps(p + o[3]);
+  _MM_TRANSPOSE4_PS(v[0], v[1], v[2], v[3]);
+}
+
+// The 3×4 results [a | H] of 4 lanes (v: a_0..2, then H_rc at 3 + 3r + c)
+// into their scratch rows (rows + 16·lane), row by row: a_r, H_r0..2.
+inline __attribute__((always_inline)) void StoreRows4(const __m128 v[12],
+                                                      float* rows) {
+  for (int r = 0; r < 3; ++r) {
+    __m128 c0 = v[r], c1 = v[3 + 3 * r], c2 = v[4 + 3 * r], c3 = v[5 + 3 * r];
+    _MM_TRANSPOSE4_PS(c0, c1, c2, c3);
+    _mm_store_ps(rows + 4 * r, c0);
+    _mm_store_ps(rows + kRow + 4 * r, c1);
+    _mm_store_ps(rows + 2 * kRow + 4 * r, c2);
+    _mm_store_ps(rows + 3 * kRow + 4 * r, c3);
+  }
+}
+
+// Pass 2 of one target vertex: per row r of [a | H] the 4 products with
+// (b, c_x, c_y, c_z) summed over the corners, then each row's 4 sums added
+// (a transpose instead of SSE3's horizontal adds); x, y, z and a 4th float.
+inline __attribute__((always_inline)) __m128 TargetSse2(const TargetEntry& e,
+                                                        const float* scratch) {
+  __m128 P[4];
+  for (int q = 0; q < 3; ++q) {
+    const float* row = scratch + e.row[q];
+    const __m128 w = _mm_load_ps(e.w[q]);
+    for (int r = 0; r < 3; ++r) {
+      const __m128 t = _mm_mul_ps(_mm_load_ps(row + 4 * r), w);
+      P[r] = q == 0 ? t : _mm_add_ps(P[r], t);
+    }
+  }
+  P[3] = _mm_setzero_ps();
+  _MM_TRANSPOSE4_PS(P[0], P[1], P[2], P[3]);
+  return _mm_add_ps(_mm_add_ps(P[0], P[1]), _mm_add_ps(P[2], P[3]));
+}
+
+// Writes x, y, z of target vertex i: a 16-byte store (its 4th float lands
+// on the next vertex's x, rewritten right after) except for the last.
+inline __attribute__((always_inline)) void StoreXyz(__m128 r,
+                                                    bool last,
+                                                    float* out) {
+  if (!last) {
+    _mm_storeu_ps(out, r);
+    return;
+  }
+  alignas(16) float t[4];
+  _mm_store_ps(t, r);
+  out[0] = t[0];
+  out[1] = t[1];
+  out[2] = t[2];
+}
+
+// SSE2: pass 1 as two halves of 4 lanes.
+void ApplySse2(const SourceBlock* sb,
+               std::size_t nsb,
+               const Slot* slots,
+               const TargetEntry* te,
+               std::size_t nt,
+               const float* x,
+               float* scratch,
+               float* y) {
+  for (std::size_t b = 0; b < nsb; ++b) {
+    const SourceBlock& blk = sb[b];
+    float* rows = scratch + kRow * kL * b;
+    if (blk.reads_last_vertex) {
+      SourceBlockPortable(blk, slots, x, rows);
+      continue;
+    }
+    for (int h = 0; h < 2; ++h) {
+      const int l0 = 4 * h;
+      __m128 m[4];
+      Load4x4(x, &blk.self[l0], m);
+      __m128 G[9];
+      for (int e = 0; e < 9; ++e) G[e] = _mm_setzero_ps();
+      for (int q = 0; q < blk.num_slots; ++q) {
+        const Slot& s = slots[blk.slot_begin + q];
+        __m128 mj[4];
+        Load4x4(x, &s.offset[l0], mj);
+        const __m128 g[3] = {_mm_load_ps(&s.g[0][l0]), _mm_load_ps(&s.g[1][l0]),
+                             _mm_load_ps(&s.g[2][l0])};
+        for (int r = 0; r < 3; ++r) {
+          const __m128 dm = _mm_sub_ps(mj[r], m[r]);
+          for (int c = 0; c < 3; ++c) {
+            G[3 * r + c] = _mm_add_ps(G[3 * r + c], _mm_mul_ps(dm, g[c]));
+          }
+        }
+      }
+      __m128 v[12];
+      for (int r = 0; r < 3; ++r) {
+        const __m128 t0 = _mm_load_ps(&blk.t[3 * r][l0]);
+        const __m128 t1 = _mm_load_ps(&blk.t[3 * r + 1][l0]);
+        const __m128 t2 = _mm_load_ps(&blk.t[3 * r + 2][l0]);
+        v[r] =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(t0, m[0]), _mm_mul_ps(t1, m[1])),
+                       _mm_mul_ps(t2, m[2]));
+        for (int c = 0; c < 3; ++c) {
+          v[3 + 3 * r + c] = _mm_add_ps(
+              _mm_add_ps(_mm_mul_ps(t0, G[c]), _mm_mul_ps(t1, G[3 + c])),
+              _mm_mul_ps(t2, G[6 + c]));
+        }
+      }
+      StoreRows4(v, rows + kRow * l0);
+    }
+  }
+  for (std::size_t i = 0; i < nt; ++i) {
+    const TargetEntry& e = te[i];
+    const __m128 r = e.unbound ? _mm_setzero_ps() : TargetSse2(e, scratch);
+    StoreXyz(r, i + 1 == nt, y + 3 * i);
+  }
+}
+
+// Rows p + o[l] (l = 0..3, low half) and p + o[l + 4] (high half), 4 floats
+// each → v[k] = element k of rows 0..7 in lane order.
+__attribute__((target("avx2"))) inline __attribute__((always_inline)) void
+Load8x4(const float* p, const std::int32_t* o, __m256 v[4]) {
+  __m256 a[4];
+  for (int l = 0; l < 4; ++l) {
+    a[l] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + o[l])),
+                                _mm_loadu_ps(p + o[l + 4]), 1);
+  }
+  const __m256 t0 = _mm256_unpacklo_ps(a[0], a[1]);
+  const __m256 t1 = _mm256_unpacklo_ps(a[2], a[3]);
+  const __m256 t2 = _mm256_unpackhi_ps(a[0], a[1]);
+  const __m256 t3 = _mm256_unpackhi_ps(a[2], a[3]);
+  v[0] = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  v[1] = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  v[2] = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  v[3] = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+}
+
+// Pass 2 sums of one target vertex: rows (x | y) and (z | 0) of each
+// corner's [a | H] as two 8-wide loads times the weights broadcast to both
+// halves (no shuffles per corner).
+__attribute__((target("avx2"))) inline __attribute__((always_inline)) void
+TargetSumsAvx2(const TargetEntry& e,
+               const float* scratch,
+               __m256* xy,
+               __m256* z0) {
+  if (e.unbound) {
+    *xy = *z0 = _mm256_setzero_ps();
+    return;
+  }
+  for (int q = 0; q < 3; ++q) {
+    const float* row = scratch + e.row[q];
+    const __m256 w =
+        _mm256_broadcast_ps(reinterpret_cast<const __m128*>(e.w[q]));
+    const __m256 txy = _mm256_mul_ps(_mm256_load_ps(row), w);
+    const __m256 tz0 = _mm256_mul_ps(_mm256_load_ps(row + 8), w);
+    *xy = q == 0 ? txy : _mm256_add_ps(*xy, txy);
+    *z0 = q == 0 ? tz0 : _mm256_add_ps(*z0, tz0);
+  }
+}
+
+__attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
+                                               std::size_t nsb,
+                                               const Slot* slots,
+                                               const TargetEntry* te,
+                                               std::size_t nt,
+                                               const float* x,
+                                               float* scratch,
+                                               float* y) {
+  for (std::size_t b = 0; b < nsb; ++b) {
+    const SourceBlock& blk = sb[b];
+    float* rows = scratch + kRow * kL * b;
+    if (blk.reads_last_vertex) {
+      SourceBlockPortable(blk, slots, x, rows);
+      continue;
+    }
+    __m256 m[4];
+    Load8x4(x, blk.self, m);
+    __m256 G[9];
+    for (int e = 0; e < 9; ++e) G[e] = _mm256_setzero_ps();
+    for (int q = 0; q < blk.num_slots; ++q) {
+      const Slot& s = slots[blk.slot_begin + q];
+      __m256 mj[4];
+      Load8x4(x, s.offset, mj);
+      const __m256 g[3] = {_mm256_load_ps(s.g[0]), _mm256_load_ps(s.g[1]),
+                           _mm256_load_ps(s.g[2])};
+      for (int r = 0; r < 3; ++r) {
+        const __m256 dm = _mm256_sub_ps(mj[r], m[r]);
+        for (int c = 0; c < 3; ++c) {
+          G[3 * r + c] = _mm256_add_ps(G[3 * r + c], _mm256_mul_ps(dm, g[c]));
+        }
+      }
+    }
+    __m256 v[12];
+    for (int r = 0; r < 3; ++r) {
+      const __m256 t0 = _mm256_load_ps(blk.t[3 * r]);
+      const __m256 t1 = _mm256_load_ps(blk.t[3 * r + 1]);
+      const __m256 t2 = _mm256_load_ps(blk.t[3 * r + 2]);
+      v[r] = _mm256_add_ps(
+          _mm256_add_ps(_mm256_mul_ps(t0, m[0]), _mm256_mul_ps(t1, m[1])),
+          _mm256_mul_ps(t2, m[2]));
+      for (int c = 0; c < 3; ++c) {
+        v[3 + 3 * r + c] = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(t0, G[c]), _mm256_mul_ps(t1, G[3 + c])),
+            _mm256_mul_ps(t2, G[6 + c]));
+      }
+    }
+    // Row r of [a | H] for the 8 lanes, transposed as Load8x4 (in
+    // reverse): lane l's a_r, H_r0..2 in the low half of r[l], lane l + 4's
+    // in the high half.
+    for (int j = 0; j < 3; ++j) {
+      const __m256 t0 = _mm256_unpacklo_ps(v[j], v[3 + 3 * j]);
+      const __m256 t1 = _mm256_unpacklo_ps(v[4 + 3 * j], v[5 + 3 * j]);
+      const __m256 t2 = _mm256_unpackhi_ps(v[j], v[3 + 3 * j]);
+      const __m256 t3 = _mm256_unpackhi_ps(v[4 + 3 * j], v[5 + 3 * j]);
+      const __m256 r[4] = {_mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)),
+                           _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
+                           _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)),
+                           _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+      for (int l = 0; l < 4; ++l) {
+        _mm_store_ps(rows + kRow * l + 4 * j, _mm256_castps256_ps128(r[l]));
+        _mm_store_ps(rows + kRow * (l + 4) + 4 * j,
+                     _mm256_extractf128_ps(r[l], 1));
+      }
+    }
+  }
+  // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
+  // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
+  // 8) and are stored as 3 whole vectors.
+  std::size_t i = 0;
+  for (; i + 4 <= nt; i += 4) {
+    __m256 xy[4], z0[4];
+    for (int k = 0; k < 4; ++k)
+      TargetSumsAvx2(te[i + k], scratch, &xy[k], &z0[k]);
+    // hadd(hadd(A, B), hadd(C, D)): (xA, xB, xC, xD | yA, yB, yC, yD),
+    // each the pairwise sum (p0 + p1) + (p2 + p3); the same for z.
+    const __m256 vxy = _mm256_hadd_ps(_mm256_hadd_ps(xy[0], xy[1]),
+                                      _mm256_hadd_ps(xy[2], xy[3]));
+    const __m256 vz0 = _mm256_hadd_ps(_mm256_hadd_ps(z0[0], z0[1]),
+                                      _mm256_hadd_ps(z0[2], z0[3]));
+    Interleave4(_mm256_castps256_ps128(vxy), _mm256_extractf128_ps(vxy, 1),
+                _mm256_castps256_ps128(vz0), y + 3 * i);
+  }
+  for (; i < nt; ++i) {
+    __m256 xy, z0;
+    TargetSumsAvx2(te[i], scratch, &xy, &z0);
+    // h: (x0+x1, x2+x3, z0+z1, z2+z3 | y0+y1, y2+y3, ·, ·); h2 adds the
+    // pairs: (x, z, x, z | y, ·, y, ·).
+    const __m256 h = _mm256_hadd_ps(xy, z0);
+    const __m256 h2 = _mm256_hadd_ps(h, h);
+    StoreXyz(_mm_unpacklo_ps(_mm256_castps256_ps128(h2),
+                             _mm256_extractf128_ps(h2, 1)),
+             i + 1 == nt, y + 3 * i);
+  }
+}
+#endif
+
+}  // namespace
+
+bool GradientAvx2Available() {
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+#else
+  return false;
+#endif
+}
+
+bool GradientSse2Available() {
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  return true;
+#else
+  return false;
+#endif
+}
+
+void GradientApply::Apply(const float* x, float* y, Simd simd) const {
+  // Per thread, grown once: a fresh buffer per frame would cost its page
+  // faults every frame.
+  thread_local std::vector<ScratchRow> rows;
+  const std::size_t need = scratch_bytes() / sizeof(ScratchRow);
+  if (rows.size() < need) rows.resize(need);
+  float* scratch = rows.data()->v;
+  const std::size_t nt = static_cast<std::size_t>(factors_.num_target);
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  if (simd == Simd::kAvx2) {
+    ApplyAvx2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
+              targets_.data(), nt, x, scratch, y);
+    return;
+  }
+  if (simd == Simd::kSse2) {
+    ApplySse2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
+              targets_.data(), nt, x, scratch, y);
+    return;
+  }
+#endif
+  ApplyPortable(source_blocks_.data(), source_blocks_.size(), slots_.data(),
+                targets_.data(), nt, x, scratch, y);
+}
+
+}  // namespace exclone::clone::internal
