@@ -4,8 +4,11 @@
 //   DIR/obj/frame_NNNN.obj  the same as OBJs (--obj)
 //   DIR/head_pose.csv/.json capture_from_head per frame
 //   DIR/summary.json        per-frame marker RMS, rejections, timing
+//   DIR/weights.csv         blendshape weights per frame (--blendshapes)
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <vector>
 
 #include "cli_support.h"
 #include "command_registry.h"
@@ -27,6 +30,11 @@ struct SolveCommandOptions {
   double temporal = 0.0;
   std::string interpolation = "thin-shell";
   int neutral_frame = -1;
+  /// Folder of source blendshape OBJs (source vertex order): the
+  /// blendshape layer (empty: off).
+  std::string blendshapes;
+  std::vector<double> blendshape_bounds = {0.0, 1.0};
+  double blendshape_prior = 0.01;  ///< α (mm²)
   bool progress = true;
 };
 
@@ -59,6 +67,18 @@ int RunSolveImpl(const SolveCommandOptions& o) {
         "--interpolation must be thin-shell, rbf-surface or rbf-euclidean");
   }
   so.neutral_frame = o.neutral_frame;
+  if (!o.blendshapes.empty()) {
+    so.blendshapes = std::make_shared<const BlendshapeSet>(
+        ReadBlendshapeFolder(o.blendshapes, source.positions));
+    if (o.blendshape_bounds.size() != 2) {
+      throw InvalidInputError("--blendshape-bounds needs two values: lower upper");
+    }
+    so.blendshape_fit.lower_bound = o.blendshape_bounds[0];
+    so.blendshape_fit.upper_bound = o.blendshape_bounds[1];
+    so.blendshape_fit.regularization = o.blendshape_prior;
+    so.blendshape_fit.loss = so.fit.loss;
+    so.blendshape_fit.loss_scale_mm = so.fit.loss_scale_mm;
+  }
   ProgressBar bar("solve", /*force=*/false);
   if (o.progress) so.progress = bar.Callback();
   const solve::TakeSolution sol = solve::SolveTake(rec.sequence, source, map, so);
@@ -69,6 +89,7 @@ int RunSolveImpl(const SolveCommandOptions& o) {
   if (o.obj) WriteObjSequence(dir / "obj", "frame_", source.topology, sol.animation);
   solve::WritePoseTrackCsv(dir / "head_pose.csv", sol.head);
   solve::WritePoseTrackJson(dir / "head_pose.json", sol.head);
+  if (!sol.shape_names.empty()) solve::WriteWeightsCsv(dir / "weights.csv", sol);
   const std::string summary = solve::TakeSummaryJson(sol);
   WriteFileAtomically(dir / "summary.json",
                       [&](std::ostream& os) { os << summary; }, false);
@@ -94,7 +115,14 @@ int RunSolveImpl(const SolveCommandOptions& o) {
             << sol.num_frames_with_turns << " with triangles turned > 90°)\n"
             << "setup " << sol.setup_seconds << " s, solve " << sol.solve_seconds
             << " s (" << sol.frames.size() / std::max(sol.solve_seconds, 1e-9)
-            << " frames/s)\nwrote " << dir.string() << "\n";
+            << " frames/s)\n";
+  if (!sol.shape_names.empty()) {
+    std::cout << sol.shape_names.size() << " blendshapes ("
+              << sol.unobserved_shapes.size()
+              << " seen by no marker), basis residual RMS "
+              << sol.basis_rms_residual_mm << " mm\n";
+  }
+  std::cout << "wrote " << dir.string() << "\n";
   return 0;
 }
 
@@ -119,6 +147,16 @@ int RunSolve(int argc, char** argv) {
   app.add_option("--interpolation", o.interpolation,
                  "thin-shell, rbf-surface or rbf-euclidean");
   app.add_option("--neutral-frame", o.neutral_frame, "neutral frame (0-based)");
+  app.add_option("--blendshapes", o.blendshapes,
+                 "folder of source blendshape OBJs (source vertex order): fit "
+                 "their weights per frame first (written to weights.csv), the "
+                 "thin shell fits the rest (default: off)")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--blendshape-bounds", o.blendshape_bounds,
+                 "lower and upper bound of every weight (default 0 1)")
+      ->expected(2);
+  app.add_option("--blendshape-prior", o.blendshape_prior,
+                 "weight prior alpha (mm^2, >= 0; default 0.01)");
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   return RunSolveImpl(o);
 }

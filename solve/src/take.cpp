@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iomanip>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <sstream>
 
@@ -25,6 +26,7 @@ bool SolveTakeOptions::Check(std::string* why) const {
   if (!fit.Check(why) || !stabilisation.Check(why) || !smoothing.Check(why)) {
     return false;
   }
+  if (blendshapes && !blendshape_fit.Check(why)) return false;
   if (gcv_frames < 1 || !(max_displacement_mm > 0)) {
     if (why) *why = "gcv_frames must be >= 1 and max_displacement_mm > 0";
     return false;
@@ -354,6 +356,15 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   }
   MarkerFitSolver solver(source, sites, weights, source_from_head, options.fit);
   out.kernel_radius = solver.kernel_radius();
+  std::unique_ptr<BlendshapeFitSolver> layer;
+  if (options.blendshapes) {
+    layer = std::make_unique<BlendshapeFitSolver>(
+        source, *options.blendshapes, sites, weights, source_from_head,
+        options.blendshape_fit);
+    out.shape_names = layer->shape_names();
+    out.unobserved_shapes = layer->unobserved_shapes();
+    for (const std::string& w : layer->warnings()) out.warnings.push_back(w);
+  }
 
   std::vector<Vertices> displacement(nf);
   std::vector<double> motion(nf, 0.0);
@@ -380,6 +391,22 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   const double linear_gain = source_from_head.norm() / std::sqrt(3.0);
   out.max_marker_motion = out.max_marker_motion_mm * linear_gain;
 
+  // Blendshape layer: the weights of every frame first (in order, for the
+  // temporal term), so GCV sees what the thin shell will fit, the residuals.
+  std::vector<BlendshapeFrameFit> layer_fits;
+  std::vector<Vertices> field_input;  // what the thin shell fits per frame
+  if (layer) {
+    std::vector<bool> seen(m);
+    layer_fits.resize(nf);
+    field_input.resize(nf);
+    for (int f = 0; f < nf; ++f) {
+      for (int j = 0; j < m; ++j) seen[j] = displacement[f].row(j).allFinite();
+      layer_fits[f] = layer->SolveFrame(displacement[f], seen);
+      field_input[f] = layer_fits[f].residual_in_head;
+    }
+  }
+  const std::vector<Vertices>& fitted = layer ? field_input : displacement;
+
   // GCV on the neutral-to-peak frames: the frames of largest motion (with
   // every marker visible), which carry the information about λ.
   out.regularization = options.fit.regularization;
@@ -391,9 +418,7 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     std::vector<Vertices> sample;
     for (int f : order) {
       if (static_cast<int>(sample.size()) >= options.gcv_frames) break;
-      if (displacement[f].allFinite() && motion[f] > 0) {
-        sample.push_back(displacement[f]);
-      }
+      if (fitted[f].allFinite() && motion[f] > 0) sample.push_back(fitted[f]);
     }
     if (!sample.empty()) {
       out.regularization = solver.EstimateRegularizationGcv(sample);
@@ -414,10 +439,31 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   out.frames.resize(nf);
   std::vector<bool> visible(m);
   const Vertices neutral_normals = TriangleNormals(source.topology, source.positions);
+  Eigen::VectorXd neutral_weights;
+  if (layer) {
+    neutral_weights = Eigen::VectorXd::Constant(
+        layer->num_shapes(), std::clamp(0.0, options.blendshape_fit.lower_bound,
+                                        options.blendshape_fit.upper_bound));
+    out.shape_weights.resize(nf, layer->num_shapes());
+  }
+  double basis_sum2 = 0;
+  int basis_frames = 0;
   for (int f = 0; f < nf; ++f) {
-    for (int j = 0; j < m; ++j) visible[j] = displacement[f].row(j).allFinite();
-    const FrameFit fit = solver.SolveFrame(displacement[f], visible);
+    for (int j = 0; j < m; ++j) visible[j] = fitted[f].row(j).allFinite();
+    FrameFit fit = solver.SolveFrame(fitted[f], visible);
     FrameReport& r = out.frames[f];
+    if (layer) {
+      // Σ w_k D_k + field(residual); unsolved frames keep the neutral.
+      if (fit.solved) {
+        fit.displacements += layer->DenseDisplacements(layer_fits[f].weights);
+        out.shape_weights.row(f) = layer_fits[f].weights.transpose();
+        r.basis_rms_mm = layer_fits[f].rms_residual_mm;
+        basis_sum2 += r.basis_rms_mm * r.basis_rms_mm;
+        ++basis_frames;
+      } else {
+        out.shape_weights.row(f) = neutral_weights.transpose();
+      }
+    }
     r.solved = fit.solved;
     r.num_markers = fit.num_markers;
     r.rms_residual_mm = fit.rms_residual_mm;
@@ -454,6 +500,7 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     }
   }
   out.solve_seconds = Seconds(t1);
+  if (basis_frames > 0) out.basis_rms_residual_mm = std::sqrt(basis_sum2 / basis_frames);
   if (out.num_implausible_samples > 0) {
     out.warnings.push_back(std::to_string(out.num_implausible_samples) +
                            " samples moved more than " +
@@ -501,6 +548,20 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   j["head"] = {{"rms_residual_mm", sol.head.rms_residual_mm},
                {"max_residual_mm", sol.head.max_residual_mm},
                {"invalid_frames", sol.head.num_invalid_frames}};
+  if (!sol.shape_names.empty()) {
+    // Only with the layer: the default summary stays as it was.
+    const int k = static_cast<int>(sol.shape_names.size());
+    std::vector<double> lo(k, 0.0), hi(k, 0.0);
+    for (int i = 0; i < k && sol.shape_weights.rows() > 0; ++i) {
+      lo[i] = sol.shape_weights.col(i).minCoeff();
+      hi[i] = sol.shape_weights.col(i).maxCoeff();
+    }
+    j["blendshapes"] = {{"shapes", sol.shape_names},
+                        {"weight_min", lo},
+                        {"weight_max", hi},
+                        {"unobserved", sol.unobserved_shapes},
+                        {"basis_rms_residual_mm", sol.basis_rms_residual_mm}};
+  }
   double sum2 = 0, worst = 0;
   int n = 0;
   json frames = json::array();
@@ -523,11 +584,33 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                       {"max_displacement", r.max_displacement},
                       {"flipped_triangles", r.flipped_triangles},
                       {"turned_triangles", r.turned_triangles}});
+    if (!sol.shape_names.empty()) {
+      frames.back()["basis_rms_residual_mm"] = r.basis_rms_mm;
+    }
   }
   j["marker_rms_residual_mm"] = n ? std::sqrt(sum2 / n) : 0.0;
   j["worst_frame_rms_residual_mm"] = worst;
   j["frames"] = frames;
   return j.dump(1) + "\n";
+}
+
+void WriteWeightsCsv(const std::filesystem::path& path, const TakeSolution& sol) {
+  if (sol.shape_names.empty()) {
+    throw InvalidInputError("weights CSV " + path.string() +
+                            ": the solve had no blendshape layer");
+  }
+  WriteFileAtomically(path, [&](std::ostream& os) {
+    os << "frame";
+    for (const std::string& n : sol.shape_names) os << ',' << n;
+    os << '\n' << std::setprecision(9);
+    for (Eigen::Index f = 0; f < sol.shape_weights.rows(); ++f) {
+      os << f;
+      for (Eigen::Index k = 0; k < sol.shape_weights.cols(); ++k) {
+        os << ',' << sol.shape_weights(f, k);
+      }
+      os << '\n';
+    }
+  }, /*binary=*/false);
 }
 
 void WritePoseTrackCsv(const std::filesystem::path& path, const PoseTrack& track) {

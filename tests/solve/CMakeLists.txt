@@ -2,6 +2,7 @@
 exclone_add_test(NAME solve
   SRCS
     binding_test.cpp
+    blendshape_fit_test.cpp
     cost_functions_test.cpp
     ict_accuracy_test.cpp
     ict_take.cpp

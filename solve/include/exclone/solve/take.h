@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "exclone/core/markers.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/progress.h"
+#include "exclone/solve/blendshape_fit.h"
 #include "exclone/solve/marker_fit.h"
 #include "exclone/solve/marker_map.h"
 #include "exclone/solve/stabilisation.h"
@@ -39,6 +41,14 @@ struct SolveTakeOptions {
   /// removes measurement and head-pose noise the per-frame fit cannot.
   bool smooth_trajectories = true;
   TrajectorySmoothingOptions smoothing;
+  /// Optional blendshape layer (blendshape_fit.h): expression blendshapes
+  /// of the source mesh (each #V×3, mesh units). Null (default): off, the
+  /// thin shell fits the marker displacements alone. Set: every frame first
+  /// fits the shapes' weights, the thin shell fits what they leave, and the
+  /// dense result is Σ w_k D_k + field(residual); GCV then runs on the
+  /// residuals.
+  std::shared_ptr<const BlendshapeSet> blendshapes;
+  BlendshapeFitOptions blendshape_fit;
   ProgressCallback progress;
   bool Check(std::string* why = nullptr) const;
 };
@@ -62,6 +72,9 @@ struct FrameReport {
   /// lips and the mouth corners' creases turn that far when the jaw opens;
   /// ICT's own jawOpen at 0.5 turns 14). A superset of flipped_triangles.
   int turned_triangles = 0;
+  /// Blendshape layer only: RMS ‖B_j w − δ_j‖ (mm) over the visible
+  /// markers, what the blendshapes leave to the thin shell.
+  double basis_rms_mm = 0;
 };
 
 struct TakeSolution {
@@ -93,6 +106,15 @@ struct TakeSolution {
   std::vector<std::string> warnings;
   double setup_seconds = 0;
   double solve_seconds = 0;
+
+  /// Blendshape layer only (empty otherwise): the shapes' names, their
+  /// weights per frame (#frames×K; unsolved frames hold the neutral
+  /// weights), the shapes no marker sees, and the RMS basis residual (mm)
+  /// over the solved frames' visible markers.
+  std::vector<std::string> shape_names;
+  Eigen::MatrixXd shape_weights;
+  std::vector<std::string> unobserved_shapes;
+  double basis_rms_residual_mm = 0;
 };
 
 /// Triangles of `positions` (same topology as `neutral`, #V×3) turned by more
@@ -118,6 +140,11 @@ TakeSolution SolveTake(const MarkerSequence& sequence, const Mesh& source,
 /// summary.json text: per-frame marker RMS, rejected markers, frames
 /// without enough markers, head residuals, timing.
 std::string TakeSummaryJson(const TakeSolution& solution);
+/// Blendshape weights as CSV: frame, then one column per shape name (the
+/// header row names them), written atomically.
+/// \throws InvalidInputError if the solution has no blendshape layer.
+void WriteWeightsCsv(const std::filesystem::path& path,
+                     const TakeSolution& solution);
 /// Head pose track as CSV: frame,valid,markers,rms_mm,qw,qx,qy,qz,tx,ty,tz
 /// (capture_from_head, mm), written atomically.
 void WritePoseTrackCsv(const std::filesystem::path& path, const PoseTrack& track);
