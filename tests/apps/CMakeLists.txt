@@ -3,8 +3,9 @@ exclone_add_test(NAME apps
     capture_commands_test.cpp
     cli_test.cpp
     interchange_cli_test.cpp
+    solve_cli_test.cpp
     synth_head_cli_test.cpp
-  LINK_LIBS exclone_cli)
+  LINK_LIBS exclone_cli nlohmann_json::nlohmann_json)
 
 if(EXCLONE_HAVE_VTK)
   # `exclone view` scenes: live cloning, deformed source, markers, and the

@@ -7,6 +7,7 @@
 #include <ceres/manifold.h>
 #include <gtest/gtest.h>
 
+#include "cost_functions/blendshape_data_cost.h"
 #include "cost_functions/marker_data_cost.h"
 #include "cost_functions/rigid_pose_cost.h"
 #include "cost_functions/smoothness_cost.h"
@@ -134,6 +135,59 @@ TEST(CostFunctions, RigidPoseJacobianOnManifold) {
       q * Eigen::Vector3d(10, -20, 30) + Eigen::Vector3d(1, 2, 3) -
       Eigen::Vector3d(5, 5, 5);
   EXPECT_NEAR((Eigen::Vector3d(r[0], r[1], r[2]) - expect).norm(), 0, 1e-12);
+}
+
+TEST(CostFunctions, BlendshapeDataJacobianAndResidual) {
+  // r = √c (B w − t) for a random 3×K B.
+  std::mt19937 rng(42);
+  std::normal_distribution<double> n01;
+  constexpr int kShapes = 5;
+  Eigen::Matrix<double, 3, kShapes, Eigen::RowMajor> B;
+  for (int i = 0; i < 3 * kShapes; ++i) B.data()[i] = n01(rng);
+  const double target[3] = {0.5, -1.0, 2.0};
+  bool visible = true;
+  std::unique_ptr<ceres::CostFunction> cost(
+      BlendshapeDataCost::Create(kShapes, B.data(), target, &visible, 2.25));
+  Eigen::Matrix<double, kShapes, 1> w;
+  for (int k = 0; k < kShapes; ++k) w[k] = n01(rng);
+  const double* params[1] = {w.data()};
+  double r[3];
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  const Eigen::Vector3d expect =
+      1.5 * (B * w - Eigen::Map<const Eigen::Vector3d>(target));
+  EXPECT_NEAR((Eigen::Vector3d(r[0], r[1], r[2]) - expect).norm(), 0, 1e-13);
+  EXPECT_TRUE(CheckGradient(cost.get(), {w.data()}));
+  visible = false;
+  double J[3 * kShapes];
+  double* jac[1] = {J};
+  ASSERT_TRUE(cost->Evaluate(params, r, jac));
+  for (double x : r) EXPECT_EQ(x, 0.0);
+  for (double x : J) EXPECT_EQ(x, 0.0);
+}
+
+TEST(CostFunctions, BlendshapePriorJacobianAndResidual) {
+  constexpr int kShapes = 4;
+  const double w[kShapes] = {0.2, -0.5, 1.0, 0.0};
+  const double previous[kShapes] = {0.1, 0.1, 0.1, 0.1};
+  bool has_previous = true;
+  std::unique_ptr<ceres::CostFunction> cost(BlendshapePriorCost::Create(
+      kShapes, /*alpha=*/0.25, /*mu=*/4.0, previous, &has_previous));
+  ASSERT_EQ(cost->num_residuals(), 2 * kShapes);
+  const double* params[1] = {w};
+  double r[2 * kShapes];
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  for (int k = 0; k < kShapes; ++k) {
+    EXPECT_NEAR(r[k], 0.5 * w[k], 1e-15);                  // √α w
+    EXPECT_NEAR(r[kShapes + k], 2.0 * (w[k] - 0.1), 1e-15);  // √μ (w − w⁻)
+  }
+  EXPECT_TRUE(CheckGradient(cost.get(), {w}));
+  has_previous = false;  // first frame: the temporal rows are inert
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  for (int k = 0; k < kShapes; ++k) EXPECT_EQ(r[kShapes + k], 0.0);
+  std::unique_ptr<ceres::CostFunction> prior_only(
+      BlendshapePriorCost::Create(kShapes, 0.25, 0.0, previous, &has_previous));
+  EXPECT_EQ(prior_only->num_residuals(), kShapes);
+  EXPECT_TRUE(CheckGradient(prior_only.get(), {w}));
 }
 
 }  // namespace

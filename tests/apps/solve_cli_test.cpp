@@ -1,0 +1,137 @@
+// exclone solve --blendshapes: a take recorded by `exclone synth recording`
+// from a known weight sequence of the built-in head's expressions, solved
+// with the same head's expression OBJs (`exclone synth head`) as the
+// blendshape layer: weights.csv must give back the recorded weights
+// (take_truth/weights.csv), and without the flag nothing changes.
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "exclone/core/errors.h"
+#include "run_command.h"
+#include "test_support.h"
+
+namespace exclone::cli {
+namespace {
+
+// CSV with a header row: column name → values (rows in order).
+std::map<std::string, std::vector<double>> ReadCsv(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream header(line);
+  for (std::string n; std::getline(header, n, ',');) names.push_back(n);
+  std::map<std::string, std::vector<double>> out;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string v;
+    for (std::size_t i = 0; i < names.size() && std::getline(row, v, ','); ++i) {
+      out[names[i]].push_back(std::stod(v));
+    }
+  }
+  return out;
+}
+
+TEST(SolveCommand, BlendshapesWriteWeightsThatMatchTheRecordedOnes) {
+  const auto dir = test::CreateTestDir();
+  {
+    std::ofstream f(dir / "perf.json");
+    f << R"({"frame_rate": 30, "duration": 1,
+             "keys": [{"time": 0},
+                      {"time": 0.5, "weights": {"smile_left": 0.7, "brow_raise": 0.4}},
+                      {"time": 1, "weights": {"jaw_open": 0.8, "pucker": 0.3}}],
+             "head_motion": [{"time": 1, "rotation_deg": [0, 10, 0]}]})";
+  }
+  ::testing::internal::CaptureStdout();
+  ASSERT_EQ(RunCommand("synth head", {"--resolution", "48", "--out",
+                                      (dir / "head").string()}),
+            0);
+  ASSERT_EQ(RunCommand("synth recording",
+                       {"--resolution", "48", "--performance",
+                        (dir / "perf.json").string(), "--out",
+                        (dir / "take.c3d").string()}),
+            0);
+  const auto truth = dir / "take_truth";
+  const std::vector<std::string> common = {
+      "--recording", (dir / "take.c3d").string(), "--source",
+      (truth / "head.obj").string(), "--map", (truth / "marker_map.json").string()};
+  auto with = common;
+  with.insert(with.end(), {"--blendshapes", (dir / "head/expressions").string(),
+                           "--out", (dir / "layer").string()});
+  auto without = common;
+  without.push_back("--out");
+  without.push_back((dir / "plain").string());
+  ::testing::internal::CaptureStderr();
+  const int rc_with = RunCommand("solve", with);
+  const int rc_without = RunCommand("solve", without);
+  ::testing::internal::GetCapturedStderr();
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(rc_with, 0) << out;
+  ASSERT_EQ(rc_without, 0) << out;
+  EXPECT_NE(out.find("12 blendshapes"), std::string::npos) << out;
+
+  const auto got = ReadCsv(dir / "layer/weights.csv");
+  const auto want = ReadCsv(truth / "weights.csv");
+  ASSERT_EQ(got.size(), 13u);  // frame + 12 shapes
+  ASSERT_EQ(got.at("frame").size(), 31u);
+  // The default prior (α = 0.01 mm²) biases the basis' weakest direction
+  // (0.41 mm per unit weight at the sites, surprise against brow_raise +
+  // ½ jaw_open) by up to ~6 % of it; 0.03 allows that and fails any wrong
+  // fit (the take's weights reach 0.8).
+  constexpr double kTolerance = 0.03;
+  for (const auto& [name, values] : got) {
+    if (name == "frame") continue;
+    ASSERT_TRUE(want.count(name)) << name;
+    for (std::size_t f = 0; f < values.size(); ++f) {
+      EXPECT_NEAR(values[f], want.at(name)[f], kTolerance) << name << " frame " << f;
+    }
+  }
+  std::ifstream sf(dir / "layer/summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(sf);
+  ASSERT_TRUE(summary.contains("blendshapes"));
+  EXPECT_EQ(summary["blendshapes"]["shapes"].size(), 12u);
+  EXPECT_LT(summary["blendshapes"]["basis_rms_residual_mm"].get<double>(), 0.1);
+  EXPECT_NEAR(summary["blendshapes"]["weight_max"][4].get<double>(), 0.8,
+              kTolerance);  // jaw_open (folder order: sorted names)
+  // Off by default: no weights, the summary as before.
+  EXPECT_FALSE(std::filesystem::exists(dir / "plain/weights.csv"));
+  std::ifstream pf(dir / "plain/summary.json");
+  EXPECT_FALSE(nlohmann::json::parse(pf).contains("blendshapes"));
+}
+
+TEST(SolveCommand, BlendshapesOfAnotherMeshAreRejected) {
+  const auto dir = test::CreateTestDir();
+  ::testing::internal::CaptureStdout();
+  ASSERT_EQ(RunCommand("synth head", {"--resolution", "40", "--out",
+                                      (dir / "small").string()}),
+            0);
+  ASSERT_EQ(RunCommand("synth recording",
+                       {"--resolution", "48", "--out", (dir / "take.c3d").string()}),
+            0);
+  ::testing::internal::GetCapturedStdout();
+  ::testing::internal::CaptureStderr();
+  // main() turns the error into an exit code; the command itself throws,
+  // naming the OBJ whose vertex count differs.
+  try {
+    RunCommand("solve", {"--recording", (dir / "take.c3d").string(), "--source",
+                         (dir / "take_truth/head.obj").string(), "--map",
+                         (dir / "take_truth/marker_map.json").string(),
+                         "--blendshapes", (dir / "small/expressions").string(),
+                         "--out", (dir / "out").string()});
+    ADD_FAILURE() << "blendshapes of another mesh were accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(".obj"), std::string::npos) << e.what();
+  }
+  ::testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
+}
+
+}  // namespace
+}  // namespace exclone::cli
