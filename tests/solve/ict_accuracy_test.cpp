@@ -3,7 +3,10 @@
 // of each variant so the report can quote what each part gains; asserts
 // the target (< 20 % of the RMS motion over the face) for the default.
 #include <cmath>
+#include <algorithm>
+#include <functional>
 #include <iostream>
+#include <memory>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -223,6 +226,89 @@ TEST_F(IctAccuracyTest, NoiseAndDropouts) {
   // Regression bound at the measured 37.7 % (56.7 % without the temporal
   // smoothing of the head-frame trajectories, solve/README.md).
   EXPECT_LT(e, 0.42);
+}
+
+// The blendshape layer on the ICT take. In basis (all 55 shapes: the take
+// is made of them, so this is the best case, not a measure of accuracy on
+// real faces) and held out: the basis is half the shapes (every other one,
+// both halves), or every shape the take does not use, so the rest of the
+// take's motion is outside the basis and goes to the thin shell; compared
+// with the thin shell alone (same metric, same take).
+TEST_F(IctAccuracyTest, BlendshapeLayerInBasisAndHeldOut) {
+  const Regions regions = MakeRegions();
+  const MarkerMap map = TrueMap(*take_);
+  const TakeSolution thin = SolveTake(take_->sequence, face_->mesh, map);
+  double e_thin = 0;
+  Report("thin shell alone (default)", regions,
+         [&](int f) { return FrameOf(thin, f); }, &e_thin);
+  std::vector<bool> used(face_->shapes.size(), false);
+  for (const auto& w : take_->weights) {
+    for (int i = 0; i < face_->shapes.size(); ++i) used[i] = used[i] || w[i] > 0;
+  }
+  // keep(i): whether shape i is in the basis.
+  auto subset = [&](const std::function<bool(int)>& keep) {
+    auto s = std::make_shared<BlendshapeSet>();
+    for (int i = 0; i < face_->shapes.size(); ++i) {
+      if (!keep(i)) continue;
+      s->names.push_back(face_->shapes.names[i]);
+      s->deltas.push_back(face_->shapes.deltas[i]);
+    }
+    return s;
+  };
+  auto run = [&](const std::string& what, std::shared_ptr<BlendshapeSet> basis,
+                 double alpha, const test::IctTake& take) {
+    SolveTakeOptions o;
+    o.blendshapes = basis;
+    o.blendshape_fit.regularization = alpha;
+    const TakeSolution s = SolveTake(take.sequence, face_->mesh, TrueMap(take), o);
+    double e = 0;
+    Report("blendshape layer, alpha " + std::to_string(alpha) + ", " + what +
+               " (" + std::to_string(basis->size()) + " shapes)",
+           regions, [&](int f) { return FrameOf(s, f); }, &e);
+    return std::make_pair(e, s);
+  };
+  double e_in = 0;
+  for (double alpha : {1e-3, 1e-2, 1.0}) {
+    const auto [e, s] = run("in basis", subset([](int) { return true; }), alpha, *take_);
+    double worst = 0, sum2 = 0;
+    for (int f = 0; f < s.shape_weights.rows(); ++f) {
+      for (int i = 0; i < s.shape_weights.cols(); ++i) {
+        const double d = s.shape_weights(f, i) - take_->weights[f][i];
+        worst = std::max(worst, std::abs(d));
+        sum2 += d * d;
+      }
+    }
+    std::cout << "[ict accuracy]   weights: max error " << worst << ", RMS "
+              << std::sqrt(sum2 / s.shape_weights.size()) << ", basis RMS "
+              << s.basis_rms_residual_mm << " mm\n";
+    if (alpha == 1e-2) e_in = e;
+  }
+  const double e_even =
+      run("held out: even shapes", subset([](int i) { return i % 2 == 0; }), 1e-2, *take_).first;
+  const double e_odd =
+      run("held out: odd shapes", subset([](int i) { return i % 2 == 1; }), 1e-2, *take_).first;
+  const double e_unused =
+      run("held out: the take's shapes removed",
+          subset([&](int i) { return !used[i]; }), 1e-2, *take_).first;
+  std::cout << "[ict accuracy] the take uses "
+            << std::count(used.begin(), used.end(), true) << " of "
+            << used.size() << " shapes\n";
+  // Noisy take (0.5 mm, 2 % dropouts): the prior against the noise.
+  test::IctTakeOptions no;
+  no.noise_mm = 0.5;
+  no.dropout = 0.02;
+  const test::IctTake noisy = test::MakeIctTake(*face_, no);
+  for (double alpha : {1e-2, 1.0}) {
+    run("in basis, 0.5 mm noise + 2 % dropouts", subset([](int) { return true; }), alpha, noisy);
+    run("held out: even shapes, 0.5 mm noise + 2 % dropouts",
+        subset([](int i) { return i % 2 == 0; }), alpha, noisy);
+  }
+  // Regression bounds at the measured values (solve/README.md): in basis
+  // 0.08 %, held out 16.1 / 28.6 / (take's shapes removed) vs 28.8 % thin.
+  EXPECT_LT(e_in, 0.005);
+  EXPECT_LT(e_even, e_thin);
+  EXPECT_LT(e_odd, e_thin);
+  EXPECT_LT(e_unused, e_thin + 0.01);
 }
 
 // The lip test on ICT: upper-lip markers still, lower-lip markers

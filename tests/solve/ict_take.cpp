@@ -142,6 +142,7 @@ IctTake MakeIctTake(const IctFace& f, const IctTakeOptions& o) {
     std::vector<double> w(ns);
     for (int i = 0; i < ns; ++i) w[i] = (1 - a) * keys[k][i] + a * keys[k + 1][i];
     take.truth.push_back(f.shapes.Combine(f.mesh.positions, w));
+    take.weights.push_back(w);
     const double t = static_cast<double>(fr) / o.num_frames;
     Rigid3 head;
     head.rotation = Eigen::AngleAxisd(0.17 * std::sin(2 * M_PI * t),

@@ -51,6 +51,8 @@ struct IctTake {
   std::vector<IctMarker> face_markers, rigid_markers;
   Sim3 capture_from_source;
   std::vector<Vertices> truth;  ///< per frame, ICT frame (cm), no head motion
+  /// per frame, the blendshape weights of the truth (IctFace::shapes order)
+  std::vector<std::vector<double>> weights;
 };
 
 IctTake MakeIctTake(const IctFace& face, const IctTakeOptions& options = {});
