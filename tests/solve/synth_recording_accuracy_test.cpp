@@ -14,6 +14,7 @@
 //  - bindings: the map's surface points are the true marker sites.
 #include <cmath>
 #include <iostream>
+#include <memory>
 
 #include <gtest/gtest.h>
 
@@ -141,6 +142,59 @@ TEST(SynthRecordingAccuracy, TourNoisyStaysBounded) {
   // smoothing of the head-frame trajectories: head-pose noise from five
   // close rigid markers moved the whole face; see solve/README.md).
   EXPECT_LT(e, 0.40);
+}
+
+// The blendshape layer on the tour. In basis (the head's 12 expressions:
+// the tour is made of them, the best case, not accuracy on real faces) and
+// held out (every other expression, both halves; the tour's other motion is
+// outside the basis and goes to the thin shell), against the thin shell
+// alone on the same take and metric.
+TEST(SynthRecordingAccuracy, BlendshapeLayerInBasisAndHeldOut) {
+  for (const bool noisy : {false, true}) {
+    const SynthCase c = noisy ? MakeCase(0.5, 0.02, 7) : MakeCase(0.0, 0.0, 1);
+    const std::string take = noisy ? "tour, 0.5 mm noise + 2 % dropouts" : "tour, noise-free";
+    const double e_thin =
+        RelativeError(c, SolveTake(c.recording.markers, c.head.mesh, MapOf(c)));
+    std::cout << "[synth accuracy] " << take << ", thin shell alone: "
+              << 100 * e_thin << " %\n";
+    const BlendshapeSet& all = c.head.expressions;
+    std::vector<double> errors;
+    for (int parity : {-1, 0, 1}) {
+      auto basis = std::make_shared<BlendshapeSet>();
+      for (int i = 0; i < all.size(); ++i) {
+        if (parity >= 0 && i % 2 != parity) continue;
+        basis->names.push_back(all.names[i]);
+        basis->deltas.push_back(all.deltas[i]);
+      }
+      SolveTakeOptions o;
+      o.blendshapes = basis;
+      const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c), o);
+      const double e = RelativeError(c, sol);
+      errors.push_back(e);
+      std::cout << "[synth accuracy] " << take << ", blendshape layer "
+                << (parity < 0 ? "in basis" : parity == 0 ? "held out: even" : "held out: odd")
+                << " (" << basis->size() << " shapes): " << 100 * e
+                << " %, basis RMS " << sol.basis_rms_residual_mm << " mm\n";
+      if (parity < 0 && !noisy) {
+        double worst = 0;
+        for (int f = 0; f < sol.shape_weights.rows(); ++f) {
+          for (int i = 0; i < all.size(); ++i) {
+            worst = std::max(worst, std::abs(sol.shape_weights(f, i) -
+                                             c.recording.weights[f][i]));
+          }
+        }
+        std::cout << "[synth accuracy]   in basis: max weight error " << worst << "\n";
+      }
+    }
+    // Regression bounds at the measured values (solve/README.md): in basis
+    // 0.10 % / 16.5 % (noisy); the even half holds jaw_open, the tour's
+    // largest motion, 9.7 % / 22.2 %; the odd half does not and costs a
+    // little: 29.1 % vs 28.9 %, 35.9 % vs 35.6 % (its shapes take some motion
+    // that is not theirs).
+    EXPECT_LT(errors[0], noisy ? 0.5 * e_thin : 0.01);
+    EXPECT_LT(errors[1], e_thin);
+    EXPECT_LT(errors[2], e_thin + 0.01);
+  }
 }
 
 }  // namespace
