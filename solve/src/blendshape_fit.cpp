@@ -1,7 +1,8 @@
 // The blendshape layer of the marker solve (blendshape_fit.h): per-frame
 // bounded, regularised least squares for the weights (exact active-set
-// solve of the quadratic problem on precomputed K×K normal matrices, Ceres
-// for the robust loss), then the thin shell on the residual.
+// solve of the quadratic problem on precomputed K×K normal matrices; the
+// robust loss by reweighted bounded QPs or by Ceres), then the thin shell
+// on the residual.
 #include "exclone/solve/blendshape_fit.h"
 
 #include <algorithm>
@@ -172,9 +173,60 @@ struct BlendshapeFitSolver::Impl {
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Options solver_options;
 
+  std::unique_ptr<ceres::LossFunction> irls_loss;  // ρ for the IRLS weights
+
   void CheckDegeneracy();
   void BuildProblem();
+  int Irls(const std::vector<bool>& ok, const Eigen::MatrixXd& H0,
+           const Eigen::VectorXd& g0, const Eigen::MatrixXd& gj,
+           Eigen::Map<Eigen::VectorXd>* w) const;
 };
+
+// The robust problem by iteratively reweighted least squares: with
+// s_j = c_j‖B_j w − t_j‖², ρ concave in s (Huber, Cauchy) lies below its
+// tangent, ρ(s) ≤ ρ(s⁰) + ρ'(s⁰)(s − s⁰), so each step
+//   w ← argmin_{lo ≤ w ≤ hi} Σ_j ρ'(s_j⁰) c_j ‖B_j w − t_j‖² + α‖w‖² + μ‖w − w⁻‖²
+// (the bounded QP on H = H₀ − Σ_j (1 − ρ'_j) N_j, only markers outside the
+// Huber scale change it) does not increase the robust objective: a
+// majorise-minimise descent to its minimum (the global one for Huber,
+// which is convex), the same one Ceres reaches (tested), several times
+// faster since the K×K normal matrices are precomputed.
+int BlendshapeFitSolver::Impl::Irls(const std::vector<bool>& ok,
+                                    const Eigen::MatrixXd& H0,
+                                    const Eigen::VectorXd& g0,
+                                    const Eigen::MatrixXd& gj,
+                                    Eigen::Map<Eigen::VectorXd>* w) const {
+  int it = 0;
+  Eigen::VectorXd current = *w;
+  for (; it < options.max_iterations; ++it) {
+    const Eigen::VectorXd bw = Bo * current;
+    Eigen::MatrixXd H = H0;
+    Eigen::VectorXd g = g0;
+    for (int j = 0; j < m; ++j) {
+      if (!ok[j]) continue;
+      double r2 = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double e = bw[3 * j + c] - targets[3 * j + c];
+        r2 += e * e;
+      }
+      double rho[3];
+      irls_loss->Evaluate(data_weights[j] * r2, rho);
+      const double drop = 1.0 - rho[1];
+      if (drop <= 0) continue;
+      H -= drop * Nj[j];
+      g -= drop * gj.col(j);
+    }
+    const Eigen::VectorXd next = BoxQp(H, g, lo, hi, current);
+    const double step = (next - current).cwiseAbs().maxCoeff();
+    current = next;
+    if (step < 1e-10 * (1.0 + current.cwiseAbs().maxCoeff())) {
+      ++it;
+      break;
+    }
+  }
+  if (current.allFinite()) *w = current;
+  return it;
+}
 
 void BlendshapeFitSolver::Impl::CheckDegeneracy() {
   // Duplicated shapes (parallel at the sites) and a rank-deficient basis.
@@ -248,6 +300,9 @@ void BlendshapeFitSolver::Impl::BuildProblem() {
     if (std::isfinite(lo[a])) problem->SetParameterLowerBound(w.data(), a, lo[a]);
     if (std::isfinite(hi[a])) problem->SetParameterUpperBound(w.data(), a, hi[a]);
   }
+  const double a = options.loss_scale_mm;
+  if (options.loss == RobustLoss::kHuber) irls_loss = std::make_unique<ceres::HuberLoss>(a);
+  if (options.loss == RobustLoss::kCauchy) irls_loss = std::make_unique<ceres::CauchyLoss>(a);
   solver_options.linear_solver_type = ceres::DENSE_QR;
   solver_options.max_num_iterations = options.max_iterations;
   solver_options.logging_type = ceres::SILENT;
@@ -417,6 +472,7 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
       }
     }
     Eigen::VectorXd g = Eigen::VectorXd::Zero(ko);
+    Eigen::MatrixXd gj = Eigen::MatrixXd::Zero(ko, m);  // c_j B_jᵀ t_j
     for (int j = 0; j < m; ++j) {
       for (int c = 0; c < 3; ++c) {
         const double t =
@@ -424,9 +480,10 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
         s.targets[3 * j + c] = t;
       }
       if (ok[j]) {
-        g.noalias() += s.data_weights[j] *
-                       (s.Bo.middleRows(3 * j, 3).transpose() *
-                        Eigen::Map<const Eigen::Vector3d>(&s.targets[3 * j]));
+        gj.col(j).noalias() = s.data_weights[j] *
+                              (s.Bo.middleRows(3 * j, 3).transpose() *
+                               Eigen::Map<const Eigen::Vector3d>(&s.targets[3 * j]));
+        g += gj.col(j);
       }
     }
     const double mu = s.has_previous ? s.options.temporal_weight : 0.0;
@@ -456,11 +513,13 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
         if (s.data_weights[j] * r2 > a2) refine = true;
       }
     }
-    if (refine) {
+    if (refine && s.options.robust_solver == BlendshapeRobustSolver::kCeres) {
       ceres::Solver::Summary summary;
       ceres::Solve(s.solver_options, s.problem.get(), &summary);
       fit.iterations = static_cast<int>(summary.iterations.size());
       if (!wv.allFinite()) wv = w_qp;
+    } else if (refine) {
+      fit.iterations = s.Irls(ok, H, g, gj, &wv);
     }
     for (int a = 0; a < ko; ++a) {
       fit.weights[s.observed[a]] = s.w[a];

@@ -311,11 +311,86 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     const auto cauchy = run(RobustLoss::kCauchy, bad);
     const auto plain = run(RobustLoss::kNone, bad);
     std::cout << "[blendshape layer] marker " << bad << " 30 mm off: max weight error Huber "
-              << huber.first << " (" << huber.second << " Ceres iterations), Cauchy "
+              << huber.first << " (" << huber.second << " IRLS steps), Cauchy "
               << cauchy.first << ", least squares " << plain.first << "\n";
     EXPECT_GT(huber.second, 0);  // the robust path ran
     EXPECT_LT(huber.first, 0.7 * plain.first);
     EXPECT_LT(cauchy.first, 0.2 * plain.first);
+  }
+}
+
+// The default robust path (IRLS on the bounded QP) against Ceres (trust
+// region with bounds) as an independent minimiser of the same objective
+//   Σ_j ρ(‖B_j w − δ_j‖²) + α‖w‖²   (Huber / Cauchy, scale 2 mm):
+// IRLS must reach Ceres's objective or lower in every frame, and the same
+// weights where Ceres converges. (Measured: Ceres stops early on the
+// bounded problem in a few frames, 0.02 above IRLS, weights up to 0.2 off.)
+TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
+  const HeadCase& c = Case();
+  std::vector<SurfacePoint> sites;
+  for (const auto& b : c.recording.marker_map) {
+    if (!b.rigid) sites.push_back(b.point);
+  }
+  const int m = static_cast<int>(sites.size());
+  const int nv = c.head.mesh.num_vertices();
+  for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
+    BlendshapeFitOptions o;
+    o.loss = loss;
+    o.max_iterations = 500;
+    BlendshapeFitSolver irls(c.head.mesh, c.head.expressions, sites, {},
+                             0.1 * Mat3::Identity(), o);
+    o.robust_solver = BlendshapeRobustSolver::kCeres;
+    BlendshapeFitSolver ceres(c.head.mesh, c.head.expressions, sites, {},
+                              0.1 * Mat3::Identity(), o);
+    const double a2 = o.loss_scale_mm * o.loss_scale_mm;
+    auto objective = [&](const BlendshapeFrameFit& x) {
+      double J = o.regularization * x.weights.squaredNorm();
+      for (int j = 0; j < m; ++j) {
+        const double s2 = x.residual_in_head.row(j).squaredNorm();
+        J += loss == RobustLoss::kHuber
+                 ? (s2 <= a2 ? s2 : 2 * std::sqrt(a2 * s2) - a2)
+                 : a2 * std::log1p(s2 / a2);
+      }
+      return J;
+    };
+    double worst_gap = 0, best_gap = 0, worst_agreeing = 0;
+    int irls_steps = 0, frames = 0, agreeing = 0;
+    for (int f = 5; f < c.recording.markers.num_frames(); f += 6) {
+      const Vertices dense = Frame(c.recording.dense, f, nv);
+      Vertices delta(m, 3);
+      for (int j = 0; j < m; ++j) {
+        delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
+                               Evaluate(c.head.mesh.topology, c.head.mesh.positions,
+                                        sites[j]))
+                                  .transpose();
+      }
+      delta((7 * f) % m, 0) -= 20.0;  // a swapped marker
+      const std::vector<bool> all(m, true);
+      const BlendshapeFrameFit a = irls.SolveFrame(delta, all);
+      const BlendshapeFrameFit b = ceres.SolveFrame(delta, all);
+      const double gap = objective(b) - objective(a);  // ≥ 0: IRLS as low
+      worst_gap = std::min(worst_gap, gap);
+      best_gap = std::max(best_gap, gap);
+      if (gap < 1e-8 * objective(a)) {
+        ++agreeing;
+        worst_agreeing = std::max(worst_agreeing,
+                                  (a.weights - b.weights).cwiseAbs().maxCoeff());
+      }
+      irls_steps += a.iterations;
+      ++frames;
+    }
+    std::cout << "[blendshape layer] " << (loss == RobustLoss::kHuber ? "Huber" : "Cauchy")
+              << ": Ceres objective − IRLS objective in [" << worst_gap << ", "
+              << best_gap << "], weights where they agree (" << agreeing << " of "
+              << frames << " frames) within " << worst_agreeing << " (" << static_cast<double>(irls_steps) / frames
+              << " IRLS steps per frame)\n";
+    EXPECT_GT(irls_steps, 0);
+    EXPECT_GT(worst_gap, -1e-9 * 100);  // objectives ~20–80 mm²
+    // Equal objectives (1e-8 of J ≈ 76 mm²) fix the weights only to
+    // √(1e-8 J / σ²) ≈ 2e-3 along the flattest direction (σ = 0.41 mm per
+    // unit weight, see kWeightTolerance).
+    EXPECT_GE(agreeing, 2);
+    EXPECT_LT(worst_agreeing, 5e-3);
   }
 }
 

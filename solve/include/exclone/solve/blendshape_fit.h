@@ -18,9 +18,10 @@
 // at its SurfacePoint) converted to head-frame mm with source_from_head⁻¹.
 // The quadratic problem (ρ = identity) is solved exactly by a primal
 // active-set method on the precomputed K×K normal matrix (Σ_j c_j B_jᵀB_j,
-// minus the rows of missing markers); Ceres refines it with the robust loss
-// and the bounds only when a marker's residual exceeds the loss scale
-// (Huber) or always (Cauchy).
+// minus the rows of missing markers); the robust loss is applied only when
+// a marker's residual exceeds its scale (Huber) or always (Cauchy), by
+// iteratively reweighted bounded QPs (default) or by Ceres with the bounds
+// (BlendshapeRobustSolver; both reach the same minimum).
 //
 // Degenerate bases: a shape that does not move any marker site (a zero
 // shape, a tongue or eyeball shape) cannot be observed; its weight is fixed
@@ -48,6 +49,16 @@
 
 namespace exclone::solve {
 
+/// How the robust problem is solved once the bounded quadratic fit leaves
+/// a marker outside the loss scale (both reach the same minimum, tested).
+enum class BlendshapeRobustSolver {
+  /// Iteratively reweighted least squares on the precomputed K×K normal
+  /// matrices, each step the exact bounded QP (default: ~10× faster).
+  kIrls,
+  /// Ceres (trust region with the bounds on the weight block).
+  kCeres,
+};
+
 struct BlendshapeFitOptions {
   /// Bounds of every weight (lower ≤ upper; ±infinity: unbounded).
   double lower_bound = 0.0;
@@ -60,7 +71,9 @@ struct BlendshapeFitOptions {
   double temporal_weight = 0.0;
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale_mm = 2.0;  ///< residual (mm) where the loss turns robust
-  int max_iterations = 20;     ///< Ceres iterations of the robust refinement
+  BlendshapeRobustSolver robust_solver = BlendshapeRobustSolver::kIrls;
+  /// Iterations of the robust refinement (IRLS steps or Ceres iterations).
+  int max_iterations = 50;
   /// A shape whose largest displacement over the sites is below this
   /// fraction of the basis' largest is taken as unobserved (see header).
   double unobserved_fraction = 1e-6;
