@@ -156,19 +156,19 @@ void BM_LayeredFrame(benchmark::State& state, bool outlier) {
   }
   const std::vector<bool> visible(m, true);
   std::size_t f = 0;
-  int ceres_frames = 0;
+  int robust_frames = 0;  // frames where the robust refinement ran
   for (auto _ : state) {
     const solve::LayeredFrameFit fit =
         solve::SolveLayeredFrame(layer, field, frames[f++ % frames.size()], visible);
-    ceres_frames += fit.blendshapes.iterations > 0;
+    robust_frames += fit.blendshapes.iterations > 0;
     benchmark::DoNotOptimize(fit.field.displacements.data());
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["vertices"] = s.mesh.num_vertices();
   state.counters["markers"] = m;
   state.counters["shapes"] = s.shapes.size();
-  state.counters["ceres_fraction"] =
-      static_cast<double>(ceres_frames) / std::max<std::int64_t>(1, state.iterations());
+  state.counters["robust_fraction"] =
+      static_cast<double>(robust_frames) / std::max<std::int64_t>(1, state.iterations());
   state.SetLabel(s.name);
 }
 

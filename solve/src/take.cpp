@@ -107,9 +107,9 @@ Matched MatchLabels(const MarkerSequence& s, const MarkerMap& map,
 // surface around it did not turn with it: compare its normal with the
 // neutral normal rotated by the best-fit rotation (Kabsch) of the 1-rings
 // of its corners, neutral → frame. Only called for turned triangles.
-bool IsInverted(const Mesh& source, const Vertices& positions, int t,
-                const Vec3& neutral_normal, const Vec3& normal) {
-  const MeshTopology& topo = source.topology;
+bool IsInverted(const MeshTopology& topo, const Vertices& reference,
+                const Vertices& positions, int t, const Vec3& neutral_normal,
+                const Vec3& normal) {
   std::vector<int> ring;
   for (int c = 0; c < 3; ++c) {
     const int v = topo.triangles()(t, c);
@@ -120,7 +120,7 @@ bool IsInverted(const Mesh& source, const Vertices& positions, int t,
   ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
   Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
   for (int v : ring) {
-    c0 += source.positions.row(v).transpose();
+    c0 += reference.row(v).transpose();
     c1 += positions.row(v).transpose();
   }
   c0 /= ring.size();
@@ -128,7 +128,7 @@ bool IsInverted(const Mesh& source, const Vertices& positions, int t,
   Mat3 cov = Mat3::Zero();
   for (int v : ring) {
     cov += (positions.row(v).transpose() - c1) *
-           (source.positions.row(v).transpose() - c0).transpose();
+           (reference.row(v).transpose() - c0).transpose();
   }
   const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 d = Mat3::Identity();
@@ -137,14 +137,15 @@ bool IsInverted(const Mesh& source, const Vertices& positions, int t,
   return normal.dot(rotation * neutral_normal) < 0;
 }
 
-TriangleFlips CountFlips(const Mesh& source, const Vertices& neutral_normals,
-                         const Vertices& positions) {
+// Inversions of `positions` relative to `reference` (same topology).
+TriangleFlips CountFlips(const MeshTopology& topo, const Vertices& reference,
+                         const Vertices& neutral_normals, const Vertices& positions) {
   TriangleFlips flips;
-  const Vertices normals = TriangleNormals(source.topology, positions);
+  const Vertices normals = TriangleNormals(topo, positions);
   for (int t = 0; t < normals.rows(); ++t) {
     if (normals.row(t).dot(neutral_normals.row(t)) >= 0) continue;
     ++flips.turned;
-    if (IsInverted(source, positions, t, neutral_normals.row(t).transpose(),
+    if (IsInverted(topo, reference, positions, t, neutral_normals.row(t).transpose(),
                    normals.row(t).transpose())) {
       ++flips.flipped;
     }
@@ -213,8 +214,8 @@ TriangleFlips CountFlippedTriangles(const Mesh& neutral, const Vertices& positio
                             " positions for a mesh of " +
                             std::to_string(neutral.positions.rows()) + " vertices");
   }
-  return CountFlips(neutral, TriangleNormals(neutral.topology, neutral.positions),
-                    positions);
+  return CountFlips(neutral.topology, neutral.positions,
+                    TriangleNormals(neutral.topology, neutral.positions), positions);
 }
 
 TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
@@ -455,7 +456,17 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     if (layer) {
       // Σ w_k D_k + field(residual); unsolved frames keep the neutral.
       if (fit.solved) {
-        fit.displacements += layer->DenseDisplacements(layer_fits[f].weights);
+        const Vertices rig = layer->DenseDisplacements(layer_fits[f].weights);
+        if (fit.displacements.allFinite()) {
+          const Vertices rig_pose = source.positions + rig;
+          r.flipped_vs_rig =
+              CountFlips(source.topology, rig_pose,
+                         TriangleNormals(source.topology, rig_pose),
+                         rig_pose + fit.displacements)
+                  .flipped;
+          if (r.flipped_vs_rig > 0) ++out.num_frames_with_flips_vs_rig;
+        }
+        fit.displacements += rig;
         out.shape_weights.row(f) = layer_fits[f].weights.transpose();
         r.basis_rms_mm = layer_fits[f].rms_residual_mm;
         basis_sum2 += r.basis_rms_mm * r.basis_rms_mm;
@@ -484,7 +495,8 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     r.max_displacement = (positions - source.positions).rowwise().norm().maxCoeff();
     out.max_vertex_displacement = std::max(out.max_vertex_displacement, r.max_displacement);
     if (r.max_displacement > 0) {
-      const TriangleFlips flips = CountFlips(source, neutral_normals, positions);
+      const TriangleFlips flips =
+          CountFlips(source.topology, source.positions, neutral_normals, positions);
       r.turned_triangles = flips.turned;
       r.flipped_triangles = flips.flipped;
       if (r.flipped_triangles > 0) ++out.num_frames_with_flips;
@@ -560,7 +572,9 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                         {"weight_min", lo},
                         {"weight_max", hi},
                         {"unobserved", sol.unobserved_shapes},
-                        {"basis_rms_residual_mm", sol.basis_rms_residual_mm}};
+                        {"basis_rms_residual_mm", sol.basis_rms_residual_mm},
+                        {"frames_with_triangles_flipped_against_the_rig",
+                         sol.num_frames_with_flips_vs_rig}};
   }
   double sum2 = 0, worst = 0;
   int n = 0;
@@ -586,6 +600,7 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                       {"turned_triangles", r.turned_triangles}});
     if (!sol.shape_names.empty()) {
       frames.back()["basis_rms_residual_mm"] = r.basis_rms_mm;
+      frames.back()["flipped_against_the_rig"] = r.flipped_vs_rig;
     }
   }
   j["marker_rms_residual_mm"] = n ? std::sqrt(sum2 / n) : 0.0;

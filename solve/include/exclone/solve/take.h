@@ -75,6 +75,12 @@ struct FrameReport {
   /// Blendshape layer only: RMS ‖B_j w − δ_j‖ (mm) over the visible
   /// markers, what the blendshapes leave to the thin shell.
   double basis_rms_mm = 0;
+  /// Blendshape layer only: triangles inverted (as flipped_triangles)
+  /// relative to the rig's own pose neutral + Σ w_k D_k instead of the
+  /// neutral, i.e. what the thin shell on the residual turns over. The
+  /// rig's shapes may invert triangles themselves (27 of ICT's 55 do at
+  /// weight 0.5), which flipped_triangles then counts.
+  int flipped_vs_rig = 0;
 };
 
 struct TakeSolution {
@@ -115,6 +121,7 @@ struct TakeSolution {
   Eigen::MatrixXd shape_weights;
   std::vector<std::string> unobserved_shapes;
   double basis_rms_residual_mm = 0;
+  int num_frames_with_flips_vs_rig = 0;  ///< frames with flipped_vs_rig > 0
 };
 
 /// Triangles of `positions` (same topology as `neutral`, #V×3) turned by more
