@@ -35,6 +35,7 @@ struct SolveCommandOptions {
   std::string blendshapes;
   std::vector<double> blendshape_bounds = {0.0, 1.0};
   double blendshape_prior = 0.01;  ///< α (mm²)
+  double blendshape_temporal = 0.0;  ///< μ (mm²)
   bool progress = true;
 };
 
@@ -76,6 +77,7 @@ int RunSolveImpl(const SolveCommandOptions& o) {
     so.blendshape_fit.lower_bound = o.blendshape_bounds[0];
     so.blendshape_fit.upper_bound = o.blendshape_bounds[1];
     so.blendshape_fit.regularization = o.blendshape_prior;
+    so.blendshape_fit.temporal_weight = o.blendshape_temporal;
     so.blendshape_fit.loss = so.fit.loss;
     so.blendshape_fit.loss_scale_mm = so.fit.loss_scale_mm;
   }
@@ -157,6 +159,8 @@ int RunSolve(int argc, char** argv) {
       ->expected(2);
   app.add_option("--blendshape-prior", o.blendshape_prior,
                  "weight prior alpha (mm^2, >= 0; default 0.01)");
+  app.add_option("--blendshape-temporal", o.blendshape_temporal,
+                 "weight temporal term mu (mm^2, >= 0; default 0: off)");
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   return RunSolveImpl(o);
 }

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -392,6 +393,66 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
     EXPECT_GE(agreeing, 2);
     EXPECT_LT(worst_agreeing, 5e-3);
   }
+}
+
+// The temporal term μ‖w − w⁻‖²: a fixed point (a frame solved again after
+// itself gives the same weights) that damps frame-to-frame jitter from
+// noise on a held expression.
+TEST(BlendshapeLayer, TemporalTermIsAFixedPointAndDampsJitter) {
+  const HeadCase& c = Case();
+  std::vector<SurfacePoint> sites;
+  for (const auto& b : c.recording.marker_map) {
+    if (!b.rigid) sites.push_back(b.point);
+  }
+  const int m = static_cast<int>(sites.size());
+  const int nv = c.head.mesh.num_vertices();
+  const int f0 = 45;  // brow_raise, pucker, squint, frown, … in between keys
+  const Vertices dense = Frame(c.recording.dense, f0, nv);
+  Vertices clean(m, 3);
+  for (int j = 0; j < m; ++j) {
+    clean.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
+                           Evaluate(c.head.mesh.topology, c.head.mesh.positions,
+                                    sites[j]))
+                              .transpose();
+  }
+  const std::vector<bool> all(m, true);
+  auto jitter = [&](double mu) {
+    BlendshapeFitOptions o;
+    o.temporal_weight = mu;
+    BlendshapeFitSolver solver(c.head.mesh, c.head.expressions, sites, {},
+                               0.1 * Mat3::Identity(), o);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n01;
+    Eigen::VectorXd last;
+    double sum2 = 0;
+    for (int f = 0; f < 40; ++f) {
+      Vertices d = clean;
+      for (int i = 0; i < d.size(); ++i) d.data()[i] += 0.5 * n01(rng);
+      const Eigen::VectorXd w = solver.SolveFrame(d, all).weights;
+      if (f > 0) sum2 += (w - last).squaredNorm();
+      last = w;
+    }
+    return std::sqrt(sum2 / 39);
+  };
+  const double free = jitter(0.0), damped = jitter(100.0);
+  std::cout << "[blendshape layer] frame-to-frame weight change, 0.5 mm noise: mu 0 "
+            << free << ", mu 100 mm² " << damped << "\n";
+  EXPECT_LT(damped, 0.5 * free);
+
+  BlendshapeFitOptions o;
+  o.temporal_weight = 100.0;
+  BlendshapeFitSolver solver(c.head.mesh, c.head.expressions, sites, {},
+                             0.1 * Mat3::Identity(), o);
+  solver.SolveFrame(Vertices::Zero(m, 3), all);  // previous: neutral
+  solver.ResetTemporal();
+  const Eigen::VectorXd first = solver.SolveFrame(clean, all).weights;
+  const Eigen::VectorXd again = solver.SolveFrame(clean, all).weights;
+  EXPECT_TRUE(test::MatrixNear(first, again, 1e-9));
+  // Without the reset the neutral frame would have pulled the weights down.
+  BlendshapeFitSolver pulled(c.head.mesh, c.head.expressions, sites, {},
+                             0.1 * Mat3::Identity(), o);
+  pulled.SolveFrame(Vertices::Zero(m, 3), all);
+  EXPECT_LT(pulled.SolveFrame(clean, all).weights.sum(), first.sum());
 }
 
 TEST(BlendshapeLayer, OptionsAndInputsAreChecked) {

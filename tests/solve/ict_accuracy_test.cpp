@@ -256,10 +256,11 @@ TEST_F(IctAccuracyTest, BlendshapeLayerInBasisAndHeldOut) {
     return s;
   };
   auto run = [&](const std::string& what, std::shared_ptr<BlendshapeSet> basis,
-                 double alpha, const test::IctTake& take) {
+                 double alpha, const test::IctTake& take, double mu = 0.0) {
     SolveTakeOptions o;
     o.blendshapes = basis;
     o.blendshape_fit.regularization = alpha;
+    o.blendshape_fit.temporal_weight = mu;
     const TakeSolution s = SolveTake(take.sequence, face_->mesh, TrueMap(take), o);
     double e = 0;
     Report("blendshape layer, alpha " + std::to_string(alpha) + ", " + what +
@@ -303,6 +304,8 @@ TEST_F(IctAccuracyTest, BlendshapeLayerInBasisAndHeldOut) {
     run("held out: even shapes, 0.5 mm noise + 2 % dropouts",
         subset([](int i) { return i % 2 == 0; }), alpha, noisy);
   }
+  run("in basis, 0.5 mm noise + 2 % dropouts, temporal mu 100",
+      subset([](int) { return true; }), 1e-2, noisy, 100.0);
   // Regression bounds at the measured values (solve/README.md): in basis
   // 0.08 %, held out 16.1 / 28.6 / (take's shapes removed) vs 28.8 % thin.
   EXPECT_LT(e_in, 0.005);

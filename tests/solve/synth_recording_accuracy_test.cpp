@@ -175,6 +175,15 @@ TEST(SynthRecordingAccuracy, BlendshapeLayerInBasisAndHeldOut) {
                 << (parity < 0 ? "in basis" : parity == 0 ? "held out: even" : "held out: odd")
                 << " (" << basis->size() << " shapes): " << 100 * e
                 << " %, basis RMS " << sol.basis_rms_residual_mm << " mm\n";
+      if (parity < 0 && noisy) {
+        SolveTakeOptions t = o;
+        t.blendshape_fit.temporal_weight = 100.0;
+        std::cout << "[synth accuracy] " << take
+                  << ", blendshape layer in basis, temporal mu 100: "
+                  << 100 * RelativeError(c, SolveTake(c.recording.markers,
+                                                      c.head.mesh, MapOf(c), t))
+                  << " %\n";
+      }
       if (parity < 0 && !noisy) {
         double worst = 0;
         for (int f = 0; f < sol.shape_weights.rows(); ++f) {
