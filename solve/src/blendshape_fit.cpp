@@ -48,6 +48,9 @@ bool BlendshapeFitOptions::Check(std::string* why) const {
   if (!(unobserved_fraction >= 0 && unobserved_fraction < 1)) {
     return fail("blendshape unobserved_fraction must be in [0, 1)");
   }
+  if (!(outlier_threshold_mm >= 0) || !std::isfinite(outlier_threshold_mm)) {
+    return fail("blendshape outlier_threshold_mm must be finite and >= 0");
+  }
   return true;
 }
 
@@ -454,6 +457,13 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
     if (ko > 0) s.visible[j] = ok[j];
     fit.num_markers += ok[j];
   }
+  // A marker the basis misses by more than outlier_threshold_mm is a
+  // tracking error (swap, ghost): drop the worst and fit again. Huber alone
+  // cannot do this: its bounded pull still moves weakly observed weights.
+  const int max_drops = s.options.outlier_threshold_mm > 0 ? m / 4 : 0;
+  for (int pass = 0;; ++pass) {
+  fit.weights = s.fixed;
+  fit.num_at_bound = 0;
   if (fit.num_markers > 0 && ko > 0) {
     // Normal equations of the visible markers (all: precomputed; else
     // remove the missing ones or add the visible ones, whichever is less).
@@ -516,17 +526,15 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
     if (refine && s.options.robust_solver == BlendshapeRobustSolver::kCeres) {
       ceres::Solver::Summary summary;
       ceres::Solve(s.solver_options, s.problem.get(), &summary);
-      fit.iterations = static_cast<int>(summary.iterations.size());
+      fit.iterations += static_cast<int>(summary.iterations.size());
       if (!wv.allFinite()) wv = w_qp;
     } else if (refine) {
-      fit.iterations = s.Irls(ok, H, g, gj, &wv);
+      fit.iterations += s.Irls(ok, H, g, gj, &wv);
     }
     for (int a = 0; a < ko; ++a) {
       fit.weights[s.observed[a]] = s.w[a];
       fit.num_at_bound += s.w[a] <= s.lo[a] || s.w[a] >= s.hi[a];
     }
-    prev = wv;
-    s.has_previous = true;
     fit.solved = true;
   } else if (fit.num_markers > 0) {
     fit.solved = true;  // nothing observable: the fixed weights
@@ -544,6 +552,24 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
     sum2 += fit.residual_in_head.row(j).squaredNorm();
   }
   fit.rms_residual_mm = fit.num_markers ? std::sqrt(sum2 / fit.num_markers) : 0;
+  int worst = -1;
+  double worst_norm = s.options.outlier_threshold_mm;
+  for (int j = 0; j < m && pass < max_drops && fit.num_markers > 1; ++j) {
+    if (!ok[j]) continue;
+    const double r = fit.residual_in_head.row(j).norm();
+    if (r > worst_norm) worst_norm = r, worst = j;
+  }
+  if (worst < 0) break;
+  ok[worst] = false;
+  if (ko > 0) s.visible[worst] = false;
+  --fit.num_markers;
+  fit.outliers.push_back(worst);
+  }
+  if (fit.solved && ko > 0) {
+    Eigen::Map<Eigen::VectorXd>(s.previous.data(), ko) =
+        Eigen::Map<const Eigen::VectorXd>(s.w.data(), ko);
+    s.has_previous = true;
+  }
   return fit;
 }
 

@@ -469,6 +469,8 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
         fit.displacements += rig;
         out.shape_weights.row(f) = layer_fits[f].weights.transpose();
         r.basis_rms_mm = layer_fits[f].rms_residual_mm;
+        for (int j : layer_fits[f].outliers) r.outliers.push_back(out.labels[j]);
+        out.num_outliers += static_cast<int>(layer_fits[f].outliers.size());
         basis_sum2 += r.basis_rms_mm * r.basis_rms_mm;
         ++basis_frames;
       } else {

@@ -270,9 +270,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
 // displacements (head frame = source frame here, mm). Huber bounds the pull
 // of the marker to its scale but not what a bounded pull does along weakly
 // observed directions (0.41 mm per unit weight, see kWeightTolerance), so
-// it only reduces the error; Cauchy (redescending) all but ignores it.
-// (In SolveTake the thin shell's leave-one-out test drops such markers from
-// the residual fit.)
+// it only reduces the error; Cauchy (redescending) all but ignores it. The
+// outlier test (outlier_threshold_mm, default 25 mm) drops the marker.
 TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
   const HeadCase& c = Case();
   std::vector<SurfacePoint> sites;
@@ -281,10 +280,11 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
   }
   const int m = static_cast<int>(sites.size());
   const int nv = c.head.mesh.num_vertices();
-  auto run = [&](RobustLoss loss, int bad) {
+  auto run = [&](RobustLoss loss, int bad, double threshold = 0.0) {
     BlendshapeFitOptions o;
     o.loss = loss;
     o.regularization = 1e-8;
+    o.outlier_threshold_mm = threshold;  // 0: the losses alone
     BlendshapeFitSolver solver(c.head.mesh, c.head.expressions, sites, {},
                                0.1 * Mat3::Identity(), o);
     double worst = 0;
@@ -317,6 +317,8 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     EXPECT_GT(huber.second, 0);  // the robust path ran
     EXPECT_LT(huber.first, 0.7 * plain.first);
     EXPECT_LT(cauchy.first, 0.2 * plain.first);
+    // The default outlier test (25 mm) drops the marker: exact again.
+    EXPECT_LT(run(RobustLoss::kHuber, bad, 25.0).first, kWeightTolerance);
   }
 }
 

@@ -71,6 +71,11 @@ struct BlendshapeFitOptions {
   double temporal_weight = 0.0;
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale_mm = 2.0;  ///< residual (mm) where the loss turns robust
+  /// A visible marker the fitted basis misses by more than this (mm) is
+  /// dropped from the frame as a tracking error (swap, ghost), worst first,
+  /// refitting after each (at most M/4 per frame); 0: off. Its residual row
+  /// is NaN, so the thin shell drops it too.
+  double outlier_threshold_mm = 25.0;
   BlendshapeRobustSolver robust_solver = BlendshapeRobustSolver::kIrls;
   /// Iterations of the robust refinement (IRLS steps or Ceres iterations).
   int max_iterations = 50;
@@ -91,6 +96,7 @@ struct BlendshapeFrameFit {
   int num_markers = 0;   ///< visible markers used
   double rms_residual_mm = 0;  ///< RMS ‖B_j w − δ_j‖ over visible markers
   int num_at_bound = 0;  ///< observed weights at a bound
+  std::vector<int> outliers;  ///< markers dropped (outlier_threshold_mm)
   int iterations = 0;    ///< Ceres iterations (0: exact quadratic accepted)
 };
 
