@@ -270,8 +270,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
 // displacements (head frame = source frame here, mm). Huber bounds the pull
 // of the marker to its scale but not what a bounded pull does along weakly
 // observed directions (0.41 mm per unit weight, see kWeightTolerance), so
-// it only reduces the error; Cauchy (redescending) all but ignores it. The
-// outlier test (outlier_threshold_mm, default 25 mm) drops the marker.
+// it only reduces the error; Cauchy (redescending) all but ignores it. An
+// outlier test (outlier_threshold_mm) below the error drops the marker.
 TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
   const HeadCase& c = Case();
   std::vector<SurfacePoint> sites;
@@ -317,7 +317,7 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     EXPECT_GT(huber.second, 0);  // the robust path ran
     EXPECT_LT(huber.first, 0.7 * plain.first);
     EXPECT_LT(cauchy.first, 0.2 * plain.first);
-    // The default outlier test (25 mm) drops the marker: exact again.
+    // An outlier test below the error (25 mm) drops the marker: exact again.
     EXPECT_LT(run(RobustLoss::kHuber, bad, 25.0).first, kWeightTolerance);
   }
 }

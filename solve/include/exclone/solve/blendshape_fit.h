@@ -74,8 +74,12 @@ struct BlendshapeFitOptions {
   /// A visible marker the fitted basis misses by more than this (mm) is
   /// dropped from the frame as a tracking error (swap, ghost), worst first,
   /// refitting after each (at most M/4 per frame); 0: off. Its residual row
-  /// is NaN, so the thin shell drops it too.
-  double outlier_threshold_mm = 25.0;
+  /// is NaN, so the thin shell drops it too. The basis residual cannot tell
+  /// a tracking error from motion the basis lacks, so the default is above
+  /// what face markers move (Facial-Sing's largest inlier motion: 3.9 cm;
+  /// its swaps jump 5–7.7 cm); at 25 mm a poor basis loses real motion
+  /// (solve/README.md §5).
+  double outlier_threshold_mm = 40.0;
   BlendshapeRobustSolver robust_solver = BlendshapeRobustSolver::kIrls;
   /// Iterations of the robust refinement (IRLS steps or Ceres iterations).
   int max_iterations = 50;
