@@ -16,6 +16,10 @@ $B/apps/exclone bind --recording "$C3D" --source "$ICT" --first-vertex 0 \
   --last-vertex 9408 --out "$OUT/sing_map.json" --report "$OUT/sing_bind.json"
 /usr/bin/time -f 'cpu %U s user %S s sys, wall %e s' $B/apps/exclone solve \
   --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" --out "$OUT/sing"
+# 5: the same with the blendshape layer (ICT's 55 shapes; solve/README.md §5).
+/usr/bin/time -f 'cpu %U s user %S s sys, wall %e s' $B/apps/exclone solve \
+  --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" \
+  --blendshapes "$DATA/faces/ict_facekit/expressions" --out "$OUT/sing_layer"
 xvfb-run -a $B/apps/exclone render --source "$ICT" \
   --source-animation "$OUT/sing/animation.pc2" --out "$OUT/sing_render" \
   --frames 575,837,1087,1500 --sheet-frames 575,837,1087,1500 --columns 2 \
