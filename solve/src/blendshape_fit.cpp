@@ -5,20 +5,20 @@
 // on the residual.
 #include "exclone/solve/blendshape_fit.h"
 
+#include "exclone/core/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
+#include "cost_functions/blendshape_data_cost.h"
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
-
-#include "cost_functions/blendshape_data_cost.h"
-#include "exclone/core/errors.h"
 
 namespace exclone::solve {
 namespace {
@@ -63,8 +63,10 @@ namespace {
 // releases the bound whose multiplier has the wrong sign, until none has.
 // Converges in finitely many steps; `w` is the warm start (clamped), and
 // warm-starting from the previous frame usually needs 1–3 steps.
-Eigen::VectorXd BoxQp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
-                      const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+Eigen::VectorXd BoxQp(const Eigen::MatrixXd& H,
+                      const Eigen::VectorXd& g,
+                      const Eigen::VectorXd& lo,
+                      const Eigen::VectorXd& hi,
                       Eigen::VectorXd w) {
   const int k = static_cast<int>(g.size());
   std::vector<int> state(k, 0);  // −1 at lower, +1 at upper, 0 free
@@ -81,8 +83,9 @@ Eigen::VectorXd BoxQp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
   // (~1e-16 of its terms), and small enough that a weight set by the prior
   // alone (a duplicated shape's split, gradient α·w) is still resolved.
   const double tol =
-      1e-13 * (g.cwiseAbs().maxCoeff() +
-               H.cwiseAbs().maxCoeff() * (1.0 + w.cwiseAbs().maxCoeff()) + 1e-300);
+      1e-13 *
+      (g.cwiseAbs().maxCoeff() +
+       H.cwiseAbs().maxCoeff() * (1.0 + w.cwiseAbs().maxCoeff()) + 1e-300);
   std::vector<int> free_set;
   for (int iter = 0; iter < 4 * k + 20; ++iter) {
     free_set.clear();
@@ -109,10 +112,18 @@ Eigen::VectorXd BoxQp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
         const int i = free_set[a];
         if (x[a] < lo[i]) {
           const double ti = (w[i] - lo[i]) / (w[i] - x[a]);
-          if (ti < t) t = ti, block = i, block_state = -1;
+          if (ti < t) {
+            t = ti;
+            block = i;
+            block_state = -1;
+          }
         } else if (x[a] > hi[i]) {
           const double ti = (hi[i] - w[i]) / (x[a] - w[i]);
-          if (ti < t) t = ti, block = i, block_state = 1;
+          if (ti < t) {
+            t = ti;
+            block = i;
+            block_state = 1;
+          }
         }
       }
       for (int a = 0; a < nf; ++a) {
@@ -134,7 +145,10 @@ Eigen::VectorXd BoxQp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
     for (int i = 0; i < k; ++i) {
       if (lo[i] == hi[i]) continue;  // a fixed weight never leaves its bound
       const double v = state[i] < 0 ? -grad[i] : state[i] > 0 ? grad[i] : 0.0;
-      if (v > worst) worst = v, release = i;
+      if (v > worst) {
+        worst = v;
+        release = i;
+      }
     }
     if (release < 0) break;
     state[release] = 0;
@@ -157,19 +171,18 @@ struct BlendshapeFitSolver::Impl {
   std::vector<int> observed;
   Eigen::VectorXd fixed;  // K: value of every shape when not observed
   int ko = 0;
-  Eigen::MatrixXd Bo;                  // 3M×Ko
-  std::vector<Eigen::MatrixXd> Bj;     // per site 3×Ko row-major copy for Ceres
-  std::vector<Eigen::MatrixXd> Nj;     // per site c_j B_jᵀB_j (Ko×Ko)
-  Eigen::MatrixXd N_all;               // Σ_j Nj
-  Eigen::VectorXd lo, hi;              // Ko
+  Eigen::MatrixXd Bo;               // 3M×Ko
+  std::vector<Eigen::MatrixXd> Nj;  // per site c_j B_jᵀB_j (Ko×Ko)
+  Eigen::MatrixXd N_all;            // Σ_j Nj
+  Eigen::VectorXd lo, hi;           // Ko
   // Dense basis: per shape the vertices it moves and their deltas.
   std::vector<std::vector<int>> moved;
   std::vector<Vertices> moved_delta;
 
   // Ceres state (pointers held by the functors).
-  std::vector<double> w;          // Ko
-  std::vector<double> targets;    // 3M
-  std::vector<double> previous;   // Ko
+  std::vector<double> w;         // Ko
+  std::vector<double> targets;   // 3M
+  std::vector<double> previous;  // Ko
   std::vector<Eigen::Matrix<double, 3, -1, Eigen::RowMajor>> basis_rows;
   std::unique_ptr<bool[]> visible;
   bool has_previous = false;
@@ -180,15 +193,18 @@ struct BlendshapeFitSolver::Impl {
 
   void CheckDegeneracy();
   void BuildProblem();
-  int Irls(const std::vector<bool>& ok, const Eigen::MatrixXd& H0,
-           const Eigen::VectorXd& g0, const Eigen::MatrixXd& gj,
+  int Irls(const std::vector<bool>& ok,
+           const Eigen::MatrixXd& H0,
+           const Eigen::VectorXd& g0,
+           const Eigen::MatrixXd& gj,
            Eigen::Map<Eigen::VectorXd>* w) const;
 };
 
 // The robust problem by iteratively reweighted least squares: with
 // s_j = c_j‖B_j w − t_j‖², ρ concave in s (Huber, Cauchy) lies below its
 // tangent, ρ(s) ≤ ρ(s⁰) + ρ'(s⁰)(s − s⁰), so each step
-//   w ← argmin_{lo ≤ w ≤ hi} Σ_j ρ'(s_j⁰) c_j ‖B_j w − t_j‖² + α‖w‖² + μ‖w − w⁻‖²
+//   w ← argmin_{lo ≤ w ≤ hi} Σ_j ρ'(s_j⁰) c_j ‖B_j w − t_j‖² + α‖w‖² + μ‖w −
+//   w⁻‖²
 // (the bounded QP on H = H₀ − Σ_j (1 − ρ'_j) N_j, only markers outside the
 // Huber scale change it) does not increase the robust objective: a
 // majorise-minimise descent to its minimum (the global one for Huber,
@@ -240,7 +256,11 @@ void BlendshapeFitSolver::Impl::CheckDegeneracy() {
   for (int a = 0; a < ko; ++a) {
     for (int b = a + 1; b < ko; ++b) {
       const double c = std::abs(Bo.col(a).dot(Bo.col(b))) / (norm[a] * norm[b]);
-      if (c > best_cos) best_cos = c, pa = a, pb = b;
+      if (c > best_cos) {
+        best_cos = c;
+        pa = a;
+        pb = b;
+      }
       if (c > 1 - 1e-9) {
         warnings.push_back("blendshapes '" + names[observed[a]] + "' and '" +
                            names[observed[b]] +
@@ -300,12 +320,16 @@ void BlendshapeFitSolver::Impl::BuildProblem() {
         nullptr, w.data());
   }
   for (int a = 0; a < ko; ++a) {
-    if (std::isfinite(lo[a])) problem->SetParameterLowerBound(w.data(), a, lo[a]);
-    if (std::isfinite(hi[a])) problem->SetParameterUpperBound(w.data(), a, hi[a]);
+    if (std::isfinite(lo[a]))
+      problem->SetParameterLowerBound(w.data(), a, lo[a]);
+    if (std::isfinite(hi[a]))
+      problem->SetParameterUpperBound(w.data(), a, hi[a]);
   }
   const double a = options.loss_scale_mm;
-  if (options.loss == RobustLoss::kHuber) irls_loss = std::make_unique<ceres::HuberLoss>(a);
-  if (options.loss == RobustLoss::kCauchy) irls_loss = std::make_unique<ceres::CauchyLoss>(a);
+  if (options.loss == RobustLoss::kHuber)
+    irls_loss = std::make_unique<ceres::HuberLoss>(a);
+  if (options.loss == RobustLoss::kCauchy)
+    irls_loss = std::make_unique<ceres::CauchyLoss>(a);
   solver_options.linear_solver_type = ceres::DENSE_QR;
   solver_options.max_num_iterations = options.max_iterations;
   solver_options.logging_type = ceres::SILENT;
@@ -326,14 +350,16 @@ BlendshapeFitSolver::BlendshapeFitSolver(const Mesh& source,
   std::string why;
   if (!options.Check(&why)) throw InvalidInputError("blendshape fit: " + why);
   if (shapes.size() == 0 || shapes.deltas.size() != shapes.names.size()) {
-    throw InvalidInputError("blendshape fit: no blendshapes (or names and "
-                            "deltas of different counts)");
+    throw InvalidInputError(
+        "blendshape fit: no blendshapes (or names and "
+        "deltas of different counts)");
   }
   if (sites.empty()) throw InvalidInputError("blendshape fit: no marker sites");
   if (!source_from_head.allFinite() ||
       std::abs(source_from_head.determinant()) < 1e-300) {
-    throw InvalidInputError("blendshape fit: source_from_head is singular or "
-                            "non-finite");
+    throw InvalidInputError(
+        "blendshape fit: source_from_head is singular or "
+        "non-finite");
   }
   Impl& s = *impl_;
   s.options = options;
@@ -344,7 +370,8 @@ BlendshapeFitSolver::BlendshapeFitSolver(const Mesh& source,
   s.data_weights = weights.size() == 0 ? Eigen::VectorXd::Ones(s.m) : weights;
   if (s.data_weights.size() != s.m || !s.data_weights.allFinite() ||
       s.data_weights.minCoeff() < 0) {
-    throw InvalidInputError("blendshape fit: need one finite weight >= 0 per site");
+    throw InvalidInputError(
+        "blendshape fit: need one finite weight >= 0 per site");
   }
   for (int i = 0; i < s.k; ++i) {
     const Vertices& d = shapes.deltas[i];
@@ -398,8 +425,8 @@ BlendshapeFitSolver::BlendshapeFitSolver(const Mesh& source,
   if (!s.unobserved_names.empty()) {
     std::ostringstream os;
     os << s.unobserved_names.size()
-       << " blendshapes move no marker site and keep weight "
-       << s.fixed[0] << " (e.g. '" << s.unobserved_names.front() << "')";
+       << " blendshapes move no marker site and keep weight " << s.fixed[0]
+       << " (e.g. '" << s.unobserved_names.front() << "')";
     s.warnings.push_back(os.str());
   }
   s.Bo.resize(3 * s.m, s.ko);
@@ -440,11 +467,11 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
   const int m = s.m, ko = s.ko;
   if (displacements_in_head.rows() != m || displacements_in_head.cols() != 3 ||
       static_cast<int>(visible.size()) != m) {
-    throw InvalidInputError(
-        "blendshape fit: SolveFrame needs " + std::to_string(m) +
-        " displacements (#M×3) and flags, got " +
-        std::to_string(displacements_in_head.rows()) + " and " +
-        std::to_string(visible.size()));
+    throw InvalidInputError("blendshape fit: SolveFrame needs " +
+                            std::to_string(m) +
+                            " displacements (#M×3) and flags, got " +
+                            std::to_string(displacements_in_head.rows()) +
+                            " and " + std::to_string(visible.size()));
   }
   BlendshapeFrameFit fit;
   fit.weights = s.fixed;
@@ -462,108 +489,115 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
   // cannot do this: its bounded pull still moves weakly observed weights.
   const int max_drops = s.options.outlier_threshold_mm > 0 ? m / 4 : 0;
   for (int pass = 0;; ++pass) {
-  fit.weights = s.fixed;
-  fit.num_at_bound = 0;
-  if (fit.num_markers > 0 && ko > 0) {
-    // Normal equations of the visible markers (all: precomputed; else
-    // remove the missing ones or add the visible ones, whichever is less).
-    Eigen::MatrixXd H;
-    if (fit.num_markers == m) {
-      H = s.N_all;
-    } else if (2 * fit.num_markers >= m) {
-      H = s.N_all;
-      for (int j = 0; j < m; ++j) {
-        if (!ok[j]) H -= s.Nj[j];
-      }
-    } else {
-      H = Eigen::MatrixXd::Zero(ko, ko);
-      for (int j = 0; j < m; ++j) {
-        if (ok[j]) H += s.Nj[j];
-      }
-    }
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(ko);
-    Eigen::MatrixXd gj = Eigen::MatrixXd::Zero(ko, m);  // c_j B_jᵀ t_j
-    for (int j = 0; j < m; ++j) {
-      for (int c = 0; c < 3; ++c) {
-        const double t =
-            ok[j] ? displacements_in_head(j, c) - fixed_at_sites[3 * j + c] : 0.0;
-        s.targets[3 * j + c] = t;
-      }
-      if (ok[j]) {
-        gj.col(j).noalias() = s.data_weights[j] *
-                              (s.Bo.middleRows(3 * j, 3).transpose() *
-                               Eigen::Map<const Eigen::Vector3d>(&s.targets[3 * j]));
-        g += gj.col(j);
-      }
-    }
-    const double mu = s.has_previous ? s.options.temporal_weight : 0.0;
-    // α = 0 with missing markers may leave shapes free: a minimal ridge.
-    const double ridge = s.options.regularization + mu +
-                         1e-12 * std::max(1.0, H.diagonal().maxCoeff());
-    H.diagonal().array() += ridge;
-    Eigen::Map<Eigen::VectorXd> prev(s.previous.data(), ko);
-    if (mu > 0) g += mu * prev;
-    Eigen::Map<Eigen::VectorXd> wv(s.w.data(), ko);
-    const Eigen::VectorXd w_qp = BoxQp(H, g, s.lo, s.hi, wv);
-    wv = w_qp;
-    // Huber is the identity below its scale: if no residual exceeds it the
-    // bounded quadratic minimiser already satisfies the robust problem's
-    // KKT conditions (convex), and Ceres has nothing to improve.
-    bool refine = s.options.loss == RobustLoss::kCauchy;
-    if (s.options.loss == RobustLoss::kHuber) {
-      const double a2 = s.options.loss_scale_mm * s.options.loss_scale_mm;
-      const Eigen::VectorXd bw = s.Bo * w_qp;
-      for (int j = 0; j < m && !refine; ++j) {
-        if (!ok[j]) continue;
-        double r2 = 0;
-        for (int c = 0; c < 3; ++c) {
-          const double e = bw[3 * j + c] - s.targets[3 * j + c];
-          r2 += e * e;
+    fit.weights = s.fixed;
+    fit.num_at_bound = 0;
+    if (fit.num_markers > 0 && ko > 0) {
+      // Normal equations of the visible markers (all: precomputed; else
+      // remove the missing ones or add the visible ones, whichever is less).
+      Eigen::MatrixXd H;
+      if (fit.num_markers == m) {
+        H = s.N_all;
+      } else if (2 * fit.num_markers >= m) {
+        H = s.N_all;
+        for (int j = 0; j < m; ++j) {
+          if (!ok[j]) H -= s.Nj[j];
         }
-        if (s.data_weights[j] * r2 > a2) refine = true;
+      } else {
+        H = Eigen::MatrixXd::Zero(ko, ko);
+        for (int j = 0; j < m; ++j) {
+          if (ok[j]) H += s.Nj[j];
+        }
+      }
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(ko);
+      Eigen::MatrixXd gj = Eigen::MatrixXd::Zero(ko, m);  // c_j B_jᵀ t_j
+      for (int j = 0; j < m; ++j) {
+        for (int c = 0; c < 3; ++c) {
+          const double t =
+              ok[j] ? displacements_in_head(j, c) - fixed_at_sites[3 * j + c]
+                    : 0.0;
+          s.targets[3 * j + c] = t;
+        }
+        if (ok[j]) {
+          gj.col(j).noalias() =
+              s.data_weights[j] *
+              (s.Bo.middleRows(3 * j, 3).transpose() *
+               Eigen::Map<const Eigen::Vector3d>(&s.targets[3 * j]));
+          g += gj.col(j);
+        }
+      }
+      const double mu = s.has_previous ? s.options.temporal_weight : 0.0;
+      // α = 0 with missing markers may leave shapes free: a minimal ridge.
+      const double ridge = s.options.regularization + mu +
+                           1e-12 * std::max(1.0, H.diagonal().maxCoeff());
+      H.diagonal().array() += ridge;
+      Eigen::Map<Eigen::VectorXd> prev(s.previous.data(), ko);
+      if (mu > 0) g += mu * prev;
+      Eigen::Map<Eigen::VectorXd> wv(s.w.data(), ko);
+      const Eigen::VectorXd w_qp = BoxQp(H, g, s.lo, s.hi, wv);
+      wv = w_qp;
+      // Huber is the identity below its scale: if no residual exceeds it the
+      // bounded quadratic minimiser already satisfies the robust problem's
+      // KKT conditions (convex), and Ceres has nothing to improve.
+      bool refine = s.options.loss == RobustLoss::kCauchy;
+      if (s.options.loss == RobustLoss::kHuber) {
+        const double a2 = s.options.loss_scale_mm * s.options.loss_scale_mm;
+        const Eigen::VectorXd bw = s.Bo * w_qp;
+        for (int j = 0; j < m && !refine; ++j) {
+          if (!ok[j]) continue;
+          double r2 = 0;
+          for (int c = 0; c < 3; ++c) {
+            const double e = bw[3 * j + c] - s.targets[3 * j + c];
+            r2 += e * e;
+          }
+          if (s.data_weights[j] * r2 > a2) refine = true;
+        }
+      }
+      if (refine && s.options.robust_solver == BlendshapeRobustSolver::kCeres) {
+        ceres::Solver::Summary summary;
+        ceres::Solve(s.solver_options, s.problem.get(), &summary);
+        fit.iterations += static_cast<int>(summary.iterations.size());
+        if (!wv.allFinite()) wv = w_qp;
+      } else if (refine) {
+        fit.iterations += s.Irls(ok, H, g, gj, &wv);
+      }
+      for (int a = 0; a < ko; ++a) {
+        fit.weights[s.observed[a]] = s.w[a];
+        fit.num_at_bound += s.w[a] <= s.lo[a] || s.w[a] >= s.hi[a];
+      }
+      fit.solved = true;
+    } else if (fit.num_markers > 0) {
+      fit.solved = true;  // nothing observable: the fixed weights
+    }
+    // Residual δ − B w for the thin shell (NaN rows: not visible).
+    const Eigen::VectorXd bw = s.B * fit.weights;
+    fit.residual_in_head =
+        Vertices::Constant(m, 3, std::numeric_limits<double>::quiet_NaN());
+    double sum2 = 0;
+    for (int j = 0; j < m; ++j) {
+      if (!ok[j]) continue;
+      for (int c = 0; c < 3; ++c) {
+        fit.residual_in_head(j, c) =
+            displacements_in_head(j, c) - bw[3 * j + c];
+      }
+      sum2 += fit.residual_in_head.row(j).squaredNorm();
+    }
+    fit.rms_residual_mm =
+        fit.num_markers ? std::sqrt(sum2 / fit.num_markers) : 0;
+    int worst = -1;
+    double worst_norm = s.options.outlier_threshold_mm;
+    for (int j = 0; j < m && pass < max_drops && fit.num_markers > 1; ++j) {
+      if (!ok[j]) continue;
+      const double r = fit.residual_in_head.row(j).norm();
+      if (r > worst_norm) {
+        worst_norm = r;
+        worst = j;
       }
     }
-    if (refine && s.options.robust_solver == BlendshapeRobustSolver::kCeres) {
-      ceres::Solver::Summary summary;
-      ceres::Solve(s.solver_options, s.problem.get(), &summary);
-      fit.iterations += static_cast<int>(summary.iterations.size());
-      if (!wv.allFinite()) wv = w_qp;
-    } else if (refine) {
-      fit.iterations += s.Irls(ok, H, g, gj, &wv);
-    }
-    for (int a = 0; a < ko; ++a) {
-      fit.weights[s.observed[a]] = s.w[a];
-      fit.num_at_bound += s.w[a] <= s.lo[a] || s.w[a] >= s.hi[a];
-    }
-    fit.solved = true;
-  } else if (fit.num_markers > 0) {
-    fit.solved = true;  // nothing observable: the fixed weights
-  }
-  // Residual δ − B w for the thin shell (NaN rows: not visible).
-  const Eigen::VectorXd bw = s.B * fit.weights;
-  fit.residual_in_head =
-      Vertices::Constant(m, 3, std::numeric_limits<double>::quiet_NaN());
-  double sum2 = 0;
-  for (int j = 0; j < m; ++j) {
-    if (!ok[j]) continue;
-    for (int c = 0; c < 3; ++c) {
-      fit.residual_in_head(j, c) = displacements_in_head(j, c) - bw[3 * j + c];
-    }
-    sum2 += fit.residual_in_head.row(j).squaredNorm();
-  }
-  fit.rms_residual_mm = fit.num_markers ? std::sqrt(sum2 / fit.num_markers) : 0;
-  int worst = -1;
-  double worst_norm = s.options.outlier_threshold_mm;
-  for (int j = 0; j < m && pass < max_drops && fit.num_markers > 1; ++j) {
-    if (!ok[j]) continue;
-    const double r = fit.residual_in_head.row(j).norm();
-    if (r > worst_norm) worst_norm = r, worst = j;
-  }
-  if (worst < 0) break;
-  ok[worst] = false;
-  if (ko > 0) s.visible[worst] = false;
-  --fit.num_markers;
-  fit.outliers.push_back(worst);
+    if (worst < 0) break;
+    ok[worst] = false;
+    if (ko > 0) s.visible[worst] = false;
+    --fit.num_markers;
+    fit.outliers.push_back(worst);
   }
   if (fit.solved && ko > 0) {
     Eigen::Map<Eigen::VectorXd>(s.previous.data(), ko) =
@@ -573,7 +607,8 @@ BlendshapeFrameFit BlendshapeFitSolver::SolveFrame(
   return fit;
 }
 
-Vertices BlendshapeFitSolver::DenseDisplacements(const Eigen::VectorXd& weights) const {
+Vertices BlendshapeFitSolver::DenseDisplacements(
+    const Eigen::VectorXd& weights) const {
   const Impl& s = *impl_;
   if (weights.size() != s.k || !weights.allFinite()) {
     throw InvalidInputError("blendshape fit: DenseDisplacements needs " +
@@ -599,7 +634,9 @@ int BlendshapeFitSolver::num_sites() const { return impl_->m; }
 const std::vector<std::string>& BlendshapeFitSolver::shape_names() const {
   return impl_->names;
 }
-const Eigen::MatrixXd& BlendshapeFitSolver::site_basis() const { return impl_->B; }
+const Eigen::MatrixXd& BlendshapeFitSolver::site_basis() const {
+  return impl_->B;
+}
 const std::vector<std::string>& BlendshapeFitSolver::unobserved_shapes() const {
   return impl_->unobserved_names;
 }

@@ -3,6 +3,8 @@
 // with the same head's expression OBJs (`exclone synth head`) as the
 // blendshape layer: weights.csv must give back the recorded weights
 // (take_truth/weights.csv), and without the flag nothing changes.
+#include "exclone/core/errors.h"
+
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -10,18 +12,17 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
-#include "exclone/core/errors.h"
 #include "run_command.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 namespace exclone::cli {
 namespace {
 
 // CSV with a header row: column name → values (rows in order).
-std::map<std::string, std::vector<double>> ReadCsv(const std::filesystem::path& p) {
+std::map<std::string, std::vector<double>> ReadCsv(
+    const std::filesystem::path& p) {
   std::ifstream in(p);
   std::string line;
   std::getline(in, line);
@@ -32,7 +33,8 @@ std::map<std::string, std::vector<double>> ReadCsv(const std::filesystem::path& 
   while (std::getline(in, line)) {
     std::stringstream row(line);
     std::string v;
-    for (std::size_t i = 0; i < names.size() && std::getline(row, v, ','); ++i) {
+    for (std::size_t i = 0; i < names.size() && std::getline(row, v, ',');
+         ++i) {
       out[names[i]].push_back(std::stod(v));
     }
   }
@@ -53,15 +55,16 @@ TEST(SolveCommand, BlendshapesWriteWeightsThatMatchTheRecordedOnes) {
   ASSERT_EQ(RunCommand("synth head", {"--resolution", "48", "--out",
                                       (dir / "head").string()}),
             0);
-  ASSERT_EQ(RunCommand("synth recording",
-                       {"--resolution", "48", "--performance",
-                        (dir / "perf.json").string(), "--out",
-                        (dir / "take.c3d").string()}),
-            0);
+  ASSERT_EQ(
+      RunCommand("synth recording", {"--resolution", "48", "--performance",
+                                     (dir / "perf.json").string(), "--out",
+                                     (dir / "take.c3d").string()}),
+      0);
   const auto truth = dir / "take_truth";
   const std::vector<std::string> common = {
-      "--recording", (dir / "take.c3d").string(), "--source",
-      (truth / "head.obj").string(), "--map", (truth / "marker_map.json").string()};
+      "--recording", (dir / "take.c3d").string(),
+      "--source",    (truth / "head.obj").string(),
+      "--map",       (truth / "marker_map.json").string()};
   auto with = common;
   with.insert(with.end(), {"--blendshapes", (dir / "head/expressions").string(),
                            "--out", (dir / "layer").string()});
@@ -90,7 +93,8 @@ TEST(SolveCommand, BlendshapesWriteWeightsThatMatchTheRecordedOnes) {
     if (name == "frame") continue;
     ASSERT_TRUE(want.count(name)) << name;
     for (std::size_t f = 0; f < values.size(); ++f) {
-      EXPECT_NEAR(values[f], want.at(name)[f], kTolerance) << name << " frame " << f;
+      EXPECT_NEAR(values[f], want.at(name)[f], kTolerance)
+          << name << " frame " << f;
     }
   }
   std::ifstream sf(dir / "layer/summary.json");
@@ -112,8 +116,8 @@ TEST(SolveCommand, BlendshapesOfAnotherMeshAreRejected) {
   ASSERT_EQ(RunCommand("synth head", {"--resolution", "40", "--out",
                                       (dir / "small").string()}),
             0);
-  ASSERT_EQ(RunCommand("synth recording",
-                       {"--resolution", "48", "--out", (dir / "take.c3d").string()}),
+  ASSERT_EQ(RunCommand("synth recording", {"--resolution", "48", "--out",
+                                           (dir / "take.c3d").string()}),
             0);
   ::testing::internal::GetCapturedStdout();
   ::testing::internal::CaptureStderr();
@@ -127,7 +131,8 @@ TEST(SolveCommand, BlendshapesOfAnotherMeshAreRejected) {
                          "--out", (dir / "out").string()});
     ADD_FAILURE() << "blendshapes of another mesh were accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(".obj"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(".obj"), std::string::npos)
+        << e.what();
   }
   ::testing::internal::GetCapturedStderr();
   EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));

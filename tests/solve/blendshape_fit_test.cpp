@@ -2,6 +2,14 @@
 // recorded on the built-in human head from a known weight sequence of its
 // own expressions (synth::MakeRecording keeps the weights and the dense
 // truth), so the solve must give back those weights and that motion.
+#include "exclone/solve/blendshape_fit.h"
+
+#include "exclone/core/errors.h"
+#include "exclone/solve/take.h"
+#include "exclone/synth/expressions.h"
+#include "exclone/synth/procedural_head.h"
+#include "exclone/synth/synthetic_recording.h"
+
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -9,15 +17,8 @@
 #include <memory>
 #include <random>
 
-#include <gtest/gtest.h>
-
-#include "exclone/core/errors.h"
-#include "exclone/solve/blendshape_fit.h"
-#include "exclone/solve/take.h"
-#include "exclone/synth/expressions.h"
-#include "exclone/synth/procedural_head.h"
-#include "exclone/synth/synthetic_recording.h"
 #include "test_support.h"
+#include <gtest/gtest.h>
 
 namespace exclone::solve {
 namespace {
@@ -45,7 +46,9 @@ synth::Performance KnownPerformance() {
       {1.0, {{"brow_raise", 0.8}, {"pucker", 0.5}, {"squint", 0.3}}},
       {1.5, {{"frown", 0.7}, {"cheek_puff", 0.5}, {"nose_wrinkle", 0.4}}},
       {2.0,
-       {{"smile_right", 0.9}, {"brow_furrow", 0.6}, {"lip_corner_down", 0.3},
+       {{"smile_right", 0.9},
+        {"brow_furrow", 0.6},
+        {"lip_corner_down", 0.3},
         {"surprise", 0.5}}},
       {2.5, {{"jaw_open", 1.0}, {"smile_left", 1.0}, {"smile_right", 1.0}}},
       {3.0, {}}};
@@ -69,14 +72,16 @@ const HeadCase& Case(double dropout = 0.0) {
     synth::RecordingOptions o;
     o.dropout_fraction = dropout;
     o.seed = 3;
-    c->recording = synth::MakeRecording(
-        c->head, synth::DefaultMarkerLayout(c->head.style), KnownPerformance(), o);
+    c->recording =
+        synth::MakeRecording(c->head, synth::DefaultMarkerLayout(c->head.style),
+                             KnownPerformance(), o);
     // The neutral frame complete: a marker missing there takes its neutral
     // from the nearest frame that sees it, which offsets it for the whole
     // take (with or without the layer); the dropouts are about the others.
     MarkerSequence& s = c->recording.markers;
     for (int j = 0; j < s.num_markers(); ++j) {
-      s.SetPosition(0, MarkerId(j), c->recording.clean_markers.Position(0, MarkerId(j)));
+      s.SetPosition(0, MarkerId(j),
+                    c->recording.clean_markers.Position(0, MarkerId(j)));
     }
   }
   return *c;
@@ -124,7 +129,8 @@ SolveTakeOptions LayerOptions(const BlendshapeSet& shapes) {
   return o;
 }
 
-double MaxWeightError(const HeadCase& c, const TakeSolution& sol,
+double MaxWeightError(const HeadCase& c,
+                      const TakeSolution& sol,
                       const std::vector<int>& columns = {}) {
   double worst = 0;
   const int k = static_cast<int>(c.recording.weights.front().size());
@@ -141,9 +147,8 @@ double MaxWeightError(const HeadCase& c, const TakeSolution& sol,
 TEST(BlendshapeLayer, RecoversKnownWeightsAndDenseMotion) {
   const HeadCase& c = Case();
   ASSERT_EQ(c.head.expressions.names, synth::ExpressionNames());
-  const TakeSolution sol =
-      SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
-                LayerOptions(c.head.expressions));
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
+                                     LayerOptions(c.head.expressions));
   ASSERT_EQ(sol.shape_names, c.head.expressions.names);
   ASSERT_EQ(sol.shape_weights.rows(), c.recording.markers.num_frames());
   EXPECT_EQ(sol.num_unsolved_frames, 0);
@@ -170,9 +175,8 @@ TEST(BlendshapeLayer, RecoversKnownWeightsAndDenseMotion) {
 TEST(BlendshapeLayer, MissingMarkersDropOut) {
   const HeadCase& c = Case(0.1);
   ASSERT_GT(c.recording.markers.InvalidSampleCount(), 0);
-  const TakeSolution sol =
-      SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
-                LayerOptions(c.head.expressions));
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
+                                     LayerOptions(c.head.expressions));
   const double w_err = MaxWeightError(c, sol);
   const double d_err = DenseError(c, sol);
   std::cout << "[blendshape layer] 10 % dropouts: max weight error " << w_err
@@ -195,7 +199,8 @@ TEST(BlendshapeLayer, ZeroAndDuplicatedShapes) {
   shapes.deltas.push_back(shapes.deltas[smile]);
   SolveTakeOptions o = LayerOptions(shapes);
   o.blendshape_fit.regularization = 1e-4;
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c), o);
+  const TakeSolution sol =
+      SolveTake(c.recording.markers, c.head.mesh, MapOf(c), o);
   ASSERT_EQ(sol.unobserved_shapes, std::vector<std::string>{"nothing"});
   bool warned = false;
   for (const std::string& w : sol.warnings) {
@@ -206,7 +211,8 @@ TEST(BlendshapeLayer, ZeroAndDuplicatedShapes) {
   const int k = c.head.expressions.size();
   double split = 0, zero = 0, others = 0;
   for (int f = 0; f < sol.shape_weights.rows(); ++f) {
-    const double a = sol.shape_weights(f, smile), b = sol.shape_weights(f, k + 1);
+    const double a = sol.shape_weights(f, smile),
+                 b = sol.shape_weights(f, k + 1);
     split = std::max(split, std::abs(a - b));
     others = std::max(others, std::abs(a + b - c.recording.weights[f][smile]));
     zero = std::max(zero, std::abs(sol.shape_weights(f, k)));
@@ -243,8 +249,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
   for (auto& key : p.weight_keys) {
     for (auto& [name, w] : key.weights) w *= 1.5;
   }
-  const synth::SyntheticRecording rec = synth::MakeRecording(
-      head, synth::DefaultMarkerLayout(head.style), p, {});
+  const synth::SyntheticRecording rec =
+      synth::MakeRecording(head, synth::DefaultMarkerLayout(head.style), p, {});
   HeadCase c{head, rec};
   SolveTakeOptions o = LayerOptions(head.expressions);
   const TakeSolution clamped = SolveTake(rec.markers, head.mesh, MapOf(c), o);
@@ -262,8 +268,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
   EXPECT_LT(MaxWeightError(c, wide), kWeightTolerance);
   std::cout << "[blendshape layer] 1.5x weights: clamped basis RMS "
             << clamped.basis_rms_residual_mm << " mm, dense error "
-            << 100 * DenseError(c, clamped) << " %; bounds [0, 2]: "
-            << 100 * DenseError(c, wide) << " %\n";
+            << 100 * DenseError(c, clamped)
+            << " %; bounds [0, 2]: " << 100 * DenseError(c, wide) << " %\n";
 }
 
 // A swapped marker (30 mm off) against the robust losses, on the true site
@@ -294,15 +300,17 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
       Vertices delta(m, 3);
       for (int j = 0; j < m; ++j) {
         delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                               Evaluate(c.head.mesh.topology, c.head.mesh.positions,
-                                        sites[j]))
+                               Evaluate(c.head.mesh.topology,
+                                        c.head.mesh.positions, sites[j]))
                                   .transpose();
       }
       delta(bad, 1) += 30.0;
-      const BlendshapeFrameFit fit = solver.SolveFrame(delta, std::vector<bool>(m, true));
+      const BlendshapeFrameFit fit =
+          solver.SolveFrame(delta, std::vector<bool>(m, true));
       iterations += fit.iterations;
       for (int i = 0; i < fit.weights.size(); ++i) {
-        worst = std::max(worst, std::abs(fit.weights[i] - c.recording.weights[f][i]));
+        worst = std::max(worst,
+                         std::abs(fit.weights[i] - c.recording.weights[f][i]));
       }
     }
     return std::make_pair(worst, iterations);
@@ -311,9 +319,10 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     const auto huber = run(RobustLoss::kHuber, bad);
     const auto cauchy = run(RobustLoss::kCauchy, bad);
     const auto plain = run(RobustLoss::kNone, bad);
-    std::cout << "[blendshape layer] marker " << bad << " 30 mm off: max weight error Huber "
-              << huber.first << " (" << huber.second << " IRLS steps), Cauchy "
-              << cauchy.first << ", least squares " << plain.first << "\n";
+    std::cout << "[blendshape layer] marker " << bad
+              << " 30 mm off: max weight error Huber " << huber.first << " ("
+              << huber.second << " IRLS steps), Cauchy " << cauchy.first
+              << ", least squares " << plain.first << "\n";
     EXPECT_GT(huber.second, 0);  // the robust path ran
     EXPECT_LT(huber.first, 0.7 * plain.first);
     EXPECT_LT(cauchy.first, 0.2 * plain.first);
@@ -363,8 +372,8 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
       Vertices delta(m, 3);
       for (int j = 0; j < m; ++j) {
         delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                               Evaluate(c.head.mesh.topology, c.head.mesh.positions,
-                                        sites[j]))
+                               Evaluate(c.head.mesh.topology,
+                                        c.head.mesh.positions, sites[j]))
                                   .transpose();
       }
       delta((7 * f) % m, 0) -= 20.0;  // a swapped marker
@@ -376,16 +385,18 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
       best_gap = std::max(best_gap, gap);
       if (gap < 1e-8 * objective(a)) {
         ++agreeing;
-        worst_agreeing = std::max(worst_agreeing,
-                                  (a.weights - b.weights).cwiseAbs().maxCoeff());
+        worst_agreeing = std::max(
+            worst_agreeing, (a.weights - b.weights).cwiseAbs().maxCoeff());
       }
       irls_steps += a.iterations;
       ++frames;
     }
-    std::cout << "[blendshape layer] " << (loss == RobustLoss::kHuber ? "Huber" : "Cauchy")
+    std::cout << "[blendshape layer] "
+              << (loss == RobustLoss::kHuber ? "Huber" : "Cauchy")
               << ": Ceres objective − IRLS objective in [" << worst_gap << ", "
-              << best_gap << "], weights where they agree (" << agreeing << " of "
-              << frames << " frames) within " << worst_agreeing << " (" << static_cast<double>(irls_steps) / frames
+              << best_gap << "], weights where they agree (" << agreeing
+              << " of " << frames << " frames) within " << worst_agreeing
+              << " (" << static_cast<double>(irls_steps) / frames
               << " IRLS steps per frame)\n";
     EXPECT_GT(irls_steps, 0);
     EXPECT_GT(worst_gap, -1e-9 * 100);  // objectives ~20–80 mm²
@@ -412,10 +423,10 @@ TEST(BlendshapeLayer, TemporalTermIsAFixedPointAndDampsJitter) {
   const Vertices dense = Frame(c.recording.dense, f0, nv);
   Vertices clean(m, 3);
   for (int j = 0; j < m; ++j) {
-    clean.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                           Evaluate(c.head.mesh.topology, c.head.mesh.positions,
-                                    sites[j]))
-                              .transpose();
+    clean.row(j) =
+        10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
+                Evaluate(c.head.mesh.topology, c.head.mesh.positions, sites[j]))
+                   .transpose();
   }
   const std::vector<bool> all(m, true);
   auto jitter = [&](double mu) {
@@ -437,8 +448,9 @@ TEST(BlendshapeLayer, TemporalTermIsAFixedPointAndDampsJitter) {
     return std::sqrt(sum2 / 39);
   };
   const double free = jitter(0.0), damped = jitter(100.0);
-  std::cout << "[blendshape layer] frame-to-frame weight change, 0.5 mm noise: mu 0 "
-            << free << ", mu 100 mm² " << damped << "\n";
+  std::cout
+      << "[blendshape layer] frame-to-frame weight change, 0.5 mm noise: mu 0 "
+      << free << ", mu 100 mm² " << damped << "\n";
   EXPECT_LT(damped, 0.5 * free);
 
   BlendshapeFitOptions o;
@@ -497,8 +509,8 @@ TEST(BlendshapeLayer, OptionsAndInputsAreChecked) {
   EXPECT_THROW(solver.DenseDisplacements(Eigen::VectorXd::Zero(3)),
                InvalidInputError);
   // Every marker missing: nothing solved, weights at the neutral, no NaN.
-  const BlendshapeFrameFit none = solver.SolveFrame(
-      Vertices::Constant(1, 3, std::nan("")), {false});
+  const BlendshapeFrameFit none =
+      solver.SolveFrame(Vertices::Constant(1, 3, std::nan("")), {false});
   EXPECT_FALSE(none.solved);
   EXPECT_TRUE(none.weights.isZero());
 }
@@ -528,7 +540,8 @@ TEST(BlendshapeLayer, UnboundedQuadraticFitIsLeastSquares) {
   const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXd>(
       Eigen::Matrix<double, -1, -1, Eigen::RowMajor>(delta).data(), 3 * m);
   const Eigen::VectorXd expected = B.colPivHouseholderQr().solve(y);
-  const BlendshapeFrameFit fit = solver.SolveFrame(delta, std::vector<bool>(m, true));
+  const BlendshapeFrameFit fit =
+      solver.SolveFrame(delta, std::vector<bool>(m, true));
   EXPECT_TRUE(test::MatrixNear(fit.weights, expected, 1e-9));
   // The bounded fit with bounds far outside the solution is the same.
   o.lower_bound = -100;
@@ -543,13 +556,17 @@ TEST(BlendshapeLayer, UnboundedQuadraticFitIsLeastSquares) {
   o.upper_bound = 0.05;
   BlendshapeFitSolver tight(c.head.mesh, shapes, sites, {},
                             0.1 * Mat3::Identity(), o);
-  const Eigen::VectorXd w = tight.SolveFrame(delta, std::vector<bool>(m, true)).weights;
+  const Eigen::VectorXd w =
+      tight.SolveFrame(delta, std::vector<bool>(m, true)).weights;
   const Eigen::VectorXd grad = B.transpose() * (B * w - y);
   const double scale = (B.transpose() * y).cwiseAbs().maxCoeff();
   for (int i = 0; i < w.size(); ++i) {
-    if (w[i] <= o.lower_bound) EXPECT_GE(grad[i], -1e-9 * scale) << i;
-    else if (w[i] >= o.upper_bound) EXPECT_LE(grad[i], 1e-9 * scale) << i;
-    else EXPECT_NEAR(grad[i], 0.0, 1e-9 * scale) << i;
+    if (w[i] <= o.lower_bound)
+      EXPECT_GE(grad[i], -1e-9 * scale) << i;
+    else if (w[i] >= o.upper_bound)
+      EXPECT_LE(grad[i], 1e-9 * scale) << i;
+    else
+      EXPECT_NEAR(grad[i], 0.0, 1e-9 * scale) << i;
   }
 }
 

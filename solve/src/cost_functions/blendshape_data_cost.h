@@ -27,8 +27,11 @@ class BlendshapeDataCost : public ceres::CostFunction {
   /// \param basis points at B_j (3×K row-major), owned by the caller.
   /// \param target points at t_j (3 doubles, mm), owned by the caller.
   /// \param visible points at the frame's visibility flag of marker j.
-  BlendshapeDataCost(int num_shapes, const double* basis, const double* target,
-                     const bool* visible, double weight)
+  BlendshapeDataCost(int num_shapes,
+                     const double* basis,
+                     const double* target,
+                     const bool* visible,
+                     double weight)
       : k_(num_shapes),
         basis_(basis),
         target_(target),
@@ -38,13 +41,16 @@ class BlendshapeDataCost : public ceres::CostFunction {
     mutable_parameter_block_sizes()->push_back(num_shapes);
   }
 
-  static ceres::CostFunction* Create(int num_shapes, const double* basis,
-                                     const double* target, const bool* visible,
+  static ceres::CostFunction* Create(int num_shapes,
+                                     const double* basis,
+                                     const double* target,
+                                     const bool* visible,
                                      double weight) {
     return new BlendshapeDataCost(num_shapes, basis, target, visible, weight);
   }
 
-  bool Evaluate(double const* const* parameters, double* residuals,
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
                 double** jacobians) const override {
     const double* w = parameters[0];
     const double s = *visible_ ? sqrt_weight_ : 0.0;
@@ -75,8 +81,11 @@ class BlendshapeDataCost : public ceres::CostFunction {
 // Jacobian: [√α I ; √μ h I].
 class BlendshapePriorCost : public ceres::CostFunction {
  public:
-  BlendshapePriorCost(int num_shapes, double alpha, double mu,
-                      const double* previous, const bool* has_previous)
+  BlendshapePriorCost(int num_shapes,
+                      double alpha,
+                      double mu,
+                      const double* previous,
+                      const bool* has_previous)
       : k_(num_shapes),
         sqrt_alpha_(std::sqrt(alpha)),
         sqrt_mu_(std::sqrt(mu)),
@@ -86,13 +95,17 @@ class BlendshapePriorCost : public ceres::CostFunction {
     mutable_parameter_block_sizes()->push_back(num_shapes);
   }
 
-  static ceres::CostFunction* Create(int num_shapes, double alpha, double mu,
+  static ceres::CostFunction* Create(int num_shapes,
+                                     double alpha,
+                                     double mu,
                                      const double* previous,
                                      const bool* has_previous) {
-    return new BlendshapePriorCost(num_shapes, alpha, mu, previous, has_previous);
+    return new BlendshapePriorCost(num_shapes, alpha, mu, previous,
+                                   has_previous);
   }
 
-  bool Evaluate(double const* const* parameters, double* residuals,
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
                 double** jacobians) const override {
     const double* w = parameters[0];
     const bool temporal = num_residuals() > k_;

@@ -21,7 +21,9 @@
 // minus the rows of missing markers); the robust loss is applied only when
 // a marker's residual exceeds its scale (Huber) or always (Cauchy), by
 // iteratively reweighted bounded QPs (default) or by Ceres with the bounds
-// (BlendshapeRobustSolver; both reach the same minimum).
+// (BlendshapeRobustSolver; IRLS reaches Ceres's objective or lower). A
+// marker the fit misses by more than outlier_threshold_mm is dropped from
+// the frame (a swap or ghost) and the frame refitted.
 //
 // Degenerate bases: a shape that does not move any marker site (a zero
 // shape, a tongue or eyeball shape) cannot be observed; its weight is fixed
@@ -35,17 +37,17 @@
 // (the cost of a unit weight, comparable to a squared marker residual).
 #pragma once
 
+#include "exclone/core/animation.h"
+#include "exclone/core/mesh_topology.h"
+#include "exclone/core/types.h"
+#include "exclone/solve/marker_fit.h"
+
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-
-#include "exclone/core/animation.h"
-#include "exclone/core/mesh_topology.h"
-#include "exclone/core/types.h"
-#include "exclone/solve/marker_fit.h"
 
 namespace exclone::solve {
 
@@ -96,12 +98,12 @@ struct BlendshapeFrameFit {
   /// #M×3 δ − B w (mm, head frame): what goes on to the thin shell; rows of
   /// invisible markers are NaN.
   Vertices residual_in_head;
-  bool solved = false;   ///< false: no visible marker (weights kept / 0)
-  int num_markers = 0;   ///< visible markers used
+  bool solved = false;         ///< false: no visible marker (weights kept / 0)
+  int num_markers = 0;         ///< visible markers used
   double rms_residual_mm = 0;  ///< RMS ‖B_j w − δ_j‖ over visible markers
-  int num_at_bound = 0;  ///< observed weights at a bound
-  std::vector<int> outliers;  ///< markers dropped (outlier_threshold_mm)
-  int iterations = 0;    ///< Ceres iterations (0: exact quadratic accepted)
+  int num_at_bound = 0;        ///< observed weights at a bound
+  std::vector<int> outliers;   ///< markers dropped (outlier_threshold_mm)
+  int iterations = 0;  ///< Ceres iterations (0: exact quadratic accepted)
 };
 
 class BlendshapeFitSolver {
@@ -119,7 +121,8 @@ class BlendshapeFitSolver {
   ///         vertex count, non-finite deltas, a site outside the mesh, a
   ///         singular source_from_head, or (α = 0) shapes that are linearly
   ///         dependent at the sites (names two of them).
-  BlendshapeFitSolver(const Mesh& source, const BlendshapeSet& shapes,
+  BlendshapeFitSolver(const Mesh& source,
+                      const BlendshapeSet& shapes,
                       const std::vector<SurfacePoint>& sites,
                       const Eigen::VectorXd& weights,
                       const Mat3& source_from_head,
