@@ -103,7 +103,9 @@ struct BlendshapeFrameFit {
   double rms_residual_mm = 0;  ///< RMS ‖B_j w − δ_j‖ over visible markers
   int num_at_bound = 0;        ///< observed weights at a bound
   std::vector<int> outliers;   ///< markers dropped (outlier_threshold_mm)
-  int iterations = 0;  ///< Ceres iterations (0: exact quadratic accepted)
+  /// Robust refinement iterations (IRLS steps or Ceres iterations; 0: the
+  /// exact bounded quadratic fit was accepted).
+  int iterations = 0;
 };
 
 class BlendshapeFitSolver {

@@ -59,7 +59,9 @@ struct FrameReport {
   double rms_residual_mm = 0;
   double max_residual_mm = 0;
   std::vector<std::string> rejected;  ///< labels over the rejection threshold
-  std::vector<std::string> outliers;  ///< labels dropped by the leave-one-out test
+  /// Labels dropped by the leave-one-out test (and, with the blendshape
+  /// layer, by its basis outlier test).
+  std::vector<std::string> outliers;
   bool head_valid = false;
   double head_rms_mm = 0;    ///< rigid-marker residual of the head pose
   double max_displacement = 0;  ///< largest vertex displacement, mesh units
