@@ -17,6 +17,7 @@
 #include <memory>
 #include <random>
 
+#include "synthetic_face.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 
@@ -87,32 +88,13 @@ const HeadCase& Case(double dropout = 0.0) {
   return *c;
 }
 
-MarkerMap MapOf(const HeadCase& c) {
-  MarkerMap map;
-  for (const synth::MarkerBinding& b : c.recording.marker_map) {
-    MarkerMapEntry e;
-    e.label = b.label;
-    e.role = b.rigid ? MarkerRole::kRigid : MarkerRole::kFace;
-    e.binding = MarkerBinding::AtSurface(b.point);
-    map.markers.push_back(e);
-  }
-  return map;
-}
-
-Vertices Frame(const Animation& a, int f, int nv) {
-  return Eigen::Map<const Eigen::Matrix<float, -1, 3, Eigen::RowMajor>>(
-             a.frames.row(f).data(), nv, 3)
-      .cast<double>();
-}
-
 // RMS ‖solved − truth‖ / RMS ‖truth − neutral‖ over all vertices and frames.
 double DenseError(const HeadCase& c, const TakeSolution& sol) {
   const Vertices& neutral = c.head.mesh.positions;
-  const int nv = c.head.mesh.num_vertices();
   double e2 = 0, m2 = 0;
   for (int f = 0; f < static_cast<int>(sol.frames.size()); ++f) {
-    const Vertices t = Frame(c.recording.dense, f, nv);
-    e2 += (Frame(sol.animation, f, nv) - t).squaredNorm();
+    const Vertices t = c.recording.dense.Frame(f);
+    e2 += (sol.animation.Frame(f) - t).squaredNorm();
     m2 += (t - neutral).squaredNorm();
   }
   return std::sqrt(e2 / m2);
@@ -147,7 +129,8 @@ double MaxWeightError(const HeadCase& c,
 TEST(BlendshapeLayer, RecoversKnownWeightsAndDenseMotion) {
   const HeadCase& c = Case();
   ASSERT_EQ(c.head.expressions.names, synth::ExpressionNames());
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording),
                                      LayerOptions(c.head.expressions));
   ASSERT_EQ(sol.shape_names, c.head.expressions.names);
   ASSERT_EQ(sol.shape_weights.rows(), c.recording.markers.num_frames());
@@ -156,8 +139,9 @@ TEST(BlendshapeLayer, RecoversKnownWeightsAndDenseMotion) {
   const double d_err = DenseError(c, sol);
   SolveTakeOptions thin = LayerOptions(c.head.expressions);
   thin.blendshapes.reset();
-  const double thin_err = DenseError(
-      c, SolveTake(c.recording.markers, c.head.mesh, MapOf(c), thin));
+  const double thin_err =
+      DenseError(c, SolveTake(c.recording.markers, c.head.mesh,
+                              test::TrueMarkerMap(c.recording), thin));
   std::cout << "[blendshape layer] known weights: max weight error " << w_err
             << ", dense error " << 100 * d_err << " % (thin shell alone "
             << 100 * thin_err << " %), basis RMS " << sol.basis_rms_residual_mm
@@ -175,7 +159,8 @@ TEST(BlendshapeLayer, RecoversKnownWeightsAndDenseMotion) {
 TEST(BlendshapeLayer, MissingMarkersDropOut) {
   const HeadCase& c = Case(0.1);
   ASSERT_GT(c.recording.markers.InvalidSampleCount(), 0);
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c),
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording),
                                      LayerOptions(c.head.expressions));
   const double w_err = MaxWeightError(c, sol);
   const double d_err = DenseError(c, sol);
@@ -199,8 +184,8 @@ TEST(BlendshapeLayer, ZeroAndDuplicatedShapes) {
   shapes.deltas.push_back(shapes.deltas[smile]);
   SolveTakeOptions o = LayerOptions(shapes);
   o.blendshape_fit.regularization = 1e-4;
-  const TakeSolution sol =
-      SolveTake(c.recording.markers, c.head.mesh, MapOf(c), o);
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording), o);
   ASSERT_EQ(sol.unobserved_shapes, std::vector<std::string>{"nothing"});
   bool warned = false;
   for (const std::string& w : sol.warnings) {
@@ -231,7 +216,8 @@ TEST(BlendshapeLayer, ZeroAndDuplicatedShapes) {
   SolveTakeOptions no_prior = o;
   no_prior.blendshape_fit.regularization = 0;
   try {
-    SolveTake(c.recording.markers, c.head.mesh, MapOf(c), no_prior);
+    SolveTake(c.recording.markers, c.head.mesh,
+              test::TrueMarkerMap(c.recording), no_prior);
     ADD_FAILURE() << "a duplicated basis without a prior was accepted";
   } catch (const InvalidInputError& e) {
     const std::string what = e.what();
@@ -253,7 +239,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
       synth::MakeRecording(head, synth::DefaultMarkerLayout(head.style), p, {});
   HeadCase c{head, rec};
   SolveTakeOptions o = LayerOptions(head.expressions);
-  const TakeSolution clamped = SolveTake(rec.markers, head.mesh, MapOf(c), o);
+  const TakeSolution clamped =
+      SolveTake(rec.markers, head.mesh, test::TrueMarkerMap(c.recording), o);
   EXPECT_LE(clamped.shape_weights.maxCoeff(), 1.0);
   EXPECT_GE(clamped.shape_weights.minCoeff(), 0.0);
   EXPECT_EQ(clamped.shape_weights.maxCoeff(), 1.0);  // the bound is reached
@@ -264,7 +251,8 @@ TEST(BlendshapeLayer, BoundsClampAndTheFieldTakesTheRest) {
   EXPECT_GT(clamped.basis_rms_residual_mm, 0.1);  // the basis alone cannot
   EXPECT_LT(worst_site, 0.01);  // the field interpolates what is left (λ≈0)
   o.blendshape_fit.upper_bound = 2.0;
-  const TakeSolution wide = SolveTake(rec.markers, head.mesh, MapOf(c), o);
+  const TakeSolution wide =
+      SolveTake(rec.markers, head.mesh, test::TrueMarkerMap(c.recording), o);
   EXPECT_LT(MaxWeightError(c, wide), kWeightTolerance);
   std::cout << "[blendshape layer] 1.5x weights: clamped basis RMS "
             << clamped.basis_rms_residual_mm << " mm, dense error "
@@ -285,7 +273,6 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     if (!b.rigid) sites.push_back(b.point);
   }
   const int m = static_cast<int>(sites.size());
-  const int nv = c.head.mesh.num_vertices();
   auto run = [&](RobustLoss loss, int bad, double threshold = 0.0) {
     BlendshapeFitOptions o;
     o.loss = loss;
@@ -296,7 +283,7 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     double worst = 0;
     int iterations = 0;
     for (int f = 1; f < c.recording.markers.num_frames(); f += 4) {
-      const Vertices dense = Frame(c.recording.dense, f, nv);
+      const Vertices dense = c.recording.dense.Frame(f);
       Vertices delta(m, 3);
       for (int j = 0; j < m; ++j) {
         delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
@@ -344,7 +331,6 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
     if (!b.rigid) sites.push_back(b.point);
   }
   const int m = static_cast<int>(sites.size());
-  const int nv = c.head.mesh.num_vertices();
   for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
     BlendshapeFitOptions o;
     o.loss = loss;
@@ -368,7 +354,7 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
     double worst_gap = 0, best_gap = 0, worst_agreeing = 0;
     int irls_steps = 0, frames = 0, agreeing = 0;
     for (int f = 5; f < c.recording.markers.num_frames(); f += 6) {
-      const Vertices dense = Frame(c.recording.dense, f, nv);
+      const Vertices dense = c.recording.dense.Frame(f);
       Vertices delta(m, 3);
       for (int j = 0; j < m; ++j) {
         delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
@@ -418,9 +404,8 @@ TEST(BlendshapeLayer, TemporalTermIsAFixedPointAndDampsJitter) {
     if (!b.rigid) sites.push_back(b.point);
   }
   const int m = static_cast<int>(sites.size());
-  const int nv = c.head.mesh.num_vertices();
   const int f0 = 45;  // brow_raise, pucker, squint, frown, … in between keys
-  const Vertices dense = Frame(c.recording.dense, f0, nv);
+  const Vertices dense = c.recording.dense.Frame(f0);
   Vertices clean(m, 3);
   for (int j = 0; j < m; ++j) {
     clean.row(j) =

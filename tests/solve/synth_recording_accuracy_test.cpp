@@ -12,16 +12,17 @@
 //  - units: markers in mm, head in cm (source_from_capture scale 0.1);
 //  - the neutral frame: the tour starts and ends neutral;
 //  - bindings: the map's surface points are the true marker sites.
-#include <cmath>
-#include <iostream>
-#include <memory>
-
-#include <gtest/gtest.h>
-
 #include "exclone/solve/marker_fit.h"
 #include "exclone/solve/take.h"
 #include "exclone/synth/procedural_head.h"
 #include "exclone/synth/synthetic_recording.h"
+
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include "synthetic_face.h"
+#include <gtest/gtest.h>
 
 namespace exclone::solve {
 namespace {
@@ -43,27 +44,6 @@ SynthCase MakeCase(double noise_mm, double dropout, std::uint64_t seed) {
   return c;
 }
 
-// The map the recording's marker_map.json holds (roles and true surface
-// points), without any frame or unit information: SolveTake has to find
-// source_from_capture itself, as it does for the committed recordings.
-MarkerMap MapOf(const SynthCase& c) {
-  MarkerMap map;
-  for (const synth::MarkerBinding& b : c.recording.marker_map) {
-    MarkerMapEntry e;
-    e.label = b.label;
-    e.role = b.rigid ? MarkerRole::kRigid : MarkerRole::kFace;
-    e.binding = MarkerBinding::AtSurface(b.point);
-    map.markers.push_back(e);
-  }
-  return map;
-}
-
-Vertices Frame(const Animation& a, int f, int nv) {
-  return Eigen::Map<const Eigen::Matrix<float, -1, 3, Eigen::RowMajor>>(
-             a.frames.row(f).data(), nv, 3)
-      .cast<double>();
-}
-
 // RMS ‖solved − truth‖ / RMS ‖truth − neutral‖ over the moving vertices.
 double RelativeError(const SynthCase& c, const TakeSolution& sol) {
   const Vertices& neutral = c.head.mesh.positions;
@@ -71,14 +51,14 @@ double RelativeError(const SynthCase& c, const TakeSolution& sol) {
   const int nf = static_cast<int>(c.recording.dense.frames.rows());
   Eigen::VectorXd motion = Eigen::VectorXd::Zero(nv);
   for (int f = 0; f < nf; ++f) {
-    const Vertices t = Frame(c.recording.dense, f, nv);
+    const Vertices t = c.recording.dense.Frame(f);
     motion = motion.cwiseMax((t - neutral).rowwise().norm());
   }
   const double threshold = 0.01 * motion.maxCoeff();
   double e2 = 0, m2 = 0;
   for (int f = 0; f < nf; ++f) {
-    const Vertices t = Frame(c.recording.dense, f, nv);
-    const Vertices s = Frame(sol.animation, f, nv);
+    const Vertices t = c.recording.dense.Frame(f);
+    const Vertices s = sol.animation.Frame(f);
     for (int v = 0; v < nv; ++v) {
       if (motion[v] <= threshold) continue;
       e2 += (s.row(v) - t.row(v)).squaredNorm();
@@ -94,15 +74,15 @@ double RelativeError(const SynthCase& c, const TakeSolution& sol) {
 // the solved mesh lands on the true site (interpolating fit, noise-free).
 TEST(SynthRecordingAccuracy, SolveFindsRestFrameUnitsAndFrame) {
   const SynthCase c = MakeCase(0.0, 0.0, 1);
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c));
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording));
   EXPECT_TRUE(sol.neutral_frame == 0 || sol.neutral_frame == 240)
       << sol.neutral_frame;
-  const int nv = c.head.mesh.num_vertices();
   constexpr double kSiteToleranceCm = 1e-3;  // float PC2 storage, λ ≈ 0
   double worst = 0;
   for (int f = 0; f < static_cast<int>(sol.frames.size()); f += 10) {
-    const Vertices got = Frame(sol.animation, f, nv);
-    const Vertices truth = Frame(c.recording.dense, f, nv);
+    const Vertices got = sol.animation.Frame(f);
+    const Vertices truth = c.recording.dense.Frame(f);
     for (const synth::MarkerBinding& b : c.recording.marker_map) {
       if (b.rigid) continue;
       const Vec3 a = Evaluate(c.head.mesh.topology, got, b.point);
@@ -118,7 +98,8 @@ TEST(SynthRecordingAccuracy, SolveFindsRestFrameUnitsAndFrame) {
 // beyond the last markers). Run with --gtest_also_run_disabled_tests.
 TEST(SynthRecordingAccuracy, DISABLED_TourNoiseFreeBelowTenPercent) {
   const SynthCase c = MakeCase(0.0, 0.0, 1);
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c));
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording));
   const double e = RelativeError(c, sol);
   std::cout << "[synth accuracy] tour, noise-free: " << 100 * e
             << " % (neutral frame " << sol.neutral_frame << ", lambda "
@@ -132,7 +113,8 @@ TEST(SynthRecordingAccuracy, DISABLED_TourNoiseFreeBelowTenPercent) {
 TEST(SynthRecordingAccuracy, TourNoisyStaysBounded) {
   // tour_noisy.c3d: σ = 0.5 mm, 2 % dropouts in bursts (seed 7).
   const SynthCase c = MakeCase(0.5, 0.02, 7);
-  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c));
+  const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                     test::TrueMarkerMap(c.recording));
   const double e = RelativeError(c, sol);
   std::cout << "[synth accuracy] tour, 0.5 mm noise + 2 % dropouts: "
             << 100 * e << " % (lambda " << sol.regularization << ", head RMS "
@@ -154,7 +136,8 @@ TEST(SynthRecordingAccuracy, BlendshapeLayerInBasisAndHeldOut) {
     const SynthCase c = noisy ? MakeCase(0.5, 0.02, 7) : MakeCase(0.0, 0.0, 1);
     const std::string take = noisy ? "tour, 0.5 mm noise + 2 % dropouts" : "tour, noise-free";
     const double e_thin =
-        RelativeError(c, SolveTake(c.recording.markers, c.head.mesh, MapOf(c)));
+        RelativeError(c, SolveTake(c.recording.markers, c.head.mesh,
+                                   test::TrueMarkerMap(c.recording)));
     std::cout << "[synth accuracy] " << take << ", thin shell alone: "
               << 100 * e_thin << " %\n";
     const BlendshapeSet& all = c.head.expressions;
@@ -168,7 +151,8 @@ TEST(SynthRecordingAccuracy, BlendshapeLayerInBasisAndHeldOut) {
       }
       SolveTakeOptions o;
       o.blendshapes = basis;
-      const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh, MapOf(c), o);
+      const TakeSolution sol = SolveTake(c.recording.markers, c.head.mesh,
+                                         test::TrueMarkerMap(c.recording), o);
       const double e = RelativeError(c, sol);
       errors.push_back(e);
       std::cout << "[synth accuracy] " << take << ", blendshape layer "
@@ -180,8 +164,10 @@ TEST(SynthRecordingAccuracy, BlendshapeLayerInBasisAndHeldOut) {
         t.blendshape_fit.temporal_weight = 100.0;
         std::cout << "[synth accuracy] " << take
                   << ", blendshape layer in basis, temporal mu 100: "
-                  << 100 * RelativeError(c, SolveTake(c.recording.markers,
-                                                      c.head.mesh, MapOf(c), t))
+                  << 100 *
+                         RelativeError(
+                             c, SolveTake(c.recording.markers, c.head.mesh,
+                                          test::TrueMarkerMap(c.recording), t))
                   << " %\n";
       }
       if (parity < 0 && !noisy) {
