@@ -925,7 +925,10 @@ class CloneBuilder {
     };
     CloneOperator::Matrix m = assemble();
     op_.matrix_.swap(m);
-    op_.BuildCompact(o_.num_threads);
+    // The compact blocks are the linear operator's kernel; a factored
+    // gradient-corrected operator never uses them (its rows hold more than
+    // one triangle's blocks, so they would be built and then refused).
+    if (!op_.gradient_) op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
     s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
@@ -1625,7 +1628,7 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
   }
   op.matrix_ = Eigen::Map<const Matrix>(3 * nt, 3 * ns, nnz, outer.data(),
                                         inner.data(), values.data());
-  op.BuildCompact();
+  if (!factors) op.BuildCompact();
   if (factors) {
     op.gradient_ =
         std::make_shared<const internal::GradientApply>(std::move(*factors));
