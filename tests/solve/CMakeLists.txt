@@ -15,5 +15,6 @@ exclone_add_test(NAME solve
     synthetic_face.cpp
     take_test.cpp
     trajectory_smoothing_test.cpp
+    true_marker_map.cpp
   LINK_LIBS exclone::solve exclone::synth Ceres::ceres
   INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/solve/src ${CMAKE_CURRENT_SOURCE_DIR})

@@ -17,7 +17,7 @@
 #include <memory>
 #include <random>
 
-#include "synthetic_face.h"
+#include "true_marker_map.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
 

@@ -21,7 +21,7 @@
 #include <iostream>
 #include <memory>
 
-#include "synthetic_face.h"
+#include "true_marker_map.h"
 #include <gtest/gtest.h>
 
 namespace exclone::solve {

@@ -6,14 +6,12 @@
 // Z-up capture frame.
 #pragma once
 
+#include <random>
+#include <vector>
+
 #include "exclone/core/markers.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/transform.h"
-#include "exclone/solve/marker_map.h"
-#include "exclone/synth/synthetic_recording.h"
-
-#include <random>
-#include <vector>
 
 namespace exclone::test {
 
@@ -59,11 +57,5 @@ struct SyntheticTake {
 /// lips; four rigid markers off the surface (a head band).
 SyntheticTake MakeSyntheticTake(const SyntheticFace& face,
                                 const SyntheticTakeOptions& options = {});
-
-/// The marker map of a built-in recording (synth::MakeRecording) with every
-/// marker bound to its true surface point and its true role (rigid or
-/// face), without frame or unit information: SolveTake has to find
-/// source_from_capture itself, as it does for the committed recordings.
-solve::MarkerMap TrueMarkerMap(const synth::SyntheticRecording& recording);
 
 }  // namespace exclone::test

@@ -353,7 +353,26 @@ class CloneOperator {
   };
   void BuildCompact(int num_threads = 0);
 
-  Matrix matrix_;
+  // Eigen 3.4's SparseMatrix has no move constructor or assignment, so the
+  // operator's implicit moves (Build's return, `op = Build(...)`) copied the
+  // matrix: 75 MB and ≈ 0.2 s for a gradient-corrected operator of 100k
+  // target vertices. Moves swap it here; copies still copy.
+  struct MovableMatrix : Matrix {
+    MovableMatrix() = default;
+    MovableMatrix(const MovableMatrix&) = default;
+    MovableMatrix& operator=(const MovableMatrix&) = default;
+    MovableMatrix(MovableMatrix&& o) noexcept { swap(o); }
+    MovableMatrix& operator=(MovableMatrix&& o) noexcept {
+      swap(o);
+      return *this;
+    }
+    template <typename Other>
+    MovableMatrix& operator=(const Other& other) {
+      Matrix::operator=(other);
+      return *this;
+    }
+  };
+  MovableMatrix matrix_;
   std::vector<CompactBlock> compact_;
   /// kGradientCorrected: the factored form Apply uses (immutable, shared
   /// by copies).
