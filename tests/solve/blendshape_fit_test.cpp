@@ -88,6 +88,21 @@ const HeadCase& Case(double dropout = 0.0) {
   return *c;
 }
 
+// The true displacements (mm; the head is in cm) of the given sites in frame
+// f of the recording's dense truth: #sites×3, head frame.
+Vertices SiteDisplacementsMm(const HeadCase& c,
+                             const std::vector<SurfacePoint>& sites, int f) {
+  const Vertices dense = c.recording.dense.Frame(f);
+  Vertices delta(static_cast<Eigen::Index>(sites.size()), 3);
+  for (std::size_t j = 0; j < sites.size(); ++j) {
+    delta.row(static_cast<Eigen::Index>(j)) =
+        10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
+                Evaluate(c.head.mesh.topology, c.head.mesh.positions, sites[j]))
+                   .transpose();
+  }
+  return delta;
+}
+
 // RMS ‖solved − truth‖ / RMS ‖truth − neutral‖ over all vertices and frames.
 double DenseError(const HeadCase& c, const TakeSolution& sol) {
   const Vertices& neutral = c.head.mesh.positions;
@@ -283,14 +298,7 @@ TEST(BlendshapeLayer, RobustLossResistsAnOutlier) {
     double worst = 0;
     int iterations = 0;
     for (int f = 1; f < c.recording.markers.num_frames(); f += 4) {
-      const Vertices dense = c.recording.dense.Frame(f);
-      Vertices delta(m, 3);
-      for (int j = 0; j < m; ++j) {
-        delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                               Evaluate(c.head.mesh.topology,
-                                        c.head.mesh.positions, sites[j]))
-                                  .transpose();
-      }
+      Vertices delta = SiteDisplacementsMm(c, sites, f);
       delta(bad, 1) += 30.0;
       const BlendshapeFrameFit fit =
           solver.SolveFrame(delta, std::vector<bool>(m, true));
@@ -354,14 +362,7 @@ TEST(BlendshapeLayer, IrlsReachesTheMinimumCeresFinds) {
     double worst_gap = 0, best_gap = 0, worst_agreeing = 0;
     int irls_steps = 0, frames = 0, agreeing = 0;
     for (int f = 5; f < c.recording.markers.num_frames(); f += 6) {
-      const Vertices dense = c.recording.dense.Frame(f);
-      Vertices delta(m, 3);
-      for (int j = 0; j < m; ++j) {
-        delta.row(j) = 10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                               Evaluate(c.head.mesh.topology,
-                                        c.head.mesh.positions, sites[j]))
-                                  .transpose();
-      }
+      Vertices delta = SiteDisplacementsMm(c, sites, f);
       delta((7 * f) % m, 0) -= 20.0;  // a swapped marker
       const std::vector<bool> all(m, true);
       const BlendshapeFrameFit a = irls.SolveFrame(delta, all);
@@ -405,14 +406,7 @@ TEST(BlendshapeLayer, TemporalTermIsAFixedPointAndDampsJitter) {
   }
   const int m = static_cast<int>(sites.size());
   const int f0 = 45;  // brow_raise, pucker, squint, frown, … in between keys
-  const Vertices dense = c.recording.dense.Frame(f0);
-  Vertices clean(m, 3);
-  for (int j = 0; j < m; ++j) {
-    clean.row(j) =
-        10.0 * (Evaluate(c.head.mesh.topology, dense, sites[j]) -
-                Evaluate(c.head.mesh.topology, c.head.mesh.positions, sites[j]))
-                   .transpose();
-  }
+  const Vertices clean = SiteDisplacementsMm(c, sites, f0);
   const std::vector<bool> all(m, true);
   auto jitter = [&](double mu) {
     BlendshapeFitOptions o;
