@@ -611,6 +611,17 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   return j.dump(1) + "\n";
 }
 
+namespace {
+// A shape name is a file stem and may hold a comma or a quote: RFC 4180
+// quoting ("" for a quote) keeps the header one cell per shape.
+std::string CsvField(const std::string& s) {
+  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + '"';
+}
+}  // namespace
+
 void WriteWeightsCsv(const std::filesystem::path& path, const TakeSolution& sol) {
   if (sol.shape_names.empty()) {
     throw InvalidInputError("weights CSV " + path.string() +
@@ -618,7 +629,7 @@ void WriteWeightsCsv(const std::filesystem::path& path, const TakeSolution& sol)
   }
   WriteFileAtomically(path, [&](std::ostream& os) {
     os << "frame";
-    for (const std::string& n : sol.shape_names) os << ',' << n;
+    for (const std::string& n : sol.shape_names) os << ',' << CsvField(n);
     os << '\n' << std::setprecision(9);
     for (Eigen::Index f = 0; f < sol.shape_weights.rows(); ++f) {
       os << f;

@@ -3,6 +3,8 @@
 #include "exclone/solve/take.h"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include <gtest/gtest.h>
@@ -161,6 +163,29 @@ TEST_F(TakeTest, BadInputGivesErrorsOrCountedWarnings) {
   EXPECT_EQ(sol.num_non_finite_samples, 1);
   const std::string json = TakeSummaryJson(sol);
   EXPECT_NE(json.find("\"frames_without_enough_markers\": 1"), std::string::npos);
+}
+
+TEST(WeightsCsv, QuotesShapeNamesThatHoldCommasOrQuotes) {
+  // RFC 4180: a field with a comma or a quote is quoted, its quotes doubled;
+  // the header keeps one cell per shape.
+  TakeSolution sol;
+  sol.shape_names = {"jawOpen", "brow,inner", "say \"hi\""};
+  sol.shape_weights = Eigen::MatrixXd::Zero(2, 3);
+  sol.shape_weights(1, 1) = 0.5;
+  const std::filesystem::path path = test::CreateTestDir() / "weights.csv";
+  WriteWeightsCsv(path, sol);
+  std::ifstream in(path);
+  std::string header, row0, row1;
+  std::getline(in, header);
+  std::getline(in, row0);
+  std::getline(in, row1);
+  EXPECT_EQ(header, "frame,jawOpen,\"brow,inner\",\"say \"\"hi\"\"\"");
+  EXPECT_EQ(row0, "0,0,0,0");
+  EXPECT_EQ(row1, "1,0,0.5,0");
+  // No layer: refused, and nothing is written.
+  const std::filesystem::path none = path.parent_path() / "none.csv";
+  EXPECT_THROW(WriteWeightsCsv(none, TakeSolution{}), InvalidInputError);
+  EXPECT_FALSE(std::filesystem::exists(none));
 }
 
 }  // namespace

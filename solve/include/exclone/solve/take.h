@@ -150,7 +150,8 @@ TakeSolution SolveTake(const MarkerSequence& sequence, const Mesh& source,
 /// without enough markers, head residuals, timing.
 std::string TakeSummaryJson(const TakeSolution& solution);
 /// Blendshape weights as CSV: frame, then one column per shape name (the
-/// header row names them), written atomically.
+/// header row names them; a name holding a comma, quote or line break is
+/// quoted as RFC 4180 says), written atomically.
 /// \throws InvalidInputError if the solution has no blendshape layer.
 void WriteWeightsCsv(const std::filesystem::path& path,
                      const TakeSolution& solution);
