@@ -5,6 +5,8 @@
 //   DIR/summary.json      per-frame reprojection residuals (px), the
 //                         per-actor neutral used
 //   DIR/tracks2d.csv      the 2D tracks used (markerless: the landmarks)
+#include "solve_monocular.h"
+
 #include "exclone/capture_video/camera.h"
 #include "exclone/capture_video/face_landmarks.h"
 #include "exclone/capture_video/marker_tracking.h"

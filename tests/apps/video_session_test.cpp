@@ -18,6 +18,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "commands/solve_monocular.h"
 #include "commands/synth_video.h"
 #include "commands/video_eval.h"
 #include "run_command.h"
@@ -33,19 +34,6 @@ namespace {
     if (!::exclone::viewer::DisplayAvailable(&why))                  \
       GTEST_SKIP() << "no display, rendering test skipped: " << why; \
   } while (0)
-
-solve::PinholeCamera ToPinhole(const Camera& c) {
-  solve::PinholeCamera p;
-  p.image_width = c.image_width;
-  p.image_height = c.image_height;
-  p.fx = c.camera_matrix(0, 0);
-  p.fy = c.camera_matrix(1, 1);
-  p.cx = c.camera_matrix(0, 2);
-  p.cy = c.camera_matrix(1, 2);
-  p.rotation = c.rotation;
-  p.translation = c.translation;
-  return p;
-}
 
 MarkerSequence Project(const MarkerSequence& world, const Camera& c) {
   MarkerSequence s = world;
