@@ -78,27 +78,9 @@ MarkerSequence Project(const MarkerSequence& markers, const PinholeCamera& c) {
   return s;
 }
 
-// RMS ‖solved − truth‖ / RMS ‖truth − neutral‖ over the moving vertices.
-double RelativeError(const test::SyntheticTake& take,
-                     const Mesh& mesh,
+double RelativeError(const test::SyntheticTake& take, const Mesh& mesh,
                      const Animation& animation) {
-  const int nv = mesh.num_vertices();
-  std::vector<char> moving(nv, 0);
-  for (const Vertices& t : take.truth) {
-    for (int v = 0; v < nv; ++v) {
-      if ((t.row(v) - mesh.positions.row(v)).norm() > 1e-3) moving[v] = 1;
-    }
-  }
-  double err2 = 0, mot2 = 0;
-  for (std::size_t f = 0; f < take.truth.size(); ++f) {
-    const Vertices got = animation.Frame(static_cast<int>(f));
-    for (int v = 0; v < nv; ++v) {
-      if (!moving[v]) continue;
-      err2 += (got.row(v) - take.truth[f].row(v)).squaredNorm();
-      mot2 += (take.truth[f].row(v) - mesh.positions.row(v)).squaredNorm();
-    }
-  }
-  return std::sqrt(err2 / mot2);
+  return test::DenseRelativeError(take, mesh, animation);
 }
 
 class MonocularTest : public ::testing::Test {

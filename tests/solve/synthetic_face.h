@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "exclone/core/animation.h"
 #include "exclone/core/markers.h"
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/transform.h"
@@ -57,5 +58,12 @@ struct SyntheticTake {
 /// lips; four rigid markers off the surface (a head band).
 SyntheticTake MakeSyntheticTake(const SyntheticFace& face,
                                 const SyntheticTakeOptions& options = {});
+
+/// The solve issue's dense error: RMS over the vertices that move in the
+/// take (> 1e-3 cm from the neutral in some frame) of ‖solved − truth‖,
+/// divided by the RMS of ‖truth − neutral‖ over the same vertices and
+/// frames. \pre animation has take.truth.size() frames of mesh's vertices.
+double DenseRelativeError(const SyntheticTake& take, const Mesh& mesh,
+                          const Animation& animation);
 
 }  // namespace exclone::test

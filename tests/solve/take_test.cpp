@@ -41,29 +41,9 @@ MarkerMap TrueMap(const test::SyntheticFace& face, const test::SyntheticTake& ta
   return map;
 }
 
-// RMS over vertices that move in the take of ‖solved − truth‖, divided by
-// the RMS of ‖truth − neutral‖ over the same vertices.
 double RelativeError(const test::SyntheticTake& take, const Mesh& mesh,
                      const TakeSolution& sol) {
-  const int nv = mesh.num_vertices();
-  std::vector<char> moving(nv, 0);
-  for (const Vertices& t : take.truth) {
-    for (int v = 0; v < nv; ++v) {
-      if ((t.row(v) - mesh.positions.row(v)).norm() > 1e-3) moving[v] = 1;
-    }
-  }
-  double err2 = 0, mot2 = 0;
-  for (std::size_t f = 0; f < take.truth.size(); ++f) {
-    const Vertices got = Eigen::Map<const Eigen::Matrix<float, -1, 3, Eigen::RowMajor>>(
-                             sol.animation.frames.row(f).data(), nv, 3)
-                             .cast<double>();
-    for (int v = 0; v < nv; ++v) {
-      if (!moving[v]) continue;
-      err2 += (got.row(v) - take.truth[f].row(v)).squaredNorm();
-      mot2 += (take.truth[f].row(v) - mesh.positions.row(v)).squaredNorm();
-    }
-  }
-  return std::sqrt(err2 / mot2);
+  return test::DenseRelativeError(take, mesh, sol.animation);
 }
 
 class TakeTest : public ::testing::Test {
