@@ -36,6 +36,7 @@ struct SolveCommandOptions {
   std::vector<double> blendshape_bounds = {0.0, 1.0};
   double blendshape_prior = 0.01;  ///< α (mm²)
   double blendshape_temporal = 0.0;  ///< μ (mm²)
+  int flip_repair_rings = solve::SolveTakeOptions{}.flip_repair_rings;
   bool progress = true;
 };
 
@@ -68,6 +69,7 @@ int RunSolveImpl(const SolveCommandOptions& o) {
         "--interpolation must be thin-shell, rbf-surface or rbf-euclidean");
   }
   so.neutral_frame = o.neutral_frame;
+  so.flip_repair_rings = o.flip_repair_rings;
   if (!o.blendshapes.empty()) {
     so.blendshapes = std::make_shared<const BlendshapeSet>(
         ReadBlendshapeFolder(o.blendshapes, source.positions));
@@ -114,6 +116,7 @@ int RunSolveImpl(const SolveCommandOptions& o) {
             << sol.num_rejections << " rejected samples, " << sol.num_outliers
             << " outliers dropped, "
             << sol.num_frames_with_flips << " frames with flipped triangles ("
+            << sol.num_frames_with_flips_before_repair << " before the repair, "
             << sol.num_frames_with_turns << " with triangles turned > 90°)\n"
             << "setup " << sol.setup_seconds << " s, solve " << sol.solve_seconds
             << " s (" << sol.frames.size() / std::max(sol.solve_seconds, 1e-9)
@@ -161,6 +164,11 @@ int RunSolve(int argc, char** argv) {
                  "weight prior alpha (mm^2, >= 0; default 0.01)");
   app.add_option("--blendshape-temporal", o.blendshape_temporal,
                  "weight temporal term mu (mm^2, >= 0; default 0: off)");
+  app.add_option("--flip-repair-rings", o.flip_repair_rings,
+                 "repair triangles the fit turns inside out by relaxing up to "
+                 "this many rings around them (0: off)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   return RunSolveImpl(o);
 }

@@ -11,7 +11,6 @@
 #include <numeric>
 #include <sstream>
 
-#include <Eigen/SVD>
 #include <nlohmann/json.hpp>
 
 #include "exclone/core/atomic_file.h"
@@ -19,6 +18,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/transform.h"
 #include "exclone/solve/binding.h"
+#include "flip_repair.h"
 
 namespace exclone::solve {
 
@@ -27,8 +27,11 @@ bool SolveTakeOptions::Check(std::string* why) const {
     return false;
   }
   if (blendshapes && !blendshape_fit.Check(why)) return false;
-  if (gcv_frames < 1 || !(max_displacement_mm > 0)) {
-    if (why) *why = "gcv_frames must be >= 1 and max_displacement_mm > 0";
+  if (gcv_frames < 1 || !(max_displacement_mm > 0) || flip_repair_rings < 0) {
+    if (why) {
+      *why = "gcv_frames must be >= 1, max_displacement_mm > 0 and "
+             "flip_repair_rings >= 0";
+    }
     return false;
   }
   return true;
@@ -103,53 +106,14 @@ Matched MatchLabels(const MarkerSequence& s, const MarkerMap& map,
   return m;
 }
 
-// A triangle whose normal turned more than 90° is inverted only if the
-// surface around it did not turn with it: compare its normal with the
-// neutral normal rotated by the best-fit rotation (Kabsch) of the 1-rings
-// of its corners, neutral → frame. Only called for turned triangles.
-bool IsInverted(const MeshTopology& topo, const Vertices& reference,
-                const Vertices& positions, int t, const Vec3& neutral_normal,
-                const Vec3& normal) {
-  std::vector<int> ring;
-  for (int c = 0; c < 3; ++c) {
-    const int v = topo.triangles()(t, c);
-    ring.push_back(v);
-    for (int w : topo.VertexNeighbors(VertexId(v))) ring.push_back(w);
-  }
-  std::sort(ring.begin(), ring.end());
-  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
-  Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
-  for (int v : ring) {
-    c0 += reference.row(v).transpose();
-    c1 += positions.row(v).transpose();
-  }
-  c0 /= ring.size();
-  c1 /= ring.size();
-  Mat3 cov = Mat3::Zero();
-  for (int v : ring) {
-    cov += (positions.row(v).transpose() - c1) *
-           (reference.row(v).transpose() - c0).transpose();
-  }
-  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3 d = Mat3::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  const Mat3 rotation = svd.matrixU() * d * svd.matrixV().transpose();
-  return normal.dot(rotation * neutral_normal) < 0;
-}
-
 // Inversions of `positions` relative to `reference` (same topology).
 TriangleFlips CountFlips(const MeshTopology& topo, const Vertices& reference,
                          const Vertices& neutral_normals, const Vertices& positions) {
   TriangleFlips flips;
-  const Vertices normals = TriangleNormals(topo, positions);
-  for (int t = 0; t < normals.rows(); ++t) {
-    if (normals.row(t).dot(neutral_normals.row(t)) >= 0) continue;
-    ++flips.turned;
-    if (IsInverted(topo, reference, positions, t, neutral_normals.row(t).transpose(),
-                   normals.row(t).transpose())) {
-      ++flips.flipped;
-    }
-  }
+  flips.flipped = static_cast<int>(
+      internal::InvertedTriangles(topo, reference, neutral_normals, positions,
+                                  &flips.turned)
+          .size());
   return flips;
 }
 
@@ -453,20 +417,41 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     for (int j = 0; j < m; ++j) visible[j] = fitted[f].row(j).allFinite();
     FrameFit fit = solver.SolveFrame(fitted[f], visible);
     FrameReport& r = out.frames[f];
+    // Repairs what `positions` inverts relative to `reference`; returns the
+    // inverted triangles left.
+    const auto repair = [&](const Vertices& reference, const Vertices& normals,
+                            Vertices* positions) {
+      const internal::FlipRepairResult result = internal::RepairInvertedTriangles(
+          source.topology, reference, normals, positions, options.flip_repair_rings);
+      r.repair_rings = result.rings;
+      r.repair_max_change = result.max_change;
+      out.max_repair_change = std::max(out.max_repair_change, result.max_change);
+      return result.inverted_after;
+    };
     if (layer) {
       // Σ w_k D_k + field(residual); unsolved frames keep the neutral.
       if (fit.solved) {
         const Vertices rig = layer->DenseDisplacements(layer_fits[f].weights);
         if (fit.displacements.allFinite()) {
+          // The rig's own shapes may invert triangles (ICT's do): what the
+          // repair undoes is what the field on the residual inverts
+          // relative to the rig's pose.
           const Vertices rig_pose = source.positions + rig;
-          r.flipped_vs_rig =
-              CountFlips(source.topology, rig_pose,
-                         TriangleNormals(source.topology, rig_pose),
-                         rig_pose + fit.displacements)
+          const Vertices rig_normals = TriangleNormals(source.topology, rig_pose);
+          Vertices layered = rig_pose + fit.displacements;
+          r.flipped_before_repair =
+              CountFlips(source.topology, source.positions, neutral_normals, layered)
                   .flipped;
+          r.flipped_vs_rig =
+              CountFlips(source.topology, rig_pose, rig_normals, layered).flipped;
+          if (r.flipped_vs_rig > 0 && options.flip_repair_rings > 0) {
+            r.flipped_vs_rig = repair(rig_pose, rig_normals, &layered);
+          }
           if (r.flipped_vs_rig > 0) ++out.num_frames_with_flips_vs_rig;
+          fit.displacements = layered - source.positions;
+        } else {
+          fit.displacements += rig;
         }
-        fit.displacements += rig;
         out.shape_weights.row(f) = layer_fits[f].weights.transpose();
         r.basis_rms_mm = layer_fits[f].rms_residual_mm;
         for (int j : layer_fits[f].outliers) r.outliers.push_back(out.labels[j]);
@@ -495,15 +480,26 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
       ++out.num_unsolved_frames;
     }
     r.max_displacement = (positions - source.positions).rowwise().norm().maxCoeff();
-    out.max_vertex_displacement = std::max(out.max_vertex_displacement, r.max_displacement);
     if (r.max_displacement > 0) {
-      const TriangleFlips flips =
+      TriangleFlips flips =
           CountFlips(source.topology, source.positions, neutral_normals, positions);
+      if (!layer) {
+        r.flipped_before_repair = flips.flipped;
+        if (flips.flipped > 0 && options.flip_repair_rings > 0) {
+          repair(source.positions, neutral_normals, &positions);
+          flips = CountFlips(source.topology, source.positions, neutral_normals,
+                             positions);
+          r.max_displacement =
+              (positions - source.positions).rowwise().norm().maxCoeff();
+        }
+      }
+      if (r.flipped_before_repair > 0) ++out.num_frames_with_flips_before_repair;
       r.turned_triangles = flips.turned;
       r.flipped_triangles = flips.flipped;
       if (r.flipped_triangles > 0) ++out.num_frames_with_flips;
       if (r.turned_triangles > 0) ++out.num_frames_with_turns;
     }
+    out.max_vertex_displacement = std::max(out.max_vertex_displacement, r.max_displacement);
     out.animation.frames.row(f) =
         Eigen::Map<const Eigen::RowVectorXd>(positions.data(), 3 * nv).cast<float>();
     if (options.progress && (f % 32 == 0 || f + 1 == nf)) {
@@ -550,6 +546,9 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
   j["max_marker_motion"] = sol.max_marker_motion;
   j["max_vertex_displacement"] = sol.max_vertex_displacement;
   j["frames_with_flipped_triangles"] = sol.num_frames_with_flips;
+  j["frames_with_flipped_triangles_before_repair"] =
+      sol.num_frames_with_flips_before_repair;
+  j["max_flip_repair_change"] = sol.max_repair_change;
   j["frames_with_turned_triangles"] = sol.num_frames_with_turns;
   j["missing_labels"] = sol.missing_labels;
   j["unmapped_labels"] = sol.unmapped_labels;
@@ -599,6 +598,9 @@ std::string TakeSummaryJson(const TakeSolution& sol) {
                       {"head_rms_mm", r.head_rms_mm},
                       {"max_displacement", r.max_displacement},
                       {"flipped_triangles", r.flipped_triangles},
+                      {"flipped_before_repair", r.flipped_before_repair},
+                      {"repair_rings", r.repair_rings},
+                      {"repair_max_change", r.repair_max_change},
                       {"turned_triangles", r.turned_triangles}});
     if (!sol.shape_names.empty()) {
       frames.back()["basis_rms_residual_mm"] = r.basis_rms_mm;

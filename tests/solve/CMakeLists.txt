@@ -4,6 +4,7 @@ exclone_add_test(NAME solve
     binding_test.cpp
     blendshape_fit_test.cpp
     cost_functions_test.cpp
+    flip_repair_test.cpp
     ict_accuracy_test.cpp
     ict_take.cpp
     marker_fit_test.cpp

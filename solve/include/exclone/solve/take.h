@@ -49,6 +49,19 @@ struct SolveTakeOptions {
   /// residuals.
   std::shared_ptr<const BlendshapeSet> blendshapes;
   BlendshapeFitOptions blendshape_fit;
+  /// Repair of inverted triangles (FrameReport::flipped_triangles) in the
+  /// solved frames: the displacement of the inverted triangles' vertices
+  /// grown by r = 1 … flip_repair_rings rings is re-solved as an
+  /// as-rigid-as-possible deformation of the neutral with that region's
+  /// border held, r growing until no triangle is inverted (or two wider
+  /// regions in a row do not help). A field interpolated from sparse
+  /// markers can be steeper than a crease's tiny triangles allow; the
+  /// repair refolds them there and leaves everything else alone.
+  /// With the blendshape layer, inversions relative to the rig's pose
+  /// (FrameReport::flipped_vs_rig) are repaired instead: the rig's own
+  /// shapes may invert triangles, and the repair leaves them as they are.
+  /// 0: off (the fitted field as it is).
+  int flip_repair_rings = 6;
   ProgressCallback progress;
   bool Check(std::string* why = nullptr) const;
 };
@@ -68,7 +81,15 @@ struct FrameReport {
   /// Triangles turned inside out: the normal points against the neutral
   /// normal carried along by the local rotation of the surface around the
   /// triangle (best-fit rotation of its vertices' 1-rings, neutral → frame).
+  /// Counted after the repair (SolveTakeOptions::flip_repair_rings);
+  /// the fitted field's own count is flipped_before_repair.
   int flipped_triangles = 0;
+  int flipped_before_repair = 0;
+  /// The repair: rings of the region relaxed (0: none needed or off) and
+  /// the largest vertex move it made (mesh units). Marker residuals are
+  /// those of the fit, before the repair.
+  int repair_rings = 0;
+  double repair_max_change = 0;
   /// Triangles whose normal turned by more than 90° from the neutral's in
   /// the source frame (includes rotations the skin really makes: the inner
   /// lips and the mouth corners' creases turn that far when the jaw opens;
@@ -81,7 +102,8 @@ struct FrameReport {
   /// relative to the rig's own pose neutral + Σ w_k D_k instead of the
   /// neutral, i.e. what the thin shell on the residual turns over. The
   /// rig's shapes may invert triangles themselves (27 of ICT's 55 do at
-  /// weight 0.5), which flipped_triangles then counts.
+  /// weight 0.5), which flipped_triangles then counts. After the repair
+  /// (which, with the layer, works on these).
   int flipped_vs_rig = 0;
 };
 
@@ -101,6 +123,10 @@ struct TakeSolution {
   /// Per driving marker, the temporal smoothing λ used (empty: off).
   std::vector<double> smoothing_lambda;
   int num_frames_with_flips = 0;   ///< frames with any flipped triangle
+  /// Frames whose fitted field inverted triangles (before the repair), and
+  /// the largest vertex move of any repair (mesh units).
+  int num_frames_with_flips_before_repair = 0;
+  double max_repair_change = 0;
   int num_frames_with_turns = 0;   ///< frames with any turned triangle
   double max_vertex_displacement = 0;  ///< over all frames, mesh units
   /// Largest displacement of any driving marker (mm, head frame) and the

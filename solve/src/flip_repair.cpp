@@ -1,0 +1,298 @@
+#include "flip_repair.h"
+
+#include <algorithm>
+
+#include <Eigen/SVD>
+#include <Eigen/SparseCholesky>
+
+#include "exclone/core/geometry.h"
+
+namespace exclone::solve::internal {
+namespace {
+
+// ARAP steps until no region vertex moves by more than kArapTolerance ×
+// the region's mean reference edge length (the iteration converges
+// linearly), at most kArapMaxIterations.
+constexpr int kArapMaxIterations = 40;
+constexpr double kArapTolerance = 1e-6;
+
+// The normal of triangle t turned by more than 90°: inverted only if the
+// surface around it did not turn with it (the Kabsch rotation of the
+// 1-rings of its corners, reference → positions).
+bool IsInverted(const MeshTopology& topo, const Vertices& reference,
+                const Vertices& positions, int t, const Vec3& reference_normal,
+                const Vec3& normal) {
+  std::vector<int> ring;
+  for (int c = 0; c < 3; ++c) {
+    const int v = topo.triangles()(t, c);
+    ring.push_back(v);
+    for (int w : topo.VertexNeighbors(VertexId(v))) ring.push_back(w);
+  }
+  std::sort(ring.begin(), ring.end());
+  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
+  for (int v : ring) {
+    c0 += reference.row(v).transpose();
+    c1 += positions.row(v).transpose();
+  }
+  c0 /= ring.size();
+  c1 /= ring.size();
+  Mat3 cov = Mat3::Zero();
+  for (int v : ring) {
+    cov += (positions.row(v).transpose() - c1) *
+           (reference.row(v).transpose() - c0).transpose();
+  }
+  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  const Mat3 rotation = svd.matrixU() * d * svd.matrixV().transpose();
+  return normal.dot(rotation * reference_normal) < 0;
+}
+
+// Best rotation (Kabsch, det +1) taking the reference 1-ring edges of v
+// onto the current ones.
+Mat3 RingRotation(const MeshTopology& topo, const Vertices& reference,
+                  const Vertices& current, int v) {
+  Mat3 cov = Mat3::Zero();
+  for (int u : topo.VertexNeighbors(VertexId(v))) {
+    cov += (current.row(u) - current.row(v)).transpose() *
+           (reference.row(u) - reference.row(v));
+  }
+  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+// Re-solves the vertices of `region` (flags) with the region's border held:
+// first the uniform-weight harmonic interpolation of the border's
+// displacement, then as-rigid-as-possible steps (Sorkine
+// & Alexa 2007, uniform weights: every 1-ring rotated rigidly from the
+// reference), which keep a crease's folded shape where a smooth
+// displacement alone would push its tiny triangles through each other.
+// Region vertices with no path to the border inside the region keep their
+// position (the system would be singular). Returns the number of vertices
+// solved for, 0 if the solve failed.
+int Relax(const MeshTopology& topo, const Vertices& reference,
+          std::vector<char> region, Vertices* positions) {
+  const int nv = topo.num_vertices();
+  // Keep only what is connected to the border.
+  std::vector<int> stack;
+  std::vector<char> anchored(nv, 0);
+  for (int v = 0; v < nv; ++v) {
+    if (!region[v]) continue;
+    for (int u : topo.VertexNeighbors(VertexId(v))) {
+      if (!region[u]) {
+        anchored[v] = 1;
+        stack.push_back(v);
+        break;
+      }
+    }
+  }
+  while (!stack.empty()) {
+    const int v = stack.back();
+    stack.pop_back();
+    for (int u : topo.VertexNeighbors(VertexId(v))) {
+      if (region[u] && !anchored[u]) {
+        anchored[u] = 1;
+        stack.push_back(u);
+      }
+    }
+  }
+  std::vector<int> index(nv, -1), vertices;
+  for (int v = 0; v < nv; ++v) {
+    region[v] = region[v] && anchored[v];
+    if (region[v]) {
+      index[v] = static_cast<int>(vertices.size());
+      vertices.push_back(v);
+    }
+  }
+  const int n = static_cast<int>(vertices.size());
+  if (n == 0) return 0;
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int i = 0; i < n; ++i) {
+    const int v = vertices[i];
+    double degree = 0;
+    for (int u : topo.VertexNeighbors(VertexId(v))) {
+      degree += 1;
+      if (region[u]) entries.emplace_back(i, index[u], -1.0);
+    }
+    entries.emplace_back(i, i, degree);
+  }
+  Eigen::SparseMatrix<double> laplacian(n, n);
+  laplacian.setFromTriplets(entries.begin(), entries.end());
+  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(laplacian);
+  if (ldlt.info() != Eigen::Success) return 0;
+  Vertices& x = *positions;
+  // Harmonic displacement: L d_R = Σ_border d.
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
+  for (int i = 0; i < n; ++i) {
+    for (int u : topo.VertexNeighbors(VertexId(vertices[i]))) {
+      if (!region[u]) rhs.row(i) += x.row(u) - reference.row(u);
+    }
+  }
+  Eigen::MatrixXd solved = ldlt.solve(rhs);
+  if (ldlt.info() != Eigen::Success || !solved.allFinite()) return 0;
+  for (int i = 0; i < n; ++i) {
+    x.row(vertices[i]) = reference.row(vertices[i]) + solved.row(i);
+  }
+  // ARAP: rotations of the region and its border (the edge terms use both
+  // ends), then L x_R = Σ_border x + Σ_j ½ (R_i + R_j)(x̄_i − x̄_j).
+  std::vector<int> rotated = vertices;
+  for (int v : vertices) {
+    for (int u : topo.VertexNeighbors(VertexId(v))) {
+      if (!region[u]) rotated.push_back(u);
+    }
+  }
+  std::sort(rotated.begin(), rotated.end());
+  rotated.erase(std::unique(rotated.begin(), rotated.end()), rotated.end());
+  double edge_sum = 0;
+  int edges = 0;
+  for (int v : vertices) {
+    for (int u : topo.VertexNeighbors(VertexId(v))) {
+      edge_sum += (reference.row(u) - reference.row(v)).norm();
+      ++edges;
+    }
+  }
+  const double tolerance = kArapTolerance * edge_sum / std::max(edges, 1);
+  std::vector<Mat3> rotation(nv);
+  for (int it = 0; it < kArapMaxIterations; ++it) {
+    for (int v : rotated) rotation[v] = RingRotation(topo, reference, x, v);
+    rhs.setZero();
+    for (int i = 0; i < n; ++i) {
+      const int v = vertices[i];
+      for (int u : topo.VertexNeighbors(VertexId(v))) {
+        if (!region[u]) rhs.row(i) += x.row(u);
+        const Vec3 edge = (reference.row(v) - reference.row(u)).transpose();
+        rhs.row(i) += (0.5 * (rotation[v] + rotation[u]) * edge).transpose();
+      }
+    }
+    solved = ldlt.solve(rhs);
+    if (ldlt.info() != Eigen::Success || !solved.allFinite()) return 0;
+    double step = 0;
+    for (int i = 0; i < n; ++i) {
+      step = std::max(step, (x.row(vertices[i]) - solved.row(i)).norm());
+      x.row(vertices[i]) = solved.row(i);
+    }
+    if (step <= tolerance) break;
+  }
+  return n;
+}
+
+// Triangle t of `positions` inverted (see InvertedTriangles).
+bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
+                      const Vertices& reference_normals,
+                      const Vertices& positions, int t) {
+  const auto tri = topo.triangles().row(t);
+  const Vec3 a = positions.row(tri[0]).transpose();
+  const Vec3 n = (positions.row(tri[1]).transpose() - a)
+                     .cross(positions.row(tri[2]).transpose() - a);
+  const Vec3 n0 = reference_normals.row(t).transpose();
+  if (n.dot(n0) >= 0) return false;
+  return IsInverted(topo, reference, positions, t, n0, n.normalized());
+}
+
+}  // namespace
+
+std::vector<int> InvertedTriangles(const MeshTopology& topology,
+                                   const Vertices& reference,
+                                   const Vertices& reference_normals,
+                                   const Vertices& positions, int* turned) {
+  std::vector<int> inverted;
+  int num_turned = 0;
+  const Vertices normals = TriangleNormals(topology, positions);
+  for (int t = 0; t < normals.rows(); ++t) {
+    if (normals.row(t).dot(reference_normals.row(t)) >= 0) continue;
+    ++num_turned;
+    if (IsInverted(topology, reference, positions, t,
+                   reference_normals.row(t).transpose(),
+                   normals.row(t).transpose())) {
+      inverted.push_back(t);
+    }
+  }
+  if (turned) *turned = num_turned;
+  return inverted;
+}
+
+FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
+                                         const Vertices& reference,
+                                         const Vertices& reference_normals,
+                                         Vertices* positions, int max_rings) {
+  FlipRepairResult result;
+  std::vector<int> inverted =
+      InvertedTriangles(topology, reference, reference_normals, *positions);
+  result.inverted_before = result.inverted_after =
+      static_cast<int>(inverted.size());
+  if (inverted.empty()) return result;
+  const int nv = topology.num_vertices();
+  const Vertices original = *positions;
+  const std::vector<int> inverted_original = inverted;
+  std::vector<char> seed(nv, 0);
+  int stale = 0;  // attempts in a row that did not improve
+  for (int r = 1; r <= max_rings && result.inverted_after > 0; ++r) {
+    for (int t : inverted) {
+      for (int c = 0; c < 3; ++c) seed[topology.triangles()(t, c)] = 1;
+    }
+    // The seed grown by r rings.
+    std::vector<char> region = seed;
+    for (int k = 0; k < r; ++k) {
+      std::vector<char> grown = region;
+      for (int v = 0; v < nv; ++v) {
+        if (!region[v]) continue;
+        for (int u : topology.VertexNeighbors(VertexId(v))) grown[u] = 1;
+      }
+      region.swap(grown);
+    }
+    Vertices candidate = original;
+    const int moved =
+        Relax(topology, reference, region, &candidate);
+    if (moved == 0) continue;
+    // Only triangles with a corner in the region or next to it (the
+    // inversion test uses the corners' 1-rings) can have changed.
+    std::vector<char> near = region;
+    for (int v = 0; v < nv; ++v) {
+      if (!region[v]) continue;
+      for (int u : topology.VertexNeighbors(VertexId(v))) near[u] = 1;
+    }
+    std::vector<int> now;
+    for (int t : inverted_original) {
+      const auto tri = topology.triangles().row(t);
+      if (!near[tri[0]] && !near[tri[1]] && !near[tri[2]]) now.push_back(t);
+    }
+    std::vector<int> affected;
+    for (int v = 0; v < nv; ++v) {
+      if (!near[v]) continue;
+      for (int f : topology.VertexFaces(VertexId(v))) {
+        const int first = topology.FaceFirstTriangle(FaceId(f)).value();
+        for (int k = 0; k < topology.FaceSize(FaceId(f)) - 2; ++k) {
+          affected.push_back(first + k);
+        }
+      }
+    }
+    std::sort(affected.begin(), affected.end());
+    affected.erase(std::unique(affected.begin(), affected.end()), affected.end());
+    for (int t : affected) {
+      if (TriangleInverted(topology, reference, reference_normals, candidate, t)) {
+        now.push_back(t);
+      }
+    }
+    std::sort(now.begin(), now.end());
+    inverted.swap(now);
+    if (static_cast<int>(inverted.size()) >= result.inverted_after) {
+      // Two wider regions in a row that did not help: a wider one will not
+      // either (a fold the relaxation cannot open, e.g. a crease's hinge).
+      if (++stale >= 2) break;
+    } else {
+      stale = 0;
+      result.inverted_after = static_cast<int>(inverted.size());
+      result.rings = r;
+      result.vertices_moved = moved;
+      result.max_change =
+          (candidate - original).rowwise().norm().maxCoeff();
+      *positions = candidate;
+    }
+  }
+  return result;
+}
+
+}  // namespace exclone::solve::internal
