@@ -185,15 +185,22 @@ void BM_CloneBuild(benchmark::State& state) {
   const clone::CloneOptions options =
       Options(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   clone::CloneSummary summary;
-  double cpu = 0, wall = 0;
+  double cpu = 0, wall = 0, matrix_wall = 0;
   for (auto _ : state) {
     const double c0 = ProcessCpuSeconds();
     const auto w0 = Clock::now();
     auto op = clone::CloneOperator::Build(source, c->source_landmarks, c->target,
                                           c->target_landmarks, options, &summary);
-    benchmark::DoNotOptimize(op.matrix().nonZeros());
+    benchmark::DoNotOptimize(op.num_target_vertices());
     wall += std::chrono::duration<double>(Clock::now() - w0).count();
     cpu += ProcessCpuSeconds() - c0;
+    // A gradient-corrected operator assembles its CSR matrix on the first
+    // matrix() call (Apply does not need it): timed apart, outside the build.
+    state.PauseTiming();
+    const auto m0 = Clock::now();
+    benchmark::DoNotOptimize(op.matrix().nonZeros());
+    matrix_wall += std::chrono::duration<double>(Clock::now() - m0).count();
+    state.ResumeTiming();
   }
   const double n = static_cast<double>(state.iterations());
   state.SetLabel(c->name);
@@ -202,6 +209,7 @@ void BM_CloneBuild(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(state.range(1));
   state.counters["cpu_seconds_per_build"] = cpu / n;
   state.counters["wall_seconds_per_build"] = wall / n;
+  state.counters["wall_seconds_first_matrix"] = matrix_wall / n;
   state.counters["load_average_1min"] = LoadAverage();
   state.counters["seconds_validation"] = summary.seconds_validation;
   state.counters["seconds_morph"] = summary.seconds_morph;

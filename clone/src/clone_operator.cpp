@@ -6,11 +6,14 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <functional>
 #include <future>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -297,67 +300,143 @@ CloneOperator::Matrix AssembleCloneMatrix(
       });
 }
 
-CloneOperator::Matrix AssembleCloneMatrix(
-    const MeshTopology& source_topology, const Vertices& source_positions,
-    const std::vector<SurfacePoint>& target_bindings,
-    const std::vector<Mat3>& transforms, const GradientStencil& stencil,
-    int num_threads, const std::vector<int>& source_labels,
-    const std::vector<int>& target_labels) {
-  const bool labelled =
-      !source_labels.empty() && target_labels.size() == target_bindings.size();
-  const int nt = static_cast<int>(target_bindings.size());
-  const int ns = source_topology.num_vertices();
-  const Triangles& tris = source_topology.triangles();
-  // Per target vertex, the 3×3 blocks by source vertex: corner k adds
-  // T_k times the scalar weights of b_k [m_k + ½ G_k (p − x_k)]
-  // (GradientCorrectedCornerWeights); blocks of one vertex are summed, then
-  // sorted by vertex.
+namespace {
+
+// The rows of the gradient-corrected operator, per target vertex: corner k
+// adds T_k times the scalar weights of b_k [m_k + ½ G_k (p − x_k)]
+// (GradientCorrectedCornerWeights); blocks of one source vertex are summed,
+// then sorted by vertex. Count() finds the same blocks from the scalar
+// weights alone (no 3×3 products, no block search), so the CSR skeleton
+// and the summary's non-zero count cost a fraction of the fill.
+class GradientRows {
+ public:
   struct Scratch {
     std::vector<std::pair<int, double>> corner;
     std::vector<std::pair<int, Mat3>> blocks;
+    std::vector<int> columns;
   };
-  auto rows = [&](int i, Scratch* sc) {
+
+  GradientRows(const MeshTopology& source_topology,
+               const Vertices& source_positions,
+               const std::vector<SurfacePoint>& target_bindings,
+               const std::vector<Mat3>& transforms,
+               const GradientStencil& stencil,
+               const std::vector<int>& source_labels,
+               const std::vector<int>& target_labels)
+      : tris_(source_topology.triangles()),
+        positions_(source_positions),
+        bindings_(target_bindings),
+        transforms_(transforms),
+        stencil_(stencil),
+        source_labels_(source_labels),
+        target_labels_(target_labels),
+        labelled_(!source_labels.empty() &&
+                  target_labels.size() == target_bindings.size()) {}
+
+  int num_target() const { return static_cast<int>(bindings_.size()); }
+
+  // The number of 3×3 blocks of target vertex i (what Blocks() returns).
+  int Count(int i, Scratch* sc) const {
+    sc->columns.clear();
+    ForEachCorner(i, sc, [&](int, int u, double w) {
+      if (w != 0.0) sc->columns.push_back(u);
+    });
+    std::sort(sc->columns.begin(), sc->columns.end());
+    return static_cast<int>(
+        std::unique(sc->columns.begin(), sc->columns.end()) -
+        sc->columns.begin());
+  }
+
+  // The blocks of target vertex i into sc->blocks, sorted by vertex.
+  int Blocks(int i, Scratch* sc) const {
     sc->blocks.clear();
-    const SurfacePoint& sp = target_bindings[i];
-    if (!sp.triangle.is_valid()) return 0;
+    ForEachCorner(i, sc, [&](int v, int u, double w) {
+      if (w == 0.0) return;
+      auto it = std::find_if(sc->blocks.begin(), sc->blocks.end(),
+                             [u](const auto& e) { return e.first == u; });
+      if (it == sc->blocks.end()) {
+        sc->blocks.emplace_back(u, w * transforms_[v]);
+      } else {
+        it->second += w * transforms_[v];
+      }
+    });
+    std::sort(sc->blocks.begin(), sc->blocks.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    return static_cast<int>(sc->blocks.size());
+  }
+
+ private:
+  // f(corner vertex v, column vertex u, scalar weight w) for every entry
+  // of every corner with b ≠ 0, in the order the fill sums them.
+  template <typename F>
+  void ForEachCorner(int i, Scratch* sc, F&& f) const {
+    const SurfacePoint& sp = bindings_[i];
+    if (!sp.triangle.is_valid()) return;
     Vec3 p = Vec3::Zero();
     for (int k = 0; k < 3; ++k) {
       p += sp.barycentric[k] *
-           source_positions.row(tris(sp.triangle.value(), k)).transpose();
+           positions_.row(tris_(sp.triangle.value(), k)).transpose();
     }
     for (int k = 0; k < 3; ++k) {
-      const int v = tris(sp.triangle.value(), k);
+      const int v = tris_(sp.triangle.value(), k);
       const double b = sp.barycentric[k];
       if (b == 0.0) continue;
       // A lip-labelled target vertex never reaches a source vertex of the
       // other lip (as its triangle does not): such a corner (a vertex
       // beside the other lip's region, near a mouth corner) has G = 0.
-      if (labelled && internal::CornerReachesOtherLip(
-                          stencil, v, source_labels, target_labels[i])) {
+      if (labelled_ && internal::CornerReachesOtherLip(
+                           stencil_, v, source_labels_, target_labels_[i])) {
         sc->corner.assign(1, {v, b});
       } else {
-        GradientCorrectedCornerWeights(stencil, source_positions, v, b, p,
+        GradientCorrectedCornerWeights(stencil_, positions_, v, b, p,
                                        &sc->corner);
       }
-      for (const auto& [u, w] : sc->corner) {
-        if (w == 0.0) continue;
-        auto it = std::find_if(sc->blocks.begin(), sc->blocks.end(),
-                               [u = u](const auto& e) { return e.first == u; });
-        if (it == sc->blocks.end()) {
-          sc->blocks.emplace_back(u, w * transforms[v]);
-        } else {
-          it->second += w * transforms[v];
-        }
-      }
+      for (const auto& [u, w] : sc->corner) f(v, u, w);
     }
-    std::sort(sc->blocks.begin(), sc->blocks.end(),
-              [](const auto& x, const auto& y) { return x.first < y.first; });
-    return static_cast<int>(sc->blocks.size());
-  };
-  return AssembleRowBlocks<Scratch>(
-      nt, ns, num_threads, rows,
-      [&](int i, Scratch* sc, int* inner, float* values, int n) {
-        rows(i, sc);
+  }
+
+  const Triangles& tris_;
+  const Vertices& positions_;
+  const std::vector<SurfacePoint>& bindings_;
+  const std::vector<Mat3>& transforms_;
+  const GradientStencil& stencil_;
+  const std::vector<int>& source_labels_;
+  const std::vector<int>& target_labels_;
+  const bool labelled_;
+};
+
+// Σ_i 9·Count(i): the operator's non-zeros without assembling it.
+std::size_t GradientNonZeros(const GradientRows& rows, int num_threads) {
+  std::atomic<std::size_t> total{0};
+  internal::ParallelChunks(rows.num_target(), num_threads, 1024,
+                           [&](int, int begin, int end) {
+                             GradientRows::Scratch sc;
+                             std::size_t n = 0;
+                             for (int i = begin; i < end; ++i)
+                               n += rows.Count(i, &sc);
+                             total += 9 * n;
+                           });
+  return total;
+}
+
+}  // namespace
+
+CloneOperator::Matrix AssembleCloneMatrix(
+    const MeshTopology& source_topology,
+    const Vertices& source_positions,
+    const std::vector<SurfacePoint>& target_bindings,
+    const std::vector<Mat3>& transforms,
+    const GradientStencil& stencil,
+    int num_threads,
+    const std::vector<int>& source_labels,
+    const std::vector<int>& target_labels) {
+  const GradientRows rows(source_topology, source_positions, target_bindings,
+                          transforms, stencil, source_labels, target_labels);
+  return AssembleRowBlocks<GradientRows::Scratch>(
+      rows.num_target(), source_topology.num_vertices(), num_threads,
+      [&](int i, GradientRows::Scratch* sc) { return rows.Count(i, sc); },
+      [&](int i, GradientRows::Scratch* sc, int* inner, float* values, int n) {
+        rows.Blocks(i, sc);
         for (int a = 0; a < 3; ++a) {
           int k = a * n;
           for (const auto& [v, block] : sc->blocks) {
@@ -368,6 +447,43 @@ CloneOperator::Matrix AssembleCloneMatrix(
           }
         }
       });
+}
+
+namespace internal {
+
+// The CSR matrix of a built gradient-corrected operator, assembled on the
+// first matrix() call (Apply runs the factored form and never needs it):
+// from the operator's own bindings, transforms and labels, the source
+// topology and the stencil kept here. Shared by copies of the operator
+// (their inputs are equal); call_once makes concurrent first calls safe.
+struct LazyMatrix {
+  MeshTopology source_topology;
+  GradientStencil stencil;
+  int num_threads = 0;
+  std::once_flag once;
+  CloneOperator::Matrix matrix;
+
+  const CloneOperator::Matrix& Get(const Vertices& source_positions,
+                                   const std::vector<SurfacePoint>& bindings,
+                                   const std::vector<Mat3>& transforms,
+                                   const std::vector<int>& source_labels,
+                                   const std::vector<int>& target_labels) {
+    std::call_once(once, [&] {
+      CloneOperator::Matrix m = AssembleCloneMatrix(
+          source_topology, source_positions, bindings, transforms, stencil,
+          num_threads, source_labels, target_labels);
+      matrix.swap(m);
+    });
+    return matrix;
+  }
+};
+
+}  // namespace internal
+
+const CloneOperator::Matrix& CloneOperator::matrix() const {
+  if (!lazy_matrix_) return matrix_;
+  return lazy_matrix_->Get(source_neutral_, bindings_, transforms_,
+                           source_labels_, target_labels_);
 }
 
 class CloneBuilder {
@@ -894,44 +1010,46 @@ class CloneBuilder {
 
   void Assemble() {
     const auto start = Clock::now();
-    // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
-    // tens of MB of fresh pages otherwise).
-    auto assemble = [&]() -> CloneOperator::Matrix {
-      if (o_.interpolation != MotionInterpolation::kGradientCorrected) {
-        return AssembleCloneMatrix(source_.topology, op_.bindings_,
-                                   op_.transforms_, o_.num_threads);
-      }
-      // Source lip labels keep every gradient on its own lip (the mesh's
-      // 1-ring already stops at an open slit and at duplicated lip lines;
-      // the labels also exclude a mouth corner touching both).
-      const GradientStencil stencil = ComputeGradientStencil(
-          source_.topology, source_.positions, o_.gradient,
-          op_.source_labels_);
-      for (int v = 0; v < stencil.num_vertices(); ++v) {
-        s_.gradient_fallback_vertices +=
-            stencil.offset[v + 1] == stencil.offset[v];
-      }
-      // The factored form Apply runs (gradient_apply.h); the matrix stays
-      // the reference (matrix(), Save) and the fallback of old files.
-      op_.gradient_ = std::make_shared<const internal::GradientApply>(
-          internal::MakeGradientFactors(
-              source_.topology, source_.positions, op_.bindings_,
-              op_.transforms_, stencil, op_.source_labels_,
-              op_.target_labels_));
-      return AssembleCloneMatrix(source_.topology, source_.positions,
-                                 op_.bindings_, op_.transforms_, stencil,
-                                 o_.num_threads, op_.source_labels_,
-                                 op_.target_labels_);
-    };
-    CloneOperator::Matrix m = assemble();
-    op_.matrix_.swap(m);
-    // The compact blocks are the linear operator's kernel; a factored
-    // gradient-corrected operator never uses them (its rows hold more than
-    // one triangle's blocks, so they would be built and then refused).
-    if (!op_.gradient_) op_.BuildCompact(o_.num_threads);
     op_.source_neutral_ = source_.positions;
     op_.target_neutral_ = target_.positions;
-    s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
+    if (o_.interpolation != MotionInterpolation::kGradientCorrected) {
+      // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
+      // tens of MB of fresh pages otherwise).
+      CloneOperator::Matrix m = AssembleCloneMatrix(
+          source_.topology, op_.bindings_, op_.transforms_, o_.num_threads);
+      op_.matrix_.swap(m);
+      op_.BuildCompact(o_.num_threads);
+      s_.nonzeros = static_cast<std::size_t>(op_.matrix_.nonZeros());
+      s_.seconds_assembly = Seconds(start);
+      return;
+    }
+    // Source lip labels keep every gradient on its own lip (the mesh's
+    // 1-ring already stops at an open slit and at duplicated lip lines;
+    // the labels also exclude a mouth corner touching both).
+    GradientStencil stencil = ComputeGradientStencil(
+        source_.topology, source_.positions, o_.gradient, op_.source_labels_);
+    for (int v = 0; v < stencil.num_vertices(); ++v) {
+      s_.gradient_fallback_vertices +=
+          stencil.offset[v + 1] == stencil.offset[v];
+    }
+    // The factored form Apply runs (gradient_apply.h). The CSR matrix (the
+    // reference: matrix(), Save) is assembled only when asked for: ≈ 0.2 s
+    // of a 100k-vertex build that Apply does not need. Its non-zeros are
+    // counted here from the scalar weights (a fraction of that).
+    op_.gradient_ = std::make_shared<const internal::GradientApply>(
+        internal::MakeGradientFactors(source_.topology, source_.positions,
+                                      op_.bindings_, op_.transforms_, stencil,
+                                      op_.source_labels_, op_.target_labels_));
+    s_.nonzeros =
+        GradientNonZeros(GradientRows(source_.topology, source_.positions,
+                                      op_.bindings_, op_.transforms_, stencil,
+                                      op_.source_labels_, op_.target_labels_),
+                         o_.num_threads);
+    auto lazy = std::make_shared<internal::LazyMatrix>();
+    lazy->source_topology = source_.topology;
+    lazy->stencil = std::move(stencil);
+    lazy->num_threads = o_.num_threads;
+    op_.lazy_matrix_ = std::move(lazy);
     s_.seconds_assembly = Seconds(start);
   }
 
@@ -1441,13 +1559,14 @@ void CloneOperator::Save(const std::filesystem::path& path) const {
   WriteFileAtomically(path, [&](std::ostream& os) {
     os.write(gradient_ ? kMagic2 : kMagic, sizeof(kMagic));
     const std::int32_t ns = num_source_vertices(), nt = num_target_vertices();
-    const std::int64_t nnz = matrix_.nonZeros();
+    const Matrix& m = matrix();  // assembles a built gradient operator's
+    const std::int64_t nnz = m.nonZeros();
     Put(os, ns);
     Put(os, nt);
     Put(os, nnz);
-    PutArray(os, matrix_.outerIndexPtr(), static_cast<std::size_t>(matrix_.rows()) + 1);
-    PutArray(os, matrix_.innerIndexPtr(), static_cast<std::size_t>(nnz));
-    PutArray(os, matrix_.valuePtr(), static_cast<std::size_t>(nnz));
+    PutArray(os, m.outerIndexPtr(), static_cast<std::size_t>(m.rows()) + 1);
+    PutArray(os, m.innerIndexPtr(), static_cast<std::size_t>(nnz));
+    PutArray(os, m.valuePtr(), static_cast<std::size_t>(nnz));
     PutArray(os, source_neutral_.data(), static_cast<std::size_t>(source_neutral_.size()));
     PutArray(os, target_neutral_.data(), static_cast<std::size_t>(target_neutral_.size()));
     if (gradient_) {

@@ -6,7 +6,10 @@
 #include "exclone/clone/motion_gradient.h"
 
 #include <cmath>
+#include <cstring>
+#include <map>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -330,6 +333,75 @@ TEST(GradientCorrectedOperator, RowsAreTheFormulaAndSurviveSaveAndLoad) {
       src.mesh, test::TestHeadLandmarks(src.mesh), src.mesh,
       test::TestHeadLandmarks(src.mesh), Corrected());
   EXPECT_TRUE(test::MatrixNear(self.ApplyMotion(m), m, 1e-5));
+}
+
+// Build leaves the gradient operator's CSR matrix to the first matrix()
+// call. It must be the same matrix as assembled directly, whose rows are
+// Σ_k b_k T_k times the scalar weights (GradientCorrectedCornerWeights,
+// summed per source vertex: the block count the summary's non-zeros come from);
+// copies taken before that call and concurrent first calls share it.
+TEST(GradientCorrectedOperator, MatrixOnDemandIsTheDirectAssembly) {
+  const test::TestHead src = test::MakeTestHead(18, 24, false);
+  const test::TestHead dst = test::MakeTestHead(23, 31, false, 0, 9, 9, 10);
+  const Eigen::Matrix3d L = Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  CloneSummary s;
+  const CloneOptions o = Corrected();
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh, L), o, &s);
+  const CloneOperator copy = op;  // before the matrix exists
+  const CloneOperator::Matrix* seen[2] = {nullptr, nullptr};
+  std::thread other([&] { seen[1] = &copy.matrix(); });
+  seen[0] = &op.matrix();
+  other.join();
+  EXPECT_EQ(seen[0], seen[1]);
+  const CloneOperator::Matrix& M = op.matrix();
+  EXPECT_EQ(static_cast<std::size_t>(M.nonZeros()), s.nonzeros);
+
+  const GradientStencil st = ComputeGradientStencil(
+      src.mesh.topology, src.mesh.positions, o.gradient, op.source_lip_labels());
+  const CloneOperator::Matrix direct = AssembleCloneMatrix(
+      src.mesh.topology, src.mesh.positions, op.target_bindings(), op.transforms(), st,
+      1, op.source_lip_labels(), op.target_lip_labels());
+  ASSERT_EQ(direct.nonZeros(), M.nonZeros());
+  ASSERT_EQ(0, std::memcmp(direct.outerIndexPtr(), M.outerIndexPtr(),
+                           sizeof(int) * (M.rows() + 1)));
+  ASSERT_EQ(0, std::memcmp(direct.innerIndexPtr(), M.innerIndexPtr(),
+                           sizeof(int) * M.nonZeros()));
+  ASSERT_EQ(0, std::memcmp(direct.valuePtr(), M.valuePtr(), sizeof(float) * M.nonZeros()));
+
+  const Triangles& tris = src.mesh.topology.triangles();
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const SurfacePoint& b = op.target_bindings()[i];
+    ASSERT_TRUE(b.triangle.is_valid());
+    std::map<int, Mat3> blocks;
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris(b.triangle.value(), k);
+      if (b.barycentric[k] == 0.0) continue;
+      std::vector<std::pair<int, double>> w;
+      Vec3 p = Vec3::Zero();
+      for (int q = 0; q < 3; ++q) {
+        p += b.barycentric[q] * src.mesh.positions.row(tris(b.triangle.value(), q)).transpose();
+      }
+      GradientCorrectedCornerWeights(st, src.mesh.positions, v, b.barycentric[k], p, &w);
+      for (const auto& [u, wu] : w) {
+        if (wu == 0.0) continue;
+        auto it = blocks.emplace(u, Mat3::Zero()).first;
+        it->second += wu * op.transforms()[v];
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      ASSERT_EQ(M.outerIndexPtr()[3 * i + a + 1] - M.outerIndexPtr()[3 * i + a],
+                3 * static_cast<int>(blocks.size()))
+          << "row " << 3 * i + a;
+      for (CloneOperator::Matrix::InnerIterator it(M, 3 * i + a); it; ++it) {
+        const auto blk = blocks.find(it.col() / 3);
+        ASSERT_NE(blk, blocks.end()) << "row " << 3 * i + a << " col " << it.col();
+        const double want = blk->second(a, it.col() % 3);
+        EXPECT_NEAR(it.value(), want, 1e-6 * std::max(1.0, std::abs(want)));
+      }
+    }
+  }
 }
 
 // Cross-tessellation of the same analytic head (T ≈ I): the motion cloned

@@ -36,6 +36,7 @@ namespace exclone::clone {
 
 namespace internal {
 class GradientApply;  // clone/src/gradient_apply.h
+struct LazyMatrix;    // clone/src/clone_operator.cpp
 }
 
 /// How each target vertex finds its source triangle (eq. 18).
@@ -238,7 +239,12 @@ class CloneOperator {
 
   int num_source_vertices() const { return static_cast<int>(source_neutral_.rows()); }
   int num_target_vertices() const { return static_cast<int>(target_neutral_.rows()); }
-  const Matrix& matrix() const { return matrix_; }
+  /// The operator as a sparse matrix (3·#target × 3·#source, float): the
+  /// reference the kernels are checked against and what Save writes. A
+  /// gradient-corrected operator from Build assembles it on the first call
+  /// (≈ 0.2 s at 100k target vertices; Apply never needs it); safe to call
+  /// from several threads at once, and shared by copies.
+  const Matrix& matrix() const;
   const Vertices& source_neutral() const { return source_neutral_; }
   const Vertices& target_neutral() const { return target_neutral_; }
 
@@ -377,6 +383,9 @@ class CloneOperator {
   /// kGradientCorrected: the factored form Apply uses (immutable, shared
   /// by copies).
   std::shared_ptr<const internal::GradientApply> gradient_;
+  /// A built gradient-corrected operator's matrix, assembled on first use
+  /// (matrix_ stays empty); null otherwise.
+  std::shared_ptr<internal::LazyMatrix> lazy_matrix_;
   Vertices source_neutral_, target_neutral_;
   std::vector<SurfacePoint> bindings_;
   std::vector<Mat3> transforms_;
