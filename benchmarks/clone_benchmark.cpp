@@ -329,7 +329,8 @@ struct Triad {
 };
 
 // Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product,
-// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2),
+// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2,
+// 3 = Apply with its AVX2 kernel, the fallback on CPUs without AVX-512F),
 // interpolation (0 = linear: the compact kernels; 1 = gradient-corrected:
 // the factored kernels).
 void BM_CloneApply(benchmark::State& state) {
@@ -344,10 +345,11 @@ void BM_CloneApply(benchmark::State& state) {
   }
   const bool csr = state.range(1) == 1;
   const clone::CloneOperator::Kernel kernel =
-      state.range(1) == 2 ? clone::CloneOperator::Kernel::kSse2
-                          : clone::CloneOperator::Kernel::kAuto;
+      state.range(1) == 2   ? clone::CloneOperator::Kernel::kSse2
+      : state.range(1) == 3 ? clone::CloneOperator::Kernel::kAvx2
+                            : clone::CloneOperator::Kernel::kAuto;
   if (!clone::CloneOperator::KernelAvailable(kernel)) {
-    state.SkipWithError("the SSE2 kernel is not available on this CPU/build");
+    state.SkipWithError("the requested kernel is not available on this CPU/build");
     return;
   }
   const auto& m = op->matrix();
@@ -384,6 +386,7 @@ void BM_CloneApply(benchmark::State& state) {
   best_triad = std::min(best_triad, best_triad_sse2);
   const char* kernel_name = csr                    ? " csr"
                             : state.range(1) == 2 ? " sse2"
+                            : state.range(1) == 3 ? " avx2"
                                                   : " auto";
   state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
                  (gradient ? " gradient" : " linear") + kernel_name);
@@ -404,7 +407,7 @@ BENCHMARK(BM_CloneApply)
     ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}})
     ->Args({1, 2, 0})
     ->Args({2, 2, 0})
-    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2}, {1}})
+    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2, 3}, {1}})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 

@@ -1412,6 +1412,8 @@ bool CloneOperator::KernelAvailable(Kernel kernel) {
       return true;
     case Kernel::kAvx2:
       return CpuHasAvx2();
+    case Kernel::kAvx512:
+      return CpuHasAvx2() && internal::GradientAvx512Available();
 #endif
     default:
       return false;
@@ -1435,9 +1437,13 @@ void CloneOperator::Apply(const float* source_motion, float* target_motion,
     Simd simd = Simd::kPortable;
 #ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
     if (kernel == Kernel::kAuto) {
-      kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
+      kernel = KernelAvailable(Kernel::kAvx512) ? Kernel::kAvx512
+               : CpuHasAvx2()                   ? Kernel::kAvx2
+                                                : Kernel::kSse2;
     }
-    if (kernel == Kernel::kAvx2 && internal::GradientAvx2Available()) {
+    if (kernel == Kernel::kAvx512) {
+      simd = Simd::kAvx512;
+    } else if (kernel == Kernel::kAvx2 && internal::GradientAvx2Available()) {
       simd = Simd::kAvx2;
     } else if (kernel == Kernel::kSse2 && internal::GradientSse2Available()) {
       simd = Simd::kSse2;
@@ -1458,7 +1464,7 @@ void CloneOperator::Apply(const float* source_motion, float* target_motion,
   const CompactBlock* blocks = compact_.data();
   const std::size_t nb = compact_.size();
 #ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
-  if (kernel == Kernel::kAuto) {
+  if (kernel == Kernel::kAuto || kernel == Kernel::kAvx512) {
     kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
   }
   if (kernel == Kernel::kAvx2) {

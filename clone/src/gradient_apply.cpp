@@ -452,14 +452,12 @@ TargetSumsAvx2(const TargetEntry& e,
   }
 }
 
-__attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
-                                               std::size_t nsb,
-                                               const Slot* slots,
-                                               const TargetEntry* te,
-                                               std::size_t nt,
-                                               const float* x,
-                                               float* scratch,
-                                               float* y) {
+// Pass 1 with AVX2 (also the AVX-512 kernel's).
+__attribute__((target("avx2"))) void SourcePassAvx2(const SourceBlock* sb,
+                                                    std::size_t nsb,
+                                                    const Slot* slots,
+                                                    const float* x,
+                                                    float* scratch) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
     float* rows = scratch + kRow * kL * b;
@@ -517,6 +515,17 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
       }
     }
   }
+}
+
+__attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
+                                               std::size_t nsb,
+                                               const Slot* slots,
+                                               const TargetEntry* te,
+                                               std::size_t nt,
+                                               const float* x,
+                                               float* scratch,
+                                               float* y) {
+  SourcePassAvx2(sb, nsb, slots, x, scratch);
   // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
   // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
   // 8) and are stored as 3 whole vectors.
@@ -546,9 +555,77 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
              i + 1 == nt, y + 3 * i);
   }
 }
+
+// Pass 2 with AVX-512F: a target vertex's whole scratch row (x, y, z rows
+// and the unused 4 floats) is one 16-wide load, times its corner's
+// (b, c_x, c_y, c_z) broadcast to the four 128-bit lanes; four vertices'
+// 16 products share one reduction of 4 shuffles and 3 adds (AVX2: 6
+// horizontal adds, 2 extracts and 6 shuffles), whose result one permute
+// turns into the 12 floats x y z of the four vertices, written by one
+// masked store (no store past the last vertex). Same products, same sums
+// in the same order as the other kernels: the same bits. (AVX-512F implies
+// FMA, and GCC would contract the multiply-adds: fp-contract=off.)
+#define EXCLONE_AVX512_KERNEL \
+  __attribute__((target("avx512f"), optimize("fp-contract=off")))
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
+TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
+  __m512 p = _mm512_setzero_ps();
+  for (int q = 0; q < 3; ++q) {
+    const __m512 w = _mm512_maskz_broadcast_f32x4(0xFFFF, _mm_load_ps(e.w[q]));
+    const __m512 t = _mm512_mul_ps(_mm512_load_ps(scratch + e.row[q]), w);
+    p = q == 0 ? t : _mm512_add_ps(p, t);
+  }
+  // Unbound: exactly 0 (whatever the motion at scratch row 0).
+  return _mm512_maskz_mov_ps(e.unbound ? 0 : 0xFFFF, p);
+}
+
+EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
+                                       std::size_t nsb,
+                                       const Slot* slots,
+                                       const TargetEntry* te,
+                                       std::size_t nt,
+                                       const float* x,
+                                       float* scratch,
+                                       float* y) {
+  SourcePassAvx2(sb, nsb, slots, x, scratch);
+  // Per 128-bit lane r (x, y, z, unused) of P_A..P_D: the products
+  // p0..p3 of row r. u = (A01, A23, B01, B23), v the same for C, D
+  // (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23).
+  const __m512i to_xyz =
+      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 0, 0, 0, 0);
+  for (std::size_t i = 0; i < nt; i += 4) {
+    const std::size_t n = std::min<std::size_t>(4, nt - i);
+    __m512 P[4];
+    for (std::size_t k = 0; k < 4; ++k) {
+      P[k] = k < n ? TargetProductsAvx512(te[i + k], scratch)
+                   : _mm512_setzero_ps();
+    }
+    const __m512 u =
+        _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
+                      _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
+    const __m512 v =
+        _mm512_add_ps(_mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(2, 0, 2, 0)),
+                      _mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(3, 1, 3, 1)));
+    const __m512 r =
+        _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
+                      _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
+    const __mmask16 m = static_cast<__mmask16>((1u << (3 * n)) - 1);
+    _mm512_mask_storeu_ps(y + 3 * i, m,
+                          _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r));
+  }
+}
 #endif
 
 }  // namespace
+
+bool GradientAvx512Available() {
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  static const bool has = __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
+}
 
 bool GradientAvx2Available() {
 #ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
@@ -576,6 +653,11 @@ void GradientApply::Apply(const float* x, float* y, Simd simd) const {
   float* scratch = rows.data()->v;
   const std::size_t nt = static_cast<std::size_t>(factors_.num_target);
 #ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  if (simd == Simd::kAvx512) {
+    ApplyAvx512(source_blocks_.data(), source_blocks_.size(), slots_.data(),
+                targets_.data(), nt, x, scratch, y);
+    return;
+  }
   if (simd == Simd::kAvx2) {
     ApplyAvx2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
               targets_.data(), nt, x, scratch, y);

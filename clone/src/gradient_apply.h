@@ -78,7 +78,7 @@ GradientFactors MakeGradientFactors(const MeshTopology& source_topology,
 /// (the scratch is per thread).
 class GradientApply {
  public:
-  enum class Simd { kAvx2, kSse2, kPortable };
+  enum class Simd { kAvx512, kAvx2, kSse2, kPortable };
   static constexpr int kLanes = 8;
 
   explicit GradientApply(GradientFactors factors);
@@ -138,6 +138,8 @@ class GradientApply {
 
 /// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).
 bool GradientAvx2Available();
+/// Whether this CPU runs the AVX-512F kernel (pass 1 AVX2, pass 2 AVX-512F).
+bool GradientAvx512Available();
 /// Whether this build has the SSE2 kernels.
 bool GradientSse2Available();
 

@@ -92,7 +92,7 @@ using Kernel = CloneOperator::Kernel;
 // Every kernel available here gives the same bits as `expected`.
 void ExpectKernelsAgree(const CloneOperator& op, const std::vector<float>& x,
                         const std::vector<float>& expected) {
-  for (Kernel k : {Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+  for (Kernel k : {Kernel::kAvx512, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
     if (!CloneOperator::KernelAvailable(k)) continue;
     std::vector<float> y(expected.size(), std::nanf(""));
     op.Apply(x.data(), y.data(), k);
@@ -378,7 +378,7 @@ TEST(CloneKernels, KernelsStayInsideTheMotionAndTheResult) {
   std::copy(motion.begin(), motion.end(), x.data());
   const std::vector<float> csr = CsrProduct(op.matrix(), motion);
   for (Kernel k :
-       {Kernel::kAuto, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+       {Kernel::kAuto, Kernel::kAvx512, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
     if (!CloneOperator::KernelAvailable(k)) continue;
     std::fill(y.data(), y.data() + csr.size(), std::nanf(""));
     op.Apply(x.data(), y.data(), k);
@@ -522,7 +522,7 @@ TEST(CloneKernels, FactoredKernelsStayInsideTheMotionAndTheResult) {
   const double scale = ref.cwiseAbs().maxCoeff();
   std::vector<float> first;
   for (Kernel k :
-       {Kernel::kAuto, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
+       {Kernel::kAuto, Kernel::kAvx512, Kernel::kAvx2, Kernel::kSse2, Kernel::kPortable}) {
     if (!CloneOperator::KernelAvailable(k)) continue;
     std::fill(y.data(), y.data() + 3 * nt, std::nanf(""));
     op.Apply(x.data(), y.data(), k);

@@ -466,7 +466,7 @@ TEST(GradientCorrectedOperator, LipsStaySeparatedOnAClosedMouth) {
       if (side(src, v) != moving) continue;
       for (int c = 0; c < 3; ++c) x[3 * v + c] = 0.3f + 0.1f * static_cast<float>((v + c) % 5);
     }
-    for (auto kernel : {CloneOperator::Kernel::kAvx2, CloneOperator::Kernel::kSse2,
+    for (auto kernel : {CloneOperator::Kernel::kAvx512, CloneOperator::Kernel::kAvx2, CloneOperator::Kernel::kSse2,
                         CloneOperator::Kernel::kPortable}) {
       if (!CloneOperator::KernelAvailable(kernel)) continue;
       std::vector<float> y(3 * static_cast<std::size_t>(dst.mesh.num_vertices()));

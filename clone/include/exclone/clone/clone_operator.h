@@ -270,10 +270,13 @@ class CloneOperator {
   /// The kernels of the compact and the factored layouts (each layout's
   /// kernels give the same bits).
   enum class Kernel {
-    kAuto,      ///< AVX2 if the CPU has it, else SSE2 (x86-64), else portable
+    kAuto,      ///< the best of the below this CPU has
     kAvx2,      ///< x86-64 with AVX2 (checked at run time)
     kSse2,      ///< x86-64 baseline
     kPortable,  ///< plain C++ loops (the compiler's vectorisation)
+    /// x86-64 with AVX-512F (checked at run time): the factored kernel's
+    /// target pass; the compact (linear) layout runs its AVX2 kernel.
+    kAvx512,
   };
   /// Whether `kernel` runs on this CPU and build.
   static bool KernelAvailable(Kernel kernel);
