@@ -575,8 +575,30 @@ TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
     const __m512 t = _mm512_mul_ps(_mm512_load_ps(scratch + e.row[q]), w);
     p = q == 0 ? t : _mm512_add_ps(p, t);
   }
-  // Unbound: exactly 0 (whatever the motion at scratch row 0).
-  return _mm512_maskz_mov_ps(e.unbound ? 0 : 0xFFFF, p);
+  // Unbound: exactly 0 (whatever the motion at scratch row 0); the mask is
+  // 0xFFFF − 0xFFFF·unbound without a branch.
+  return _mm512_maskz_mov_ps(
+      _cvtu32_mask16(0xFFFFu & static_cast<unsigned>(e.unbound - 1)), p);
+}
+
+// Per 128-bit lane r (x, y, z, unused) of P_A..P_D: the products
+// p0..p3 of row r. u = (A01, A23, B01, B23), v the same for C, D
+// (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23), and
+// the permute to x y z of A, B, C, D (12 floats, then 4 of no use).
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
+SumsXyzAvx512(const __m512 P[4]) {
+  const __m512i to_xyz =
+      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 0, 0, 0, 0);
+  const __m512 u =
+      _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
+  const __m512 v =
+      _mm512_add_ps(_mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(3, 1, 3, 1)));
+  const __m512 r =
+      _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
+  return _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r);
 }
 
 EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
@@ -588,30 +610,30 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
                                        float* scratch,
                                        float* y) {
   SourcePassAvx2(sb, nsb, slots, x, scratch);
-  // Per 128-bit lane r (x, y, z, unused) of P_A..P_D: the products
-  // p0..p3 of row r. u = (A01, A23, B01, B23), v the same for C, D
-  // (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23).
-  const __m512i to_xyz =
-      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 0, 0, 0, 0);
-  for (std::size_t i = 0; i < nt; i += 4) {
-    const std::size_t n = std::min<std::size_t>(4, nt - i);
+  std::size_t i = 0;
+  // Whole groups of 4 with a plain 16-float store while at least 2
+  // vertices follow (its last 4 floats land on the next group's first,
+  // rewritten next); masked stores (slow on some CPUs) only at the end.
+  for (; i + 4 <= nt; i += 4) {
+    __m512 P[4];
+    for (int k = 0; k < 4; ++k) P[k] = TargetProductsAvx512(te[i + k], scratch);
+    const __m512 r = SumsXyzAvx512(P);
+    if (i + 6 <= nt) {
+      _mm512_storeu_ps(y + 3 * i, r);
+    } else {
+      _mm512_mask_storeu_ps(y + 3 * i, 0x0FFF, r);
+    }
+  }
+  if (i < nt) {
+    const std::size_t n = nt - i;
     __m512 P[4];
     for (std::size_t k = 0; k < 4; ++k) {
       P[k] = k < n ? TargetProductsAvx512(te[i + k], scratch)
                    : _mm512_setzero_ps();
     }
-    const __m512 u =
-        _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
-                      _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
-    const __m512 v =
-        _mm512_add_ps(_mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(2, 0, 2, 0)),
-                      _mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(3, 1, 3, 1)));
-    const __m512 r =
-        _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
-                      _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
-    const __mmask16 m = static_cast<__mmask16>((1u << (3 * n)) - 1);
-    _mm512_mask_storeu_ps(y + 3 * i, m,
-                          _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r));
+    _mm512_mask_storeu_ps(y + 3 * i,
+                          static_cast<__mmask16>((1u << (3 * n)) - 1),
+                          SumsXyzAvx512(P));
   }
 }
 #endif
