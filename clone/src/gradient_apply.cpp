@@ -565,8 +565,14 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
 // masked store (no store past the last vertex). Same products, same sums
 // in the same order as the other kernels: the same bits. (AVX-512F implies
 // FMA, and GCC would contract the multiply-adds: fp-contract=off.)
+#if defined(__clang__)
+// Clang contracts only within one source expression (fp-contract=on), never
+// across the separate intrinsics here; it has no optimize attribute.
+#define EXCLONE_AVX512_KERNEL __attribute__((target("avx512f")))
+#else
 #define EXCLONE_AVX512_KERNEL \
   __attribute__((target("avx512f"), optimize("fp-contract=off")))
+#endif
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
 TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
   __m512 p = _mm512_setzero_ps();

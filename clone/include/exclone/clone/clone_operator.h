@@ -201,6 +201,8 @@ struct CloneSummary {
   int lip_propagation_rings = 0;
   int lip_contact_vertices = 0;  ///< target vertices the lip contact moves
   MotionAdjustmentSummary adjustment;
+  /// Non-zeros of matrix() (counted without assembling it for a
+  /// gradient-corrected operator, whose matrix is made on demand).
   std::size_t nonzeros = 0;
   /// kGradientCorrected: source vertices without a gradient (G = 0).
   int gradient_fallback_vertices = 0;
@@ -317,7 +319,9 @@ class CloneOperator {
   /// "EXCLONEOP2" when the operator has a factored gradient-corrected form),
   /// sizes, the CSR matrix (float), both neutrals (double), then the
   /// factored form (tag "GRAD", version 2 only) and the lip contact section
-  /// if there is one (tag "LIPC"; files without it still load).
+  /// if there is one (tag "LIPC"; files without it still load). A built
+  /// gradient-corrected operator assembles its matrix here if matrix() has
+  /// not yet.
   void Save(const std::filesystem::path& path) const;
   /// Reads versions 1 and 2. A version-1 file of a gradient-corrected
   /// operator loads without its factored form (Apply then runs the CSR
