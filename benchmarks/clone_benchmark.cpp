@@ -185,15 +185,22 @@ void BM_CloneBuild(benchmark::State& state) {
   const clone::CloneOptions options =
       Options(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   clone::CloneSummary summary;
-  double cpu = 0, wall = 0;
+  double cpu = 0, wall = 0, matrix_wall = 0;
   for (auto _ : state) {
     const double c0 = ProcessCpuSeconds();
     const auto w0 = Clock::now();
     auto op = clone::CloneOperator::Build(source, c->source_landmarks, c->target,
                                           c->target_landmarks, options, &summary);
-    benchmark::DoNotOptimize(op.matrix().nonZeros());
+    benchmark::DoNotOptimize(op.num_target_vertices());
     wall += std::chrono::duration<double>(Clock::now() - w0).count();
     cpu += ProcessCpuSeconds() - c0;
+    // A gradient-corrected operator assembles its CSR matrix on the first
+    // matrix() call (Apply does not need it): timed apart, outside the build.
+    state.PauseTiming();
+    const auto m0 = Clock::now();
+    benchmark::DoNotOptimize(op.matrix().nonZeros());
+    matrix_wall += std::chrono::duration<double>(Clock::now() - m0).count();
+    state.ResumeTiming();
   }
   const double n = static_cast<double>(state.iterations());
   state.SetLabel(c->name);
@@ -202,6 +209,7 @@ void BM_CloneBuild(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(state.range(1));
   state.counters["cpu_seconds_per_build"] = cpu / n;
   state.counters["wall_seconds_per_build"] = wall / n;
+  state.counters["wall_seconds_first_matrix"] = matrix_wall / n;
   state.counters["load_average_1min"] = LoadAverage();
   state.counters["seconds_validation"] = summary.seconds_validation;
   state.counters["seconds_morph"] = summary.seconds_morph;
@@ -321,7 +329,8 @@ struct Triad {
 };
 
 // Args: case, kernel (0 = CloneOperator::Apply, 1 = Eigen CSR product,
-// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2),
+// 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2,
+// 3 = Apply with its AVX2 kernel, the fallback on CPUs without AVX-512F),
 // interpolation (0 = linear: the compact kernels; 1 = gradient-corrected:
 // the factored kernels).
 void BM_CloneApply(benchmark::State& state) {
@@ -336,10 +345,11 @@ void BM_CloneApply(benchmark::State& state) {
   }
   const bool csr = state.range(1) == 1;
   const clone::CloneOperator::Kernel kernel =
-      state.range(1) == 2 ? clone::CloneOperator::Kernel::kSse2
-                          : clone::CloneOperator::Kernel::kAuto;
+      state.range(1) == 2   ? clone::CloneOperator::Kernel::kSse2
+      : state.range(1) == 3 ? clone::CloneOperator::Kernel::kAvx2
+                            : clone::CloneOperator::Kernel::kAuto;
   if (!clone::CloneOperator::KernelAvailable(kernel)) {
-    state.SkipWithError("the SSE2 kernel is not available on this CPU/build");
+    state.SkipWithError("the requested kernel is not available on this CPU/build");
     return;
   }
   const auto& m = op->matrix();
@@ -376,6 +386,7 @@ void BM_CloneApply(benchmark::State& state) {
   best_triad = std::min(best_triad, best_triad_sse2);
   const char* kernel_name = csr                    ? " csr"
                             : state.range(1) == 2 ? " sse2"
+                            : state.range(1) == 3 ? " avx2"
                                                   : " auto";
   state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
                  (gradient ? " gradient" : " linear") + kernel_name);
@@ -396,7 +407,7 @@ BENCHMARK(BM_CloneApply)
     ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}})
     ->Args({1, 2, 0})
     ->Args({2, 2, 0})
-    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2}, {1}})
+    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2, 3}, {1}})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 

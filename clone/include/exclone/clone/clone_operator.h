@@ -36,6 +36,7 @@ namespace exclone::clone {
 
 namespace internal {
 class GradientApply;  // clone/src/gradient_apply.h
+struct LazyMatrix;    // clone/src/clone_operator.cpp
 }
 
 /// How each target vertex finds its source triangle (eq. 18).
@@ -200,6 +201,8 @@ struct CloneSummary {
   int lip_propagation_rings = 0;
   int lip_contact_vertices = 0;  ///< target vertices the lip contact moves
   MotionAdjustmentSummary adjustment;
+  /// Non-zeros of matrix() (counted without assembling it for a
+  /// gradient-corrected operator, whose matrix is made on demand).
   std::size_t nonzeros = 0;
   /// kGradientCorrected: source vertices without a gradient (G = 0).
   int gradient_fallback_vertices = 0;
@@ -238,7 +241,12 @@ class CloneOperator {
 
   int num_source_vertices() const { return static_cast<int>(source_neutral_.rows()); }
   int num_target_vertices() const { return static_cast<int>(target_neutral_.rows()); }
-  const Matrix& matrix() const { return matrix_; }
+  /// The operator as a sparse matrix (3·#target × 3·#source, float): the
+  /// reference the kernels are checked against and what Save writes. A
+  /// gradient-corrected operator from Build assembles it on the first call
+  /// (≈ 0.2 s at 100k target vertices; Apply never needs it); safe to call
+  /// from several threads at once, and shared by copies.
+  const Matrix& matrix() const;
   const Vertices& source_neutral() const { return source_neutral_; }
   const Vertices& target_neutral() const { return target_neutral_; }
 
@@ -264,10 +272,13 @@ class CloneOperator {
   /// The kernels of the compact and the factored layouts (each layout's
   /// kernels give the same bits).
   enum class Kernel {
-    kAuto,      ///< AVX2 if the CPU has it, else SSE2 (x86-64), else portable
+    kAuto,      ///< the best of the below this CPU has
     kAvx2,      ///< x86-64 with AVX2 (checked at run time)
     kSse2,      ///< x86-64 baseline
     kPortable,  ///< plain C++ loops (the compiler's vectorisation)
+    /// x86-64 with AVX-512F (checked at run time): the factored kernel's
+    /// target pass; the compact (linear) layout runs its AVX2 kernel.
+    kAvx512,
   };
   /// Whether `kernel` runs on this CPU and build.
   static bool KernelAvailable(Kernel kernel);
@@ -308,7 +319,9 @@ class CloneOperator {
   /// "EXCLONEOP2" when the operator has a factored gradient-corrected form),
   /// sizes, the CSR matrix (float), both neutrals (double), then the
   /// factored form (tag "GRAD", version 2 only) and the lip contact section
-  /// if there is one (tag "LIPC"; files without it still load).
+  /// if there is one (tag "LIPC"; files without it still load). A built
+  /// gradient-corrected operator assembles its matrix here if matrix() has
+  /// not yet.
   void Save(const std::filesystem::path& path) const;
   /// Reads versions 1 and 2. A version-1 file of a gradient-corrected
   /// operator loads without its factored form (Apply then runs the CSR
@@ -377,6 +390,9 @@ class CloneOperator {
   /// kGradientCorrected: the factored form Apply uses (immutable, shared
   /// by copies).
   std::shared_ptr<const internal::GradientApply> gradient_;
+  /// A built gradient-corrected operator's matrix, assembled on first use
+  /// (matrix_ stays empty); null otherwise.
+  std::shared_ptr<internal::LazyMatrix> lazy_matrix_;
   Vertices source_neutral_, target_neutral_;
   std::vector<SurfacePoint> bindings_;
   std::vector<Mat3> transforms_;
