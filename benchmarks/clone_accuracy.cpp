@@ -29,6 +29,7 @@
 #include "exclone/clone/evaluate.h"
 #include "exclone/clone/landmark_search.h"
 #include "exclone/clone/motion_gradient.h"
+#include "exclone/core/aabb_tree.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 #include "ict_facts.h"
@@ -157,6 +158,43 @@ std::vector<clone::ExpressionError> InterpolationFloor(
   return errors;
 }
 
+// Case 3: eq. 20 of the source deltas interpolated at the true binding
+// (binding.tsv, i.e. where each target vertex really lies on the source):
+// the true point's closest point on the source's own triangulation, then
+// linear or gradient-corrected interpolation there (T = I). What any
+// interpolation on the source mesh costs with a perfect correspondence.
+std::vector<clone::ExpressionError> TrueBindingFloor(
+    const Case& c, bool gradient_corrected) {
+  const clone::GradientStencil stencil =
+      gradient_corrected
+          ? clone::ComputeGradientStencil(c.source.topology, c.source.positions)
+          : clone::GradientStencil{};
+  const AabbTree tree(c.source.topology, c.source.positions);
+  const Triangles& tris = c.source.topology.triangles();
+  std::vector<std::vector<std::pair<int, double>>> w(c.target.num_vertices());
+  for (int v = 0; v < c.target.num_vertices(); ++v) {
+    const auto hit = tree.ClosestPoint(c.true_source_point.row(v).transpose());
+    const int t = hit->triangle.value();
+    if (gradient_corrected) {
+      clone::GradientCorrectedWeights(stencil, c.source.positions,
+                                      {tris(t, 0), tris(t, 1), tris(t, 2)},
+                                      hit->barycentric, &w[v]);
+    } else {
+      for (int k = 0; k < 3; ++k) w[v].emplace_back(tris(t, k), hit->barycentric[k]);
+    }
+  }
+  std::vector<clone::ExpressionError> errors;
+  for (std::size_t e = 0; e < c.expressions.size(); ++e) {
+    Vertices result = c.target.positions;
+    for (int v = 0; v < c.target.num_vertices(); ++v) {
+      for (const auto& [u, x] : w[v]) result.row(v) += x * c.source_deltas[e].row(u);
+    }
+    errors.push_back(clone::EvaluateExpression(c.target.positions, c.reference[e],
+                                               result, {}, c.expressions[e]));
+  }
+  return errors;
+}
+
 Case IctCase(int which) {
   const fs::path d = DataDir();
   const fs::path ict = d / "faces/ict_facekit";
@@ -200,6 +238,10 @@ Case IctCase(int which) {
     c.true_source_point.row(t) = w0 * c.source.positions.row(v0) +
                                  w1 * c.source.positions.row(v1) +
                                  w2 * c.source.positions.row(v2);
+  }
+  if (which == 3) {
+    c.interpolation_floor = TrueBindingFloor(c, false);
+    c.gradient_floor = TrueBindingFloor(c, true);
   }
   return c;
 }
@@ -278,6 +320,11 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "icp_samples") o.icp_samples = static_cast<int>(x);
   else if (k == "icp_lambda_start") o.icp_lambda_start = x;
   else if (k == "icp_lambda_end") o.icp_lambda_end = x;
+  else if (k == "dense") o.dense.iterations = static_cast<int>(x);
+  else if (k == "dense_start") o.dense.stiffness_start = x;
+  else if (k == "dense_end") o.dense.stiffness_end = x;
+  else if (k == "dense_distance") o.dense.max_distance_ratio = x;
+  else if (k == "dense_angle") o.dense.max_normal_angle_degrees = x;
   else if (k == "gradient_boundary") o.gradient.boundary_vertices = b;
   else if (k == "gradient_min_ratio") o.gradient.min_eigenvalue_ratio = x;
   else if (k == "interpolation") {
@@ -312,6 +359,8 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   r["lips"] = s.source_lips + "/" + s.target_lips;
   r["boundary"] = {s.num_boundary_loops, s.num_boundary_correspondences};
   r["nonzeros"] = s.nonzeros;
+  r["dense"] = {s.dense.iterations, s.dense.rejected, s.dense.mean_distance_before,
+                s.dense.mean_distance_after};
   r["gradient_fallback_vertices"] = s.gradient_fallback_vertices;
   r["morph_lambda"] = {s.lambda.x(), s.lambda.y(), s.lambda.z()};
   r["morph_gcv"] = {s.gcv.x(), s.gcv.y(), s.gcv.z()};
@@ -343,6 +392,7 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
     // Where each target vertex is bound on the source (eq. 18) vs the truth.
     const Triangles& t = c.source.topology.triangles();
     std::vector<double> d(c.target.num_vertices());
+    Vertices bound(c.target.num_vertices(), 3);
     double sum = 0;
     for (int i = 0; i < c.target.num_vertices(); ++i) {
       const SurfacePoint& sp = op.target_bindings()[i];
@@ -352,6 +402,7 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
              c.source.positions.row(t(sp.triangle.value(), k)).transpose();
       }
       d[i] = (p - c.true_source_point.row(i).transpose()).norm();
+      bound.row(i) = p.transpose();
       sum += d[i];
     }
     if (const char* dump = std::getenv("CLONE_ACCURACY_DUMP")) {
@@ -368,6 +419,22 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
           out << " " << m.norm() << " " << (res - m).norm();
         }
         out << "\n";
+      }
+      // Per target vertex: the bound source point and the true one.
+      // Then where the deformed source has the bound and the true point.
+      std::ofstream b(std::string(dump) + ".bind");
+      const AabbTree tree(c.source.topology, c.source.positions);
+      const Vertices& ds = op.deformed_source();
+      for (int i = 0; i < c.target.num_vertices(); ++i) {
+        const SurfacePoint& sp = op.target_bindings()[i];
+        const auto hit = tree.ClosestPoint(c.true_source_point.row(i).transpose());
+        Vec3 q = Vec3::Zero(), r = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          q += sp.barycentric[k] * ds.row(t(sp.triangle.value(), k)).transpose();
+          r += hit->barycentric[k] * ds.row(t(hit->triangle.value(), k)).transpose();
+        }
+        b << bound.row(i) << " " << c.true_source_point.row(i) << " "
+          << q.transpose() << " " << r.transpose() << "\n";
       }
     }
     std::vector<double> sorted = d;

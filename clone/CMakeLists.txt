@@ -9,6 +9,7 @@ exclone_add_library(NAME clone
     src/motion_adjustment.cpp
     src/lip_contact_line.cpp
     src/boundary_correspondence.cpp
+    src/dense_refinement.cpp
     src/motion_gradient.cpp
     src/gradient_apply.cpp
     src/clone_operator.cpp

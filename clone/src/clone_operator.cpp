@@ -122,6 +122,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "icp_lambda_start and icp_lambda_end must be finite and > 0";
     return false;
   }
+  if (!dense.Check(&w)) {
+    if (why) *why = "dense: " + w;
+    return false;
+  }
   if (lip_point_stride < 1) {
     if (why) *why = "lip_point_stride must be >= 1";
     return false;
@@ -433,7 +437,7 @@ class CloneBuilder {
   // the main thread needs it soonest (after the lips and landmark morph).
   void RunTargetJobs() {
     try {
-      if (o_.icp_iterations > 0) {
+      if (o_.icp_iterations > 0 || o_.dense.iterations > 0) {
         icp_tree_.emplace(target_.topology, target_.positions);
       }
       icp_tree_ready_.set_value();
@@ -598,7 +602,25 @@ class CloneBuilder {
     if (!morphed_.allFinite()) {
       throw SolverError("RBF morph produced non-finite positions");
     }
+    if (o_.dense.iterations > 0) RefineDense();
     s_.seconds_morph = Seconds(start);
+  }
+
+  // Each morphed source vertex pulled onto the target, smoothly
+  // (dense_refinement.h); the lip lines paired by eq. 19 stay.
+  void RefineDense() {
+    std::vector<char> fixed;
+    const LipLines& sl = op_.source_lips_;
+    if (sl.found() && op_.target_lips_.found() && o_.lip_points_in_morph) {
+      fixed.assign(source_.num_vertices(), 0);
+      for (int v : sl.upper) fixed[v] = 1;
+      for (int v : sl.lower) fixed[v] = 1;
+    }
+    icp_tree_ready_future_.get();
+    morphed_ = RefineDeformedSource(
+        source_.topology, morphed_, target_.topology, *icp_tree_,
+        VertexNormals(target_.topology, target_.positions), fixed, o_.dense,
+        &s_.dense);
   }
 
   // Points along matched boundary loops (neck cut, eye openings, an open

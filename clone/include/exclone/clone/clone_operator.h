@@ -24,6 +24,7 @@
 
 #include "exclone/clone/boundary_correspondence.h"
 #include "exclone/clone/cylindrical_projection.h"
+#include "exclone/clone/dense_refinement.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/lip_contact_line.h"
 #include "exclone/clone/motion_adjustment.h"
@@ -145,6 +146,11 @@ struct CloneOptions {
   /// tangential noise). Both 1: every iteration at the GCV λ.
   double icp_lambda_start = 1e7;
   double icp_lambda_end = 10.0;
+  /// Dense refinement of the morphed source onto the target before the
+  /// binding (dense_refinement.h: one smooth displacement per source
+  /// vertex; lip-line vertices paired by eq. 19 keep their place). Not in
+  /// the paper.
+  DenseRefinementOptions dense;
   /// Landmark names that give the mouth corners (subject's right, left);
   /// used to find an open mouth slit and to order the lip lines.
   std::string lip_corner_right = "mouth_corner_right";
@@ -200,6 +206,7 @@ struct CloneSummary {
   int lip_propagation_rings = 0;
   int lip_contact_vertices = 0;  ///< target vertices the lip contact moves
   MotionAdjustmentSummary adjustment;
+  DenseRefinementSummary dense;
   std::size_t nonzeros = 0;
   /// kGradientCorrected: source vertices without a gradient (G = 0).
   int gradient_fallback_vertices = 0;
