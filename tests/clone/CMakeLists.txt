@@ -6,6 +6,7 @@ exclone_add_test(NAME clone
     clone_operator_test.cpp
     clone_kernels_test.cpp
     motion_gradient_test.cpp
+    dense_refinement_test.cpp
     evaluate_test.cpp
     ict_clone_test.cpp
     clone_job_test.cpp

@@ -1,0 +1,117 @@
+// Dense refinement of the deformed source (dense_refinement.h) on a plane,
+// where the answer is known: a deformed copy offset along the normal lands
+// on the target (the offset is a constant displacement, free under the
+// membrane), fixed vertices stay, far vertices are rejected.
+#include "exclone/clone/dense_refinement.h"
+
+#include <gtest/gtest.h>
+
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+
+namespace exclone::clone {
+namespace {
+
+// n×n squares on [0, 1]² (z = 0), each split along one diagonal.
+Mesh Grid(int n) {
+  Mesh m;
+  m.positions.resize((n + 1) * (n + 1), 3);
+  for (int i = 0; i <= n; ++i) {
+    for (int j = 0; j <= n; ++j) {
+      m.positions.row(i * (n + 1) + j) =
+          Eigen::RowVector3d(static_cast<double>(j) / n, static_cast<double>(i) / n, 0.0);
+    }
+  }
+  Triangles t(2 * n * n, 3);
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
+      t.row(k++) << a, b, d;
+      t.row(k++) << a, d, c;
+    }
+  }
+  m.topology = MeshTopology::FromTriangles(m.num_vertices(), t);
+  return m;
+}
+
+struct Plane {
+  Mesh target = Grid(10);
+  AabbTree tree{target.topology, target.positions};
+  Vertices normals = VertexNormals(target.topology, target.positions);
+};
+
+TEST(DenseRefinement, OffsetCopyLandsOnThePlane) {
+  const Plane p;
+  const Mesh source = Grid(7);  // another tessellation of the same square
+  Vertices deformed = source.positions;
+  deformed.col(2).array() += 0.05;
+  DenseRefinementOptions o;
+  o.iterations = 3;
+  DenseRefinementSummary s;
+  const Vertices out = RefineDeformedSource(source.topology, deformed, p.target.topology,
+                                            p.tree, p.normals, {}, o, &s);
+  // Every closest point is straight below: the goal is a constant
+  // displacement, which the membrane does not resist (only the 1e-6 anchor).
+  EXPECT_LT(out.col(2).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((out.leftCols(2) - deformed.leftCols(2)).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(s.iterations, 3);
+  EXPECT_EQ(s.rejected, 0);
+  EXPECT_NEAR(s.mean_distance_before, 0.05, 1e-12);
+  EXPECT_LT(s.mean_distance_after, 1e-6);
+}
+
+TEST(DenseRefinement, FixedVerticesAndZeroIterationsKeepThePositions) {
+  const Plane p;
+  const Mesh source = Grid(5);
+  Vertices deformed = source.positions;
+  deformed.col(2).array() += 0.02;
+  DenseRefinementOptions o;
+  const Vertices same = RefineDeformedSource(source.topology, deformed, p.target.topology,
+                                             p.tree, p.normals, {}, o);
+  EXPECT_EQ(same, deformed);  // iterations = 0: off
+  o.iterations = 2;
+  const std::vector<char> all(source.num_vertices(), 1);
+  const Vertices kept = RefineDeformedSource(source.topology, deformed, p.target.topology,
+                                             p.tree, p.normals, all, o);
+  EXPECT_LT((kept - deformed).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(DenseRefinement, FarVertexIsLeftToTheMembrane) {
+  const Plane p;
+  const Mesh source = Grid(6);
+  Vertices deformed = source.positions;
+  deformed.col(2).array() += 0.01;
+  const int spike = 3 * 7 + 3;  // an interior vertex
+  deformed(spike, 2) = 0.06;    // 6 × the median distance, normals < 30° off
+  DenseRefinementOptions o;
+  o.iterations = 1;
+  DenseRefinementSummary s;
+  const Vertices out = RefineDeformedSource(source.topology, deformed, p.target.topology,
+                                            p.tree, p.normals, {}, o, &s);
+  EXPECT_EQ(s.rejected, 1);
+  // Its displacement is its neighbours' (−0.01): the membrane carries it.
+  EXPECT_NEAR(out(spike, 2), 0.06 - 0.01, 1e-4);
+}
+
+TEST(DenseRefinement, BadOptionsAndSizesThrow) {
+  const Plane p;
+  DenseRefinementOptions o;
+  o.iterations = -1;
+  std::string why;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_FALSE(why.empty());
+  EXPECT_THROW(RefineDeformedSource(p.target.topology, p.target.positions, p.target.topology,
+                                    p.tree, p.normals, {}, o),
+               InvalidInputError);
+  o.iterations = 1;
+  o.stiffness_end = 0;
+  EXPECT_FALSE(o.Check());
+  o.stiffness_end = 1;
+  EXPECT_THROW(RefineDeformedSource(p.target.topology, p.target.positions.topRows(3),
+                                    p.target.topology, p.tree, p.normals, {}, o),
+               InvalidInputError);
+}
+
+}  // namespace
+}  // namespace exclone::clone
