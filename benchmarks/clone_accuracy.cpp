@@ -420,8 +420,11 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
         }
         out << "\n";
       }
-      // Per target vertex: the bound source point and the true one.
-      // Then where the deformed source has the bound and the true point.
+      // <dump>.deformed: the deformed source (#V_source rows of xyz).
+      std::ofstream dsf(std::string(dump) + ".deformed");
+      dsf << op.deformed_source() << "\n";
+      // <dump>.bind, per target vertex: the bound source point and the
+      // true one (source neutral), then where the deformed source has them.
       std::ofstream b(std::string(dump) + ".bind");
       const AabbTree tree(c.source.topology, c.source.positions);
       const Vertices& ds = op.deformed_source();
