@@ -323,7 +323,8 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "dense") o.dense.iterations = static_cast<int>(x);
   else if (k == "dense_start") o.dense.stiffness_start = x;
   else if (k == "dense_end") o.dense.stiffness_end = x;
-  else if (k == "dense_distance") o.dense.max_distance_ratio = x;
+  else if (k == "dense_distance") o.dense.max_distance = x;
+  else if (k == "dense_plane") o.dense.point_to_plane = b;
   else if (k == "dense_angle") o.dense.max_normal_angle_degrees = x;
   else if (k == "gradient_boundary") o.gradient.boundary_vertices = b;
   else if (k == "gradient_min_ratio") o.gradient.min_eigenvalue_ratio = x;

@@ -88,6 +88,12 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.dense.stiffness_start = std::atof(v.c_str());
   } else if (k == "dense_end") {
     o.dense.stiffness_end = std::atof(v.c_str());
+  } else if (k == "dense_distance") {
+    o.dense.max_distance = std::atof(v.c_str());
+  } else if (k == "dense_plane") {
+    o.dense.point_to_plane = b;
+  } else if (k == "dense_angle") {
+    o.dense.max_normal_angle_degrees = std::atof(v.c_str());
   } else if (k == "estimator") {
     o.estimator = v == "jacobian" ? clone::AdjustmentEstimator::kMorphJacobian
                   : v == "paper"  ? clone::AdjustmentEstimator::kFramesAndBoxes
@@ -192,6 +198,19 @@ json RunTarget(const Mesh& source, const std::vector<Vertices>& motions,
     json e;
     e["flipped"] = clone::CountFlippedTriangles(t.mesh.topology,
                                                 t.mesh.positions, moved);
+    if (std::getenv("CLONE_TARGETS_FLIPS")) {
+      // The centroids (neutral) of the flipped triangles, on stderr.
+      const Triangles& tt = t.mesh.topology.triangles();
+      for (int f = 0; f < tt.rows(); ++f) {
+        const Vec3 a = t.mesh.positions.row(tt(f, 0)), b = t.mesh.positions.row(tt(f, 1)),
+                   c = t.mesh.positions.row(tt(f, 2));
+        const Vec3 a2 = moved.row(tt(f, 0)), b2 = moved.row(tt(f, 1)), c2 = moved.row(tt(f, 2));
+        if ((b - a).cross(c - a).dot((b2 - a2).cross(c2 - a2)) < 0) {
+          std::cerr << t.name << " " << motion_names[i] << " flipped at "
+                    << ((a + b + c) / 3).transpose() << "\n";
+        }
+      }
+    }
     const clone::LipSeparation g =
         clone::MeasureLipSeparation(moved, op.target_lips());
     if (g.valid) {

@@ -617,9 +617,11 @@ class CloneBuilder {
       for (int v : sl.lower) fixed[v] = 1;
     }
     icp_tree_ready_future_.get();
+    DenseRefinementOptions o = o_.dense;
+    o.num_threads = o_.num_threads;
     morphed_ = RefineDeformedSource(
         source_.topology, morphed_, target_.topology, *icp_tree_,
-        VertexNormals(target_.topology, target_.positions), fixed, o_.dense,
+        VertexNormals(target_.topology, target_.positions), fixed, o,
         &s_.dense);
   }
 

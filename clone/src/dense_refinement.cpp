@@ -1,7 +1,6 @@
 // Dense refinement of the deformed source (dense_refinement.h).
 #include "exclone/clone/dense_refinement.h"
 
-#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -10,6 +9,7 @@
 
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
+#include "parallel.h"
 
 namespace exclone::clone {
 
@@ -23,7 +23,7 @@ bool DenseRefinementOptions::Check(std::string* why) const {
     if (why) *why = "dense refinement stiffness must be finite and > 0";
     return false;
   }
-  if (!(max_distance_ratio > 0) || !(max_normal_angle_degrees > 0) ||
+  if (!(max_distance > 0) || !(max_normal_angle_degrees > 0) ||
       !(max_normal_angle_degrees <= 180)) {
     if (why) *why = "dense refinement rejection limits must be > 0 (angle <= 180)";
     return false;
@@ -62,17 +62,24 @@ Vertices RefineDeformedSource(const MeshTopology& topology,
   Eigen::SparseMatrix<double> L(n, n);
   L.setFromTriplets(lap.begin(), lap.end());
   // A small pull of every displacement towards 0 keeps components
-  // without data (all rejected) determined.
+  // without data (all rejected) determined; it also puts every diagonal
+  // entry in the pattern.
   constexpr double kAnchor = 1e-6;
+  Eigen::SparseMatrix<double> diagonal(n, n);
+  diagonal.setIdentity();
+  diagonal *= kAnchor;
   const double cos_limit = std::cos(o.max_normal_angle_degrees * M_PI / 180.0);
   const Triangles& tt = target_topology.triangles();
   std::vector<Vec3> goal(static_cast<std::size_t>(n));
-  std::vector<double> dist(static_cast<std::size_t>(n)), sorted;
+  std::vector<double> dist(static_cast<std::size_t>(n));
+  const double limit = o.max_distance * BoundingBox(deformed).diagonal().norm();
   Eigen::VectorXd w(n);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
   for (int it = 0; it < o.iterations; ++it) {
     const Vertices normals = VertexNormals(topology, x);
-    for (int v = 0; v < n; ++v) {
+    // Independent queries, each into its own slot.
+    internal::ParallelChunks(n, o.num_threads, 256, [&](int, int begin, int end) {
+    for (int v = begin; v < end; ++v) {
       const Vec3 p = x.row(v).transpose();
       const auto hit = target_tree.ClosestPoint(p);
       goal[v] = hit ? hit->point : p;
@@ -83,6 +90,10 @@ Vertices RefineDeformedSource(const MeshTopology& topology,
         for (int k = 0; k < 3; ++k) {
           tn += hit->barycentric[k] *
                 target_normals.row(tt(hit->triangle.value(), k)).transpose();
+        }
+        if (o.point_to_plane && tn.norm() > 0) {
+          const Vec3 u = tn.normalized();
+          goal[v] = p + (hit->point - p).dot(u) * u;
         }
         const Vec3 sn = normals.row(v).transpose();
         if (tn.norm() > 0 && sn.norm() > 0 &&
@@ -95,9 +106,7 @@ Vertices RefineDeformedSource(const MeshTopology& topology,
         w(v) = 1.0;
       }
     }
-    sorted = dist;
-    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-    const double limit = o.max_distance_ratio * sorted[n / 2];
+    });
     double sum = 0;
     s.rejected = 0;
     for (int v = 0; v < n; ++v) {
@@ -111,9 +120,11 @@ Vertices RefineDeformedSource(const MeshTopology& topology,
     const double alpha = std::pow(o.stiffness_start, 1.0 - frac) *
                          std::pow(o.stiffness_end, frac);
     // (W + αL + εI) d = W (c − x0): the displacement d from the morph.
-    Eigen::SparseMatrix<double> A = alpha * L;
-    for (int v = 0; v < n; ++v) A.coeffRef(v, v) += w(v) + kAnchor;
-    ldlt.compute(A);
+    Eigen::SparseMatrix<double> A = alpha * L + diagonal;
+    for (int v = 0; v < n; ++v) A.coeffRef(v, v) += w(v);
+    // The pattern (the source's edges) is the same in every iteration.
+    if (it == 0) ldlt.analyzePattern(A);
+    ldlt.factorize(A);
     if (ldlt.info() != Eigen::Success) {
       throw SolverError("dense refinement: the membrane system is singular");
     }

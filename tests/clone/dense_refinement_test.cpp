@@ -4,6 +4,8 @@
 // membrane), fixed vertices stay, far vertices are rejected.
 #include "exclone/clone/dense_refinement.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "exclone/core/errors.h"
@@ -45,9 +47,10 @@ TEST(DenseRefinement, OffsetCopyLandsOnThePlane) {
   const Plane p;
   const Mesh source = Grid(7);  // another tessellation of the same square
   Vertices deformed = source.positions;
-  deformed.col(2).array() += 0.05;
+  deformed.col(2).array() += 0.01;
   DenseRefinementOptions o;
   o.iterations = 3;
+  o.max_distance = 0.02;  // × the diagonal (≈ 1.41): 0.028, above 0.01
   DenseRefinementSummary s;
   const Vertices out = RefineDeformedSource(source.topology, deformed, p.target.topology,
                                             p.tree, p.normals, {}, o, &s);
@@ -57,7 +60,7 @@ TEST(DenseRefinement, OffsetCopyLandsOnThePlane) {
   EXPECT_LT((out.leftCols(2) - deformed.leftCols(2)).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(s.iterations, 3);
   EXPECT_EQ(s.rejected, 0);
-  EXPECT_NEAR(s.mean_distance_before, 0.05, 1e-12);
+  EXPECT_NEAR(s.mean_distance_before, 0.01, 1e-12);
   EXPECT_LT(s.mean_distance_after, 1e-6);
 }
 
@@ -67,6 +70,7 @@ TEST(DenseRefinement, FixedVerticesAndZeroIterationsKeepThePositions) {
   Vertices deformed = source.positions;
   deformed.col(2).array() += 0.02;
   DenseRefinementOptions o;
+  o.max_distance = 0.05;
   const Vertices same = RefineDeformedSource(source.topology, deformed, p.target.topology,
                                              p.tree, p.normals, {}, o);
   EXPECT_EQ(same, deformed);  // iterations = 0: off
@@ -83,9 +87,10 @@ TEST(DenseRefinement, FarVertexIsLeftToTheMembrane) {
   Vertices deformed = source.positions;
   deformed.col(2).array() += 0.01;
   const int spike = 3 * 7 + 3;  // an interior vertex
-  deformed(spike, 2) = 0.06;    // 6 × the median distance, normals < 30° off
+  deformed(spike, 2) = 0.06;    // 0.05 above the rest, normals < 30° off
   DenseRefinementOptions o;
   o.iterations = 1;
+  o.max_distance = 0.03 / std::sqrt(2.0);  // × the diagonal √2: 0.03
   DenseRefinementSummary s;
   const Vertices out = RefineDeformedSource(source.topology, deformed, p.target.topology,
                                             p.tree, p.normals, {}, o, &s);

@@ -20,22 +20,37 @@
 namespace exclone::clone {
 
 struct DenseRefinementOptions {
-  /// Iterations (closest points, then one sparse solve each); 0: off.
+  /// Iterations (closest points, then one sparse solve each); 0: off (the
+  /// default, CloneOptions::dense). 10 is the measured setting (issue 3
+  /// case 3 with T = I: 3.08 → 2.80 %; clone/README.md "Dense refinement").
   int iterations = 0;
   /// Membrane weight α of Σ_edges |d_i − d_j|² against Σ_i w_i
   /// |x_i + d_i − c_i|² (c_i the closest target point; dimensionless, the
   /// uniform graph Laplacian), annealed geometrically from stiffness_start
   /// to stiffness_end over the iterations.
-  double stiffness_start = 100.0;
-  double stiffness_end = 10.0;
+  double stiffness_start = 10.0;
+  double stiffness_end = 0.1;
   /// A vertex's closest point is left out (w_i = 0, the membrane carries
-  /// it) when it is farther than max_distance_ratio × the median distance
-  /// of all vertices (regions the target does not have: the back of the
-  /// head on a face mask), or when the normals of the deformed source and
-  /// the target there differ by more than max_normal_angle_degrees (a lip
-  /// or eyelid reaching the facing surface).
-  double max_distance_ratio = 4.0;
+  /// it) when it is farther than max_distance × the deformed source's
+  /// bounding-box diagonal (regions the target does not have: the back of
+  /// the head on a face mask), or when the normals of the deformed source
+  /// and the target there differ by more than max_normal_angle_degrees (a
+  /// lip or eyelid reaching the facing surface). The refinement is for
+  /// detail below the morph's resolution: larger gaps are real differences
+  /// of shape (a shorter chin), where pulling the skin onto the closest
+  /// surface folded it under the chin on jawOpen (built-in human: 0 → 25
+  /// flipped triangles at 0.02; 0 at 0.002). (A limit relative to the
+  /// median distance, 4 × median, was tried first: after the ICP the median
+  /// is ≈ 0.1 mm, so it rejected the 15 % of the vertices that most need the
+  /// refinement — eyelids, alar grooves — and gained 3× less.)
+  double max_distance = 0.002;
   double max_normal_angle_degrees = 60.0;
+  /// Pull each vertex only along the target normal at its closest point
+  /// (point-to-plane) instead of onto the closest point.
+  bool point_to_plane = false;
+  /// Threads for the closest-point queries (0: one per hardware thread);
+  /// the result does not depend on it.
+  int num_threads = 0;
 
   bool Check(std::string* why = nullptr) const;
 };
