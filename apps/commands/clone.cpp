@@ -24,7 +24,7 @@ int RunClone(int argc, char** argv) {
   std::string estimator, interpolation;
   bool paper = false, pure = false, cylindrical = false, no_loops = false;
   bool no_lip_points = false, gcv = false;
-  int icp_iterations = -1, icp_samples = 0;
+  int icp_iterations = -1, icp_samples = 0, dense_iterations = -1;
   int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
@@ -66,6 +66,10 @@ int RunClone(int argc, char** argv) {
                  "0: off)");
   app.add_option("--icp-samples", icp_samples,
                  "farthest-point source samples added (default 1000)");
+  app.add_option("--dense-refinement", dense_iterations,
+                 "iterations of the dense refinement of the morphed source onto "
+                 "the target before the binding (default 0: off; 10 measured, "
+                 "clone/README.md)");
   app.add_flag("--gcv", gcv, "estimate lambda by GCV (the default; use with --naive)");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
@@ -131,6 +135,7 @@ int RunClone(int argc, char** argv) {
   }
   if (icp_iterations >= 0) o.clone.icp_iterations = icp_iterations;
   if (icp_samples > 0) o.clone.icp_samples = icp_samples;
+  if (dense_iterations >= 0) o.clone.dense.iterations = dense_iterations;
   if (no_lips) o.clone.use_lip_contact_line = false;
   if (no_lip_points) o.clone.lip_points_in_morph = false;
   if (estimator == "jacobian") {

@@ -166,6 +166,10 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
               {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),
                                   s.gcv_iterations.z()}},
               {"max_landmark_residual", s.max_landmark_residual}};
+  j["dense_refinement"] = {{"iterations", s.dense.iterations},
+                           {"rejected", s.dense.rejected},
+                           {"mean_distance_before", s.dense.mean_distance_before},
+                           {"mean_distance_after", s.dense.mean_distance_after}};
   j["projection"] = {{"forward_ray_hits", s.forward_ray_hits},
                      {"forward_misses", s.forward_misses},
                      {"forward_far_hits", s.forward_far_hits},

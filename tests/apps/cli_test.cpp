@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -113,6 +114,44 @@ TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
   ASSERT_EQ(brow_g["name"], "brow_furrow");
   EXPECT_LT(brow_g["eq20_percent"].get<double>(),
             0.75 * brow_l["eq20_percent"].get<double>());
+}
+
+// --dense-refinement pulls the morphed source onto the target before the
+// binding: summary.json reports it, the gap to the target shrinks and, across
+// the built-in head's tessellations with the nearest-vertex landmarks,
+// eq. 20 improves (measured by clone_accuracy, session 6: 3.68 → 3.54 %).
+TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
+  const auto dir = test::CreateTestDir();
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
+  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  auto run = [&](const std::string& iterations) {
+    const std::string out = (dir / ("out_" + iterations)).string();
+    std::vector<std::string> args = {"--source", a + "/head.obj", "--source-landmarks",
+                                     a + "/landmarks.json", "--target", b + "/head.obj",
+                                     "--target-landmarks", b + "/landmarks.json",
+                                     "--blendshapes", a + "/expressions", "--out", out,
+                                     "--dense-refinement", iterations};
+    EXPECT_EQ(RunCommand("clone", args), 0);
+    std::ifstream in(out + "/summary.json");
+    const nlohmann::json summary = nlohmann::json::parse(in);
+    ::testing::internal::CaptureStdout();
+    const int rc = RunCommand("evaluate", {"--result", out, "--reference",
+                                           b + "/expressions", "--mesh",
+                                           b + "/head.obj", "--json"});
+    const std::string text = ::testing::internal::GetCapturedStdout();
+    EXPECT_EQ(rc, 0);
+    return std::make_pair(summary, nlohmann::json::parse(text));
+  };
+  const auto [off_summary, off] = run("0");
+  const auto [on_summary, on] = run("10");
+  EXPECT_EQ(off_summary["dense_refinement"]["iterations"], 0);
+  ASSERT_EQ(on_summary["dense_refinement"]["iterations"], 10);
+  const double before = on_summary["dense_refinement"]["mean_distance_before"];
+  const double after = on_summary["dense_refinement"]["mean_distance_after"];
+  EXPECT_GT(before, 0);
+  EXPECT_LT(after, 0.5 * before);
+  EXPECT_LT(on["mean_eq20_percent"].get<double>(), off["mean_eq20_percent"].get<double>());
 }
 
 }  // namespace
