@@ -3,6 +3,8 @@
 #include "exclone/solve/take.h"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include <gtest/gtest.h>
@@ -39,29 +41,9 @@ MarkerMap TrueMap(const test::SyntheticFace& face, const test::SyntheticTake& ta
   return map;
 }
 
-// RMS over vertices that move in the take of ‖solved − truth‖, divided by
-// the RMS of ‖truth − neutral‖ over the same vertices.
 double RelativeError(const test::SyntheticTake& take, const Mesh& mesh,
                      const TakeSolution& sol) {
-  const int nv = mesh.num_vertices();
-  std::vector<char> moving(nv, 0);
-  for (const Vertices& t : take.truth) {
-    for (int v = 0; v < nv; ++v) {
-      if ((t.row(v) - mesh.positions.row(v)).norm() > 1e-3) moving[v] = 1;
-    }
-  }
-  double err2 = 0, mot2 = 0;
-  for (std::size_t f = 0; f < take.truth.size(); ++f) {
-    const Vertices got = Eigen::Map<const Eigen::Matrix<float, -1, 3, Eigen::RowMajor>>(
-                             sol.animation.frames.row(f).data(), nv, 3)
-                             .cast<double>();
-    for (int v = 0; v < nv; ++v) {
-      if (!moving[v]) continue;
-      err2 += (got.row(v) - take.truth[f].row(v)).squaredNorm();
-      mot2 += (take.truth[f].row(v) - mesh.positions.row(v)).squaredNorm();
-    }
-  }
-  return std::sqrt(err2 / mot2);
+  return test::DenseRelativeError(take, mesh, sol.animation);
 }
 
 class TakeTest : public ::testing::Test {
@@ -161,6 +143,29 @@ TEST_F(TakeTest, BadInputGivesErrorsOrCountedWarnings) {
   EXPECT_EQ(sol.num_non_finite_samples, 1);
   const std::string json = TakeSummaryJson(sol);
   EXPECT_NE(json.find("\"frames_without_enough_markers\": 1"), std::string::npos);
+}
+
+TEST(WeightsCsv, QuotesShapeNamesThatHoldCommasOrQuotes) {
+  // RFC 4180: a field with a comma or a quote is quoted, its quotes doubled;
+  // the header keeps one cell per shape.
+  TakeSolution sol;
+  sol.shape_names = {"jawOpen", "brow,inner", "say \"hi\""};
+  sol.shape_weights = Eigen::MatrixXd::Zero(2, 3);
+  sol.shape_weights(1, 1) = 0.5;
+  const std::filesystem::path path = test::CreateTestDir() / "weights.csv";
+  WriteWeightsCsv(path, sol);
+  std::ifstream in(path);
+  std::string header, row0, row1;
+  std::getline(in, header);
+  std::getline(in, row0);
+  std::getline(in, row1);
+  EXPECT_EQ(header, "frame,jawOpen,\"brow,inner\",\"say \"\"hi\"\"\"");
+  EXPECT_EQ(row0, "0,0,0,0");
+  EXPECT_EQ(row1, "1,0,0.5,0");
+  // No layer: refused, and nothing is written.
+  const std::filesystem::path none = path.parent_path() / "none.csv";
+  EXPECT_THROW(WriteWeightsCsv(none, TakeSolution{}), InvalidInputError);
+  EXPECT_FALSE(std::filesystem::exists(none));
 }
 
 }  // namespace
