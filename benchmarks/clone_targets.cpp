@@ -13,7 +13,8 @@
 // NAME: makehuman, mediapipe, suzanne, lee_perry_smith, demosthenes,
 // builtin-human, builtin-big-ears, builtin-wide-mouth, builtin-long-snout
 // (default: all). key=value: estimator=global-affine|none|jacobian|paper,
-// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X. Data from $EXCLONE_SHARED_DATA, else the configured
+// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, dense=N,
+// dense_start=X, dense_end=X. Data from $EXCLONE_SHARED_DATA, else the configured
 // EXCLONE_SHARED_DATA.
 #include <algorithm>
 #include <cstdlib>
@@ -81,6 +82,18 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.icp_lambda_start = std::atof(v.c_str());
   } else if (k == "icp_lambda_end") {
     o.icp_lambda_end = std::atof(v.c_str());
+  } else if (k == "dense") {
+    o.dense.iterations = std::atoi(v.c_str());
+  } else if (k == "dense_start") {
+    o.dense.stiffness_start = std::atof(v.c_str());
+  } else if (k == "dense_end") {
+    o.dense.stiffness_end = std::atof(v.c_str());
+  } else if (k == "dense_distance") {
+    o.dense.max_distance = std::atof(v.c_str());
+  } else if (k == "dense_plane") {
+    o.dense.point_to_plane = b;
+  } else if (k == "dense_angle") {
+    o.dense.max_normal_angle_degrees = std::atof(v.c_str());
   } else if (k == "estimator") {
     o.estimator = v == "jacobian" ? clone::AdjustmentEstimator::kMorphJacobian
                   : v == "paper"  ? clone::AdjustmentEstimator::kFramesAndBoxes
@@ -185,6 +198,19 @@ json RunTarget(const Mesh& source, const std::vector<Vertices>& motions,
     json e;
     e["flipped"] = clone::CountFlippedTriangles(t.mesh.topology,
                                                 t.mesh.positions, moved);
+    if (std::getenv("CLONE_TARGETS_FLIPS")) {
+      // The centroids (neutral) of the flipped triangles, on stderr.
+      const Triangles& tt = t.mesh.topology.triangles();
+      for (int f = 0; f < tt.rows(); ++f) {
+        const Vec3 a = t.mesh.positions.row(tt(f, 0)), b = t.mesh.positions.row(tt(f, 1)),
+                   c = t.mesh.positions.row(tt(f, 2));
+        const Vec3 a2 = moved.row(tt(f, 0)), b2 = moved.row(tt(f, 1)), c2 = moved.row(tt(f, 2));
+        if ((b - a).cross(c - a).dot((b2 - a2).cross(c2 - a2)) < 0) {
+          std::cerr << t.name << " " << motion_names[i] << " flipped at "
+                    << ((a + b + c) / 3).transpose() << "\n";
+        }
+      }
+    }
     const clone::LipSeparation g =
         clone::MeasureLipSeparation(moved, op.target_lips());
     if (g.valid) {
