@@ -10,30 +10,16 @@
 
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
+#include "shapes.h"
 
 namespace exclone::clone {
 namespace {
 
-// n×n squares on [0, 1]² (z = 0), each split along one diagonal.
+// n×n squares on [0, 1]² (z = 0), each split along one diagonal (the
+// diagonal is an edge: the membrane runs over the triangles' edges).
 Mesh Grid(int n) {
-  Mesh m;
-  m.positions.resize((n + 1) * (n + 1), 3);
-  for (int i = 0; i <= n; ++i) {
-    for (int j = 0; j <= n; ++j) {
-      m.positions.row(i * (n + 1) + j) =
-          Eigen::RowVector3d(static_cast<double>(j) / n, static_cast<double>(i) / n, 0.0);
-    }
-  }
-  Triangles t(2 * n * n, 3);
-  int k = 0;
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
-      t.row(k++) << a, b, d;
-      t.row(k++) << a, d, c;
-    }
-  }
-  m.topology = MeshTopology::FromTriangles(m.num_vertices(), t);
+  Mesh m = test::MakeGrid(n, n);
+  m.topology = MeshTopology::FromTriangles(m.num_vertices(), m.topology.triangles());
   return m;
 }
 
