@@ -5,6 +5,7 @@
 #include "gradient_apply.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -116,13 +117,43 @@ GradientApply::GradientApply(GradientFactors factors)
     : factors_(std::move(factors)) {
   const GradientFactors& f = factors_;
   const int ns = f.num_source, nt = f.num_target;
-  // The source vertices in use, in the order the target vertices first
-  // reach them: consecutive target vertices then read nearby scratch rows
-  // (and pass 1 writes the rows in that order). row_of: their scratch row.
+  // The order of pass 2: the bound target vertices sorted by their
+  // corners' scratch rows, so that the ≈ 5–10 target vertices bound to one
+  // source triangle follow each other (its 3 rows stay in L1; in the
+  // target order the rows of a 100k target came from L2, ≈ 40 % of a
+  // frame). The key: the corners' first-reach ranks in the target order,
+  // sorted (a triangle's vertices are near each other in that order).
+  std::vector<int> rank(static_cast<std::size_t>(ns), -1);
+  std::vector<int> order;
+  int num_ranked = 0;
+  for (int i = 0; i < nt; ++i) {
+    if (f.corner[3 * i] < 0) {
+      unbound_.push_back(3 * i);
+      continue;
+    }
+    order.push_back(i);
+    for (int k = 0; k < 3; ++k) {
+      const int v = f.corner[3 * i + k];
+      if (rank[v] < 0) rank[v] = num_ranked++;
+    }
+  }
+  {
+    std::vector<std::array<int, 3>> key(static_cast<std::size_t>(nt));
+    for (int i : order) {
+      std::array<int, 3>& k = key[i];
+      for (int q = 0; q < 3; ++q) k[q] = rank[f.corner[3 * i + q]];
+      std::sort(k.begin(), k.end());
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return key[a] < key[b]; });
+  }
+  // The source vertices in use, in the order pass 2 first reaches them:
+  // pass 2 then reads nearby scratch rows, and pass 1 writes them in that
+  // order (its motion reads are a gather over the source, which stays in
+  // cache). row_of: their scratch row.
   std::vector<int> row_of(static_cast<std::size_t>(ns), -1);
   std::vector<int> used;
-  for (int i = 0; i < nt; ++i) {
-    if (f.corner[3 * i] < 0) continue;
+  for (int i : order) {
     for (int k = 0; k < 3; ++k) {
       const int v = f.corner[3 * i + k];
       if (row_of[v] < 0) {
@@ -172,13 +203,11 @@ GradientApply::GradientApply(GradientFactors factors)
       if (blk.self[l] + 4 > last_x) blk.reads_last_vertex = 1;
     }
   }
-  targets_.resize(static_cast<std::size_t>(nt));
-  for (int i = 0; i < nt; ++i) {
-    TargetEntry& e = targets_[i];
-    std::memset(e.w, 0, sizeof(e.w));
-    e.row[0] = e.row[1] = e.row[2] = 0;
-    e.unbound = f.corner[3 * i] < 0;
-    if (e.unbound) continue;
+  targets_.resize(order.size());
+  for (std::size_t n = 0; n < order.size(); ++n) {
+    const int i = order[n];
+    TargetEntry& e = targets_[n];
+    e.out = 3 * i;
     for (int q = 0; q < 3; ++q) {
       e.row[q] = kRow * row_of[f.corner[3 * i + q]];
       for (int k = 0; k < 4; ++k) e.w[q][k] = f.w[12 * i + 4 * q + k];
@@ -188,7 +217,8 @@ GradientApply::GradientApply(GradientFactors factors)
 
 std::size_t GradientApply::layout_bytes() const {
   return source_blocks_.size() * sizeof(SourceBlock) +
-         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry);
+         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry) +
+         unbound_.size() * sizeof(std::int32_t);
 }
 
 namespace {
@@ -237,14 +267,11 @@ inline __attribute__((always_inline)) void SourceBlockPortable(
   }
 }
 
-// Pass 2 for one target vertex.
+// Pass 2 for one bound target vertex.
 inline __attribute__((always_inline)) void TargetPortable(const TargetEntry& e,
                                                           const float* scratch,
-                                                          float* out) {
-  if (e.unbound) {
-    out[0] = out[1] = out[2] = 0.0f;
-    return;
-  }
+                                                          float* y) {
+  float* out = y + e.out;
   float P[3][4];
   for (int q = 0; q < 3; ++q) {
     const float* row = scratch + e.row[q];
@@ -270,26 +297,11 @@ void ApplyPortable(const SourceBlock* sb,
   for (std::size_t b = 0; b < nsb; ++b) {
     SourceBlockPortable(sb[b], slots, x, scratch + kRow * kL * b);
   }
-  for (std::size_t i = 0; i < nt; ++i)
-    TargetPortable(te[i], scratch, y + 3 * i);
+  for (std::size_t i = 0; i < nt; ++i) TargetPortable(te[i], scratch, y);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define EXCLONE_GRADIENT_HAVE_X86_KERNELS 1
-
-// x0..3, y0..3, z0..3 → x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3 (as the
-// linear kernels' Interleave4 in clone_operator.cpp).
-inline __attribute__((always_inline)) void Interleave4(__m128 x,
-                                                       __m128 y,
-                                                       __m128 z,
-                                                       float* out) {
-  const __m128 rxy = _mm_shuffle_ps(x, y, _MM_SHUFFLE(2, 0, 2, 0));
-  const __m128 ryz = _mm_shuffle_ps(y, z, _MM_SHUFFLE(3, 1, 3, 1));
-  const __m128 rzx = _mm_shuffle_ps(z, x, _MM_SHUFFLE(3, 1, 2, 0));
-  _mm_storeu_ps(out, _mm_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0)));
-  _mm_storeu_ps(out + 4, _mm_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0)));
-  _mm_storeu_ps(out + 8, _mm_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1)));
-}
 
 // Four 4-float rows at p + o[0..3] → v[k] = element k of the four rows.
 inline __attribute__((always_inline)) void Load4x4(const float* p,
@@ -335,20 +347,12 @@ inline __attribute__((always_inline)) __m128 TargetSse2(const TargetEntry& e,
   return _mm_add_ps(_mm_add_ps(P[0], P[1]), _mm_add_ps(P[2], P[3]));
 }
 
-// Writes x, y, z of target vertex i: a 16-byte store (its 4th float lands
-// on the next vertex's x, rewritten right after) except for the last.
-inline __attribute__((always_inline)) void StoreXyz(__m128 r,
-                                                    bool last,
-                                                    float* out) {
-  if (!last) {
-    _mm_storeu_ps(out, r);
-    return;
-  }
-  alignas(16) float t[4];
-  _mm_store_ps(t, r);
-  out[0] = t[0];
-  out[1] = t[1];
-  out[2] = t[2];
+// Writes x, y, z (elements 0..2 of r) at out: 8 + 4 bytes (the entries
+// are not in the target order, so a 16-byte store could overwrite a
+// result already written).
+inline __attribute__((always_inline)) void StoreXyz(__m128 r, float* out) {
+  _mm_storel_pi(reinterpret_cast<__m64*>(out), r);
+  _mm_store_ss(out + 2, _mm_movehl_ps(r, r));
 }
 
 // SSE2: pass 1 as two halves of 4 lanes.
@@ -404,9 +408,7 @@ void ApplySse2(const SourceBlock* sb,
     }
   }
   for (std::size_t i = 0; i < nt; ++i) {
-    const TargetEntry& e = te[i];
-    const __m128 r = e.unbound ? _mm_setzero_ps() : TargetSse2(e, scratch);
-    StoreXyz(r, i + 1 == nt, y + 3 * i);
+    StoreXyz(TargetSse2(te[i], scratch), y + te[i].out);
   }
 }
 
@@ -437,10 +439,6 @@ TargetSumsAvx2(const TargetEntry& e,
                const float* scratch,
                __m256* xy,
                __m256* z0) {
-  if (e.unbound) {
-    *xy = *z0 = _mm256_setzero_ps();
-    return;
-  }
   for (int q = 0; q < 3; ++q) {
     const float* row = scratch + e.row[q];
     const __m256 w =
@@ -528,7 +526,7 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
   SourcePassAvx2(sb, nsb, slots, x, scratch);
   // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
   // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
-  // 8) and are stored as 3 whole vectors.
+  // 8).
   std::size_t i = 0;
   for (; i + 4 <= nt; i += 4) {
     __m256 xy[4], z0[4];
@@ -540,8 +538,13 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
                                       _mm256_hadd_ps(xy[2], xy[3]));
     const __m256 vz0 = _mm256_hadd_ps(_mm256_hadd_ps(z0[0], z0[1]),
                                       _mm256_hadd_ps(z0[2], z0[3]));
-    Interleave4(_mm256_castps256_ps128(vxy), _mm256_extractf128_ps(vxy, 1),
-                _mm256_castps256_ps128(vz0), y + 3 * i);
+    __m128 r0 = _mm256_castps256_ps128(vxy), r1 = _mm256_extractf128_ps(vxy, 1),
+           r2 = _mm256_castps256_ps128(vz0), r3 = _mm_setzero_ps();
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    StoreXyz(r0, y + te[i].out);
+    StoreXyz(r1, y + te[i + 1].out);
+    StoreXyz(r2, y + te[i + 2].out);
+    StoreXyz(r3, y + te[i + 3].out);
   }
   for (; i < nt; ++i) {
     __m256 xy, z0;
@@ -552,7 +555,7 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
     const __m256 h2 = _mm256_hadd_ps(h, h);
     StoreXyz(_mm_unpacklo_ps(_mm256_castps256_ps128(h2),
                              _mm256_extractf128_ps(h2, 1)),
-             i + 1 == nt, y + 3 * i);
+             y + te[i].out);
   }
 }
 
@@ -561,10 +564,11 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
 // (b, c_x, c_y, c_z) broadcast to the four 128-bit lanes; four vertices'
 // 16 products share one reduction of 4 shuffles and 3 adds (AVX2: 6
 // horizontal adds, 2 extracts and 6 shuffles), whose result one permute
-// turns into the 12 floats x y z of the four vertices, written by one
-// masked store (no store past the last vertex). Same products, same sums
-// in the same order as the other kernels: the same bits. (AVX-512F implies
-// FMA, and GCC would contract the multiply-adds: fp-contract=off.)
+// turns into x y z · of the four vertices, one per 128-bit lane, each
+// written by an 8 + 4-byte store (the entries are not in target order).
+// Same products, same sums in the same order as the other kernels: the
+// same bits. (AVX-512F implies FMA, and GCC would contract the
+// multiply-adds: fp-contract=off.)
 #if defined(__clang__)
 // Clang contracts only within one source expression (fp-contract=on), never
 // across the separate intrinsics here; it has no optimize attribute.
@@ -581,20 +585,17 @@ TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
     const __m512 t = _mm512_mul_ps(_mm512_load_ps(scratch + e.row[q]), w);
     p = q == 0 ? t : _mm512_add_ps(p, t);
   }
-  // Unbound: exactly 0 (whatever the motion at scratch row 0); the mask is
-  // 0xFFFF − 0xFFFF·unbound without a branch.
-  return _mm512_maskz_mov_ps(
-      _cvtu32_mask16(0xFFFFu & static_cast<unsigned>(e.unbound - 1)), p);
+  return p;
 }
 
 // Per 128-bit lane r (x, y, z, unused) of P_A..P_D: the products
 // p0..p3 of row r. u = (A01, A23, B01, B23), v the same for C, D
 // (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23), and
-// the permute to x y z of A, B, C, D (12 floats, then 4 of no use).
+// the permute to (x y z ·) of A, B, C, D, one per 128-bit lane.
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
 SumsXyzAvx512(const __m512 P[4]) {
   const __m512i to_xyz =
-      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 0, 0, 0, 0);
+      _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
   const __m512 u =
       _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
                     _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
@@ -617,29 +618,26 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
                                        float* y) {
   SourcePassAvx2(sb, nsb, slots, x, scratch);
   std::size_t i = 0;
-  // Whole groups of 4 with a plain 16-float store while at least 2
-  // vertices follow (its last 4 floats land on the next group's first,
-  // rewritten next); masked stores (slow on some CPUs) only at the end.
-  for (; i + 4 <= nt; i += 4) {
-    __m512 P[4];
-    for (int k = 0; k < 4; ++k) P[k] = TargetProductsAvx512(te[i + k], scratch);
-    const __m512 r = SumsXyzAvx512(P);
-    if (i + 6 <= nt) {
-      _mm512_storeu_ps(y + 3 * i, r);
-    } else {
-      _mm512_mask_storeu_ps(y + 3 * i, 0x0FFF, r);
-    }
-  }
-  if (i < nt) {
-    const std::size_t n = nt - i;
+  for (; i < nt; i += 4) {
+    const std::size_t n = std::min<std::size_t>(4, nt - i);
     __m512 P[4];
     for (std::size_t k = 0; k < 4; ++k) {
       P[k] = k < n ? TargetProductsAvx512(te[i + k], scratch)
                    : _mm512_setzero_ps();
     }
-    _mm512_mask_storeu_ps(y + 3 * i,
-                          static_cast<__mmask16>((1u << (3 * n)) - 1),
-                          SumsXyzAvx512(P));
+    const __m512 r = SumsXyzAvx512(P);
+    StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 0), y + te[i].out);
+    if (n == 4) {
+      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 1), y + te[i + 1].out);
+      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 2), y + te[i + 2].out);
+      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 3), y + te[i + 3].out);
+    } else {
+      for (std::size_t k = 1; k < n; ++k) {
+        alignas(64) float t[16];
+        _mm512_store_ps(t, r);
+        StoreXyz(_mm_load_ps(t + 4 * k), y + te[i + k].out);
+      }
+    }
   }
 }
 #endif
@@ -679,7 +677,8 @@ void GradientApply::Apply(const float* x, float* y, Simd simd) const {
   const std::size_t need = scratch_bytes() / sizeof(ScratchRow);
   if (rows.size() < need) rows.resize(need);
   float* scratch = rows.data()->v;
-  const std::size_t nt = static_cast<std::size_t>(factors_.num_target);
+  const std::size_t nt = targets_.size();
+  for (std::int32_t o : unbound_) y[o] = y[o + 1] = y[o + 2] = 0.0f;
 #ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
   if (simd == Simd::kAvx512) {
     ApplyAvx512(source_blocks_.data(), source_blocks_.size(), slots_.data(),

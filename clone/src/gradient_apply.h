@@ -89,7 +89,7 @@ class GradientApply {
   void Apply(const float* x, float* y, Simd simd) const;
 
   /// Bytes of the layout one Apply streams (source blocks, stencil slots,
-  /// target blocks).
+  /// target entries, the unbound target vertices' indices).
   std::size_t layout_bytes() const;
   /// Bytes of the scratch one Apply writes (pass 1) and reads back (pass 2).
   std::size_t scratch_bytes() const {
@@ -118,14 +118,17 @@ class GradientApply {
   struct alignas(64) ScratchRow {
     float v[16];
   };
-  // One target vertex, one cache line: corner q reads scratch row row[q]
-  // (a float offset, 16 per row) and multiplies each of its 3 rows by
-  // w[q] = (b, c_x, c_y, c_z); the 4 products of a row summed are the
-  // corner's b a_r + (H c)_r. Pass 2 needs no transposes: a row and w are
-  // both 4-wide vectors.
+  // One bound target vertex, one cache line: corner q reads scratch row
+  // row[q] (a float offset, 16 per row) and multiplies each of its 3 rows
+  // by w[q] = (b, c_x, c_y, c_z); the 4 products of a row summed are the
+  // corner's b a_r + (H c)_r, written at y + out. Pass 2 needs no
+  // transposes: a row and w are both 4-wide vectors. The entries are in
+  // the order of their corners' scratch rows (not the target order), so
+  // the target vertices bound to one source triangle follow each other and
+  // its 3 rows are read from L1; the 12-byte results are scattered.
   struct alignas(64) TargetEntry {
     std::int32_t row[3];
-    std::int32_t unbound = 0;  ///< 1: output 0
+    std::int32_t out = 0;  ///< 3·(target vertex)
     float w[3][4];
   };
 
@@ -133,7 +136,8 @@ class GradientApply {
   GradientFactors factors_;
   std::vector<SourceBlock> source_blocks_;
   std::vector<Slot> slots_;
-  std::vector<TargetEntry> targets_;
+  std::vector<TargetEntry> targets_;  ///< the bound target vertices
+  std::vector<std::int32_t> unbound_;  ///< 3·(unbound target vertex)
 };
 
 /// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).

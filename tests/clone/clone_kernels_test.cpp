@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 
@@ -263,6 +264,42 @@ TEST(CloneKernels, FactoredGradientApplyMatchesTheCsrProductAfterSaveAndLoad) {
   op.Apply(x.data(), y1.data());
   back.Apply(x.data(), y2.data());
   EXPECT_EQ(y1, y2);
+}
+
+// Pass 2 runs the target vertices in the order of their corners' scratch
+// rows (computed at construction and again at Load, not saved) and scatters
+// the results: a copy, a moved-from copy's target and a saved-and-loaded
+// operator give the frames of the original bit for bit with every kernel,
+// every output is written (NaN- and inf-filled results end equal), and the
+// frames are the CSR product to float rounding.
+TEST(CloneKernels, ScatteredTargetOrderGivesTheSameFramesAfterCopyAndLoad) {
+  const test::TestHead src = test::MakeTestHead(26, 36, true, 4);
+  const test::TestHead dst = test::MakeTestHead(31, 41, true, 5, 9, 9, 10);
+  const Eigen::Matrix3d L =
+      Eigen::Vector3d(9.0 / 8, 9.0 / 10, 10.0 / 9).asDiagonal();
+  const CloneOperator op = CloneOperator::Build(
+      src.mesh, test::TestHeadLandmarks(src.mesh), dst.mesh,
+      test::TestHeadLandmarks(dst.mesh, L));
+  ASSERT_GT(op.gradient_bytes(), 0u);
+  const CloneOperator copy = op;
+  CloneOperator to_move = op;
+  const CloneOperator moved = std::move(to_move);
+  const auto path = test::CreateTestDir() / "scattered_op.bin";
+  op.Save(path);
+  const CloneOperator loaded = CloneOperator::Load(path);
+  const std::size_t ny = 3 * static_cast<std::size_t>(op.num_target_vertices());
+  for (unsigned seed : {5u, 6u}) {
+    const std::vector<float> x = RandomMotion(op.num_source_vertices(), seed);
+    ExpectFactoredApplyMatchesCsr(op, x);
+    std::vector<float> y(ny, std::nanf(""));
+    op.Apply(x.data(), y.data());
+    for (const CloneOperator* other : {&copy, &moved, &loaded}) {
+      ExpectKernelsAgree(*other, x, y);
+      std::vector<float> z(ny, std::numeric_limits<float>::infinity());
+      other->Apply(x.data(), z.data());
+      EXPECT_EQ(z, y);
+    }
+  }
 }
 
 // A file whose matrix is not one triangle per target vertex (here a single
