@@ -608,6 +608,111 @@ SumsXyzAvx512(const __m512 P[4]) {
   return _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r);
 }
 
+// Two 8-float halves (lo | hi) as one 16-wide vector.
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512 Join8(
+    const float* lo, const float* hi) {
+  return _mm512_castpd_ps(_mm512_maskz_insertf64x4(
+      0xFF,
+      _mm512_maskz_broadcast_f64x4(0xFF, _mm256_castps_pd(_mm256_load_ps(lo))),
+      _mm256_castps_pd(_mm256_load_ps(hi)), 1));
+}
+
+// Load8x4 for two blocks: rows pa + oa[0..7] in lanes 0–7, rows
+// p + ob[0..7] in lanes 8–15 (the same transposes per 128-bit lane).
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) void Load16x4(
+    const float* p,
+    const std::int32_t* oa,
+    const std::int32_t* ob,
+    __m512 v[4]) {
+  __m512 a[4];
+  for (int l = 0; l < 4; ++l) {
+    __m512 t = _mm512_maskz_broadcast_f32x4(0xFFFF, _mm_loadu_ps(p + oa[l]));
+    t = _mm512_insertf32x4(t, _mm_loadu_ps(p + oa[l + 4]), 1);
+    t = _mm512_insertf32x4(t, _mm_loadu_ps(p + ob[l]), 2);
+    a[l] = _mm512_insertf32x4(t, _mm_loadu_ps(p + ob[l + 4]), 3);
+  }
+  const __m512 t0 = _mm512_maskz_unpacklo_ps(0xFFFF, a[0], a[1]);
+  const __m512 t1 = _mm512_maskz_unpacklo_ps(0xFFFF, a[2], a[3]);
+  const __m512 t2 = _mm512_maskz_unpackhi_ps(0xFFFF, a[0], a[1]);
+  const __m512 t3 = _mm512_maskz_unpackhi_ps(0xFFFF, a[2], a[3]);
+  v[0] = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  v[1] = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  v[2] = _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  v[3] = _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+}
+
+// Pass 1 of two consecutive blocks (neither reading the last vertex) on 16
+// lanes: the AVX2 block's products and sums lane by lane (no FMA); where
+// one block has fewer slots, its lanes' G are left as they are (masked
+// adds), so both blocks get the AVX2 kernel's bits.
+EXCLONE_AVX512_KERNEL void SourceBlockPairAvx512(const SourceBlock& A,
+                                                 const SourceBlock& B,
+                                                 const Slot* slots,
+                                                 const float* x,
+                                                 float* rows) {
+  __m512 m[4];
+  Load16x4(x, A.self, B.self, m);
+  __m512 G[9];
+  for (int e = 0; e < 9; ++e) G[e] = _mm512_setzero_ps();
+  const int nq = std::max(A.num_slots, B.num_slots);
+  for (int q = 0; q < nq; ++q) {
+    const bool ha = q < A.num_slots, hb = q < B.num_slots;
+    const Slot& sa = slots[A.slot_begin + (ha ? q : 0)];
+    const Slot& sbb = slots[B.slot_begin + (hb ? q : 0)];
+    const __mmask16 mask =
+        static_cast<__mmask16>((ha ? 0x00FFu : 0u) | (hb ? 0xFF00u : 0u));
+    __m512 mj[4];
+    Load16x4(x, ha ? sa.offset : A.self, hb ? sbb.offset : B.self, mj);
+    const __m512 g[3] = {Join8(sa.g[0], sbb.g[0]), Join8(sa.g[1], sbb.g[1]),
+                         Join8(sa.g[2], sbb.g[2])};
+    for (int r = 0; r < 3; ++r) {
+      const __m512 dm = _mm512_sub_ps(mj[r], m[r]);
+      for (int c = 0; c < 3; ++c) {
+        G[3 * r + c] = _mm512_mask_add_ps(G[3 * r + c], mask, G[3 * r + c],
+                                          _mm512_mul_ps(dm, g[c]));
+      }
+    }
+  }
+  __m512 v[12];
+  for (int r = 0; r < 3; ++r) {
+    const __m512 t0 = Join8(A.t[3 * r], B.t[3 * r]);
+    const __m512 t1 = Join8(A.t[3 * r + 1], B.t[3 * r + 1]);
+    const __m512 t2 = Join8(A.t[3 * r + 2], B.t[3 * r + 2]);
+    v[r] = _mm512_add_ps(
+        _mm512_add_ps(_mm512_mul_ps(t0, m[0]), _mm512_mul_ps(t1, m[1])),
+        _mm512_mul_ps(t2, m[2]));
+    for (int c = 0; c < 3; ++c) {
+      v[3 + 3 * r + c] = _mm512_add_ps(
+          _mm512_add_ps(_mm512_mul_ps(t0, G[c]), _mm512_mul_ps(t1, G[3 + c])),
+          _mm512_mul_ps(t2, G[6 + c]));
+    }
+  }
+  // As the AVX2 store: 128-bit lane k of r[l] is vertex l (k = 0), l + 4
+  // (k = 1) of A, l (k = 2), l + 4 (k = 3) of B; B's rows follow A's.
+  for (int j = 0; j < 3; ++j) {
+    const __m512 t0 = _mm512_maskz_unpacklo_ps(0xFFFF, v[j], v[3 + 3 * j]);
+    const __m512 t1 =
+        _mm512_maskz_unpacklo_ps(0xFFFF, v[4 + 3 * j], v[5 + 3 * j]);
+    const __m512 t2 = _mm512_maskz_unpackhi_ps(0xFFFF, v[j], v[3 + 3 * j]);
+    const __m512 t3 =
+        _mm512_maskz_unpackhi_ps(0xFFFF, v[4 + 3 * j], v[5 + 3 * j]);
+    const __m512 r[4] = {_mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)),
+                         _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
+                         _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)),
+                         _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+    for (int l = 0; l < 4; ++l) {
+      _mm_store_ps(rows + kRow * l + 4 * j,
+                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 0));
+      _mm_store_ps(rows + kRow * (l + 4) + 4 * j,
+                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 1));
+      _mm_store_ps(rows + kRow * (l + kL) + 4 * j,
+                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 2));
+      _mm_store_ps(rows + kRow * (l + 4 + kL) + 4 * j,
+                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 3));
+    }
+  }
+}
+
 EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
                                        std::size_t nsb,
                                        const Slot* slots,
@@ -616,7 +721,19 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
                                        const float* x,
                                        float* scratch,
                                        float* y) {
-  SourcePassAvx2(sb, nsb, slots, x, scratch);
+  // Pass 1: pairs of blocks on 16 lanes; a block reading the last vertex
+  // (and an odd last block) as AVX2.
+  for (std::size_t b = 0; b < nsb;) {
+    float* rows = scratch + kRow * kL * b;
+    if (b + 1 < nsb && !sb[b].reads_last_vertex &&
+        !sb[b + 1].reads_last_vertex) {
+      SourceBlockPairAvx512(sb[b], sb[b + 1], slots, x, rows);
+      b += 2;
+    } else {
+      SourcePassAvx2(sb + b, 1, slots, x, rows);
+      b += 1;
+    }
+  }
   std::size_t i = 0;
   for (; i < nt; i += 4) {
     const std::size_t n = std::min<std::size_t>(4, nt - i);
