@@ -116,7 +116,16 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
   j["interpolation"] = {static_cast<int>(o.interpolation),
                         o.gradient.min_eigenvalue_ratio,
                         o.gradient.boundary_vertices};
-  // num_threads is left out: the operator does not depend on it.
+  j["icp"] = {o.icp_point_to_plane, o.icp_lambda_start, o.icp_lambda_end};
+  j["boundary"] = {o.boundary_loop_points, o.boundary.spacing,
+                   o.boundary.max_centroid_distance};
+  j["contact"] = {o.lip_contact, o.contact.samples, o.contact.falloff,
+                  o.contact.passes};
+  const auto& d = o.dense;
+  j["dense"] = {d.iterations, d.stiffness_start, d.stiffness_end,
+                d.max_distance, d.max_normal_angle_degrees, d.point_to_plane};
+  // num_threads (here and in dense) is left out: the operator does not
+  // depend on it.
   return j.dump();
 }
 

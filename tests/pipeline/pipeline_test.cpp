@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <map>
 #include <set>
 
@@ -18,6 +19,7 @@
 #include "exclone/pipeline/batch.h"
 #include "exclone/pipeline/contact_sheet.h"
 #include "exclone/pipeline/run.h"
+#include "exclone/pipeline/stages.h"
 #include "run_command.h"
 #include "test_support.h"
 
@@ -271,6 +273,42 @@ TEST(BatchFailures, AFailedJobIsReportedAndTheOthersFinish) {
   EXPECT_TRUE(fs::exists(o.out / "tour" / "ok" / "summary.json"));
   EXPECT_NE(ReadFileToString(o.out / "report.html").find("class=failed"),
             std::string::npos);
+}
+
+TEST(OperatorKey, EveryOptionThatShapesTheOperatorChangesTheKey) {
+  // A cached operator must not serve options it was not built with (the
+  // ICP schedule's default changed in session 4; these were not in the key).
+  FaceInput source, target;
+  source.mesh.positions = Vertices::Zero(3, 3);
+  target.mesh.positions = Vertices::Identity(3, 3);
+  const clone::CloneOptions base;
+  const std::string key = OperatorKey(source, target, base);
+  const std::vector<std::pair<std::string, std::function<void(clone::CloneOptions&)>>> changes = {
+      {"icp_lambda_start", [](clone::CloneOptions& o) { o.icp_lambda_start *= 2; }},
+      {"icp_lambda_end", [](clone::CloneOptions& o) { o.icp_lambda_end *= 2; }},
+      {"icp_point_to_plane", [](clone::CloneOptions& o) { o.icp_point_to_plane ^= true; }},
+      {"icp_iterations", [](clone::CloneOptions& o) { o.icp_iterations += 1; }},
+      {"boundary_loop_points", [](clone::CloneOptions& o) { o.boundary_loop_points ^= true; }},
+      {"boundary.spacing", [](clone::CloneOptions& o) { o.boundary.spacing *= 2; }},
+      {"lip_contact", [](clone::CloneOptions& o) { o.lip_contact ^= true; }},
+      {"contact.falloff", [](clone::CloneOptions& o) { o.contact.falloff *= 2; }},
+      {"dense.iterations", [](clone::CloneOptions& o) { o.dense.iterations += 5; }},
+      {"dense.max_distance", [](clone::CloneOptions& o) { o.dense.max_distance *= 2; }},
+      {"interpolation",
+       [](clone::CloneOptions& o) { o.interpolation = clone::MotionInterpolation::kLinear; }},
+      {"estimator",
+       [](clone::CloneOptions& o) { o.estimator = clone::AdjustmentEstimator::kMorphJacobian; }},
+  };
+  for (const auto& [name, change] : changes) {
+    clone::CloneOptions o = base;
+    change(o);
+    EXPECT_NE(OperatorKey(source, target, o), key) << name;
+  }
+  clone::CloneOptions threads = base;
+  threads.num_threads = 7;
+  threads.dense.num_threads = 3;
+  EXPECT_EQ(OperatorKey(source, target, threads), key)
+      << "thread counts do not change the operator";
 }
 
 TEST(Shard, ParsesZeroBasedIndices) {

@@ -113,8 +113,8 @@ struct OperatorEntry {
 };
 
 /// The cache key: a hash of the source and target mesh contents, of the
-/// landmark files' bytes (or "automatic"), of the clone options and of a
-/// format version.
+/// landmark files' bytes (or "automatic"), of every clone option the
+/// operator depends on (all but the thread counts) and of a format version.
 std::string OperatorKey(const FaceInput& source, const FaceInput& target,
                         const clone::CloneOptions& options);
 
