@@ -304,6 +304,7 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   if (k == "affine") o.morph.affine = b;
   else if (k == "gcv") o.morph.estimate_lambda = b;
   else if (k == "lambda") o.morph.lambda = x;
+  else if (k == "gcv_tolerance") o.morph.gcv_tolerance = x;
   else if (k == "shape") o.morph.shape = x;
   else if (k == "project") o.project_source = b;
   else if (k == "closest") o.reverse = b ? clone::ReverseProjection::kClosestPoint
@@ -451,14 +452,30 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   return r;
 }
 
+// Every length of the case times s (another unit: 10 = cm → mm). Eq. 20 is
+// a ratio of lengths, so a unit-independent pipeline scores the same.
+void ScaleCase(double s, Case* c) {
+  c->source.positions *= s;
+  c->target.positions *= s;
+  for (auto* set : {&c->source_landmarks, &c->target_landmarks}) {
+    for (clone::Landmark& l : set->landmarks) l.position *= s;
+  }
+  for (Vertices& d : c->source_deltas) d *= s;
+  for (Vertices& r : c->reference) r *= s;
+  c->true_source_point *= s;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<int> cases;
   std::vector<std::string> configs, overrides;
+  double scale = 1.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--case" && i + 1 < argc) {
+    if (a == "--scale" && i + 1 < argc) {
+      scale = std::atof(argv[++i]);
+    } else if (a == "--case" && i + 1 < argc) {
       cases.push_back(std::atoi(argv[++i]));
     } else if (a == "--config" && i + 1 < argc) {
       configs.push_back(argv[++i]);
@@ -497,7 +514,8 @@ int main(int argc, char** argv) {
       } else {
         cs.push_back(IctCase(which));
       }
-      for (const Case& c : cs) {
+      for (Case& c : cs) {
+        if (scale != 1.0) ScaleCase(scale, &c);
         for (const std::string& name : configs) {
           clone::CloneOptions o;
           const auto it = known.find(name);

@@ -161,6 +161,8 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
   j["target_vertices"] = s.num_target_vertices;
   j["landmarks"] = s.num_landmarks;
   j["lip_correspondences"] = s.num_lip_correspondences;
+  // Mesh units per centimetre of a face (DetectFaceUnit: 10 = mm).
+  j["units"] = {{"source_per_cm", s.source_unit}, {"target_per_cm", s.target_unit}};
   j["rbf"] = {{"lambda", Vec(s.lambda)},
               {"gcv", Vec(s.gcv)},
               {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),

@@ -94,6 +94,15 @@ std::vector<char> AllowedTriangles(const MeshTopology& topo,
 
 }  // namespace
 
+double DetectFaceUnit(const Vertices& landmarks) {
+  if (landmarks.rows() == 0 || !landmarks.allFinite()) return 1.0;
+  const Eigen::RowVector3d c = landmarks.colwise().mean();
+  const double rms =
+      std::sqrt((landmarks.rowwise() - c).rowwise().squaredNorm().mean());
+  if (!(rms > 0) || !std::isfinite(rms)) return 1.0;
+  return std::pow(10.0, std::round(std::log10(rms / kFaceLandmarkRadiusCm)));
+}
+
 bool CloneOptions::Check(std::string* why) const {
   std::string w;
   if (!morph.Check(&w)) {
@@ -188,6 +197,8 @@ std::string CloneSummary::BriefReport() const {
   os << "source " << num_source_vertices << " v, target " << num_target_vertices
      << " v, " << num_landmarks << " landmarks + " << num_lip_correspondences
      << " lip points\n"
+     << "units per cm of a face: source " << source_unit << ", target "
+     << target_unit << "\n"
      << "RBF lambda (x,y,z) = " << lambda.transpose()
      << ", GCV = " << gcv.transpose() << ", max landmark residual "
      << max_landmark_residual << "\n"
@@ -543,6 +554,20 @@ class CloneBuilder {
     CheckMesh(target_, "target");
     pairs_ = MatchLandmarks(sl_, tl_);
     s_.num_landmarks = static_cast<int>(pairs_.names.size());
+    // The options' absolute quantities are for faces in centimetres: the
+    // GCV's starting λ (source units², H is in source units) and its
+    // tolerance (target units², GCV is in the units of y), the lips'
+    // duplicate tolerance. Scaled by each mesh's detected unit, the same
+    // faces in mm, cm or m give the same operator (only ratios are left).
+    s_.source_unit = DetectFaceUnit(pairs_.source);
+    s_.target_unit = DetectFaceUnit(pairs_.target);
+    morph_options_ = o_.morph;
+    morph_options_.lambda *= s_.source_unit * s_.source_unit;
+    morph_options_.gcv_tolerance *= s_.target_unit * s_.target_unit;
+    source_lips_options_ = o_.lips;
+    source_lips_options_.duplicate_tolerance *= s_.source_unit;
+    target_lips_options_ = o_.lips;
+    target_lips_options_.duplicate_tolerance *= s_.target_unit;
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
   }
@@ -616,8 +641,14 @@ class CloneBuilder {
       const auto tl = Corner(tl_, o_.lip_corner_left);
       internal::ParallelInvoke(
           o_.num_threads,
-          [&] { op_.source_lips_ = FindLipLines(source_, sr, sl, o_.lips); },
-          [&] { op_.target_lips_ = FindLipLines(target_, tr, tl, o_.lips); });
+          [&] {
+            op_.source_lips_ =
+                FindLipLines(source_, sr, sl, source_lips_options_);
+          },
+          [&] {
+            op_.target_lips_ =
+                FindLipLines(target_, tr, tl, target_lips_options_);
+          });
       if (op_.source_lips_.found() != op_.target_lips_.found()) {
         Warn(std::string("lip contact line found on the ") +
              (op_.source_lips_.found() ? "source" : "target") +
@@ -632,11 +663,11 @@ class CloneBuilder {
         o_.num_threads,
         [&] {
           op_.source_labels_ =
-              LabelLipRegions(source_, op_.source_lips_, o_.lips);
+              LabelLipRegions(source_, op_.source_lips_, source_lips_options_);
         },
         [&] {
           op_.target_labels_ =
-              LabelLipRegions(target_, op_.target_lips_, o_.lips);
+              LabelLipRegions(target_, op_.target_lips_, target_lips_options_);
         });
     if (o_.lip_contact && op_.target_lips_.found()) {
       op_.lip_contact_ = BuildLipContact(target_, op_.target_lips_,
@@ -696,7 +727,7 @@ class CloneBuilder {
       D.row(i) = dst[i].transpose();
     }
     RbfMorphSummary ms;
-    morph_ = RbfMorph::Fit(S, D, o_.morph, &ms, names);
+    morph_ = RbfMorph::Fit(S, D, morph_options_, &ms, names);
     if (o_.boundary_loop_points) AddBoundaryLoops(&S, &D, &names, &ms);
     const RbfMorph& morph = morph_;
     s_.lambda = ms.lambda;
@@ -763,7 +794,7 @@ class CloneBuilder {
     *S = std::move(S2);
     *D = std::move(D2);
     names->insert(names->end(), bp.names.begin(), bp.names.end());
-    morph_ = RbfMorph::Fit(*S, *D, o_.morph, ms, *names);
+    morph_ = RbfMorph::Fit(*S, *D, morph_options_, ms, *names);
   }
 
   // Non-rigid ICP: farthest-point samples of the source (seeded by the
@@ -806,7 +837,7 @@ class CloneBuilder {
     // refit's cost) is built once and each refit is O(n²).
     icp_tree_ready_future_.get();  // rethrows the tree's construction error
     const AabbTree& tree = *icp_tree_;
-    const RbfMorphSystem system(S2, o_.morph, names2);
+    const RbfMorphSystem system(S2, morph_options_, names2);
     // The samples under the current morph: the landmark morph's first, then
     // each refit's values at its own centres (H·W, no re-evaluation).
     Vertices morphed_samples(m, 3);
@@ -949,7 +980,7 @@ class CloneBuilder {
     Mesh deformed{source_.topology, op_.deformed_source_};
     const Vertices aligned =
         AlignLipLines(target_, op_.target_lips_, op_.deformed_source_,
-                      op_.source_lips_, o_.lips, &las);
+                      op_.source_lips_, target_lips_options_, &las);
     s_.lip_flipped_before = las.flipped_before;
     s_.lip_flipped_after = las.flipped_after;
     s_.lip_propagation_rings = las.rings;
@@ -983,8 +1014,8 @@ class CloneBuilder {
   void Adjust() {
     const auto start = Clock::now();
     std::vector<std::vector<int>> shared;
-    for (const auto& g : DuplicateVertexGroups(source_.positions,
-                                               o_.lips.duplicate_tolerance)) {
+    for (const auto& g : DuplicateVertexGroups(
+             source_.positions, source_lips_options_.duplicate_tolerance)) {
       std::vector<int> ids;
       for (VertexId v : g) ids.push_back(v.value());
       shared.push_back(ids);
@@ -1084,6 +1115,8 @@ class CloneBuilder {
   const CloneOptions& o_;
   CloneSummary& s_;
   LandmarkPairs pairs_;
+  RbfMorphOptions morph_options_;  // o_.morph in the meshes' units
+  LipOptions source_lips_options_, target_lips_options_;  // o_.lips, ditto
   std::thread background_;
   std::exception_ptr background_error_;
   std::optional<AabbTree> icp_tree_;  // of the target, for the ICP

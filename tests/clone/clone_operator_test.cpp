@@ -384,6 +384,84 @@ TEST(CloneOperator, LipsStaySeparatedOnAClosedMouth) {
   EXPECT_TRUE(test::MatrixNear(back.ApplyMotion(-m), pushed, 0));
 }
 
+// Every length of a face times u (another unit); landmark surface points
+// stay, their positions scale.
+Mesh Scaled(const Mesh& m, double u) {
+  Mesh out = m;
+  out.positions *= u;
+  return out;
+}
+LandmarkSet Scaled(const LandmarkSet& l, double u) {
+  LandmarkSet out = l;
+  for (Landmark& k : out.landmarks) k.position *= u;
+  return out;
+}
+
+TEST(CloneOperator, DetectFaceUnitFindsThePowerOfTen) {
+  const test::TestHead head = test::MakeTestHead(12, 16, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  Vertices p(lm.size(), 3);
+  for (int i = 0; i < lm.size(); ++i) p.row(i) = lm.landmarks[i].position.transpose();
+  // The test head (semi-axes 8–10 cm) is a face in centimetres.
+  EXPECT_EQ(DetectFaceUnit(p), 1.0);
+  EXPECT_EQ(DetectFaceUnit(10.0 * p), 10.0);       // mm
+  EXPECT_EQ(DetectFaceUnit(0.01 * p), 0.01);       // m
+  EXPECT_EQ(DetectFaceUnit(0.1 * p), 0.1);         // dm
+  EXPECT_EQ(DetectFaceUnit(p / 2.54), 1.0);  // inches: not a power of ten
+  EXPECT_EQ(DetectFaceUnit((10.0 * p).rowwise() + Eigen::RowVector3d(300, 0, 0)),
+            10.0);  // the position of the face does not matter
+  EXPECT_EQ(DetectFaceUnit(Vertices(0, 3)), 1.0);
+  EXPECT_EQ(DetectFaceUnit(Vertices::Ones(4, 3)), 1.0);  // one point
+}
+
+// The same two faces in mm, cm or m (and source and target in different
+// units) give the same operator: the cloned motion of the same source
+// motion differs only by the target's unit. The options' absolute
+// quantities (GCV start and tolerance, lip duplicate tolerance) are for
+// faces in cm and follow the detected units; before, the GCV iteration of
+// the same faces ran a different number of steps in mm.
+TEST(CloneOperator, SameFacesInOtherUnitsGiveTheSameOperator) {
+  const test::TestHead src = test::MakeTestHead(20, 28, true, 3);
+  test::TestHead dst = test::MakeTestHead(24, 34, true, 4);
+  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
+  LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
+  // A non-affine change of shape, so that the RBF's λ matters.
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const Vec3 p = dst.mesh.positions.row(i).transpose();
+    dst.mesh.positions.row(i) +=
+        Eigen::RowVector3d(0.6 * std::sin(0.25 * p.y()), 0.4 * std::cos(0.3 * p.x()),
+                           0.5 * std::sin(0.2 * p.x() + 0.1 * p.y()));
+  }
+  for (Landmark& l : tl.landmarks) {
+    l.position = Evaluate(dst.mesh.topology, dst.mesh.positions, l.point);
+  }
+  const CloneOptions o;  // the default pipeline
+  CloneSummary base_summary;
+  const CloneOperator base =
+      CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &base_summary);
+  EXPECT_EQ(base_summary.source_unit, 1.0);
+  EXPECT_EQ(base_summary.target_unit, 1.0);
+  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices expected = base.ApplyMotion(m);
+  const double size = expected.cwiseAbs().maxCoeff();
+  ASSERT_GT(size, 0.05);
+  for (const auto& [su, tu] : std::vector<std::pair<double, double>>{
+           {10.0, 10.0}, {0.01, 0.01}, {1.0, 10.0}, {100.0, 1.0}}) {
+    SCOPED_TRACE(testing::Message() << "source unit " << su << ", target unit " << tu);
+    CloneSummary s;
+    const CloneOperator op =
+        CloneOperator::Build(Scaled(src.mesh, su), Scaled(sl, su),
+                             Scaled(dst.mesh, tu), Scaled(tl, tu), o, &s);
+    EXPECT_EQ(s.source_unit, su);
+    EXPECT_EQ(s.target_unit, tu);
+    EXPECT_EQ(s.gcv_iterations, base_summary.gcv_iterations);
+    EXPECT_NEAR(s.lambda.x() / (su * su), base_summary.lambda.x(),
+                1e-6 * base_summary.lambda.x());
+    // float operator entries: ~1e-7 relative rounding.
+    EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(su * m) / tu, expected, 1e-5 * size));
+  }
+}
+
 TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
   const test::TestHead head = test::MakeTestHead(16, 20, false);
   const Eigen::Matrix3d A = 2.0 * Eigen::Matrix3d::Identity();

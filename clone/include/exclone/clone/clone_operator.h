@@ -183,10 +183,29 @@ CloneOptions NaiveBaselineOptions();
 /// boundary loops, no ICP.
 CloneOptions PaperOptions();
 
+/// RMS distance of a human face's landmarks from their centroid, in cm
+/// (ICT's 68 Multi-PIE + mouth corners: 5.9; the built-in heads' automatic
+/// landmarks 6.3–7.6).
+inline constexpr double kFaceLandmarkRadiusCm = 7.0;
+
+/// The unit of a face mesh from its landmarks (#n×3, mesh units): the power
+/// of ten u such that the landmarks' RMS radius / u is nearest to a human
+/// face's in centimetres (kFaceLandmarkRadiusCm, on a log scale): 1 for a
+/// face in cm, 10 in mm, 0.01 in m, 0.1 in dm. 1 when n = 0 or the points
+/// coincide or are not finite. Build uses it to express the options'
+/// absolute quantities (the GCV's λ and tolerance, the lips' duplicate
+/// tolerance, given for a face in cm) in each mesh's units, so the same
+/// faces in mm, cm or m give the same operator. Other factors (inches) are
+/// not detected.
+double DetectFaceUnit(const Vertices& landmarks);
+
 struct CloneSummary {
   int num_source_vertices = 0;
   int num_target_vertices = 0;
   int num_landmarks = 0;             ///< matched by name
+  /// DetectFaceUnit of the matched landmarks: mesh units per centimetre
+  /// of a face (10: the mesh is in mm).
+  double source_unit = 1.0, target_unit = 1.0;
   int num_lip_correspondences = 0;   ///< added by eq. 19
   int num_boundary_loops = 0;        ///< boundary loops matched
   int num_boundary_correspondences = 0;  ///< loop points added

@@ -35,7 +35,9 @@ struct LipLines {
 };
 
 struct LipOptions {
-  /// Vertices closer than this (mesh units) are duplicates (closed mouths).
+  /// Vertices closer than this (mesh units; CloneOperator::Build reads it
+  /// for a face in cm and rescales it by DetectFaceUnit) are duplicates
+  /// (closed mouths).
   double duplicate_tolerance = 1e-6;
   /// Vertices within this fraction of the corner-to-corner distance (along
   /// the surface) of a lip line are labelled as that lip (upper or lower);

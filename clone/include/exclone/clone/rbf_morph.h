@@ -20,9 +20,12 @@ struct RbfMorphOptions {
   /// than gcv_tolerance (the paper: 1e-6). false: use `lambda` as given.
   bool estimate_lambda = true;
   /// Fixed λ (estimate_lambda = false) or the start of the GCV iteration.
-  /// Units: those of HᵀH (mesh units²). 0 with estimate_lambda = false is
-  /// exact interpolation.
+  /// Units: those of HᵀH (source mesh units²). 0 with estimate_lambda =
+  /// false is exact interpolation. CloneOperator::Build reads this and
+  /// gcv_tolerance as given for faces in cm and rescales both by the units
+  /// it detects (DetectFaceUnit).
   double lambda = 1e-2;
+  /// Absolute, in the units of GCV (target mesh units²).
   double gcv_tolerance = 1e-6;
   int gcv_max_iterations = 500;
   /// Add an affine term a0 + A·x fitted by least squares alongside the
