@@ -503,6 +503,8 @@ int main(int argc, char** argv) {
       } else if (which == 5) {
         Case c = IctCase(3);
         c.name = "case3_automatic";
+        // Scaled before the search, so that the search sees the unit too.
+        if (scale != 1.0) ScaleCase(scale, &c);
         const clone::AutomaticCorrespondences a =
             clone::FindCorrespondences(c.source, c.target);
         c.source_landmarks = a.source;
@@ -515,7 +517,7 @@ int main(int argc, char** argv) {
         cs.push_back(IctCase(which));
       }
       for (Case& c : cs) {
-        if (scale != 1.0) ScaleCase(scale, &c);
+        if (scale != 1.0 && which != 5) ScaleCase(scale, &c);
         for (const std::string& name : configs) {
           clone::CloneOptions o;
           const auto it = known.find(name);
