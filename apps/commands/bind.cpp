@@ -44,7 +44,7 @@ int RunBindImpl(const BindCommandOptions& o) {
   std::cout << "neutral frame " << r.neutral_frame << ", rigid markers "
             << r.rigid.size() << ", scale " << r.scale << " mesh units per "
             << r.marker_unit << " (mesh unit " << r.mesh_unit
-            << ", actor/mesh size " << std::setprecision(3) << r.relative_size
+            << ", mesh/actor size " << std::setprecision(3) << r.relative_size
             << ")\n";
   std::cout << "marker-to-surface distance: mean " << r.mean_distance_mm
             << " mm, max " << r.max_distance_mm << " mm, " << r.num_far

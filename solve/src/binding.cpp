@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <numeric>
+#include <sstream>
 
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
@@ -583,6 +585,24 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
     result.markers.push_back(rep);
   }
   result.mean_distance_mm = count ? sum / count : 0.0;
+  // A recording that is not of a face (a body take), or of another part of
+  // the head, still aligns somewhere: say so instead of a quiet map.
+  if (count > 0 && 2 * result.num_far > count) {
+    std::ostringstream w;
+    w << result.num_far << " of " << count << " bound markers are farther than "
+      << options.far_distance_mm
+      << " mm from the surface: the markers do not fit this face (another "
+         "part of the body, another mesh?); check the recording or give hints";
+    result.warnings.push_back(w.str());
+  }
+  if (result.relative_size < 0.5 || result.relative_size > 2.0) {
+    std::ostringstream w;
+    w << std::setprecision(3) << "the marker cloud is "
+      << 1.0 / result.relative_size
+      << " times the size of the mesh's face (read in " << result.mesh_unit
+      << "): not an actor's face of the mesh's size";
+    result.warnings.push_back(w.str());
+  }
   // Returned, not logged: callers (exclone bind, the pipeline) report them.
   return result;
 }

@@ -1,6 +1,7 @@
 #include "exclone/solve/binding.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include <gtest/gtest.h>
 
@@ -73,6 +74,53 @@ TEST_F(BindingTest, AlignsAndBindsWithoutHints) {
   // The map's transform agrees with the generator's.
   const Vec3 p(30, -250, 1020);
   EXPECT_LT((r.source_from_capture.Apply(p) - truth.Apply(p)).norm(), 0.2);
+  // The take was recorded on the mesh itself: same size, nothing to warn.
+  EXPECT_NEAR(r.relative_size, 1.0, 0.02);
+  for (const std::string& w : r.warnings) {
+    EXPECT_EQ(w.find("do not fit"), std::string::npos) << w;
+    EXPECT_EQ(w.find("times the size"), std::string::npos) << w;
+  }
+}
+
+// An actor three times the mesh's size: relative_size is the mesh's face
+// over the actor's (1/3), and the binding says it is not a face of the
+// mesh's size.
+TEST_F(BindingTest, ReportsAnActorOfAnotherSize) {
+  MarkerSequence big = take_->sequence;
+  big.positions *= 3.0;
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const BindingResult r = BindMarkers(big, face_->mesh, o);
+  // The ICP of the featureless mask finds 1/3 within ~10 % here; the
+  // point is the direction of relative_size and the warning.
+  EXPECT_GT(r.relative_size, 0.25);
+  EXPECT_LT(r.relative_size, 0.5);
+  EXPECT_EQ(r.mesh_unit, "cm");
+  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+    return w.find("times the size") != std::string::npos;
+  }));
+}
+
+// Markers that are not on this face (each face marker 80 mm off the skin
+// in its own direction, as a take of another body part or another mesh):
+// bound anyway, but most are far and the result says so.
+TEST_F(BindingTest, WarnsWhenMostMarkersAreFarFromTheSurface) {
+  MarkerSequence s = take_->sequence;
+  for (std::size_t j = 0; j < take_->face_labels.size(); ++j) {
+    const MarkerId id = *s.FindMarker(take_->face_labels[j]);
+    const double a = 2.399963 * static_cast<double>(j);  // golden angle
+    const Vec3 off = 80.0 * Vec3(std::cos(a), std::sin(a), std::cos(1.7 * a)).normalized();
+    for (int f = 0; f < s.num_frames(); ++f) {
+      s.positions.block<1, 3>(f, 3 * id.value()) += off.transpose();
+    }
+  }
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const BindingResult r = BindMarkers(s, face_->mesh, o);
+  ASSERT_GT(2 * r.num_far, static_cast<int>(take_->face_labels.size()));
+  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+    return w.find("do not fit") != std::string::npos;
+  }));
 }
 
 TEST_F(BindingTest, HintsAndBadHints) {
