@@ -38,6 +38,7 @@
 #include <set>
 #include <sstream>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 namespace exclone::clone {
@@ -1513,33 +1514,72 @@ LandmarkSearchResult SearchLandmarks(const Mesh& mesh,
   return LandmarkSearcher(mesh, options).Run();
 }
 
+namespace {
+
+// The rotation (about the estimate's centre) that FindLandmarks applies to
+// a mesh near the convention before the rules run: the rules walk along
+// +Y, +Z and the x = 0 plane, and a few degrees of roll or yaw already
+// move landmarks by centimetres (ICT's remeshing: an eye socket 8.8 cm
+// off at 5 deg of yaw, 16 of 25 landmarks lost at 15 deg of roll). The
+// mirror plane is what the estimate finds best (within 0.1 deg on ICT, 1.2
+// deg on its remeshing), so roll and yaw are corrected whenever the
+// detected left axis is more than max_roll_yaw_deg off +X. Pitch is not:
+// it comes from the principal axes and the nose's overhang, 1.6 deg off on
+// upright ICT and 6.5 on its remeshing, and correcting it by the estimate
+// made a 5-deg pitch worse (an eye socket 9.3 cm off instead of every
+// landmark within 0.8 cm). Identity: nothing to correct.
+Mat3 SmallTiltCorrection(const OrientationEstimate& e,
+                         const FindLandmarksOptions& o) {
+  // The mirror plane's normal, signed toward +X: its sign comes from the
+  // up and facing decisions, which may be wrong where the plane is not
+  // (Suzanne: a perfect mirror plane at x = 0, facing read backwards).
+  Vec3 left = e.left_in_mesh.normalized();
+  if (left.x() < 0) left = -left;
+  const double left_angle =
+      std::acos(std::clamp(left.x(), -1.0, 1.0)) * 180.0 / kPi;
+  if (!(left_angle > o.max_roll_yaw_deg)) return Mat3::Identity();
+  return Eigen::Quaterniond::FromTwoVectors(left, Vec3::UnitX())
+      .toRotationMatrix();
+}
+
+}  // namespace
+
 LandmarkSearchResult FindLandmarks(const Mesh& mesh,
                                    const FindLandmarksOptions& options) {
   if (options.up.empty() != options.forward.empty()) {
     throw InvalidInputError("give both --up and --forward, or neither");
   }
-  if (options.up.empty()) {
-    if (options.check_orientation) {
-      if (mesh.topology.empty() || mesh.num_vertices() == 0) {
-        throw InvalidInputError("landmark search: the mesh has no faces");
-      }
-      std::string why;
-      if (ClearlyNotInConvention(EstimateOrientation(mesh), &why)) {
-        throw InvalidInputError(why);
-      }
+  // Search on a rotated copy; vertex ids and surface points are shared,
+  // positions come back from the original mesh.
+  const auto search_rotated = [&](const Mat3& rotation, const Vec3& center) {
+    LandmarkSearchResult r =
+        SearchLandmarks(RotateMesh(mesh, rotation, center), options.search);
+    for (FoundLandmark& f : r.found) {
+      f.position = f.vertex >= 0
+                       ? Vec3(mesh.positions.row(f.vertex).transpose())
+                       : Evaluate(mesh.topology, mesh.positions, f.point);
     }
-    return SearchLandmarks(mesh, options.search);
+    return r;
+  };
+  if (!options.up.empty()) {
+    return search_rotated(RotationFromAxisNames(options.up, options.forward),
+                          Vec3::Zero());
   }
-  // Search on a rotated copy; vertex ids are shared, positions come back
-  // from the original mesh.
-  const Mat3 rotation = RotationFromAxisNames(options.up, options.forward);
-  LandmarkSearchResult r =
-      SearchLandmarks(RotateMesh(mesh, rotation, Vec3::Zero()), options.search);
-  for (FoundLandmark& f : r.found) {
-    f.position = f.vertex >= 0
-                     ? Vec3(mesh.positions.row(f.vertex).transpose())
-                     : Evaluate(mesh.topology, mesh.positions, f.point);
+  if (!options.check_orientation) return SearchLandmarks(mesh, options.search);
+  if (mesh.topology.empty() || mesh.num_vertices() == 0) {
+    throw InvalidInputError("landmark search: the mesh has no faces");
   }
+  const OrientationEstimate e = EstimateOrientation(mesh);
+  std::string why;
+  if (ClearlyNotInConvention(e, &why)) throw InvalidInputError(why);
+  const Mat3 tilt = SmallTiltCorrection(e, options);
+  if (tilt.isIdentity(0)) return SearchLandmarks(mesh, options.search);
+  LandmarkSearchResult r = search_rotated(tilt, e.center);
+  const double angle =
+      std::acos(std::clamp(0.5 * (tilt.trace() - 1.0), -1.0, 1.0)) * 180.0 / kPi;
+  r.warnings.push_back("the mesh is tilted " + Fmt("%.1f", angle) +
+                       " deg from +Y up / +Z forward: searched on it "
+                       "rotated upright about its centre (" + e.report + ")");
   return r;
 }
 

@@ -12,6 +12,7 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +23,8 @@
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "ict_facts.h"
 #include "test_support.h"
@@ -35,6 +38,7 @@ using test::SharedData;
 
 // The accuracy target of the issue: % of the face bounding-box diagonal.
 constexpr double kTargetPercent = 3.0;
+constexpr double kPi = 3.14159265358979323846;
 
 // Our names → dlib 68 indices (0-based; subject's right = −X).
 const std::map<std::string, int>& DlibReference() {
@@ -386,6 +390,63 @@ TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
         EXPECT_LE(percent, kTargetPercent) << truth.name;
       }
     }
+  }
+}
+
+// A head a few degrees off the convention (roll and yaw, as scans come):
+// the rules walk along +Y, +Z and x = 0, so FindLandmarks searches on a
+// copy rotated so the detected mirror plane is x = 0, and every exact
+// landmark is found again within the 3 % target, in the mesh's own frame.
+// The same search on the tilted mesh as it is loses or misplaces some.
+TEST(LandmarkSearch, SmallRollAndYawAreCorrectedBeforeTheRules) {
+  synth::HeadOptions options;
+  options.tessellation = synth::Tessellation::kJittered;
+  const synth::SynthHead head = synth::MakeHead(options);
+  const double diagonal = BoundingBox(head.mesh.positions).diagonal().norm();
+  for (const auto& [roll, yaw] : std::vector<std::pair<double, double>>{
+           {10.0, 0.0}, {0.0, 12.0}, {-8.0, 15.0}}) {
+    SCOPED_TRACE(testing::Message() << "roll " << roll << ", yaw " << yaw);
+    const Mat3 tilt =
+        (Eigen::AngleAxisd(yaw * kPi / 180, Vec3::UnitY()) *
+         Eigen::AngleAxisd(roll * kPi / 180, Vec3::UnitZ()))
+            .toRotationMatrix();
+    const Vec3 centre(0.5, 1.0, -2.0);
+    const Mesh tilted = RotateMesh(head.mesh, tilt, centre);
+    const auto worst = [&](const LandmarkSearchResult& r, int* missing) {
+      double w = 0;
+      *missing = 0;
+      for (const synth::SynthLandmark& truth : head.landmarks) {
+        const int i = r.Find(truth.name);
+        if (i < 0) {
+          ++*missing;
+          continue;
+        }
+        const Vec3 want = tilt * (truth.surface_position - centre) + centre;
+        w = std::max(w, 100 * (r.found[i].position - want).norm() / diagonal);
+      }
+      return w;
+    };
+    const LandmarkSearchResult r = FindLandmarks(tilted);
+    int missing = 0;
+    EXPECT_LE(worst(r, &missing), kTargetPercent);
+    EXPECT_EQ(missing, 0);
+    EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
+                            [](const std::string& w) {
+                              return w.find("tilted") != std::string::npos;
+                            }));
+    FindLandmarksOptions off;
+    off.max_roll_yaw_deg = 180;
+    int missing_off = 0;
+    const double worst_off = worst(FindLandmarks(tilted, off), &missing_off);
+    std::cout << "roll " << roll << " yaw " << yaw << ": corrected worst "
+              << worst(r, &missing) << " %, as it is " << worst_off << " % with "
+              << missing_off << " missing\n";
+    EXPECT_TRUE(worst_off > kTargetPercent || missing_off > 0);
+  }
+  // An upright head is searched as it is: no rotation, no warning.
+  const LandmarkSearchResult upright = FindLandmarks(head.mesh);
+  for (const std::string& w : upright.warnings) {
+    EXPECT_EQ(w.find("tilted"), std::string::npos) << w;
   }
 }
 

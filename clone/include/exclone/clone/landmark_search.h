@@ -163,8 +163,14 @@ struct FindLandmarksOptions {
   /// RotationFromAxisNames in orientation.h). Both empty: the mesh should be
   /// in the convention, which is checked.
   std::string up, forward;
-  /// Refuse a mesh that is clearly not in the convention (both axes empty).
+  /// Refuse a mesh that is clearly not in the convention (both axes empty),
+  /// and search a mesh near it on a copy rotated about its centre so that
+  /// the detected mirror plane is x = 0, when it is more than
+  /// max_roll_yaw_deg off (roll and yaw; pitch is left: its detection is
+  /// 1.6 deg off on upright ICT, 6.5 on its remeshing). A warning in the
+  /// result says so; positions are in the mesh's own frame.
   bool check_orientation = true;
+  double max_roll_yaw_deg = 2.0;
   /// Names FindCorrespondences leaves out of the cloning correspondences
   /// (still searched and reported). The throat is left out by default: its
   /// walk down the neck lands centimetres apart on two tessellations of the
