@@ -17,11 +17,20 @@ constexpr int kArapMaxIterations = 40;
 constexpr double kArapTolerance = 1e-6;
 
 // The normal of triangle t turned by more than 90°: inverted only if the
-// surface around it did not turn with it (the Kabsch rotation of the
-// 1-rings of its corners, reference → positions).
+// surface around it did not turn with it. "Around it" is the part of its
+// corners' 1-rings on t's side of any fold: the ring vertices of the
+// triangles at t's corners whose reference normal is within 90° of t's. A
+// ring that wraps around a fold (a mouth corner turning into the mouth, a
+// lid margin) has two sides facing opposite ways; when the fold opens they
+// rotate in opposite directions, the Kabsch rotation of the whole ring is
+// close to neither (≈ 11° where each side turned 16-26° on ICT's mouth
+// corners) and a hinge triangle that simply follows its own side was
+// counted inside out. On a smooth sheet every ring triangle faces t's way
+// and this is the rotation of the whole ring.
 bool IsInverted(const MeshTopology& topo, const Vertices& reference,
-                const Vertices& positions, int t, const Vec3& reference_normal,
-                const Vec3& normal) {
+                const Vertices& reference_normals, const Vertices& positions,
+                int t, const Vec3& normal) {
+  const Vec3 reference_normal = reference_normals.row(t).transpose();
   std::vector<int> ring;
   for (int c = 0; c < 3; ++c) {
     const int v = topo.triangles()(t, c);
@@ -30,15 +39,30 @@ bool IsInverted(const MeshTopology& topo, const Vertices& reference,
   }
   std::sort(ring.begin(), ring.end());
   ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  std::vector<int> side;
+  for (int c = 0; c < 3; ++c) {
+    for (int f : topo.VertexFaces(VertexId(topo.triangles()(t, c)))) {
+      const int first = topo.FaceFirstTriangle(FaceId(f)).value();
+      for (int u = first; u < first + topo.FaceSize(FaceId(f)) - 2; ++u) {
+        if (reference_normals.row(u).dot(reference_normal) < 0) continue;
+        for (int k = 0; k < 3; ++k) {
+          const int w = topo.triangles()(u, k);
+          if (std::binary_search(ring.begin(), ring.end(), w)) side.push_back(w);
+        }
+      }
+    }
+  }
+  std::sort(side.begin(), side.end());
+  side.erase(std::unique(side.begin(), side.end()), side.end());
   Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();
-  for (int v : ring) {
+  for (int v : side) {
     c0 += reference.row(v).transpose();
     c1 += positions.row(v).transpose();
   }
-  c0 /= ring.size();
-  c1 /= ring.size();
+  c0 /= side.size();
+  c1 /= side.size();
   Mat3 cov = Mat3::Zero();
-  for (int v : ring) {
+  for (int v : side) {
     cov += (positions.row(v).transpose() - c1) *
            (reference.row(v).transpose() - c0).transpose();
   }
@@ -187,9 +211,9 @@ bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
   const Vec3 a = positions.row(tri[0]).transpose();
   const Vec3 n = (positions.row(tri[1]).transpose() - a)
                      .cross(positions.row(tri[2]).transpose() - a);
-  const Vec3 n0 = reference_normals.row(t).transpose();
-  if (n.dot(n0) >= 0) return false;
-  return IsInverted(topo, reference, positions, t, n0, n.normalized());
+  if (n.dot(reference_normals.row(t).transpose()) >= 0) return false;
+  return IsInverted(topo, reference, reference_normals, positions, t,
+                    n.normalized());
 }
 
 }  // namespace
@@ -204,8 +228,7 @@ std::vector<int> InvertedTriangles(const MeshTopology& topology,
   for (int t = 0; t < normals.rows(); ++t) {
     if (normals.row(t).dot(reference_normals.row(t)) >= 0) continue;
     ++num_turned;
-    if (IsInverted(topology, reference, positions, t,
-                   reference_normals.row(t).transpose(),
+    if (IsInverted(topology, reference, reference_normals, positions, t,
                    normals.row(t).transpose())) {
       inverted.push_back(t);
     }
