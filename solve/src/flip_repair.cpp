@@ -88,17 +88,25 @@ Mat3 RingRotation(const MeshTopology& topo, const Vertices& reference,
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
-// Re-solves the vertices of `region` (flags) with the region's border held:
-// first the uniform-weight harmonic interpolation of the border's
-// displacement, then as-rigid-as-possible steps (Sorkine
-// & Alexa 2007, uniform weights: every 1-ring rotated rigidly from the
-// reference), which keep a crease's folded shape where a smooth
-// displacement alone would push its tiny triangles through each other.
-// Region vertices with no path to the border inside the region keep their
-// position (the system would be singular). Returns the number of vertices
-// solved for, 0 if the solve failed.
-int Relax(const MeshTopology& topo, const Vertices& reference,
-          std::vector<char> region, Vertices* positions) {
+// The scale s minimising Σ_u |e_u − s R ē_u|² over v's 1-ring edges (e
+// current, ē reference): the similarity part of as-similar-as-possible.
+// Never negative (R already has det +1).
+double RingScale(const MeshTopology& topo, const Vertices& reference,
+                 const Vertices& current, int v, const Mat3& rotation) {
+  double num = 0, den = 0;
+  for (int u : topo.VertexNeighbors(VertexId(v))) {
+    const Vec3 e0 = (reference.row(u) - reference.row(v)).transpose();
+    num += (current.row(u) - current.row(v)).dot((rotation * e0).transpose());
+    den += e0.squaredNorm();
+  }
+  return den > 0 ? std::max(num / den, 0.0) : 1.0;
+}
+
+}  // namespace
+
+int RelaxRegion(const MeshTopology& topo, const Vertices& reference,
+                std::vector<char> region, RelaxEnergy energy,
+                Vertices* positions) {
   const int nv = topo.num_vertices();
   // Keep only what is connected to the border.
   std::vector<int> stack;
@@ -181,7 +189,12 @@ int Relax(const MeshTopology& topo, const Vertices& reference,
   const double tolerance = kArapTolerance * edge_sum / std::max(edges, 1);
   std::vector<Mat3> rotation(nv);
   for (int it = 0; it < kArapMaxIterations; ++it) {
-    for (int v : rotated) rotation[v] = RingRotation(topo, reference, x, v);
+    for (int v : rotated) {
+      rotation[v] = RingRotation(topo, reference, x, v);
+      if (energy == RelaxEnergy::kAsSimilarAsPossible) {
+        rotation[v] *= RingScale(topo, reference, x, v, rotation[v]);
+      }
+    }
     rhs.setZero();
     for (int i = 0; i < n; ++i) {
       const int v = vertices[i];
@@ -203,6 +216,8 @@ int Relax(const MeshTopology& topo, const Vertices& reference,
   return n;
 }
 
+namespace {
+
 // Triangle t of `positions` inverted (see InvertedTriangles).
 bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
                       const Vertices& reference_normals,
@@ -214,6 +229,57 @@ bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
   if (n.dot(reference_normals.row(t).transpose()) >= 0) return false;
   return IsInverted(topo, reference, reference_normals, positions, t,
                     n.normalized());
+}
+
+// `flags` grown by r rings.
+std::vector<char> Grown(const MeshTopology& topo, std::vector<char> flags,
+                        int r) {
+  for (int k = 0; k < r; ++k) {
+    std::vector<char> grown = flags;
+    for (int v = 0; v < topo.num_vertices(); ++v) {
+      if (!flags[v]) continue;
+      for (int u : topo.VertexNeighbors(VertexId(v))) grown[u] = 1;
+    }
+    flags.swap(grown);
+  }
+  return flags;
+}
+
+// The inverted triangles of `candidate`, which differs from the input (with
+// inverted triangles `inverted_input`) only inside `region`: only triangles
+// with a corner in the region or next to it can have changed (the test uses
+// the corners' 1-rings).
+std::vector<int> InvertedAfter(const MeshTopology& topo,
+                               const Vertices& reference,
+                               const Vertices& reference_normals,
+                               const std::vector<int>& inverted_input,
+                               const std::vector<char>& region,
+                               const Vertices& candidate) {
+  const std::vector<char> near = Grown(topo, region, 1);
+  std::vector<int> now;
+  for (int t : inverted_input) {
+    const auto tri = topo.triangles().row(t);
+    if (!near[tri[0]] && !near[tri[1]] && !near[tri[2]]) now.push_back(t);
+  }
+  std::vector<int> affected;
+  for (int v = 0; v < topo.num_vertices(); ++v) {
+    if (!near[v]) continue;
+    for (int f : topo.VertexFaces(VertexId(v))) {
+      const int first = topo.FaceFirstTriangle(FaceId(f)).value();
+      for (int k = 0; k < topo.FaceSize(FaceId(f)) - 2; ++k) {
+        affected.push_back(first + k);
+      }
+    }
+  }
+  std::sort(affected.begin(), affected.end());
+  affected.erase(std::unique(affected.begin(), affected.end()), affected.end());
+  for (int t : affected) {
+    if (TriangleInverted(topo, reference, reference_normals, candidate, t)) {
+      now.push_back(t);
+    }
+  }
+  std::sort(now.begin(), now.end());
+  return now;
 }
 
 }  // namespace
@@ -247,72 +313,52 @@ FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
   result.inverted_before = result.inverted_after =
       static_cast<int>(inverted.size());
   if (inverted.empty()) return result;
-  const int nv = topology.num_vertices();
   const Vertices original = *positions;
   const std::vector<int> inverted_original = inverted;
-  std::vector<char> seed(nv, 0);
+  std::vector<char> seed(topology.num_vertices(), 0);
   int stale = 0;  // attempts in a row that did not improve
   for (int r = 1; r <= max_rings && result.inverted_after > 0; ++r) {
     for (int t : inverted) {
       for (int c = 0; c < 3; ++c) seed[topology.triangles()(t, c)] = 1;
     }
-    // The seed grown by r rings.
-    std::vector<char> region = seed;
-    for (int k = 0; k < r; ++k) {
-      std::vector<char> grown = region;
-      for (int v = 0; v < nv; ++v) {
-        if (!region[v]) continue;
-        for (int u : topology.VertexNeighbors(VertexId(v))) grown[u] = 1;
+    const std::vector<char> region = Grown(topology, seed, r);
+    // As rigid as possible first (it keeps a crease's rest shape); where
+    // that leaves triangles inverted, as similar as possible: a border the
+    // field has compressed (or stretched) encloses less (more) surface than
+    // the rest shape, and a rigid relaxation buckles into new folds there
+    // (Facial-Sing frame 857, beside the left eye) where a locally scaled one
+    // does not.
+    std::vector<int> best_inverted;
+    Vertices best;
+    int best_moved = 0;
+    for (RelaxEnergy energy : {RelaxEnergy::kAsRigidAsPossible,
+                               RelaxEnergy::kAsSimilarAsPossible}) {
+      Vertices candidate = original;
+      const int moved =
+          RelaxRegion(topology, reference, region, energy, &candidate);
+      if (moved == 0) continue;
+      std::vector<int> now = InvertedAfter(topology, reference, reference_normals,
+                                           inverted_original, region, candidate);
+      if (best_moved == 0 || now.size() < best_inverted.size()) {
+        best_inverted.swap(now);
+        best = candidate;
+        best_moved = moved;
       }
-      region.swap(grown);
+      if (best_inverted.empty()) break;
     }
-    Vertices candidate = original;
-    const int moved =
-        Relax(topology, reference, region, &candidate);
-    if (moved == 0) continue;
-    // Only triangles with a corner in the region or next to it (the
-    // inversion test uses the corners' 1-rings) can have changed.
-    std::vector<char> near = region;
-    for (int v = 0; v < nv; ++v) {
-      if (!region[v]) continue;
-      for (int u : topology.VertexNeighbors(VertexId(v))) near[u] = 1;
-    }
-    std::vector<int> now;
-    for (int t : inverted_original) {
-      const auto tri = topology.triangles().row(t);
-      if (!near[tri[0]] && !near[tri[1]] && !near[tri[2]]) now.push_back(t);
-    }
-    std::vector<int> affected;
-    for (int v = 0; v < nv; ++v) {
-      if (!near[v]) continue;
-      for (int f : topology.VertexFaces(VertexId(v))) {
-        const int first = topology.FaceFirstTriangle(FaceId(f)).value();
-        for (int k = 0; k < topology.FaceSize(FaceId(f)) - 2; ++k) {
-          affected.push_back(first + k);
-        }
-      }
-    }
-    std::sort(affected.begin(), affected.end());
-    affected.erase(std::unique(affected.begin(), affected.end()), affected.end());
-    for (int t : affected) {
-      if (TriangleInverted(topology, reference, reference_normals, candidate, t)) {
-        now.push_back(t);
-      }
-    }
-    std::sort(now.begin(), now.end());
-    inverted.swap(now);
+    if (best_moved == 0) continue;
+    inverted = best_inverted;
     if (static_cast<int>(inverted.size()) >= result.inverted_after) {
       // Two wider regions in a row that did not help: a wider one will not
-      // either (a fold the relaxation cannot open, e.g. a crease's hinge).
+      // either.
       if (++stale >= 2) break;
     } else {
       stale = 0;
       result.inverted_after = static_cast<int>(inverted.size());
       result.rings = r;
-      result.vertices_moved = moved;
-      result.max_change =
-          (candidate - original).rowwise().norm().maxCoeff();
-      *positions = candidate;
+      result.vertices_moved = best_moved;
+      result.max_change = (best - original).rowwise().norm().maxCoeff();
+      *positions = best;
     }
   }
   return result;
