@@ -1,11 +1,11 @@
 #include "flip_repair.h"
 
+#include "exclone/core/geometry.h"
+
 #include <algorithm>
 
 #include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
-
-#include "exclone/core/geometry.h"
 
 namespace exclone::solve::internal {
 namespace {
@@ -27,9 +27,12 @@ constexpr double kArapTolerance = 1e-6;
 // corners) and a hinge triangle that simply follows its own side was
 // counted inside out. On a smooth sheet every ring triangle faces t's way
 // and this is the rotation of the whole ring.
-bool IsInverted(const MeshTopology& topo, const Vertices& reference,
-                const Vertices& reference_normals, const Vertices& positions,
-                int t, const Vec3& normal) {
+bool IsInverted(const MeshTopology& topo,
+                const Vertices& reference,
+                const Vertices& reference_normals,
+                const Vertices& positions,
+                int t,
+                const Vec3& normal) {
   const Vec3 reference_normal = reference_normals.row(t).transpose();
   std::vector<int> ring;
   for (int c = 0; c < 3; ++c) {
@@ -47,7 +50,8 @@ bool IsInverted(const MeshTopology& topo, const Vertices& reference,
         if (reference_normals.row(u).dot(reference_normal) < 0) continue;
         for (int k = 0; k < 3; ++k) {
           const int w = topo.triangles()(u, k);
-          if (std::binary_search(ring.begin(), ring.end(), w)) side.push_back(w);
+          if (std::binary_search(ring.begin(), ring.end(), w))
+            side.push_back(w);
         }
       }
     }
@@ -66,33 +70,42 @@ bool IsInverted(const MeshTopology& topo, const Vertices& reference,
     cov += (positions.row(v).transpose() - c1) *
            (reference.row(v).transpose() - c0).transpose();
   }
-  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Mat3> svd(cov,
+                                   Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 d = Mat3::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  d(2, 2) =
+      (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   const Mat3 rotation = svd.matrixU() * d * svd.matrixV().transpose();
   return normal.dot(rotation * reference_normal) < 0;
 }
 
 // Best rotation (Kabsch, det +1) taking the reference 1-ring edges of v
 // onto the current ones.
-Mat3 RingRotation(const MeshTopology& topo, const Vertices& reference,
-                  const Vertices& current, int v) {
+Mat3 RingRotation(const MeshTopology& topo,
+                  const Vertices& reference,
+                  const Vertices& current,
+                  int v) {
   Mat3 cov = Mat3::Zero();
   for (int u : topo.VertexNeighbors(VertexId(v))) {
     cov += (current.row(u) - current.row(v)).transpose() *
            (reference.row(u) - reference.row(v));
   }
-  const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Mat3> svd(cov,
+                                   Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 d = Mat3::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  d(2, 2) =
+      (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
 // The scale s minimising Σ_u |e_u − s R ē_u|² over v's 1-ring edges (e
 // current, ē reference): the similarity part of as-similar-as-possible.
 // Never negative (R already has det +1).
-double RingScale(const MeshTopology& topo, const Vertices& reference,
-                 const Vertices& current, int v, const Mat3& rotation) {
+double RingScale(const MeshTopology& topo,
+                 const Vertices& reference,
+                 const Vertices& current,
+                 int v,
+                 const Mat3& rotation) {
   double num = 0, den = 0;
   for (int u : topo.VertexNeighbors(VertexId(v))) {
     const Vec3 e0 = (reference.row(u) - reference.row(v)).transpose();
@@ -104,8 +117,10 @@ double RingScale(const MeshTopology& topo, const Vertices& reference,
 
 }  // namespace
 
-int RelaxRegion(const MeshTopology& topo, const Vertices& reference,
-                std::vector<char> region, RelaxEnergy energy,
+int RelaxRegion(const MeshTopology& topo,
+                const Vertices& reference,
+                std::vector<char> region,
+                RelaxEnergy energy,
                 Vertices* positions) {
   const int nv = topo.num_vertices();
   // Keep only what is connected to the border.
@@ -219,9 +234,11 @@ int RelaxRegion(const MeshTopology& topo, const Vertices& reference,
 namespace {
 
 // Triangle t of `positions` inverted (see InvertedTriangles).
-bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
+bool TriangleInverted(const MeshTopology& topo,
+                      const Vertices& reference,
                       const Vertices& reference_normals,
-                      const Vertices& positions, int t) {
+                      const Vertices& positions,
+                      int t) {
   const auto tri = topo.triangles().row(t);
   const Vec3 a = positions.row(tri[0]).transpose();
   const Vec3 n = (positions.row(tri[1]).transpose() - a)
@@ -232,7 +249,8 @@ bool TriangleInverted(const MeshTopology& topo, const Vertices& reference,
 }
 
 // `flags` grown by r rings.
-std::vector<char> Grown(const MeshTopology& topo, std::vector<char> flags,
+std::vector<char> Grown(const MeshTopology& topo,
+                        std::vector<char> flags,
                         int r) {
   for (int k = 0; k < r; ++k) {
     std::vector<char> grown = flags;
@@ -287,7 +305,8 @@ std::vector<int> InvertedAfter(const MeshTopology& topo,
 std::vector<int> InvertedTriangles(const MeshTopology& topology,
                                    const Vertices& reference,
                                    const Vertices& reference_normals,
-                                   const Vertices& positions, int* turned) {
+                                   const Vertices& positions,
+                                   int* turned) {
   std::vector<int> inverted;
   int num_turned = 0;
   const Vertices normals = TriangleNormals(topology, positions);
@@ -306,7 +325,8 @@ std::vector<int> InvertedTriangles(const MeshTopology& topology,
 FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
                                          const Vertices& reference,
                                          const Vertices& reference_normals,
-                                         Vertices* positions, int max_rings) {
+                                         Vertices* positions,
+                                         int max_rings) {
   FlipRepairResult result;
   std::vector<int> inverted =
       InvertedTriangles(topology, reference, reference_normals, *positions);
@@ -331,14 +351,15 @@ FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
     std::vector<int> best_inverted;
     Vertices best;
     int best_moved = 0;
-    for (RelaxEnergy energy : {RelaxEnergy::kAsRigidAsPossible,
-                               RelaxEnergy::kAsSimilarAsPossible}) {
+    for (RelaxEnergy energy :
+         {RelaxEnergy::kAsRigidAsPossible, RelaxEnergy::kAsSimilarAsPossible}) {
       Vertices candidate = original;
       const int moved =
           RelaxRegion(topology, reference, region, energy, &candidate);
       if (moved == 0) continue;
-      std::vector<int> now = InvertedAfter(topology, reference, reference_normals,
-                                           inverted_original, region, candidate);
+      std::vector<int> now =
+          InvertedAfter(topology, reference, reference_normals,
+                        inverted_original, region, candidate);
       if (best_moved == 0 || now.size() < best_inverted.size()) {
         best_inverted.swap(now);
         best = candidate;

@@ -8,10 +8,10 @@
 // its rest shape as well as it can, which folds a crease back the right way.
 #pragma once
 
-#include <vector>
-
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
+
+#include <vector>
 
 namespace exclone::solve::internal {
 
@@ -52,8 +52,10 @@ enum class RelaxEnergy { kAsRigidAsPossible, kAsSimilarAsPossible };
 /// number of vertices solved for, 0 if the solve failed (positions then
 /// partly changed: pass a copy).
 /// \pre reference, *positions #V×3 of `topology`; region #V flags.
-int RelaxRegion(const MeshTopology& topology, const Vertices& reference,
-                std::vector<char> region, RelaxEnergy energy,
+int RelaxRegion(const MeshTopology& topology,
+                const Vertices& reference,
+                std::vector<char> region,
+                RelaxEnergy energy,
                 Vertices* positions);
 
 struct FlipRepairResult {
@@ -79,6 +81,7 @@ struct FlipRepairResult {
 FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
                                          const Vertices& reference,
                                          const Vertices& reference_normals,
-                                         Vertices* positions, int max_rings);
+                                         Vertices* positions,
+                                         int max_rings);
 
 }  // namespace exclone::solve::internal

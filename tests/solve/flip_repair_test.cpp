@@ -6,17 +6,17 @@
 // nothing is inside out by construction.
 #include "flip_repair.h"
 
+#include "exclone/core/geometry.h"
+#include "exclone/solve/take.h"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
-
-#include "exclone/core/geometry.h"
-#include "exclone/solve/take.h"
 #include "synthetic_face.h"
 #include "test_support.h"
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 namespace exclone::solve::internal {
 namespace {
@@ -50,7 +50,9 @@ class FlipRepairTest : public ::testing::Test {
     for (int v = 0; v < topo.num_vertices(); ++v) {
       if (near_boundary[v]) continue;
       const double d =
-          (face_.mesh.positions.row(v) - Eigen::RowVector3d(4, 2, 0)).head<2>().norm();
+          (face_.mesh.positions.row(v) - Eigen::RowVector3d(4, 2, 0))
+              .head<2>()
+              .norm();
       if (d < best) {
         best = d;
         spike_ = v;
@@ -71,7 +73,8 @@ class FlipRepairTest : public ::testing::Test {
       ++n;
     }
     const int toward = *topo.VertexNeighbors(VertexId(spike_)).begin();
-    const Vec3 direction = (x.row(toward) - x.row(spike_)).transpose().normalized();
+    const Vec3 direction =
+        (x.row(toward) - x.row(spike_)).transpose().normalized();
     Vertices out = base;
     out.row(spike_) += 1.5 * (length / n) * direction.transpose();
     return out;
@@ -85,7 +88,8 @@ class FlipRepairTest : public ::testing::Test {
 TEST_F(FlipRepairTest, BorderAtRestGivesTheRestShape) {
   const Vertices& rest = face_.mesh.positions;
   Vertices x = Spiked(rest);
-  ASSERT_FALSE(InvertedTriangles(face_.mesh.topology, rest, normals_, x).empty())
+  ASSERT_FALSE(
+      InvertedTriangles(face_.mesh.topology, rest, normals_, x).empty())
       << "the spike must invert triangles for this test to mean anything";
   const FlipRepairResult r =
       RepairInvertedTriangles(face_.mesh.topology, rest, normals_, &x, 6);
@@ -93,18 +97,21 @@ TEST_F(FlipRepairTest, BorderAtRestGivesTheRestShape) {
   EXPECT_EQ(r.inverted_after, 0);
   EXPECT_EQ(r.rings, 1);
   EXPECT_TRUE(test::MatrixNear(x, rest, 1e-9));
-  EXPECT_NEAR(r.max_change, (Spiked(rest) - rest).rowwise().norm().maxCoeff(), 1e-9);
+  EXPECT_NEAR(r.max_change, (Spiked(rest) - rest).rowwise().norm().maxCoeff(),
+              1e-9);
 }
 
 TEST_F(FlipRepairTest, BorderMovedRigidlyGivesThatRigidMotion) {
   const Vertices& rest = face_.mesh.positions;
-  const Mat3 rotation =
-      Eigen::AngleAxisd(0.5, Vec3(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
+  const Mat3 rotation = Eigen::AngleAxisd(0.5, Vec3(0.3, 1.0, 0.2).normalized())
+                            .toRotationMatrix();
   const Vec3 translation(1.0, -2.0, 0.5);
-  Vertices moved = (rest * rotation.transpose()).rowwise() + translation.transpose();
+  Vertices moved =
+      (rest * rotation.transpose()).rowwise() + translation.transpose();
   Vertices x = Spiked(rest);
   x = (x * rotation.transpose()).rowwise() + translation.transpose();
-  ASSERT_FALSE(InvertedTriangles(face_.mesh.topology, rest, normals_, x).empty());
+  ASSERT_FALSE(
+      InvertedTriangles(face_.mesh.topology, rest, normals_, x).empty());
   const FlipRepairResult r =
       RepairInvertedTriangles(face_.mesh.topology, rest, normals_, &x, 6);
   EXPECT_EQ(r.inverted_after, 0);
@@ -146,7 +153,8 @@ class HingeStripTest : public ::testing::Test {
     std::vector<Eigen::Vector2d> profile = {Eigen::Vector2d::Zero()};
     for (std::size_t k = 0; k < length.size(); ++k) {
       const double a = angle_deg[k] * kPi / 180;
-      profile.push_back(profile.back() + length[k] * Eigen::Vector2d(std::cos(a), std::sin(a)));
+      profile.push_back(profile.back() +
+                        length[k] * Eigen::Vector2d(std::cos(a), std::sin(a)));
     }
     rest_.resize(kPoints * kRows, 3);
     for (int j = 0; j < kRows; ++j) {
@@ -175,10 +183,11 @@ class HingeStripTest : public ::testing::Test {
     Vertices x = rest_;
     for (int v = 0; v < x.rows(); ++v) {
       if (v % kPoints > kHingeStart) continue;
-      const Vec3 pivot = rest_.row((v / kPoints) * kPoints + kHingeEnd).transpose();
+      const Vec3 pivot =
+          rest_.row((v / kPoints) * kPoints + kHingeEnd).transpose();
       const Vec3 d = rest_.row(v).transpose() - pivot;
-      x.row(v) << pivot.x() + d.x() * std::cos(a) - d.z() * std::sin(a), rest_(v, 1),
-          pivot.z() + d.x() * std::sin(a) + d.z() * std::cos(a);
+      x.row(v) << pivot.x() + d.x() * std::cos(a) - d.z() * std::sin(a),
+          rest_(v, 1), pivot.z() + d.x() * std::sin(a) + d.z() * std::cos(a);
     }
     return x;
   }
@@ -196,17 +205,20 @@ TEST_F(HingeStripTest, RestFacesAreFolded) {
   // The premise: the hinge's corner rings hold triangles facing both ways.
   double most = 0;
   for (int t = 0; t < topo_.num_triangles(); ++t) {
-    most = std::max(most, std::acos(std::clamp(normals_.row(0).dot(normals_.row(t)), -1.0, 1.0)));
+    most = std::max(
+        most,
+        std::acos(std::clamp(normals_.row(0).dot(normals_.row(t)), -1.0, 1.0)));
   }
   EXPECT_NEAR(most * 180 / std::acos(-1.0), 155, 1e-9);
 }
 
 TEST_F(HingeStripTest, RigidMotionInvertsNothing) {
   // Turned by 150° about a skew axis: every normal turns more than 90°.
-  const Mat3 rotation =
-      Eigen::AngleAxisd(150 * std::acos(-1.0) / 180, Vec3(0.2, 1.0, -0.4).normalized())
-          .toRotationMatrix();
-  const Vertices x = (rest_ * rotation.transpose()).rowwise() + Vec3(1, 2, 3).transpose();
+  const Mat3 rotation = Eigen::AngleAxisd(150 * std::acos(-1.0) / 180,
+                                          Vec3(0.2, 1.0, -0.4).normalized())
+                            .toRotationMatrix();
+  const Vertices x =
+      (rest_ * rotation.transpose()).rowwise() + Vec3(1, 2, 3).transpose();
   int turned = 0;
   EXPECT_TRUE(InvertedTriangles(topo_, rest_, normals_, x, &turned).empty());
   EXPECT_EQ(turned, topo_.num_triangles());
@@ -221,8 +233,9 @@ TEST_F(HingeStripTest, FoldOpenedFlatInvertsNothing) {
   // hinge triangles of 1 / 5 rows as inverted.
   for (double degrees : {130.0, 160.0}) {
     int turned = 0;
-    EXPECT_TRUE(
-        InvertedTriangles(topo_, rest_, normals_, SideARotated(degrees), &turned).empty())
+    EXPECT_TRUE(InvertedTriangles(topo_, rest_, normals_, SideARotated(degrees),
+                                  &turned)
+                    .empty())
         << degrees;
     EXPECT_EQ(turned, NumSideAAndHingeTriangles()) << degrees;
   }
@@ -236,7 +249,9 @@ TEST_F(HingeStripTest, FoldClosedPastShutIsNotAnInversion) {
   // mouth-corner hinge of Facial-Sing onto ICT does (its quad's two halves
   // 105° → 247°). Session 6's test counted the hinge triangle of row 0.
   int turned = 0;
-  EXPECT_TRUE(InvertedTriangles(topo_, rest_, normals_, SideARotated(-130), &turned).empty());
+  EXPECT_TRUE(
+      InvertedTriangles(topo_, rest_, normals_, SideARotated(-130), &turned)
+          .empty());
   EXPECT_EQ(turned, NumSideAAndHingeTriangles());
 }
 
@@ -258,16 +273,21 @@ TEST_F(HingeStripTest, HingeTrianglePushedThroughIsInvertedAndRepaired) {
   EXPECT_EQ(InvertedTriangles(topo_, rest_, normals_, x), truth);
   // Border at rest: the rest shape; the strip moved rigidly: that motion.
   Vertices repaired = x;
-  const FlipRepairResult r = RepairInvertedTriangles(topo_, rest_, normals_, &repaired, 6);
+  const FlipRepairResult r =
+      RepairInvertedTriangles(topo_, rest_, normals_, &repaired, 6);
   EXPECT_EQ(r.inverted_before, static_cast<int>(truth.size()));
   EXPECT_EQ(r.inverted_after, 0);
   EXPECT_TRUE(test::MatrixNear(repaired, rest_, 1e-9));
   const Mat3 rotation =
-      Eigen::AngleAxisd(0.7, Vec3(1.0, 0.3, -0.5).normalized()).toRotationMatrix();
+      Eigen::AngleAxisd(0.7, Vec3(1.0, 0.3, -0.5).normalized())
+          .toRotationMatrix();
   const Vec3 translation(-1, 0.5, 2);
-  const Vertices moved = (rest_ * rotation.transpose()).rowwise() + translation.transpose();
+  const Vertices moved =
+      (rest_ * rotation.transpose()).rowwise() + translation.transpose();
   repaired = (x * rotation.transpose()).rowwise() + translation.transpose();
-  EXPECT_EQ(RepairInvertedTriangles(topo_, rest_, normals_, &repaired, 6).inverted_after, 0);
+  EXPECT_EQ(RepairInvertedTriangles(topo_, rest_, normals_, &repaired, 6)
+                .inverted_after,
+            0);
   EXPECT_TRUE(test::MatrixNear(repaired, moved, kRelaxedTolerance));
 }
 
@@ -278,10 +298,13 @@ TEST_F(FlipRepairTest, SimilarityRelaxationReproducesASimilarity) {
   const MeshTopology& topo = face_.mesh.topology;
   const Vertices& rest = face_.mesh.positions;
   const Mat3 similarity =
-      0.6 * Eigen::AngleAxisd(0.4, Vec3(0.1, 0.2, 1.0).normalized()).toRotationMatrix();
+      0.6 * Eigen::AngleAxisd(0.4, Vec3(0.1, 0.2, 1.0).normalized())
+                .toRotationMatrix();
   const Vec3 translation(0.5, -1.0, 2.0);
-  const Vertices truth = (rest * similarity.transpose()).rowwise() + translation.transpose();
-  const Vertices spiked = (Spiked(rest) * similarity.transpose()).rowwise() + translation.transpose();
+  const Vertices truth =
+      (rest * similarity.transpose()).rowwise() + translation.transpose();
+  const Vertices spiked = (Spiked(rest) * similarity.transpose()).rowwise() +
+                          translation.transpose();
   std::vector<char> region(topo.num_vertices(), 0);
   region[spike_] = 1;
   for (int k = 0; k < 3; ++k) {
@@ -293,10 +316,13 @@ TEST_F(FlipRepairTest, SimilarityRelaxationReproducesASimilarity) {
     region.swap(grown);
   }
   Vertices x = spiked;
-  EXPECT_GT(RelaxRegion(topo, rest, region, RelaxEnergy::kAsSimilarAsPossible, &x), 0);
+  EXPECT_GT(
+      RelaxRegion(topo, rest, region, RelaxEnergy::kAsSimilarAsPossible, &x),
+      0);
   EXPECT_TRUE(test::MatrixNear(x, truth, kRelaxedTolerance));
   x = spiked;
-  EXPECT_GT(RelaxRegion(topo, rest, region, RelaxEnergy::kAsRigidAsPossible, &x), 0);
+  EXPECT_GT(
+      RelaxRegion(topo, rest, region, RelaxEnergy::kAsRigidAsPossible, &x), 0);
   EXPECT_GT((x - truth).rowwise().norm().maxCoeff(), 1e-3);
 }
 

@@ -78,9 +78,13 @@ struct FrameReport {
   bool head_valid = false;
   double head_rms_mm = 0;    ///< rigid-marker residual of the head pose
   double max_displacement = 0;  ///< largest vertex displacement, mesh units
-  /// Triangles turned inside out: the normal points against the neutral
-  /// normal carried along by the local rotation of the surface around the
-  /// triangle (best-fit rotation of its vertices' 1-rings, neutral → frame).
+  /// Triangles turned inside out: the normal turned more than 90° from the
+  /// neutral and points against the neutral normal carried along by the
+  /// local rotation of the surface around the triangle on its side of any
+  /// fold (best-fit rotation, neutral → frame, of its corners' 1-rings
+  /// restricted to the triangles at its corners whose neutral normal is
+  /// within 90° of its own: a ring wrapping around a fold is not averaged
+  /// over both sides).
   /// Counted after the repair (SolveTakeOptions::flip_repair_rings);
   /// the fitted field's own count is flipped_before_repair.
   int flipped_triangles = 0;
