@@ -5,7 +5,11 @@
 // repair re-solves a few rings of vertices around the inverted triangles as
 // an as-rigid-as-possible deformation of the neutral with the rings' border
 // held: the field keeps its values outside, and inside every 1-ring keeps
-// its rest shape as well as it can, which folds a crease back the right way.
+// its rest shape as well as it can, which folds a crease back the right way;
+// where the field has squeezed the region so much that a rigid relaxation
+// buckles, every 1-ring may also scale (as similar as possible). "Inside
+// out" is judged against the surface on the triangle's own side of a fold,
+// so a mouth corner's hinge that opens or closes is not counted.
 #pragma once
 
 #include "exclone/core/mesh_topology.h"
