@@ -16,6 +16,17 @@ $B/apps/exclone bind --recording "$C3D" --source "$ICT" --first-vertex 0 \
   --last-vertex 9408 --out "$OUT/sing_map.json" --report "$OUT/sing_bind.json"
 /usr/bin/time -f 'cpu %U s user %S s sys, wall %e s' $B/apps/exclone solve \
   --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" --out "$OUT/sing"
+# 3, without the repair (the fitted field's own inversions).
+$B/apps/exclone solve --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" \
+  --flip-repair-rings 0 --out "$OUT/sing_no_repair"
+# 3, other faces (session 7): whole-mesh binding.
+for FACE in makehuman_hm08/head_open_mouth lee_perry_smith_head/lee_perry_smith_head; do
+  NAME=$(basename $FACE)
+  $B/apps/exclone bind --recording "$C3D" --source "$DATA/faces/$FACE.obj" \
+    --out "$OUT/$NAME.map.json"
+  $B/apps/exclone solve --recording "$C3D" --source "$DATA/faces/$FACE.obj" \
+    --map "$OUT/$NAME.map.json" --out "$OUT/sing_$NAME"
+done
 # 5: the same with the blendshape layer (ICT's 55 shapes; solve/README.md §5).
 /usr/bin/time -f 'cpu %U s user %S s sys, wall %e s' $B/apps/exclone solve \
   --recording "$C3D" --source "$ICT" --map "$OUT/sing_map.json" \
@@ -23,6 +34,12 @@ $B/apps/exclone bind --recording "$C3D" --source "$ICT" --first-vertex 0 \
 xvfb-run -a $B/apps/exclone render --source "$ICT" \
   --source-animation "$OUT/sing/animation.pc2" --out "$OUT/sing_render" \
   --frames 575,837,1087,1500 --sheet-frames 575,837,1087,1500 --columns 2 \
+  --width 640 --height 480
+# 3, session 7: the fitted field (top) over the repaired frames (bottom).
+xvfb-run -a $B/apps/exclone render --source "$ICT" \
+  --source-animation "$OUT/sing_no_repair/animation.pc2" --target "$ICT" \
+  --target-animation "$OUT/sing/animation.pc2" --out "$OUT/sing_repair_render" \
+  --frames 843,857,977 --sheet-frames 843,857,977 --columns 3 \
   --width 640 --height 480
 # 4: per-frame speed (CPU time is the number to read under load).
 $B/benchmarks/solve_benchmark --benchmark_format=json \
