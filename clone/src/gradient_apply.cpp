@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -22,6 +23,7 @@ using Slot = GradientApply::Slot;
 using TargetEntry = GradientApply::TargetEntry;
 using ScratchRow = GradientApply::ScratchRow;
 constexpr int kRow = 16;  // floats per scratch row
+constexpr int kBatch = GradientApply::kBatch;
 }  // namespace
 
 std::string GradientFactors::Validate() const {
@@ -117,35 +119,55 @@ GradientApply::GradientApply(GradientFactors factors)
     : factors_(std::move(factors)) {
   const GradientFactors& f = factors_;
   const int ns = f.num_source, nt = f.num_target;
-  // The order of pass 2: the bound target vertices sorted by their
-  // corners' scratch rows, so that the ≈ 5–10 target vertices bound to one
-  // source triangle follow each other (its 3 rows stay in L1; in the
-  // target order the rows of a 100k target came from L2, ≈ 40 % of a
-  // frame). The key: the corners' first-reach ranks in the target order,
-  // sorted (a triangle's vertices are near each other in that order).
+  // The order of pass 2: batches of 4 consecutive target vertices (4g ..
+  // 4g + 3), whose 12 results are one contiguous store (scattered 8 + 4-byte
+  // stores per vertex cost ≈ 15 % of a 100k frame), sorted by their
+  // corners' scratch rows so that batches over the same source triangles
+  // follow each other and the rows stay in L1 (in the target order the
+  // rows of a 100k target came from L2; the sorted order also pays when
+  // the caches are cold between frames). Batch key: the smallest over its
+  // bound vertices of the corners' first-reach ranks in the target order,
+  // sorted (a triangle's vertices are near each other in that order). The
+  // last nt mod 4 vertices follow the batches in target order. Unbound
+  // vertices stay in their batch and read the zero scratch row with zero
+  // weights (the AVX-512 store covers them).
   std::vector<int> rank(static_cast<std::size_t>(ns), -1);
-  std::vector<int> order;
   int num_ranked = 0;
   for (int i = 0; i < nt; ++i) {
-    if (f.corner[3 * i] < 0) {
-      unbound_.push_back(3 * i);
-      continue;
-    }
-    order.push_back(i);
+    if (f.corner[3 * i] < 0) continue;
     for (int k = 0; k < 3; ++k) {
       const int v = f.corner[3 * i + k];
       if (rank[v] < 0) rank[v] = num_ranked++;
     }
   }
+  std::vector<int> order;
+  order.reserve(static_cast<std::size_t>(nt));
   {
-    std::vector<std::array<int, 3>> key(static_cast<std::size_t>(nt));
-    for (int i : order) {
-      std::array<int, 3>& k = key[i];
+    using Key = std::array<int, 3>;
+    const int kNone = std::numeric_limits<int>::max();
+    auto key_of = [&](int i) {
+      Key k{kNone, kNone, kNone};
+      if (f.corner[3 * i] < 0) return k;
       for (int q = 0; q < 3; ++q) k[q] = rank[f.corner[3 * i + q]];
       std::sort(k.begin(), k.end());
+      return k;
+    };
+    const int num_batches = nt / kBatch;
+    std::vector<int> batches(static_cast<std::size_t>(num_batches));
+    std::vector<Key> batch_key(static_cast<std::size_t>(num_batches));
+    for (int g = 0; g < num_batches; ++g) {
+      batches[g] = g;
+      Key k = key_of(kBatch * g);
+      for (int j = 1; j < kBatch; ++j) k = std::min(k, key_of(kBatch * g + j));
+      batch_key[g] = k;
     }
-    std::stable_sort(order.begin(), order.end(),
-                     [&](int a, int b) { return key[a] < key[b]; });
+    std::stable_sort(batches.begin(), batches.end(), [&](int a, int b) {
+      return batch_key[a] < batch_key[b];
+    });
+    for (int g : batches) {
+      for (int j = 0; j < kBatch; ++j) order.push_back(kBatch * g + j);
+    }
+    for (int i = kBatch * num_batches; i < nt; ++i) order.push_back(i);
   }
   // The source vertices in use, in the order pass 2 first reaches them:
   // pass 2 then reads nearby scratch rows, and pass 1 writes them in that
@@ -154,6 +176,7 @@ GradientApply::GradientApply(GradientFactors factors)
   std::vector<int> row_of(static_cast<std::size_t>(ns), -1);
   std::vector<int> used;
   for (int i : order) {
+    if (f.corner[3 * i] < 0) continue;
     for (int k = 0; k < 3; ++k) {
       const int v = f.corner[3 * i + k];
       if (row_of[v] < 0) {
@@ -208,6 +231,15 @@ GradientApply::GradientApply(GradientFactors factors)
     const int i = order[n];
     TargetEntry& e = targets_[n];
     e.out = 3 * i;
+    if (f.corner[3 * i] < 0) {
+      // Unbound: the zero row (after the 8·#blocks rows pass 1 writes)
+      // times zero weights, 0 in every kernel.
+      for (int q = 0; q < 3; ++q) {
+        e.row[q] = static_cast<std::int32_t>(kRow * kL * nsb);
+        for (int k = 0; k < 4; ++k) e.w[q][k] = 0.0f;
+      }
+      continue;
+    }
     for (int q = 0; q < 3; ++q) {
       e.row[q] = kRow * row_of[f.corner[3 * i + q]];
       for (int k = 0; k < 4; ++k) e.w[q][k] = f.w[12 * i + 4 * q + k];
@@ -217,8 +249,7 @@ GradientApply::GradientApply(GradientFactors factors)
 
 std::size_t GradientApply::layout_bytes() const {
   return source_blocks_.size() * sizeof(SourceBlock) +
-         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry) +
-         unbound_.size() * sizeof(std::int32_t);
+         slots_.size() * sizeof(Slot) + targets_.size() * sizeof(TargetEntry);
 }
 
 namespace {
@@ -579,10 +610,18 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
 #endif
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
 TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
+  // The rows as two 8-byte loads (row 0 | row 1, row 2 | out): pass 2 is
+  // bound by its loads, and 3 of its ≈ 10 per vertex were these indices.
+  std::uint64_t r01, r2;
+  std::memcpy(&r01, &e.row[0], sizeof(r01));
+  std::memcpy(&r2, &e.row[2], sizeof(r2));
+  const std::uint32_t row[3] = {static_cast<std::uint32_t>(r01),
+                                static_cast<std::uint32_t>(r01 >> 32),
+                                static_cast<std::uint32_t>(r2)};
   __m512 p = _mm512_setzero_ps();
   for (int q = 0; q < 3; ++q) {
     const __m512 w = _mm512_maskz_broadcast_f32x4(0xFFFF, _mm_load_ps(e.w[q]));
-    const __m512 t = _mm512_mul_ps(_mm512_load_ps(scratch + e.row[q]), w);
+    const __m512 t = _mm512_mul_ps(_mm512_load_ps(scratch + row[q]), w);
     p = q == 0 ? t : _mm512_add_ps(p, t);
   }
   return p;
@@ -596,6 +635,24 @@ EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
 SumsXyzAvx512(const __m512 P[4]) {
   const __m512i to_xyz =
       _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
+  const __m512 u =
+      _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
+  const __m512 v =
+      _mm512_add_ps(_mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(3, 1, 3, 1)));
+  const __m512 r =
+      _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
+                    _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
+  return _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r);
+}
+
+// As SumsXyzAvx512, permuted to x y z of A, B, C, D in the first 12
+// floats (then 4 floats of no use): a batch's contiguous results.
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
+SumsPackedAvx512(const __m512 P[4]) {
+  const __m512i to_xyz =
+      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 12, 13, 14, 15);
   const __m512 u =
       _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
                     _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
@@ -734,26 +791,26 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
       b += 1;
     }
   }
+  // Pass 2: the batches of 4 consecutive target vertices, each one
+  // 12-float store; then the last nt mod 4 vertices.
+  const std::size_t num_batched = nt - nt % kBatch;
   std::size_t i = 0;
-  for (; i < nt; i += 4) {
-    const std::size_t n = std::min<std::size_t>(4, nt - i);
+  for (; i < num_batched; i += kBatch) {
+    __m512 P[kBatch];
+    for (int k = 0; k < kBatch; ++k) P[k] = TargetProductsAvx512(te[i + k], scratch);
+    _mm512_mask_storeu_ps(y + te[i].out, 0x0FFF, SumsPackedAvx512(P));
+  }
+  if (i < nt) {
+    const std::size_t n = nt - i;
     __m512 P[4];
     for (std::size_t k = 0; k < 4; ++k) {
       P[k] = k < n ? TargetProductsAvx512(te[i + k], scratch)
                    : _mm512_setzero_ps();
     }
-    const __m512 r = SumsXyzAvx512(P);
-    StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 0), y + te[i].out);
-    if (n == 4) {
-      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 1), y + te[i + 1].out);
-      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 2), y + te[i + 2].out);
-      StoreXyz(_mm512_maskz_extractf32x4_ps(0xF, r, 3), y + te[i + 3].out);
-    } else {
-      for (std::size_t k = 1; k < n; ++k) {
-        alignas(64) float t[16];
-        _mm512_store_ps(t, r);
-        StoreXyz(_mm_load_ps(t + 4 * k), y + te[i + k].out);
-      }
+    alignas(64) float t[16];
+    _mm512_store_ps(t, SumsXyzAvx512(P));
+    for (std::size_t k = 0; k < n; ++k) {
+      StoreXyz(_mm_load_ps(t + 4 * k), y + te[i + k].out);
     }
   }
 }
@@ -794,8 +851,10 @@ void GradientApply::Apply(const float* x, float* y, Simd simd) const {
   const std::size_t need = scratch_bytes() / sizeof(ScratchRow);
   if (rows.size() < need) rows.resize(need);
   float* scratch = rows.data()->v;
+  // The zero row the unbound target vertices read (another operator's pass
+  // 1 on this thread may have written there).
+  std::memset(&rows[need - 1], 0, sizeof(ScratchRow));
   const std::size_t nt = targets_.size();
-  for (std::int32_t o : unbound_) y[o] = y[o + 1] = y[o + 2] = 0.0f;
 #ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
   if (simd == Simd::kAvx512) {
     ApplyAvx512(source_blocks_.data(), source_blocks_.size(), slots_.data(),

@@ -80,6 +80,8 @@ class GradientApply {
  public:
   enum class Simd { kAvx512, kAvx2, kSse2, kPortable };
   static constexpr int kLanes = 8;
+  /// Target vertices per batch of pass 2 (consecutive target vertices).
+  static constexpr int kBatch = 4;
 
   explicit GradientApply(GradientFactors factors);
 
@@ -89,11 +91,13 @@ class GradientApply {
   void Apply(const float* x, float* y, Simd simd) const;
 
   /// Bytes of the layout one Apply streams (source blocks, stencil slots,
-  /// target entries, the unbound target vertices' indices).
+  /// target entries).
   std::size_t layout_bytes() const;
   /// Bytes of the scratch one Apply writes (pass 1) and reads back (pass 2).
+  /// Includes the zero row the unbound target vertices read (written once
+  /// per Apply).
   std::size_t scratch_bytes() const {
-    return sizeof(ScratchRow) * kLanes * source_blocks_.size();
+    return sizeof(ScratchRow) * (kLanes * source_blocks_.size() + 1);
   }
 
   // 8 source vertices in use (lanes); stencil slots padded to the block's
@@ -118,14 +122,17 @@ class GradientApply {
   struct alignas(64) ScratchRow {
     float v[16];
   };
-  // One bound target vertex, one cache line: corner q reads scratch row
-  // row[q] (a float offset, 16 per row) and multiplies each of its 3 rows
-  // by w[q] = (b, c_x, c_y, c_z); the 4 products of a row summed are the
+  // One target vertex, one cache line: corner q reads scratch row row[q]
+  // (a float offset, 16 per row) and multiplies each of its 3 rows by
+  // w[q] = (b, c_x, c_y, c_z); the 4 products of a row summed are the
   // corner's b a_r + (H c)_r, written at y + out. Pass 2 needs no
-  // transposes: a row and w are both 4-wide vectors. The entries are in
-  // the order of their corners' scratch rows (not the target order), so
-  // the target vertices bound to one source triangle follow each other and
-  // its 3 rows are read from L1; the 12-byte results are scattered.
+  // transposes: a row and w are both 4-wide vectors. The entries come in
+  // batches of kBatch consecutive target vertices (out, out + 3, …: one
+  // contiguous store of the AVX-512 kernel), the batches in the order of
+  // their corners' scratch rows (batches over one source triangle follow
+  // each other, its 3 rows are read from L1), then the last
+  // #target mod kBatch vertices. An unbound target vertex reads the zero
+  // row (after pass 1's rows) with w = 0.
   struct alignas(64) TargetEntry {
     std::int32_t row[3];
     std::int32_t out = 0;  ///< 3·(target vertex)
@@ -136,8 +143,7 @@ class GradientApply {
   GradientFactors factors_;
   std::vector<SourceBlock> source_blocks_;
   std::vector<Slot> slots_;
-  std::vector<TargetEntry> targets_;  ///< the bound target vertices
-  std::vector<std::int32_t> unbound_;  ///< 3·(unbound target vertex)
+  std::vector<TargetEntry> targets_;  ///< every target vertex
 };
 
 /// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).
