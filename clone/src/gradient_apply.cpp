@@ -161,9 +161,8 @@ GradientApply::GradientApply(GradientFactors factors)
       for (int j = 1; j < kBatch; ++j) k = std::min(k, key_of(kBatch * g + j));
       batch_key[g] = k;
     }
-    std::stable_sort(batches.begin(), batches.end(), [&](int a, int b) {
-      return batch_key[a] < batch_key[b];
-    });
+    std::stable_sort(batches.begin(), batches.end(),
+                     [&](int a, int b) { return batch_key[a] < batch_key[b]; });
     for (int g : batches) {
       for (int j = 0; j < kBatch; ++j) order.push_back(kBatch * g + j);
     }
@@ -674,6 +673,13 @@ EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512 Join8(
       _mm256_castps_pd(_mm256_load_ps(hi)), 1));
 }
 
+// 128-bit lanes (a.i, a.j, b.k, b.l) for kImm = _MM_SHUFFLE(l, k, j, i).
+template <int kImm>
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512 Lanes128(
+    __m512 a, __m512 b) {
+  return _mm512_maskz_shuffle_f32x4(0xFFFF, a, b, kImm);
+}
+
 // Load8x4 for two blocks: rows pa + oa[0..7] in lanes 0–7, rows
 // p + ob[0..7] in lanes 8–15 (the same transposes per 128-bit lane).
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) void Load16x4(
@@ -744,8 +750,13 @@ EXCLONE_AVX512_KERNEL void SourceBlockPairAvx512(const SourceBlock& A,
           _mm512_mul_ps(t2, G[6 + c]));
     }
   }
-  // As the AVX2 store: 128-bit lane k of r[l] is vertex l (k = 0), l + 4
-  // (k = 1) of A, l (k = 2), l + 4 (k = 3) of B; B's rows follow A's.
+  // As the AVX2 store: 128-bit lane k of r[j][l] is row j of vertex l
+  // (k = 0), l + 4 (k = 1) of A, l (k = 2), l + 4 (k = 3) of B; B's rows
+  // follow A's. Then per l a 4 × 4 transpose of 128-bit lanes over
+  // (r[0][l], r[1][l], r[2][l], 0) gives 4 whole scratch rows (the 4th
+  // quarter 0), each one 64-byte store (48 16-byte stores per pair of
+  // blocks before: ≈ a quarter of pass 1's instructions).
+  __m512 r[3][4];
   for (int j = 0; j < 3; ++j) {
     const __m512 t0 = _mm512_maskz_unpacklo_ps(0xFFFF, v[j], v[3 + 3 * j]);
     const __m512 t1 =
@@ -753,20 +764,21 @@ EXCLONE_AVX512_KERNEL void SourceBlockPairAvx512(const SourceBlock& A,
     const __m512 t2 = _mm512_maskz_unpackhi_ps(0xFFFF, v[j], v[3 + 3 * j]);
     const __m512 t3 =
         _mm512_maskz_unpackhi_ps(0xFFFF, v[4 + 3 * j], v[5 + 3 * j]);
-    const __m512 r[4] = {_mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)),
-                         _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
-                         _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)),
-                         _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2))};
-    for (int l = 0; l < 4; ++l) {
-      _mm_store_ps(rows + kRow * l + 4 * j,
-                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 0));
-      _mm_store_ps(rows + kRow * (l + 4) + 4 * j,
-                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 1));
-      _mm_store_ps(rows + kRow * (l + kL) + 4 * j,
-                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 2));
-      _mm_store_ps(rows + kRow * (l + 4 + kL) + 4 * j,
-                   _mm512_maskz_extractf32x4_ps(0xF, r[l], 3));
-    }
+    r[j][0] = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+    r[j][1] = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+    r[j][2] = _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    r[j][3] = _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  }
+  const __m512 zero = _mm512_setzero_ps();
+  for (int l = 0; l < 4; ++l) {
+    const __m512 s0 = Lanes128<0x44>(r[0][l], r[1][l]);  // r0.0 r0.1 r1.0 r1.1
+    const __m512 s1 = Lanes128<0xEE>(r[0][l], r[1][l]);  // r0.2 r0.3 r1.2 r1.3
+    const __m512 s2 = Lanes128<0x44>(r[2][l], zero);     // r2.0 r2.1 0 0
+    const __m512 s3 = Lanes128<0xEE>(r[2][l], zero);     // r2.2 r2.3 0 0
+    _mm512_store_ps(rows + kRow * l, Lanes128<0x88>(s0, s2));
+    _mm512_store_ps(rows + kRow * (l + 4), Lanes128<0xDD>(s0, s2));
+    _mm512_store_ps(rows + kRow * (l + kL), Lanes128<0x88>(s1, s3));
+    _mm512_store_ps(rows + kRow * (l + 4 + kL), Lanes128<0xDD>(s1, s3));
   }
 }
 
@@ -797,7 +809,8 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
   std::size_t i = 0;
   for (; i < num_batched; i += kBatch) {
     __m512 P[kBatch];
-    for (int k = 0; k < kBatch; ++k) P[k] = TargetProductsAvx512(te[i + k], scratch);
+    for (int k = 0; k < kBatch; ++k)
+      P[k] = TargetProductsAvx512(te[i + k], scratch);
     _mm512_mask_storeu_ps(y + te[i].out, 0x0FFF, SumsPackedAvx512(P));
   }
   if (i < nt) {

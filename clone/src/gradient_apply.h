@@ -118,7 +118,8 @@ class GradientApply {
   };
   // Pass 1's result for one source vertex, one cache line: the 3×4 matrix
   // [a | H] row by row (a_r, H_r0, H_r1, H_r2 for r = x, y, z), then 4
-  // floats never written (0).
+  // floats that stay 0 (the AVX-512 pass 1 writes whole rows, with 0
+  // there; the others never write them).
   struct alignas(64) ScratchRow {
     float v[16];
   };
