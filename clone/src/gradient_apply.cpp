@@ -557,8 +557,11 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
   // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
   // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
   // 8).
+  // The batches (gradient_apply.h): 4 consecutive target vertices, their
+  // 12 results as 3 contiguous 16-byte stores.
+  const std::size_t num_batched = nt - nt % kBatch;
   std::size_t i = 0;
-  for (; i + 4 <= nt; i += 4) {
+  for (; i < num_batched; i += kBatch) {
     __m256 xy[4], z0[4];
     for (int k = 0; k < 4; ++k)
       TargetSumsAvx2(te[i + k], scratch, &xy[k], &z0[k]);
@@ -568,13 +571,19 @@ __attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
                                       _mm256_hadd_ps(xy[2], xy[3]));
     const __m256 vz0 = _mm256_hadd_ps(_mm256_hadd_ps(z0[0], z0[1]),
                                       _mm256_hadd_ps(z0[2], z0[3]));
-    __m128 r0 = _mm256_castps256_ps128(vxy), r1 = _mm256_extractf128_ps(vxy, 1),
-           r2 = _mm256_castps256_ps128(vz0), r3 = _mm_setzero_ps();
-    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
-    StoreXyz(r0, y + te[i].out);
-    StoreXyz(r1, y + te[i + 1].out);
-    StoreXyz(r2, y + te[i + 2].out);
-    StoreXyz(r3, y + te[i + 3].out);
+    const __m128 X = _mm256_castps256_ps128(vxy);
+    const __m128 Y = _mm256_extractf128_ps(vxy, 1);
+    const __m128 Z = _mm256_castps256_ps128(vz0);
+    // (xA yA zA xB), (yB zB xC yC), (zC xD yD zD).
+    const __m128 a = _mm_unpacklo_ps(X, Y);  // xA yA xB yB
+    const __m128 b = _mm_unpackhi_ps(X, Y);  // xC yC xD yD
+    const __m128 za = _mm_shuffle_ps(Z, a, _MM_SHUFFLE(2, 2, 0, 0));
+    const __m128 yz = _mm_shuffle_ps(a, Z, _MM_SHUFFLE(1, 1, 3, 3));
+    const __m128 zb = _mm_shuffle_ps(Z, b, _MM_SHUFFLE(3, 2, 3, 2));
+    float* out = y + te[i].out;
+    _mm_storeu_ps(out, _mm_shuffle_ps(a, za, _MM_SHUFFLE(2, 0, 1, 0)));
+    _mm_storeu_ps(out + 4, _mm_shuffle_ps(yz, b, _MM_SHUFFLE(1, 0, 2, 0)));
+    _mm_storeu_ps(out + 8, _mm_shuffle_ps(zb, zb, _MM_SHUFFLE(1, 3, 2, 0)));
   }
   for (; i < nt; ++i) {
     __m256 xy, z0;
