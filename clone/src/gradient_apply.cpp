@@ -637,12 +637,10 @@ TargetProductsAvx512(const TargetEntry& e, const float* scratch) {
 
 // Per 128-bit lane r (x, y, z, unused) of P_A..P_D: the products
 // p0..p3 of row r. u = (A01, A23, B01, B23), v the same for C, D
-// (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23), and
-// the permute to (x y z ·) of A, B, C, D, one per 128-bit lane.
+// (p01 = p0 + p1); then (A01, B01, C01, D01) + (A23, B23, C23, D23),
+// permuted by `to`: the sums of A, B, C, D in the order it names.
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
-SumsXyzAvx512(const __m512 P[4]) {
-  const __m512i to_xyz =
-      _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
+SumsAvx512(const __m512 P[4], __m512i to) {
   const __m512 u =
       _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
                     _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
@@ -652,25 +650,22 @@ SumsXyzAvx512(const __m512 P[4]) {
   const __m512 r =
       _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
                     _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
-  return _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r);
+  return _mm512_maskz_permutexvar_ps(0xFFFF, to, r);
 }
 
-// As SumsXyzAvx512, permuted to x y z of A, B, C, D in the first 12
-// floats (then 4 floats of no use): a batch's contiguous results.
+// (x y z ·) of A, B, C, D, one per 128-bit lane.
+EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
+SumsXyzAvx512(const __m512 P[4]) {
+  return SumsAvx512(P, _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10,
+                                         14, 3, 7, 11, 15));
+}
+
+// x y z of A, B, C, D in the first 12 floats (then 4 floats of no use): a
+// batch's contiguous results.
 EXCLONE_AVX512_KERNEL inline __attribute__((always_inline)) __m512
 SumsPackedAvx512(const __m512 P[4]) {
-  const __m512i to_xyz =
-      _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 12, 13, 14, 15);
-  const __m512 u =
-      _mm512_add_ps(_mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(2, 0, 2, 0)),
-                    _mm512_shuffle_ps(P[0], P[1], _MM_SHUFFLE(3, 1, 3, 1)));
-  const __m512 v =
-      _mm512_add_ps(_mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(2, 0, 2, 0)),
-                    _mm512_shuffle_ps(P[2], P[3], _MM_SHUFFLE(3, 1, 3, 1)));
-  const __m512 r =
-      _mm512_add_ps(_mm512_shuffle_ps(u, v, _MM_SHUFFLE(2, 0, 2, 0)),
-                    _mm512_shuffle_ps(u, v, _MM_SHUFFLE(3, 1, 3, 1)));
-  return _mm512_maskz_permutexvar_ps(0xFFFF, to_xyz, r);
+  return SumsAvx512(P, _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11,
+                                         12, 13, 14, 15));
 }
 
 // Two 8-float halves (lo | hi) as one 16-wide vector.
