@@ -1542,6 +1542,29 @@ Mat3 SmallTiltCorrection(const OrientationEstimate& e,
       .toRotationMatrix();
 }
 
+// The E-line (Ricketts' esthetic line, nose tip to chin) of a search, as
+// its angle in degrees from -Y toward +Z in the y-z plane of `frame` (the
+// found positions are in the mesh's frame; `frame` maps a direction into
+// the searched copy). Unlike the principal axes or the nose's overhang it
+// is a line between two points of the face, so it does not depend on the
+// tessellation (upright: -19.1 deg on ICT, -21.1 on its remeshing, -20.4
+// on MediaPipe, -22.1 / -23.5 on the built-in head's two tessellations,
+// -24.1 on the long snout); NaN without a nose tip or chin (closed mouths:
+// the chin needs the lip line).
+double ELineDegrees(const LandmarkSearchResult& r, const Mat3& frame) {
+  const int tip = r.Find("nose_tip");
+  const int chin = r.Find("chin");
+  if (tip < 0 || chin < 0) return std::numeric_limits<double>::quiet_NaN();
+  const Vec3 d = frame * (r.found[chin].position - r.found[tip].position);
+  if (!(d.y() < 0)) return std::numeric_limits<double>::quiet_NaN();
+  return std::atan2(d.z(), -d.y()) * 180.0 / kPi;
+}
+
+Mat3 PitchBy(double degrees) {
+  return Eigen::AngleAxisd(degrees * kPi / 180.0, Vec3::UnitX())
+      .toRotationMatrix();
+}
+
 }  // namespace
 
 LandmarkSearchResult FindLandmarks(const Mesh& mesh,
@@ -1573,10 +1596,67 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   std::string why;
   if (ClearlyNotInConvention(e, &why)) throw InvalidInputError(why);
   const Mat3 tilt = SmallTiltCorrection(e, options);
-  if (tilt.isIdentity(0)) return SearchLandmarks(mesh, options.search);
-  LandmarkSearchResult r = search_rotated(tilt, e.center);
+  LandmarkSearchResult r = tilt.isIdentity(0)
+                               ? SearchLandmarks(mesh, options.search)
+                               : search_rotated(tilt, e.center);
+  Mat3 rotation = tilt;
+  // Pitch (a nod about +X): the E-line's angle against its mean on upright
+  // faces. The rules misplace landmarks on a pitched face, but the nose tip
+  // and chin stay near the right points, so the residual is corrected on a
+  // rotated copy and measured again until it settles (a fixed point: on
+  // the upright copy the landmarks, hence the angle, are the upright
+  // ones). A face whose first search has no E-line is also searched at a
+  // few trial pitches, since a nod can lose the chin (ICT's remeshing at
+  // 5 and 20 deg). A face within max_pitch_deg of the mean is left as it
+  // is: the E-line of upright faces spreads +-2.6 deg about it.
+  const auto residual = [&](const LandmarkSearchResult& s, const Mat3& rot) {
+    return ELineDegrees(s, rot) - options.upright_e_line_deg;
+  };
+  double off = residual(r, rotation);
+  if (options.max_pitch_deg < 180 &&
+      !(std::abs(off) <= options.max_pitch_deg)) {
+    LandmarkSearchResult best;
+    Mat3 best_rotation = rotation;
+    double best_off = std::numeric_limits<double>::quiet_NaN();
+    for (const double trial : {0.0, 10.0, -10.0, 20.0, -20.0}) {
+      Mat3 rot = PitchBy(trial) * tilt;
+      LandmarkSearchResult s = trial == 0 ? r : search_rotated(rot, e.center);
+      double o = residual(s, rot);
+      for (int i = 0; i < 6 && std::isfinite(o) && std::abs(o) > 0.25; ++i) {
+        const Mat3 next = PitchBy(o) * rot;
+        LandmarkSearchResult t = search_rotated(next, e.center);
+        const double next_off = residual(t, next);
+        if (!std::isfinite(next_off)) break;
+        rot = next;
+        s = std::move(t);
+        o = next_off;
+      }
+      // A fixed point with a wrong nose tip (the forehead of an overshot
+      // copy) also has its E-line at the mean, but loses landmarks: keep
+      // the trial that finds the most.
+      if (!(std::abs(o) <= options.max_pitch_deg)) continue;
+      if (std::isfinite(best_off) &&
+          (s.found.size() < best.found.size() ||
+           (s.found.size() == best.found.size() &&
+            std::abs(o) >= std::abs(best_off)))) {
+        continue;
+      }
+      best = std::move(s);
+      best_rotation = rot;
+      best_off = o;
+    }
+    // Without a first E-line (no chin) only a search that finds more
+    // replaces the first one.
+    if (std::isfinite(best_off) &&
+        (std::isfinite(off) || best.found.size() > r.found.size())) {
+      r = std::move(best);
+      rotation = best_rotation;
+    }
+  }
+  if (rotation.isIdentity(0)) return r;
   const double angle =
-      std::acos(std::clamp(0.5 * (tilt.trace() - 1.0), -1.0, 1.0)) * 180.0 / kPi;
+      std::acos(std::clamp(0.5 * (rotation.trace() - 1.0), -1.0, 1.0)) *
+      180.0 / kPi;
   r.warnings.push_back("the mesh is tilted " + Fmt("%.1f", angle) +
                        " deg from +Y up / +Z forward: searched on it "
                        "rotated upright about its centre (" + e.report + ")");

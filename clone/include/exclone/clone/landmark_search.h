@@ -171,6 +171,15 @@ struct FindLandmarksOptions {
   /// result says so; positions are in the mesh's own frame.
   bool check_orientation = true;
   double max_roll_yaw_deg = 2.0;
+  /// Pitch (a nod about +X, after roll and yaw): a mesh whose E-line (nose
+  /// tip to chin, in the y-z plane) is more than max_pitch_deg off
+  /// upright_e_line_deg (degrees from -Y toward +Z; the mean on upright
+  /// ICT, its remeshing, MediaPipe and the built-in heads, which spread
+  /// +-2.6 deg about it) is searched on a copy pitched until the E-line is
+  /// there. 180: no pitch correction. A mesh without a chin (closed mouth)
+  /// is left as it is.
+  double max_pitch_deg = 4.0;
+  double upright_e_line_deg = -21.5;
   /// Names FindCorrespondences leaves out of the cloning correspondences
   /// (still searched and reported). The throat is left out by default: its
   /// walk down the neck lands centimetres apart on two tessellations of the
