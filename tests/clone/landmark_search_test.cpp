@@ -450,6 +450,62 @@ TEST(LandmarkSearch, SmallRollAndYawAreCorrectedBeforeTheRules) {
   }
 }
 
+// A head nodding a few degrees (pitch about +X, as scans come): the rules'
+// walks along +Y and +Z drift, so FindLandmarks also searches on a copy
+// pitched until the E-line (nose tip to chin) is at its mean on upright
+// faces, and every exact landmark is found again within the 3 % target in
+// the mesh's own frame. The same search without the pitch correction
+// loses or misplaces some.
+TEST(LandmarkSearch, SmallPitchIsCorrectedBeforeTheRules) {
+  for (const synth::Tessellation tessellation :
+       {synth::Tessellation::kRegular, synth::Tessellation::kJittered}) {
+    synth::HeadOptions options;
+    options.tessellation = tessellation;
+    const synth::SynthHead head = synth::MakeHead(options);
+    const double diagonal = BoundingBox(head.mesh.positions).diagonal().norm();
+    for (const double pitch : {-20.0, -10.0, 10.0, 20.0}) {
+      SCOPED_TRACE(testing::Message()
+                   << synth::TessellationName(tessellation) << ", pitch "
+                   << pitch);
+      const Mat3 tilt =
+          Eigen::AngleAxisd(pitch * kPi / 180, Vec3::UnitX()).toRotationMatrix();
+      const Vec3 centre(0.5, 1.0, -2.0);
+      const Mesh tilted = RotateMesh(head.mesh, tilt, centre);
+      const auto worst = [&](const LandmarkSearchResult& r, int* missing) {
+        double w = 0;
+        *missing = 0;
+        for (const synth::SynthLandmark& truth : head.landmarks) {
+          const int i = r.Find(truth.name);
+          if (i < 0) {
+            ++*missing;
+            continue;
+          }
+          const Vec3 want = tilt * (truth.surface_position - centre) + centre;
+          w = std::max(w, 100 * (r.found[i].position - want).norm() / diagonal);
+        }
+        return w;
+      };
+      const LandmarkSearchResult r = FindLandmarks(tilted);
+      int missing = 0;
+      const double worst_on = worst(r, &missing);
+      EXPECT_LE(worst_on, kTargetPercent);
+      EXPECT_EQ(missing, 0);
+      EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
+                              [](const std::string& w) {
+                                return w.find("tilted") != std::string::npos;
+                              }));
+      FindLandmarksOptions off;
+      off.max_pitch_deg = 180;
+      int missing_off = 0;
+      const double worst_off = worst(FindLandmarks(tilted, off), &missing_off);
+      std::cout << synth::TessellationName(tessellation) << " pitch " << pitch
+                << ": corrected worst " << worst_on << " %, as it is "
+                << worst_off << " % with " << missing_off << " missing\n";
+      EXPECT_TRUE(worst_off > kTargetPercent || missing_off > 0);
+    }
+  }
+}
+
 // A closed box: a mesh with no face features. The extreme rules fire; the
 // walks end (no endless walk) and what cannot be found is reported.
 TEST(LandmarkSearch, FeaturelessGridTerminatesAndReports) {
