@@ -1523,11 +1523,12 @@ namespace {
 // off at 5 deg of yaw, 16 of 25 landmarks lost at 15 deg of roll). The
 // mirror plane is what the estimate finds best (within 0.1 deg on ICT, 1.2
 // deg on its remeshing), so roll and yaw are corrected whenever the
-// detected left axis is more than max_roll_yaw_deg off +X. Pitch is not:
-// it comes from the principal axes and the nose's overhang, 1.6 deg off on
-// upright ICT and 6.5 on its remeshing, and correcting it by the estimate
-// made a 5-deg pitch worse (an eye socket 9.3 cm off instead of every
-// landmark within 0.8 cm). Identity: nothing to correct.
+// detected left axis is more than max_roll_yaw_deg off +X. Pitch is not
+// taken from the estimate: it comes from the principal axes and the nose's
+// overhang, 1.6 deg off on upright ICT and 6.5 on its remeshing, and
+// correcting by it made a 5-deg pitch worse (an eye socket 9.3 cm off
+// instead of every landmark within 0.8 cm); FindLandmarks corrects pitch
+// by the E-line instead. Identity: nothing to correct.
 Mat3 SmallTiltCorrection(const OrientationEstimate& e,
                          const FindLandmarksOptions& o) {
   // The mirror plane's normal, signed toward +X: its sign comes from the
@@ -1549,8 +1550,8 @@ Mat3 SmallTiltCorrection(const OrientationEstimate& e,
 // is a line between two points of the face, so it does not depend on the
 // tessellation (upright: -19.1 deg on ICT, -21.1 on its remeshing, -20.4
 // on MediaPipe, -22.1 / -23.5 on the built-in head's two tessellations,
-// -24.1 on the long snout); NaN without a nose tip or chin (closed mouths:
-// the chin needs the lip line).
+// -24.3 / -23.9 on the long snout); NaN without a nose tip or chin (closed
+// mouths: the chin needs the lip line).
 double ELineDegrees(const LandmarkSearchResult& r, const Mat3& frame) {
   const int tip = r.Find("nose_tip");
   const int chin = r.Find("chin");
@@ -1608,7 +1609,7 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   // ones). A face whose first search has no E-line is also searched at a
   // few trial pitches, since a nod can lose the chin (ICT's remeshing at
   // 5 and 20 deg). A face within max_pitch_deg of the mean is left as it
-  // is: the E-line of upright faces spreads +-2.6 deg about it.
+  // is: the E-line of upright faces spreads +-2.8 deg about it.
   const auto residual = [&](const LandmarkSearchResult& s, const Mat3& rot) {
     return ELineDegrees(s, rot) - options.upright_e_line_deg;
   };
@@ -1631,14 +1632,13 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
         s = std::move(t);
         o = next_off;
       }
-      // A fixed point with a wrong nose tip (the forehead of an overshot
-      // copy) also has its E-line at the mean, but loses landmarks: keep
-      // the trial that finds the most.
+      // A fixed point with a wrong nose tip (on an overshot copy; ICT at
+      // 5 deg: 9.9 cm off) also has its E-line at the mean, but loses
+      // landmarks: keep the trial that finds the most.
       if (!(std::abs(o) <= options.max_pitch_deg)) continue;
-      if (std::isfinite(best_off) &&
-          (s.found.size() < best.found.size() ||
-           (s.found.size() == best.found.size() &&
-            std::abs(o) >= std::abs(best_off)))) {
+      if (std::isfinite(best_off) && (s.found.size() < best.found.size() ||
+                                      (s.found.size() == best.found.size() &&
+                                       std::abs(o) >= std::abs(best_off)))) {
         continue;
       }
       best = std::move(s);
@@ -1655,8 +1655,8 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   }
   if (rotation.isIdentity(0)) return r;
   const double angle =
-      std::acos(std::clamp(0.5 * (rotation.trace() - 1.0), -1.0, 1.0)) *
-      180.0 / kPi;
+      std::acos(std::clamp(0.5 * (rotation.trace() - 1.0), -1.0, 1.0)) * 180.0 /
+      kPi;
   r.warnings.push_back("the mesh is tilted " + Fmt("%.1f", angle) +
                        " deg from +Y up / +Z forward: searched on it "
                        "rotated upright about its centre (" + e.report + ")");

@@ -464,11 +464,10 @@ TEST(LandmarkSearch, SmallPitchIsCorrectedBeforeTheRules) {
     const synth::SynthHead head = synth::MakeHead(options);
     const double diagonal = BoundingBox(head.mesh.positions).diagonal().norm();
     for (const double pitch : {-20.0, -10.0, 10.0, 20.0}) {
-      SCOPED_TRACE(testing::Message()
-                   << synth::TessellationName(tessellation) << ", pitch "
-                   << pitch);
-      const Mat3 tilt =
-          Eigen::AngleAxisd(pitch * kPi / 180, Vec3::UnitX()).toRotationMatrix();
+      SCOPED_TRACE(testing::Message() << synth::TessellationName(tessellation)
+                                      << ", pitch " << pitch);
+      const Mat3 tilt = Eigen::AngleAxisd(pitch * kPi / 180, Vec3::UnitX())
+                            .toRotationMatrix();
       const Vec3 centre(0.5, 1.0, -2.0);
       const Mesh tilted = RotateMesh(head.mesh, tilt, centre);
       const auto worst = [&](const LandmarkSearchResult& r, int* missing) {

@@ -166,16 +166,15 @@ struct FindLandmarksOptions {
   /// Refuse a mesh that is clearly not in the convention (both axes empty),
   /// and search a mesh near it on a copy rotated about its centre so that
   /// the detected mirror plane is x = 0, when it is more than
-  /// max_roll_yaw_deg off (roll and yaw; pitch is left: its detection is
-  /// 1.6 deg off on upright ICT, 6.5 on its remeshing). A warning in the
-  /// result says so; positions are in the mesh's own frame.
+  /// max_roll_yaw_deg off (roll and yaw; pitch: see max_pitch_deg). A
+  /// warning in the result says so; positions are in the mesh's own frame.
   bool check_orientation = true;
   double max_roll_yaw_deg = 2.0;
   /// Pitch (a nod about +X, after roll and yaw): a mesh whose E-line (nose
   /// tip to chin, in the y-z plane) is more than max_pitch_deg off
   /// upright_e_line_deg (degrees from -Y toward +Z; the mean on upright
   /// ICT, its remeshing, MediaPipe and the built-in heads, which spread
-  /// +-2.6 deg about it) is searched on a copy pitched until the E-line is
+  /// +-2.8 deg about it) is searched on a copy pitched until the E-line is
   /// there. 180: no pitch correction. A mesh without a chin (closed mouth)
   /// is left as it is.
   double max_pitch_deg = 4.0;
