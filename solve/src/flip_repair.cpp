@@ -1,11 +1,12 @@
 #include "flip_repair.h"
 
-#include "exclone/core/geometry.h"
-
 #include <algorithm>
+#include <utility>
 
 #include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
+
+#include "exclone/core/geometry.h"
 
 namespace exclone::solve::internal {
 namespace {
@@ -362,7 +363,7 @@ FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
                         inverted_original, region, candidate);
       if (best_moved == 0 || now.size() < best_inverted.size()) {
         best_inverted.swap(now);
-        best = candidate;
+        best = std::move(candidate);
         best_moved = moved;
       }
       if (best_inverted.empty()) break;

@@ -12,10 +12,10 @@
 // so a mouth corner's hinge that opens or closes is not counted.
 #pragma once
 
+#include <vector>
+
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
-
-#include <vector>
 
 namespace exclone::solve::internal {
 

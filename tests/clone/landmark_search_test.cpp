@@ -393,6 +393,32 @@ TEST(LandmarkSearch, BuiltInHeadsMatchTheirExactLandmarks) {
   }
 }
 
+// Worst distance (% of `diagonal`) of a search on `head` rotated by `tilt`
+// about `centre` from the head's exact landmarks rotated the same way;
+// `*missing` counts the exact landmarks the search did not find.
+double WorstTiltedPercent(const synth::SynthHead& head, const Mat3& tilt,
+                          const Vec3& centre, double diagonal,
+                          const LandmarkSearchResult& r, int* missing) {
+  double w = 0;
+  *missing = 0;
+  for (const synth::SynthLandmark& truth : head.landmarks) {
+    const int i = r.Find(truth.name);
+    if (i < 0) {
+      ++*missing;
+      continue;
+    }
+    const Vec3 want = tilt * (truth.surface_position - centre) + centre;
+    w = std::max(w, 100 * (r.found[i].position - want).norm() / diagonal);
+  }
+  return w;
+}
+
+bool SaysTilted(const LandmarkSearchResult& r) {
+  return std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+    return w.find("tilted") != std::string::npos;
+  });
+}
+
 // A head a few degrees off the convention (roll and yaw, as scans come):
 // the rules walk along +Y, +Z and x = 0, so FindLandmarks searches on a
 // copy rotated so the detected mirror plane is x = 0, and every exact
@@ -413,27 +439,13 @@ TEST(LandmarkSearch, SmallRollAndYawAreCorrectedBeforeTheRules) {
     const Vec3 centre(0.5, 1.0, -2.0);
     const Mesh tilted = RotateMesh(head.mesh, tilt, centre);
     const auto worst = [&](const LandmarkSearchResult& r, int* missing) {
-      double w = 0;
-      *missing = 0;
-      for (const synth::SynthLandmark& truth : head.landmarks) {
-        const int i = r.Find(truth.name);
-        if (i < 0) {
-          ++*missing;
-          continue;
-        }
-        const Vec3 want = tilt * (truth.surface_position - centre) + centre;
-        w = std::max(w, 100 * (r.found[i].position - want).norm() / diagonal);
-      }
-      return w;
+      return WorstTiltedPercent(head, tilt, centre, diagonal, r, missing);
     };
     const LandmarkSearchResult r = FindLandmarks(tilted);
     int missing = 0;
     EXPECT_LE(worst(r, &missing), kTargetPercent);
     EXPECT_EQ(missing, 0);
-    EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
-                            [](const std::string& w) {
-                              return w.find("tilted") != std::string::npos;
-                            }));
+    EXPECT_TRUE(SaysTilted(r));
     FindLandmarksOptions off;
     off.max_roll_yaw_deg = 180;
     int missing_off = 0;
@@ -471,28 +483,14 @@ TEST(LandmarkSearch, SmallPitchIsCorrectedBeforeTheRules) {
       const Vec3 centre(0.5, 1.0, -2.0);
       const Mesh tilted = RotateMesh(head.mesh, tilt, centre);
       const auto worst = [&](const LandmarkSearchResult& r, int* missing) {
-        double w = 0;
-        *missing = 0;
-        for (const synth::SynthLandmark& truth : head.landmarks) {
-          const int i = r.Find(truth.name);
-          if (i < 0) {
-            ++*missing;
-            continue;
-          }
-          const Vec3 want = tilt * (truth.surface_position - centre) + centre;
-          w = std::max(w, 100 * (r.found[i].position - want).norm() / diagonal);
-        }
-        return w;
+        return WorstTiltedPercent(head, tilt, centre, diagonal, r, missing);
       };
       const LandmarkSearchResult r = FindLandmarks(tilted);
       int missing = 0;
       const double worst_on = worst(r, &missing);
       EXPECT_LE(worst_on, kTargetPercent);
       EXPECT_EQ(missing, 0);
-      EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
-                              [](const std::string& w) {
-                                return w.find("tilted") != std::string::npos;
-                              }));
+      EXPECT_TRUE(SaysTilted(r));
       FindLandmarksOptions off;
       off.max_pitch_deg = 180;
       int missing_off = 0;
