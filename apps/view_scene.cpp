@@ -46,8 +46,11 @@ void AddMarkers(const ViewSceneOptions& options,
                 viewer::Scene* scene,
                 std::vector<std::string>* notes) {
   const viewer::SceneMesh& source = scene->meshes[kSourceMesh];
-  const MarkerSequence seq = capture::ReadRecording(options.recording).sequence;
+  MarkerSequence seq = capture::ReadRecording(options.recording).sequence;
   const solve::MarkerMap map = solve::ReadMarkerMap(options.marker_map);
+  // A take in m or cm the binding detected (capture_mm_per_unit): to mm,
+  // as SolveTake reads it.
+  seq.positions *= map.capture_mm_per_unit;
   map.CheckAgainstMesh(source.topology, source.rest_positions,
                        options.marker_map.string());
   // Map entries by recording marker.

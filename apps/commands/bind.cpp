@@ -1,6 +1,7 @@
 // exclone bind --recording R --source S [--hints H.json] --out MAP.json:
 // automatic marker binding (solve/binding.h) of a recording onto the source
 // face, with a per-marker report of distances to the surface.
+#include <algorithm>
 #include <iomanip>
 #include <iostream>
 
@@ -10,6 +11,7 @@
 #include "command_registry.h"
 #include "exclone/capture/recording_io.h"
 #include "exclone/core/atomic_file.h"
+#include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/solve/binding.h"
 
@@ -35,15 +37,24 @@ int RunBindImpl(const BindCommandOptions& o) {
   if (o.neutral_frame >= 0) bo.neutral_frame = o.neutral_frame;
   bo.rigid_labels = o.rigid;
   if (!o.hints.empty()) bo.hints = solve::ReadBindingHints(o.hints);
-  if (o.first_vertex >= 0 && o.last_vertex >= o.first_vertex) {
-    for (int v = o.first_vertex; v <= o.last_vertex; ++v) bo.allowed_vertices.push_back(v);
+  // A range given by one end only runs from the first vertex or to the last.
+  if (o.first_vertex >= 0 || o.last_vertex >= 0) {
+    const int nv = source.num_vertices();
+    const int first = std::max(0, o.first_vertex);
+    const int last = o.last_vertex >= 0 ? o.last_vertex : nv - 1;
+    if (last >= nv || first > last) {
+      throw InvalidInputError("bind: vertex range " + std::to_string(first) + ".." +
+                              std::to_string(last) + " is empty or outside " +
+                              o.source + " (" + std::to_string(nv) + " vertices)");
+    }
+    for (int v = first; v <= last; ++v) bo.allowed_vertices.push_back(v);
   }
   const solve::BindingResult r = solve::BindMarkers(rec.sequence, source, bo);
   solve::WriteMarkerMap(o.out, r.map);
 
   std::cout << "neutral frame " << r.neutral_frame << ", rigid markers "
-            << r.rigid.size() << ", scale " << r.scale << " mesh units per "
-            << r.marker_unit << " (mesh unit " << r.mesh_unit
+            << r.rigid.size() << ", markers read in " << r.marker_unit
+            << ", scale " << r.scale << " mesh units per mm (mesh unit " << r.mesh_unit
             << ", mesh/actor size " << std::setprecision(3) << r.relative_size
             << ")\n";
   std::cout << "marker-to-surface distance: mean " << r.mean_distance_mm
@@ -100,8 +111,12 @@ int RunBind(int argc, char** argv) {
   app.add_option("--neutral-frame", o.neutral_frame,
                  "neutral frame (0-based; default: least deformation)");
   app.add_option("--rigid", o.rigid, "labels of the rigid markers (default: detected)");
-  app.add_option("--first-vertex", o.first_vertex, "bind only to vertices from this");
-  app.add_option("--last-vertex", o.last_vertex, "... to this (e.g. 0..9408 for ICT)");
+  app.add_option("--first-vertex", o.first_vertex,
+                 "bind only to vertices from this (default 0 when --last-vertex is given)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--last-vertex", o.last_vertex,
+                 "... to this, inclusive (e.g. --last-vertex 9408: ICT's face)")
+      ->check(CLI::NonNegativeNumber);
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   return RunBindImpl(o);
 }

@@ -6,10 +6,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <exception>
 #include <iomanip>
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <thread>
 
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
@@ -157,6 +159,12 @@ IcpResult RunIcp(const Vertices& cloud, const Target& target, Sim3 init,
   return r;
 }
 
+// The binding's multi-start search: every start runs kCoarseIterations ICP
+// steps; the kRefinedStarts best then run to convergence.
+constexpr int kCoarseIterations = 8;
+constexpr std::size_t kRefinedStarts = 24;
+constexpr int kPolishFactor = 5;
+
 // The 24 proper rotations that map coordinate axes onto coordinate axes.
 std::vector<Mat3> AxisRotations() {
   std::vector<Mat3> out;
@@ -186,10 +194,41 @@ double RmsRadius(const Vertices& pts) {
   return std::sqrt((pts.rowwise() - c).rowwise().squaredNorm().mean());
 }
 
+// RMS radius of the markers about their centroid in the frame where most
+// are seen (0 when no frame has 3).
+double RecordingRadius(const MarkerSequence& s) {
+  int best_frame = -1, best_count = 2;
+  for (int f = 0; f < s.num_frames(); ++f) {
+    int c = 0;
+    for (int i = 0; i < s.num_markers(); ++i) {
+      c += s.IsValid(f, MarkerId(i)) && s.Position(f, MarkerId(i)).allFinite();
+    }
+    if (c > best_count) best_count = c, best_frame = f;
+  }
+  if (best_frame < 0) return 0.0;
+  Vertices pts(best_count, 3);
+  int k = 0;
+  for (int i = 0; i < s.num_markers(); ++i) {
+    const Vec3 p = s.Position(best_frame, MarkerId(i));
+    if (s.IsValid(best_frame, MarkerId(i)) && p.allFinite()) pts.row(k++) = p.transpose();
+  }
+  return RmsRadius(pts);
+}
+
+// mm per recorded unit: 1000 when the markers spread less than 2 units RMS
+// (metres), 10 below 20 (cm), else 1 (mm, as the readers deliver).
+double DetectMmPerUnit(const MarkerSequence& s) {
+  const double r = RecordingRadius(s);
+  if (!(r > 0)) return 1.0;
+  if (r < 2.0) return 1000.0;
+  if (r < 20.0) return 10.0;
+  return 1.0;
+}
+
 std::string NearestUnit(double mesh_units_per_mm, double* relative) {
-  // mesh units per mm: mm → 1, cm → 0.1, m → 0.001.
-  const std::array<std::pair<const char*, double>, 3> units = {
-      {{"mm", 1.0}, {"cm", 0.1}, {"m", 0.001}}};
+  // mesh units per mm: mm → 1, cm → 0.1, dm → 0.01 (MakeHuman), m → 0.001.
+  const std::array<std::pair<const char*, double>, 4> units = {
+      {{"mm", 1.0}, {"cm", 0.1}, {"dm", 0.01}, {"m", 0.001}}};
   double best = std::numeric_limits<double>::infinity();
   std::string name = "mm";
   for (const auto& [u, k] : units) {
@@ -358,12 +397,12 @@ int FindNeutralFrame(const MarkerSequence& s, const std::vector<MarkerId>& rigid
   return best;
 }
 
-BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
+BindingResult BindMarkers(const MarkerSequence& recording, const Mesh& source,
                           const BindingOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InvalidInputError("binding options: " + why);
-  if (!sequence.Check(&why)) throw InvalidInputError("binding: recording: " + why);
-  if (sequence.num_frames() == 0 || sequence.num_markers() == 0) {
+  if (!recording.Check(&why)) throw InvalidInputError("binding: recording: " + why);
+  if (recording.num_frames() == 0 || recording.num_markers() == 0) {
     throw InvalidInputError("binding: the recording has no frames or markers");
   }
   if (source.topology.num_triangles() == 0 ||
@@ -373,7 +412,28 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
                             "finite positions");
   }
   BindingResult result;
-  const int m = sequence.num_markers();
+  const int m = recording.num_markers();
+
+  // 0. Units of the marker data, from their spread (a head is ~50–150 mm
+  //    RMS). Everything below (the rigid tolerance, the ICP's robust scale,
+  //    the reported distances) is in mm, so a take in m or cm is rescaled
+  //    first and the map says by how much (capture_mm_per_unit).
+  const double mm_per_unit = DetectMmPerUnit(recording);
+  MarkerSequence scaled;
+  if (mm_per_unit != 1.0) {
+    scaled = recording;
+    scaled.positions *= mm_per_unit;
+    const float k = static_cast<float>(mm_per_unit);
+    scaled.residuals = (scaled.residuals.array() > 0)
+                           .select(scaled.residuals * k, scaled.residuals);
+    result.marker_unit = mm_per_unit == 1000.0 ? "m" : "cm";
+    result.warnings.push_back(
+        "the markers spread " + std::to_string(RecordingRadius(recording)) +
+        " units RMS: they look like " + result.marker_unit +
+        ", not mm (the recording's unit is probably wrong); read as " +
+        result.marker_unit);
+  }
+  const MarkerSequence& sequence = mm_per_unit != 1.0 ? scaled : recording;
 
   // 1. Rigid set.
   if (!options.rigid_labels.empty()) {
@@ -460,27 +520,12 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
   Vertices cloud(rows.size(), 3);
   for (std::size_t k = 0; k < rows.size(); ++k) cloud.row(k) = neutral.row(rows[k]);
 
-  // Units of the markers, from their spread (a face is ~50–100 mm RMS).
   const double radius = RmsRadius(cloud);
-  double mm_per_unit = 1.0;
-  if (radius < 2.0) {
-    result.marker_unit = "m";
-    mm_per_unit = 1000.0;
-  } else if (radius < 20.0) {
-    result.marker_unit = "cm";
-    mm_per_unit = 10.0;
-  }
-  if (mm_per_unit != 1.0) {
-    result.warnings.push_back(
-        "the markers spread " + std::to_string(radius) +
-        " units RMS: they look like " + result.marker_unit +
-        ", not mm (the recording's unit is probably wrong)");
-  }
 
   // 4. Robust similarity ICP.
   const Target target = MakeTarget(source, options.allowed_vertices);
   const double huber_capture = std::max(
-      options.icp_robust_fraction * radius, 0.5 / mm_per_unit);
+      options.icp_robust_fraction * radius, 0.5);
   IcpResult best;
   std::vector<Sim3> starts;
   std::vector<int> hint_rows;
@@ -506,43 +551,93 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
       hint_dst.row(k) = source.positions.row(v.value());
       ++k;
     }
-    starts.push_back(FitSimilarity(hint_src, hint_dst));
+    best = RunIcp(cloud, target, FitSimilarity(hint_src, hint_dst),
+                  options.icp_iterations, huber_capture);
   } else {
-    // Facing direction and principal axes: every axis-aligned turn of the
-    // capture frame, and every signed pairing of the principal axes.
-    const double s0 = RmsRadius(target.points) / radius;
+    // No hints: a coarse search over starts, then the best few refined.
+    // Rotations: the 24 axis-aligned turns of the capture frame and the 24
+    // signed pairings of the two clouds' principal axes (so the search does
+    // not depend on how the capture frame is turned); scales around the
+    // RMS-radius ratio (the mesh region is usually larger than the marked
+    // face: a head, a neck); and the cloud's centroid placed at the mesh's
+    // or half its radius along each principal axis (the markers cover the
+    // front of the face, whose centroid is not the mesh's). From a single
+    // start per turn the ICP often stops in a wrong basin: an upside-down
+    // face fits a sparse cloud almost as well as the right one.
+    const double r_mesh = RmsRadius(target.points);
+    const double s0 = r_mesh / radius;
     const Vec3 c_cloud = cloud.colwise().mean().transpose();
     const Vec3 c_mesh = target.points.colwise().mean().transpose();
     const Mat3 E_cloud = PrincipalAxes(cloud), E_mesh = PrincipalAxes(target.points);
+    std::vector<Vec3> offsets = {Vec3::Zero()};
+    for (int k = 0; k < 3; ++k) {
+      for (double sign : {-1.0, 1.0}) {
+        offsets.push_back(sign * 0.5 * r_mesh * E_mesh.col(k));
+      }
+    }
     for (const Mat3& R : AxisRotations()) {
       for (const Mat3& Rm : {R, Mat3(E_mesh * R * E_cloud.transpose())}) {
-        for (double ks : {0.7, 1.0}) {
-          Sim3 s;
-          s.scale = ks * s0;
-          s.rotation = Eigen::Quaterniond(Rm).normalized();
-          s.translation = c_mesh - s.scale * (s.rotation * c_cloud);
-          // Markers sit in front of the face: start the cloud pushed
-          // forward along the mesh's facing direction (+Z).
-          starts.push_back(s);
+        for (double ks : {0.55, 0.75, 1.0}) {
+          for (const Vec3& o : offsets) {
+            Sim3 s;
+            s.scale = ks * s0;
+            s.rotation = Eigen::Quaterniond(Rm).normalized();
+            s.translation = c_mesh + o - s.scale * (s.rotation * c_cloud);
+            starts.push_back(s);
+          }
         }
       }
     }
-  }
-  for (const Sim3& s : starts) {
-    const IcpResult r =
-        RunIcp(cloud, target, s, options.icp_iterations, huber_capture);
-    if (r.score < best.score) best = r;
+    // Each start has its own slot: the result does not depend on threads.
+    std::vector<IcpResult> coarse(starts.size());
+    const int threads = static_cast<int>(std::clamp<unsigned>(
+        std::thread::hardware_concurrency(), 1u, 8u));
+    std::vector<std::exception_ptr> errors(threads);
+    auto run = [&](int t) {
+      try {
+        for (std::size_t i = t; i < starts.size(); i += threads) {
+          coarse[i] = RunIcp(cloud, target, starts[i], kCoarseIterations,
+                             huber_capture);
+        }
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
+    run(0);
+    for (std::thread& t : pool) t.join();
+    for (const std::exception_ptr& e : errors) {
+      if (e) std::rethrow_exception(e);
+    }
+    const std::size_t keep = std::min<std::size_t>(kRefinedStarts, coarse.size());
+    std::partial_sort(coarse.begin(), coarse.begin() + keep, coarse.end(),
+                      [](const IcpResult& x, const IcpResult& y) {
+                        return x.score < y.score;
+                      });
+    for (std::size_t i = 0; i < keep; ++i) {
+      const IcpResult r = RunIcp(cloud, target, coarse[i].source_from_capture,
+                                 options.icp_iterations, huber_capture);
+      if (r.score < best.score) best = r;
+    }
+    // Point-to-point ICP creeps along flat valleys (a smooth cheek, a
+    // featureless mask): polish the winner.
+    const IcpResult polished =
+        RunIcp(cloud, target, best.source_from_capture,
+               kPolishFactor * options.icp_iterations, huber_capture);
+    if (polished.score <= best.score) best = polished;
   }
   result.source_from_capture = best.source_from_capture;
   result.scale = best.source_from_capture.scale;
-  result.icp_rms_mm = best.rms_mm * mm_per_unit;
-  result.mesh_unit = NearestUnit(result.scale / mm_per_unit, &result.relative_size);
+  result.icp_rms_mm = best.rms_mm;
+  result.mesh_unit = NearestUnit(result.scale, &result.relative_size);
 
   // 5. Bind to closest surface points and report.
   MarkerMap& map = result.map;
   map.mesh = MeshSignature::Of(source.topology, source.positions);
   map.source_from_capture = result.source_from_capture;
   map.neutral_frame = nf0;
+  map.capture_mm_per_unit = mm_per_unit;
   std::vector<char> is_rigid(m, 0);
   for (MarkerId r : result.rigid) is_rigid[r.value()] = 1;
   double sum = 0;
@@ -573,7 +668,7 @@ BindingResult BindMarkers(const MarkerSequence& sequence, const Mesh& source,
       sp.barycentric = hit->barycentric;
       e.binding = MarkerBinding::AtSurface(sp);
       rep.distance_mm =
-          std::sqrt(hit->squared_distance) / result.scale * mm_per_unit;
+          std::sqrt(hit->squared_distance) / result.scale;
       rep.far = rep.distance_mm > options.far_distance_mm;
       result.num_far += rep.far;
       sum += rep.distance_mm;

@@ -205,6 +205,10 @@ bool MarkerMap::Check(std::string* why) const {
       }
     }
   }
+  if (!(capture_mm_per_unit > 0) || !std::isfinite(capture_mm_per_unit)) {
+    if (why) *why = "capture_mm_per_unit must be finite and > 0";
+    return false;
+  }
   if (source_from_capture) {
     const Sim3& s = *source_from_capture;
     if (!(s.scale > 0) || !std::isfinite(s.scale) ||
@@ -317,6 +321,9 @@ MarkerMap ParseMarkerMap(const std::string& text, const std::string& name) {
       map.source_from_capture = sim;
     }
     if (j.contains("neutral_frame")) map.neutral_frame = j["neutral_frame"].get<int>();
+    if (j.contains("capture_mm_per_unit")) {
+      map.capture_mm_per_unit = j["capture_mm_per_unit"].get<double>();
+    }
   } catch (const json::exception& ex) {
     throw IoError(name + ": " + ex.what());
   } catch (const InvalidInputError& ex) {
@@ -366,6 +373,7 @@ std::string MarkerMapToJson(const MarkerMap& map) {
         {"translation", Vec3Json(s.translation)}};
   }
   if (map.neutral_frame) j["neutral_frame"] = *map.neutral_frame;
+  if (map.capture_mm_per_unit != 1.0) j["capture_mm_per_unit"] = map.capture_mm_per_unit;
   json markers = json::array();
   for (const MarkerMapEntry& e : map.markers) {
     json me;

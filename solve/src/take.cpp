@@ -46,8 +46,15 @@ double Seconds(Clock::time_point a) {
 
 // Valid samples holding NaN/inf become invalid (counted), so nothing
 // downstream sees a non-finite "valid" position.
-MarkerSequence Sanitised(const MarkerSequence& in, int* dropped) {
+// A copy in mm (× mm_per_unit) with non-finite valid samples dropped.
+MarkerSequence Sanitised(const MarkerSequence& in, double mm_per_unit,
+                         int* dropped) {
   MarkerSequence s = in;
+  if (mm_per_unit != 1.0) {
+    s.positions *= mm_per_unit;
+    const float k = static_cast<float>(mm_per_unit);
+    s.residuals = (s.residuals.array() > 0).select(s.residuals * k, s.residuals);
+  }
   *dropped = 0;
   for (int f = 0; f < s.num_frames(); ++f) {
     for (int i = 0; i < s.num_markers(); ++i) {
@@ -190,8 +197,15 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
   map.CheckAgainstMesh(source.topology, source.positions);
   if (input.num_frames() == 0) throw InvalidInputError("solve: empty recording");
   TakeSolution out;
-  const MarkerSequence s = Sanitised(input, &out.num_non_finite_samples);
+  const MarkerSequence s =
+      Sanitised(input, map.capture_mm_per_unit, &out.num_non_finite_samples);
   if (!s.Check(&why)) throw InvalidInputError("solve: recording: " + why);
+  if (map.capture_mm_per_unit != 1.0) {
+    std::ostringstream os;
+    os << "the map says the recording's numbers are in units of "
+       << map.capture_mm_per_unit << " mm: read as such";
+    out.warnings.push_back(os.str());
+  }
   if (out.num_non_finite_samples > 0) {
     out.warnings.push_back(std::to_string(out.num_non_finite_samples) +
                            " samples marked valid held NaN/inf and were dropped");

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -133,16 +136,79 @@ TEST_F(BindingTest, HintsAndBadHints) {
   EXPECT_THROW(BindMarkers(take_->sequence, face_->mesh, o), InvalidInputError);
 }
 
+// Worst distance (cm) from a face marker's bound point to its true site.
+double WorstSiteError(const BindingResult& r, const test::SyntheticFace& face,
+                      const test::SyntheticTake& take) {
+  double worst = 0;
+  for (std::size_t j = 0; j < take.sites.size(); ++j) {
+    const int e = r.map.Find(take.face_labels[j]);
+    if (e < 0 || !r.map.markers[e].binding.is_bound()) return 1e9;
+    const Vec3 bound = r.map.markers[e].binding.Position(face.mesh.topology,
+                                                         face.mesh.positions);
+    const Vec3 want = Evaluate(face.mesh.topology, face.mesh.positions, take.sites[j]);
+    worst = std::max(worst, (bound - want).norm());
+  }
+  return worst;
+}
+
+// A take in m or cm labelled mm (a CSV says nothing): read in the unit its
+// spread says, with a warning, and every mm quantity (the rigid set's 1 mm
+// tolerance, the distances, the scale) as for the same take in mm.
 TEST_F(BindingTest, DetectsMarkersInTheWrongUnit) {
-  MarkerSequence metres = take_->sequence;
-  metres.positions /= 1000.0;  // a recording in m labelled mm
   BindingOptions o;
   o.neutral_frame = 0;
-  o.rigid_tolerance_mm = 1e-3;
-  const BindingResult r = BindMarkers(metres, face_->mesh, o);
-  EXPECT_EQ(r.marker_unit, "m");
-  EXPECT_FALSE(r.warnings.empty());
-  EXPECT_NEAR(r.scale, 100.0, 2.0);
+  const BindingResult in_mm = BindMarkers(take_->sequence, face_->mesh, o);
+  for (const auto& [unit, factor] : {std::pair<std::string, double>{"m", 1000.0},
+                                     {"cm", 10.0}}) {
+    SCOPED_TRACE(unit);
+    MarkerSequence s = take_->sequence;
+    s.positions /= factor;
+    const BindingResult r = BindMarkers(s, face_->mesh, o);
+    EXPECT_EQ(r.marker_unit, unit);
+    EXPECT_EQ(r.map.capture_mm_per_unit, factor);
+    EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(), [&](const std::string& w) {
+      return w.find("look like " + unit) != std::string::npos;
+    }));
+    EXPECT_NEAR(r.scale, 0.1, 0.002);  // mesh cm per mm, as in mm
+    EXPECT_EQ(r.rigid, in_mm.rigid);  // in m, every marker looked rigid
+    for (const std::string& l : take_->rigid_labels) {
+      EXPECT_NE(std::find(r.rigid.begin(), r.rigid.end(), *s.FindMarker(l)),
+                r.rigid.end()) << l;
+    }
+    EXPECT_LT(WorstSiteError(r, *face_, *take_), 0.5);
+    EXPECT_NEAR(r.mean_distance_mm, in_mm.mean_distance_mm, 1e-6);
+    // The map round-trips the factor.
+    EXPECT_EQ(ParseMarkerMap(MarkerMapToJson(r.map), "map").capture_mm_per_unit, factor);
+  }
+}
+
+// The binding does not depend on how the capture frame is turned: the take
+// turned by rotations that map no axis onto an axis binds every site where
+// the unturned take does (the search tries the principal-axis pairings and
+// several scales and offsets, not only the 24 axis-aligned turns).
+TEST_F(BindingTest, BindsTheSameWhateverWayTheCaptureFrameIsTurned) {
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const double reference = WorstSiteError(BindMarkers(take_->sequence, face_->mesh, o),
+                                          *face_, *take_);
+  ASSERT_LT(reference, 0.5);
+  const std::vector<Eigen::Quaterniond> turns = {
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.61, Vec3(0, 0, 1))),
+      Eigen::Quaterniond(Eigen::AngleAxisd(2.3, Vec3(1, 2, -1).normalized())),
+      Eigen::Quaterniond(Eigen::AngleAxisd(-1.9, Vec3(-3, 1, 2).normalized()))};
+  for (const Eigen::Quaterniond& q : turns) {
+    MarkerSequence s = take_->sequence;
+    const Mat3 R = q.toRotationMatrix();
+    for (int f = 0; f < s.num_frames(); ++f) {
+      for (int i = 0; i < s.num_markers(); ++i) {
+        auto p = s.positions.block<1, 3>(f, 3 * i);
+        p = (R * p.transpose() + Vec3(400, -900, 250)).transpose();
+      }
+    }
+    const BindingResult r = BindMarkers(s, face_->mesh, o);
+    EXPECT_LT(WorstSiteError(r, *face_, *take_), 0.5) << q.coeffs().transpose();
+    EXPECT_NEAR(r.scale, 0.1, 0.002);
+  }
 }
 
 TEST_F(BindingTest, NeverVisibleMarkerIsIgnored) {

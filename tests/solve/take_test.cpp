@@ -2,6 +2,7 @@
 // metric of the issue, RMS vertex error / RMS motion over the moving face.
 #include "exclone/solve/take.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -116,6 +117,32 @@ TEST_F(TakeTest, AutomaticBindingEndToEnd) {
   // On this mask (only the nose as a feature) the automatic binding slides
   // sites by up to ~4 mm; measured cost ~20 points of error.
   EXPECT_LT(e, e_true + 0.25);
+}
+
+// A take in metres labelled mm, bound automatically: the map says so
+// (capture_mm_per_unit 1000) and the solve reads it in mm, so it equals the
+// solve of the same take in mm (the robust scales, outlier thresholds and
+// head residuals are in mm), up to the rounding of the unit change.
+TEST_F(TakeTest, TakeInMetresSolvesAsInMillimetres) {
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_);
+  const TakeSolution mm = SolveTake(take.sequence, face_->mesh,
+                                    BindMarkers(take.sequence, face_->mesh).map);
+  MarkerSequence metres = take.sequence;
+  metres.positions /= 1000.0;
+  const BindingResult b = BindMarkers(metres, face_->mesh);
+  ASSERT_EQ(b.map.capture_mm_per_unit, 1000.0);
+  const TakeSolution m = SolveTake(metres, face_->mesh, b.map);
+  ASSERT_EQ(m.animation.frames.rows(), mm.animation.frames.rows());
+  // Positions are float (cm): 1e-5 is a few ulps of a 10 cm coordinate.
+  EXPECT_LT((m.animation.frames - mm.animation.frames).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_NEAR(m.head.rms_residual_mm, mm.head.rms_residual_mm, 1e-6);
+  ASSERT_EQ(m.frames.size(), mm.frames.size());
+  for (std::size_t f = 0; f < m.frames.size(); ++f) {
+    EXPECT_NEAR(m.frames[f].rms_residual_mm, mm.frames[f].rms_residual_mm, 1e-6);
+  }
+  EXPECT_TRUE(std::any_of(m.warnings.begin(), m.warnings.end(), [](const std::string& w) {
+    return w.find("units of 1000 mm") != std::string::npos;
+  }));
 }
 
 TEST_F(TakeTest, BadInputGivesErrorsOrCountedWarnings) {

@@ -60,14 +60,15 @@ struct BindingResult {
   /// actor of the mesh's size).
   double scale = 0;
   /// Unit of the mesh implied by the scale, assuming a human-sized head
-  /// recorded in mm: "m", "cm" or "mm" (nearest power of ten).
+  /// recorded in mm: "m", "dm", "cm" or "mm" (nearest power of ten).
   std::string mesh_unit;
   /// Size of the mesh's face relative to the actor's (scale / the unit's
   /// mesh units per mm), ~1; 0.5: the actor's face is twice the mesh's.
   /// Outside [0.5, 2] the result carries a warning.
   double relative_size = 1;
   /// Unit the marker data looks like from its spread ("mm" expected; "cm"
-  /// or "m" mean the recording was mislabelled and the scale absorbs it).
+  /// or "m" mean the recording was mislabelled: it is read in that unit,
+  /// with a warning, and map.capture_mm_per_unit says so to SolveTake).
   std::string marker_unit = "mm";
   std::vector<MarkerBindingReport> markers;
   double mean_distance_mm = 0;

@@ -11,6 +11,7 @@
 //     "source_from_capture": {"scale": 0.1, "rotation": [w, x, y, z],
 //                             "translation": [x, y, z]},        // optional
 //     "neutral_frame": 0,                                        // optional
+//     "capture_mm_per_unit": 1000,                 // optional, default 1
 //     "markers": [
 //       {"label": "root-1", "role": "rigid", "vertex": 123},
 //       {"label": "lip_up", "role": "upper_lip", "weight": 2.0,
@@ -100,6 +101,13 @@ struct MarkerMap {
   std::optional<Sim3> source_from_capture;
   /// Frame of the recording used as the neutral, if known (0-based).
   std::optional<int> neutral_frame;
+  /// mm per unit of the recording's numbers (finite, > 0): 1 for a
+  /// recording in mm as the readers deliver it; 1000 (10) when a file that
+  /// says mm, or says nothing (CSV), holds metres (cm), as BindMarkers
+  /// detects from the markers' spread. SolveTake multiplies the recording
+  /// by it before anything else, so source_from_capture and every mm option
+  /// apply to mm.
+  double capture_mm_per_unit = 1.0;
 
   /// Index into markers of the label, or -1.
   int Find(const std::string& label) const;
