@@ -5,6 +5,9 @@
 // (take_truth/weights.csv), and without the flag nothing changes.
 #include "exclone/core/errors.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -12,6 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "exclone/capture/recording_io.h"
+#include "exclone/core/mesh_io.h"
+#include "exclone/solve/marker_map.h"
 #include "run_command.h"
 #include "test_support.h"
 #include <gtest/gtest.h>
@@ -136,6 +142,78 @@ TEST(SolveCommand, BlendshapesOfAnotherMeshAreRejected) {
   }
   ::testing::internal::GetCapturedStderr();
   EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
+}
+
+// Facial-Sing (a real take, Z up, the head band highest and the chin
+// markers lowest) bound onto the whole ICT mesh (+Y up, no vertex range):
+// the face comes out upright, and the same take turned by an oblique
+// rotation and written in metres (a CSV says no unit) binds to the same
+// surface points. Before the binding's wider start search, the take in its
+// own frame landed upside down (brow markers on the chin) while the turned
+// one did not.
+TEST(BindCli, FacialSingBindsUprightWhateverTheCaptureFrame) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const auto c3d = test::SharedData("mocap/c3d/c3dorg_sample29/Facial-Sing.c3d");
+  const auto ict = test::SharedData("faces/ict_facekit/neutral.obj");
+  if (!std::filesystem::exists(c3d) || !std::filesystem::exists(ict)) {
+    GTEST_SKIP() << "Facial-Sing.c3d or ICT neutral.obj not in the shared data";
+  }
+  const auto dir = test::CreateTestDir();
+  const MarkerSequence take = capture::ReadRecording(c3d).sequence;
+  MarkerSequence turned = take;
+  const Mat3 R =
+      Eigen::AngleAxisd(1.1, Vec3(1, -2, 3).normalized()).toRotationMatrix();
+  for (int f = 0; f < turned.num_frames(); ++f) {
+    for (int i = 0; i < turned.num_markers(); ++i) {
+      auto p = turned.positions.block<1, 3>(f, 3 * i);
+      p = ((R * p.transpose() + Vec3(500, 200, -300)) / 1000.0).transpose();
+    }
+  }
+  capture::WriteRecording(dir / "turned_metres.csv", turned);
+  ASSERT_EQ(RunCommand("bind", {"--recording", c3d.string(), "--source", ict.string(),
+                                "--out", (dir / "a.json").string()}), 0);
+  ASSERT_EQ(RunCommand("bind", {"--recording", (dir / "turned_metres.csv").string(),
+                                "--source", ict.string(), "--out",
+                                (dir / "b.json").string()}), 0);
+  const Mesh mesh = ReadMesh(ict);
+  const solve::MarkerMap a = solve::ReadMarkerMap(dir / "a.json");
+  const solve::MarkerMap b = solve::ReadMarkerMap(dir / "b.json");
+  EXPECT_EQ(a.capture_mm_per_unit, 1.0);
+  EXPECT_EQ(b.capture_mm_per_unit, 1000.0);
+  const int nf = a.neutral_frame.value_or(0);
+  // Upright: the bound points' height on the mesh (y) follows the markers'
+  // height in the capture (z) at the neutral frame.
+  std::vector<double> z, y;
+  double worst = 0;
+  for (const solve::MarkerMapEntry& e : a.markers) {
+    if (!solve::DrivesFace(e.role)) continue;
+    const int jb = b.Find(e.label);
+    ASSERT_GE(jb, 0) << e.label;
+    const Vec3 pa = e.binding.Position(mesh.topology, mesh.positions);
+    const Vec3 pb = b.markers[jb].binding.Position(mesh.topology, mesh.positions);
+    worst = std::max(worst, (pa - pb).norm());
+    const auto id = take.FindMarker(e.label);
+    ASSERT_TRUE(id.has_value()) << e.label;
+    if (!take.IsValid(nf, *id)) continue;
+    z.push_back(take.Position(nf, *id).z());
+    y.push_back(pa.y());
+  }
+  ASSERT_GE(z.size(), 20u);
+  const auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  const double mz = mean(z), my = mean(y);
+  double szy = 0, szz = 0, syy = 0;
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    szy += (z[k] - mz) * (y[k] - my);
+    szz += (z[k] - mz) * (z[k] - mz);
+    syy += (y[k] - my) * (y[k] - my);
+  }
+  EXPECT_GT(szy / std::sqrt(szz * syy), 0.95);
+  // The same surface points, to 0.1 mm (mesh in cm).
+  EXPECT_LT(worst, 0.01);
 }
 
 }  // namespace
