@@ -2,6 +2,8 @@
 // a PC2 animation from a source face onto a target face, or applying a
 // saved cloning operator.
 #include <iostream>
+#include <string>
+#include <tuple>
 
 #include "cli_support.h"
 #include "command_registry.h"
@@ -33,6 +35,21 @@ int RunClone(int argc, char** argv) {
                  "section 3 search runs on both meshes");
   app.add_option("--target", target, "target neutral mesh (OBJ/PLY)");
   app.add_option("--target-landmarks", target_lm, "target landmarks (JSON)");
+  for (auto [flag, value, what] :
+       {std::tuple{"--source-up", &o.source_up, "the source mesh's up axis"},
+        std::tuple{"--source-forward", &o.source_forward,
+                   "the axis the source face looks along"},
+        std::tuple{"--target-up", &o.target_up, "the target mesh's up axis"},
+        std::tuple{"--target-forward", &o.target_forward,
+                   "the axis the target face looks along"}}) {
+    app.add_option(flag, *value,
+                   std::string(what) +
+                       " (x, -x, y, -y, z, -z) when it is not +Y up / +Z "
+                       "forward (e.g. a Z-up export: --target-up z "
+                       "--target-forward -y), for the landmark search and "
+                       "the lips; outputs stay in the mesh's own frame")
+        ->check(CLI::IsMember({"x", "-x", "+x", "y", "-y", "+y", "z", "-z", "+z"}));
+  }
   app.add_option("--operator", op, "apply this saved operator instead of building one");
   app.add_option("--blendshapes", shapes,
                  "folder of source blendshape OBJs (source vertex order)");
@@ -62,10 +79,12 @@ int RunClone(int argc, char** argv) {
   app.add_option("--lambda", lambda,
                  "fixed ridge lambda instead of the GCV estimate (0: interpolate)");
   app.add_option("--icp-iterations", icp_iterations,
-                 "closest-point refinement passes of the RBF morph (default 3; "
-                 "0: off)");
+                 "closest-point refinement passes of the RBF morph (default " +
+                     std::to_string(clone::CloneOptions{}.icp_iterations) +
+                     ", stiffness annealed; 0: off)");
   app.add_option("--icp-samples", icp_samples,
-                 "farthest-point source samples added (default 1000)");
+                 "farthest-point source samples added (default " +
+                     std::to_string(clone::CloneOptions{}.icp_samples) + ")");
   app.add_option("--dense-refinement", dense_iterations,
                  "iterations of the dense refinement of the morphed source onto "
                  "the target before the binding (default 0: off; 10 measured, "

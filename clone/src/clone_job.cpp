@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/landmark_search.h"
+#include "exclone/clone/orientation.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -62,6 +63,13 @@ bool CloneJobOptions::Check(std::string* why) const {
   if (blendshapes.empty() == animation.empty()) {
     return fail("give exactly one of --blendshapes and --animation");
   }
+  if (source_up.empty() != source_forward.empty() ||
+      target_up.empty() != target_forward.empty()) {
+    return fail("give a mesh's up and forward axes together "
+                "(--source-up with --source-forward, --target-up with "
+                "--target-forward)");
+  }
+
   if (!operator_path.empty() && !blendshapes.empty()) {
     return fail("a saved operator applies to --animation only (blendshape "
                 "output needs the target's faces)");
@@ -88,7 +96,12 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       // No landmark files: the paper's §3 search on both meshes.
       AutomaticCorrespondences c;
       try {
-        c = FindCorrespondences(source, target);
+        FindLandmarksOptions so, to;
+        so.up = o.source_up;
+        so.forward = o.source_forward;
+        to.up = o.target_up;
+        to.forward = o.target_forward;
+        c = FindCorrespondences(source, target, so, to);
       } catch (const InvalidInputError& e) {
         // "source mesh: …" / "target mesh: …" → the file's name.
         std::string m = e.what();
@@ -110,7 +123,19 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       sl = ReadLandmarks(o.source_landmarks, source);
       tl = ReadLandmarks(o.target_landmarks, target);
     }
-    op = CloneOperator::Build(source, sl, target, tl, o.clone, &result.summary);
+    // Meshes named as not +Y up: their lips' up, and the projection axis
+    // (vertical in the paper) along the target's up unless one was given.
+    CloneOptions co = o.clone;
+    if (!o.source_up.empty()) {
+      co.source_up = RotationFromAxisNames(o.source_up, o.source_forward).row(1).transpose();
+    }
+    if (!o.target_up.empty()) {
+      co.target_up = RotationFromAxisNames(o.target_up, o.target_forward).row(1).transpose();
+      if (co.projection.axis_direction == Vec3::UnitY()) {
+        co.projection.axis_direction = co.target_up;
+      }
+    }
+    op = CloneOperator::Build(source, sl, target, tl, co, &result.summary);
     if (!o.save_operator.empty()) op.Save(o.save_operator);
   } else {
     op = CloneOperator::Load(o.operator_path);

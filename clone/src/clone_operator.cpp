@@ -125,6 +125,12 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "jacobian_smoothing_passes must be >= 0";
     return false;
   }
+  for (const Vec3& up : {source_up, target_up}) {
+    if (!up.allFinite() || !(up.norm() > 1e-12)) {
+      if (why) *why = "source_up and target_up must be finite and non-zero";
+      return false;
+    }
+  }
   if (icp_iterations < 0 || icp_samples < 1) {
     if (why) *why = "icp_iterations must be >= 0 and icp_samples >= 1";
     return false;
@@ -566,8 +572,10 @@ class CloneBuilder {
     morph_options_.gcv_tolerance *= s_.target_unit * s_.target_unit;
     source_lips_options_ = o_.lips;
     source_lips_options_.duplicate_tolerance *= s_.source_unit;
+    source_lips_options_.up = o_.source_up.normalized();
     target_lips_options_ = o_.lips;
     target_lips_options_.duplicate_tolerance *= s_.target_unit;
+    target_lips_options_.up = o_.target_up.normalized();
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
   }
@@ -671,7 +679,7 @@ class CloneBuilder {
         });
     if (o_.lip_contact && op_.target_lips_.found()) {
       op_.lip_contact_ = BuildLipContact(target_, op_.target_lips_,
-                                         o_.lips.up, o_.contact);
+                                         target_lips_options_.up, o_.contact);
       s_.lip_contact_vertices = static_cast<int>(op_.lip_contact_.vertex.size());
     }
     s_.seconds_lips += Seconds(start);

@@ -203,10 +203,30 @@ bool ClearlyNotInConvention(const OrientationEstimate& e, std::string* why,
           "convention: detected "
        << e.report
        << ". Rotate it with `exclone orient MESH --out ORIENTED.obj`, or say "
-          "which axes are up and forward with --up and --forward (e.g. "
-          "--up z --forward -y)";
+          "which axes are up and forward (e.g. a Z-up export: `exclone "
+          "landmarks --up z --forward -y`, `exclone clone --target-up z "
+          "--target-forward -y` or --source-up/--source-forward)";
     *why = os.str();
   }
+  return true;
+}
+
+bool SnapToAxes(const OrientationEstimate& e, double max_angle_deg,
+                std::string* up_name, std::string* forward_name) {
+  const auto nearest = [&](const Vec3& d, int* axis) -> std::string {
+    Eigen::Index k = 0;
+    d.cwiseAbs().maxCoeff(&k);
+    *axis = static_cast<int>(k);
+    const Vec3 a = (d[k] < 0 ? -1.0 : 1.0) * Vec3::Unit(k);
+    if (AngleDeg(d, a) > max_angle_deg) return "";
+    return std::string(d[k] < 0 ? "-" : "") + "xyz"[k];
+  };
+  int ku = 0, kf = 0;
+  const std::string u = nearest(e.up_in_mesh, &ku);
+  const std::string f = nearest(e.forward_in_mesh, &kf);
+  if (u.empty() || f.empty() || ku == kf) return false;
+  *up_name = u;
+  *forward_name = f;
   return true;
 }
 

@@ -1,5 +1,6 @@
 // The exclone command table: every subcommand answers --help, and commands
 // run through the same entry point as the binary.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -11,6 +12,7 @@
 
 #include "command_registry.h"
 #include "run_command.h"
+#include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "shapes.h"
 #include "test_support.h"
@@ -152,6 +154,76 @@ TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
   EXPECT_GT(before, 0);
   EXPECT_LT(after, 0.5 * before);
   EXPECT_LT(on["mean_eq20_percent"].get<double>(), off["mean_eq20_percent"].get<double>());
+}
+
+// A target exported Z up (Blender's convention: +Z up, the face toward −Y)
+// and named so with --target-up z --target-forward -y clones exactly as the
+// same head in the +Y-up convention, turned: the landmark search runs on a
+// turned copy and the lips use the target's up. Without the axes the mesh
+// is refused with a message naming those flags. `exclone orient` snaps the
+// detection (23° off by the principal axes) to the exact axes.
+TEST(Cli, CloneOntoAZUpTargetEqualsTheTurnedUprightClone) {
+  const auto dir = test::CreateTestDir();
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(RunCommand("synth head", {"--resolution", "48", "--out", a}), 0);
+  ASSERT_EQ(RunCommand("synth head", {"--resolution", "48", "--style", "wide-mouth",
+                                      "--tessellation", "jittered", "--out", b}), 0);
+  const Mesh upright = ReadMesh(b + "/head.obj");
+  Mesh zup = upright;  // (x, y, z) → (x, −z, y): +Y up → +Z up, +Z forward → −Y
+  for (int v = 0; v < zup.num_vertices(); ++v) {
+    const Vec3 p = upright.positions.row(v).transpose();
+    zup.positions.row(v) = Vec3(p.x(), -p.z(), p.y()).transpose();
+  }
+  WriteMesh(dir / "zup.obj", zup);
+  const std::vector<std::string> common = {"--source", a + "/head.obj", "--blendshapes",
+                                           a + "/expressions"};
+  auto args = [&](std::vector<std::string> more) {
+    std::vector<std::string> v = common;
+    v.insert(v.end(), more.begin(), more.end());
+    return v;
+  };
+  ASSERT_EQ(RunCommand("clone", args({"--target", b + "/head.obj", "--out",
+                                      (dir / "up").string()})), 0);
+  try {
+    RunCommand("clone", args({"--target", (dir / "zup.obj").string(), "--out",
+                              (dir / "refused").string()}));
+    ADD_FAILURE() << "a Z-up target without --target-up was not refused";
+  } catch (const InvalidInputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("zup.obj"), std::string::npos) << m;
+    EXPECT_NE(m.find("--target-up z --target-forward -y"), std::string::npos) << m;
+  }
+  ASSERT_EQ(RunCommand("clone", args({"--target", (dir / "zup.obj").string(),
+                                      "--target-up", "z", "--target-forward", "-y",
+                                      "--out", (dir / "zup").string()})), 0);
+  int compared = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(a + "/expressions")) {
+    const std::string name = entry.path().filename().string();
+    const Mesh u = ReadMesh(dir / "up" / name);
+    const Mesh z = ReadMesh(dir / "zup" / name);
+    double motion = 0, diff = 0;
+    for (int v = 0; v < u.num_vertices(); ++v) {
+      const Vec3 pz = z.positions.row(v).transpose();
+      const Vec3 back(pz.x(), pz.z(), -pz.y());
+      motion = std::max(motion, (u.positions.row(v) - upright.positions.row(v)).norm());
+      diff = std::max(diff, (back - u.positions.row(v).transpose()).norm());
+    }
+    // OBJ text keeps ~9 digits: 1e-5 cm is far below any motion here.
+    EXPECT_LT(diff, 1e-5) << name << " (largest motion " << motion << " cm)";
+    ++compared;
+  }
+  EXPECT_GT(compared, 10);
+  // orient: the Z-up head back to the upright one (about the centroid).
+  std::string out;
+  ASSERT_EQ(RunCommandCapturingStdout(
+                "orient", {(dir / "zup.obj").string(), "--out", (dir / "or.obj").string()},
+                &out), 0);
+  EXPECT_NE(out.find("snapped to --up z --forward -y"), std::string::npos) << out;
+  const Mesh oriented = ReadMesh(dir / "or.obj");
+  const Eigen::RowVector3d shift =
+      upright.positions.colwise().mean() - oriented.positions.colwise().mean();
+  EXPECT_LT(((oriented.positions.rowwise() + shift) - upright.positions).cwiseAbs().maxCoeff(),
+            1e-4);
 }
 
 }  // namespace

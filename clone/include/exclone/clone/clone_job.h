@@ -28,6 +28,15 @@ struct CloneJobOptions {
   std::filesystem::path save_operator;  ///< optional: where to save it
   double frame_rate = 30.0;  ///< recorded for PC2 input (PC2 has none)
   CloneOptions clone;
+  /// The up and forward axes of each mesh ("x", "-y", …; both empty: the
+  /// convention, +Y up and +Z forward). They orient the automatic landmark
+  /// search (without landmark files; without axes a mesh clearly not in
+  /// the convention is refused), set CloneOptions::source_up / target_up
+  /// (the lips) and, for the target, the projection axis if it was left
+  /// vertical. The meshes are not rotated: the landmarks and every output
+  /// stay in each mesh's own frame (the morph's affine term and the
+  /// global-affine adjustment carry the rotation between the two).
+  std::string source_up, source_forward, target_up, target_forward;
 
   bool Check(std::string* why = nullptr) const;
 };

@@ -100,6 +100,13 @@ struct CloneOptions {
   /// scale of the landmark spacing; the paper smooths its factors too).
   int jacobian_smoothing_passes = 0;
   LipOptions lips;
+  /// Each mesh's up direction in its own frame (non-zero; normalised by
+  /// Build), which tells the upper lip from the lower (lip lines, lip
+  /// labels) and along which the lip contact pushes the target's lips
+  /// apart. Build uses these, not lips.up. Default +Y, the convention; a
+  /// Z-up export has (0, 0, 1) (`exclone clone --target-up z`).
+  Vec3 source_up = Vec3::UnitY();
+  Vec3 target_up = Vec3::UnitY();
   /// Project the morphed source onto the target (§2.1.2). false: the
   /// deformed source is the morph alone.
   /// Default off: the morph alone is the deformed source and each target

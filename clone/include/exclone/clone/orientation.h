@@ -68,6 +68,16 @@ Mesh RotateMesh(const Mesh& mesh, const Mat3& rotation, const Vec3& center);
 bool ClearlyNotInConvention(const OrientationEstimate& estimate,
                             std::string* why, double max_angle_deg = 45);
 
+/// The detected up and forward snapped to signed coordinate axes, when
+/// both lie within `max_angle_deg` of one (distinct axes): meshes come out
+/// of modelling tools axis-aligned (+Y or +Z up), while a head's principal
+/// axes lean 20–25° in its sagittal plane (the built-in heads 21.5–23.1°),
+/// so the continuous estimate would tilt an upright mesh by that much.
+/// Returns the names ("z", "-y", …) in `up_name` / `forward_name` and
+/// true; false (names untouched) when either is farther from every axis.
+bool SnapToAxes(const OrientationEstimate& estimate, double max_angle_deg,
+                std::string* up_name, std::string* forward_name);
+
 /// The rotation convention_from_mesh for a mesh whose up and forward axes
 /// are named ("x", "-x", "y", "-y", "z", "-z", also "+x" ...).
 /// \throws InvalidInputError for an unknown name or parallel axes.
