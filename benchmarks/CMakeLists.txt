@@ -43,6 +43,8 @@ if(EXCLONE_HAVE_VTK)
 endif()
 exclone_add_benchmark(clone_benchmark
   LINK_LIBS exclone::clone exclone::synth exclone_ict_facts nlohmann_json::nlohmann_json)
+# The threaded triad runs on the threaded Apply's worker pool (clone/src).
+target_include_directories(clone_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/clone/src)
 # Accuracy of the clone operator on issue 3's cases 1–4 (JSON lines; not a
 # Google Benchmark: it measures errors, not time).
 exclone_add_benchmark(clone_accuracy

@@ -23,6 +23,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -30,6 +31,7 @@
 #include <map>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include "exclone/clone/clone_operator.h"
 #include "exclone/clone/landmark_search.h"
@@ -37,6 +39,7 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
 #include "ict_facts.h"
+#include "worker_pool.h"  // clone/src: the threaded triad uses the same pool
 
 #include <nlohmann/json.hpp>
 
@@ -309,18 +312,37 @@ void TriadAvx2(float* a, const float* b, const float* c, std::size_t n) {
 bool HasAvx2() { return false; }
 #endif
 
+// threads > 1: the arrays split into `threads` contiguous ranges run by the
+// threaded Apply's worker pool (clone/src/worker_pool.h), so the triad and
+// the threaded Apply pay the same hand-off.
 struct Triad {
   std::vector<float> a, b, c;
   bool avx2 = false;
+  int threads = 1;
   explicit Triad(double bytes)
       : a(static_cast<std::size_t>(bytes / (3 * sizeof(float)))),
         b(a.size(), 1.0f),
         c(a.size(), 2.0f) {}
-  void Run() {
+  void Range(std::size_t i0, std::size_t i1) {
     if (avx2) {
-      TriadAvx2(a.data(), b.data(), c.data(), a.size());
+      TriadAvx2(a.data() + i0, b.data() + i0, c.data() + i0, i1 - i0);
     } else {
-      TriadDefault(a.data(), b.data(), c.data(), a.size());
+      TriadDefault(a.data() + i0, b.data() + i0, c.data() + i0, i1 - i0);
+    }
+  }
+  void Run() {
+    if (threads <= 1) {
+      Range(0, a.size());
+    } else {
+      // Chunk boundaries on 64-byte lines.
+      const std::size_t n = a.size();
+      auto chunk = [&](int k) {
+        const std::size_t i0 = (n * k / threads) & ~std::size_t{15};
+        const std::size_t i1 =
+            k + 1 == threads ? n : (n * (k + 1) / threads) & ~std::size_t{15};
+        Range(i0, i1);
+      };
+      clone::internal::WorkerPool::Instance().RunChunks(threads, chunk);
     }
     benchmark::DoNotOptimize(a.data());
     benchmark::ClobberMemory();
@@ -332,7 +354,10 @@ struct Triad {
 // 2 = Apply with its SSE2 kernel, the fallback on CPUs without AVX2,
 // 3 = Apply with its AVX2 kernel, the fallback on CPUs without AVX-512F),
 // interpolation (0 = linear: the compact kernels; 1 = gradient-corrected:
-// the factored kernels).
+// the factored kernels), threads (1: the single-threaded Apply and a
+// single-threaded triad, as before session 8; 0: the threaded Apply with
+// one thread per hardware thread, ApplyOptions, and a triad on as many
+// threads; the CSR product stays single-threaded).
 void BM_CloneApply(benchmark::State& state) {
   const bool gradient = state.range(2) == 1;
   const clone::CloneOperator* op =
@@ -355,10 +380,27 @@ void BM_CloneApply(benchmark::State& state) {
   const auto& m = op->matrix();
   std::vector<float> x(static_cast<std::size_t>(m.cols())), y(static_cast<std::size_t>(m.rows()));
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.01f * static_cast<float>(i % 97);
+  clone::CloneOperator::ApplyOptions threaded;
+  threaded.kernel = kernel;
+  threaded.num_threads = static_cast<int>(state.range(3));
+  // EXCLONE_BENCH_MIN_PER_THREAD overrides
+  // ApplyOptions::min_target_vertices_per_thread (to measure where
+  // threading starts to pay).
+  if (const char* e = std::getenv("EXCLONE_BENCH_MIN_PER_THREAD")) {
+    threaded.min_target_vertices_per_thread = std::max(1, std::atoi(e));
+  }
+  const int apply_threads =
+      csr || threaded.num_threads == 1 ? 1 : op->ApplyChunks(threaded);
+  const int triad_threads =
+      threaded.num_threads == 1
+          ? 1
+          : 1 + clone::internal::WorkerPool::Instance().num_workers();
   auto apply = [&] {
     if (csr) {
       Eigen::Map<Eigen::VectorXf>(y.data(), m.rows()).noalias() =
           m * Eigen::Map<const Eigen::VectorXf>(x.data(), m.cols());
+    } else if (apply_threads > 1) {
+      op->Apply(x.data(), y.data(), threaded);
     } else {
       op->Apply(x.data(), y.data(), kernel);
     }
@@ -370,6 +412,7 @@ void BM_CloneApply(benchmark::State& state) {
   // Alternating rounds of the kernel and the triad (same bytes), each
   // round ≈ 10 ms; the best round of each is kept (Rounds()).
   Triad triad(bytes);
+  triad.threads = triad_threads;
   const int reps = std::max(1, static_cast<int>(1e-2 * 2e9 / bytes));
   const bool has_avx2 = HasAvx2();
   double best_apply = 1e30, best_triad = 1e30, best_triad_sse2 = 1e30;
@@ -388,9 +431,13 @@ void BM_CloneApply(benchmark::State& state) {
                             : state.range(1) == 2 ? " sse2"
                             : state.range(1) == 3 ? " avx2"
                                                   : " auto";
-  state.SetLabel(GetCase(static_cast<int>(state.range(0)))->name +
-                 (gradient ? " gradient" : " linear") + kernel_name);
+  state.SetLabel(
+      GetCase(static_cast<int>(state.range(0)))->name +
+      (gradient ? " gradient" : " linear") + kernel_name +
+      (apply_threads > 1 ? " threads=" + std::to_string(apply_threads) : ""));
   state.counters["target_vertices"] = op->num_target_vertices();
+  state.counters["threads"] = apply_threads;
+  state.counters["triad_threads"] = triad_threads;
   state.counters["bytes_per_frame"] = bytes;
   state.counters["frames_per_second"] =
       benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
@@ -404,10 +451,111 @@ void BM_CloneApply(benchmark::State& state) {
   state.counters["load_average_1min"] = LoadAverage();
 }
 BENCHMARK(BM_CloneApply)
-    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}})
-    ->Args({1, 2, 0})
-    ->Args({2, 2, 0})
-    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2, 3}, {1}})
+    ->ArgsProduct({{0, 1, 2, 4, 5}, {0, 1}, {0}, {1}})
+    ->Args({1, 2, 0, 1})
+    ->Args({2, 2, 0, 1})
+    ->ArgsProduct({{1, 2, 4, 5}, {0, 1, 2, 3}, {1}, {1}})
+    ->ArgsProduct({{0, 3}, {0}, {1}, {1}})
+    ->Args({3, 0, 0, 1})
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0}, {0, 1}, {0}})
+    ->ArgsProduct({{1, 2}, {3}, {1}, {0}})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
+// ApplyAnimation of 300 frames (the gradient-corrected operator of case
+// k; the lip contact push included, as `exclone clone --animation` runs
+// it): frames/s with `threads` (1: serial; 0: one per hardware thread,
+// the frames split into ranges, each frame single-threaded).
+void BM_CloneApplyAnimation(benchmark::State& state) {
+  const clone::CloneOperator* op =
+      GetOp(static_cast<int>(state.range(0)),
+            clone::MotionInterpolation::kGradientCorrected);
+  if (!op) {
+    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
+    return;
+  }
+  Animation source;
+  source.frames.resize(300, 3 * op->num_source_vertices());
+  for (int f = 0; f < source.num_frames(); ++f) {
+    for (int i = 0; i < source.frames.cols(); ++i) {
+      source.frames(f, i) = static_cast<float>(
+          op->source_neutral().data()[i] + 0.01 * ((i + 7 * f) % 97) / 97.0);
+    }
+  }
+  const int threads = static_cast<int>(state.range(1));
+  for (auto _ : state) {
+    Animation out = op->ApplyAnimation(source, threads);
+    benchmark::DoNotOptimize(out.frames.data());
+  }
+  state.counters["target_vertices"] = op->num_target_vertices();
+  state.counters["threads"] =
+      threads == 0 ? static_cast<double>(std::thread::hardware_concurrency())
+                   : threads;
+  state.counters["frames_per_second"] = benchmark::Counter(
+      static_cast<double>(source.num_frames()),
+      benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["load_average_1min"] = LoadAverage();
+}
+BENCHMARK(BM_CloneApplyAnimation)
+    ->ArgsProduct({{1, 2}, {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The worker pool's hand-off (what a threaded Apply pays per frame beyond
+// its work): a job of 2 chunks, after `pause_us` µs of sleep (0: back to
+// back, the worker spinning; 1000: it has gone to sleep and the job wakes
+// it). The first chunk to start waits (up to 200 µs) for the other to
+// start on another thread: `median_us` / `mean_us` / `p90_us` is the time
+// from the Run call until both chunks run, i.e. until a worker took one;
+// `worker_fraction` the share of jobs in which a worker did within 200 µs.
+void BM_PoolHandoff(benchmark::State& state) {
+  clone::internal::WorkerPool& pool = clone::internal::WorkerPool::Instance();
+  const auto pause = std::chrono::microseconds(state.range(0));
+  std::atomic<int> started{0};
+  Clock::time_point t0, both;
+  bool handed = false;
+  auto chunk = [&](int) {
+    if (started.fetch_add(1) == 0) {
+      const auto limit = Clock::now() + std::chrono::microseconds(200);
+      while (started.load() < 2 && Clock::now() < limit) {
+      }
+      handed = started.load() == 2;
+      both = Clock::now();
+    }
+  };
+  std::vector<double> us;
+  double handed_jobs = 0;
+  for (auto _ : state) {
+    if (pause.count() > 0) {
+      state.PauseTiming();
+      std::this_thread::sleep_for(pause);
+      state.ResumeTiming();
+    }
+    started = 0;
+    t0 = Clock::now();
+    pool.RunChunks(2, chunk);
+    if (handed) {
+      us.push_back(1e6 * std::chrono::duration<double>(both - t0).count());
+      handed_jobs += 1;
+    }
+  }
+  std::sort(us.begin(), us.end());
+  double mean = 0;
+  for (double u : us) mean += u;
+  state.counters["workers"] = pool.num_workers();
+  if (!us.empty()) {
+    state.counters["median_us"] = us[us.size() / 2];
+    state.counters["p90_us"] = us[us.size() * 9 / 10];
+    state.counters["mean_us"] = mean / static_cast<double>(us.size());
+  }
+  state.counters["worker_fraction"] =
+      handed_jobs / static_cast<double>(state.iterations());
+  state.counters["load_average_1min"] = LoadAverage();
+}
+BENCHMARK(BM_PoolHandoff)
+    ->Arg(0)
+    ->Arg(1000)
+    ->Iterations(2000)
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 

@@ -12,6 +12,7 @@ exclone_add_library(NAME clone
     src/dense_refinement.cpp
     src/motion_gradient.cpp
     src/gradient_apply.cpp
+    src/worker_pool.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
     src/landmark_search.cpp

@@ -40,6 +40,10 @@ int RunClone(int argc, char** argv) {
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--save-operator", save, "save the built operator here");
   app.add_option("--frame-rate", o.frame_rate, "frame rate recorded for PC2 input");
+  int threads = 0;
+  app.add_option("--threads", threads,
+                 "threads of the build and of the apply (0: one per hardware "
+                 "thread, the default; the outputs do not depend on it)");
   app.add_flag("--paper", paper,
                "the paper's section 2 exactly: pure multiquadrics, cylindrical "
                "projection both ways, frames + boxes adjustment, lip lines; no "
@@ -115,6 +119,7 @@ int RunClone(int argc, char** argv) {
   o.animation = anim;
   o.out = out;
   o.save_operator = save;
+  o.apply_threads = threads;
   if (paper) o.clone = clone::PaperOptions();
   if (naive) o.clone = clone::NaiveBaselineOptions();
   o.clone.morph.shape = rbf_shape;
@@ -166,6 +171,7 @@ int RunClone(int argc, char** argv) {
     o.clone.projection.axis_direction =
         Vec3(axis_direction[0], axis_direction[1], axis_direction[2]);
   }
+  o.clone.num_threads = threads;
   std::string why;
   if (!o.Check(&why)) {
     std::cerr << "exclone clone: " << why << "\n";

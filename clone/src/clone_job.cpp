@@ -62,6 +62,7 @@ bool CloneJobOptions::Check(std::string* why) const {
   if (blendshapes.empty() == animation.empty()) {
     return fail("give exactly one of --blendshapes and --animation");
   }
+  if (apply_threads < 0) return fail("--threads must be >= 0");
   if (!operator_path.empty() && !blendshapes.empty()) {
     return fail("a saved operator applies to --animation only (blendshape "
                 "output needs the target's faces)");
@@ -125,7 +126,8 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       // Linear: blendshapes are mixed downstream, and the lip contact push
       // is only right on the mixed frame.
       cloned.deltas.push_back(
-          op.ApplyMotion(shapes.deltas[i], /*lip_contact=*/false));
+          op.ApplyMotion(shapes.deltas[i], /*lip_contact=*/false,
+                         o.apply_threads));
       if (progress && !progress({"clone blendshapes", std::size_t(i + 1),
                                  std::size_t(shapes.size())})) {
         throw InvalidInputError("clone: cancelled");
@@ -142,7 +144,7 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     result.num_outputs = cloned.size();
   } else {
     const Animation anim = ReadPc2(o.animation, o.frame_rate);
-    const Animation cloned = op.ApplyAnimation(anim);
+    const Animation cloned = op.ApplyAnimation(anim, o.apply_threads);
     result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
     WritePc2(o.out / (o.animation.stem().string() + ".pc2"), cloned);
     result.num_outputs = cloned.num_frames();

@@ -36,6 +36,7 @@
 #include "exclone/core/validation.h"
 #include "gradient_apply.h"
 #include "parallel.h"
+#include "worker_pool.h"
 
 namespace exclone::clone {
 
@@ -1145,7 +1146,7 @@ CloneOperator CloneOperator::Build(const Mesh& source,
 }
 
 Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
-                                    bool lip_contact) const {
+                                    bool lip_contact, int num_threads) const {
   if (source_motion.rows() != num_source_vertices()) {
     throw InvalidInputError("clone operator: motion has " +
                             std::to_string(source_motion.rows()) +
@@ -1157,7 +1158,9 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
                                         source_motion.size())
           .cast<float>();
   Eigen::VectorXf y(3 * num_target_vertices());
-  Apply(x.data(), y.data());
+  ApplyOptions options;
+  options.num_threads = num_threads;
+  Apply(x.data(), y.data(), options);
   if (lip_contact) lip_contact_.Resolve(y.data());
   Vertices out(num_target_vertices(), 3);
   Eigen::Map<Eigen::VectorXd>(out.data(), out.size()) = y.cast<double>();
@@ -1482,31 +1485,88 @@ void CloneOperator::Apply(const float* source_motion,
   Apply(source_motion, target_motion, Kernel::kAuto);
 }
 
-void CloneOperator::Apply(const float* source_motion, float* target_motion,
-                          Kernel kernel) const {
-  if (!KernelAvailable(kernel)) {
+namespace {
+
+void CheckKernel(CloneOperator::Kernel kernel) {
+  if (!CloneOperator::KernelAvailable(kernel)) {
     throw InvalidInputError(
         "clone operator: the requested Apply kernel is not available on this "
         "CPU or build");
   }
-  if (gradient_) {
-    using Simd = internal::GradientApply::Simd;
-    Simd simd = Simd::kPortable;
+}
+
+// The factored form's kernel for `kernel` (available).
+internal::GradientApply::Simd GradientSimd(CloneOperator::Kernel kernel) {
+  using Kernel = CloneOperator::Kernel;
+  using Simd = internal::GradientApply::Simd;
+  Simd simd = Simd::kPortable;
 #ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
-    if (kernel == Kernel::kAuto) {
-      kernel = KernelAvailable(Kernel::kAvx512) ? Kernel::kAvx512
-               : CpuHasAvx2()                   ? Kernel::kAvx2
-                                                : Kernel::kSse2;
-    }
-    if (kernel == Kernel::kAvx512) {
-      simd = Simd::kAvx512;
-    } else if (kernel == Kernel::kAvx2 && internal::GradientAvx2Available()) {
-      simd = Simd::kAvx2;
-    } else if (kernel == Kernel::kSse2 && internal::GradientSse2Available()) {
-      simd = Simd::kSse2;
-    }
+  if (kernel == Kernel::kAuto) {
+    kernel = CloneOperator::KernelAvailable(Kernel::kAvx512) ? Kernel::kAvx512
+             : CpuHasAvx2()                                  ? Kernel::kAvx2
+                                                             : Kernel::kSse2;
+  }
+  if (kernel == Kernel::kAvx512) {
+    simd = Simd::kAvx512;
+  } else if (kernel == Kernel::kAvx2 && internal::GradientAvx2Available()) {
+    simd = Simd::kAvx2;
+  } else if (kernel == Kernel::kSse2 && internal::GradientSse2Available()) {
+    simd = Simd::kSse2;
+  }
+#else
+  (void)kernel;
 #endif
-    gradient_->Apply(source_motion, target_motion, simd);
+  return simd;
+}
+
+// The compact layout's kernel for `kernel` (available): kAvx2, kSse2 or
+// kPortable.
+CloneOperator::Kernel CompactKernel(CloneOperator::Kernel kernel) {
+  using Kernel = CloneOperator::Kernel;
+#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
+  if (kernel == Kernel::kAuto || kernel == Kernel::kAvx512) {
+    kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
+  }
+  return kernel;
+#else
+  (void)kernel;
+  return Kernel::kPortable;
+#endif
+}
+
+}  // namespace
+
+void CloneOperator::ApplyCompactBlocks(std::size_t block_begin,
+                                       std::size_t block_end,
+                                       const float* source_motion,
+                                       float* target_motion,
+                                       Kernel kernel) const {
+  // 120 bytes of operator per target vertex, streamed once; the source
+  // motion (12 bytes per source vertex) stays in cache. Blocks
+  // [block_begin, block_end): target vertices from kLanes · block_begin.
+  const std::size_t nt =
+      static_cast<std::size_t>(num_target_vertices()) - kLanes * block_begin;
+  const CompactBlock* blocks = compact_.data() + block_begin;
+  const std::size_t nb = block_end - block_begin;
+  float* y = target_motion + 3 * kLanes * block_begin;
+#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
+  if (kernel == Kernel::kAvx2) {
+    ApplyBlocksAvx2<CompactBlock, kLanes>(blocks, nb, nt, source_motion, y);
+    return;
+  }
+  if (kernel == Kernel::kSse2) {
+    ApplyBlocksSse2<CompactBlock, kLanes>(blocks, nb, nt, source_motion, y);
+    return;
+  }
+#endif
+  ApplyBlocksPortable<CompactBlock, kLanes>(blocks, nb, nt, source_motion, y);
+}
+
+void CloneOperator::Apply(const float* source_motion, float* target_motion,
+                          Kernel kernel) const {
+  CheckKernel(kernel);
+  if (gradient_) {
+    gradient_->Apply(source_motion, target_motion, GradientSimd(kernel));
     return;
   }
   if (compact_.empty()) {
@@ -1515,28 +1575,87 @@ void CloneOperator::Apply(const float* source_motion, float* target_motion,
     y.noalias() = matrix_ * x;
     return;
   }
-  // 120 bytes of operator per target vertex, streamed once; the source
-  // motion (12 bytes per source vertex) stays in cache.
-  const std::size_t nt = static_cast<std::size_t>(num_target_vertices());
-  const CompactBlock* blocks = compact_.data();
-  const std::size_t nb = compact_.size();
-#ifdef EXCLONE_CLONE_HAVE_X86_KERNELS
-  if (kernel == Kernel::kAuto || kernel == Kernel::kAvx512) {
-    kernel = CpuHasAvx2() ? Kernel::kAvx2 : Kernel::kSse2;
+  ApplyCompactBlocks(0, compact_.size(), source_motion, target_motion,
+                     CompactKernel(kernel));
+}
+
+int CloneOperator::ApplyChunks(const ApplyOptions& options) const {
+  const int nt = num_target_vertices();
+  const int threads = internal::ResolveThreads(options.num_threads);
+  long long chunks = std::min<long long>(
+      threads, nt / std::max(1, options.min_target_vertices_per_thread));
+  if (gradient_) {
+    chunks = std::min<long long>(chunks, gradient_->num_segments());
+  } else if (!compact_.empty()) {
+    chunks =
+        std::min<long long>(chunks, static_cast<long long>(compact_.size()));
   }
-  if (kernel == Kernel::kAvx2) {
-    ApplyBlocksAvx2<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
-                                          target_motion);
+  chunks = std::min<long long>(chunks, internal::WorkerPool::kMaxChunks);
+  return static_cast<int>(std::max<long long>(1, chunks));
+}
+
+void CloneOperator::Apply(const float* source_motion, float* target_motion,
+                          const ApplyOptions& options) const {
+  CheckKernel(options.kernel);
+  if (options.num_threads < 0 || options.min_target_vertices_per_thread < 0) {
+    throw InvalidInputError(
+        "clone operator: Apply needs num_threads >= 0 and "
+        "min_target_vertices_per_thread >= 0");
+  }
+  const int chunks = ApplyChunks(options);
+  if (chunks <= 1) {
+    Apply(source_motion, target_motion, options.kernel);
     return;
   }
-  if (kernel == Kernel::kSse2) {
-    ApplyBlocksSse2<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
-                                          target_motion);
+  internal::WorkerPool& pool = internal::WorkerPool::Instance();
+  if (gradient_) {
+    const internal::GradientApply::Simd simd = GradientSimd(options.kernel);
+    const internal::GradientApply& g = *gradient_;
+    if (!g.ChunksOverlap(chunks)) {
+      // One job: each chunk runs pass 1 over the blocks its target
+      // vertices read (its own scratch), then its part of pass 2.
+      auto chunk = [&](int c) {
+        g.ApplyChunk(source_motion, target_motion, simd, c, chunks);
+      };
+      pool.RunChunks(chunks, chunk);
+      return;
+    }
+    // Two jobs over one scratch (this thread's): pass 1 split, then pass 2.
+    float* scratch = g.ThreadScratch();
+    auto pass1 = [&](int c) {
+      const internal::GradientApply::Range r = g.SplitRange(c, chunks);
+      g.SourcePass(source_motion, scratch, simd, r.block_begin, r.block_end);
+    };
+    auto pass2 = [&](int c) {
+      const internal::GradientApply::Range r = g.SplitRange(c, chunks);
+      g.TargetPass(target_motion, scratch, simd, r.entry_begin, r.entry_end);
+    };
+    pool.RunChunks(chunks, pass1);
+    pool.RunChunks(chunks, pass2);
     return;
   }
-#endif
-  ApplyBlocksPortable<CompactBlock, kLanes>(blocks, nb, nt, source_motion,
-                                            target_motion);
+  if (compact_.empty()) {
+    // The CSR product by ranges of target vertices: each row's sum as in
+    // the whole product (Eigen's row-major kernel, row by row).
+    const Eigen::Map<const Eigen::VectorXf> x(source_motion, matrix_.cols());
+    const long long nt = num_target_vertices();
+    auto chunk = [&](int c) {
+      const Eigen::Index r0 = 3 * (nt * c / chunks);
+      const Eigen::Index r1 = 3 * (nt * (c + 1) / chunks);
+      Eigen::Map<Eigen::VectorXf> y(target_motion + r0, r1 - r0);
+      y.noalias() = matrix_.middleRows(r0, r1 - r0) * x;
+    };
+    pool.RunChunks(chunks, chunk);
+    return;
+  }
+  const Kernel kernel = CompactKernel(options.kernel);
+  const long long nb = static_cast<long long>(compact_.size());
+  auto chunk = [&](int c) {
+    ApplyCompactBlocks(static_cast<std::size_t>(nb * c / chunks),
+                       static_cast<std::size_t>(nb * (c + 1) / chunks),
+                       source_motion, target_motion, kernel);
+  };
+  pool.RunChunks(chunks, chunk);
 }
 
 std::size_t CloneOperator::gradient_bytes() const {
@@ -1547,12 +1666,17 @@ std::size_t CloneOperator::gradient_scratch_bytes() const {
   return gradient_ ? gradient_->scratch_bytes() : 0;
 }
 
-Animation CloneOperator::ApplyAnimation(const Animation& source) const {
+Animation CloneOperator::ApplyAnimation(const Animation& source,
+                                        int num_threads) const {
   if (source.num_vertices() != num_source_vertices()) {
     throw InvalidInputError("clone operator: the animation has " +
                             std::to_string(source.num_vertices()) +
                             " vertices per frame, the source mesh " +
                             std::to_string(num_source_vertices()));
+  }
+  if (num_threads < 0) {
+    throw InvalidInputError(
+        "clone operator: ApplyAnimation needs num_threads >= 0");
   }
   Animation out;
   out.frame_rate = source.frame_rate;
@@ -1566,13 +1690,32 @@ Animation CloneOperator::ApplyAnimation(const Animation& source) const {
       Eigen::Map<const Eigen::VectorXd>(target_neutral_.data(),
                                         target_neutral_.size())
           .cast<float>();
-  Eigen::VectorXf motion(s0.size()), result(t0.size());
-  for (int f = 0; f < source.num_frames(); ++f) {
-    motion = source.frames.row(f).transpose() - s0;
-    Apply(motion.data(), result.data());
-    lip_contact_.Resolve(result.data());
-    out.frames.row(f) = (t0 + result).transpose();
+  const int nf = source.num_frames();
+  const int threads = internal::ResolveThreads(num_threads);
+  // Frames [f0, f1), each with the single-threaded Apply (or, for one
+  // frame, the threaded one): every frame's bits are Apply's.
+  ApplyOptions options;
+  options.num_threads = nf == 1 ? num_threads : 1;
+  auto frames = [&](int f0, int f1) {
+    Eigen::VectorXf motion(s0.size()), result(t0.size());
+    for (int f = f0; f < f1; ++f) {
+      motion = source.frames.row(f).transpose() - s0;
+      Apply(motion.data(), result.data(), options);
+      lip_contact_.Resolve(result.data());
+      out.frames.row(f) = (t0 + result).transpose();
+    }
+  };
+  const int chunks = std::min(
+      {threads, nf, static_cast<int>(internal::WorkerPool::kMaxChunks)});
+  if (chunks < 2) {
+    frames(0, nf);
+    return out;
   }
+  auto chunk = [&](int c) {
+    frames(static_cast<int>(static_cast<long long>(nf) * c / chunks),
+           static_cast<int>(static_cast<long long>(nf) * (c + 1) / chunks));
+  };
+  internal::WorkerPool::Instance().RunChunks(chunks, chunk);
   return out;
 }
 

@@ -244,6 +244,21 @@ GradientApply::GradientApply(GradientFactors factors)
       for (int k = 0; k < 4; ++k) e.w[q][k] = f.w[12 * i + 4 * q + k];
     }
   }
+  // Per kSegment entries, the first and last source block their bound
+  // vertices read (ApplyChunk's pass 1 range). Rows are numbered by first
+  // reach in this order, so a segment's blocks are mostly those first
+  // reached in it, plus a few reached earlier by neighbouring batches.
+  const std::size_t nseg = (targets_.size() + kSegment - 1) / kSegment;
+  segment_blocks_.assign(nseg, {std::numeric_limits<std::int32_t>::max(), -1});
+  for (std::size_t n = 0; n < order.size(); ++n) {
+    if (f.corner[3 * order[n]] < 0) continue;
+    auto& sb = segment_blocks_[n / kSegment];
+    for (int q = 0; q < 3; ++q) {
+      const std::int32_t b = targets_[n].row[q] / (kRow * kL);
+      sb[0] = std::min(sb[0], b);
+      sb[1] = std::max(sb[1], b);
+    }
+  }
 }
 
 std::size_t GradientApply::layout_bytes() const {
@@ -316,17 +331,23 @@ inline __attribute__((always_inline)) void TargetPortable(const TargetEntry& e,
     out[r] = (P[r][0] + P[r][1]) + (P[r][2] + P[r][3]);
 }
 
-void ApplyPortable(const SourceBlock* sb,
-                   std::size_t nsb,
-                   const Slot* slots,
-                   const TargetEntry* te,
-                   std::size_t nt,
-                   const float* x,
-                   float* scratch,
-                   float* y) {
+// Each kernel is two functions: pass 1 over the source blocks sb[0, nsb),
+// writing their rows at `rows` (the scratch rows of block sb[0]), and
+// pass 2 over the target entries te[0, nt), reading the scratch.
+void SourcePassPortable(const SourceBlock* sb,
+                        std::size_t nsb,
+                        const Slot* slots,
+                        const float* x,
+                        float* rows) {
   for (std::size_t b = 0; b < nsb; ++b) {
-    SourceBlockPortable(sb[b], slots, x, scratch + kRow * kL * b);
+    SourceBlockPortable(sb[b], slots, x, rows + kRow * kL * b);
   }
+}
+
+void TargetPassPortable(const TargetEntry* te,
+                        std::size_t nt,
+                        const float* scratch,
+                        float* y) {
   for (std::size_t i = 0; i < nt; ++i) TargetPortable(te[i], scratch, y);
 }
 
@@ -386,14 +407,11 @@ inline __attribute__((always_inline)) void StoreXyz(__m128 r, float* out) {
 }
 
 // SSE2: pass 1 as two halves of 4 lanes.
-void ApplySse2(const SourceBlock* sb,
-               std::size_t nsb,
-               const Slot* slots,
-               const TargetEntry* te,
-               std::size_t nt,
-               const float* x,
-               float* scratch,
-               float* y) {
+void SourcePassSse2(const SourceBlock* sb,
+                    std::size_t nsb,
+                    const Slot* slots,
+                    const float* x,
+                    float* scratch) {
   for (std::size_t b = 0; b < nsb; ++b) {
     const SourceBlock& blk = sb[b];
     float* rows = scratch + kRow * kL * b;
@@ -437,6 +455,12 @@ void ApplySse2(const SourceBlock* sb,
       StoreRows4(v, rows + kRow * l0);
     }
   }
+}
+
+void TargetPassSse2(const TargetEntry* te,
+                    std::size_t nt,
+                    const float* scratch,
+                    float* y) {
   for (std::size_t i = 0; i < nt; ++i) {
     StoreXyz(TargetSse2(te[i], scratch), y + te[i].out);
   }
@@ -545,15 +569,10 @@ __attribute__((target("avx2"))) void SourcePassAvx2(const SourceBlock* sb,
   }
 }
 
-__attribute__((target("avx2"))) void ApplyAvx2(const SourceBlock* sb,
-                                               std::size_t nsb,
-                                               const Slot* slots,
-                                               const TargetEntry* te,
-                                               std::size_t nt,
-                                               const float* x,
-                                               float* scratch,
-                                               float* y) {
-  SourcePassAvx2(sb, nsb, slots, x, scratch);
+__attribute__((target("avx2"))) void TargetPassAvx2(const TargetEntry* te,
+                                                    std::size_t nt,
+                                                    const float* scratch,
+                                                    float* y) {
   // Pass 2 (TargetSumsAvx2 per vertex). Four vertices at a time share the
   // horizontal adds that sum each row's 4 products (6 for 4 vertices instead of
   // 8).
@@ -786,14 +805,11 @@ EXCLONE_AVX512_KERNEL void SourceBlockPairAvx512(const SourceBlock& A,
   }
 }
 
-EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
-                                       std::size_t nsb,
-                                       const Slot* slots,
-                                       const TargetEntry* te,
-                                       std::size_t nt,
-                                       const float* x,
-                                       float* scratch,
-                                       float* y) {
+EXCLONE_AVX512_KERNEL void SourcePassAvx512(const SourceBlock* sb,
+                                            std::size_t nsb,
+                                            const Slot* slots,
+                                            const float* x,
+                                            float* scratch) {
   // Pass 1: pairs of blocks on 16 lanes; a block reading the last vertex
   // (and an odd last block) as AVX2.
   for (std::size_t b = 0; b < nsb;) {
@@ -807,6 +823,12 @@ EXCLONE_AVX512_KERNEL void ApplyAvx512(const SourceBlock* sb,
       b += 1;
     }
   }
+}
+
+EXCLONE_AVX512_KERNEL void TargetPassAvx512(const TargetEntry* te,
+                                            std::size_t nt,
+                                            const float* scratch,
+                                            float* y) {
   // Pass 2: the batches of 4 consecutive target vertices, each one
   // 12-float store; then the last nt mod 4 vertices.
   const std::size_t num_batched = nt - nt % kBatch;
@@ -861,36 +883,139 @@ bool GradientSse2Available() {
 #endif
 }
 
-void GradientApply::Apply(const float* x, float* y, Simd simd) const {
+namespace {
+
+// Pass 1 over sb[0, nsb) (rows: their scratch rows).
+void RunSourcePass(GradientApply::Simd simd,
+                   const SourceBlock* sb,
+                   std::size_t nsb,
+                   const Slot* slots,
+                   const float* x,
+                   float* rows) {
+  using Simd = GradientApply::Simd;
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  if (simd == Simd::kAvx512) return SourcePassAvx512(sb, nsb, slots, x, rows);
+  if (simd == Simd::kAvx2) return SourcePassAvx2(sb, nsb, slots, x, rows);
+  if (simd == Simd::kSse2) return SourcePassSse2(sb, nsb, slots, x, rows);
+#else
+  (void)simd;
+#endif
+  SourcePassPortable(sb, nsb, slots, x, rows);
+}
+
+// Pass 2 over te[0, nt) reading `scratch`.
+void RunTargetPass(GradientApply::Simd simd,
+                   const TargetEntry* te,
+                   std::size_t nt,
+                   const float* scratch,
+                   float* y) {
+  using Simd = GradientApply::Simd;
+#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
+  if (simd == Simd::kAvx512) return TargetPassAvx512(te, nt, scratch, y);
+  if (simd == Simd::kAvx2) return TargetPassAvx2(te, nt, scratch, y);
+  if (simd == Simd::kSse2) return TargetPassSse2(te, nt, scratch, y);
+#else
+  (void)simd;
+#endif
+  TargetPassPortable(te, nt, scratch, y);
+}
+
+}  // namespace
+
+float* GradientApply::ThreadScratch() const {
   // Per thread, grown once: a fresh buffer per frame would cost its page
   // faults every frame.
   thread_local std::vector<ScratchRow> rows;
   const std::size_t need = scratch_bytes() / sizeof(ScratchRow);
   if (rows.size() < need) rows.resize(need);
-  float* scratch = rows.data()->v;
   // The zero row the unbound target vertices read (another operator's pass
   // 1 on this thread may have written there).
   std::memset(&rows[need - 1], 0, sizeof(ScratchRow));
-  const std::size_t nt = targets_.size();
-#ifdef EXCLONE_GRADIENT_HAVE_X86_KERNELS
-  if (simd == Simd::kAvx512) {
-    ApplyAvx512(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-                targets_.data(), nt, x, scratch, y);
-    return;
+  return rows.data()->v;
+}
+
+void GradientApply::Apply(const float* x, float* y, Simd simd) const {
+  float* scratch = ThreadScratch();
+  SourcePass(x, scratch, simd, 0, source_blocks_.size());
+  TargetPass(y, scratch, simd, 0, targets_.size());
+}
+
+void GradientApply::SourcePass(const float* x,
+                               float* scratch,
+                               Simd simd,
+                               std::size_t block_begin,
+                               std::size_t block_end) const {
+  RunSourcePass(simd, source_blocks_.data() + block_begin,
+                block_end - block_begin, slots_.data(), x,
+                scratch + kRow * kL * block_begin);
+}
+
+void GradientApply::TargetPass(float* y,
+                               const float* scratch,
+                               Simd simd,
+                               std::size_t entry_begin,
+                               std::size_t entry_end) const {
+  RunTargetPass(simd, targets_.data() + entry_begin, entry_end - entry_begin,
+                scratch, y);
+}
+
+GradientApply::Range GradientApply::ChunkRange(int chunk,
+                                               int num_chunks) const {
+  const long long ns = static_cast<long long>(segment_blocks_.size());
+  const std::size_t s0 = static_cast<std::size_t>(ns * chunk / num_chunks);
+  const std::size_t s1 =
+      static_cast<std::size_t>(ns * (chunk + 1) / num_chunks);
+  Range r;
+  r.entry_begin = std::min(targets_.size(), kSegment * s0);
+  r.entry_end = std::min(targets_.size(), kSegment * s1);
+  std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = -1;
+  for (std::size_t s = s0; s < s1; ++s) {
+    if (segment_blocks_[s][1] < 0) continue;  // no bound vertex
+    lo = std::min(lo, segment_blocks_[s][0]);
+    hi = std::max(hi, segment_blocks_[s][1]);
   }
-  if (simd == Simd::kAvx2) {
-    ApplyAvx2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-              targets_.data(), nt, x, scratch, y);
-    return;
+  if (hi >= 0) {
+    // From an even block: the AVX-512 pass 1 then pairs the blocks as the
+    // whole Apply does.
+    r.block_begin = static_cast<std::size_t>(lo - lo % 2);
+    r.block_end = static_cast<std::size_t>(hi) + 1;
   }
-  if (simd == Simd::kSse2) {
-    ApplySse2(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-              targets_.data(), nt, x, scratch, y);
-    return;
+  return r;
+}
+
+GradientApply::Range GradientApply::SplitRange(int chunk,
+                                               int num_chunks) const {
+  Range r = ChunkRange(chunk, num_chunks);
+  const long long nb = static_cast<long long>(source_blocks_.size());
+  auto even = [&](int c) {
+    if (c == num_chunks) return static_cast<std::size_t>(nb);
+    const long long b = nb * c / num_chunks;
+    return static_cast<std::size_t>(b - b % 2);
+  };
+  r.block_begin = even(chunk);
+  r.block_end = even(chunk + 1);
+  return r;
+}
+
+bool GradientApply::ChunksOverlap(int num_chunks) const {
+  std::size_t blocks = 0;
+  for (int c = 0; c < num_chunks; ++c) {
+    const Range r = ChunkRange(c, num_chunks);
+    blocks += r.block_end - r.block_begin;
   }
-#endif
-  ApplyPortable(source_blocks_.data(), source_blocks_.size(), slots_.data(),
-                targets_.data(), nt, x, scratch, y);
+  // More than a quarter of pass 1 run twice.
+  return 4 * blocks > 5 * source_blocks_.size();
+}
+
+void GradientApply::ApplyChunk(const float* x,
+                               float* y,
+                               Simd simd,
+                               int chunk,
+                               int num_chunks) const {
+  const Range r = ChunkRange(chunk, num_chunks);
+  float* scratch = ThreadScratch();
+  SourcePass(x, scratch, simd, r.block_begin, r.block_end);
+  TargetPass(y, scratch, simd, r.entry_begin, r.entry_end);
 }
 
 }  // namespace exclone::clone::internal

@@ -22,6 +22,7 @@
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -90,6 +91,63 @@ class GradientApply {
   /// caller checks that it runs here). All three give the same bits.
   void Apply(const float* x, float* y, Simd simd) const;
 
+  /// Target entries per segment: ApplyChunk splits the entries at segment
+  /// boundaries (a multiple of kBatch).
+  static constexpr std::size_t kSegment = 256;
+  /// Segments of the target entries (the most chunks worth making).
+  int num_segments() const {
+    return static_cast<int>(segment_blocks_.size());
+  }
+  /// Chunk `chunk` of `num_chunks` (1 ≤ num_chunks ≤ num_segments()) of
+  /// Apply: the results of the target vertices whose entries are in
+  /// segments [S·chunk/num_chunks, S·(chunk+1)/num_chunks) (S =
+  /// num_segments()), after pass 1 over the source blocks those entries
+  /// read, into this thread's scratch. Every result is computed by the
+  /// same kernel code from the same rows as in Apply: Apply's bits. The
+  /// chunks of one split write disjoint parts of y and cover all of it, so
+  /// they may run on different threads at once (each with its own
+  /// scratch); pass 1 of the blocks two chunks share runs in both.
+  void ApplyChunk(const float* x,
+                  float* y,
+                  Simd simd,
+                  int chunk,
+                  int num_chunks) const;
+  /// What ApplyChunk runs: source blocks [block_begin, block_end) and
+  /// target entries [entry_begin, entry_end).
+  struct Range {
+    std::size_t block_begin = 0, block_end = 0;
+    std::size_t entry_begin = 0, entry_end = 0;
+  };
+  Range ChunkRange(int chunk, int num_chunks) const;
+  /// Whether the chunks of ChunkRange would run more than 1/4 of pass 1
+  /// twice (a target whose vertex order is not local, e.g. midpoint
+  /// subdivision's appended edge midpoints: a chunk's vertices then read
+  /// rows of nearly every source block). Then the caller splits the two
+  /// passes apart instead (SplitRange).
+  bool ChunksOverlap(int num_chunks) const;
+  /// The split in two phases: ChunkRange's entries, and source blocks
+  /// split evenly (from even blocks) with no overlap. All chunks' pass 1
+  /// (SourcePass over the blocks into one shared scratch) must have
+  /// returned before any chunk's pass 2 (TargetPass over the entries)
+  /// starts.
+  Range SplitRange(int chunk, int num_chunks) const;
+  /// The passes of Apply over part of the layout: pass 1 over source blocks
+  /// [block_begin, block_end) into their rows of `scratch`; pass 2 over
+  /// target entries [entry_begin, entry_end) reading `scratch`.
+  void SourcePass(const float* x,
+                  float* scratch,
+                  Simd simd,
+                  std::size_t block_begin,
+                  std::size_t block_end) const;
+  void TargetPass(float* y,
+                  const float* scratch,
+                  Simd simd,
+                  std::size_t entry_begin,
+                  std::size_t entry_end) const;
+  /// This thread's scratch (grown to scratch_bytes(), its zero row
+  /// zeroed); valid until this thread's next Apply of any operator.
+  float* ThreadScratch() const;
+
   /// Bytes of the layout one Apply streams (source blocks, stencil slots,
   /// target entries).
   std::size_t layout_bytes() const;
@@ -145,6 +203,10 @@ class GradientApply {
   std::vector<SourceBlock> source_blocks_;
   std::vector<Slot> slots_;
   std::vector<TargetEntry> targets_;  ///< every target vertex
+  /// Per segment of kSegment entries: the first and last source block its
+  /// bound vertices read ({INT_MAX, −1}: none bound).
+  std::vector<std::array<std::int32_t, 2>> segment_blocks_;
+
 };
 
 /// Whether this CPU runs the AVX2 kernels (x86-64 builds with GCC/Clang).

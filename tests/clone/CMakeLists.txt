@@ -10,7 +10,8 @@ exclone_add_test(NAME clone
     evaluate_test.cpp
     ict_clone_test.cpp
     clone_job_test.cpp
-  LINK_LIBS exclone::clone nlohmann_json::nlohmann_json)
+    threaded_apply_test.cpp
+  LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
 
 # §3 landmark search, orientation and landmark editing (own executable so it
 # builds and runs apart from the cloning-operator tests).

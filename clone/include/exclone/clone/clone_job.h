@@ -28,6 +28,10 @@ struct CloneJobOptions {
   std::filesystem::path save_operator;  ///< optional: where to save it
   double frame_rate = 30.0;  ///< recorded for PC2 input (PC2 has none)
   CloneOptions clone;
+  /// Threads applying the operator (ApplyAnimation over ranges of frames,
+  /// ApplyMotion per blendshape; 0: one per hardware thread). The outputs
+  /// do not depend on it.
+  int apply_threads = 0;
 
   bool Check(std::string* why = nullptr) const;
 };

@@ -281,9 +281,12 @@ class CloneOperator {
   /// when the operator has contact data) the lip contact push. The push is
   /// not linear: blendshapes meant to be mixed later are cloned with
   /// lip_contact = false and the contact applied to the mixed frame.
+  /// \param num_threads threads of the product (ApplyOptions::num_threads:
+  ///        1 the calling thread, 0 all hardware threads; the result does
+  ///        not depend on it).
   /// \throws InvalidInputError if the row count differs.
   Vertices ApplyMotion(const Vertices& source_motion,
-                       bool lip_contact = true) const;
+                       bool lip_contact = true, int num_threads = 1) const;
   /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
   /// (xyz interleaved, float). The hot path. Linear operators: a
   /// fixed-stride kernel over the compact layout (see compact_bytes()); the
@@ -293,7 +296,8 @@ class CloneOperator {
   /// per frame the gradients G_s of the source vertices in use, then per
   /// target vertex Σ_k b_k T_k m_k + T_k G_k c_k; equal to matrix()·x up to
   /// float rounding (≈1e-6 of the largest output; other terms, another
-  /// order). Single-threaded; may be called from several threads at once.
+  /// order). Single-threaded (the threaded Apply below gives the same
+  /// bits); may be called from several threads at once.
   void Apply(const float* source_motion, float* target_motion) const;
   /// The kernels of the compact and the factored layouts (each layout's
   /// kernels give the same bits).
@@ -314,6 +318,53 @@ class CloneOperator {
   /// \throws InvalidInputError if !KernelAvailable(kernel).
   void Apply(const float* source_motion, float* target_motion,
              Kernel kernel) const;
+
+  /// Fewest target vertices per thread of the threaded Apply by default:
+  /// below 2 × this a frame is applied on the calling thread alone
+  /// (clone/README.md "Session 8": handing a chunk to a worker costs
+  /// ≈ 1–5 µs when it is awake and up to tens of µs when it sleeps, against
+  /// ≈ 30 µs of work per 10k target vertices).
+  static constexpr int kMinTargetVerticesPerThread = 8192;
+  /// How the threaded Apply runs.
+  struct ApplyOptions {
+    Kernel kernel = Kernel::kAuto;
+    /// 1: the calling thread only (the same as Apply(x, y, kernel));
+    /// 0: one per hardware thread; n > 1: up to n.
+    int num_threads = 1;
+    /// A frame is split into at most #target / this chunks (threading a
+    /// small target does not pay); 1 splits any target with ≥ 2 vertices
+    /// per thread (tests).
+    int min_target_vertices_per_thread = kMinTargetVerticesPerThread;
+  };
+  /// Apply on several threads: the frame is split into contiguous chunks
+  /// of target vertices (for the gradient-corrected form: of its target
+  /// pass, each chunk first running the gradient pass over the source
+  /// blocks its vertices read, in its thread's own scratch), run by the
+  /// calling thread and the workers of a process-wide pool
+  /// (hardware_concurrency − 1 persistent threads, made on the first
+  /// threaded call, never joined). Every output is written by one chunk
+  /// and computed by the same kernel code from the same inputs as the
+  /// single-threaded Apply: **the result is bit for bit Apply(x, y,
+  /// kernel)'s**, whatever the thread count and whichever thread runs
+  /// which chunk. Quiet; throws only as Apply does (and std::bad_alloc).
+  ///
+  /// Thread-safety: may be called from several threads at once (on the same
+  /// or different operators). The pool serves one call at a time: a call
+  /// made while another thread's call holds it runs single-threaded (on a
+  /// machine with as many busy callers as cores that is the faster way
+  /// anyway). The calling thread always works on its own frame, so a
+  /// worker that is late (asleep, or preempted by another process) delays
+  /// the frame by at most its own chunk. Idle workers spin for ≈ 200 µs
+  /// after a job (a frame loop hands over in ≈ 1 µs), then sleep.
+  /// \throws InvalidInputError if !KernelAvailable(options.kernel) or
+  ///         num_threads or min_target_vertices_per_thread < 0.
+  void Apply(const float* source_motion, float* target_motion,
+             const ApplyOptions& options) const;
+  /// How many chunks Apply(x, y, options) splits a frame into (1: single-
+  /// threaded): min(threads, #target / min_target_vertices_per_thread),
+  /// at most one per 256 target vertices of the factored form (its split
+  /// points) or per 8-vertex block of the compact one.
+  int ApplyChunks(const ApplyOptions& options) const;
   /// Bytes of the layout Apply streams: per target vertex 3 source vertex
   /// indices (int32) and the combined 3×9 row block [b1·T1 | b2·T2 | b3·T3]
   /// (float), 120 bytes, interleaved in blocks of 8 vertices (the last
@@ -338,8 +389,15 @@ class CloneOperator {
   /// Clones an animation of absolute source positions (#V_source per frame)
   /// into absolute target positions: target_neutral + M·(frame − source_neutral),
   /// with the lip contact push per frame.
-  /// \throws InvalidInputError if the vertex count differs.
-  Animation ApplyAnimation(const Animation& source) const;
+  /// \param num_threads 1: the calling thread; 0: one per hardware thread;
+  ///        n > 1: up to n. With ≥ 2 frames the frames are split into
+  ///        contiguous ranges, one per thread (the worker pool of the
+  ///        threaded Apply), each frame applied single-threaded; a single
+  ///        frame uses the threaded Apply. The result does not depend on
+  ///        it (bit for bit).
+  /// \throws InvalidInputError if the vertex count differs or
+  ///         num_threads < 0.
+  Animation ApplyAnimation(const Animation& source, int num_threads = 1) const;
 
   /// Saves to a binary file (atomically): magic "EXCLONEOP1" (or
   /// "EXCLONEOP2" when the operator has a factored gradient-corrected form),
@@ -391,6 +449,11 @@ class CloneOperator {
     std::int32_t reads_last_vertex = 0;
   };
   void BuildCompact(int num_threads = 0);
+  // The compact kernel `kernel` (kAvx2, kSse2 or kPortable) over blocks
+  // [block_begin, block_end): target vertices from kLanes · block_begin.
+  void ApplyCompactBlocks(std::size_t block_begin, std::size_t block_end,
+                          const float* source_motion, float* target_motion,
+                          Kernel kernel) const;
 
   // Eigen 3.4's SparseMatrix has no move constructor or assignment, so the
   // operator's implicit moves (Build's return, `op = Build(...)`) copied the

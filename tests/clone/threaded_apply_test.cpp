@@ -1,0 +1,252 @@
+// The threaded CloneOperator::Apply (clone/README.md "Session 8") must give
+// the single-threaded Apply's bits for any thread count, with every kernel,
+// and stay correct when several threads call it at once.
+#include "exclone/clone/clone_operator.h"
+#include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
+#include "exclone/synth/procedural_head.h"
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace exclone::clone {
+namespace {
+
+LandmarkSet BuiltInLandmarks(const synth::SynthHead& head) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const synth::SynthLandmark& l : head.landmarks) {
+    list.push_back({{"name", l.name}, {"vertex", l.vertex.value()}});
+  }
+  nlohmann::json doc;
+  doc["landmarks"] = list;
+  return ParseLandmarks(doc.dump(), "built-in", head.mesh);
+}
+
+// The built-in human head (regular) onto the built-in big-ears head
+// (jittered, ≈9k vertices), or onto the midpoint subdivision of a smaller
+// one (its appended edge midpoints make a target order that is not local:
+// the threaded Apply then splits the factored form's two passes apart
+// instead of running pass 1 per chunk), built once each.
+CloneOperator MakeBuiltInOperator(MotionInterpolation mi, bool subdivided) {
+  synth::HeadOptions so;
+  so.resolution = 72;
+  const synth::SynthHead source = synth::MakeHead(so);
+  synth::HeadOptions to;
+  to.style = synth::HeadStyle::kBigEars;
+  to.tessellation = synth::Tessellation::kJittered;
+  to.resolution = subdivided ? 60 : 120;
+  const synth::SynthHead target = synth::MakeHead(to);
+  const LandmarkSet target_landmarks = BuiltInLandmarks(target);
+  CloneOptions o;
+  o.interpolation = mi;
+  if (!subdivided) {
+    return CloneOperator::Build(source.mesh, BuiltInLandmarks(source),
+                                target.mesh, target_landmarks, o);
+  }
+  // The landmarks keep their vertex ids (subdivision appends vertices).
+  const Mesh fine = SubdivideMidpoint(target.mesh);
+  nlohmann::json list = nlohmann::json::array();
+  for (const Landmark& l : target_landmarks.landmarks) {
+    list.push_back({{"name", l.name}, {"vertex", l.vertex}});
+  }
+  nlohmann::json doc;
+  doc["landmarks"] = list;
+  return CloneOperator::Build(source.mesh, BuiltInLandmarks(source), fine,
+                              ParseLandmarks(doc.dump(), "fine", fine), o);
+}
+
+const CloneOperator& BuiltInOperator(MotionInterpolation interpolation,
+                                     bool subdivided = false) {
+  static const CloneOperator gradient =
+      MakeBuiltInOperator(MotionInterpolation::kGradientCorrected, false);
+  static const CloneOperator linear =
+      MakeBuiltInOperator(MotionInterpolation::kLinear, false);
+  if (subdivided) {
+    static const CloneOperator fine =
+        MakeBuiltInOperator(MotionInterpolation::kGradientCorrected, true);
+    return fine;
+  }
+  return interpolation == MotionInterpolation::kLinear ? linear : gradient;
+}
+
+std::vector<float> RandomMotion(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<float> x(3 * static_cast<std::size_t>(n));
+  for (float& v : x) v = u(rng);
+  return x;
+}
+
+// Bit-for-bit equality, reporting the first float that differs.
+void ExpectSameBits(const std::vector<float>& a,
+                    const std::vector<float>& b,
+                    const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (std::memcmp(&a[i], &b[i], sizeof(float)) != 0) {
+      ADD_FAILURE() << what << ": float " << i << " (target vertex " << i / 3
+                    << ") is " << b[i] << ", single-threaded " << a[i];
+      return;
+    }
+  }
+}
+
+std::vector<CloneOperator::Kernel> AvailableKernels() {
+  using K = CloneOperator::Kernel;
+  std::vector<K> out;
+  for (K k : {K::kAuto, K::kAvx512, K::kAvx2, K::kSse2, K::kPortable}) {
+    if (CloneOperator::KernelAvailable(k)) out.push_back(k);
+  }
+  return out;
+}
+
+void ExpectThreadedEqualsSerial(const CloneOperator& op) {
+  const std::vector<float> x = RandomMotion(op.num_source_vertices(), 7);
+  const std::size_t ny = 3 * static_cast<std::size_t>(op.num_target_vertices());
+  for (CloneOperator::Kernel kernel : AvailableKernels()) {
+    std::vector<float> serial(ny);
+    op.Apply(x.data(), serial.data(), kernel);
+    for (int threads : {1, 2, 3}) {
+      for (int min_per_thread :
+           {1, CloneOperator::kMinTargetVerticesPerThread}) {
+        CloneOperator::ApplyOptions o;
+        o.kernel = kernel;
+        o.num_threads = threads;
+        o.min_target_vertices_per_thread = min_per_thread;
+        if (min_per_thread == 1) {
+          // The split this test means to check really happens.
+          EXPECT_EQ(op.ApplyChunks(o), threads);
+        }
+        // NaN-filled: every output must be written by some chunk.
+        std::vector<float> y(ny, std::numeric_limits<float>::quiet_NaN());
+        op.Apply(x.data(), y.data(), o);
+        ExpectSameBits(serial, y,
+                       "kernel " + std::to_string(static_cast<int>(kernel)) +
+                           ", " + std::to_string(threads) + " threads, min " +
+                           std::to_string(min_per_thread));
+      }
+    }
+  }
+}
+
+TEST(ThreadedApply, GradientCorrectedEqualsSingleThreadedBitForBit) {
+  const CloneOperator& op =
+      BuiltInOperator(MotionInterpolation::kGradientCorrected);
+  ASSERT_GT(op.gradient_bytes(), 0u);  // the factored kernels
+  ExpectThreadedEqualsSerial(op);
+}
+
+TEST(ThreadedApply, NonLocalTargetOrderEqualsSingleThreadedBitForBit) {
+  const CloneOperator& op = BuiltInOperator(
+      MotionInterpolation::kGradientCorrected, /*subdivided=*/true);
+  ASSERT_GT(op.gradient_bytes(), 0u);
+  ExpectThreadedEqualsSerial(op);
+}
+
+TEST(ThreadedApply, LinearEqualsSingleThreadedBitForBit) {
+  const CloneOperator& op = BuiltInOperator(MotionInterpolation::kLinear);
+  ASSERT_GT(op.compact_bytes(), 0u);  // the compact kernels
+  ExpectThreadedEqualsSerial(op);
+}
+
+TEST(ThreadedApply, SmallTargetsStaySingleThreadedByDefault) {
+  const CloneOperator& op =
+      BuiltInOperator(MotionInterpolation::kGradientCorrected);
+  ASSERT_LT(op.num_target_vertices(),
+            2 * CloneOperator::kMinTargetVerticesPerThread);
+  CloneOperator::ApplyOptions o;
+  o.num_threads = 2;
+  EXPECT_EQ(op.ApplyChunks(o), 1);
+  o.num_threads = -1;
+  std::vector<float> x(3 * op.num_source_vertices()),
+      y(3 * op.num_target_vertices());
+  EXPECT_THROW(op.Apply(x.data(), y.data(), o), InvalidInputError);
+}
+
+// Four threads apply different motions through both operators at once,
+// each threaded (the pool serves one of them at a time, the others run
+// single-threaded): every result is the serial one.
+TEST(ThreadedApply, ConcurrentCallersGetCorrectResults) {
+  const CloneOperator* ops[2] = {
+      &BuiltInOperator(MotionInterpolation::kGradientCorrected),
+      &BuiltInOperator(MotionInterpolation::kLinear)};
+  constexpr int kCallers = 4, kMotions = 3, kRepeats = 30;
+  std::vector<std::vector<float>> x[2], serial[2];
+  for (int o = 0; o < 2; ++o) {
+    for (int m = 0; m < kMotions; ++m) {
+      x[o].push_back(RandomMotion(ops[o]->num_source_vertices(), 100 + m));
+      serial[o].emplace_back(
+          3 * static_cast<std::size_t>(ops[o]->num_target_vertices()));
+      ops[o]->Apply(x[o][m].data(), serial[o][m].data());
+    }
+  }
+  std::vector<int> mismatches(kCallers, 0);
+  std::vector<std::thread> callers;
+  for (int t = 0; t < kCallers; ++t) {
+    callers.emplace_back([&, t] {
+      CloneOperator::ApplyOptions options;
+      options.num_threads = 2 + t % 2;
+      options.min_target_vertices_per_thread = 1;
+      for (int r = 0; r < kRepeats; ++r) {
+        const int o = (t + r) % 2, m = (t + r) % kMotions;
+        std::vector<float> y(serial[o][m].size(),
+                             std::numeric_limits<float>::quiet_NaN());
+        ops[o]->Apply(x[o][m].data(), y.data(), options);
+        if (std::memcmp(y.data(), serial[o][m].data(),
+                        y.size() * sizeof(float)) != 0) {
+          ++mismatches[t];
+        }
+      }
+    });
+  }
+  for (std::thread& c : callers) c.join();
+  for (int t = 0; t < kCallers; ++t) {
+    EXPECT_EQ(mismatches[t], 0) << "caller " << t;
+  }
+}
+
+// ApplyAnimation and ApplyMotion on threads give the serial frames.
+TEST(ThreadedApply, AnimationAndMotionDoNotDependOnThreads) {
+  const CloneOperator& op =
+      BuiltInOperator(MotionInterpolation::kGradientCorrected);
+  Animation source;
+  source.frames.resize(5, 3 * op.num_source_vertices());
+  for (int f = 0; f < source.num_frames(); ++f) {
+    const std::vector<float> m = RandomMotion(op.num_source_vertices(), 30 + f);
+    for (int i = 0; i < source.frames.cols(); ++i) {
+      source.frames(f, i) = op.source_neutral().data()[i] + m[i];
+    }
+  }
+  // The neutrals are row-major (#V×3): data() is x0 y0 z0 x1 …, the frame
+  // layout.
+  const Animation serial = op.ApplyAnimation(source);
+  for (int threads : {0, 2, 3}) {
+    const Animation threaded = op.ApplyAnimation(source, threads);
+    ASSERT_EQ(threaded.frames.size(), serial.frames.size());
+    EXPECT_EQ(0, std::memcmp(threaded.frames.data(), serial.frames.data(),
+                             sizeof(float) * serial.frames.size()))
+        << threads << " threads";
+    Animation one;
+    one.frames = source.frames.topRows(1);
+    const Animation first = op.ApplyAnimation(one, threads);
+    EXPECT_TRUE(first.frames.row(0) == serial.frames.row(0)) << threads;
+  }
+  Vertices motion(op.num_source_vertices(), 3);
+  Eigen::Map<Eigen::VectorXd>(motion.data(), motion.size()) =
+      source.frames.row(1).transpose().cast<double>() -
+      Eigen::Map<const Eigen::VectorXd>(op.source_neutral().data(),
+                                        op.source_neutral().size());
+  const Vertices a = op.ApplyMotion(motion);
+  const Vertices b = op.ApplyMotion(motion, true, 2);
+  EXPECT_TRUE(a == b);
+}
+
+}  // namespace
+}  // namespace exclone::clone
