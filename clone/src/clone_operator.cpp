@@ -1705,17 +1705,20 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
       out.frames.row(f) = (t0 + result).transpose();
     }
   };
-  const int chunks = std::min(
-      {threads, nf, static_cast<int>(internal::WorkerPool::kMaxChunks)});
-  if (chunks < 2) {
+  if (threads < 2 || nf < 2) {
     frames(0, nf);
     return out;
   }
+  // ≈ 8 chunks per thread, claimed as the threads get free: a thread
+  // slowed by another process then holds up only its last few frames.
+  const int per_chunk = std::max(
+      {1, nf / (8 * threads), (nf + internal::WorkerPool::kMaxChunks - 1) /
+                                  internal::WorkerPool::kMaxChunks});
+  const int chunks = (nf + per_chunk - 1) / per_chunk;
   auto chunk = [&](int c) {
-    frames(static_cast<int>(static_cast<long long>(nf) * c / chunks),
-           static_cast<int>(static_cast<long long>(nf) * (c + 1) / chunks));
+    frames(c * per_chunk, std::min(nf, (c + 1) * per_chunk));
   };
-  internal::WorkerPool::Instance().RunChunks(chunks, chunk);
+  internal::WorkerPool::Instance().RunChunks(chunks, chunk, threads - 1);
   return out;
 }
 

@@ -1,6 +1,7 @@
 // The worker pool of the threaded apply (worker_pool.h).
 #include "worker_pool.h"
 
+#include <algorithm>
 #include <chrono>
 #include <system_error>
 
@@ -12,17 +13,28 @@ namespace exclone::clone::internal {
 
 namespace {
 
+// state_: generation (24 bits) | workers allowed (8) | workers joined (8) |
+// number of chunks (12) | next chunk (12).
 constexpr int kChunkBits = 12;
 constexpr std::uint64_t kChunkMask = (std::uint64_t{1} << kChunkBits) - 1;
+constexpr int kJoinedShift = 2 * kChunkBits;
+constexpr int kAllowedShift = kJoinedShift + 8;
+constexpr int kGenerationShift = kAllowedShift + 8;
 
 inline std::uint64_t Generation(std::uint64_t s) {
-  return s >> (2 * kChunkBits);
+  return s >> kGenerationShift;
 }
 inline int NumChunks(std::uint64_t s) {
   return static_cast<int>((s >> kChunkBits) & kChunkMask);
 }
 inline int NextChunk(std::uint64_t s) {
   return static_cast<int>(s & kChunkMask);
+}
+inline int Joined(std::uint64_t s) {
+  return static_cast<int>((s >> kJoinedShift) & 0xFF);
+}
+inline int Allowed(std::uint64_t s) {
+  return static_cast<int>((s >> kAllowedShift) & 0xFF);
 }
 inline bool Claimable(std::uint64_t s) { return NextChunk(s) < NumChunks(s); }
 
@@ -57,9 +69,9 @@ WorkerPool::WorkerPool(int num_workers) {
   for (std::thread& t : workers_) t.detach();
 }
 
-bool WorkerPool::TryClaim(int* chunk) {
+bool WorkerPool::TryClaim(std::uint64_t generation, int* chunk) {
   std::uint64_t s = state_.load(std::memory_order_acquire);
-  while (Claimable(s)) {
+  while (Generation(s) == generation && Claimable(s)) {
     if (state_.compare_exchange_weak(s, s + 1, std::memory_order_acq_rel,
                                      std::memory_order_acquire)) {
       *chunk = NextChunk(s);
@@ -69,9 +81,26 @@ bool WorkerPool::TryClaim(int* chunk) {
   return false;
 }
 
-int WorkerPool::Run(int num_chunks, ChunkFn fn, void* context) {
+bool WorkerPool::TryJoin(std::uint64_t* generation) {
+  std::uint64_t s = state_.load(std::memory_order_acquire);
+  while (Claimable(s) && Joined(s) < Allowed(s)) {
+    if (state_.compare_exchange_weak(s, s + (std::uint64_t{1} << kJoinedShift),
+                                     std::memory_order_acq_rel,
+                                     std::memory_order_acquire)) {
+      *generation = Generation(s);
+      return true;
+    }
+  }
+  return false;
+}
+
+int WorkerPool::Run(int num_chunks,
+                    ChunkFn fn,
+                    void* context,
+                    int max_workers) {
   if (num_chunks <= 0) return 0;
-  if (num_chunks == 1 || num_chunks > kMaxChunks || workers_.empty() ||
+  max_workers = std::min({max_workers, num_workers(), num_chunks - 1, 255});
+  if (num_chunks == 1 || num_chunks > kMaxChunks || max_workers <= 0 ||
       !job_mutex_.try_lock()) {
     for (int c = 0; c < num_chunks; ++c) fn(context, c);
     return 0;
@@ -80,11 +109,12 @@ int WorkerPool::Run(int num_chunks, ChunkFn fn, void* context) {
   context_ = context;
   done_.store(0, std::memory_order_relaxed);
   const std::uint64_t generation =
-      Generation(state_.load(std::memory_order_relaxed)) + 1;
+      (Generation(state_.load(std::memory_order_relaxed)) + 1) & 0xFFFFFF;
   // seq_cst with the load of sleepers_ below and a sleeping worker's
   // increment of sleepers_ before it checks state_: either the worker sees
   // this job, or this thread sees the sleeper and wakes it.
-  state_.store((generation << (2 * kChunkBits)) |
+  state_.store((generation << kGenerationShift) |
+                   (static_cast<std::uint64_t>(max_workers) << kAllowedShift) |
                    (static_cast<std::uint64_t>(num_chunks) << kChunkBits),
                std::memory_order_seq_cst);
   if (sleepers_.load(std::memory_order_seq_cst) > 0) {
@@ -95,7 +125,7 @@ int WorkerPool::Run(int num_chunks, ChunkFn fn, void* context) {
     wake_.notify_all();
   }
   int mine = 0, chunk = 0;
-  while (TryClaim(&chunk)) {
+  while (TryClaim(generation, &chunk)) {
     fn(context, chunk);
     ++mine;
     done_.fetch_add(1, std::memory_order_release);
@@ -124,10 +154,13 @@ void WorkerPool::WorkerLoop() {
   auto idle_since = Clock::now(), last_yield = idle_since;
   std::uint64_t seen = Generation(state_.load(std::memory_order_relaxed));
   for (int polls = 0;; ++polls) {
-    int chunk = 0;
-    if (TryClaim(&chunk)) {
-      fn_(context_, chunk);
-      done_.fetch_add(1, std::memory_order_release);
+    std::uint64_t generation = 0;
+    if (TryJoin(&generation)) {
+      int chunk = 0;
+      while (TryClaim(generation, &chunk)) {
+        fn_(context_, chunk);
+        done_.fetch_add(1, std::memory_order_release);
+      }
       idle_since = Clock::now();
       polls = 0;
       continue;
@@ -153,7 +186,8 @@ void WorkerPool::WorkerLoop() {
     std::unique_lock<std::mutex> lock(sleep_mutex_);
     sleepers_.fetch_add(1, std::memory_order_seq_cst);
     wake_.wait(lock, [this] {
-      return Claimable(state_.load(std::memory_order_seq_cst));
+      const std::uint64_t s = state_.load(std::memory_order_seq_cst);
+      return Claimable(s) && Joined(s) < Allowed(s);
     });
     sleepers_.fetch_sub(1, std::memory_order_relaxed);
     idle_since = Clock::now();

@@ -49,16 +49,17 @@ class WorkerPool {
   int num_workers() const { return static_cast<int>(workers_.size()); }
 
   /// Runs fn(context, c) for every c in [0, num_chunks) and returns when
-  /// all have returned. Returns how many chunks workers ran (0: all on
-  /// this thread). Safe to call from several threads at once.
-  int Run(int num_chunks, ChunkFn fn, void* context);
+  /// all have returned, on this thread and at most `max_workers` workers
+  /// (and fewer than num_chunks). Returns how many chunks workers ran (0:
+  /// all on this thread). Safe to call from several threads at once.
+  int Run(int num_chunks, ChunkFn fn, void* context, int max_workers);
 
   /// Run with a callable f(int chunk). An exception thrown by a chunk is
   /// caught where it was thrown (the other chunks still run) and rethrown
   /// here after all returned: the lowest chunk's, which is what a serial
   /// loop over the chunks would have thrown first.
   template <typename F>
-  int RunChunks(int num_chunks, F& f) {
+  int RunChunks(int num_chunks, F& f, int max_workers = kMaxChunks) {
     struct Context {
       F* f;
       std::mutex mutex;
@@ -79,7 +80,7 @@ class WorkerPool {
             }
           }
         },
-        static_cast<void*>(&ctx));
+        static_cast<void*>(&ctx), max_workers);
     if (ctx.error) std::rethrow_exception(ctx.error);
     return by_workers;
   }
@@ -90,12 +91,17 @@ class WorkerPool {
  private:
   explicit WorkerPool(int num_workers);
   void WorkerLoop();
-  // Claims the next chunk of the job in `state_` (false: none left).
-  bool TryClaim(int* chunk);
+  // Claims the next chunk of job `generation` (false: none left, or
+  // another job).
+  bool TryClaim(std::uint64_t generation, int* chunk);
+  // A worker joins the current job if it has chunks left and fewer workers
+  // than it allows (its generation in *generation).
+  bool TryJoin(std::uint64_t* generation);
 
-  // state_ = generation (40 bits) | number of chunks (12) | next chunk (12).
-  // A claim is a compare-exchange on the whole word, so it can only take a
-  // chunk of the job it saw.
+  // state_ = generation (24 bits) | workers allowed (8) | workers joined (8)
+  // | number of chunks (12) | next chunk (12). A join or a claim is a
+  // compare-exchange on the whole word, so it can only take a chunk of the
+  // job it saw.
   std::atomic<std::uint64_t> state_{0};
   std::atomic<int> done_{0};
   // Written by the job's owner before it publishes state_, read by a worker

@@ -322,8 +322,9 @@ class CloneOperator {
   /// Fewest target vertices per thread of the threaded Apply by default:
   /// below 2 × this a frame is applied on the calling thread alone
   /// (clone/README.md "Session 8": handing a chunk to a worker costs
-  /// ≈ 1–5 µs when it is awake and up to tens of µs when it sleeps, against
-  /// ≈ 30 µs of work per 10k target vertices).
+  /// ≈ 1 µs when it is awake and 50–100 µs or more when it sleeps, against
+  /// ≈ 30 µs of work per 10k target vertices; forced splits of 3k and 7.5k
+  /// targets were slower, 20k faster).
   static constexpr int kMinTargetVerticesPerThread = 8192;
   /// How the threaded Apply runs.
   struct ApplyOptions {
@@ -391,10 +392,11 @@ class CloneOperator {
   /// with the lip contact push per frame.
   /// \param num_threads 1: the calling thread; 0: one per hardware thread;
   ///        n > 1: up to n. With ≥ 2 frames the frames are split into
-  ///        contiguous ranges, one per thread (the worker pool of the
-  ///        threaded Apply), each frame applied single-threaded; a single
-  ///        frame uses the threaded Apply. The result does not depend on
-  ///        it (bit for bit).
+  ///        ≈ 8 contiguous ranges per thread, claimed by the calling thread
+  ///        and up to n − 1 workers of the threaded Apply's pool, each
+  ///        frame applied single-threaded; a single frame uses the
+  ///        threaded Apply. The result does not depend on it (bit for
+  ///        bit).
   /// \throws InvalidInputError if the vertex count differs or
   ///         num_threads < 0.
   Animation ApplyAnimation(const Animation& source, int num_threads = 1) const;
