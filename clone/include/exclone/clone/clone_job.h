@@ -37,6 +37,10 @@ struct CloneJobOptions {
   /// stay in each mesh's own frame (the morph's affine term and the
   /// global-affine adjustment carry the rotation between the two).
   std::string source_up, source_forward, target_up, target_forward;
+  /// Threads applying the operator (ApplyAnimation over ranges of frames,
+  /// ApplyMotion per blendshape; 0: one per hardware thread). The outputs
+  /// do not depend on it.
+  int apply_threads = 0;
 
   bool Check(std::string* why = nullptr) const;
 };
