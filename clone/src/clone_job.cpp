@@ -69,7 +69,6 @@ bool CloneJobOptions::Check(std::string* why) const {
                 "(--source-up with --source-forward, --target-up with "
                 "--target-forward)");
   }
-
   if (apply_threads < 0) return fail("--threads must be >= 0");
   if (!operator_path.empty() && !blendshapes.empty()) {
     return fail("a saved operator applies to --animation only (blendshape "
