@@ -156,6 +156,9 @@ IcpResult RunIcp(const Vertices& cloud, const Target& target, Sim3 init,
   }
   r.rms_mm = std::sqrt(sum2 / n);
   r.score = loss / n + huber_mm * huber_mm * static_cast<double>(inside) / n;
+  // A degenerate fit (scale → 0) is no candidate; and the starts are
+  // sorted by score, which needs a strict weak order (no NaN).
+  if (!std::isfinite(r.score)) r.score = std::numeric_limits<double>::infinity();
   return r;
 }
 
