@@ -24,8 +24,13 @@ struct BindingOptions {
   std::vector<std::string> rigid_labels;
   double rigid_tolerance_mm = 1.0;
   /// Label → vertex hints (e.g. "nose_tip" → 3742). With ≥ 3 hints the ICP
-  /// starts from the similarity fitted to them; otherwise from the facing
-  /// direction and principal axes, trying the 24 axis-aligned turns.
+  /// starts from the similarity fitted to them; otherwise from a search
+  /// that does not depend on how the capture frame is turned: 1008 starts
+  /// (the 24 axis-aligned turns and the 24 signed pairings of the marker
+  /// cloud's and the mesh's principal axes × 3 scales × 7 placements of the
+  /// cloud's centroid) run a few ICP steps each on every hardware thread,
+  /// the best 24 run icp_iterations, the winner is polished (≈ 3 s for 33
+  /// markers on ICT; the result does not depend on the thread count).
   std::map<std::string, VertexId> hints;
   int icp_iterations = 60;
   /// Huber scale of the ICP in mesh units relative to the marker cloud's
