@@ -98,7 +98,11 @@ std::vector<MarkerId> FindRigidMarkers(const MarkerSequence& sequence,
 int FindNeutralFrame(const MarkerSequence& sequence,
                      const std::vector<MarkerId>& rigid);
 
-/// Binds the markers of a recording to the source mesh.
+/// Binds the markers of a recording to the source mesh (any mesh unit; the
+/// capture in any frame). The recording is taken as mm as the readers
+/// deliver it unless the markers' spread says m or cm (RMS radius < 2 or
+/// < 20 units in the frame where most are seen): then it is read in that
+/// unit, with a warning, and result.map.capture_mm_per_unit says so.
 /// \throws InvalidInputError on an empty recording, a source without
 ///         triangles, hints naming unknown labels or vertices, fewer than 3
 ///         usable markers in the neutral frame.
