@@ -1689,7 +1689,9 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
   Animation out;
   out.frame_rate = source.frame_rate;
   out.start_frame = source.start_frame;
-  out.frames.setZero(source.num_frames(), 3 * num_target_vertices());
+  // Every row is written below: no zero fill (on a fresh 100k-vertex take
+  // the fill doubled the first-touch cost of the output).
+  out.frames.resize(source.num_frames(), 3 * num_target_vertices());
   const Eigen::VectorXf s0 =
       Eigen::Map<const Eigen::VectorXd>(source_neutral_.data(),
                                         source_neutral_.size())
