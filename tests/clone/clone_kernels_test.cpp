@@ -29,6 +29,8 @@
 namespace exclone::clone {
 namespace {
 
+using test::RandomMotion;
+
 // Equal operators: every binding, transform, deformed-source position and
 // matrix entry bit for bit, and the same summary counts.
 void ExpectSameOperator(const CloneOperator& a, const CloneSummary& sa,
@@ -63,14 +65,6 @@ void ExpectSameOperator(const CloneOperator& a, const CloneSummary& sa,
   EXPECT_EQ(sa.lip_flipped_before, sb.lip_flipped_before);
   EXPECT_EQ(sa.lip_flipped_after, sb.lip_flipped_after);
   EXPECT_EQ(sa.warnings, sb.warnings);
-}
-
-std::vector<float> RandomMotion(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
-  std::vector<float> x(3 * static_cast<std::size_t>(n));
-  for (float& v : x) v = u(rng);
-  return x;
 }
 
 // The CSR product written out: per row, the entries in stored order,

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -109,6 +110,14 @@ clone::LandmarkSet TestHeadLandmarks(const Mesh& mesh,
   nlohmann::json doc;
   doc["landmarks"] = list;
   return clone::ParseLandmarks(doc.dump(), "test", mesh);
+}
+
+std::vector<float> RandomMotion(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<float> x(3 * static_cast<std::size_t>(n));
+  for (float& v : x) v = u(rng);
+  return x;
 }
 
 }  // namespace exclone::test

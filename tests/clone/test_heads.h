@@ -45,4 +45,8 @@ clone::LandmarkSet TestHeadLandmarks(const Mesh& mesh,
                                          Eigen::Matrix3d::Identity(),
                                      const Vec3& offset = Vec3::Zero());
 
+/// A motion of n vertices (3n floats, xyz interleaved), each coordinate
+/// uniform in [−0.5, 0.5) from std::mt19937(seed): the kernel tests' input.
+std::vector<float> RandomMotion(int n, unsigned seed);
+
 }  // namespace exclone::test

@@ -5,6 +5,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/synth/procedural_head.h"
+#include "test_heads.h"
 
 #include <cmath>
 #include <cstring>
@@ -18,6 +19,8 @@
 
 namespace exclone::clone {
 namespace {
+
+using test::RandomMotion;
 
 LandmarkSet BuiltInLandmarks(const synth::SynthHead& head) {
   nlohmann::json list = nlohmann::json::array();
@@ -74,14 +77,6 @@ const CloneOperator& BuiltInOperator(MotionInterpolation interpolation,
     return fine;
   }
   return interpolation == MotionInterpolation::kLinear ? linear : gradient;
-}
-
-std::vector<float> RandomMotion(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
-  std::vector<float> x(3 * static_cast<std::size_t>(n));
-  for (float& v : x) v = u(rng);
-  return x;
 }
 
 // Bit-for-bit equality, reporting the first float that differs.
