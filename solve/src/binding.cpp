@@ -21,6 +21,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/solve/stabilisation.h"
+#include "recording_units.h"
 
 namespace exclone::solve {
 
@@ -218,10 +219,9 @@ double RecordingRadius(const MarkerSequence& s) {
   return RmsRadius(pts);
 }
 
-// mm per recorded unit: 1000 when the markers spread less than 2 units RMS
+// mm per recorded unit from the markers' RMS radius: 1000 below 2 units
 // (metres), 10 below 20 (cm), else 1 (mm, as the readers deliver).
-double DetectMmPerUnit(const MarkerSequence& s) {
-  const double r = RecordingRadius(s);
+double MmPerUnit(double r) {
   if (!(r > 0)) return 1.0;
   if (r < 2.0) return 1000.0;
   if (r < 20.0) return 10.0;
@@ -421,17 +421,15 @@ BindingResult BindMarkers(const MarkerSequence& recording, const Mesh& source,
   //    RMS). Everything below (the rigid tolerance, the ICP's robust scale,
   //    the reported distances) is in mm, so a take in m or cm is rescaled
   //    first and the map says by how much (capture_mm_per_unit).
-  const double mm_per_unit = DetectMmPerUnit(recording);
+  const double spread = RecordingRadius(recording);
+  const double mm_per_unit = MmPerUnit(spread);
   MarkerSequence scaled;
   if (mm_per_unit != 1.0) {
     scaled = recording;
-    scaled.positions *= mm_per_unit;
-    const float k = static_cast<float>(mm_per_unit);
-    scaled.residuals = (scaled.residuals.array() > 0)
-                           .select(scaled.residuals * k, scaled.residuals);
+    internal::ScaleToMm(&scaled, mm_per_unit);
     result.marker_unit = mm_per_unit == 1000.0 ? "m" : "cm";
     result.warnings.push_back(
-        "the markers spread " + std::to_string(RecordingRadius(recording)) +
+        "the markers spread " + std::to_string(spread) +
         " units RMS: they look like " + result.marker_unit +
         ", not mm (the recording's unit is probably wrong); read as " +
         result.marker_unit);

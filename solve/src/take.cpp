@@ -19,6 +19,7 @@
 #include "exclone/core/transform.h"
 #include "exclone/solve/binding.h"
 #include "flip_repair.h"
+#include "recording_units.h"
 
 namespace exclone::solve {
 
@@ -50,11 +51,7 @@ double Seconds(Clock::time_point a) {
 MarkerSequence Sanitised(const MarkerSequence& in, double mm_per_unit,
                          int* dropped) {
   MarkerSequence s = in;
-  if (mm_per_unit != 1.0) {
-    s.positions *= mm_per_unit;
-    const float k = static_cast<float>(mm_per_unit);
-    s.residuals = (s.residuals.array() > 0).select(s.residuals * k, s.residuals);
-  }
+  internal::ScaleToMm(&s, mm_per_unit);
   *dropped = 0;
   for (int f = 0; f < s.num_frames(); ++f) {
     for (int i = 0; i < s.num_markers(); ++i) {
