@@ -21,6 +21,8 @@
 //   benchmarks skip with a message without it). See benchmarks/README.md.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -33,7 +35,9 @@
 #include <sstream>
 #include <thread>
 
+#include "exclone/clone/clone_job.h"
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/animation.h"
 #include "exclone/clone/landmark_search.h"
 #include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
@@ -462,26 +466,38 @@ BENCHMARK(BM_CloneApply)
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
+// The gradient-corrected operator of case state.range(0), or nullptr after
+// marking the benchmark skipped (no shared data).
+const clone::CloneOperator* GradientOperatorOrSkip(benchmark::State& state) {
+  const clone::CloneOperator* op =
+      GetOp(static_cast<int>(state.range(0)),
+            clone::MotionInterpolation::kGradientCorrected);
+  if (!op) state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
+  return op;
+}
+
+// `frames` frames of absolute source positions, each the neutral plus a
+// small deterministic motion (up to 0.01 mesh units).
+Animation SourceAnimation(const clone::CloneOperator& op, int frames) {
+  Animation source;
+  source.frames.resize(frames, 3 * op.num_source_vertices());
+  for (int f = 0; f < frames; ++f) {
+    for (int i = 0; i < source.frames.cols(); ++i) {
+      source.frames(f, i) = static_cast<float>(
+          op.source_neutral().data()[i] + 0.01 * ((i + 7 * f) % 97) / 97.0);
+    }
+  }
+  return source;
+}
+
 // ApplyAnimation of 300 frames (the gradient-corrected operator of case
 // k; the lip contact push included, as `exclone clone --animation` runs
 // it): frames/s with `threads` (1: serial; 0: one per hardware thread,
 // the frames split into ranges, each frame single-threaded).
 void BM_CloneApplyAnimation(benchmark::State& state) {
-  const clone::CloneOperator* op =
-      GetOp(static_cast<int>(state.range(0)),
-            clone::MotionInterpolation::kGradientCorrected);
-  if (!op) {
-    state.SkipWithError("../shared/data is absent (set EXCLONE_SHARED_DATA)");
-    return;
-  }
-  Animation source;
-  source.frames.resize(300, 3 * op->num_source_vertices());
-  for (int f = 0; f < source.num_frames(); ++f) {
-    for (int i = 0; i < source.frames.cols(); ++i) {
-      source.frames(f, i) = static_cast<float>(
-          op->source_neutral().data()[i] + 0.01 * ((i + 7 * f) % 97) / 97.0);
-    }
-  }
+  const clone::CloneOperator* op = GradientOperatorOrSkip(state);
+  if (!op) return;
+  const Animation source = SourceAnimation(*op, 300);
   const int threads = static_cast<int>(state.range(1));
   for (auto _ : state) {
     Animation out = op->ApplyAnimation(source, threads);
@@ -498,6 +514,85 @@ void BM_CloneApplyAnimation(benchmark::State& state) {
 }
 BENCHMARK(BM_CloneApplyAnimation)
     ->ArgsProduct({{1, 2}, {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// `exclone clone --animation` from file to file: a PC2 of F frames of the
+// source (EXCLONE_BENCH_PC2_FRAMES, default 600) cloned onto case k's target
+// and written as a PC2, in a child process (fork) so that its peak resident
+// memory is its own: `streamed` 1 = ClonePc2Animation (blocks of 64 MB,
+// what the job runs), 0 = ReadPc2 + ApplyAnimation + WritePc2 (the whole
+// take in memory, what the job ran before session 9). The child applies on
+// one thread (a forked child has no worker pool). Counters: the child's
+// peak RSS (`child_peak_rss_MB`, getrusage of the child: it includes the
+// pages it shares with the parent, `parent_rss_MB` at the fork), and
+// frames/s including reading and writing the files (page cache, no fsync).
+std::size_t ResidentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::size_t pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+
+void BM_ClonePc2File(benchmark::State& state) {
+  const clone::CloneOperator* op = GradientOperatorOrSkip(state);
+  if (!op) return;
+  const bool streamed = state.range(1) != 0;
+  int frames = 600;
+  if (const char* e = std::getenv("EXCLONE_BENCH_PC2_FRAMES")) frames = std::atoi(e);
+  const fs::path dir = fs::temp_directory_path() /
+                       ("exclone_bench_pc2_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const fs::path in = dir / "source.pc2", out = dir / "target.pc2";
+  WritePc2(in, SourceAnimation(*op, frames));
+  double peak_mb = 0, wall = 0;
+  bool failed = false;
+  const double parent_mb = static_cast<double>(ResidentBytes()) / (1 << 20);
+  for (auto _ : state) {
+    const auto start = Clock::now();
+    const pid_t pid = fork();
+    if (pid == 0) {
+      try {
+        if (streamed) {
+          clone::ClonePc2Animation(*op, in, out, 30.0, 1);
+        } else {
+          WritePc2(out, op->ApplyAnimation(ReadPc2(in), 1));
+        }
+      } catch (...) {
+        _exit(1);
+      }
+      _exit(0);
+    }
+    int status = 0;
+    rusage ru{};
+    if (pid < 0 || wait4(pid, &status, 0, &ru) != pid || !WIFEXITED(status) ||
+        WEXITSTATUS(status) != 0) {
+      failed = true;
+      break;
+    }
+    wall += std::chrono::duration<double>(Clock::now() - start).count();
+    peak_mb = std::max(peak_mb, static_cast<double>(ru.ru_maxrss) / 1024.0);
+  }
+  std::error_code ec;
+  const double out_mb = static_cast<double>(fs::file_size(out, ec)) / (1 << 20);
+  fs::remove_all(dir, ec);
+  if (failed) {
+    state.SkipWithError("the child process failed");
+    return;
+  }
+  state.counters["target_vertices"] = op->num_target_vertices();
+  state.counters["frames"] = frames;
+  state.counters["streamed"] = streamed;
+  state.counters["child_peak_rss_MB"] = peak_mb;
+  state.counters["parent_rss_MB"] = parent_mb;
+  state.counters["output_MB"] = out_mb;
+  state.counters["frames_per_second"] =
+      frames * static_cast<double>(state.iterations()) / wall;
+  state.counters["load_average_1min"] = LoadAverage();
+}
+BENCHMARK(BM_ClonePc2File)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->Iterations(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

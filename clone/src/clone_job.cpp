@@ -167,17 +167,61 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     WriteBlendshapeFolder(o.out, target.topology, target.positions, cloned);
     result.num_outputs = cloned.size();
   } else {
-    const Animation anim = ReadPc2(o.animation, o.frame_rate);
-    const Animation cloned = op.ApplyAnimation(anim, o.apply_threads);
+    // Streamed: a long take onto a dense target does not fit in memory
+    // (3000 frames of 100k vertices are 3.6 GB of output).
+    const StreamedAnimation streamed = ClonePc2Animation(
+        op, o.animation, o.out / (o.animation.stem().string() + ".pc2"),
+        o.frame_rate, o.apply_threads, progress);
     result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
-    WritePc2(o.out / (o.animation.stem().string() + ".pc2"), cloned);
-    result.num_outputs = cloned.num_frames();
+    result.num_outputs = streamed.num_frames;
   }
   result.summary_path = o.out / "summary.json";
   const std::string json = CloneSummaryJson(result);
   WriteFileAtomically(result.summary_path,
                       [&](std::ostream& os) { os << json; }, false);
   return result;
+}
+
+StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
+                                    const fs::path& out, double frame_rate,
+                                    int num_threads,
+                                    const ProgressCallback& progress,
+                                    std::size_t block_bytes) {
+  Pc2Reader reader(in, frame_rate);
+  if (reader.num_vertices() != op.num_source_vertices()) {
+    throw InvalidInputError(in.string() + ": the animation has " +
+                            std::to_string(reader.num_vertices()) +
+                            " vertices per frame, the operator's source mesh " +
+                            std::to_string(op.num_source_vertices()));
+  }
+  if (num_threads < 0) {
+    throw InvalidInputError("clone: the number of threads must be >= 0");
+  }
+  const std::size_t ns = 3 * std::size_t(op.num_source_vertices());
+  const std::size_t nt = 3 * std::size_t(op.num_target_vertices());
+  const std::size_t frame_bytes = sizeof(float) * (ns + nt);
+  StreamedAnimation r;
+  r.frame_rate = reader.frame_rate();
+  r.block_frames = static_cast<int>(std::clamp<std::size_t>(
+      block_bytes / std::max<std::size_t>(frame_bytes, 1), 1,
+      std::size_t(std::max(reader.num_frames(), 1))));
+  std::vector<float> source(ns * r.block_frames), target(nt * r.block_frames);
+  Pc2Writer writer(out, op.num_target_vertices(), reader.num_frames(),
+                   reader.start_frame());
+  while (reader.next_frame() < reader.num_frames()) {
+    const int count =
+        std::min(r.block_frames, reader.num_frames() - reader.next_frame());
+    reader.Read(count, source.data());
+    op.ApplyFrames(source.data(), count, target.data(), num_threads);
+    writer.Write(count, target.data());
+    if (progress && !progress({"clone frames", std::size_t(reader.next_frame()),
+                               std::size_t(reader.num_frames())})) {
+      throw InvalidInputError("clone: cancelled");
+    }
+  }
+  writer.Commit();
+  r.num_frames = reader.num_frames();
+  return r;
 }
 
 std::string CloneSummaryJson(const CloneJobResult& r) {

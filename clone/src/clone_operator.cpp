@@ -1689,9 +1689,22 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
   Animation out;
   out.frame_rate = source.frame_rate;
   out.start_frame = source.start_frame;
-  // Every row is written below: no zero fill (on a fresh 100k-vertex take
-  // the fill doubled the first-touch cost of the output).
+  // Every row is written by ApplyFrames: no zero fill (on a fresh
+  // 100k-vertex take the fill doubled the first-touch cost of the output).
   out.frames.resize(source.num_frames(), 3 * num_target_vertices());
+  ApplyFrames(source.frames.data(), source.num_frames(), out.frames.data(),
+              num_threads);
+  return out;
+}
+
+void CloneOperator::ApplyFrames(const float* source_frames, int num_frames,
+                                float* target_frames, int num_threads) const {
+  if (num_frames < 0 || num_threads < 0) {
+    throw InvalidInputError(
+        "clone operator: ApplyFrames needs num_frames >= 0 and num_threads >= 0");
+  }
+  const Eigen::Index ns = 3 * Eigen::Index(num_source_vertices());
+  const Eigen::Index nt = 3 * Eigen::Index(num_target_vertices());
   const Eigen::VectorXf s0 =
       Eigen::Map<const Eigen::VectorXd>(source_neutral_.data(),
                                         source_neutral_.size())
@@ -1700,24 +1713,24 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
       Eigen::Map<const Eigen::VectorXd>(target_neutral_.data(),
                                         target_neutral_.size())
           .cast<float>();
-  const int nf = source.num_frames();
+  const int nf = num_frames;
   const int threads = internal::ResolveThreads(num_threads);
   // Frames [f0, f1), each with the single-threaded Apply (or, for one
   // frame, the threaded one): every frame's bits are Apply's.
   ApplyOptions options;
   options.num_threads = nf == 1 ? num_threads : 1;
   auto frames = [&](int f0, int f1) {
-    Eigen::VectorXf motion(s0.size()), result(t0.size());
+    Eigen::VectorXf motion(ns), result(nt);
     for (int f = f0; f < f1; ++f) {
-      motion = source.frames.row(f).transpose() - s0;
+      motion = Eigen::Map<const Eigen::VectorXf>(source_frames + f * ns, ns) - s0;
       Apply(motion.data(), result.data(), options);
       lip_contact_.Resolve(result.data());
-      out.frames.row(f) = (t0 + result).transpose();
+      Eigen::Map<Eigen::VectorXf>(target_frames + f * nt, nt) = t0 + result;
     }
   };
   if (threads < 2 || nf < 2) {
     frames(0, nf);
-    return out;
+    return;
   }
   // ≈ 8 chunks per thread, claimed as the threads get free: a thread
   // slowed by another process then holds up only its last few frames.
@@ -1729,7 +1742,6 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
     frames(c * per_chunk, std::min(nf, (c + 1) * per_chunk));
   };
   internal::WorkerPool::Instance().RunChunks(chunks, chunk, threads - 1);
-  return out;
 }
 
 namespace {

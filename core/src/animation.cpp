@@ -82,22 +82,23 @@ void Animation::SetFrame(int f, const Vertices& positions) {
       positions.cast<float>();
 }
 
-Animation ReadPc2(const fs::path& path, double frame_rate) {
+Pc2Reader::Pc2Reader(const fs::path& path, double frame_rate)
+    : name_(path.string()) {
   if (!(std::isfinite(frame_rate) && frame_rate > 0)) {
-    throw InvalidInputError(path.string() + ": frame rate must be positive");
+    throw InvalidInputError(name_ + ": frame rate must be positive");
   }
-  const std::string name = path.string();
+  const std::string& name = name_;
   std::error_code ec;
   const std::uintmax_t file_size = fs::file_size(path, ec);
   if (ec) throw IoError(name + ": cannot open file: " + ec.message());
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(name + ": cannot open file for reading");
+  in_.open(path, std::ios::binary);
+  if (!in_) throw IoError(name + ": cannot open file for reading");
   if (file_size < kPc2HeaderBytes) {
     throw IoError(name + ": " + std::to_string(file_size) +
                   " bytes, too short for the 32-byte PC2 header");
   }
   char header[kPc2HeaderBytes];
-  if (!in.read(header, kPc2HeaderBytes)) {
+  if (!in_.read(header, kPc2HeaderBytes)) {
     throw IoError(name + ": cannot read the PC2 header");
   }
   if (std::memcmp(header, kPc2Signature, sizeof(kPc2Signature)) != 0) {
@@ -143,30 +144,116 @@ Animation ReadPc2(const fs::path& path, double frame_rate) {
         std::to_string(num_samples) + " samples, which needs " + needed_text +
         " bytes of point data, but the file has " + std::to_string(data_bytes));
   }
-  Animation animation;
+  num_frames_ = num_samples;
+  num_vertices_ = num_points;
   // PC2's "sample rate" is the number of scene frames between samples.
-  animation.frame_rate = frame_rate / sample_rate;
-  animation.start_frame = start_frame;
-  animation.Resize(num_samples, num_points);
-  const std::size_t n = static_cast<std::size_t>(animation.frames.size());
-  if (n > 0 && !in.read(reinterpret_cast<char*>(animation.frames.data()),
-                        static_cast<std::streamsize>(n * sizeof(float)))) {
-    throw IoError(name + ": short read of the point data");
+  frame_rate_ = frame_rate / sample_rate;
+  start_frame_ = start_frame;
+}
+
+void Pc2Reader::Read(int count, float* out) {
+  if (count < 0 || count > num_frames_ - next_frame_) {
+    throw InvalidInputError(name_ + ": cannot read " + std::to_string(count) +
+                            " frames from frame " +
+                            std::to_string(next_frame_) + " of " +
+                            std::to_string(num_frames_));
   }
-  SwapFloatsIfBigEndianHost(animation.frames.data(), n);
-  for (Eigen::Index f = 0; f < animation.frames.rows(); ++f) {
-    for (Eigen::Index c = 0; c < animation.frames.cols(); ++c) {
-      if (!std::isfinite(animation.frames(f, c))) {
-        const std::uintmax_t offset =
-            kPc2HeaderBytes +
-            4u * std::uintmax_t(f * animation.frames.cols() + c);
-        throw IoError(name + ": byte " + std::to_string(offset) +
-                      ": non-finite coordinate (sample " + std::to_string(f) +
-                      ", point " + std::to_string(c / 3) + ")");
-      }
+  const std::size_t per_frame = 3u * static_cast<std::size_t>(num_vertices_);
+  const std::size_t n = per_frame * static_cast<std::size_t>(count);
+  if (n > 0 && !in_.read(reinterpret_cast<char*>(out),
+                         static_cast<std::streamsize>(n * sizeof(float)))) {
+    throw IoError(name_ + ": short read of the point data");
+  }
+  SwapFloatsIfBigEndianHost(out, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(out[i])) {
+      const std::size_t f = i / per_frame, c = i % per_frame;
+      const std::uintmax_t offset =
+          kPc2HeaderBytes +
+          4u * (std::uintmax_t(next_frame_) * per_frame + i);
+      throw IoError(name_ + ": byte " + std::to_string(offset) +
+                    ": non-finite coordinate (sample " +
+                    std::to_string(next_frame_ + f) + ", point " +
+                    std::to_string(c / 3) + ")");
     }
   }
+  next_frame_ += count;
+}
+
+Animation ReadPc2(const fs::path& path, double frame_rate) {
+  Pc2Reader reader(path, frame_rate);
+  Animation animation;
+  animation.frame_rate = reader.frame_rate();
+  animation.start_frame = reader.start_frame();
+  animation.frames.resize(reader.num_frames(), 3 * Eigen::Index(reader.num_vertices()));
+  reader.Read(reader.num_frames(), animation.frames.data());
   return animation;
+}
+
+Pc2Writer::Pc2Writer(const fs::path& path, int num_vertices, int num_frames,
+                     double start_frame)
+    : path_(path), num_vertices_(num_vertices), num_frames_(num_frames) {
+  if (num_vertices < 0 || num_frames < 0) {
+    throw InvalidInputError(path.string() + ": negative PC2 size (" +
+                            std::to_string(num_vertices) + " points, " +
+                            std::to_string(num_frames) + " frames)");
+  }
+  const float start = static_cast<float>(start_frame);
+  if (!std::isfinite(start)) {
+    throw InvalidInputError(path.string() + ": start frame is not finite");
+  }
+  char header[kPc2HeaderBytes];
+  std::memcpy(header, kPc2Signature, sizeof(kPc2Signature));
+  StoreLittle<std::int32_t>(header + 12, 1);
+  StoreLittle<std::int32_t>(header + 16, num_vertices);
+  StoreLittle<float>(header + 20, start);
+  StoreLittle<float>(header + 24, 1.0f);
+  StoreLittle<std::int32_t>(header + 28, num_frames);
+  file_ = std::make_unique<AtomicFileWriter>(path_);
+  file_->stream().write(header, kPc2HeaderBytes);
+}
+
+void Pc2Writer::Write(int count, const float* frames) {
+  if (!file_) throw InvalidInputError(path_.string() + ": already committed");
+  if (count < 0 || count > num_frames_ - written_) {
+    throw InvalidInputError(path_.string() + ": cannot write " +
+                            std::to_string(count) + " frames after " +
+                            std::to_string(written_) + " of " +
+                            std::to_string(num_frames_));
+  }
+  const std::size_t per_frame = 3u * static_cast<std::size_t>(num_vertices_);
+  const std::size_t n = per_frame * static_cast<std::size_t>(count);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(frames[i])) {
+      throw InvalidInputError(
+          path_.string() + ": animation has a non-finite coordinate (frame " +
+          std::to_string(written_ + i / per_frame) + ", point " +
+          std::to_string((i % per_frame) / 3) + ")");
+    }
+  }
+  std::ostream& out = file_->stream();
+  if (io_detail::HostIsLittleEndian()) {
+    out.write(reinterpret_cast<const char*>(frames),
+              static_cast<std::streamsize>(n * sizeof(float)));
+  } else {
+    std::vector<float> copy(frames, frames + n);
+    for (float& v : copy) io_detail::SwapBytes(&v, 4);
+    out.write(reinterpret_cast<const char*>(copy.data()),
+              static_cast<std::streamsize>(n * sizeof(float)));
+  }
+  if (!out) throw IoError(path_.string() + ": write failed (disk full?)");
+  written_ += count;
+}
+
+void Pc2Writer::Commit() {
+  if (!file_) throw InvalidInputError(path_.string() + ": already committed");
+  if (written_ != num_frames_) {
+    throw InvalidInputError(path_.string() + ": " + std::to_string(written_) +
+                            " of " + std::to_string(num_frames_) +
+                            " frames written");
+  }
+  file_->Commit();
+  file_.reset();
 }
 
 void WritePc2(const fs::path& path, const Animation& animation) {
@@ -184,32 +271,10 @@ void WritePc2(const fs::path& path, const Animation& animation) {
     throw InvalidInputError(path.string() +
                             ": animation has non-finite coordinates");
   }
-  const float start_frame = static_cast<float>(animation.start_frame);
-  if (!std::isfinite(start_frame)) {
-    throw InvalidInputError(path.string() + ": start frame is not finite");
-  }
-  char header[kPc2HeaderBytes];
-  std::memcpy(header, kPc2Signature, sizeof(kPc2Signature));
-  StoreLittle<std::int32_t>(header + 12, 1);
-  StoreLittle<std::int32_t>(header + 16,
-                            static_cast<std::int32_t>(frames.cols() / 3));
-  StoreLittle<float>(header + 20, start_frame);
-  StoreLittle<float>(header + 24, 1.0f);
-  StoreLittle<std::int32_t>(header + 28,
-                            static_cast<std::int32_t>(frames.rows()));
-  WriteFileAtomically(path, [&](std::ostream& out) {
-    out.write(header, kPc2HeaderBytes);
-    const std::size_t n = static_cast<std::size_t>(frames.size());
-    if (io_detail::HostIsLittleEndian()) {
-      out.write(reinterpret_cast<const char*>(frames.data()),
-                static_cast<std::streamsize>(n * sizeof(float)));
-    } else {
-      std::vector<float> copy(frames.data(), frames.data() + n);
-      for (float& v : copy) io_detail::SwapBytes(&v, 4);
-      out.write(reinterpret_cast<const char*>(copy.data()),
-                static_cast<std::streamsize>(n * sizeof(float)));
-    }
-  });
+  Pc2Writer writer(path, static_cast<int>(frames.cols() / 3),
+                   static_cast<int>(frames.rows()), animation.start_frame);
+  writer.Write(static_cast<int>(frames.rows()), frames.data());
+  writer.Commit();
 }
 
 void WriteObjSequence(const fs::path& folder,

@@ -25,37 +25,57 @@ fs::path TemporaryPathFor(const fs::path& path) {
 
 }  // namespace
 
+AtomicFileWriter::AtomicFileWriter(fs::path path, bool binary)
+    : path_(std::move(path)), tmp_(TemporaryPathFor(path_)) {
+  std::error_code ec;
+  if (!path_.parent_path().empty()) {
+    fs::create_directories(path_.parent_path(), ec);
+    if (ec) {
+      throw IoError(path_.string() + ": cannot create folder '" +
+                    path_.parent_path().string() + "': " + ec.message());
+    }
+  }
+  out_.open(tmp_, binary ? std::ios::binary | std::ios::trunc : std::ios::trunc);
+  if (!out_) {
+    fs::remove(tmp_, ec);
+    throw IoError(path_.string() + ": cannot create file");
+  }
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (committed_) return;
+  out_.close();
+  std::error_code ec;
+  fs::remove(tmp_, ec);
+}
+
+std::ostream& AtomicFileWriter::stream() { return out_; }
+
+void AtomicFileWriter::Commit() {
+  std::error_code ec;
+  out_.flush();
+  const bool written = static_cast<bool>(out_);
+  out_.close();
+  if (!written || out_.fail()) {
+    fs::remove(tmp_, ec);
+    throw IoError(path_.string() +
+                  (written ? ": close failed" : ": write failed (disk full?)"));
+  }
+  fs::rename(tmp_, path_, ec);
+  if (ec) {
+    fs::remove(tmp_, ec);
+    throw IoError(path_.string() +
+                  ": cannot move the finished file in place: " + ec.message());
+  }
+  committed_ = true;
+}
+
 void WriteFileAtomically(const fs::path& path,
                          const std::function<void(std::ostream&)>& write,
                          bool binary) {
-  std::error_code ec;
-  if (!path.parent_path().empty()) {
-    fs::create_directories(path.parent_path(), ec);
-    if (ec) {
-      throw IoError(path.string() + ": cannot create folder '" +
-                    path.parent_path().string() + "': " + ec.message());
-    }
-  }
-  const fs::path tmp = TemporaryPathFor(path);
-  try {
-    std::ofstream out(tmp, binary ? std::ios::binary | std::ios::trunc
-                                  : std::ios::trunc);
-    if (!out) throw IoError(path.string() + ": cannot create file");
-    write(out);
-    out.flush();
-    if (!out) throw IoError(path.string() + ": write failed (disk full?)");
-    out.close();
-    if (out.fail()) throw IoError(path.string() + ": close failed");
-  } catch (...) {
-    fs::remove(tmp, ec);
-    throw;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw IoError(path.string() + ": cannot move the finished file in place: " +
-                  ec.message());
-  }
+  AtomicFileWriter file(path, binary);
+  write(file.stream());
+  file.Commit();
 }
 
 std::string ReadFileToString(const fs::path& path) {

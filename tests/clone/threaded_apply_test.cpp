@@ -1,11 +1,15 @@
 // The threaded CloneOperator::Apply (clone/README.md "Session 8") must give
 // the single-threaded Apply's bits for any thread count, with every kernel,
 // and stay correct when several threads call it at once.
+#include "exclone/clone/clone_job.h"
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/animation.h"
+#include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/geometry.h"
 #include "exclone/synth/procedural_head.h"
 #include "test_heads.h"
+#include "test_support.h"
 
 #include <cmath>
 #include <cstring>
@@ -241,6 +245,77 @@ TEST(ThreadedApply, AnimationAndMotionDoNotDependOnThreads) {
   const Vertices a = op.ApplyMotion(motion);
   const Vertices b = op.ApplyMotion(motion, true, 2);
   EXPECT_TRUE(a == b);
+}
+
+// The streamed PC2 job writes the file the in-memory path writes, whatever
+// the block size (1 frame, 3 frames: 7 is not a multiple, the whole take)
+// and the threads; each frame is the target neutral plus ApplyMotion of the
+// frame's motion. A cancel or a wrong vertex count leaves no file.
+TEST(ThreadedApply, StreamedPc2EqualsTheInMemoryAnimation) {
+  const CloneOperator& op =
+      BuiltInOperator(MotionInterpolation::kGradientCorrected);
+  const int ns = op.num_source_vertices(), nt = op.num_target_vertices();
+  Animation source;
+  source.frame_rate = 60;
+  source.start_frame = 3;
+  source.frames.resize(7, 3 * ns);
+  for (int f = 0; f < source.num_frames(); ++f) {
+    const std::vector<float> m = RandomMotion(ns, 50 + f);
+    for (int i = 0; i < source.frames.cols(); ++i) {
+      source.frames(f, i) = op.source_neutral().data()[i] + m[i];
+    }
+  }
+  const auto dir = test::CreateTestDir();
+  WritePc2(dir / "in.pc2", source);
+  WritePc2(dir / "memory.pc2", op.ApplyAnimation(ReadPc2(dir / "in.pc2", 60)));
+  const std::string expected = ReadFileToString(dir / "memory.pc2");
+  const std::size_t frame_bytes = sizeof(float) * 3 * std::size_t(ns + nt);
+  for (const auto& [frames, threads] :
+       {std::pair{1, 1}, std::pair{3, 2}, std::pair{3, 0}, std::pair{100, 2}}) {
+    const auto out = dir / ("streamed_" + std::to_string(frames) + "_" +
+                            std::to_string(threads) + ".pc2");
+    std::vector<std::size_t> done;
+    const StreamedAnimation r = ClonePc2Animation(
+        op, dir / "in.pc2", out, 60, threads,
+        [&](const Progress& p) {
+          done.push_back(p.done);
+          EXPECT_EQ(p.total, 7u);
+          return true;
+        },
+        frames * frame_bytes);
+    EXPECT_EQ(r.num_frames, 7);
+    EXPECT_EQ(r.block_frames, std::min(frames, 7));
+    EXPECT_EQ(r.frame_rate, 60.0);
+    EXPECT_EQ(done.back(), 7u);
+    EXPECT_EQ(done.size(), std::size_t((7 + r.block_frames - 1) / r.block_frames));
+    EXPECT_TRUE(ReadFileToString(out) == expected) << out;
+  }
+  // Independent of ApplyAnimation: frame f = t0 + ApplyMotion(frame − s0).
+  const Animation streamed = ReadPc2(dir / "streamed_3_2.pc2");
+  for (int f : {0, 4, 6}) {
+    Vertices motion(ns, 3);
+    Eigen::Map<Eigen::VectorXd>(motion.data(), motion.size()) =
+        source.frames.row(f).transpose().cast<double>() -
+        Eigen::Map<const Eigen::VectorXd>(op.source_neutral().data(), 3 * ns);
+    const Vertices expected_frame = op.target_neutral() + op.ApplyMotion(motion);
+    EXPECT_LT((streamed.Frame(f) - expected_frame).cwiseAbs().maxCoeff(), 1e-5) << f;
+  }
+  // Cancelled after the first block: InvalidInputError, no file.
+  EXPECT_THROW(ClonePc2Animation(op, dir / "in.pc2", dir / "cancelled.pc2", 60, 1,
+                                 [](const Progress&) { return false; }, frame_bytes),
+               InvalidInputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "cancelled.pc2"));
+  // The target's animation is not the source's: the error names the file.
+  try {
+    ClonePc2Animation(op, dir / "memory.pc2", dir / "wrong.pc2");
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("memory.pc2"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "wrong.pc2"));
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 6);  // in, memory, 4 streamed: no temporary file left
 }
 
 }  // namespace

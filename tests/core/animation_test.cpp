@@ -5,6 +5,7 @@
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -223,6 +224,125 @@ std::vector<std::vector<int>> Polygons(const MeshTopology& t) {
     polys.emplace_back(r.begin(), r.end());
   }
   return polys;
+}
+
+// Nothing but `names` in the folder (no temporary file left behind).
+void ExpectOnlyFiles(const fs::path& dir, std::vector<std::string> names) {
+  std::vector<std::string> found;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    found.push_back(e.path().filename().string());
+  }
+  std::sort(found.begin(), found.end());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(found, names);
+}
+
+// The streaming reader gives ReadPc2's frames in any block sizes, and the
+// streaming writer's file is WritePc2's byte for byte.
+TEST(Pc2Stream, BlocksReadAndWriteTheWholeFilesBytes) {
+  const fs::path dir = CreateTestDir();
+  const Animation a = RandomAnimation(7, 5);
+  WritePc2(dir / "whole.pc2", a);
+  Pc2Reader reader(dir / "whole.pc2", 24.0);
+  EXPECT_EQ(reader.num_frames(), 7);
+  EXPECT_EQ(reader.num_vertices(), 5);
+  EXPECT_EQ(reader.start_frame(), 12.0);
+  EXPECT_EQ(reader.frame_rate(), 24.0);
+  Pc2Writer writer(dir / "blocks.pc2", 5, 7, 12.0);
+  std::vector<float> block(3 * 15 * 3);
+  for (int count : {3, 1, 0, 3}) {
+    const int first = reader.next_frame();
+    reader.Read(count, block.data());
+    for (int f = 0; f < count; ++f) {
+      for (int c = 0; c < 15; ++c) {
+        ASSERT_EQ(block[f * 15 + c], a.frames(first + f, c)) << first + f;
+      }
+    }
+    writer.Write(count, block.data());
+  }
+  EXPECT_EQ(reader.next_frame(), 7);
+  EXPECT_THROW(reader.Read(1, block.data()), InvalidInputError);
+  EXPECT_EQ(writer.frames_written(), 7);
+  EXPECT_FALSE(fs::exists(dir / "blocks.pc2"));  // not before Commit
+  writer.Commit();
+  EXPECT_EQ(ReadFileToString(dir / "blocks.pc2"), ReadFileToString(dir / "whole.pc2"));
+  ExpectOnlyFiles(dir, {"whole.pc2", "blocks.pc2"});
+}
+
+// A writer abandoned, short of frames, or handed a NaN leaves no file.
+TEST(Pc2Stream, UnfinishedOrBadWritesLeaveNoFile) {
+  const fs::path dir = CreateTestDir();
+  std::vector<float> frame(6, 1.0f);
+  {
+    Pc2Writer abandoned(dir / "a.pc2", 2, 3);
+    abandoned.Write(1, frame.data());
+  }
+  {
+    Pc2Writer short_of_frames(dir / "b.pc2", 2, 3);
+    const std::vector<float> two_frames(12, 2.0f);
+    short_of_frames.Write(2, two_frames.data());
+    try {
+      short_of_frames.Commit();
+      ADD_FAILURE() << "no error";
+    } catch (const InvalidInputError& e) {
+      EXPECT_NE(std::string(e.what()).find("2 of 3 frames"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(short_of_frames.Write(2, two_frames.data()),
+                 InvalidInputError);  // beyond the 3 frames
+  }
+  {
+    Pc2Writer with_nan(dir / "c.pc2", 2, 1);
+    frame[4] = std::numeric_limits<float>::quiet_NaN();
+    try {
+      with_nan.Write(1, frame.data());
+      ADD_FAILURE() << "no error";
+    } catch (const InvalidInputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("c.pc2"), std::string::npos) << what;
+      EXPECT_NE(what.find("point 1"), std::string::npos) << what;
+    }
+    EXPECT_EQ(with_nan.frames_written(), 0);
+  }
+  EXPECT_THROW(Pc2Writer(dir / "d.pc2", -1, 2), InvalidInputError);
+  EXPECT_THROW(Pc2Writer(dir / "e.pc2", 2, 2, std::nan("")), InvalidInputError);
+  ExpectOnlyFiles(dir, {});
+}
+
+// A NaN in a later block is found there, with the same offset ReadPc2 names.
+TEST(Pc2Stream, ReaderNamesTheOffsetOfANonFiniteValueInALaterBlock) {
+  const fs::path dir = CreateTestDir();
+  std::string data = Pc2Header(1, 0.0f, 1.0f, 3);
+  for (float v : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f, 7.f, std::numeric_limits<float>::infinity(), 9.f}) {
+    data += Bytes(v);
+  }
+  WriteBytes(dir / "n.pc2", data);
+  Pc2Reader reader(dir / "n.pc2");
+  std::vector<float> block(6);
+  reader.Read(2, block.data());
+  EXPECT_EQ(block[5], 6.f);
+  // Byte 32 + 4·7 = 60: sample 2, point 0.
+  ExpectIoError([&] { reader.Read(1, block.data()); },
+                {"n.pc2", "byte 60", "sample 2", "point 0"});
+  ExpectIoError([&] { ReadPc2(dir / "n.pc2"); }, {"byte 60", "sample 2"});
+}
+
+TEST(AtomicFileWriter, PublishesOnlyOnCommit) {
+  const fs::path dir = CreateTestDir();
+  {
+    AtomicFileWriter w(dir / "sub" / "x.txt", false);
+    w.stream() << "partial";
+  }
+  EXPECT_FALSE(fs::exists(dir / "sub" / "x.txt"));
+  ExpectOnlyFiles(dir / "sub", {});
+  WriteBytes(dir / "sub" / "x.txt", "old");
+  {
+    AtomicFileWriter w(dir / "sub" / "x.txt", false);
+    w.stream() << "new";
+    EXPECT_EQ(ReadFileToString(dir / "sub" / "x.txt"), "old");  // untouched until Commit
+    w.Commit();
+  }
+  EXPECT_EQ(ReadFileToString(dir / "sub" / "x.txt"), "new");
+  ExpectOnlyFiles(dir / "sub", {"x.txt"});
 }
 
 TEST(ObjSequence, WritesOneFilePerFrameWithTheTopology) {

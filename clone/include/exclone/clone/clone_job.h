@@ -4,6 +4,7 @@
 // arguments and calls these (STYLE.md §14).
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -62,6 +63,33 @@ struct CloneJobResult {
 /// \throws InvalidInputError / IoError naming the file or the option.
 CloneJobResult RunCloneJob(const CloneJobOptions& options,
                            const ProgressCallback& progress = {});
+
+/// How ClonePc2Animation went.
+struct StreamedAnimation {
+  int num_frames = 0;     ///< frames cloned and written
+  int block_frames = 0;   ///< frames held in memory at a time
+  double frame_rate = 0;  ///< of the input (PC2 sample rate applied)
+};
+
+/// Clones the PC2 animation of absolute source positions at `in` into a PC2
+/// of absolute target positions at `out`, a block of frames at a time, so
+/// that memory holds one block (about `block_bytes` of source and target
+/// frames together, at least one frame) instead of the whole take: the
+/// output file equals WritePc2(out, op.ApplyAnimation(ReadPc2(in))) byte
+/// for byte. `out` appears only when every frame was written (atomically);
+/// a failure or a cancel (progress returning false: InvalidInputError
+/// "cancelled") leaves no file there.
+/// \param num_threads as ApplyAnimation's.
+/// \throws IoError naming `in` (malformed, short, non-finite) or `out`;
+///         InvalidInputError if the vertex count is not the operator's
+///         source count (naming `in`).
+StreamedAnimation ClonePc2Animation(const CloneOperator& op,
+                                    const std::filesystem::path& in,
+                                    const std::filesystem::path& out,
+                                    double frame_rate = 30.0,
+                                    int num_threads = 0,
+                                    const ProgressCallback& progress = {},
+                                    std::size_t block_bytes = std::size_t(64) << 20);
 
 struct EvaluateJobOptions {
   std::filesystem::path result;     ///< folder of result OBJs

@@ -407,6 +407,17 @@ class CloneOperator {
   /// \throws InvalidInputError if the vertex count differs or
   ///         num_threads < 0.
   Animation ApplyAnimation(const Animation& source, int num_threads = 1) const;
+  /// ApplyAnimation on a block of frames held by the caller, for takes
+  /// streamed through memory a block at a time (ClonePc2Animation):
+  /// `source_frames` is num_frames × (3·#V_source) floats of absolute
+  /// source positions (row f = x0 y0 z0 x1 … of frame f), `target_frames`
+  /// receives num_frames × (3·#V_target) floats of absolute target
+  /// positions. Each frame's result is bit for bit what ApplyAnimation gives
+  /// it, whatever the block boundaries and num_threads (as there).
+  /// \pre the arrays do not overlap.
+  /// \throws InvalidInputError if num_frames < 0 or num_threads < 0.
+  void ApplyFrames(const float* source_frames, int num_frames,
+                   float* target_frames, int num_threads = 1) const;
 
   /// Saves to a binary file (atomically): magic "EXCLONEOP1" (or
   /// "EXCLONEOP2" when the operator has a factored gradient-corrected form),

@@ -6,11 +6,14 @@
 #pragma once
 
 #include <filesystem>
+#include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "exclone/core/atomic_file.h"
 #include "exclone/core/mesh_topology.h"
 
 namespace exclone {
@@ -51,6 +54,69 @@ Animation ReadPc2(const std::filesystem::path& path, double frame_rate = 30.0);
 /// \throws InvalidInputError if frames has a column count that is not a
 ///         multiple of 3 or a non-finite value.
 void WritePc2(const std::filesystem::path& path, const Animation& animation);
+
+/// A PC2 file read a few frames at a time, for takes too long to hold in
+/// memory. The header is checked as ReadPc2 checks it (the counts must
+/// describe the file's size exactly) when the reader is made.
+class Pc2Reader {
+ public:
+  /// \param frame_rate as for ReadPc2.
+  /// \throws IoError naming the file (as ReadPc2); InvalidInputError if
+  ///         frame_rate is not positive.
+  explicit Pc2Reader(const std::filesystem::path& path,
+                     double frame_rate = 30.0);
+
+  int num_frames() const { return num_frames_; }
+  int num_vertices() const { return num_vertices_; }
+  double frame_rate() const { return frame_rate_; }
+  double start_frame() const { return start_frame_; }
+  /// The number of frames read so far (the next one to read).
+  int next_frame() const { return next_frame_; }
+
+  /// Reads the next `count` frames into `out`, count × (3·#V) floats, row
+  /// f = x0 y0 z0 x1 … of frame next_frame() + f.
+  /// \pre 0 ≤ count ≤ num_frames() − next_frame() (else InvalidInputError)
+  /// \throws IoError naming the file on a short read or a non-finite
+  ///         coordinate (with its byte offset, sample and point).
+  void Read(int count, float* out);
+
+ private:
+  std::string name_;
+  std::ifstream in_;
+  int num_frames_ = 0, num_vertices_ = 0, next_frame_ = 0;
+  double frame_rate_ = 30.0, start_frame_ = 0.0;
+};
+
+/// A PC2 file written a few frames at a time and published atomically: the
+/// file appears under its name only when Commit() succeeds after all
+/// `num_frames` frames were written (sample rate 1); a writer destroyed
+/// before that leaves no file.
+class Pc2Writer {
+ public:
+  /// \throws InvalidInputError if a count is negative or too large for
+  ///         PC2, or start_frame is not finite; IoError if the file cannot
+  ///         be created.
+  Pc2Writer(const std::filesystem::path& path, int num_vertices,
+            int num_frames, double start_frame = 0.0);
+
+  int num_frames() const { return num_frames_; }
+  int num_vertices() const { return num_vertices_; }
+  int frames_written() const { return written_; }
+
+  /// Appends `count` frames, count × (3·#V) floats.
+  /// \throws InvalidInputError (naming the file) if that would exceed
+  ///         num_frames or a value is not finite (nothing of the call is
+  ///         written then); IoError if the write fails.
+  void Write(int count, const float* frames);
+  /// \throws InvalidInputError if fewer than num_frames frames were
+  ///         written; IoError as AtomicFileWriter::Commit.
+  void Commit();
+
+ private:
+  std::filesystem::path path_;
+  std::unique_ptr<AtomicFileWriter> file_;
+  int num_vertices_ = 0, num_frames_ = 0, written_ = 0;
+};
 
 /// Writes frame f of the animation as <folder>/<prefix><f, 4 digits>.obj
 /// with the given topology's faces (none if it is empty), each atomically,
