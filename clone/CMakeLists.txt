@@ -15,6 +15,7 @@ exclone_add_library(NAME clone
     src/worker_pool.cpp
     src/clone_operator.cpp
     src/evaluate.cpp
+    src/face_region.cpp
     src/landmark_search.cpp
     src/orientation.cpp
     src/clone_job.cpp

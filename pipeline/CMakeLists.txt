@@ -7,6 +7,7 @@
 set(srcs
   src/batch.cpp
   src/contact_sheet.cpp
+  src/face_binding.cpp
   src/inputs.cpp
   src/run.cpp
   src/stages.cpp

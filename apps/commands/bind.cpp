@@ -13,6 +13,7 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
+#include "exclone/pipeline/face_binding.h"
 #include "exclone/solve/binding.h"
 
 namespace exclone::cli {
@@ -26,6 +27,11 @@ struct BindCommandOptions {
   int neutral_frame = -1;     ///< < 0: automatic
   std::vector<std::string> rigid;
   int first_vertex = -1, last_vertex = -1;  ///< bind to this range only
+  /// Without a range or hints: bind also within the face region the
+  /// landmark search finds and keep the closer fit (pipeline/face_binding.h);
+  /// false: the whole mesh only.
+  bool face_region = true;
+  std::string up, forward;  ///< the source mesh's axes, for that search
 };
 
 /// Runs `exclone bind`; returns the exit code. Throws exclone errors.
@@ -49,7 +55,17 @@ int RunBindImpl(const BindCommandOptions& o) {
     }
     for (int v = first; v <= last; ++v) bo.allowed_vertices.push_back(v);
   }
-  const solve::BindingResult r = solve::BindMarkers(rec.sequence, source, bo);
+  // Also within the face region the landmark search finds, the closer fit
+  // kept (a bust otherwise binds wherever the marker cloud's principal axes
+  // fit best: Demosthenes upside down on its neck).
+  pipeline::FaceBindingOptions fo;
+  fo.binding = bo;
+  fo.face_region = o.face_region;
+  fo.region.landmarks.up = o.up;
+  fo.region.landmarks.forward = o.forward;
+  const pipeline::FaceBindingResult fb = pipeline::BindToFace(rec.sequence, source, fo);
+  if (!fb.report.empty()) std::cout << fb.report << "\n";
+  const solve::BindingResult& r = fb.binding;
   solve::WriteMarkerMap(o.out, r.map);
 
   std::cout << "neutral frame " << r.neutral_frame << ", rigid markers "
@@ -117,7 +133,21 @@ int RunBind(int argc, char** argv) {
   app.add_option("--last-vertex", o.last_vertex,
                  "... to this, inclusive (e.g. --last-vertex 9408: ICT's face)")
       ->check(CLI::NonNegativeNumber);
+  bool whole_mesh = false;
+  app.add_flag("--whole-mesh", whole_mesh,
+               "without a vertex range or hints, bind on the whole mesh only (default: also "
+               "within the face region around the nose tip that the landmark search finds, "
+               "keeping the fit whose markers lie closer to the surface, so that a bust binds "
+               "on its face)");
+  const std::vector<std::string> axes = {"x", "-x", "+x", "y", "-y", "+y", "z", "-z", "+z"};
+  app.add_option("--up", o.up,
+                 "the source mesh's up axis for the face-region search, if it is not +y")
+      ->check(CLI::IsMember(axes));
+  app.add_option("--forward", o.forward,
+                 "the axis the source face looks along, if it is not +z")
+      ->check(CLI::IsMember(axes));
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
+  o.face_region = !whole_mesh;
   return RunBindImpl(o);
 }
 

@@ -15,6 +15,7 @@
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
+#include "exclone/pipeline/face_binding.h"
 #include "exclone/interchange/gltf_export.h"
 #include "clock.h"
 
@@ -180,8 +181,13 @@ SolvedRecording SolveRecording(const RecordingInput& recording,
     // completed by solve::SolveTake, which fits it on its neutral frame and
     // says so in the solution's warnings.
   } else {
-    const solve::BindingResult b =
-        solve::BindMarkers(recording.sequence, source.mesh, options.binding);
+    // On the whole mesh and within the face region the landmark search
+    // finds (a bust binds on its face), the closer fit kept.
+    FaceBindingOptions fo;
+    fo.binding = options.binding;
+    fo.face_region = options.bind_to_face_region;
+    const FaceBindingResult fb = BindToFace(recording.sequence, source.mesh, fo);
+    const solve::BindingResult& b = fb.binding;
     map = b.map;
     out.bound = true;
     json j;
@@ -196,6 +202,7 @@ SolvedRecording SolveRecording(const RecordingInput& recording,
     j["icp_rms_mm"] = b.icp_rms_mm;
     j["num_far"] = b.num_far;
     j["warnings"] = b.warnings;
+    j["face_region"] = fb.report;
     for (const auto& m : b.markers) {
       j["markers"].push_back({{"label", m.label},
                               {"role", solve::ToString(m.role)},

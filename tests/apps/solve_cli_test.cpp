@@ -144,6 +144,39 @@ TEST(SolveCommand, BlendshapesOfAnotherMeshAreRejected) {
   EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
 }
 
+// Correlation of the face markers' bound height on a +Y-up mesh with their
+// height in a Z-up capture at the map's neutral frame: ≈ 1 upright, < 0
+// upside down.
+double HeightCorrelation(const MarkerSequence& take, const solve::MarkerMap& map,
+                         const Mesh& mesh) {
+  const int nf = map.neutral_frame.value_or(0);
+  std::vector<double> z, y;
+  for (const solve::MarkerMapEntry& e : map.markers) {
+    if (!solve::DrivesFace(e.role)) continue;
+    const auto id = take.FindMarker(e.label);
+    if (!id.has_value() || !take.IsValid(nf, *id)) continue;
+    z.push_back(take.Position(nf, *id).z());
+    y.push_back(e.binding.Position(mesh.topology, mesh.positions).y());
+  }
+  if (z.size() < 20u) {
+    ADD_FAILURE() << "only " << z.size() << " face markers at the neutral frame";
+    return 0;
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  const double mz = mean(z), my = mean(y);
+  double szy = 0, szz = 0, syy = 0;
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    szy += (z[k] - mz) * (y[k] - my);
+    szz += (z[k] - mz) * (z[k] - mz);
+    syy += (y[k] - my) * (y[k] - my);
+  }
+  return szy / std::sqrt(szz * syy);
+}
+
 // Facial-Sing (a real take, Z up, the head band highest and the chin
 // markers lowest) bound onto the whole ICT mesh (+Y up, no vertex range):
 // the face comes out upright, and the same take turned by an oblique
@@ -180,10 +213,9 @@ TEST(BindCli, FacialSingBindsUprightWhateverTheCaptureFrame) {
   const solve::MarkerMap b = solve::ReadMarkerMap(dir / "b.json");
   EXPECT_EQ(a.capture_mm_per_unit, 1.0);
   EXPECT_EQ(b.capture_mm_per_unit, 1000.0);
-  const int nf = a.neutral_frame.value_or(0);
   // Upright: the bound points' height on the mesh (y) follows the markers'
   // height in the capture (z) at the neutral frame.
-  std::vector<double> z, y;
+  EXPECT_GT(HeightCorrelation(take, a, mesh), 0.95);
   double worst = 0;
   for (const solve::MarkerMapEntry& e : a.markers) {
     if (!solve::DrivesFace(e.role)) continue;
@@ -192,28 +224,33 @@ TEST(BindCli, FacialSingBindsUprightWhateverTheCaptureFrame) {
     const Vec3 pa = e.binding.Position(mesh.topology, mesh.positions);
     const Vec3 pb = b.markers[jb].binding.Position(mesh.topology, mesh.positions);
     worst = std::max(worst, (pa - pb).norm());
-    const auto id = take.FindMarker(e.label);
-    ASSERT_TRUE(id.has_value()) << e.label;
-    if (!take.IsValid(nf, *id)) continue;
-    z.push_back(take.Position(nf, *id).z());
-    y.push_back(pa.y());
   }
-  ASSERT_GE(z.size(), 20u);
-  const auto mean = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return s / static_cast<double>(v.size());
-  };
-  const double mz = mean(z), my = mean(y);
-  double szy = 0, szz = 0, syy = 0;
-  for (std::size_t k = 0; k < z.size(); ++k) {
-    szy += (z[k] - mz) * (y[k] - my);
-    szz += (z[k] - mz) * (z[k] - mz);
-    syy += (y[k] - my) * (y[k] - my);
-  }
-  EXPECT_GT(szy / std::sqrt(szz * syy), 0.95);
   // The same surface points, to 0.1 mm (mesh in cm).
   EXPECT_LT(worst, 0.01);
+}
+
+// Demosthenes, a bearded bust (the head is the top third of the mesh):
+// bound on the whole mesh the take landed upside down on the lower face and
+// neck (height correlation -0.75, mean distance 5.13 mm); `exclone bind`
+// now also binds within the face region the landmark search finds and keeps
+// the closer fit, which is upright (4.68 mm). With --whole-mesh (the old
+// behaviour) this test's correlation check fails.
+TEST(BindCli, FacialSingBindsUprightOnTheFaceOfABust) {
+  EXCLONE_REQUIRE_SHARED_DATA();
+  const auto c3d = test::SharedData("mocap/c3d/c3dorg_sample29/Facial-Sing.c3d");
+  const auto bust = test::SharedData("faces/demosthenes/demosthenes-low-res.obj");
+  if (!std::filesystem::exists(c3d) || !std::filesystem::exists(bust)) {
+    GTEST_SKIP() << "Facial-Sing.c3d or the Demosthenes bust not in the shared data";
+  }
+  const auto dir = test::CreateTestDir();
+  ::testing::internal::CaptureStdout();
+  ASSERT_EQ(RunCommand("bind", {"--recording", c3d.string(), "--source", bust.string(),
+                                "--out", (dir / "map.json").string()}), 0);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  EXPECT_NE(out.find("kept the region's"), std::string::npos) << out;
+  const Mesh mesh = ReadMesh(bust);
+  const solve::MarkerMap map = solve::ReadMarkerMap(dir / "map.json");
+  EXPECT_GT(HeightCorrelation(capture::ReadRecording(c3d).sequence, map, mesh), 0.95);
 }
 
 }  // namespace

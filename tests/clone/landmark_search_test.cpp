@@ -5,6 +5,7 @@
 #include "exclone/clone/landmark_search.h"
 
 #include "exclone/clone/clone_job.h"
+#include "exclone/clone/face_region.h"
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/orientation.h"
 #include "exclone/core/errors.h"
@@ -717,6 +718,85 @@ TEST(LandmarkSearchDebug, DumpWalks) {
     std::cout << "\n";
   }
   std::cout << r.BriefReport();
+}
+
+// The face region (face_region.h) of the built-in head holds its face
+// landmarks and not the back of the head; a slab hung under the chin (a
+// bust's chest, not reaching forward of the nose) stays outside it.
+TEST(FaceRegion, HoldsTheFaceAndLeavesTheChestOut) {
+  const synth::SynthHead head = synth::MakeHead();
+  Mesh bust = head.mesh;
+  // The chest: a 30 × 10 cm slab 25 cm below the head centre, in front
+  // of the neck but behind the nose.
+  const double zmax = head.mesh.positions.col(2).maxCoeff();
+  const int n0 = bust.num_vertices();
+  const int grid = 12;
+  Vertices p(n0 + grid * grid, 3);
+  p.topRows(n0) = head.mesh.positions;
+  for (int i = 0; i < grid; ++i) {
+    for (int j = 0; j < grid; ++j) {
+      p.row(n0 + i * grid + j) =
+          Vec3(-15 + 30.0 * i / (grid - 1), -25 - 10.0 * j / (grid - 1), zmax - 4).transpose();
+    }
+  }
+  Triangles t(head.mesh.topology.num_triangles() + 2 * (grid - 1) * (grid - 1), 3);
+  t.topRows(head.mesh.topology.num_triangles()) = head.mesh.topology.triangles();
+  int k = head.mesh.topology.num_triangles();
+  for (int i = 0; i + 1 < grid; ++i) {
+    for (int j = 0; j + 1 < grid; ++j) {
+      const int a = n0 + i * grid + j, b = a + grid, c = a + 1, d = b + 1;
+      t.row(k++) << a, b, c;  // normals toward +Z
+      t.row(k++) << c, b, d;
+    }
+  }
+  bust.positions = p;
+  bust.topology = MeshTopology::FromTriangles(p.rows(), t);
+  for (const Mesh* mesh : std::vector<const Mesh*>{&head.mesh, &bust}) {
+    const FaceRegion r = FindFaceRegion(*mesh);
+    ASSERT_TRUE(r.found) << r.report;
+    EXPECT_TRUE(std::is_sorted(r.vertices.begin(), r.vertices.end()));
+    std::vector<char> in(mesh->num_vertices(), 0);
+    for (int v : r.vertices) in[v] = 1;
+    for (const synth::SynthLandmark& l : head.landmarks) {
+      if (l.name == "head_top" || l.name.rfind("side_", 0) == 0) continue;
+      EXPECT_TRUE(in[l.vertex.value()]) << l.name << " outside the region: " << r.report;
+    }
+    int back = 0;
+    for (int v = 0; v < head.mesh.num_vertices(); ++v) {
+      if (head.mesh.positions(v, 2) < head.mesh.positions.col(2).minCoeff() + 1) {
+        ++back;
+        EXPECT_FALSE(in[v]) << "back of the head vertex " << v;
+      }
+    }
+    EXPECT_GT(back, 0);
+    for (int v = n0; v < mesh->num_vertices(); ++v) EXPECT_FALSE(in[v]) << "chest vertex " << v;
+  }
+}
+
+// A Z-up export: refused without axes (found = false, the report says why,
+// nothing thrown); with --up z --forward -y the same region as upright.
+TEST(FaceRegion, NamedAxesFindTheRegionOfATurnedMesh) {
+  const synth::SynthHead head = synth::MakeHead();
+  Mesh turned = head.mesh;
+  const Mat3 R = RotationFromAxisNames("z", "-y").transpose();  // upright → Z up
+  turned.positions = (head.mesh.positions * R.transpose()).eval();
+  const FaceRegion upright = FindFaceRegion(head.mesh);
+  const FaceRegion refused = FindFaceRegion(turned);
+  EXPECT_FALSE(refused.found);
+  EXPECT_NE(refused.report.find("refused"), std::string::npos) << refused.report;
+  FaceRegionOptions o;
+  o.landmarks.up = "z";
+  o.landmarks.forward = "-y";
+  const FaceRegion named = FindFaceRegion(turned, o);
+  ASSERT_TRUE(named.found) << named.report;
+  EXPECT_NEAR(named.radius, upright.radius, 1e-9 * upright.radius);
+  EXPECT_EQ(named.vertices, upright.vertices);
+  EXPECT_THROW(FindFaceRegion(head.mesh, [] {
+                 FaceRegionOptions bad;
+                 bad.radius_per_nose_to_head_top = 0;
+                 return bad;
+               }()),
+               InvalidInputError);
 }
 
 }  // namespace

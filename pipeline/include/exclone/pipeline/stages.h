@@ -31,6 +31,9 @@ namespace exclone::pipeline {
 
 struct PipelineOptions {
   solve::BindingOptions binding;  ///< used when a recording has no map
+  /// Bind also within the face region the landmark search finds and keep
+  /// the closer fit (face_binding.h); false: the whole mesh only.
+  bool bind_to_face_region = true;
   /// The per-frame fit (single-threaded, deterministic). `progress` is
   /// ignored: pass a callback to SolveRecording instead.
   solve::SolveTakeOptions solve;
