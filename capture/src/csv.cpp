@@ -1,5 +1,5 @@
-// CSV marker tables: header-driven reader (one-row `<label>_x` headers and
-// Vicon-style two-row headers) and our own writer.
+// CSV marker tables: header-driven reader (one-row `<label>_x` headers,
+// Vicon-style two-row headers, OptiTrack Motive exports) and our own writer.
 #include "exclone/capture/csv.h"
 
 #include "exclone/core/atomic_file.h"
@@ -83,13 +83,21 @@ bool IsFrameName(const std::string& s) {
 bool IsTimeName(const std::string& s) {
   const std::string l = Lower(s);
   return l == "time" || l == "time (s)" || l == "time(s)" || l == "t" ||
-         l == "seconds" || l == "time_s";
+         l == "seconds" || l == "time_s" || l == "time (seconds)";
 }
 
+// The most frequent of ',', ';' and tab outside double quotes (a quoted
+// label may hold the others).
 char DetectSeparator(std::string_view line) {
-  const std::size_t commas = std::count(line.begin(), line.end(), ',');
-  const std::size_t semis = std::count(line.begin(), line.end(), ';');
-  const std::size_t tabs = std::count(line.begin(), line.end(), '\t');
+  std::size_t commas = 0, semis = 0, tabs = 0;
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') quoted = !quoted;
+    if (quoted) continue;
+    commas += c == ',';
+    semis += c == ';';
+    tabs += c == '\t';
+  }
   if (semis > commas && semis >= tabs) return ';';
   if (tabs > commas && tabs > semis) return '\t';
   return ',';
@@ -106,6 +114,120 @@ std::vector<std::string> TrimmedFields(std::string_view line, char sep) {
 double SnapRate(double r) {
   const double s = std::round(r * 1e6) / 1e6;
   return std::abs(s - r) <= 1e-9 * std::abs(r) ? s : r;
+}
+
+// OptiTrack Motive's CSV export (format versions 1.1x–1.25):
+//   Format Version,1.23,Take Name,…,Export Frame Rate,120.000000,…,Length Units,Millimeters,…
+//   <blank>
+//   [,]Type,…,Marker,Marker,Marker,Rigid Body,…     (the row names "Type",
+//   [,]Name,…,Face:Chin,Face:Chin,Face:Chin,…        "Name", "ID", "Parent"
+//   [,]ID,…                                           in column 0 or 1, or
+//   [[,]Parent,…]                                     no names: this order)
+//   ,,Position,Position,Position,Rotation,…
+//   Frame,Time (Seconds)[,TimeCode],X,Y,Z,X,Y,Z,W,…
+// Every cell lines up with the axis row. Markers are the X,Y,Z triples under
+// "Position" of type "Marker" (labelled and "Unlabeled N"); rigid-body and
+// bone pivots are not markers, and "Rigid Body Marker" / "Bone Marker"
+// columns (the solved positions of the same physical markers, often under
+// the same names) are used only when the file has no "Marker" column.
+struct MotiveHeader {
+  std::vector<MarkerColumns> markers;
+  std::vector<std::string> names;  // the axis row: Frame, Time (Seconds), X…
+  std::size_t data_begin = 0;
+  std::string units;  // "Millimeters", …
+  double rate = 0;
+  std::string version;
+};
+
+// Lines from `i` (the "Format Version" line) on; false when this is not a
+// Motive file. Throws IoError for a Motive file without its axis row.
+bool ReadMotiveHeader(const std::vector<std::string_view>& lines, std::size_t i,
+                      char sep, const std::string& name, MotiveHeader* out) {
+  const std::vector<std::string> meta = TrimmedFields(lines[i], sep);
+  if (meta.size() < 2 || Lower(meta[0]) != "format version") return false;
+  out->version = meta[1];
+  double capture_rate = 0, export_rate = 0;
+  for (std::size_t k = 0; k + 1 < meta.size(); k += 2) {
+    const std::string key = Lower(meta[k]);
+    if (key == "length units") out->units = meta[k + 1];
+    if (key == "capture frame rate") capture_rate = ParseNumber(meta[k + 1]).value_or(0);
+    if (key == "export frame rate") export_rate = ParseNumber(meta[k + 1]).value_or(0);
+  }
+  out->rate = export_rate > 0 ? export_rate : capture_rate;
+  // The header rows up to the axis row ("Frame" in column 0).
+  std::vector<std::vector<std::string>> rows;
+  std::size_t axis_line = std::string::npos;
+  for (std::size_t r = i + 1; r < lines.size() && rows.size() <= 8; ++r) {
+    if (Trim(lines[r]).empty()) continue;
+    std::vector<std::string> f = TrimmedFields(lines[r], sep);
+    if (!f.empty() && IsFrameName(f[0])) {
+      axis_line = r;
+      out->names = std::move(f);
+      break;
+    }
+    rows.push_back(std::move(f));
+  }
+  if (axis_line == std::string::npos || rows.empty()) {
+    Fail(name, i + 1,
+         "OptiTrack Motive CSV (format version " + out->version +
+             ") without its 'Frame,Time,X,Y,Z…' axis row within 8 rows of the header");
+  }
+  out->data_begin = axis_line + 1;
+  // Which row is which: by the name in column 0 or 1, else by order.
+  const std::vector<std::string>* type = nullptr;
+  const std::vector<std::string>* label = nullptr;
+  const std::vector<std::string>& component = rows.back();
+  auto row_name = [](const std::vector<std::string>& f) {
+    for (std::size_t c = 0; c < 2 && c < f.size(); ++c) {
+      const std::string l = Lower(f[c]);
+      if (l == "type" || l == "name" || l == "id" || l == "parent") return l;
+    }
+    return std::string();
+  };
+  bool named = false;
+  for (const auto& f : rows) {
+    const std::string n = row_name(f);
+    if (n == "type") type = &f;
+    if (n == "name") label = &f;
+    named = named || !n.empty();
+  }
+  if (!named && rows.size() >= 3) {
+    type = &rows[0];
+    label = &rows[1];
+  }
+  auto carried = [](const std::vector<std::string>* f, std::size_t j) {
+    // Some exports name a triple in its first column only.
+    if (!f || f->empty()) return std::string();
+    for (std::size_t c = std::min(j, f->size() - 1) + 1; c-- > 0;) {
+      if (!(*f)[c].empty()) return (*f)[c];
+    }
+    return std::string();
+  };
+  const std::vector<std::string>& axes = out->names;
+  for (int pass = 0; pass < 2 && out->markers.empty(); ++pass) {
+    for (std::size_t j = 2; j + 2 < axes.size(); ++j) {
+      if (!(Lower(axes[j]) == "x" && Lower(axes[j + 1]) == "y" && Lower(axes[j + 2]) == "z"))
+        continue;
+      if (j >= component.size() || Lower(component[j]) != "position") continue;
+      const std::string t = Lower(carried(type, j));
+      const bool marker = !type || t == "marker";
+      const bool solved_marker = t == "rigid body marker" || t == "bone marker";
+      if (pass == 0 ? marker : solved_marker) {
+        std::string l = label && j < label->size() && !(*label)[j].empty()
+                            ? (*label)[j] : carried(label, j);
+        if (l.empty()) l = "marker" + std::to_string(out->markers.size() + 1);
+        out->markers.push_back({l, j});
+        j += 2;
+      }
+    }
+  }
+  if (out->markers.empty()) {
+    Fail(name, axis_line + 1,
+         "OptiTrack Motive CSV (format version " + out->version +
+             ") with no marker position columns (only rigid bodies, bones or "
+             "rotations); export it with markers");
+  }
+  return true;
 }
 
 }  // namespace
@@ -143,13 +265,30 @@ MarkerSequence ParseCsv(std::string_view text,
   };
   skip_blank();
   if (i >= lines.size()) Fail(name, 1, "empty file");
-  // Vicon Nexus export: "Trajectories", then the frame rate.
+  // Vicon Nexus export: "Trajectories", then the frame rate; a "Devices"
+  // section (analog data) may come first, and "Model Outputs", "Segments"
+  // or "Joints" sections after it, each ended by a blank line.
   double file_rate = 0.0;
+  bool nexus_sections = false;
   {
     const char sep0 =
         options.separator ? options.separator : DetectSeparator(lines[i]);
-    const std::vector<std::string> f = TrimmedFields(lines[i], sep0);
+    std::vector<std::string> f = TrimmedFields(lines[i], sep0);
+    if (!f.empty() && Lower(f[0]) == "devices") {
+      const std::size_t devices_line = i;
+      while (i < lines.size()) {
+        f = TrimmedFields(lines[i], sep0);
+        if (!f.empty() && Lower(f[0]) == "trajectories") break;
+        ++i;
+      }
+      if (i >= lines.size()) {
+        Fail(name, devices_line + 1,
+             "Vicon Nexus export with a Devices section but no Trajectories "
+             "section (no marker data)");
+      }
+    }
     if (!f.empty() && Lower(f[0]) == "trajectories") {
+      nexus_sections = true;
       ++i;
       skip_blank();
       if (i < lines.size()) {
@@ -173,6 +312,16 @@ MarkerSequence ParseCsv(std::string_view text,
   std::vector<std::string> names = header;  // for frame/time columns
   std::size_t data_begin = i + 1;
   std::string file_units;
+  std::string layout;
+  MotiveHeader motive;
+  if (markers.empty() && ReadMotiveHeader(lines, i, sep, name, &motive)) {
+    markers = motive.markers;
+    names = motive.names;
+    data_begin = motive.data_begin;
+    file_units = motive.units;
+    file_rate = motive.rate;
+    layout = "optitrack-motive " + motive.version;
+  }
   if (markers.empty() && i + 1 < lines.size()) {
     const std::vector<std::string> comp = TrimmedFields(lines[i + 1], sep);
     markers = TwoRowMarkers(header, comp);
@@ -230,8 +379,13 @@ MarkerSequence ParseCsv(std::string_view text,
   }
 
   std::vector<std::size_t> rows;
-  for (std::size_t r = data_begin; r < lines.size(); ++r)
-    if (!Trim(lines[r]).empty()) rows.push_back(r);
+  for (std::size_t r = data_begin; r < lines.size(); ++r) {
+    if (!Trim(lines[r]).empty()) {
+      rows.push_back(r);
+    } else if (nexus_sections && !rows.empty()) {
+      break;  // the next section (Model Outputs, Segments, …) is not markers
+    }
+  }
   const int m = static_cast<int>(labels.size());
   if (static_cast<double>(rows.size()) * m >
       std::max(double(1 << 20), 2.0 * text.size())) {
@@ -324,6 +478,7 @@ MarkerSequence ParseCsv(std::string_view text,
         "CsvReadOptions::frame_rate");
   }
   seq.metadata["format"] = "csv";
+  if (!layout.empty()) seq.metadata["csv_layout"] = layout;
   seq.metadata["units"] = units;
   for (const std::string& w : local_warnings) LogWarning(w);
   if (warnings)
@@ -341,7 +496,8 @@ MarkerSequence ReadCsv(const std::filesystem::path& path,
 
 namespace {
 std::string QuoteIfNeeded(const std::string& s) {
-  if (s.find_first_of(",\"\r\n") == std::string::npos && Trim(s) == s) return s;
+  // ';' and tab too: the reader detects the separator from the header.
+  if (s.find_first_of(",;\t\"\r\n") == std::string::npos && Trim(s) == s) return s;
   std::string out = "\"";
   for (char c : s) {
     if (c == '"') out += '"';

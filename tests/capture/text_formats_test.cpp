@@ -191,6 +191,145 @@ TEST(Csv, ReadsViconTwoRowHeaderWithUnits) {
   EXPECT_NEAR(s.positions(1, 5), 3000, 1e-12);
 }
 
+// A Nexus export with a Devices section (analog) before the trajectories
+// and a Model Outputs section after them: only the trajectories are read.
+TEST(Csv, ReadsViconNexusTrajectoriesBetweenOtherSections) {
+  const std::string text =
+      "Devices\n"
+      "1000\n"
+      ",,Imported AMTI 1 - Force,,\n"
+      "Frame,Sub Frame,Fx,Fy,Fz\n"
+      ",,N,N,N\n"
+      "1,0,0.1,0.2,0.3\n"
+      "1,1,0.1,0.2,0.3\n"
+      "\n"
+      "Trajectories\n"
+      "100\n"
+      ",,Sub:LFHD,,\n"
+      "Frame,Sub Frame,X,Y,Z\n"
+      ",,mm,mm,mm\n"
+      "1,0,1,2,3\n"
+      "2,0,4,5,6\n"
+      "\n"
+      "Model Outputs\n"
+      "100\n"
+      ",,Sub:LAnkleAngles,,\n"
+      "Frame,Sub Frame,X,Y,Z\n"
+      ",,deg,deg,deg\n"
+      "1,0,10,20,30\n";
+  const MarkerSequence s = ParseCsv(text, "nexus.csv");
+  ASSERT_EQ(s.labels, (std::vector<std::string>{"Sub:LFHD"}));
+  EXPECT_EQ(s.frame_rate, 100);
+  ASSERT_EQ(s.num_frames(), 2);
+  EXPECT_EQ(s.positions(1, 2), 6);
+  try {
+    ParseCsv("Devices\n1000\n,,Force,,\nFrame,Sub Frame,Fx,Fy,Fz\n1,0,1,2,3\n",
+             "devices_only.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("no Trajectories section"), std::string::npos)
+        << e.what();
+  }
+}
+
+// OptiTrack Motive 1.23: unnamed header rows (Type, Name, ID, component),
+// a rigid body (its rotation, pivot and error columns are not markers), two
+// labelled markers and the rigid body's solved marker under a marker's name
+// (left out: it repeats the measured one), centimetres, export rate 100 of
+// a 120 Hz capture, an empty cell.
+TEST(Csv, ReadsOptiTrackMotiveExport) {
+  const std::string text =
+      "Format Version,1.23,Take Name,Take 1,Take Notes,,Capture Frame Rate,120.000000,"
+      "Export Frame Rate,100.000000,Capture Start Time,2024-05-01 10.00.00.000 AM,"
+      "Total Frames in Take,3,Total Exported Frames,3,Rotation Type,Quaternion,"
+      "Length Units,Centimeters,Coordinate Space,Global\n"
+      "\n"
+      ",,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,"
+      "Rigid Body,Marker,Marker,Marker,Marker,Marker,Marker,Rigid Body Marker,"
+      "Rigid Body Marker,Rigid Body Marker\n"
+      ",,Head,Head,Head,Head,Head,Head,Head,Head,Face:Chin,Face:Chin,Face:Chin,"
+      "Face:Brow,Face:Brow,Face:Brow,Face:Brow,Face:Brow,Face:Brow\n"
+      ",,1,1,1,1,1,1,1,1,A1,A1,A1,A2,A2,A2,1,1,1\n"
+      ",,Rotation,Rotation,Rotation,Rotation,Position,Position,Position,"
+      "Mean Marker Error,Position,Position,Position,Position,Position,Position,"
+      "Position,Position,Position\n"
+      "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,,X,Y,Z,X,Y,Z,X,Y,Z\n"
+      "0,0.000000,0,0,0,1,10,20,30,0.01,1.5,2.5,3.5,4.5,5.5,6.5,9,9,9\n"
+      "1,0.010000,0,0,0,1,10,20,30,0.01,1.6,2.6,3.6,,,,9,9,9\n"
+      "2,0.020000,0,0,0,1,10,20,30,0.01,1.7,2.7,3.7,4.7,5.7,6.7,9,9,9\n";
+  std::vector<std::string> warnings;
+  const MarkerSequence s = ParseCsv(text, "motive.csv", {}, &warnings);
+  ASSERT_EQ(s.labels, (std::vector<std::string>{"Face:Chin", "Face:Brow"}));
+  EXPECT_EQ(s.frame_rate, 100);
+  EXPECT_EQ(s.num_frames(), 3);
+  EXPECT_EQ(s.first_frame, 0);
+  EXPECT_EQ(s.metadata.at("csv_layout"), "optitrack-motive 1.23");
+  EXPECT_NEAR(s.positions(0, 0), 15, 1e-12);  // 1.5 cm
+  EXPECT_NEAR(s.positions(2, 5), 67, 1e-12);
+  EXPECT_FALSE(s.IsValid(1, MarkerId(1)));
+  EXPECT_TRUE(s.IsValid(1, MarkerId(0)));
+  EXPECT_TRUE(warnings.empty()) << warnings.front();
+}
+
+// Motive 1.25: rows named in column 1 (Type, Name, ID, Parent), a TimeCode
+// column, a bone named in its first column only, an unlabelled marker;
+// files with only rigid-body markers use those; files with no marker
+// position at all, or without the axis row, are errors naming the file.
+TEST(Csv, ReadsMotiveVariantsAndRefusesFilesWithoutMarkers) {
+  const std::string text =
+      "Format Version,1.25,Take Name,t,Capture Frame Rate,60.000000,Length Units,Meters\n"
+      "\n"
+      ",Type,,Bone,,,Marker,Marker,Marker,Marker,Marker,Marker\n"
+      ",Name,,Actor:Head,,,Actor:Nose,Actor:Nose,Actor:Nose,Unlabeled 1189,Unlabeled 1189,"
+      "Unlabeled 1189\n"
+      ",ID,,1,1,1,2,2,2,3,3,3\n"
+      ",Parent,,,,,,,,,,\n"
+      ",,,Position,Position,Position,Position,Position,Position,Position,Position,Position\n"
+      "Frame,Time (Seconds),TimeCode,X,Y,Z,X,Y,Z,X,Y,Z\n"
+      "0,0.000000,15:26:46:12.02,7,7,7,0.001,0.002,0.003,,,\n"
+      "1,0.016667,15:26:46:13.02,7,7,7,0.004,0.005,0.006,1,2,3\n";
+  const MarkerSequence s = ParseCsv(text, "m125.csv");
+  ASSERT_EQ(s.labels, (std::vector<std::string>{"Actor:Nose", "Unlabeled 1189"}));
+  EXPECT_EQ(s.frame_rate, 60);  // the capture rate: no export rate given
+  EXPECT_NEAR(s.positions(1, 2), 6, 1e-12);  // 0.006 m
+  EXPECT_FALSE(s.IsValid(0, MarkerId(1)));
+  EXPECT_NEAR(s.positions(1, 3), 1000, 1e-12);
+
+  const std::string rigid_markers_only =
+      "Format Version,1.24,Export Frame Rate,120,Length Units,Millimeters\n"
+      ",Type,Rigid Body Marker,Rigid Body Marker,Rigid Body Marker\n"
+      ",Name,Head:Marker1,Head:Marker1,Head:Marker1\n"
+      ",ID,1,1,1\n"
+      ",,Position,Position,Position\n"
+      "Frame,Time (Seconds),X,Y,Z\n"
+      "0,0,1,2,3\n";
+  const MarkerSequence r = ParseCsv(rigid_markers_only, "rbm.csv");
+  ASSERT_EQ(r.labels, (std::vector<std::string>{"Head:Marker1"}));
+  EXPECT_EQ(r.positions(0, 2), 3);
+
+  const std::string rigid_body_only =
+      "Format Version,1.23,Export Frame Rate,120\n"
+      ",,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body\n"
+      ",,Box,Box,Box,Box,Box,Box,Box\n"
+      ",,1,1,1,1,1,1,1\n"
+      ",,Rotation,Rotation,Rotation,Rotation,Position,Position,Position\n"
+      "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z\n"
+      "0,0,0,0,0,1,100,200,750\n";
+  for (const auto& [bad, needle] :
+       {std::pair{rigid_body_only, std::string("no marker position columns")},
+        std::pair{std::string("Format Version,1.23\n,,Marker,Marker,Marker\n1,2,3\n"),
+                  std::string("axis row")}}) {
+    try {
+      ParseCsv(bad, "bad.csv");
+      ADD_FAILURE() << "no error for " << needle;
+    } catch (const IoError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("bad.csv"), std::string::npos) << what;
+      EXPECT_NE(what.find(needle), std::string::npos) << what;
+    }
+  }
+}
+
 TEST(Csv, OptionsSeparatorUnitsAndMissingTokens) {
   const std::string text =
       "time|a.X|a.Y|a.Z\n"
@@ -213,8 +352,13 @@ TEST(Csv, OptionsSeparatorUnitsAndMissingTokens) {
 }
 
 TEST(Csv, OurLayoutRoundTripsExactly) {
+  // Labels holding the other separators are quoted too: the reader detects
+  // the separator from the header (found by the fuzzer: a label
+  // "A;NA;…" made the written header look semicolon-separated: 30 semicolons
+  // against 25 commas here).
   const MarkerSequence a = RandomSequence(
-      {"root-1", "with,comma", "q\"uote", "L.Sac.Wand", "x_x"}, 50, 100);
+      {"root-1", "with,comma", "q\"uote", "L.Sac.Wand", "x_x", "A;NA;NA;NA;NA;NA;NA;NA;NA;NA;NA",
+       "tab\there"}, 50, 100);
   const std::string text = EncodeCsv(a);
   EXPECT_EQ(text.substr(0, 30), "frame,time,root-1_x,root-1_y,r");
   ExpectExactlyEqual(ParseCsv(text, "mem"), a);

@@ -8,8 +8,15 @@
 //    of its three columns, then a row of X/Y/Z component names; optionally
 //    preceded by "Trajectories" and a frame-rate line and followed by a
 //    units row (mm, m...);
-//  - `Frame` (or `Frame#`) and `Time` columns are recognised; other
-//    columns are ignored;
+//  - or an OptiTrack Motive export (first line "Format Version,…": its
+//    Type / Name / ID / [Parent] / component rows and the
+//    "Frame,Time (Seconds),X,Y,Z" axis row; markers are the Position
+//    triples of type Marker, labelled or "Unlabeled N", with the rigid-body
+//    and bone markers used only when there is no Marker column; units from
+//    "Length Units", the rate from "Export Frame Rate" or "Capture Frame
+//    Rate"; metadata "csv_layout" = "optitrack-motive <version>");
+//  - `Frame` (or `Frame#`) and `Time` (or `Time (Seconds)`) columns are
+//    recognised; other columns are ignored;
 //  - cells that are empty or match `missing_tokens` (NA by default) make
 //    that marker invalid in that frame.
 // Our own layout (WriteCsv): `frame,time,<label>_x,<label>_y,<label>_z,...`,
