@@ -41,7 +41,11 @@ int RunBindImpl(const BindCommandOptions& o) {
   const Mesh source = ReadMesh(o.source);
   solve::BindingOptions bo;
   if (o.neutral_frame >= 0) bo.neutral_frame = o.neutral_frame;
-  bo.rigid_labels = o.rigid;
+  if (o.rigid.size() == 1 && o.rigid[0] == "none") {
+    bo.detect_rigid = false;  // a take already in the head frame
+  } else {
+    bo.rigid_labels = o.rigid;
+  }
   if (!o.hints.empty()) bo.hints = solve::ReadBindingHints(o.hints);
   // A range given by one end only runs from the first vertex or to the last.
   if (o.first_vertex >= 0 || o.last_vertex >= 0) {
@@ -126,7 +130,9 @@ int RunBind(int argc, char** argv) {
   app.add_option("--report", o.report, "binding report JSON to write");
   app.add_option("--neutral-frame", o.neutral_frame,
                  "neutral frame (0-based; default: least deformation)");
-  app.add_option("--rigid", o.rigid, "labels of the rigid markers (default: detected)");
+  app.add_option("--rigid", o.rigid,
+                 "labels of the rigid markers (default: detected); 'none' for a take already "
+                 "in the head frame (a head-mounted camera): no head stabilisation");
   app.add_option("--first-vertex", o.first_vertex,
                  "bind only to vertices from this (default 0 when --last-vertex is given)")
       ->check(CLI::NonNegativeNumber);

@@ -193,6 +193,11 @@ Mat3 PrincipalAxes(const Vertices& pts) {
   return E;
 }
 
+// A detected rigid set whose RMS radius is below this fraction of the face
+// markers' is reported (Facial-Sing's head band: 1.5; without it, three
+// markers around the nose: 0.3).
+constexpr double kMinRigidSpread = 0.5;
+
 double RmsRadius(const Vertices& pts) {
   const Eigen::RowVector3d c = pts.colwise().mean();
   return std::sqrt((pts.rowwise() - c).rowwise().squaredNorm().mean());
@@ -446,10 +451,12 @@ BindingResult BindMarkers(const MarkerSequence& recording, const Mesh& source,
       }
       result.rigid.push_back(*id);
     }
-  } else {
+  } else if (options.detect_rigid) {
     result.rigid = FindRigidMarkers(sequence, options.rigid_tolerance_mm);
   }
-  if (result.rigid.size() < 3) {
+  if (result.rigid.size() < 3 && !options.detect_rigid && options.rigid_labels.empty()) {
+    result.rigid.clear();  // asked for none: a take already in the head frame
+  } else if (result.rigid.size() < 3) {
     result.warnings.push_back(
         "no rigid marker set found (need 3 markers whose distances stay "
         "within " + std::to_string(options.rigid_tolerance_mm) +
@@ -522,6 +529,31 @@ BindingResult BindMarkers(const MarkerSequence& recording, const Mesh& source,
   for (std::size_t k = 0; k < rows.size(); ++k) cloud.row(k) = neutral.row(rows[k]);
 
   const double radius = RmsRadius(cloud);
+  // A detected rigid set much smaller than the face (three markers around
+  // the nose in a take without head markers) turns its small rotation
+  // errors into large motions at the face's edges.
+  if (options.rigid_labels.empty() && result.rigid.size() >= 3) {
+    Vertices rigid_cloud(result.rigid.size(), 3);
+    int k = 0;
+    for (MarkerId r : result.rigid) {
+      if (have[r.value()]) rigid_cloud.row(k++) = neutral.row(r.value());
+    }
+    const double rigid_radius = k >= 3 ? RmsRadius(rigid_cloud.topRows(k)) : 0.0;
+    if (rigid_radius < kMinRigidSpread * radius) {
+      std::string labels;
+      for (MarkerId r : result.rigid) {
+        labels += (labels.empty() ? "" : ", ") + sequence.labels[r.value()];
+      }
+      std::ostringstream w;
+      w << std::setprecision(3) << "the detected rigid markers (" << labels << ") span "
+        << rigid_radius << " mm (RMS radius), " << rigid_radius / radius
+        << " of the face markers' " << radius
+        << " mm: their pose errors grow toward the face's edges; name the head markers "
+           "(exclone bind --rigid), or --rigid none for a take already in the head frame "
+           "(a head-mounted camera)";
+      result.warnings.push_back(w.str());
+    }
+  }
 
   // 4. Robust similarity ICP.
   const Target target = MakeTarget(source, options.allowed_vertices);

@@ -224,5 +224,80 @@ TEST_F(BindingTest, NeverVisibleMarkerIsIgnored) {
   EXPECT_TRUE(r.markers[e].never_visible);
 }
 
+// A take without head markers whose most rigid markers are three close
+// together (as three markers around the nose in Facial-Sing without its
+// head band): the binding keeps them and says that they are small against
+// the face; the take's own head markers, spread over the head, give no such
+// warning; --rigid none (detect_rigid = false) binds without a rigid set.
+TEST_F(BindingTest, WarnsWhenTheDetectedRigidSetIsSmallAgainstTheFace) {
+  auto small_warning = [](const BindingResult& r) {
+    for (const std::string& w : r.warnings) {
+      if (w.find("detected rigid markers") != std::string::npos) return true;
+    }
+    return false;
+  };
+  BindingOptions o;
+  o.neutral_frame = 0;
+  EXPECT_FALSE(small_warning(BindMarkers(take_->sequence, face_->mesh, o)));
+
+  // The head markers replaced by three shrunk copies of them: m + 0.1 (p − m)
+  // about their centroid m, an affine combination of rigidly moving points,
+  // so rigid too, and a tenth of the spread.
+  const MarkerSequence& full = take_->sequence;
+  MarkerSequence s;
+  for (const std::string& l : full.labels) {
+    if (std::find(take_->rigid_labels.begin(), take_->rigid_labels.end(), l) ==
+        take_->rigid_labels.end()) {
+      s.labels.push_back(l);
+    }
+  }
+  const int face_markers = s.num_markers();
+  for (int k = 0; k < 3; ++k) s.labels.push_back("small" + std::to_string(k));
+  s.frame_rate = full.frame_rate;
+  s.Allocate(full.num_frames());
+  ASSERT_GE(take_->rigid_labels.size(), 3u);
+  for (int f = 0; f < full.num_frames(); ++f) {
+    // The face markers also wobble by up to 7 mm after the neutral frame 0
+    // (this take's expressions leave most of them still, and still markers
+    // would make a wide rigid set).
+    for (int i = 0; i < face_markers; ++i) {
+      const MarkerId from = *full.FindMarker(s.labels[i]);
+      Vec3 wobble = Vec3::Zero();
+      if (f > 0) {
+        wobble = 4 * Vec3(std::sin(0.9 * f + 2.399 * i), std::cos(1.3 * f + 0.7 * i * i),
+                          std::sin(1.7 * f + 1.3 * i));
+      }
+      if (full.IsValid(f, from)) {
+        s.SetPosition(f, MarkerId(i), full.Position(f, from) + wobble);
+      }
+    }
+    Vec3 m = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) m += full.Position(f, *full.FindMarker(take_->rigid_labels[k]));
+    m /= 3;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 p = full.Position(f, *full.FindMarker(take_->rigid_labels[k]));
+      s.SetPosition(f, MarkerId(face_markers + k), m + 0.1 * (p - m));
+    }
+  }
+  const BindingResult small = BindMarkers(s, face_->mesh, o);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NE(std::find(small.rigid.begin(), small.rigid.end(), MarkerId(face_markers + k)),
+              small.rigid.end()) << k;
+  }
+  EXPECT_TRUE(small_warning(small)) << [&] {
+    std::string all = "rigid " + std::to_string(small.rigid.size()) + ":";
+    for (MarkerId r : small.rigid) all += " " + s.labels[r.value()];
+    for (const std::string& w : small.warnings) all += "\n" + w;
+    return all;
+  }();
+  o.detect_rigid = false;
+  const BindingResult none = BindMarkers(s, face_->mesh, o);
+  EXPECT_TRUE(none.rigid.empty());
+  EXPECT_FALSE(small_warning(none));
+  for (const std::string& w : none.warnings) {
+    EXPECT_EQ(w.find("no rigid marker set"), std::string::npos) << w;
+  }
+}
+
 }  // namespace
 }  // namespace exclone::solve

@@ -22,6 +22,11 @@ struct BindingOptions {
   /// Labels of the rigid markers; empty: detected (pairwise distances that
   /// stay within rigid_tolerance_mm, standard deviation over the take).
   std::vector<std::string> rigid_labels;
+  /// With rigid_labels empty: false = no rigid set at all (a take already
+  /// in the head frame, e.g. from a head-mounted camera: SolveTake then
+  /// does no stabilisation). A detected set whose spread is under half the
+  /// face markers' is kept with a warning naming it.
+  bool detect_rigid = true;
   double rigid_tolerance_mm = 1.0;
   /// Label → vertex hints (e.g. "nose_tip" → 3742). With ≥ 3 hints the ICP
   /// starts from the similarity fitted to them; otherwise from a search
