@@ -607,6 +607,30 @@ class CloneBuilder {
     }
   }
 
+  // A target made of several parts (a head with eyeballs, teeth, lashes):
+  // every target vertex follows the nearest deformed-source surface, so a
+  // part inside or in front of the skin moves with the skin nearest it.
+  std::string PartsWarning() const {
+    std::vector<int> label;
+    const int n = target_.topology.ConnectedComponents(&label);
+    std::vector<int> size(n, 0);
+    for (int l : label) ++size[l];
+    std::vector<int> parts;  // isolated vertices are their own components
+    for (int c = 0; c < n; ++c) {
+      if (size[c] > 1) parts.push_back(size[c]);
+    }
+    std::sort(parts.rbegin(), parts.rend());
+    std::string sizes;
+    for (std::size_t k = 0; k < parts.size() && k < 6; ++k) {
+      sizes += (k ? ", " : "") + std::to_string(parts[k]);
+    }
+    if (parts.size() > 6) sizes += ", …";
+    return "target mesh has " + std::to_string(parts.size()) + " separate parts (" + sizes +
+           " vertices): each follows the nearest source surface, so parts such as eyeballs "
+           "or teeth move with the skin nearest them (the lids, the lips); clone the skin "
+           "alone if they should not";
+  }
+
   // The validation warnings come first in the summary, as when the
   // validation ran before everything else.
   void FinishValidation() {
@@ -623,6 +647,9 @@ class CloneBuilder {
                   " edges)");
     }
     if (report_.SeemsInward()) w.push_back("target mesh seems oriented inward");
+    if (report_.num_components - static_cast<int>(report_.isolated_vertices.size()) > 1) {
+      w.push_back(PartsWarning());
+    }
     for (const std::string& m : w) LogWarning(m);
     s_.warnings.insert(s_.warnings.begin(), w.begin(), w.end());
   }

@@ -309,6 +309,48 @@ TEST(CloneOperator, BadInputsGiveClearErrors) {
                 "barycentric_tolerance");
 }
 
+// A target with a second part (an "eyeball": a small tetrahedron inside the
+// head) and an isolated vertex: the summary warns about the part, counting
+// it and not the isolated vertex; a one-part target has no such warning.
+TEST(CloneOperator, TargetsMadeOfSeveralPartsAreReported) {
+  const test::TestHead head = test::MakeTestHead(16, 20, false);
+  const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
+  auto parts_warning = [](const CloneSummary& s) {
+    for (const std::string& w : s.warnings) {
+      if (w.find("separate parts") != std::string::npos) return w;
+    }
+    return std::string();
+  };
+  CloneSummary one;
+  CloneOperator::Build(head.mesh, lm, head.mesh, lm, WithAffine(), &one);
+  EXPECT_EQ(parts_warning(one), "");
+
+  const int n = head.mesh.num_vertices();
+  const Vec3 c = head.mesh.positions.colwise().mean().transpose();
+  Vertices p(n + 5, 3);
+  p.topRows(n) = head.mesh.positions;
+  p.row(n) = (c + Vec3(0.1, 0, 0)).transpose();
+  p.row(n + 1) = (c + Vec3(0, 0.1, 0)).transpose();
+  p.row(n + 2) = (c + Vec3(0, 0, 0.1)).transpose();
+  p.row(n + 3) = c.transpose();
+  p.row(n + 4) = (c + Vec3(0.05, 0.05, 0.05)).transpose();  // isolated
+  const Triangles& t0 = head.mesh.topology.triangles();
+  Triangles t(t0.rows() + 4, 3);
+  t.topRows(t0.rows()) = t0;
+  t.row(t0.rows()) << n, n + 1, n + 2;
+  t.row(t0.rows() + 1) << n + 3, n + 1, n;
+  t.row(t0.rows() + 2) << n + 3, n + 2, n + 1;
+  t.row(t0.rows() + 3) << n + 3, n, n + 2;
+  Mesh with_eye;
+  with_eye.positions = p;
+  with_eye.topology = MeshTopology::FromTriangles(n + 5, t);
+  CloneSummary two;
+  CloneOperator::Build(head.mesh, lm, with_eye, lm, WithAffine(), &two);
+  const std::string w = parts_warning(two);
+  EXPECT_NE(w.find("2 separate parts (" + std::to_string(n) + ", 4 vertices)"),
+            std::string::npos) << w;
+}
+
 // §2.3 on a closed mouth (duplicated vertices): the source and a differently
 // tessellated, differently proportioned target. Upper-lip target vertices
 // must never be driven by lower-lip source vertices and vice versa, and a
