@@ -3,6 +3,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include "exclone/core/errors.h"
+
 namespace exclone::pipeline {
 
 FaceBindingResult BindToFace(const MarkerSequence& sequence, const Mesh& source,
@@ -24,7 +26,17 @@ FaceBindingResult BindToFace(const MarkerSequence& sequence, const Mesh& source,
   }
   solve::BindingOptions within = options.binding;
   within.allowed_vertices = r.region.vertices;
-  solve::BindingResult region_binding = solve::BindMarkers(sequence, source, within);
+  solve::BindingResult region_binding;
+  try {
+    region_binding = solve::BindMarkers(sequence, source, within);
+  } catch (const InvalidInputError& e) {
+    // A region the binding cannot use (no whole triangle in it): the
+    // whole-mesh binding stands.
+    report << "; the region could not be bound to (" << e.what()
+           << "): kept the whole mesh's";
+    r.report = report.str();
+    return r;
+  }
   r.region_mean_mm = region_binding.mean_distance_mm;
   report << std::setprecision(3) << "; mean marker distance " << r.whole_mesh_mean_mm
          << " mm on the whole mesh, " << r.region_mean_mm << " mm within the region: ";

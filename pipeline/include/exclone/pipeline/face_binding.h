@@ -41,7 +41,8 @@ struct FaceBindingResult {
   std::string report;
 };
 
-/// \throws as solve::BindMarkers.
+/// \throws as solve::BindMarkers on the whole mesh (a region the binding
+///         cannot use is reported and the whole-mesh binding kept).
 FaceBindingResult BindToFace(const MarkerSequence& sequence, const Mesh& source,
                              const FaceBindingOptions& options = {});
 
