@@ -194,8 +194,8 @@ Mat3 PrincipalAxes(const Vertices& pts) {
 }
 
 // A detected rigid set whose RMS radius is below this fraction of the face
-// markers' is reported (Facial-Sing's head band: 1.5; without it, three
-// markers around the nose: 0.3).
+// markers' is reported (Facial-Sing's head band: 1.55; without it, three
+// markers around the nose: 0.39).
 constexpr double kMinRigidSpread = 0.5;
 
 double RmsRadius(const Vertices& pts) {
