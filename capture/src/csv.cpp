@@ -157,7 +157,7 @@ bool ReadMotiveHeader(const std::vector<std::string_view>& lines, std::size_t i,
   // The header rows up to the axis row ("Frame" in column 0).
   std::vector<std::vector<std::string>> rows;
   std::size_t axis_line = std::string::npos;
-  for (std::size_t r = i + 1; r < lines.size() && rows.size() <= 8; ++r) {
+  for (std::size_t r = i + 1; r < lines.size() && rows.size() < 8; ++r) {
     if (Trim(lines[r]).empty()) continue;
     std::vector<std::string> f = TrimmedFields(lines[r], sep);
     if (!f.empty() && IsFrameName(f[0])) {

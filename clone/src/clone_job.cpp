@@ -168,7 +168,7 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     result.num_outputs = cloned.size();
   } else {
     // Streamed: a long take onto a dense target does not fit in memory
-    // (3000 frames of 100k vertices are 3.6 GB of output).
+    // (3000 frames of 100k vertices are 3.7 GB of output).
     const StreamedAnimation streamed = ClonePc2Animation(
         op, o.animation, o.out / (o.animation.stem().string() + ".pc2"),
         o.frame_rate, o.apply_threads, progress);
