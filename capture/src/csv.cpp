@@ -213,8 +213,7 @@ bool ReadMotiveHeader(const std::vector<std::string_view>& lines, std::size_t i,
       const bool marker = !type || t == "marker";
       const bool solved_marker = t == "rigid body marker" || t == "bone marker";
       if (pass == 0 ? marker : solved_marker) {
-        std::string l = label && j < label->size() && !(*label)[j].empty()
-                            ? (*label)[j] : carried(label, j);
+        std::string l = carried(label, j);
         if (l.empty()) l = "marker" + std::to_string(out->markers.size() + 1);
         out->markers.push_back({l, j});
         j += 2;

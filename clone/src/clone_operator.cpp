@@ -1709,15 +1709,12 @@ Animation CloneOperator::ApplyAnimation(const Animation& source,
                             " vertices per frame, the source mesh " +
                             std::to_string(num_source_vertices()));
   }
-  if (num_threads < 0) {
-    throw InvalidInputError(
-        "clone operator: ApplyAnimation needs num_threads >= 0");
-  }
   Animation out;
   out.frame_rate = source.frame_rate;
   out.start_frame = source.start_frame;
   // Every row is written by ApplyFrames: no zero fill (on a fresh
   // 100k-vertex take the fill doubled the first-touch cost of the output).
+  // ApplyFrames checks num_threads.
   out.frames.resize(source.num_frames(), 3 * num_target_vertices());
   ApplyFrames(source.frames.data(), source.num_frames(), out.frames.data(),
               num_threads);

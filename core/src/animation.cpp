@@ -267,10 +267,8 @@ void WritePc2(const fs::path& path, const Animation& animation) {
       frames.cols() / 3 > std::numeric_limits<std::int32_t>::max()) {
     throw InvalidInputError(path.string() + ": animation too large for PC2");
   }
-  if (!frames.allFinite()) {
-    throw InvalidInputError(path.string() +
-                            ": animation has non-finite coordinates");
-  }
+  // Pc2Writer::Write refuses a non-finite value (naming its frame and
+  // point) before writing anything, and the unfinished file is removed.
   Pc2Writer writer(path, static_cast<int>(frames.cols() / 3),
                    static_cast<int>(frames.rows()), animation.start_frame);
   writer.Write(static_cast<int>(frames.rows()), frames.data());

@@ -191,6 +191,20 @@ TEST(Csv, ReadsViconTwoRowHeaderWithUnits) {
   EXPECT_NEAR(s.positions(1, 5), 3000, 1e-12);
 }
 
+// ParseCsv(text, name) throws an IoError whose message names the file and
+// holds `needle`.
+void ExpectParseError(const std::string& text, const std::string& name,
+                      const std::string& needle) {
+  try {
+    ParseCsv(text, name);
+    ADD_FAILURE() << "no error for " << needle;
+  } catch (const IoError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(name), std::string::npos) << what;
+    EXPECT_NE(what.find(needle), std::string::npos) << what;
+  }
+}
+
 // A Nexus export with a Devices section (analog) before the trajectories
 // and a Model Outputs section after them: only the trajectories are read.
 TEST(Csv, ReadsViconNexusTrajectoriesBetweenOtherSections) {
@@ -222,14 +236,8 @@ TEST(Csv, ReadsViconNexusTrajectoriesBetweenOtherSections) {
   EXPECT_EQ(s.frame_rate, 100);
   ASSERT_EQ(s.num_frames(), 2);
   EXPECT_EQ(s.positions(1, 2), 6);
-  try {
-    ParseCsv("Devices\n1000\n,,Force,,\nFrame,Sub Frame,Fx,Fy,Fz\n1,0,1,2,3\n",
-             "devices_only.csv");
-    ADD_FAILURE() << "no error";
-  } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("no Trajectories section"), std::string::npos)
-        << e.what();
-  }
+  ExpectParseError("Devices\n1000\n,,Force,,\nFrame,Sub Frame,Fx,Fy,Fz\n1,0,1,2,3\n",
+                   "devices_only.csv", "no Trajectories section");
 }
 
 // OptiTrack Motive 1.23: unnamed header rows (Type, Name, ID, component),
@@ -319,14 +327,7 @@ TEST(Csv, ReadsMotiveVariantsAndRefusesFilesWithoutMarkers) {
        {std::pair{rigid_body_only, std::string("no marker position columns")},
         std::pair{std::string("Format Version,1.23\n,,Marker,Marker,Marker\n1,2,3\n"),
                   std::string("axis row")}}) {
-    try {
-      ParseCsv(bad, "bad.csv");
-      ADD_FAILURE() << "no error for " << needle;
-    } catch (const IoError& e) {
-      const std::string what = e.what();
-      EXPECT_NE(what.find("bad.csv"), std::string::npos) << what;
-      EXPECT_NE(what.find(needle), std::string::npos) << what;
-    }
+    ExpectParseError(bad, "bad.csv", needle);
   }
 }
 
