@@ -202,7 +202,7 @@ viewer::FrameMapper LiveCloneMapper(OperatorPtr op) {
       m[i] = static_cast<float>(p[i] - rest[i]);
     }
     op->Apply(m, out->data());
-    op->lip_contact().Resolve(out->data());
+    op->FinishMotion(out->data());
     Vertices target(op->num_target_vertices(), 3);
     const double* t_rest = op->target_neutral().data();
     double* t = target.data();

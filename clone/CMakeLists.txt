@@ -16,6 +16,7 @@ exclone_add_library(NAME clone
     src/clone_operator.cpp
     src/evaluate.cpp
     src/face_region.cpp
+    src/target_parts.cpp
     src/landmark_search.cpp
     src/orientation.cpp
     src/clone_job.cpp

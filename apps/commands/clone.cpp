@@ -2,6 +2,7 @@
 // a PC2 animation from a source face onto a target face, or applying a
 // saved cloning operator.
 #include <iostream>
+#include <optional>
 #include <string>
 #include <tuple>
 
@@ -127,6 +128,24 @@ int RunClone(int argc, char** argv) {
   app.add_option("--axis-direction", axis_direction,
                  "projection axis direction x y z (default 0 1 0)")
       ->expected(3);
+  std::string part_motion;
+  std::vector<std::string> part_rules;
+  bool parts_in_correspondence = false;
+  app.add_option("--part-motion", part_motion,
+                 "how the target's secondary parts (every connected part but "
+                 "the largest, the skin: eyeballs, teeth, lashes) move: rigid "
+                 "(default: each as a whole, the best rigid fit of the skin "
+                 "motion it is bound to), still (not at all) or follow (vertex "
+                 "by vertex, as the skin)")
+      ->check(CLI::IsMember({"follow", "still", "rigid"}));
+  app.add_option("--part", part_rules,
+                 "K=RULE: rule for secondary part K only (1 = the largest after "
+                 "the skin, as summary.json's target_parts lists them); "
+                 "repeatable, e.g. --part 1=still --part 2=still --part 3=rigid")
+      ->type_name("K=RULE");
+  app.add_flag("--parts-in-correspondence", parts_in_correspondence,
+               "compute the correspondence (ICP, lips, boundary loops) on every "
+               "part of the target, not on the skin alone");
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
 
   o.source = source;
@@ -190,6 +209,29 @@ int RunClone(int argc, char** argv) {
     o.clone.projection.axis_direction =
         Vec3(axis_direction[0], axis_direction[1], axis_direction[2]);
   }
+  if (!part_motion.empty()) o.clone.part_motion = *clone::ParsePartMotion(part_motion);
+  for (const std::string& rule : part_rules) {
+    const std::size_t eq = rule.find('=');
+    std::optional<clone::PartMotion> m;
+    int k = 0;
+    if (eq != std::string::npos) {
+      m = clone::ParsePartMotion(rule.substr(eq + 1));
+      try {
+        std::size_t used = 0;
+        k = std::stoi(rule.substr(0, eq), &used);
+        if (used != eq) k = 0;
+      } catch (const std::exception&) {
+        k = 0;
+      }
+    }
+    if (!m || k < 1) {
+      std::cerr << "exclone clone: --part " << rule
+                << ": expected K=RULE with K >= 1 and RULE follow, still or rigid\n";
+      return 2;
+    }
+    o.clone.part_motion_overrides.emplace_back(k, *m);
+  }
+  if (parts_in_correspondence) o.clone.correspond_on_skin_only = false;
   o.clone.num_threads = threads;
   std::string why;
   if (!o.Check(&why)) {

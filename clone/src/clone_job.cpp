@@ -259,6 +259,13 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
                      {"degenerate_boxes", s.adjustment.num_degenerate_boxes},
                      {"degenerate_frames", s.adjustment.num_degenerate_frames},
                      {"mean_scale", Vec(s.adjustment.mean_scale)}};
+  // Secondary parts of the target (all but the largest, largest first).
+  auto& parts = j["target_parts"] = nlohmann::json::array();
+  for (std::size_t k = 0; k < s.parts.size(); ++k) {
+    parts.push_back({{"part", k + 1},
+                     {"vertices", s.parts[k].vertices},
+                     {"motion", PartMotionName(s.parts[k].motion)}});
+  }
   j["operator_nonzeros"] = s.nonzeros;
   j["outputs"] = r.num_outputs;
   j["flipped_triangles_in_outputs_max"] = r.flipped_triangles_max;

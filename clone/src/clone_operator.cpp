@@ -126,6 +126,14 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "jacobian_smoothing_passes must be >= 0";
     return false;
   }
+  for (const auto& [part, rule] : part_motion_overrides) {
+    (void)rule;
+    if (part < 1) {
+      if (why) *why = "part_motion_overrides: parts are numbered from 1 (got " +
+                      std::to_string(part) + ")";
+      return false;
+    }
+  }
   for (const Vec3& up : {source_up, target_up}) {
     if (!up.allFinite() || !(up.norm() > 1e-12)) {
       if (why) *why = "source_up and target_up must be finite and non-zero";
@@ -181,6 +189,10 @@ CloneOptions NaiveBaselineOptions() {
   o.boundary_loop_points = false;
   o.icp_iterations = 0;
   o.interpolation = MotionInterpolation::kLinear;
+  // One mesh per face, as the paper and the baseline have it: every
+  // vertex of every part follows.
+  o.part_motion = PartMotion::kFollow;
+  o.correspond_on_skin_only = false;
   return o;
 }
 
@@ -196,6 +208,10 @@ CloneOptions PaperOptions() {
   o.boundary_loop_points = false;
   o.icp_iterations = 0;
   o.interpolation = MotionInterpolation::kLinear;
+  // One mesh per face, as the paper and the baseline have it: every
+  // vertex of every part follows.
+  o.part_motion = PartMotion::kFollow;
+  o.correspond_on_skin_only = false;
   return o;
 }
 
@@ -218,8 +234,16 @@ std::string CloneSummary::BriefReport() const {
      << " (" << lip_propagation_rings << " rings), contact pushes "
      << lip_contact_vertices << " vertices\n"
      << "scale outliers replaced " << adjustment.num_outlier_factors
-     << ", mean scale " << adjustment.mean_scale.transpose() << "\n"
-     << "time " << seconds_total << " s (morph " << seconds_morph
+     << ", mean scale " << adjustment.mean_scale.transpose() << "\n";
+  if (!parts.empty()) {
+    os << "secondary parts of the target:";
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      os << (k ? "," : "") << " " << k + 1 << " (" << parts[k].vertices << " v) "
+         << PartMotionName(parts[k].motion);
+    }
+    os << "\n";
+  }
+  os << "time " << seconds_total << " s (morph " << seconds_morph
      << ", projection " << seconds_projection << ", lips " << seconds_lips
      << ", validation " << seconds_validation << ", reverse " << seconds_reverse << ", adjustment "
      << seconds_adjustment << ", assembly " << seconds_assembly << ")\n";
@@ -532,6 +556,7 @@ class CloneBuilder {
     AlignAndBind();
     Adjust();
     Assemble();
+    SetPartRules();
     joiner.Join();
     FinishValidation();
     s_.seconds_total = Seconds(start);
@@ -559,6 +584,7 @@ class CloneBuilder {
     if (!o_.Check(&why)) throw InvalidInputError("clone options: " + why);
     CheckMesh(source_, "source");
     CheckMesh(target_, "target");
+    FindParts();
     pairs_ = MatchLandmarks(sl_, tl_);
     s_.num_landmarks = static_cast<int>(pairs_.names.size());
     // The options' absolute quantities are for faces in centimetres: the
@@ -588,7 +614,7 @@ class CloneBuilder {
   void RunTargetJobs() {
     try {
       if (o_.icp_iterations > 0 || o_.dense.iterations > 0) {
-        icp_tree_.emplace(target_.topology, target_.positions);
+        icp_tree_.emplace(Skin().topology, Skin().positions);
       }
       icp_tree_ready_.set_value();
     } catch (...) {
@@ -600,35 +626,95 @@ class CloneBuilder {
       report_ = ValidateMesh(target_.topology, target_.positions);
       s_.seconds_validation = Seconds(start);
       if (o_.project_source) {
-        target_surface_.emplace(target_.topology, target_.positions);
+        target_surface_.emplace(Skin().topology, Skin().positions);
       }
     } catch (...) {
       background_error_ = std::current_exception();
     }
   }
 
-  // A target made of several parts (a head with eyeballs, teeth, lashes):
-  // every target vertex follows the nearest deformed-source surface, so a
-  // part inside or in front of the skin moves with the skin nearest it.
+  // A target made of several parts (a head with eyeballs, teeth, lashes,
+  // target_parts.h): the largest is the skin, the correspondence is
+  // computed on it alone (correspond_on_skin_only), and every other part
+  // gets its rule.
+  void FindParts() {
+    parts_ = MeshParts(target_.topology);
+    const int secondary = std::max(0, static_cast<int>(parts_.size()) - 1);
+    part_rule_.assign(secondary, o_.part_motion);
+    for (const auto& [part, rule] : o_.part_motion_overrides) {
+      if (part > secondary) {
+        throw InvalidInputError(
+            "clone options: part_motion_overrides names part " + std::to_string(part) +
+            ", but the target has " + std::to_string(secondary) +
+            " secondary part(s) besides the skin");
+      }
+      part_rule_[part - 1] = rule;
+    }
+    // The source's skin likewise: the target is bound to it alone (a
+    // source eyeball must not drive the target's lids).
+    const std::vector<std::vector<int>> source_parts = MeshParts(source_.topology);
+    if (source_parts.size() > 1 && o_.correspond_on_skin_only) {
+      source_skin_.emplace(
+          Mesh{PartTopology(source_.topology, source_parts[0]), source_.positions});
+      source_skin_vertex_.assign(source_.num_vertices(), 0);
+      for (int v : source_parts[0]) source_skin_vertex_[v] = 1;
+      const Triangles& st = source_.topology.triangles();
+      source_skin_triangles_.resize(st.rows());
+      for (Eigen::Index t = 0; t < st.rows(); ++t) {
+        source_skin_triangles_[t] = source_skin_vertex_[st(t, 0)];
+      }
+      Warn("source mesh has " + std::to_string(source_parts.size()) +
+           " separate parts: the target is bound to the largest (" +
+           std::to_string(source_parts[0].size()) +
+           " vertices) alone; the others drive nothing");
+    }
+    if (secondary > 0 && o_.correspond_on_skin_only) {
+      skin_.emplace(Mesh{PartTopology(target_.topology, parts_[0]), target_.positions});
+      skin_points_.resize(static_cast<Eigen::Index>(parts_[0].size()), 3);
+      for (std::size_t i = 0; i < parts_[0].size(); ++i) {
+        skin_points_.row(i) = target_.positions.row(parts_[0][i]);
+      }
+    }
+  }
+
+  // The source's skin (the whole source when it is one part).
+  const Mesh& SourceSkin() const { return source_skin_ ? *source_skin_ : source_; }
+
+  // The skin's vertex positions (the whole target's when it is the skin):
+  // what the projection axis and the ICP's size threshold are taken from.
+  const Vertices& SkinPoints() const { return skin_ ? skin_points_ : target_.positions; }
+
+  // The target the correspondence is computed on: the skin, or the whole
+  // target when it is one part (or correspond_on_skin_only is off).
+  const Mesh& Skin() const { return skin_ ? *skin_ : target_; }
+
+  void SetPartRules() {
+    std::vector<PartMotionRules::Part> rules;
+    for (std::size_t k = 0; k < part_rule_.size(); ++k) {
+      rules.push_back({parts_[k + 1], part_rule_[k]});
+      s_.parts.push_back({static_cast<int>(parts_[k + 1].size()), part_rule_[k]});
+    }
+    if (!rules.empty()) op_.parts_ = PartMotionRules(std::move(rules), target_.positions);
+  }
+
+  // What the user should know about a target of several parts.
   std::string PartsWarning() const {
-    std::vector<int> label;
-    const int n = target_.topology.ConnectedComponents(&label);
-    std::vector<int> size(n, 0);
-    for (int l : label) ++size[l];
-    std::vector<int> parts;  // isolated vertices are their own components
-    for (int c = 0; c < n; ++c) {
-      if (size[c] > 1) parts.push_back(size[c]);
-    }
-    std::sort(parts.rbegin(), parts.rend());
     std::string sizes;
-    for (std::size_t k = 0; k < parts.size() && k < 6; ++k) {
-      sizes += (k ? ", " : "") + std::to_string(parts[k]);
+    for (std::size_t k = 0; k < parts_.size() && k < 6; ++k) {
+      sizes += (k ? ", " : "") + std::to_string(parts_[k].size());
     }
-    if (parts.size() > 6) sizes += ", …";
-    return "target mesh has " + std::to_string(parts.size()) + " separate parts (" + sizes +
-           " vertices): each follows the nearest source surface, so parts such as eyeballs "
-           "or teeth move with the skin nearest them (the lids, the lips); clone the skin "
-           "alone if they should not";
+    if (parts_.size() > 6) sizes += ", …";
+    std::string rules;
+    for (std::size_t k = 0; k < part_rule_.size() && k < 6; ++k) {
+      rules += (k ? ", " : "") + std::to_string(k + 1) + " " + PartMotionName(part_rule_[k]);
+    }
+    if (part_rule_.size() > 6) rules += ", …";
+    return "target mesh has " + std::to_string(parts_.size()) + " separate parts (" + sizes +
+           " vertices): the largest is cloned as the skin" +
+           (skin_ ? " (the correspondence is computed on it alone)" : "") +
+           "; the others move by their rule (" + rules +
+           "): follow = vertex by vertex as the skin, still = not at all (eyeballs, upper "
+           "teeth), rigid = as a whole with the skin they are bound to (lower teeth)";
   }
 
   // The validation warnings come first in the summary, as when the
@@ -647,9 +733,7 @@ class CloneBuilder {
                   " edges)");
     }
     if (report_.SeemsInward()) w.push_back("target mesh seems oriented inward");
-    if (report_.num_components - static_cast<int>(report_.isolated_vertices.size()) > 1) {
-      w.push_back(PartsWarning());
-    }
+    if (parts_.size() > 1) w.push_back(PartsWarning());
     for (const std::string& m : w) LogWarning(m);
     s_.warnings.insert(s_.warnings.begin(), w.begin(), w.end());
   }
@@ -679,11 +763,11 @@ class CloneBuilder {
           o_.num_threads,
           [&] {
             op_.source_lips_ =
-                FindLipLines(source_, sr, sl, source_lips_options_);
+                FindLipLines(SourceSkin(), sr, sl, source_lips_options_);
           },
           [&] {
             op_.target_lips_ =
-                FindLipLines(target_, tr, tl, target_lips_options_);
+                FindLipLines(Skin(), tr, tl, target_lips_options_);
           });
       if (op_.source_lips_.found() != op_.target_lips_.found()) {
         Warn(std::string("lip contact line found on the ") +
@@ -699,14 +783,14 @@ class CloneBuilder {
         o_.num_threads,
         [&] {
           op_.source_labels_ =
-              LabelLipRegions(source_, op_.source_lips_, source_lips_options_);
+              LabelLipRegions(SourceSkin(), op_.source_lips_, source_lips_options_);
         },
         [&] {
           op_.target_labels_ =
-              LabelLipRegions(target_, op_.target_lips_, target_lips_options_);
+              LabelLipRegions(Skin(), op_.target_lips_, target_lips_options_);
         });
     if (o_.lip_contact && op_.target_lips_.found()) {
-      op_.lip_contact_ = BuildLipContact(target_, op_.target_lips_,
+      op_.lip_contact_ = BuildLipContact(Skin(), op_.target_lips_,
                                          target_lips_options_.up, o_.contact);
       s_.lip_contact_vertices = static_cast<int>(op_.lip_contact_.vertex.size());
     }
@@ -803,8 +887,8 @@ class CloneBuilder {
     DenseRefinementOptions o = o_.dense;
     o.num_threads = o_.num_threads;
     morphed_ = RefineDeformedSource(
-        source_.topology, morphed_, target_.topology, *icp_tree_,
-        VertexNormals(target_.topology, target_.positions), fixed, o,
+        source_.topology, morphed_, Skin().topology, *icp_tree_,
+        VertexNormals(Skin().topology, Skin().positions), fixed, o,
         &s_.dense);
   }
 
@@ -818,7 +902,7 @@ class CloneBuilder {
       for (int v : op_.source_lips_.lower) skip[v] = 1;
     }
     const BoundaryPairs bp =
-        MatchBoundaryLoops(source_, morph_.Apply(source_.positions), target_,
+        MatchBoundaryLoops(SourceSkin(), morph_.Apply(source_.positions), Skin(),
                            skip, *S, o_.boundary);
     s_.num_boundary_loops = bp.loops_matched;
     s_.num_boundary_correspondences = static_cast<int>(bp.source.rows());
@@ -843,7 +927,10 @@ class CloneBuilder {
     const int k = std::min(o_.icp_samples, n);
     Eigen::VectorXd d2(n);
     for (int v = 0; v < n; ++v) {
-      d2(v) = (S.rowwise() - P.row(v)).rowwise().squaredNorm().minCoeff();
+      // Vertices off the source's skin are never sampled (0 stays 0).
+      d2(v) = source_skin_ && !source_skin_vertex_[v]
+                  ? 0.0
+                  : (S.rowwise() - P.row(v)).rowwise().squaredNorm().minCoeff();
     }
     // Samples stop short of the existing centres (and of duplicated
     // vertices): two centres closer than this make the system singular.
@@ -865,9 +952,9 @@ class CloneBuilder {
       if (!names2.empty()) names2.push_back("icp_" + std::to_string(i));
     }
     const Vertices normals = o_.icp_point_to_plane
-                                 ? VertexNormals(target_.topology, target_.positions)
+                                 ? VertexNormals(Skin().topology, Skin().positions)
                                  : Vertices();
-    const Triangles& tt = target_.topology.triangles();
+    const Triangles& tt = Skin().topology.triangles();
     // The centres (landmarks and samples) stay the same in every
     // iteration, so the system (H and its decomposition, nearly all of a
     // refit's cost) is built once and each refit is O(n²).
@@ -882,7 +969,7 @@ class CloneBuilder {
           morph_.Apply(Vec3(P.row(samples[i]).transpose())).transpose();
     }
     Vertices fitted;
-    const double target_gap = 1e-3 * BoundingBox(target_.positions).diagonal().norm();
+    const double target_gap = 1e-3 * BoundingBox(SkinPoints()).diagonal().norm();
     const double target_gap2 = target_gap * target_gap;
     for (int it = 0; it < o_.icp_iterations; ++it) {
       // Independent queries, each into its own row: the result does not
@@ -944,10 +1031,11 @@ class CloneBuilder {
                                  const Vertices& onto_pos,
                                  const std::vector<int>& onto_labels,
                                  bool closest_only,
-                                 const ProjectionSurface* full_surface = nullptr) {
+                                 const ProjectionSurface* full_surface = nullptr,
+                                 const std::vector<char>* onto_mask = nullptr) {
     CylindricalProjectionOptions po = o_.projection;
     po.num_threads = o_.num_threads;
-    ProjectionAxis axis = MakeAxis(po, target_.positions);
+    ProjectionAxis axis = MakeAxis(po, SkinPoints());
     if (closest_only) {
       // A zero-length radial ray never hits: every point takes its closest
       // point. Done by putting the axis through each point is not possible,
@@ -965,10 +1053,17 @@ class CloneBuilder {
       if (which.empty()) continue;
       const bool restrict = side != 0;
       std::optional<ProjectionSurface> own;
-      if (restrict || !full_surface) {
-        own.emplace(onto_topo, onto_pos,
-                    restrict ? AllowedTriangles(onto_topo, onto_labels, side)
-                             : std::vector<char>{});
+      if (restrict || !full_surface || onto_mask) {
+        std::vector<char> allowed =
+            restrict ? AllowedTriangles(onto_topo, onto_labels, side) : std::vector<char>{};
+        if (onto_mask) {
+          if (allowed.empty()) {
+            allowed = *onto_mask;
+          } else {
+            for (std::size_t t = 0; t < allowed.size(); ++t) allowed[t] &= (*onto_mask)[t];
+          }
+        }
+        own.emplace(onto_topo, onto_pos, std::move(allowed));
       }
       const ProjectionSurface& surface = own ? *own : *full_surface;
       ProjectionResult r = ProjectCylindrical(points, which, surface, axis, po);
@@ -993,7 +1088,7 @@ class CloneBuilder {
     const auto start = Clock::now();
     if (o_.project_source) {
       const ProjectionResult r = ProjectBySide(
-          morphed_, op_.source_labels_, target_.topology, target_.positions,
+          morphed_, op_.source_labels_, Skin().topology, Skin().positions,
           op_.target_labels_, false, WaitForTargetSurface());
       op_.deformed_source_ = r.positions;
       s_.forward_ray_hits = r.num_ray_hits;
@@ -1015,7 +1110,7 @@ class CloneBuilder {
     LipAlignmentSummary las;
     Mesh deformed{source_.topology, op_.deformed_source_};
     const Vertices aligned =
-        AlignLipLines(target_, op_.target_lips_, op_.deformed_source_,
+        AlignLipLines(Skin(), op_.target_lips_, op_.deformed_source_,
                       op_.source_lips_, target_lips_options_, &las);
     s_.lip_flipped_before = las.flipped_before;
     s_.lip_flipped_after = las.flipped_after;
@@ -1028,7 +1123,8 @@ class CloneBuilder {
     start = Clock::now();
     const ProjectionResult r = ProjectBySide(
         aligned, op_.target_labels_, source_.topology, op_.deformed_source_,
-        op_.source_labels_, o_.reverse == ReverseProjection::kClosestPoint);
+        op_.source_labels_, o_.reverse == ReverseProjection::kClosestPoint, nullptr,
+        source_skin_ ? &source_skin_triangles_ : nullptr);
     op_.bindings_ = r.points;
     s_.reverse_ray_hits = r.num_ray_hits;
     s_.reverse_misses = r.num_misses;
@@ -1146,6 +1242,12 @@ class CloneBuilder {
 
   const Mesh& source_;
   const Mesh& target_;
+  std::vector<std::vector<int>> parts_;  // MeshParts(target): [0] the skin
+  std::vector<PartMotion> part_rule_;    // per secondary part
+  std::optional<Mesh> skin_;             // the skin's polygons, when parts > 1
+  Vertices skin_points_;                 // and its vertices' positions
+  std::optional<Mesh> source_skin_;      // the source's, when it has parts
+  std::vector<char> source_skin_vertex_, source_skin_triangles_;
   const LandmarkSet& sl_;
   const LandmarkSet& tl_;
   const CloneOptions& o_;
@@ -1196,10 +1298,15 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
   ApplyOptions options;
   options.num_threads = num_threads;
   Apply(x.data(), y.data(), options);
-  if (lip_contact) lip_contact_.Resolve(y.data());
+  FinishMotion(y.data(), lip_contact);
   Vertices out(num_target_vertices(), 3);
   Eigen::Map<Eigen::VectorXd>(out.data(), out.size()) = y.cast<double>();
   return out;
+}
+
+void CloneOperator::FinishMotion(float* target_motion, bool lip_contact) const {
+  if (lip_contact) lip_contact_.Resolve(target_motion);
+  parts_.Apply(target_motion);
 }
 
 void CloneOperator::BuildCompact(int num_threads) {
@@ -1748,7 +1855,7 @@ void CloneOperator::ApplyFrames(const float* source_frames, int num_frames,
     for (int f = f0; f < f1; ++f) {
       motion = Eigen::Map<const Eigen::VectorXf>(source_frames + f * ns, ns) - s0;
       Apply(motion.data(), result.data(), options);
-      lip_contact_.Resolve(result.data());
+      FinishMotion(result.data());
       Eigen::Map<Eigen::VectorXf>(target_frames + f * nt, nt) = t0 + result;
     }
   };
@@ -1776,6 +1883,7 @@ constexpr char kMagic[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '1'};
 constexpr char kMagic2[10] = {'E', 'X', 'C', 'L', 'O', 'N', 'E', 'O', 'P', '2'};
 constexpr char kContactTag[4] = {'L', 'I', 'P', 'C'};
 constexpr char kGradientTag[4] = {'G', 'R', 'A', 'D'};
+constexpr char kPartsTag[4] = {'P', 'A', 'R', 'T'};
 
 template <typename T>
 void Put(std::ostream& os, const T& v) {
@@ -1858,6 +1966,17 @@ void CloneOperator::Save(const std::filesystem::path& path) const {
       PutArray(os, c.vertex.data(), c.vertex.size());
       PutArray(os, c.at.data(), c.at.size());
       PutArray(os, c.weight.data(), c.weight.size());
+    }
+    if (!parts_.empty()) {
+      // "PART", int32 #parts, per part int32 rule (PartMotion), int32
+      // #vertices, the vertex ids (int32).
+      os.write(kPartsTag, sizeof(kPartsTag));
+      Put(os, static_cast<std::int32_t>(parts_.parts().size()));
+      for (const PartMotionRules::Part& p : parts_.parts()) {
+        Put(os, static_cast<std::int32_t>(p.motion));
+        Put(os, static_cast<std::int32_t>(p.vertices.size()));
+        PutArray(os, p.vertices.data(), p.vertices.size());
+      }
     }
   });
 }
@@ -1951,13 +2070,15 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
     const std::string why = f.Validate();
     if (!why.empty()) throw IoError(name + ": gradient section: " + why);
   }
-  if (r.size() - r.pos() >= sizeof(kContactTag)) {
-    char tag[sizeof(kContactTag)];
-    r.Get(tag, sizeof(tag));
-    if (std::memcmp(tag, kContactTag, sizeof(tag)) != 0) {
-      throw IoError(name + ": unknown section at byte " +
-                    std::to_string(r.pos() - sizeof(tag)));
-    }
+  // Optional sections, in this order: LIPC, PART.
+  char tag[4] = {0, 0, 0, 0};
+  bool have_tag = false;
+  auto next_tag = [&] {
+    have_tag = r.size() - r.pos() >= sizeof(tag);
+    if (have_tag) r.Get(tag, sizeof(tag));
+  };
+  next_tag();
+  if (have_tag && std::memcmp(tag, kContactTag, sizeof(tag)) == 0) {
     LipContact& c = op.lip_contact_;
     std::int32_t k = 0, m = 0, passes = 0;
     r.Get(&k);
@@ -1995,6 +2116,34 @@ CloneOperator CloneOperator::Load(const std::filesystem::path& path) {
     }
     if (!c.up.allFinite()) throw IoError(name + ": corrupt lip contact section");
     c.SetNeutral(op.target_neutral_);
+    next_tag();
+  }
+  if (have_tag && std::memcmp(tag, kPartsTag, sizeof(tag)) == 0) {
+    std::int32_t count = 0;
+    r.Get(&count);
+    if (count < 1 || count > nt) throw IoError(name + ": inconsistent parts section");
+    std::vector<PartMotionRules::Part> parts(count);
+    for (PartMotionRules::Part& p : parts) {
+      std::int32_t rule = 0, size = 0;
+      r.Get(&rule);
+      r.Get(&size);
+      if (rule < 0 || rule > static_cast<std::int32_t>(PartMotion::kRigid) || size < 1 ||
+          size > nt || size * 4LL > static_cast<long long>(r.size() - r.pos())) {
+        throw IoError(name + ": corrupt parts section at byte " + std::to_string(r.pos()));
+      }
+      p.motion = static_cast<PartMotion>(rule);
+      p.vertices.resize(size);
+      r.Get(p.vertices.data(), p.vertices.size());
+    }
+    try {
+      op.parts_ = PartMotionRules(std::move(parts), op.target_neutral_);
+    } catch (const InvalidInputError& e) {
+      throw IoError(name + ": parts section: " + e.what());
+    }
+    next_tag();
+  }
+  if (have_tag) {
+    throw IoError(name + ": unknown section at byte " + std::to_string(r.pos() - sizeof(tag)));
   }
   if (r.pos() != r.size()) {
     throw IoError(name + ": " + std::to_string(r.size() - r.pos()) +

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "exclone/clone/target_parts.h"
 #include "exclone/core/errors.h"
 
 namespace exclone::clone {
@@ -33,7 +34,10 @@ FaceRegion FindFaceRegion(const Mesh& mesh, const FaceRegionOptions& options) {
     r.report = "no face region (the nose tip is the head top)";
     return r;
   }
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
+  // The face is on the largest part (the search ran there): eyeballs or
+  // teeth inside the ball are not the face.
+  const std::vector<std::vector<int>> parts = MeshParts(mesh.topology);
+  for (int v : parts.front()) {
     if ((mesh.positions.row(v).transpose() - r.centre).norm() <= r.radius) {
       r.vertices.push_back(v);
     }

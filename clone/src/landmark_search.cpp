@@ -24,6 +24,7 @@
 #include "exclone/clone/landmark_search.h"
 
 #include "exclone/clone/orientation.h"
+#include "exclone/clone/target_parts.h"
 #include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -1568,8 +1569,74 @@ Mat3 PitchBy(double degrees) {
 
 }  // namespace
 
+namespace {
+
+// FindLandmarks on a mesh of one part.
+LandmarkSearchResult FindLandmarksOnOnePart(const Mesh& mesh,
+                                            const FindLandmarksOptions& options);
+
+}  // namespace
+
 LandmarkSearchResult FindLandmarks(const Mesh& mesh,
                                    const FindLandmarksOptions& options) {
+  const std::vector<std::vector<int>> parts = MeshParts(mesh.topology);
+  if (parts.size() < 2) return FindLandmarksOnOnePart(mesh, options);
+  // Several parts (eyeballs, teeth, a hair shell): the search runs on a copy
+  // of the largest alone, so that the others change neither the estimated
+  // orientation and size nor any rule's walks and rays; ids are mapped back.
+  const std::vector<int>& skin = parts[0];
+  std::vector<int> new_id(mesh.num_vertices(), -1);
+  Mesh part;
+  part.positions.resize(static_cast<Eigen::Index>(skin.size()), 3);
+  for (std::size_t i = 0; i < skin.size(); ++i) {
+    new_id[skin[i]] = static_cast<int>(i);
+    part.positions.row(i) = mesh.positions.row(skin[i]);
+  }
+  std::vector<int> offsets{0}, indices, face_of;
+  for (int f = 0; f < mesh.topology.num_faces(); ++f) {
+    const IndexRange face = mesh.topology.FaceVertices(FaceId(f));
+    if (new_id[*face.begin()] < 0) continue;
+    for (int v : face) indices.push_back(new_id[v]);
+    offsets.push_back(static_cast<int>(indices.size()));
+    face_of.push_back(f);
+  }
+  part.topology = MeshTopology(static_cast<int>(skin.size()), std::move(offsets),
+                               std::move(indices));
+  LandmarkSearchResult r = FindLandmarksOnOnePart(part, options);
+  // A polygon is fanned the same way in both meshes: triangle k of the
+  // part's face f is triangle k of the mesh's face face_of[f].
+  const auto triangle = [&](TriangleId t) {
+    const FaceId f = part.topology.TriangleFace(t);
+    const int k = t.value() - part.topology.FaceFirstTriangle(f).value();
+    return TriangleId(mesh.topology.FaceFirstTriangle(FaceId(face_of[f.value()])).value() + k);
+  };
+  for (FoundLandmark& l : r.found) {
+    if (l.vertex >= 0) l.vertex = skin[l.vertex];
+    if (l.nearest_vertex >= 0) l.nearest_vertex = skin[l.nearest_vertex];
+    if (l.point.triangle.value() >= 0 &&
+        l.point.triangle.value() < part.topology.num_triangles()) {
+      l.point.triangle = triangle(l.point.triangle);
+    }
+  }
+  for (LandmarkWalk& w : r.walks) {
+    for (int& v : w.vertices) v = skin[v];
+  }
+  std::string sizes;
+  for (std::size_t k = 1; k < parts.size() && k < 6; ++k) {
+    sizes += (k > 1 ? ", " : "") + std::to_string(parts[k].size());
+  }
+  if (parts.size() > 6) sizes += ", …";
+  r.warnings.insert(r.warnings.begin(),
+                    std::to_string(parts.size()) +
+                        " connected parts: searched on the largest (" +
+                        std::to_string(skin.size()) + " vertices; the others " + sizes + ")");
+  return r;
+}
+
+namespace {
+
+LandmarkSearchResult FindLandmarksOnOnePart(const Mesh& mesh,
+                                            const FindLandmarksOptions& options) {
   if (options.up.empty() != options.forward.empty()) {
     throw InvalidInputError("give both --up and --forward, or neither");
   }
@@ -1662,6 +1729,8 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
                        "rotated upright about its centre (" + e.report + ")");
   return r;
 }
+
+}  // namespace
 
 std::string AutomaticCorrespondences::BriefReport() const {
   std::ostringstream os;

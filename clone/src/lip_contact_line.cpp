@@ -58,6 +58,17 @@ bool FindDuplicated(const Mesh& mesh, const std::optional<Vec3>& cr,
                     LipLines* out) {
   const Vertices& p = mesh.positions;
   auto groups = DuplicateVertexGroups(p, o.duplicate_tolerance);
+  // Only vertices of the mesh's polygons: a topology restricted to one part
+  // (the skin of a target with eyeballs) keeps the other parts' vertices,
+  // whose coincident pairs are no lips.
+  for (auto& g : groups) {
+    g.erase(std::remove_if(g.begin(), g.end(),
+                           [&](VertexId v) { return mesh.topology.VertexFaces(v).empty(); }),
+            g.end());
+  }
+  groups.erase(std::remove_if(groups.begin(), groups.end(),
+                              [](const std::vector<VertexId>& g) { return g.size() < 2; }),
+               groups.end());
   if (groups.empty()) return false;
   Vec3 axis = Vec3::UnitX(), origin = Vec3::Zero();
   double width = 0;

@@ -103,7 +103,7 @@ void ParseOptions(const fs::path& path, const json& j, PipelineOptions* o) {
   CheckKeys(path, j, w,
             {"glb", "contact_sheet", "sheet_frames", "sheet_columns",
              "tile_width", "view_height", "lambda", "loss", "temporal",
-             "estimator", "icp_iterations", "lips"});
+             "estimator", "icp_iterations", "lips", "part_motion"});
   o->write_glb = GetBool(path, j, "glb", w, o->write_glb);
   o->contact_sheet = GetBool(path, j, "contact_sheet", w, o->contact_sheet);
   o->sheet_frames = GetInt(path, j, "sheet_frames", w, o->sheet_frames);
@@ -121,11 +121,20 @@ void ParseOptions(const fs::path& path, const json& j, PipelineOptions* o) {
   else Fail(path, "options.loss must be huber, cauchy or none");
   o->solve.fit.temporal_weight =
       GetNumber(path, j, "temporal", w, o->solve.fit.temporal_weight);
-  const std::string est = GetString(path, j, "estimator", w, "paper");
-  if (est == "paper") o->clone.estimator = clone::AdjustmentEstimator::kFramesAndBoxes;
-  else if (est == "jacobian") o->clone.estimator = clone::AdjustmentEstimator::kMorphJacobian;
-  else if (est == "global-affine") o->clone.estimator = clone::AdjustmentEstimator::kGlobalAffine;
-  else Fail(path, "options.estimator must be paper, jacobian or global-affine");
+  // Absent: the clone's default (global-affine), as without an options
+  // block (before session 10 an options block without it meant "paper").
+  if (j.contains("estimator")) {
+    const std::string est = GetString(path, j, "estimator", w, "");
+    if (est == "paper") o->clone.estimator = clone::AdjustmentEstimator::kFramesAndBoxes;
+    else if (est == "jacobian") o->clone.estimator = clone::AdjustmentEstimator::kMorphJacobian;
+    else if (est == "global-affine") o->clone.estimator = clone::AdjustmentEstimator::kGlobalAffine;
+    else Fail(path, "options.estimator must be paper, jacobian or global-affine");
+  }
+  if (j.contains("part_motion")) {
+    const auto rule = clone::ParsePartMotion(GetString(path, j, "part_motion", w, ""));
+    if (!rule) Fail(path, "options.part_motion must be follow, still or rigid");
+    o->clone.part_motion = *rule;
+  }
   o->clone.icp_iterations = GetInt(path, j, "icp_iterations", w, o->clone.icp_iterations);
   o->clone.use_lip_contact_line = GetBool(path, j, "lips", w, o->clone.use_lip_contact_line);
   std::string why;

@@ -29,7 +29,9 @@ using internal::Since;
 
 // Bumped whenever the operator's file format or build changes meaning, so
 // stale cache entries are never reused.
-constexpr const char* kOperatorFormat = "exclone-operator-cache-v1";
+// v2: operators with the target-parts section and the skin-only
+// correspondence of several-part targets (session 10).
+constexpr const char* kOperatorFormat = "exclone-operator-cache-v2";
 
 void WriteText(const fs::path& path, const std::string& text) {
   WriteFileAtomically(path, [&](std::ostream& os) { os << text; },
@@ -125,6 +127,11 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
   const auto& d = o.dense;
   j["dense"] = {d.iterations, d.stiffness_start, d.stiffness_end,
                 d.max_distance, d.max_normal_angle_degrees, d.point_to_plane};
+  json parts = json::array();
+  for (const auto& [part, rule] : o.part_motion_overrides) {
+    parts.push_back({part, static_cast<int>(rule)});
+  }
+  j["parts"] = {static_cast<int>(o.part_motion), parts, o.correspond_on_skin_only};
   // num_threads (here and in dense) is left out: the operator does not
   // depend on it.
   return j.dump();

@@ -68,10 +68,31 @@ struct Target {
   Vertices points;                // vertices of the region (for PCA)
 };
 
-Target MakeTarget(const Mesh& source, const std::vector<int>& allowed) {
+Target MakeTarget(const Mesh& source, const std::vector<int>& allowed,
+                  std::string* note) {
   Target t;
   const Triangles& tris = source.topology.triangles();
   std::vector<char> ok(source.num_vertices(), allowed.empty() ? 1 : 0);
+  if (allowed.empty()) {
+    // A source of several parts (a head with eyeballs, teeth): markers sit
+    // on the skin, the largest part.
+    std::vector<int> label;
+    const int n = source.topology.ConnectedComponents(&label);
+    std::vector<int> size(n, 0);
+    for (int v = 0; v < source.num_vertices(); ++v) {
+      if (!source.topology.VertexFaces(VertexId(v)).empty()) ++size[label[v]];
+    }
+    const int parts = static_cast<int>(std::count_if(size.begin(), size.end(),
+                                                     [](int c) { return c > 0; }));
+    if (parts > 1) {
+      const int skin = static_cast<int>(std::max_element(size.begin(), size.end()) -
+                                        size.begin());
+      for (int v = 0; v < source.num_vertices(); ++v) ok[v] = label[v] == skin;
+      *note = "source mesh has " + std::to_string(parts) +
+              " separate parts: markers are bound to the largest (" +
+              std::to_string(size[skin]) + " vertices)";
+    }
+  }
   for (int v : allowed) {
     if (v < 0 || v >= source.num_vertices()) {
       throw InvalidInputError("binding: allowed vertex " + std::to_string(v) +
@@ -556,7 +577,9 @@ BindingResult BindMarkers(const MarkerSequence& recording, const Mesh& source,
   }
 
   // 4. Robust similarity ICP.
-  const Target target = MakeTarget(source, options.allowed_vertices);
+  std::string parts_note;
+  const Target target = MakeTarget(source, options.allowed_vertices, &parts_note);
+  if (!parts_note.empty()) result.warnings.push_back(parts_note);
   const double huber_capture = std::max(
       options.icp_robust_fraction * radius, 0.5);
   IcpResult best;

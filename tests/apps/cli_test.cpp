@@ -162,6 +162,73 @@ TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
 // turned copy and the lips use the target's up. Without the axes the mesh
 // is refused with a message naming those flags. `exclone orient` snaps the
 // detection (23° off by the principal axes) to the exact axes.
+// A target with a separate part: --part K=RULE sets its rule, summary.json
+// lists it, and a still part is written at its neutral in every output.
+TEST(Cli, ClonePartRulesReachTheOutputs) {
+  const auto dir = test::CreateTestDir();
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
+  ASSERT_EQ(RunCommand("synth head", {"--style", "wide-mouth", "--out", b}), 0);
+  Mesh target = ReadMesh(b + "/head.obj");
+  const int n = target.num_vertices();
+  // An octahedral "eyeball" inside the head, 6 vertices appended.
+  const Vec3 c = target.positions.colwise().mean().transpose() + Vec3(3, 2, 4);
+  std::vector<std::vector<int>> polygons;
+  for (int f = 0; f < target.topology.num_faces(); ++f) {
+    const auto face = target.topology.FaceVertices(FaceId(f));
+    polygons.emplace_back(face.begin(), face.end());
+  }
+  Vertices p(n + 6, 3);
+  p.topRows(n) = target.positions;
+  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int i = 0; i < 6; ++i) p.row(n + i) = (c + d[i]).transpose();
+  for (const auto& t : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+    polygons.push_back({n + t[0], n + t[1], n + t[2]});
+  }
+  target.positions = p;
+  target.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  const std::string with_eye = (dir / "with_eye.obj").string();
+  WriteMesh(with_eye, target);
+  auto args = [&](std::vector<std::string> more) {
+    std::vector<std::string> v = {"--source", a + "/head.obj", "--source-landmarks",
+                                  a + "/landmarks.json", "--target", with_eye,
+                                  "--target-landmarks", b + "/landmarks.json",
+                                  "--blendshapes", a + "/expressions"};
+    v.insert(v.end(), more.begin(), more.end());
+    return v;
+  };
+  const std::string out = (dir / "still").string();
+  ASSERT_EQ(RunCommand("clone", args({"--part", "1=still", "--out", out})), 0);
+  std::ifstream in(out + "/summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  ASSERT_EQ(summary["target_parts"].size(), 1u);
+  EXPECT_EQ(summary["target_parts"][0]["part"], 1);
+  EXPECT_EQ(summary["target_parts"][0]["vertices"], 6);
+  EXPECT_EQ(summary["target_parts"][0]["motion"], "still");
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(a + "/expressions")) {
+    const Mesh m = ReadMesh(out + "/" + entry.path().filename().string());
+    ASSERT_EQ(m.num_vertices(), n + 6);
+    // OBJ text keeps ~9 digits.
+    EXPECT_LT((m.positions.bottomRows(6) - p.bottomRows(6)).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_GT((m.positions.topRows(n) - p.topRows(n)).cwiseAbs().maxCoeff(), 1e-3);
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+  // Malformed rules are usage errors; a part the target lacks is named.
+  EXPECT_EQ(RunCommand("clone", args({"--part", "0=still", "--out", out + "_bad"})), 2);
+  EXPECT_EQ(RunCommand("clone", args({"--part", "1=frozen", "--out", out + "_bad"})), 2);
+  EXPECT_EQ(RunCommand("clone", args({"--part", "x=still", "--out", out + "_bad"})), 2);
+  try {
+    RunCommand("clone", args({"--part", "2=still", "--out", out + "_bad"}));
+    ADD_FAILURE() << "part 2 of a one-part target was accepted";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("part 2"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(out + "_bad/summary.json"));
+}
+
 TEST(Cli, CloneOntoAZUpTargetEqualsTheTurnedUprightClone) {
   const auto dir = test::CreateTestDir();
   const std::string a = (dir / "a").string(), b = (dir / "b").string();

@@ -11,6 +11,7 @@ exclone_add_test(NAME clone
     ict_clone_test.cpp
     clone_job_test.cpp
     threaded_apply_test.cpp
+    target_parts_test.cpp
   LINK_LIBS exclone::clone exclone::synth nlohmann_json::nlohmann_json)
 
 # §3 landmark search, orientation and landmark editing (own executable so it

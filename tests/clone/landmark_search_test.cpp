@@ -14,6 +14,7 @@
 #include "exclone/synth/procedural_head.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -723,6 +724,67 @@ TEST(LandmarkSearchDebug, DumpWalks) {
 // The face region (face_region.h) of the built-in head holds its face
 // landmarks and not the back of the head; a slab hung under the chin (a
 // bust's chest, not reaching forward of the nose) stays outside it.
+// A head with eyeballs (and anything else in separate parts) is searched on
+// the head alone: the same landmarks as on the head by itself, their ids
+// and surface points those of the combined mesh (parts listed first here,
+// so every head id moves).
+TEST(LandmarkSearch, SeparatePartsDoNotChangeTheLandmarks) {
+  const synth::SynthHead head = synth::MakeHead();
+  const LandmarkSearchResult alone = FindLandmarks(head.mesh);
+  ASSERT_GE(alone.found.size(), 10u);
+  const Vec3 right_eye = alone.found[alone.Find("eye_socket_right")].position;
+  const Vec3 left_eye = alone.found[alone.Find("eye_socket_left")].position;
+  // Two octahedral "eyeballs" of radius 1.2 cm around the eye sockets,
+  // 0.5 cm in front of them (they poke out of the head).
+  std::vector<Vec3> points;
+  std::vector<std::vector<int>> polygons;
+  for (const Vec3& c : {right_eye, left_eye}) {
+    const int first = static_cast<int>(points.size());
+    const double r = 1.2;
+    for (const Vec3& d : {Vec3(r, 0, 0), Vec3(-r, 0, 0), Vec3(0, r, 0), Vec3(0, -r, 0),
+                          Vec3(0, 0, r), Vec3(0, 0, -r)}) {
+      points.push_back(c + Vec3(0, 0, 0.5) + d);
+    }
+    for (const auto& t : {std::array<int, 3>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                          {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+      polygons.push_back({first + t[0], first + t[1], first + t[2]});
+    }
+  }
+  const int shift = static_cast<int>(points.size());
+  for (int f = 0; f < head.mesh.topology.num_faces(); ++f) {
+    std::vector<int> face;
+    for (int v : head.mesh.topology.FaceVertices(FaceId(f))) face.push_back(v + shift);
+    polygons.push_back(face);
+  }
+  Mesh with_eyes;
+  with_eyes.positions.resize(shift + head.mesh.num_vertices(), 3);
+  for (int i = 0; i < shift; ++i) with_eyes.positions.row(i) = points[i].transpose();
+  with_eyes.positions.bottomRows(head.mesh.num_vertices()) = head.mesh.positions;
+  with_eyes.topology =
+      MeshTopology::FromPolygons(static_cast<int>(with_eyes.positions.rows()), polygons);
+
+  const LandmarkSearchResult both = FindLandmarks(with_eyes);
+  ASSERT_EQ(both.found.size(), alone.found.size());
+  for (std::size_t k = 0; k < alone.found.size(); ++k) {
+    const FoundLandmark& a = alone.found[k];
+    const FoundLandmark& b = both.found[k];
+    EXPECT_EQ(b.name, a.name);
+    EXPECT_LT((b.position - a.position).norm(), 1e-12) << a.name;
+    EXPECT_EQ(b.vertex, a.vertex < 0 ? -1 : a.vertex + shift) << a.name;
+    if (a.vertex < 0) {
+      // The surface point, on the combined mesh, is the same point.
+      EXPECT_LT((Evaluate(with_eyes.topology, with_eyes.positions, b.point) - a.position).norm(),
+                1e-9)
+          << a.name;
+    }
+  }
+  bool said = false;
+  for (const std::string& w : both.warnings) {
+    said |= w.find("3 connected parts: searched on the largest") != std::string::npos;
+  }
+  EXPECT_TRUE(said);
+}
+
 TEST(FaceRegion, HoldsTheFaceAndLeavesTheChestOut) {
   const synth::SynthHead head = synth::MakeHead();
   Mesh bust = head.mesh;

@@ -85,6 +85,69 @@ TEST_F(BindingTest, AlignsAndBindsWithoutHints) {
   }
 }
 
+// A source with a separate part in front of the skin (an eyeball, a
+// prop): one face marker sits on the part's outer tip in the neutral frame,
+// 6.5 mm off the skin. The markers are bound to the skin (the largest part)
+// alone, exactly as onto the skin by itself, and the binding says so.
+TEST_F(BindingTest, BindsToTheSkinOfASourceWithSeveralParts) {
+  const Mesh& face = face_->mesh;
+  const int n = face.num_vertices();
+  const int j = 0;
+  const Vec3 site = Evaluate(face.topology, face.positions, take_->sites[j]);
+  const Triangles& tris = face.topology.triangles();
+  const auto t = tris.row(take_->sites[j].triangle.value());
+  Vec3 normal = (face.positions.row(t(1)) - face.positions.row(t(0)))
+                    .cross(face.positions.row(t(2)) - face.positions.row(t(0)))
+                    .transpose()
+                    .normalized();
+  if (normal.dot(site - face.positions.colwise().mean().transpose()) < 0) normal = -normal;
+  const Vec3 centre = site + 0.5 * normal;
+  const double r = 0.15;
+  Mesh with_part;
+  with_part.positions.resize(n + 6, 3);
+  with_part.positions.topRows(n) = face.positions;
+  const Vec3 a = normal.unitOrthogonal(), b = normal.cross(a);
+  const Vec3 d[6] = {r * a, -r * a, r * b, -r * b, r * normal, -r * normal};
+  for (int i = 0; i < 6; ++i) with_part.positions.row(n + i) = (centre + d[i]).transpose();
+  std::vector<std::vector<int>> polygons;
+  for (Eigen::Index i = 0; i < tris.rows(); ++i) polygons.push_back({tris(i, 0), tris(i, 1), tris(i, 2)});
+  for (const auto& f : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+    polygons.push_back({n + f[0], n + f[1], n + f[2]});
+  }
+  with_part.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  MarkerSequence seq = take_->sequence;
+  const MarkerId id = *seq.FindMarker(take_->face_labels[j]);
+  seq.SetPosition(0, id, take_->capture_from_source.Apply(Vec3(centre + r * normal)));
+  BindingOptions o;
+  o.neutral_frame = 0;
+  const BindingResult res = BindMarkers(seq, with_part, o);
+  // The same binding as onto the skin alone (this featureless mask's ICP
+  // is weak in scale, so a marker 6.5 mm off the skin moves the whole fit:
+  // compared with the same take, not with the truth).
+  const BindingResult alone = BindMarkers(seq, face, o);
+  EXPECT_EQ(res.scale, alone.scale);
+  ASSERT_EQ(res.map.markers.size(), alone.map.markers.size());
+  for (std::size_t k = 0; k < alone.map.markers.size(); ++k) {
+    if (!alone.map.markers[k].binding.is_bound()) continue;
+    const Vec3 pa = alone.map.markers[k].binding.Position(face.topology, face.positions);
+    const Vec3 pw =
+        res.map.markers[k].binding.Position(with_part.topology, with_part.positions);
+    EXPECT_LT((pa - pw).norm(), 1e-9) << alone.map.markers[k].label;
+  }
+  const int e = res.map.Find(take_->face_labels[j]);
+  ASSERT_GE(e, 0);
+  const SurfacePoint bound = res.map.markers[e].binding.AsSurfacePoint(with_part.topology);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LT(with_part.topology.triangles()(bound.triangle.value(), k), n);
+  }
+  EXPECT_GT(res.markers[e].distance_mm, 0.1);  // on the part it would be 0
+  EXPECT_TRUE(std::any_of(res.warnings.begin(), res.warnings.end(), [](const std::string& w) {
+    return w.find("source mesh has 2 separate parts: markers are bound to the largest") !=
+           std::string::npos;
+  }));
+}
+
 // An actor three times the mesh's size: relative_size is the mesh's face
 // over the actor's (1/3), and the binding says it is not a face of the
 // mesh's size.

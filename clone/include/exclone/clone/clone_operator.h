@@ -30,6 +30,7 @@
 #include "exclone/clone/motion_adjustment.h"
 #include "exclone/clone/motion_gradient.h"
 #include "exclone/clone/rbf_morph.h"
+#include "exclone/clone/target_parts.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/mesh_topology.h"
 
@@ -170,6 +171,20 @@ struct CloneOptions {
   MotionInterpolation interpolation = MotionInterpolation::kGradientCorrected;
   /// The 1-ring gradients of kGradientCorrected.
   GradientStencilOptions gradient;
+  /// Targets made of several connected parts (target_parts.h: a head with
+  /// eyeballs, teeth, lashes): the largest part is the skin, the others are
+  /// "secondary" parts, numbered 1, 2, … from the largest (MeshParts order,
+  /// as CloneSummary::parts lists them). part_motion is every secondary
+  /// part's rule unless part_motion_overrides names it ({part, rule}).
+  PartMotion part_motion = PartMotion::kRigid;
+  std::vector<std::pair<int, PartMotion>> part_motion_overrides;
+  /// Compute the correspondence (ICP, lip lines and labels, boundary loops,
+  /// the forward projection) on the skin alone: a secondary part in front
+  /// of or inside the skin (an eyeball in the eye opening) would otherwise
+  /// pull the morphed source onto itself. Every target vertex, skin or not,
+  /// is still bound to the deformed source (eq. 18). false: every part (as
+  /// before session 10).
+  bool correspond_on_skin_only = true;
   /// Threads for the build (0: one per hardware thread). The operator does
   /// not depend on it (every per-vertex result has its own slot).
   int num_threads = 0;
@@ -180,14 +195,15 @@ struct CloneOptions {
 /// The naive transfer the issue measures against: a multiquadric warp with
 /// an affine term interpolating the landmarks (λ = 0), no projection of the
 /// source, closest point from each target vertex to the warped source, and
-/// the unadjusted motion copied with barycentric weights; no lip handling.
+/// the unadjusted motion copied with barycentric weights; no lip handling;
+/// every part of a several-part target follows (PartMotion::kFollow).
 CloneOptions NaiveBaselineOptions();
 
 /// The paper's §2 exactly: pure Hardy multiquadrics (s_j = nearest other
 /// centre, λ by GCV), cylindrical projection of the morphed source and of
 /// the target vertices, frames-and-boxes direction and magnitude
 /// adjustment (eqs 11–16), lip contact lines with eq. 19 points; no
-/// boundary loops, no ICP.
+/// boundary loops, no ICP; every part of a several-part target follows.
 CloneOptions PaperOptions();
 
 /// RMS distance of a human face's landmarks from their centroid, in cm
@@ -239,6 +255,13 @@ struct CloneSummary {
   std::size_t nonzeros = 0;
   /// kGradientCorrected: source vertices without a gradient (G = 0).
   int gradient_fallback_vertices = 0;
+  /// The target's secondary parts (all connected parts but the largest,
+  /// largest first: part k is parts[k − 1]) and the rule each got.
+  struct Part {
+    int vertices = 0;
+    PartMotion motion = PartMotion::kRigid;
+  };
+  std::vector<Part> parts;
   std::vector<std::string> warnings;  ///< also sent to LogWarning
   // Wall-clock seconds per stage.
   double seconds_validation = 0, seconds_morph = 0, seconds_projection = 0, seconds_lips = 0,
@@ -294,6 +317,13 @@ class CloneOperator {
   /// \throws InvalidInputError if the row count differs.
   Vertices ApplyMotion(const Vertices& source_motion,
                        bool lip_contact = true, int num_threads = 1) const;
+  /// The per-frame steps after the product, in place on a target motion
+  /// (3·#target floats, xyz interleaved, as Apply writes it): the lip
+  /// contact push (when lip_contact and the operator has contact data),
+  /// then the secondary parts' rules (part_rules()). ApplyMotion,
+  /// ApplyAnimation and ApplyFrames run it; a caller of the raw Apply
+  /// (a live viewer) runs it after each product.
+  void FinishMotion(float* target_motion, bool lip_contact = true) const;
   /// The raw product: target_motion[3·#target] = M · source_motion[3·#source]
   /// (xyz interleaved, float). The hot path. Linear operators: a
   /// fixed-stride kernel over the compact layout (see compact_bytes()); the
@@ -449,6 +479,9 @@ class CloneOperator {
   const std::vector<int>& target_lip_labels() const { return target_labels_; }
   /// The target's lip contact data (empty: no push). Kept by Save/Load.
   const LipContact& lip_contact() const { return lip_contact_; }
+  /// The target's secondary parts and their per-frame rules (empty: a
+  /// one-part target). Kept by Save/Load.
+  const PartMotionRules& part_rules() const { return parts_; }
 
  private:
   // Eight target vertices (lanes) side by side, so that one SIMD operation
@@ -509,6 +542,7 @@ class CloneOperator {
   LipLines source_lips_, target_lips_;
   std::vector<int> source_labels_, target_labels_;
   LipContact lip_contact_;
+  PartMotionRules parts_;
   friend class CloneBuilder;
 };
 

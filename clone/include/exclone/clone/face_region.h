@@ -30,7 +30,8 @@ struct FaceRegionOptions {
 
 struct FaceRegion {
   bool found = false;
-  /// Sorted vertex ids inside the ball (empty when !found).
+  /// Sorted vertex ids inside the ball (empty when !found), of the mesh's
+  /// largest connected part only (the one the search runs on).
   std::vector<int> vertices;
   Vec3 centre = Vec3::Zero();  ///< the nose tip, mesh units
   double radius = 0;           ///< mesh units

@@ -189,7 +189,11 @@ struct FindLandmarksOptions {
 
 /// The search as the CLI runs it: rotates the mesh by --up/--forward if
 /// given (else refuses a mesh clearly not in the convention), runs
-/// SearchLandmarks, and reports positions in the mesh's own frame.
+/// SearchLandmarks, and reports positions in the mesh's own frame. A mesh
+/// of several connected parts (eyeballs, teeth) is searched on a copy of
+/// its largest part alone (orientation, size and rules see nothing else);
+/// vertex ids and surface points refer to the whole mesh, and a warning
+/// says so.
 /// \throws InvalidInputError with a message naming `exclone orient`, `--up`
 ///         and `--forward` for a refused mesh, and as SearchLandmarks.
 LandmarkSearchResult FindLandmarks(const Mesh& mesh,

@@ -38,8 +38,8 @@ struct PipelineOptions {
   /// ignored: pass a callback to SolveRecording instead.
   solve::SolveTakeOptions solve;
   /// The clone options, with two closest-point refinement passes of the RBF
-  /// morph (CloneOptions::icp_iterations; `exclone clone` defaults to 0, the
-  /// paper): on the built-in targets they remove the spikes under the chin
+  /// morph (CloneOptions::icp_iterations; `exclone clone` defaults to 8,
+  /// annealed; 0 is the paper): on the built-in targets they remove the spikes under the chin
   /// where the reverse projection misses (demo: flipped triangles 217 -> 53
   /// on big-ears, 43 -> 0 on wide-mouth, 48 -> 13 on long-snout) and lower
   /// the eq. 20 error slightly (54 -> 52 %, 63 -> 61 %, 86 -> 84 %).

@@ -47,7 +47,9 @@ struct BindingOptions {
   /// Markers seen in fewer than this fraction of the frames (stray or
   /// unlabelled markers) get role `ignore`.
   double min_visible_fraction = 0.2;
-  /// Vertices to bind to (empty: all). E.g. ICT's face region 0..9408.
+  /// Vertices to bind to (empty: all, or on a source of several connected
+  /// parts the largest part's, with a warning: markers sit on the skin,
+  /// not on eyeballs or teeth). E.g. ICT's face region 0..9408.
   std::vector<int> allowed_vertices;
   bool Check(std::string* why = nullptr) const;
 };
