@@ -232,6 +232,8 @@ int RunClone(int argc, char** argv) {
     o.clone.part_motion_overrides.emplace_back(k, *m);
   }
   if (parts_in_correspondence) o.clone.correspond_on_skin_only = false;
+  // With --operator: the saved rules unless these flags are given.
+  o.set_part_rules = !part_motion.empty() || !part_rules.empty();
   o.clone.num_threads = threads;
   std::string why;
   if (!o.Check(&why)) {

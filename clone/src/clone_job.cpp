@@ -139,6 +139,16 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     if (!o.save_operator.empty()) op.Save(o.save_operator);
   } else {
     op = CloneOperator::Load(o.operator_path);
+    if (o.set_part_rules) {
+      try {
+        op.SetPartMotion(o.clone.part_motion, o.clone.part_motion_overrides);
+      } catch (const InvalidInputError& e) {
+        throw InvalidInputError(o.operator_path.string() + ": " + e.what());
+      }
+    }
+    for (const PartMotionRules::Part& p : op.part_rules().parts()) {
+      result.summary.parts.push_back({static_cast<int>(p.vertices.size()), p.motion});
+    }
   }
   fs::create_directories(o.out);
   const auto start = Clock::now();

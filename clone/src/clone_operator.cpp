@@ -1304,6 +1304,14 @@ Vertices CloneOperator::ApplyMotion(const Vertices& source_motion,
   return out;
 }
 
+void CloneOperator::SetPartMotion(PartMotion all,
+                                  const std::vector<std::pair<int, PartMotion>>& overrides) {
+  PartMotionRules rules = parts_;
+  for (int k = 1; k <= static_cast<int>(rules.parts().size()); ++k) rules.SetMotion(k, all);
+  for (const auto& [k, rule] : overrides) rules.SetMotion(k, rule);
+  parts_ = std::move(rules);
+}
+
 void CloneOperator::FinishMotion(float* target_motion, bool lip_contact) const {
   if (lip_contact) lip_contact_.Resolve(target_motion);
   parts_.Apply(target_motion);

@@ -96,6 +96,15 @@ PartMotionRules::PartMotionRules(std::vector<Part> parts, const Vertices& target
   }
 }
 
+void PartMotionRules::SetMotion(int k, PartMotion motion) {
+  if (k < 1 || k > static_cast<int>(parts_.size())) {
+    throw InvalidInputError("target parts: no part " + std::to_string(k) + " (the target has " +
+                            std::to_string(parts_.size()) +
+                            " secondary part(s) besides the skin)");
+  }
+  parts_[k - 1].motion = motion;
+}
+
 void PartMotionRules::Apply(float* target_motion) const {
   for (std::size_t k = 0; k < parts_.size(); ++k) {
     const Part& p = parts_[k];

@@ -12,6 +12,7 @@
 
 #include "command_registry.h"
 #include "run_command.h"
+#include "exclone/core/animation.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/mesh_io.h"
 #include "shapes.h"
@@ -199,7 +200,9 @@ TEST(Cli, ClonePartRulesReachTheOutputs) {
     return v;
   };
   const std::string out = (dir / "still").string();
-  ASSERT_EQ(RunCommand("clone", args({"--part", "1=still", "--out", out})), 0);
+  const std::string op = (dir / "op.bin").string();
+  ASSERT_EQ(RunCommand("clone", args({"--part", "1=still", "--out", out, "--save-operator", op})),
+            0);
   std::ifstream in(out + "/summary.json");
   const nlohmann::json summary = nlohmann::json::parse(in);
   ASSERT_EQ(summary["target_parts"].size(), 1u);
@@ -216,6 +219,28 @@ TEST(Cli, ClonePartRulesReachTheOutputs) {
     ++checked;
   }
   EXPECT_GT(checked, 10);
+  // A saved operator keeps the rule; --part re-rules it without a rebuild.
+  Animation take;
+  const Mesh source = ReadMesh(a + "/head.obj");
+  take.Resize(2, source.num_vertices());
+  take.SetFrame(0, source.positions);
+  // jaw_open, and the whole head 0.5 cm up, so that every part moves.
+  take.SetFrame(1, ReadMesh(a + "/expressions/jaw_open.obj").positions.rowwise() +
+                       Eigen::RowVector3d(0, 0.5, 0));
+  const std::string pc2 = (dir / "take.pc2").string();
+  WritePc2(pc2, take);
+  const std::string saved = (dir / "saved").string(), rigid = (dir / "rigid").string();
+  ASSERT_EQ(RunCommand("clone", {"--operator", op, "--animation", pc2, "--out", saved}), 0);
+  ASSERT_EQ(RunCommand("clone", {"--operator", op, "--animation", pc2, "--out", rigid,
+                                 "--part", "1=rigid"}), 0);
+  const Animation a_saved = ReadPc2(saved + "/take.pc2");
+  const Animation a_rigid = ReadPc2(rigid + "/take.pc2");
+  const Vertices still_jaw = a_saved.Frame(1), rigid_jaw = a_rigid.Frame(1);
+  EXPECT_LT((still_jaw.bottomRows(6) - p.bottomRows(6)).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_GT((rigid_jaw.bottomRows(6) - p.bottomRows(6)).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_EQ((still_jaw.topRows(n) - rigid_jaw.topRows(n)).cwiseAbs().maxCoeff(), 0.0);
+  std::ifstream rs(rigid + "/summary.json");
+  EXPECT_EQ(nlohmann::json::parse(rs)["target_parts"][0]["motion"], "rigid");
   // Malformed rules are usage errors; a part the target lacks is named.
   EXPECT_EQ(RunCommand("clone", args({"--part", "0=still", "--out", out + "_bad"})), 2);
   EXPECT_EQ(RunCommand("clone", args({"--part", "1=frozen", "--out", out + "_bad"})), 2);

@@ -42,6 +42,10 @@ struct CloneJobOptions {
   /// ApplyMotion per blendshape; 0: one per hardware thread). The outputs
   /// do not depend on it.
   int apply_threads = 0;
+  /// Operator mode: replace the saved operator's part rules by
+  /// clone.part_motion and clone.part_motion_overrides (build mode always
+  /// uses them).
+  bool set_part_rules = false;
 
   bool Check(std::string* why = nullptr) const;
 };

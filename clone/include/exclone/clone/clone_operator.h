@@ -482,6 +482,11 @@ class CloneOperator {
   /// The target's secondary parts and their per-frame rules (empty: a
   /// one-part target). Kept by Save/Load.
   const PartMotionRules& part_rules() const { return parts_; }
+  /// Sets every secondary part's rule to `all`, then the listed ones
+  /// ({part, rule}, 1-based) — a saved operator re-ruled without a rebuild.
+  /// \throws InvalidInputError naming a part the target does not have.
+  void SetPartMotion(PartMotion all,
+                     const std::vector<std::pair<int, PartMotion>>& overrides = {});
 
  private:
   // Eight target vertices (lanes) side by side, so that one SIMD operation

@@ -69,6 +69,9 @@ class PartMotionRules {
 
   bool empty() const { return parts_.empty(); }
   const std::vector<Part>& parts() const { return parts_; }
+  /// Changes the rule of part k (1-based, as listed).
+  /// \throws InvalidInputError if k is not a part.
+  void SetMotion(int k, PartMotion motion);
 
   /// Rewrites the parts' entries of a target motion (3·#target floats,
   /// xyz interleaved, displacements from the neutral): kStill → 0; kRigid
