@@ -97,22 +97,26 @@ MorphBasis CompressMotion(const Animation& animation,
         "dense animation: the error tolerance and component cap must be "
         "positive");
   }
-  RowMatrix d = animation.frames.cast<double>();
+  // The displacements D, which become the residual R = D − Σ w_j b_j: one
+  // #F×3V matrix, not two (a 300-frame take on a 100k-vertex target is
+  // 750 MB of doubles each).
+  RowMatrix residual = animation.frames.cast<double>();
   for (int v = 0; v < nv; ++v) {
-    for (int c = 0; c < 3; ++c) d.col(3 * v + c).array() -= neutral(v, c);
+    for (int c = 0; c < 3; ++c) residual.col(3 * v + c).array() -= neutral(v, c);
   }
   const int cap = std::min({max_components, nf, 3 * nv});
-  const Eigen::MatrixXd directions = LeftDirections(d, cap);
+  const Eigen::MatrixXd directions = LeftDirections(residual, cap);
 
   MorphBasis out;
   std::vector<Eigen::RowVectorXd> basis;
   std::vector<Eigen::VectorXd> weights;
-  RowMatrix residual = d;
   double err = 0, rms = 0;
   VertexErrors(residual, &err, &rms);
   for (int k = 0; k < cap && k < directions.cols() && err > max_error; ++k) {
     const Eigen::VectorXd u = directions.col(k);
-    Eigen::RowVectorXd b = u.transpose() * d;
+    // uᵀ D = uᵀ R + Σ_j (u·w_j) b_j.
+    Eigen::RowVectorXd b = u.transpose() * residual;
+    for (std::size_t j = 0; j < basis.size(); ++j) b += u.dot(weights[j]) * basis[j];
     for (const auto& prev : basis) b -= b.dot(prev) * prev;
     const double norm = b.norm();
     if (!(norm > 1e-12)) break;  // the motion has no further directions

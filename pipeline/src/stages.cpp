@@ -69,23 +69,27 @@ double MeanReferenceError(const Vertices& neutral,
   if (weights.empty() || static_cast<int>(weights.size()) != result.num_frames()) {
     return -1;
   }
-  std::vector<Vertices> refs(weights.size());
+  // One pass, one reference frame at a time (a take onto a 100k-vertex
+  // target held every reference frame: 750 MB for 300 frames); the frames
+  // moving less than 10 % of the largest are dropped afterwards.
   std::vector<double> motion(weights.size(), 0.0);
+  std::vector<clone::ExpressionError> all(weights.size());
   double largest = 0;
+  clone::EvaluationOptions eo;
+  eo.moving_fraction = kMovingFraction;
   for (std::size_t f = 0; f < weights.size(); ++f) {
-    refs[f] = expressions.Combine(neutral, weights[f]);
-    motion[f] = (refs[f] - neutral).rowwise().norm().maxCoeff();
+    const Vertices ref = expressions.Combine(neutral, weights[f]);
+    motion[f] = (ref - neutral).rowwise().norm().maxCoeff();
     largest = std::max(largest, motion[f]);
+    if (motion[f] > 0) {
+      all[f] = clone::EvaluateExpression(neutral, ref, result.Frame(static_cast<int>(f)), eo,
+                                         "frame " + std::to_string(f));
+    }
   }
   if (!(largest > 0)) return -1;
   std::vector<clone::ExpressionError> errors;
   for (std::size_t f = 0; f < weights.size(); ++f) {
-    if (motion[f] < 0.1 * largest) continue;
-    clone::EvaluationOptions eo;
-    eo.moving_fraction = kMovingFraction;
-    errors.push_back(clone::EvaluateExpression(
-        neutral, refs[f], result.Frame(static_cast<int>(f)), eo,
-        "frame " + std::to_string(f)));
+    if (motion[f] >= 0.1 * largest) errors.push_back(std::move(all[f]));
   }
   if (errors.empty()) return -1;
   return clone::Summarise(std::move(errors)).mean_percent_of_motion;
@@ -415,7 +419,9 @@ TargetResult CloneToTarget(const OperatorEntry& op, const FaceInput& target,
   r.num_vertices = target.mesh.num_vertices();
   fs::create_directories(dir);
   const auto t0 = Clock::now();
-  r.animation = op.op.ApplyAnimation(solved.animation);
+  // The clone's threads (a batch of several jobs at once runs each with
+  // one); the frames do not depend on it.
+  r.animation = op.op.ApplyAnimation(solved.animation, options.clone.num_threads);
   r.animation.frame_rate = solved.animation.frame_rate;
   r.apply_seconds = Since(t0);
   r.num_frames = r.animation.num_frames();
@@ -429,9 +435,16 @@ TargetResult CloneToTarget(const OperatorEntry& op, const FaceInput& target,
   if (options.write_glb && interchange::HaveGltfExport()) {
     interchange::GlbContent c;
     c.neutral = target.mesh;
-    c.dense = r.animation;
     c.name = target.name;
-    interchange::WriteGlb(dir / "target.glb", c);
+    // Lent to the export and taken back (a copy doubled the take in memory).
+    c.dense = std::move(r.animation);
+    try {
+      interchange::WriteGlb(dir / "target.glb", c);
+    } catch (...) {
+      r.animation = std::move(c.dense);
+      throw;
+    }
+    r.animation = std::move(c.dense);
     r.glb_written = true;
   }
   r.write_seconds = Since(t1);
