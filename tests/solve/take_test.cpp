@@ -88,6 +88,49 @@ TEST_F(TakeTest, NoiseFreeSolveIsFiniteStabilisedAndBeatsEuclideanRbf) {
   EXPECT_LT(e, e_euclid);
 }
 
+// A source with a separate part (an eyeball behind the mask): no marker
+// reaches it, so it stays at rest, and the face solves as without it.
+TEST_F(TakeTest, ASeparatePartOfTheSourceStaysStill) {
+  test::SyntheticTakeOptions to;
+  to.num_frames = 30;
+  const test::SyntheticTake take = test::MakeSyntheticTake(*face_, to);
+  const Mesh& face = face_->mesh;
+  const int n = face.num_vertices();
+  const Vec3 c = face.positions.colwise().mean().transpose();
+  Mesh with_part;
+  with_part.positions.resize(n + 6, 3);
+  with_part.positions.topRows(n) = face.positions;
+  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int i = 0; i < 6; ++i) with_part.positions.row(n + i) = (c + d[i]).transpose();
+  std::vector<std::vector<int>> polygons;
+  const Triangles& t = face.topology.triangles();
+  for (Eigen::Index i = 0; i < t.rows(); ++i) polygons.push_back({t(i, 0), t(i, 1), t(i, 2)});
+  for (const auto& f : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+    polygons.push_back({n + f[0], n + f[1], n + f[2]});
+  }
+  with_part.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  MarkerMap map = TrueMap(*face_, take);
+  const TakeSolution alone = SolveTake(take.sequence, face, map);
+  map.mesh = MeshSignature::Of(with_part.topology, with_part.positions);
+  const TakeSolution sol = SolveTake(take.sequence, with_part, map);
+  ASSERT_EQ(sol.animation.num_frames(), alone.animation.num_frames());
+  ASSERT_TRUE(sol.animation.frames.allFinite());
+  double motion = 0, diff = 0, part = 0;
+  for (int f = 0; f < sol.animation.num_frames(); ++f) {
+    const Vertices a = alone.animation.Frame(f), b = sol.animation.Frame(f);
+    motion = std::max(motion, (a - face.positions).cwiseAbs().maxCoeff());
+    diff = std::max(diff, (b.topRows(n) - a).cwiseAbs().maxCoeff());
+    part = std::max(part, (b.bottomRows(6) - with_part.positions.bottomRows(6)).cwiseAbs().maxCoeff());
+  }
+  ASSERT_GT(motion, 0.1);
+  // The sparse factorisation of the thin shell is ordered over another
+  // graph, so the face differs by rounding only: measured 2.6e-4 of the
+  // motion here, 5.5e-5 on Facial-Sing onto ICT with two eyeballs added.
+  EXPECT_LT(diff, 1e-3 * motion);
+  EXPECT_LT(part, 1e-6);          // float output of the rest positions
+}
+
 TEST_F(TakeTest, NoiseAndDropoutsStayBounded) {
   test::SyntheticTakeOptions o;
   o.noise_mm = 0.5;
