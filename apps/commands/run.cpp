@@ -41,6 +41,12 @@ void AddPipelineOptions(CLI::App& app, pipeline::PipelineOptions* p,
       ->check(CLI::IsMember({"paper", "jacobian", "global-affine"}));
   app.add_option("--icp-iterations", p->clone.icp_iterations,
                  "closest-point refinement passes of the RBF morph (exclone clone)");
+  app.add_option_function<std::string>(
+         "--part-motion",
+         [p](const std::string& m) { p->clone.part_motion = *clone::ParsePartMotion(m); },
+         "how the secondary parts of a target of several parts (eyeballs, teeth) move: "
+         "rigid (default), still or follow (exclone clone --part-motion)")
+      ->check(CLI::IsMember({"follow", "still", "rigid"}));
   app.add_option("--sheet-frames", p->sheet_frames, "contact sheet tiles")
       ->capture_default_str();
   app.add_option("--sheet-columns", p->sheet_columns, "contact sheet columns")

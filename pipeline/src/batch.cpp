@@ -98,6 +98,39 @@ void CheckName(const fs::path& path, const std::string& name,
   if (name == "." || name == "..") Fail(path, where + ": bad name '" + name + "'");
 }
 
+// A target's "part_motion": "rule" or {"all": "rule", "1": "rule", …}.
+void ParsePartRules(const fs::path& path, const json& j, const std::string& where,
+                    BatchTargetSpec* s) {
+  const std::string w = where + ".part_motion";
+  auto rule = [&](const json& v, const std::string& at) {
+    const auto m = v.is_string() ? clone::ParsePartMotion(v.get<std::string>())
+                                 : std::optional<clone::PartMotion>();
+    if (!m) Fail(path, at + " must be \"follow\", \"still\" or \"rigid\"");
+    return *m;
+  };
+  if (j.is_string()) {
+    s->part_motion = rule(j, w);
+    return;
+  }
+  if (!j.is_object()) Fail(path, w + " must be a rule or an object of rules by part");
+  for (const auto& [key, value] : j.items()) {
+    if (key == "all") {
+      s->part_motion = rule(value, w + ".all");
+      continue;
+    }
+    int k = 0;
+    try {
+      std::size_t used = 0;
+      k = std::stoi(key, &used);
+      if (used != key.size()) k = 0;
+    } catch (const std::exception&) {
+      k = 0;
+    }
+    if (k < 1) Fail(path, w + ": key '" + key + "' is neither \"all\" nor a part number >= 1");
+    s->part_overrides.emplace_back(k, rule(value, w + "." + key));
+  }
+}
+
 void ParseOptions(const fs::path& path, const json& j, PipelineOptions* o) {
   const std::string w = "options";
   CheckKeys(path, j, w,
@@ -286,7 +319,7 @@ BatchJob ParseBatchJob(const std::string& text, const fs::path& path) {
   for (std::size_t i = 0; i < j["targets"].size(); ++i) {
     const json& t = j["targets"][i];
     const std::string w = "targets[" + std::to_string(i) + "]";
-    CheckKeys(path, t, w, {"name", "mesh", "landmarks"});
+    CheckKeys(path, t, w, {"name", "mesh", "landmarks", "part_motion"});
     BatchTargetSpec s;
     s.mesh = Resolve(path, GetString(path, t, "mesh", w));
     if (s.mesh.empty()) Fail(path, w + ": \"mesh\" is required");
@@ -301,6 +334,7 @@ BatchJob ParseBatchJob(const std::string& text, const fs::path& path) {
       Fail(path, w + ": target name '" + s.name + "' is used twice");
     }
     s.landmarks = Resolve(path, GetString(path, t, "landmarks", w));
+    if (t.contains("part_motion")) ParsePartRules(path, t["part_motion"], w, &s);
     job.targets.push_back(s);
   }
   if (j.contains("options")) ParseOptions(path, j["options"], &job.options);
@@ -462,10 +496,13 @@ BatchReport RunBatch(const BatchJob& job, const BatchOptions& o) {
       return s;
     });
     auto target = face(ts.mesh, ts.landmarks, ts.name);
-    const std::string key = OperatorKey(*source, *target, options.clone);
+    clone::CloneOptions clone_options = options.clone;
+    if (ts.part_motion) clone_options.part_motion = *ts.part_motion;
+    clone_options.part_motion_overrides = ts.part_overrides;
+    const std::string key = OperatorKey(*source, *target, clone_options);
     bool here = false;
     auto op = operators.Get(key, [&] {
-      return BuildOrLoadOperator(*source, *target, options.clone, cache);
+      return BuildOrLoadOperator(*source, *target, clone_options, cache);
     }, &here);
     auto result = std::make_shared<TargetResult>(CloneToTarget(
         *op, *target, solved->solved, solved->recording, options, dir));

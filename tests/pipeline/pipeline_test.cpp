@@ -15,11 +15,13 @@
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
+#include "exclone/core/mesh_io.h"
 #include "exclone/interchange/gltf_export.h"
 #include "exclone/pipeline/batch.h"
 #include "exclone/pipeline/contact_sheet.h"
 #include "exclone/pipeline/run.h"
 #include "exclone/pipeline/stages.h"
+#include "exclone/synth/procedural_head.h"
 #include "run_command.h"
 #include "test_support.h"
 
@@ -253,6 +255,92 @@ TEST(BatchJobFile, RefusesUnknownKeysAndDuplicateNames) {
   EXPECT_EQ(j.targets[0].name, "big-ears");
 }
 
+// Options: an absent estimator keeps the clone's default (an options block
+// without it meant "paper" before session 10); part rules per target.
+TEST(BatchJobFile, ReadsPartRulesAndKeepsTheDefaultEstimator) {
+  const fs::path p = "job.json";
+  const BatchJob j = ParseBatchJob(
+      R"({"recordings": [{"recording": "a.c3d"}],
+          "targets": [{"name": "a", "mesh": "a.obj", "part_motion": "still"},
+                      {"name": "b", "mesh": "b.obj",
+                       "part_motion": {"all": "follow", "2": "rigid", "1": "still"}},
+                      {"name": "c", "mesh": "c.obj"}],
+          "options": {"glb": false, "part_motion": "follow"}})", p);
+  EXPECT_EQ(j.options.clone.estimator, clone::CloneOptions{}.estimator);
+  EXPECT_EQ(j.options.clone.part_motion, clone::PartMotion::kFollow);
+  ASSERT_EQ(j.targets.size(), 3u);
+  EXPECT_EQ(j.targets[0].part_motion, clone::PartMotion::kStill);
+  EXPECT_TRUE(j.targets[0].part_overrides.empty());
+  EXPECT_EQ(j.targets[1].part_motion, clone::PartMotion::kFollow);
+  std::map<int, clone::PartMotion> b(j.targets[1].part_overrides.begin(),
+                                     j.targets[1].part_overrides.end());
+  EXPECT_EQ(b, (std::map<int, clone::PartMotion>{{1, clone::PartMotion::kStill},
+                                                 {2, clone::PartMotion::kRigid}}));
+  EXPECT_FALSE(j.targets[2].part_motion.has_value());
+  for (const char* bad : {R"("frozen")", R"({"0": "still"})", R"({"x": "still"})",
+                          R"({"1": 3})", "7"}) {
+    const std::string text = std::string(R"({"recordings": [{"recording": "a.c3d"}],
+        "targets": [{"mesh": "t.obj", "part_motion": )") + bad + "}]}";
+    try {
+      ParseBatchJob(text, p);
+      ADD_FAILURE() << "accepted part_motion " << bad;
+    } catch (const IoError& e) {
+      EXPECT_NE(std::string(e.what()).find("part_motion"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A target of two parts with the part held still by the job file: the
+// part's vertices keep their rest positions in every frame, the skin moves.
+TEST(BatchJobFile, ATargetsPartRuleReachesItsAnimation) {
+  const fs::path dir = CreateTestDir();
+  synth::HeadOptions ho;
+  ho.resolution = 32;
+  ho.style = synth::HeadStyle::kWideMouth;
+  const Mesh head = synth::MakeHead(ho).mesh;
+  const int n = head.num_vertices();
+  const Vec3 c = head.positions.colwise().mean().transpose() + Vec3(2, 2, 3);
+  std::vector<std::vector<int>> polygons;
+  for (int f = 0; f < head.topology.num_faces(); ++f) {
+    const auto face = head.topology.FaceVertices(FaceId(f));
+    polygons.emplace_back(face.begin(), face.end());
+  }
+  Mesh target;
+  target.positions.resize(n + 6, 3);
+  target.positions.topRows(n) = head.positions;
+  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int i = 0; i < 6; ++i) target.positions.row(n + i) = (c + d[i]).transpose();
+  for (const auto& t : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+    polygons.push_back({n + t[0], n + t[1], n + t[2]});
+  }
+  target.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  WriteMesh(dir / "eye.obj", target);
+  const BatchJob job = ParseBatchJob(
+      R"({"source": "builtin:human,resolution=32",
+          "recordings": [{"recording": "builtin:tour,frames=4,resolution=32"}],
+          "targets": [{"name": "eye", "mesh": "eye.obj", "part_motion": {"1": "still"}}],
+          "options": {"contact_sheet": false, "glb": false}})",
+      dir / "job.json");
+  BatchOptions o;
+  o.out = dir / "out";
+  const BatchReport r = RunBatch(job, o);
+  ASSERT_EQ(r.jobs.size(), 1u);
+  ASSERT_EQ(r.jobs[0].status, "done") << r.jobs[0].error;
+  const Animation a = ReadPc2(o.out / "tour" / "eye" / "animation.pc2");
+  ASSERT_EQ(a.num_vertices(), n + 6);
+  double skin = 0, part = 0;
+  for (int f = 0; f < a.num_frames(); ++f) {
+    const Vertices p = a.Frame(f);
+    skin = std::max(skin, (p.topRows(n) - target.positions.topRows(n)).cwiseAbs().maxCoeff());
+    part = std::max(part, (p.bottomRows(6) - target.positions.bottomRows(6)).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(skin, 0.1);
+  EXPECT_LT(part, 1e-5);
+  const std::string summary = ReadFileToString(o.out / "tour" / "eye" / "summary.json");
+  EXPECT_NE(summary.find("\"still\""), std::string::npos);
+}
+
 TEST(BatchFailures, AFailedJobIsReportedAndTheOthersFinish) {
   const fs::path dir = CreateTestDir();
   const BatchJob job = ParseBatchJob(
@@ -298,6 +386,11 @@ TEST(OperatorKey, EveryOptionThatShapesTheOperatorChangesTheKey) {
        [](clone::CloneOptions& o) { o.interpolation = clone::MotionInterpolation::kLinear; }},
       {"estimator",
        [](clone::CloneOptions& o) { o.estimator = clone::AdjustmentEstimator::kMorphJacobian; }},
+      {"part_motion", [](clone::CloneOptions& o) { o.part_motion = clone::PartMotion::kStill; }},
+      {"part_motion_overrides",
+       [](clone::CloneOptions& o) { o.part_motion_overrides = {{1, clone::PartMotion::kStill}}; }},
+      {"correspond_on_skin_only",
+       [](clone::CloneOptions& o) { o.correspond_on_skin_only ^= true; }},
   };
   for (const auto& [name, change] : changes) {
     clone::CloneOptions o = base;

@@ -37,6 +37,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <functional>
 #include <string>
 #include <vector>
@@ -57,6 +58,11 @@ struct BatchTargetSpec {
   std::string name;
   std::string mesh;
   std::filesystem::path landmarks;
+  /// The target's "part_motion": a rule for all its secondary parts
+  /// ("rigid", "still", "follow") or an object {"all": rule, "1": rule, …}
+  /// (parts numbered as `exclone clone` lists them). Unset: options.part_motion.
+  std::optional<clone::PartMotion> part_motion;
+  std::vector<std::pair<int, clone::PartMotion>> part_overrides;
 };
 
 struct BatchJob {
