@@ -1585,23 +1585,9 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   // of the largest alone, so that the others change neither the estimated
   // orientation and size nor any rule's walks and rays; ids are mapped back.
   const std::vector<int>& skin = parts[0];
-  std::vector<int> new_id(mesh.num_vertices(), -1);
-  Mesh part;
-  part.positions.resize(static_cast<Eigen::Index>(skin.size()), 3);
-  for (std::size_t i = 0; i < skin.size(); ++i) {
-    new_id[skin[i]] = static_cast<int>(i);
-    part.positions.row(i) = mesh.positions.row(skin[i]);
-  }
-  std::vector<int> offsets{0}, indices, face_of;
-  for (int f = 0; f < mesh.topology.num_faces(); ++f) {
-    const IndexRange face = mesh.topology.FaceVertices(FaceId(f));
-    if (new_id[*face.begin()] < 0) continue;
-    for (int v : face) indices.push_back(new_id[v]);
-    offsets.push_back(static_cast<int>(indices.size()));
-    face_of.push_back(f);
-  }
-  part.topology = MeshTopology(static_cast<int>(skin.size()), std::move(offsets),
-                               std::move(indices));
+  const PartMesh extracted = ExtractPart(mesh, skin);
+  const Mesh& part = extracted.mesh;
+  const std::vector<int>& face_of = extracted.face_of;
   LandmarkSearchResult r = FindLandmarksOnOnePart(part, options);
   // A polygon is fanned the same way in both meshes: triangle k of the
   // part's face f is triangle k of the mesh's face face_of[f].

@@ -3,6 +3,8 @@
 // See orientation.h for the four steps.
 #include "exclone/clone/orientation.h"
 
+#include "exclone/clone/target_parts.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -49,6 +51,15 @@ double MirrorError(const Mesh& mesh, const AabbTree& tree, const Vec3& center,
 OrientationEstimate EstimateOrientation(const Mesh& mesh) {
   if (mesh.topology.empty() || mesh.num_vertices() == 0) {
     throw InvalidInputError("orientation: the mesh has no faces");
+  }
+  // A head with eyeballs or teeth: the largest part's axes (as the
+  // landmark search sees it).
+  const std::vector<std::vector<int>> parts = MeshParts(mesh.topology);
+  if (parts.size() > 1) {
+    const PartMesh skin = ExtractPart(mesh, parts.front());
+    OrientationEstimate e = EstimateOrientation(skin.mesh);
+    if (e.nose_vertex >= 0) e.nose_vertex = skin.vertex_of[e.nose_vertex];
+    return e;
   }
   if (!mesh.positions.allFinite()) {
     throw InvalidInputError("orientation: non-finite vertex positions");

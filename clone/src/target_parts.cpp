@@ -61,6 +61,28 @@ MeshTopology PartTopology(const MeshTopology& topology, const std::vector<int>& 
   return MeshTopology(topology.num_vertices(), std::move(offsets), std::move(indices));
 }
 
+PartMesh ExtractPart(const Mesh& mesh, const std::vector<int>& part) {
+  PartMesh out;
+  out.vertex_of = part;
+  std::vector<int> new_id(mesh.num_vertices(), -1);
+  out.mesh.positions.resize(static_cast<Eigen::Index>(part.size()), 3);
+  for (std::size_t i = 0; i < part.size(); ++i) {
+    new_id[part[i]] = static_cast<int>(i);
+    out.mesh.positions.row(i) = mesh.positions.row(part[i]);
+  }
+  std::vector<int> offsets{0}, indices;
+  for (int f = 0; f < mesh.topology.num_faces(); ++f) {
+    const IndexRange face = mesh.topology.FaceVertices(FaceId(f));
+    if (new_id[*face.begin()] < 0) continue;
+    for (int v : face) indices.push_back(new_id[v]);
+    offsets.push_back(static_cast<int>(indices.size()));
+    out.face_of.push_back(f);
+  }
+  out.mesh.topology = MeshTopology(static_cast<int>(part.size()), std::move(offsets),
+                                   std::move(indices));
+  return out;
+}
+
 PartMotionRules::PartMotionRules(std::vector<Part> parts, const Vertices& target_neutral)
     : parts_(std::move(parts)) {
   const int n = static_cast<int>(target_neutral.rows());

@@ -785,6 +785,41 @@ TEST(LandmarkSearch, SeparatePartsDoNotChangeTheLandmarks) {
   EXPECT_TRUE(said);
 }
 
+// The orientation of a head with a separate part is the head's: a slab
+// beside it (a prop, a shoulder pad) would tilt the principal axes.
+TEST(Orientation, ASeparatePartDoesNotTiltTheHead) {
+  const synth::SynthHead head = synth::MakeHead();
+  const int n = head.mesh.num_vertices();
+  std::vector<std::vector<int>> polygons;
+  for (int f = 0; f < head.mesh.topology.num_faces(); ++f) {
+    const auto face = head.mesh.topology.FaceVertices(FaceId(f));
+    polygons.emplace_back(face.begin(), face.end());
+  }
+  // A 20 × 20 cm slab, tilted 30° and 15 cm to the head's left.
+  const int grid = 10;
+  Vertices p(n + grid * grid, 3);
+  p.topRows(n) = head.mesh.positions;
+  for (int i = 0; i < grid; ++i) {
+    for (int j = 0; j < grid; ++j) {
+      const double u = -10 + 20.0 * i / (grid - 1), v = -10 + 20.0 * j / (grid - 1);
+      p.row(n + i * grid + j) = Vec3(15 + 0.5 * v, u, 0.87 * v).transpose();
+      if (i + 1 < grid && j + 1 < grid) {
+        const int a = n + i * grid + j;
+        polygons.push_back({a, a + grid, a + grid + 1, a + 1});
+      }
+    }
+  }
+  Mesh with_slab;
+  with_slab.positions = p;
+  with_slab.topology = MeshTopology::FromPolygons(n + grid * grid, polygons);
+  const OrientationEstimate a = EstimateOrientation(head.mesh);
+  const OrientationEstimate b = EstimateOrientation(with_slab);
+  EXPECT_LT((a.up_in_mesh - b.up_in_mesh).norm(), 1e-12);
+  EXPECT_LT((a.forward_in_mesh - b.forward_in_mesh).norm(), 1e-12);
+  EXPECT_LT((a.center - b.center).norm(), 1e-12);
+  EXPECT_EQ(a.nose_vertex, b.nose_vertex);
+}
+
 TEST(FaceRegion, HoldsTheFaceAndLeavesTheChestOut) {
   const synth::SynthHead head = synth::MakeHead();
   Mesh bust = head.mesh;

@@ -51,7 +51,8 @@ struct OrientationEstimate {
   std::string report;
 };
 
-/// Detects up, facing and left directions of a face mesh.
+/// Detects up, facing and left directions of a face mesh (of its largest
+/// connected part, when it has several: eyeballs and teeth do not tilt it).
 /// \throws InvalidInputError for a mesh without faces or with non-finite
 ///         positions.
 OrientationEstimate EstimateOrientation(const Mesh& mesh);

@@ -50,6 +50,17 @@ std::vector<std::vector<int>> MeshParts(const MeshTopology& topology);
 MeshTopology PartTopology(const MeshTopology& topology,
                           const std::vector<int>& part);
 
+/// One part as a mesh of its own: vertex k is vertex vertex_of[k] of the
+/// whole mesh (the part's sorted list), polygon f is its polygon face_of[f]
+/// (same corner order, so the same fan triangulation).
+struct PartMesh {
+  Mesh mesh;
+  std::vector<int> vertex_of;
+  std::vector<int> face_of;
+};
+/// \pre part is a sorted vertex list of MeshParts(mesh.topology).
+PartMesh ExtractPart(const Mesh& mesh, const std::vector<int>& part);
+
 /// The per-frame rules for the secondary parts of one target.
 class PartMotionRules {
  public:
