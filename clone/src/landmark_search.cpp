@@ -1587,14 +1587,9 @@ LandmarkSearchResult FindLandmarks(const Mesh& mesh,
   const std::vector<int>& skin = parts[0];
   const PartMesh extracted = ExtractPart(mesh, skin);
   const Mesh& part = extracted.mesh;
-  const std::vector<int>& face_of = extracted.face_of;
   LandmarkSearchResult r = FindLandmarksOnOnePart(part, options);
-  // A polygon is fanned the same way in both meshes: triangle k of the
-  // part's face f is triangle k of the mesh's face face_of[f].
   const auto triangle = [&](TriangleId t) {
-    const FaceId f = part.topology.TriangleFace(t);
-    const int k = t.value() - part.topology.FaceFirstTriangle(f).value();
-    return TriangleId(mesh.topology.FaceFirstTriangle(FaceId(face_of[f.value()])).value() + k);
+    return WholeMeshTriangle(extracted, mesh.topology, t);
   };
   for (FoundLandmark& l : r.found) {
     if (l.vertex >= 0) l.vertex = skin[l.vertex];

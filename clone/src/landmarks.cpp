@@ -1,8 +1,11 @@
 // Landmark files (JSON): read, snap to the surface, match by name, write.
 #include "exclone/clone/landmarks.h"
 
+#include "exclone/clone/target_parts.h"
+
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <unordered_map>
@@ -95,6 +98,7 @@ LandmarkSet ParseLandmarks(const std::string& json_text,
   const int num_vertices = mesh.num_vertices();
   const int num_triangles = mesh.topology.num_triangles();
   std::unique_ptr<AabbTree> tree;  // built on the first "position" entry
+  std::optional<PartMesh> skin;    // its mesh, when `mesh` has several parts
 
   LandmarkSet set;
   std::set<std::string> seen;
@@ -164,11 +168,17 @@ LandmarkSet ParseLandmarks(const std::string& json_text,
     } else {
       const Vec3 p = ReadVec3(e["position"], where, "position");
       if (!tree) {
-        tree = std::make_unique<AabbTree>(mesh.topology, mesh.positions);
+        // Onto the largest part (the skin): a landmark at an eye socket
+        // must not snap onto an eyeball in front of it.
+        const std::vector<std::vector<int>> parts = MeshParts(mesh.topology);
+        if (parts.size() > 1) skin = ExtractPart(mesh, parts.front());
+        tree = skin ? std::make_unique<AabbTree>(skin->mesh.topology, skin->mesh.positions)
+                    : std::make_unique<AabbTree>(mesh.topology, mesh.positions);
       }
       const auto hit = tree->ClosestPoint(p);
       if (!hit) throw InvalidInputError(where + ": no surface to snap to");
-      lm.point.triangle = hit->triangle;
+      lm.point.triangle =
+          skin ? WholeMeshTriangle(*skin, mesh.topology, hit->triangle) : hit->triangle;
       lm.point.barycentric = hit->barycentric;
       lm.position = hit->point;
     }

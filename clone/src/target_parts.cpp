@@ -83,6 +83,13 @@ PartMesh ExtractPart(const Mesh& mesh, const std::vector<int>& part) {
   return out;
 }
 
+TriangleId WholeMeshTriangle(const PartMesh& part, const MeshTopology& whole,
+                             TriangleId t) {
+  const FaceId f = part.mesh.topology.TriangleFace(t);
+  const int k = t.value() - part.mesh.topology.FaceFirstTriangle(f).value();
+  return TriangleId(whole.FaceFirstTriangle(FaceId(part.face_of[f.value()])).value() + k);
+}
+
 PartMotionRules::PartMotionRules(std::vector<Part> parts, const Vertices& target_neutral)
     : parts_(std::move(parts)) {
   const int n = static_cast<int>(target_neutral.rows());

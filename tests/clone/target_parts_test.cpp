@@ -378,6 +378,26 @@ TEST(CloneOperator, SuzannesSkinClonesAsHerHeadAlone) {
   EXPECT_LT(stretch, 1e-5 * scale);
 }
 
+// A landmark given as a position snaps onto the skin, not onto an eyeball
+// that is closer to it.
+TEST(TargetParts, LandmarkPositionsSnapOntoTheSkin) {
+  const test::TestHead head = test::MakeTestHead(16, 20, false);
+  const Vec3 on_skin = test::TestHeadPoint(1.2, 0.35);
+  const Vec3 out = on_skin.normalized();
+  const Mesh mesh = WithParts(head.mesh, {{on_skin + 0.6 * out, 0.5}});
+  const int n = head.mesh.num_vertices();
+  const Vec3 tip = on_skin + 1.1 * out;  // 0.5 from the centre: ≤ 0.21 from the octahedron
+  const LandmarkSet set = ParseLandmarks(
+      "{\"landmarks\": [{\"name\": \"eye\", \"position\": [" + std::to_string(tip.x()) +
+          ", " + std::to_string(tip.y()) + ", " + std::to_string(tip.z()) + "]}]}",
+      "lm.json", mesh);
+  ASSERT_EQ(set.size(), 1);
+  const SurfacePoint& p = set.landmarks[0].point;
+  for (int k = 0; k < 3; ++k) EXPECT_LT(mesh.topology.triangles()(p.triangle.value(), k), n);
+  EXPECT_LT((Evaluate(mesh.topology, mesh.positions, p) - set.landmarks[0].position).norm(), 1e-12);
+  EXPECT_GT((set.landmarks[0].position - tip).norm(), 0.3);  // the skin is ≈ 1.1 away
+}
+
 // A corrupt parts section of a saved operator is refused, naming the file.
 TEST(CloneOperator, LoadRefusesACorruptPartsSection) {
   const test::TestHead head = test::MakeTestHead(12, 16, false);

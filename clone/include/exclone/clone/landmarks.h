@@ -50,7 +50,9 @@ struct LandmarkSet {
   int Find(const std::string& name) const;
 };
 
-/// Parses landmark JSON text and places every landmark on `mesh`.
+/// Parses landmark JSON text and places every landmark on `mesh` ("position"
+/// entries snap to the closest point of its largest connected part, the
+/// skin of a head with eyeballs or teeth).
 /// \param name the file name used in error messages.
 /// \throws IoError "<name>: ..." for malformed JSON or entries (naming the
 ///         entry index and landmark), InvalidInputError for vertex/face

@@ -60,6 +60,9 @@ struct PartMesh {
 };
 /// \pre part is a sorted vertex list of MeshParts(mesh.topology).
 PartMesh ExtractPart(const Mesh& mesh, const std::vector<int>& part);
+/// The whole mesh's triangle for triangle t of part.mesh's triangulation.
+TriangleId WholeMeshTriangle(const PartMesh& part, const MeshTopology& whole,
+                             TriangleId t);
 
 /// The per-frame rules for the secondary parts of one target.
 class PartMotionRules {
