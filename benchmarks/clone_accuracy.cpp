@@ -26,6 +26,8 @@
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/flip_repair.h"
+#include "exclone/core/geometry.h"
 #include "exclone/clone/evaluate.h"
 #include "exclone/clone/landmark_search.h"
 #include "exclone/clone/motion_gradient.h"
@@ -43,6 +45,13 @@ using nlohmann::json;
 const std::vector<std::string> kExpressions = {
     "jawOpen",     "mouthSmile_L", "browInnerUp_L", "eyeBlink_L",
     "mouthPucker", "mouthFrown_R", "cheekPuff_L",   "noseSneer_L"};
+
+// Overrides that are not clone options: `flip_repair=N` runs the clone
+// job's repair of inverted triangles (N rings) on every cloned expression
+// before scoring it; `all=1` scores every ICT expression of the reference
+// folder instead of the 8 (cases 3-5).
+int g_flip_repair_rings = 0;
+bool g_all_expressions = false;
 
 fs::path DataDir() {
   if (const char* env = std::getenv("EXCLONE_SHARED_DATA")) return env;
@@ -212,7 +221,15 @@ Case IctCase(int which) {
                          : bench / "identity_affine.obj")
           .positions;
   c.target_landmarks = PositionLandmarks(c.target, at, f);
-  for (const std::string& e : kExpressions) {
+  std::vector<std::string> names = kExpressions;
+  if (g_all_expressions) {
+    names.clear();
+    for (const auto& entry : fs::directory_iterator(bench / "reference")) {
+      if (entry.path().extension() == ".obj") names.push_back(entry.path().stem().string());
+    }
+    std::sort(names.begin(), names.end());
+  }
+  for (const std::string& e : names) {
     c.expressions.push_back(e);
     c.source_deltas.push_back(ReadObjPositions(ict / "expressions" / (e + ".obj"),
                                                c.source.num_vertices()) -
@@ -301,7 +318,9 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   const std::string v = kv.substr(eq + 1);
   const double x = std::atof(v.c_str());
   const bool b = v == "1" || v == "true";
-  if (k == "affine") o.morph.affine = b;
+  if (k == "flip_repair") g_flip_repair_rings = static_cast<int>(x);
+  else if (k == "all") g_all_expressions = b;
+  else if (k == "affine") o.morph.affine = b;
   else if (k == "gcv") o.morph.estimate_lambda = b;
   else if (k == "lambda") o.morph.lambda = x;
   else if (k == "gcv_tolerance") o.morph.gcv_tolerance = x;
@@ -369,13 +388,22 @@ json RunCase(const Case& c, const clone::CloneOptions& o) {
   r["morph_gcv_iterations"] = {s.gcv_iterations.x(), s.gcv_iterations.y(),
                                s.gcv_iterations.z()};
   std::vector<clone::ExpressionError> errors;
+  const Vertices normals = TriangleNormals(c.target.topology, c.target.positions);
+  int inverted_before = 0, inverted_after = 0;
   for (std::size_t e = 0; e < c.expressions.size(); ++e) {
-    const Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);
+    Vertices result = c.target.positions + op.ApplyMotion(c.source_deltas[e]);
+    if (g_flip_repair_rings > 0) {
+      const FlipRepairResult fr = RepairInvertedTriangles(
+          c.target.topology, c.target.positions, normals, &result, g_flip_repair_rings);
+      inverted_before += fr.inverted_before;
+      inverted_after += fr.inverted_after;
+    }
     errors.push_back(clone::EvaluateExpression(c.target.positions, c.reference[e],
                                                result, {}, c.expressions[e]));
     r["eq20"][c.expressions[e]] = errors.back().percent_of_motion;
   }
   r["mean_eq20"] = clone::Summarise(errors).mean_percent_of_motion;
+  if (g_flip_repair_rings > 0) r["flip_repair"] = {inverted_before, inverted_after};
   if (!c.interpolation_floor.empty()) {
     for (const auto& e : c.interpolation_floor) {
       r["interpolation_floor"]["eq20"][e.name] = e.percent_of_motion;
@@ -485,6 +513,9 @@ int main(int argc, char** argv) {
   }
   if (cases.empty()) cases = {2, 3, 4};
   if (configs.empty()) configs = {"default"};
+  for (const std::string& kv : overrides) {
+    if (kv == "all=1" || kv == "all=true") g_all_expressions = true;  // before the cases load
+  }
   const auto known = Configs();
   try {
     for (int which : cases) {

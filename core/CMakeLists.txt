@@ -5,6 +5,7 @@ exclone_add_library(NAME core
     src/aabb_tree.cpp
     src/animation.cpp
     src/atomic_file.cpp
+    src/flip_repair.cpp
     src/geometry.cpp
     src/log.cpp
     src/markers.cpp

@@ -5,7 +5,6 @@ exclone_add_library(NAME solve
   SRCS
     src/binding.cpp
     src/blendshape_fit.cpp
-    src/flip_repair.cpp
     src/marker_fit.cpp
     src/marker_map.cpp
     src/monocular_fit.cpp

@@ -143,6 +143,12 @@ int RunClone(int argc, char** argv) {
                  "the skin, as summary.json's target_parts lists them); "
                  "repeatable, e.g. --part 1=still --part 2=still --part 3=rigid")
       ->type_name("K=RULE");
+  app.add_option("--flip-repair-rings", o.flip_repair_rings,
+                 "blendshape outputs: re-solve up to this many rings around triangles "
+                 "a cloned shape turns inside out, as-rigid-as-possible (default " +
+                     std::to_string(clone::CloneJobOptions{}.flip_repair_rings) +
+                     "; 0: off, the linear clone)")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--parts-in-correspondence", parts_in_correspondence,
                "compute the correspondence (ICP, lips, boundary loops) on every "
                "part of the target, not on the skin alone");

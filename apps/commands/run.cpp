@@ -41,6 +41,11 @@ void AddPipelineOptions(CLI::App& app, pipeline::PipelineOptions* p,
       ->check(CLI::IsMember({"paper", "jacobian", "global-affine"}));
   app.add_option("--icp-iterations", p->clone.icp_iterations,
                  "closest-point refinement passes of the RBF morph (exclone clone)");
+  app.add_option("--flip-repair-rings", p->target_flip_repair_rings,
+                 "cloned frames: re-solve up to this many rings around triangles turned "
+                 "inside out, as-rigid-as-possible (0: off, the linear clone)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_option_function<std::string>(
          "--part-motion",
          [p](const std::string& m) { p->clone.part_motion = *clone::ParsePartMotion(m); },

@@ -1,7 +1,12 @@
 // The file-level jobs of `exclone clone` / `exclone evaluate`.
 #include "exclone/clone/clone_job.h"
 
+#include "exclone/core/flip_repair.h"
+#include "exclone/core/geometry.h"
+#include "parallel.h"
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstring>
 
@@ -155,6 +160,9 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
   if (!o.blendshapes.empty()) {
     const BlendshapeSet shapes = ReadBlendshapeFolder(o.blendshapes, source.positions);
     BlendshapeSet cloned;
+    const Vertices normals = o.flip_repair_rings > 0
+                                 ? TriangleNormals(target.topology, target.positions)
+                                 : Vertices();
     for (int i = 0; i < shapes.size(); ++i) {
       cloned.names.push_back(shapes.names[i]);
       // Linear: blendshapes are mixed downstream, and the lip contact push
@@ -162,6 +170,17 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       cloned.deltas.push_back(
           op.ApplyMotion(shapes.deltas[i], /*lip_contact=*/false,
                          o.apply_threads));
+      if (o.flip_repair_rings > 0) {
+        Vertices shape = target.positions + cloned.deltas.back();
+        const FlipRepairResult fr = RepairInvertedTriangles(
+            target.topology, target.positions, normals, &shape, o.flip_repair_rings);
+        result.inverted_before += fr.inverted_before;
+        result.inverted_after += fr.inverted_after;
+        if (fr.inverted_before > 0) {
+          ++result.outputs_repaired;
+          cloned.deltas.back() = shape - target.positions;
+        }
+      }
       if (progress && !progress({"clone blendshapes", std::size_t(i + 1),
                                  std::size_t(shapes.size())})) {
         throw InvalidInputError("clone: cancelled");
@@ -179,9 +198,34 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
   } else {
     // Streamed: a long take onto a dense target does not fit in memory
     // (3000 frames of 100k vertices are 3.7 GB of output).
+    std::function<void(float*)> repair;
+    std::atomic<int> before{0}, after{0}, repaired{0};
+    const bool have_faces = target.topology.num_faces() > 0;
+    const Vertices normals = have_faces && o.flip_repair_rings > 0
+                                 ? TriangleNormals(target.topology, target.positions)
+                                 : Vertices();
+    if (have_faces && o.flip_repair_rings > 0) {
+      repair = [&](float* frame) {
+        const int n = target.num_vertices();
+        Vertices p = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                         frame, n, 3)
+                         .cast<double>();
+        const FlipRepairResult fr = RepairInvertedTriangles(
+            target.topology, target.positions, normals, &p, o.flip_repair_rings);
+        if (fr.inverted_before == 0) return;
+        before += fr.inverted_before;
+        after += fr.inverted_after;
+        ++repaired;
+        Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(frame, n, 3) =
+            p.cast<float>();
+      };
+    }
     const StreamedAnimation streamed = ClonePc2Animation(
         op, o.animation, o.out / (o.animation.stem().string() + ".pc2"),
-        o.frame_rate, o.apply_threads, progress);
+        o.frame_rate, o.apply_threads, progress, std::size_t(64) << 20, repair);
+    result.inverted_before = before;
+    result.inverted_after = after;
+    result.outputs_repaired = repaired;
     result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
     result.num_outputs = streamed.num_frames;
   }
@@ -196,7 +240,8 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
                                     const fs::path& out, double frame_rate,
                                     int num_threads,
                                     const ProgressCallback& progress,
-                                    std::size_t block_bytes) {
+                                    std::size_t block_bytes,
+                                    const std::function<void(float*)>& per_frame) {
   Pc2Reader reader(in, frame_rate);
   if (reader.num_vertices() != op.num_source_vertices()) {
     throw InvalidInputError(in.string() + ": the animation has " +
@@ -223,6 +268,11 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
         std::min(r.block_frames, reader.num_frames() - reader.next_frame());
     reader.Read(count, source.data());
     op.ApplyFrames(source.data(), count, target.data(), num_threads);
+    if (per_frame) {
+      internal::ParallelChunks(count, num_threads, 1, [&](int, int begin, int end) {
+        for (int f = begin; f < end; ++f) per_frame(target.data() + nt * std::size_t(f));
+      });
+    }
     writer.Write(count, target.data());
     if (progress && !progress({"clone frames", std::size_t(reader.next_frame()),
                                std::size_t(reader.num_frames())})) {
@@ -279,6 +329,9 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
   j["operator_nonzeros"] = s.nonzeros;
   j["outputs"] = r.num_outputs;
   j["flipped_triangles_in_outputs_max"] = r.flipped_triangles_max;
+  j["flip_repair"] = {{"outputs_repaired", r.outputs_repaired},
+                      {"inverted_before", r.inverted_before},
+                      {"inverted_after", r.inverted_after}};
   j["warnings"] = s.warnings;
   j["seconds"] = {{"validation", s.seconds_validation},
                   {"morph", s.seconds_morph},

@@ -136,7 +136,7 @@ void ParseOptions(const fs::path& path, const json& j, PipelineOptions* o) {
   CheckKeys(path, j, w,
             {"glb", "contact_sheet", "sheet_frames", "sheet_columns",
              "tile_width", "view_height", "lambda", "loss", "temporal",
-             "estimator", "icp_iterations", "lips", "part_motion"});
+             "estimator", "icp_iterations", "lips", "part_motion", "flip_repair_rings"});
   o->write_glb = GetBool(path, j, "glb", w, o->write_glb);
   o->contact_sheet = GetBool(path, j, "contact_sheet", w, o->contact_sheet);
   o->sheet_frames = GetInt(path, j, "sheet_frames", w, o->sheet_frames);
@@ -170,6 +170,8 @@ void ParseOptions(const fs::path& path, const json& j, PipelineOptions* o) {
   }
   o->clone.icp_iterations = GetInt(path, j, "icp_iterations", w, o->clone.icp_iterations);
   o->clone.use_lip_contact_line = GetBool(path, j, "lips", w, o->clone.use_lip_contact_line);
+  o->target_flip_repair_rings =
+      GetInt(path, j, "flip_repair_rings", w, o->target_flip_repair_rings);
   std::string why;
   if (!o->Check(&why)) Fail(path, "options: " + why);
 }

@@ -13,6 +13,8 @@
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/lip_contact_line.h"
 #include "exclone/core/atomic_file.h"
+#include "exclone/core/flip_repair.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 #include "exclone/pipeline/face_binding.h"
@@ -163,6 +165,7 @@ bool PipelineOptions::Check(std::string* why) const {
   if (!binding.Check(&w)) return fail("binding: " + w);
   if (!solve.Check(&w)) return fail("solve: " + w);
   if (!clone.Check(&w)) return fail("clone: " + w);
+  if (target_flip_repair_rings < 0) return fail("target_flip_repair_rings must be >= 0");
   if (sheet_frames < 1) return fail("contact sheet frames must be >= 1");
   if (sheet_columns < 1) return fail("contact sheet columns must be >= 1");
   if (tile_width < 32 || view_height < 32) {
@@ -423,6 +426,19 @@ TargetResult CloneToTarget(const OperatorEntry& op, const FaceInput& target,
   // one); the frames do not depend on it.
   r.animation = op.op.ApplyAnimation(solved.animation, options.clone.num_threads);
   r.animation.frame_rate = solved.animation.frame_rate;
+  if (options.target_flip_repair_rings > 0 && target.mesh.topology.num_faces() > 0) {
+    const Vertices normals = TriangleNormals(target.mesh.topology, target.mesh.positions);
+    for (int f = 0; f < r.animation.num_frames(); ++f) {
+      Vertices p = r.animation.Frame(f);
+      const FlipRepairResult fr = RepairInvertedTriangles(
+          target.mesh.topology, target.mesh.positions, normals, &p,
+          options.target_flip_repair_rings);
+      if (fr.inverted_before == 0) continue;
+      r.inverted_before += fr.inverted_before;
+      r.inverted_after += fr.inverted_after;
+      r.animation.SetFrame(f, p);
+    }
+  }
   r.apply_seconds = Since(t0);
   r.num_frames = r.animation.num_frames();
 
@@ -471,6 +487,8 @@ std::string TargetSummaryJson(const OperatorEntry& op, const TargetResult& r) {
   j["frames"] = r.num_frames;
   j["glb"] = r.glb_written;
   j["flipped_triangles_max"] = r.flipped_triangles_max;
+  j["flip_repair"] = {{"inverted_before", r.inverted_before},
+                      {"inverted_after", r.inverted_after}};
   j["reference_error_percent"] = r.reference_error_percent >= 0
                                      ? json(r.reference_error_percent)
                                      : json(nullptr);

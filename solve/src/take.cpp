@@ -18,7 +18,7 @@
 #include "exclone/core/geometry.h"
 #include "exclone/core/transform.h"
 #include "exclone/solve/binding.h"
-#include "flip_repair.h"
+#include "exclone/core/flip_repair.h"
 #include "recording_units.h"
 
 namespace exclone::solve {
@@ -115,7 +115,7 @@ TriangleFlips CountFlips(const MeshTopology& topo, const Vertices& reference,
                          const Vertices& neutral_normals, const Vertices& positions) {
   TriangleFlips flips;
   flips.flipped = static_cast<int>(
-      internal::InvertedTriangles(topo, reference, neutral_normals, positions,
+      InvertedTriangles(topo, reference, neutral_normals, positions,
                                   &flips.turned)
           .size());
   return flips;
@@ -432,7 +432,7 @@ TakeSolution SolveTake(const MarkerSequence& input, const Mesh& source,
     // inverted triangles left.
     const auto repair = [&](const Vertices& reference, const Vertices& normals,
                             Vertices* positions) {
-      const internal::FlipRepairResult result = internal::RepairInvertedTriangles(
+      const FlipRepairResult result = RepairInvertedTriangles(
           source.topology, reference, normals, positions, options.flip_repair_rings);
       r.repair_rings = result.rings;
       r.repair_max_change = result.max_change;

@@ -8,12 +8,98 @@
 
 #include "exclone/core/animation.h"
 #include "exclone/core/errors.h"
+#include "exclone/core/flip_repair.h"
+#include "exclone/core/geometry.h"
 #include "exclone/core/mesh_io.h"
 #include "test_heads.h"
 #include "test_support.h"
 
 namespace exclone::clone {
 namespace {
+
+// A source shape that folds a patch of the face (one vertex pushed past its
+// neighbour, turning its triangles inside out) cloned onto a translated
+// copy: with the repair the outputs (a blendshape, an animation frame) have
+// no inverted triangle and match the linear clone away from the fold; with
+// --flip-repair-rings 0 they are the linear clone.
+TEST(CloneJob, InvertedTrianglesOfTheOutputsAreRepaired) {
+  const auto dir = test::CreateTestDir();
+  const test::TestHead head = test::MakeTestHead(14, 18, false);
+  const Vec3 shift(2, 0, -1);
+  Mesh target = head.mesh;
+  target.positions.rowwise() += shift.transpose();
+  WriteObj(dir / "s.obj", head.mesh);
+  WriteObj(dir / "t.obj", target);
+  WriteLandmarks(dir / "s.json", test::TestHeadLandmarks(head.mesh));
+  WriteLandmarks(dir / "t.json", test::TestHeadLandmarks(
+                                     target, Eigen::Matrix3d::Identity(), shift));
+  // Vertex v pushed 1.6 times across to its neighbour u.
+  const int v = head.Id(7, 0);
+  const int u = head.Id(7, 1);
+  Vertices fold = head.mesh.positions;
+  fold.row(v) += 1.6 * (head.mesh.positions.row(u) - head.mesh.positions.row(v));
+  const Vertices normals = TriangleNormals(head.mesh.topology, head.mesh.positions);
+  ASSERT_FALSE(InvertedTriangles(head.mesh.topology, head.mesh.positions, normals, fold).empty());
+  std::filesystem::create_directories(dir / "shapes");
+  ObjWriteOptions v_only;
+  v_only.write_faces = false;
+  WriteObj(dir / "shapes/fold.obj", head.mesh.topology, fold, v_only);
+  Animation anim;
+  anim.Resize(2, head.mesh.num_vertices());
+  anim.SetFrame(0, head.mesh.positions);
+  anim.SetFrame(1, fold);
+  WritePc2(dir / "anim.pc2", anim);
+  auto run = [&](int rings, bool animation, const std::string& out) {
+    CloneJobOptions o;
+    o.source = dir / "s.obj";
+    o.source_landmarks = dir / "s.json";
+    o.target = dir / "t.obj";
+    o.target_landmarks = dir / "t.json";
+    if (animation) {
+      o.animation = dir / "anim.pc2";
+    } else {
+      o.blendshapes = dir / "shapes";
+    }
+    o.out = dir / out;
+    o.flip_repair_rings = rings;
+    return RunCloneJob(o);
+  };
+  const Vertices tn = TriangleNormals(target.topology, target.positions);
+  for (const bool animation : {false, true}) {
+    const CloneJobResult linear = run(0, animation, animation ? "al" : "bl");
+    const CloneJobResult repaired = run(6, animation, animation ? "ar" : "br");
+    const Vertices a = animation ? ReadPc2(dir / "al/anim.pc2").Frame(1)
+                                 : ReadObjPositions(dir / "bl/fold.obj", target.num_vertices());
+    const Vertices b = animation ? ReadPc2(dir / "ar/anim.pc2").Frame(1)
+                                 : ReadObjPositions(dir / "br/fold.obj", target.num_vertices());
+    const std::size_t inverted_linear =
+        InvertedTriangles(target.topology, target.positions, tn, a).size();
+    EXPECT_GT(inverted_linear, 0u) << animation;
+    EXPECT_EQ(linear.inverted_before, 0) << animation;  // off: not even counted
+    EXPECT_EQ(repaired.inverted_before, static_cast<int>(inverted_linear)) << animation;
+    EXPECT_EQ(repaired.inverted_after, 0) << animation;
+    EXPECT_EQ(repaired.outputs_repaired, 1) << animation;
+    EXPECT_TRUE(InvertedTriangles(target.topology, target.positions, tn, b).empty()) << animation;
+    // Away from the fold (beyond 8 rings of v) nothing moved.
+    std::vector<char> near(target.num_vertices(), 0);
+    near[v] = 1;
+    for (int ring = 0; ring < 8; ++ring) {
+      std::vector<char> grown = near;
+      for (int w = 0; w < target.num_vertices(); ++w) {
+        if (!near[w]) continue;
+        for (int x : target.topology.VertexNeighbors(VertexId(w))) grown[x] = 1;
+      }
+      near.swap(grown);
+    }
+    for (int w = 0; w < target.num_vertices(); ++w) {
+      if (!near[w]) EXPECT_EQ((a.row(w) - b.row(w)).norm(), 0.0) << w;
+    }
+    std::ifstream in(repaired.summary_path);
+    const nlohmann::json summary = nlohmann::json::parse(in);
+    EXPECT_EQ(summary["flip_repair"]["inverted_after"], 0);
+    EXPECT_EQ(summary["flip_repair"]["outputs_repaired"], 1);
+  }
+}
 
 TEST(CloneJob, BlendshapesToTranslatedTargetAndScore) {
   const auto dir = test::CreateTestDir();

@@ -1,10 +1,10 @@
-// The repair of inverted triangles (solve/src/flip_repair.h) against the
+// The repair of inverted triangles (core/flip_repair.h) against the
 // answers an as-rigid-as-possible relaxation must give: with the border at
 // rest, the rest shape; with the border moved rigidly, that rigid motion.
 // The inversion test at a fold (a strip folded like a mouth corner, its two
 // sides facing opposite ways) against rigid motions of each side, where
 // nothing is inside out by construction.
-#include "flip_repair.h"
+#include "exclone/core/flip_repair.h"
 
 #include "exclone/core/geometry.h"
 #include "exclone/solve/take.h"

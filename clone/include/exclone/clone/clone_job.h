@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,16 @@ struct CloneJobOptions {
   /// ApplyMotion per blendshape; 0: one per hardware thread). The outputs
   /// do not depend on it.
   int apply_threads = 0;
+  /// Outputs (each blendshape, each frame of an animation cloned from a
+  /// built operator; a saved operator has no target faces): where one turns
+  /// triangles inside out
+  /// (InvertedTriangles, core/flip_repair.h: against the surface on their
+  /// side of any fold, so a hinge that opens is not counted), the rings
+  /// around them are re-solved as-rigid-as-possible with the border held,
+  /// growing up to this many rings (RepairInvertedTriangles); 0: off. The
+  /// repair is not linear (shapes mixed later may fold again where their
+  /// sum does).
+  int flip_repair_rings = 6;
   /// Operator mode: replace the saved operator's part rules by
   /// clone.part_motion and clone.part_motion_overrides (build mode always
   /// uses them).
@@ -55,6 +66,10 @@ struct CloneJobResult {
   int num_outputs = 0;      ///< blendshapes or frames written
   double seconds_apply = 0;  ///< applying the operator to all inputs
   int flipped_triangles_max = 0;  ///< largest count over the outputs
+  /// Triangles inside out (flip_repair.h) summed over the outputs
+  /// (blendshapes or frames) before and after the repair, and the outputs
+  /// repaired.
+  int inverted_before = 0, inverted_after = 0, outputs_repaired = 0;
   std::filesystem::path summary_path;
   /// Without landmark files: the automatic search's report (§3,
   /// landmark_search.h); its landmarks are written to
@@ -87,13 +102,19 @@ struct StreamedAnimation {
 /// \throws IoError naming `in` (malformed, short, non-finite) or `out`;
 ///         InvalidInputError if the vertex count is not the operator's
 ///         source count (naming `in`).
+/// \param per_frame if set, called on every cloned frame before it is
+///        written (absolute target positions, 3·#V_target floats, xyz
+///        interleaved; it may change them), from up to num_threads threads
+///        at once on different frames: the clone job's repair of inverted
+///        triangles. The file then holds what it left.
 StreamedAnimation ClonePc2Animation(const CloneOperator& op,
                                     const std::filesystem::path& in,
                                     const std::filesystem::path& out,
                                     double frame_rate = 30.0,
                                     int num_threads = 0,
                                     const ProgressCallback& progress = {},
-                                    std::size_t block_bytes = std::size_t(64) << 20);
+                                    std::size_t block_bytes = std::size_t(64) << 20,
+                                    const std::function<void(float*)>& per_frame = {});
 
 struct EvaluateJobOptions {
   std::filesystem::path result;     ///< folder of result OBJs

@@ -48,6 +48,10 @@ struct PipelineOptions {
     c.icp_iterations = 2;
     return c;
   }();
+  /// Cloned frames that turn target triangles inside out get the rings
+  /// around them re-solved as-rigid-as-possible, up to this many rings
+  /// (as `exclone clone --flip-repair-rings`); 0: the linear clone.
+  int target_flip_repair_rings = 6;
   bool write_glb = true;  ///< per target, when this build has glTF export
   bool contact_sheet = true;
   int sheet_frames = 8;    ///< tiles of the contact sheet
@@ -140,6 +144,9 @@ struct TargetResult {
   double write_seconds = 0;  ///< PC2 + glb
   bool glb_written = false;
   int flipped_triangles_max = 0;  ///< over the frames, vs the target neutral
+  /// Triangles inside out (core/flip_repair.h) summed over the frames
+  /// before and after the repair (PipelineOptions::target_flip_repair_rings).
+  int inverted_before = 0, inverted_after = 0;
   /// Mean eq. 20 error (%) over the frames against the exact target motion
   /// (built-in recording and built-in target); < 0 when there is none.
   double reference_error_percent = -1;

@@ -1,7 +1,10 @@
-// Inverted triangles of a solved frame, and their local repair.
+// Inverted triangles of a deformed mesh (a solved frame, a cloned
+// expression), and their local repair. Units: the mesh's own; positions
+// #V×3 in the mesh's frame.
 //
-// A dense field interpolated from ~40 markers can turn the tiny triangles of
-// a crease (mouth corners, lids) inside out where its gradient is steep. The
+// A dense field interpolated from ~40 markers (the solve), or motion copied
+// onto a chin shorter than the source's (the clone), can turn triangles of a
+// crease (mouth corners, lids, under the chin) inside out. The
 // repair re-solves a few rings of vertices around the inverted triangles as
 // an as-rigid-as-possible deformation of the neutral with the rings' border
 // held: the field keeps its values outside, and inside every 1-ring keeps
@@ -17,7 +20,7 @@
 #include "exclone/core/mesh_topology.h"
 #include "exclone/core/types.h"
 
-namespace exclone::solve::internal {
+namespace exclone {
 
 /// Triangles of `positions` whose normal turned more than 90° from
 /// `reference_normals` (`*turned`, if given) and, of those, the ones turned
@@ -88,4 +91,4 @@ FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
                                          Vertices* positions,
                                          int max_rings);
 
-}  // namespace exclone::solve::internal
+}  // namespace exclone

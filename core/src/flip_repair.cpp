@@ -1,4 +1,4 @@
-#include "flip_repair.h"
+#include "exclone/core/flip_repair.h"
 
 #include <algorithm>
 #include <utility>
@@ -8,7 +8,7 @@
 
 #include "exclone/core/geometry.h"
 
-namespace exclone::solve::internal {
+namespace exclone {
 namespace {
 
 // ARAP steps until no region vertex moves by more than kArapTolerance ×
@@ -386,4 +386,4 @@ FlipRepairResult RepairInvertedTriangles(const MeshTopology& topology,
   return result;
 }
 
-}  // namespace exclone::solve::internal
+}  // namespace exclone
