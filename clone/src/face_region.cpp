@@ -37,6 +37,10 @@ FaceRegion FindFaceRegion(const Mesh& mesh, const FaceRegionOptions& options) {
   // The face is on the largest part (the search ran there): eyeballs or
   // teeth inside the ball are not the face.
   const std::vector<std::vector<int>> parts = MeshParts(mesh.topology);
+  if (parts.empty()) {
+    r.report = "no face region (the mesh has no faces)";
+    return r;
+  }
   for (int v : parts.front()) {
     if ((mesh.positions.row(v).transpose() - r.centre).norm() <= r.radius) {
       r.vertices.push_back(v);
