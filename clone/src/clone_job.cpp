@@ -6,7 +6,6 @@
 #include "parallel.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstring>
 
@@ -198,34 +197,24 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
   } else {
     // Streamed: a long take onto a dense target does not fit in memory
     // (3000 frames of 100k vertices are 3.7 GB of output).
-    std::function<void(float*)> repair;
-    std::atomic<int> before{0}, after{0}, repaired{0};
-    const bool have_faces = target.topology.num_faces() > 0;
-    const Vertices normals = have_faces && o.flip_repair_rings > 0
-                                 ? TriangleNormals(target.topology, target.positions)
-                                 : Vertices();
-    if (have_faces && o.flip_repair_rings > 0) {
-      repair = [&](float* frame) {
-        const int n = target.num_vertices();
-        Vertices p = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-                         frame, n, 3)
-                         .cast<double>();
-        const FlipRepairResult fr = RepairInvertedTriangles(
-            target.topology, target.positions, normals, &p, o.flip_repair_rings);
-        if (fr.inverted_before == 0) return;
-        before += fr.inverted_before;
-        after += fr.inverted_after;
-        ++repaired;
-        Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>>(frame, n, 3) =
-            p.cast<float>();
+    // A saved operator has no target faces: nothing to repair against.
+    std::function<void(float*, int)> repair;
+    FrameRepairStats stats;
+    if (target.topology.num_faces() > 0 && o.flip_repair_rings > 0) {
+      repair = [&](float* frames, int count) {
+        const FrameRepairStats s =
+            RepairFrames(target, o.flip_repair_rings, frames, count, o.apply_threads);
+        stats.inverted_before += s.inverted_before;
+        stats.inverted_after += s.inverted_after;
+        stats.frames_repaired += s.frames_repaired;
       };
     }
     const StreamedAnimation streamed = ClonePc2Animation(
         op, o.animation, o.out / (o.animation.stem().string() + ".pc2"),
         o.frame_rate, o.apply_threads, progress, std::size_t(64) << 20, repair);
-    result.inverted_before = before;
-    result.inverted_after = after;
-    result.outputs_repaired = repaired;
+    result.inverted_before = stats.inverted_before;
+    result.inverted_after = stats.inverted_after;
+    result.outputs_repaired = stats.frames_repaired;
     result.seconds_apply = std::chrono::duration<double>(Clock::now() - start).count();
     result.num_outputs = streamed.num_frames;
   }
@@ -241,7 +230,7 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
                                     int num_threads,
                                     const ProgressCallback& progress,
                                     std::size_t block_bytes,
-                                    const std::function<void(float*)>& per_frame) {
+                                    const std::function<void(float*, int)>& per_block) {
   Pc2Reader reader(in, frame_rate);
   if (reader.num_vertices() != op.num_source_vertices()) {
     throw InvalidInputError(in.string() + ": the animation has " +
@@ -268,11 +257,7 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
         std::min(r.block_frames, reader.num_frames() - reader.next_frame());
     reader.Read(count, source.data());
     op.ApplyFrames(source.data(), count, target.data(), num_threads);
-    if (per_frame) {
-      internal::ParallelChunks(count, num_threads, 1, [&](int, int begin, int end) {
-        for (int f = begin; f < end; ++f) per_frame(target.data() + nt * std::size_t(f));
-      });
-    }
+    if (per_block) per_block(target.data(), count);
     writer.Write(count, target.data());
     if (progress && !progress({"clone frames", std::size_t(reader.next_frame()),
                                std::size_t(reader.num_frames())})) {
@@ -282,6 +267,40 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op, const fs::path& in,
   writer.Commit();
   r.num_frames = reader.num_frames();
   return r;
+}
+
+FrameRepairStats RepairFrames(const Mesh& target, int max_rings, float* frames,
+                              int num_frames, int num_threads) {
+  if (max_rings < 1 || target.topology.num_faces() == 0 || num_frames < 0) {
+    throw InvalidInputError("RepairFrames: needs a target with faces and max_rings >= 1");
+  }
+  const int n = target.num_vertices();
+  const Vertices normals = TriangleNormals(target.topology, target.positions);
+  using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
+  // Per chunk, summed in chunk order (the sums do not depend on threads).
+  std::vector<FrameRepairStats> per_chunk(
+      static_cast<std::size_t>(std::max(1, internal::ResolveThreads(num_threads))));
+  internal::ParallelChunks(num_frames, num_threads, 1, [&](int chunk, int begin, int end) {
+    FrameRepairStats& s = per_chunk[chunk];
+    for (int f = begin; f < end; ++f) {
+      float* frame = frames + 3 * std::size_t(n) * std::size_t(f);
+      Vertices p = Eigen::Map<const FloatRows>(frame, n, 3).cast<double>();
+      const FlipRepairResult fr =
+          RepairInvertedTriangles(target.topology, target.positions, normals, &p, max_rings);
+      if (fr.inverted_before == 0) continue;
+      s.inverted_before += fr.inverted_before;
+      s.inverted_after += fr.inverted_after;
+      ++s.frames_repaired;
+      Eigen::Map<FloatRows>(frame, n, 3) = p.cast<float>();
+    }
+  });
+  FrameRepairStats total;
+  for (const FrameRepairStats& s : per_chunk) {
+    total.inverted_before += s.inverted_before;
+    total.inverted_after += s.inverted_after;
+    total.frames_repaired += s.frames_repaired;
+  }
+  return total;
 }
 
 std::string CloneSummaryJson(const CloneJobResult& r) {

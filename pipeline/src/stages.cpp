@@ -13,8 +13,6 @@
 #include "exclone/clone/landmarks.h"
 #include "exclone/clone/lip_contact_line.h"
 #include "exclone/core/atomic_file.h"
-#include "exclone/core/flip_repair.h"
-#include "exclone/core/geometry.h"
 #include "exclone/core/errors.h"
 #include "exclone/core/log.h"
 #include "exclone/pipeline/face_binding.h"
@@ -427,17 +425,11 @@ TargetResult CloneToTarget(const OperatorEntry& op, const FaceInput& target,
   r.animation = op.op.ApplyAnimation(solved.animation, options.clone.num_threads);
   r.animation.frame_rate = solved.animation.frame_rate;
   if (options.target_flip_repair_rings > 0 && target.mesh.topology.num_faces() > 0) {
-    const Vertices normals = TriangleNormals(target.mesh.topology, target.mesh.positions);
-    for (int f = 0; f < r.animation.num_frames(); ++f) {
-      Vertices p = r.animation.Frame(f);
-      const FlipRepairResult fr = RepairInvertedTriangles(
-          target.mesh.topology, target.mesh.positions, normals, &p,
-          options.target_flip_repair_rings);
-      if (fr.inverted_before == 0) continue;
-      r.inverted_before += fr.inverted_before;
-      r.inverted_after += fr.inverted_after;
-      r.animation.SetFrame(f, p);
-    }
+    const clone::FrameRepairStats s = clone::RepairFrames(
+        target.mesh, options.target_flip_repair_rings, r.animation.frames.data(),
+        r.animation.num_frames(), options.clone.num_threads);
+    r.inverted_before = s.inverted_before;
+    r.inverted_after = s.inverted_after;
   }
   r.apply_seconds = Since(t0);
   r.num_frames = r.animation.num_frames();

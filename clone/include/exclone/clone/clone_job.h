@@ -102,11 +102,11 @@ struct StreamedAnimation {
 /// \throws IoError naming `in` (malformed, short, non-finite) or `out`;
 ///         InvalidInputError if the vertex count is not the operator's
 ///         source count (naming `in`).
-/// \param per_frame if set, called on every cloned frame before it is
-///        written (absolute target positions, 3·#V_target floats, xyz
-///        interleaved; it may change them), from up to num_threads threads
-///        at once on different frames: the clone job's repair of inverted
-///        triangles. The file then holds what it left.
+/// \param per_block if set, called on every block of cloned frames before
+///        it is written (frames × 3·#V_target floats of absolute target
+///        positions, xyz interleaved, and the frame count; it may change
+///        them): the clone job's repair of inverted triangles
+///        (RepairFrames). The file then holds what it left.
 StreamedAnimation ClonePc2Animation(const CloneOperator& op,
                                     const std::filesystem::path& in,
                                     const std::filesystem::path& out,
@@ -114,7 +114,24 @@ StreamedAnimation ClonePc2Animation(const CloneOperator& op,
                                     int num_threads = 0,
                                     const ProgressCallback& progress = {},
                                     std::size_t block_bytes = std::size_t(64) << 20,
-                                    const std::function<void(float*)>& per_frame = {});
+                                    const std::function<void(float*, int)>& per_block = {});
+
+/// What RepairFrames did, summed over the frames.
+struct FrameRepairStats {
+  int inverted_before = 0;  ///< triangles inside out (core/flip_repair.h)
+  int inverted_after = 0;
+  int frames_repaired = 0;  ///< frames that had any
+};
+/// Repairs the inverted triangles of cloned frames in place: per frame
+/// RepairInvertedTriangles(target, ..., max_rings) against the target
+/// neutral; frames without an inverted triangle are left as they are.
+/// \param frames num_frames × 3·#V floats of absolute positions (xyz
+///        interleaved, the layout of Animation::frames).
+/// \param num_threads frames repaired in parallel (0: one per hardware
+///        thread); the result does not depend on it.
+/// \pre target has faces; max_rings >= 1.
+FrameRepairStats RepairFrames(const Mesh& target, int max_rings, float* frames,
+                              int num_frames, int num_threads = 0);
 
 struct EvaluateJobOptions {
   std::filesystem::path result;     ///< folder of result OBJs
