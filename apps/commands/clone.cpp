@@ -51,7 +51,9 @@ int RunClone(int argc, char** argv) {
                        "the lips; outputs stay in the mesh's own frame")
         ->check(CLI::IsMember({"x", "-x", "+x", "y", "-y", "+y", "z", "-z", "+z"}));
   }
-  app.add_option("--operator", op, "apply this saved operator instead of building one");
+  app.add_option("--operator", op,
+                 "apply this saved operator instead of building one (with --target, "
+                 "its target mesh: blendshape outputs and the repair need its faces)");
   app.add_option("--blendshapes", shapes,
                  "folder of source blendshape OBJs (source vertex order)");
   app.add_option("--animation", anim, "PC2 animation of the source");

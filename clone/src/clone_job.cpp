@@ -48,11 +48,14 @@ bool CloneJobOptions::Check(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  const bool build = !source.empty() || !target.empty() ||
-                     !source_landmarks.empty() || !target_landmarks.empty();
+  // With --operator, --target may still be given: the operator's target
+  // mesh, whose faces blendshape outputs and the repair need.
+  const bool build = !source.empty() || !source_landmarks.empty() ||
+                     !target_landmarks.empty() ||
+                     (!target.empty() && operator_path.empty());
   if (build && !operator_path.empty()) {
-    return fail("give either --operator or the source/target meshes and "
-                "landmarks, not both");
+    return fail("give either --operator (and optionally --target, its target mesh) or the "
+                "source/target meshes and landmarks, not both");
   }
   if (!build && operator_path.empty()) {
     return fail("give --source, --source-landmarks, --target and "
@@ -74,9 +77,9 @@ bool CloneJobOptions::Check(std::string* why) const {
                 "--target-forward)");
   }
   if (apply_threads < 0) return fail("--threads must be >= 0");
-  if (!operator_path.empty() && !blendshapes.empty()) {
-    return fail("a saved operator applies to --animation only (blendshape "
-                "output needs the target's faces)");
+  if (!operator_path.empty() && !blendshapes.empty() && target.empty()) {
+    return fail("blendshape outputs of a saved operator need its target mesh "
+                "(--target: the faces of the OBJs written)");
   }
   if (out.empty()) return fail("--out is required");
   if (!(frame_rate > 0)) return fail("frame rate must be > 0");
@@ -152,6 +155,24 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     }
     for (const PartMotionRules::Part& p : op.part_rules().parts()) {
       result.summary.parts.push_back({static_cast<int>(p.vertices.size()), p.motion});
+    }
+    source.positions = op.source_neutral();
+    if (!o.target.empty()) {
+      // The operator's own target: same vertices, same rest positions.
+      target = ReadMesh(o.target);
+      if (target.num_vertices() != op.num_target_vertices()) {
+        throw InvalidInputError(o.target.string() + ": " +
+                                std::to_string(target.num_vertices()) +
+                                " vertices, the operator's target has " +
+                                std::to_string(op.num_target_vertices()));
+      }
+      const double diff = (target.positions - op.target_neutral()).cwiseAbs().maxCoeff();
+      const double size = BoundingBox(op.target_neutral()).diagonal().norm();
+      if (!(diff <= 1e-5 * size)) {
+        throw InvalidInputError(o.target.string() + ": not the operator's target (a vertex is " +
+                                std::to_string(diff) + " away from the operator's neutral)");
+      }
+      target.positions = op.target_neutral();
     }
   }
   fs::create_directories(o.out);

@@ -241,6 +241,26 @@ TEST(Cli, ClonePartRulesReachTheOutputs) {
   EXPECT_EQ((still_jaw.topRows(n) - rigid_jaw.topRows(n)).cwiseAbs().maxCoeff(), 0.0);
   std::ifstream rs(rigid + "/summary.json");
   EXPECT_EQ(nlohmann::json::parse(rs)["target_parts"][0]["motion"], "rigid");
+  // Blendshapes through the saved operator, given its target mesh: the
+  // build's outputs (OBJ text: ~9 digits).
+  const std::string via_op = (dir / "via_op").string();
+  ASSERT_EQ(RunCommand("clone", {"--operator", op, "--target", with_eye, "--blendshapes",
+                                 a + "/expressions", "--out", via_op}), 0);
+  for (const auto& entry : std::filesystem::directory_iterator(a + "/expressions")) {
+    const std::string name = entry.path().filename().string();
+    EXPECT_LT((ReadMesh(via_op + "/" + name).positions - ReadMesh(out + "/" + name).positions)
+                  .cwiseAbs().maxCoeff(), 1e-5) << name;
+  }
+  // Without the target, or with another mesh, it is refused by name.
+  EXPECT_EQ(RunCommand("clone", {"--operator", op, "--blendshapes", a + "/expressions",
+                                 "--out", via_op + "_bad"}), 2);
+  try {
+    RunCommand("clone", {"--operator", op, "--target", b + "/head.obj", "--blendshapes",
+                         a + "/expressions", "--out", via_op + "_bad"});
+    ADD_FAILURE() << "another target was accepted";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("head.obj"), std::string::npos) << e.what();
+  }
   // Malformed rules are usage errors; a part the target lacks is named.
   EXPECT_EQ(RunCommand("clone", args({"--part", "0=still", "--out", out + "_bad"})), 2);
   EXPECT_EQ(RunCommand("clone", args({"--part", "1=frozen", "--out", out + "_bad"})), 2);

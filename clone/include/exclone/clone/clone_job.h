@@ -17,7 +17,10 @@
 namespace exclone::clone {
 
 struct CloneJobOptions {
-  // Build mode: all four inputs. Operator mode: operator_path instead.
+  // Build mode: the meshes (and landmark files, or neither). Operator mode:
+  // operator_path instead, and optionally `target`, the operator's target
+  // mesh (checked against its neutral): blendshape outputs and the repair
+  // of inverted triangles need its faces.
   std::filesystem::path source;            ///< source neutral mesh
   std::filesystem::path source_landmarks;  ///< JSON (landmarks.h)
   std::filesystem::path target;            ///< target neutral mesh
