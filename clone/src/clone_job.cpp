@@ -3,6 +3,7 @@
 
 #include "exclone/core/flip_repair.h"
 #include "exclone/core/geometry.h"
+#include "exclone/core/log.h"
 #include "parallel.h"
 
 #include <algorithm>
@@ -221,6 +222,13 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     // A saved operator has no target faces: nothing to repair against.
     std::function<void(float*, int)> repair;
     FrameRepairStats stats;
+    if (target.topology.num_faces() == 0 && o.flip_repair_rings > 0) {
+      const std::string w =
+          "frames not checked for inverted triangles: a saved operator has no target faces "
+          "(give its target mesh with --target to repair them)";
+      result.summary.warnings.push_back(w);
+      LogWarning(w);
+    }
     if (target.topology.num_faces() > 0 && o.flip_repair_rings > 0) {
       repair = [&](float* frames, int count) {
         const FrameRepairStats s =
