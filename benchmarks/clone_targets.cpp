@@ -10,7 +10,7 @@
 //
 //   clone_targets [--target NAME]... [key=value]...
 //
-// NAME: makehuman, mediapipe, suzanne, lee_perry_smith, demosthenes,
+// NAME: makehuman, mediapipe, suzanne, suzanne_original, lee_perry_smith, demosthenes,
 // builtin-human, builtin-big-ears, builtin-wide-mouth, builtin-long-snout
 // (default: all). key=value: estimator=global-affine|none|jacobian|paper,
 // lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, dense=N,
@@ -26,6 +26,8 @@
 #include <nlohmann/json.hpp>
 
 #include "exclone/clone/clone_operator.h"
+#include "exclone/core/flip_repair.h"
+#include "exclone/core/geometry.h"
 #include "exclone/clone/landmark_search.h"
 #include "exclone/core/mesh_io.h"
 #include "exclone/synth/procedural_head.h"
@@ -61,6 +63,7 @@ bool LoadTarget(const std::string& name, Target* t) {
   if (name == "mediapipe")
     p = faces / "mediapipe_canonical_face/canonical_face_open_mouth_eyes.obj";
   if (name == "suzanne") p = faces / "suzanne/suzanne_head_only.obj";
+  if (name == "suzanne_original") p = faces / "suzanne/suzanne_original.obj";
   if (name == "lee_perry_smith")
     p = faces / "lee_perry_smith_head/lee_perry_smith_head.obj";
   if (name == "demosthenes") p = faces / "demosthenes/demosthenes-low-res.obj";
@@ -198,6 +201,18 @@ json RunTarget(const Mesh& source, const std::vector<Vertices>& motions,
     json e;
     e["flipped"] = clone::CountFlippedTriangles(t.mesh.topology,
                                                 t.mesh.positions, moved);
+    {
+      // What the clone job's repair does with this output (exclone clone
+      // --flip-repair-rings 6): inverted triangles before / after, and the
+      // triangles turned > 90° after it.
+      Vertices repaired = moved;
+      const FlipRepairResult fr = RepairInvertedTriangles(
+          t.mesh.topology, t.mesh.positions,
+          TriangleNormals(t.mesh.topology, t.mesh.positions), &repaired, 6);
+      e["inverted"] = {fr.inverted_before, fr.inverted_after};
+      e["flipped_after_repair"] =
+          clone::CountFlippedTriangles(t.mesh.topology, t.mesh.positions, repaired);
+    }
     if (std::getenv("CLONE_TARGETS_FLIPS")) {
       // The centroids (neutral) of the flipped triangles, on stderr.
       const Triangles& tt = t.mesh.topology.triangles();
@@ -242,7 +257,8 @@ int main(int argc, char** argv) {
   if (names.empty()) {
     names = {"builtin-human",   "builtin-big-ears", "builtin-wide-mouth",
              "builtin-long-snout", "makehuman",      "mediapipe",
-             "suzanne",         "lee_perry_smith",  "demosthenes"};
+             "suzanne",         "suzanne_original", "lee_perry_smith",
+             "demosthenes"};
   }
   const fs::path ict = DataDir() / "faces/ict_facekit";
   if (!fs::exists(ict / "neutral.obj")) {
