@@ -170,25 +170,12 @@ TEST(Cli, ClonePartRulesReachTheOutputs) {
   const std::string a = (dir / "a").string(), b = (dir / "b").string();
   ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
   ASSERT_EQ(RunCommand("synth head", {"--style", "wide-mouth", "--out", b}), 0);
-  Mesh target = ReadMesh(b + "/head.obj");
-  const int n = target.num_vertices();
+  const Mesh head = ReadMesh(b + "/head.obj");
+  const int n = head.num_vertices();
   // An octahedral "eyeball" inside the head, 6 vertices appended.
-  const Vec3 c = target.positions.colwise().mean().transpose() + Vec3(3, 2, 4);
-  std::vector<std::vector<int>> polygons;
-  for (int f = 0; f < target.topology.num_faces(); ++f) {
-    const auto face = target.topology.FaceVertices(FaceId(f));
-    polygons.emplace_back(face.begin(), face.end());
-  }
-  Vertices p(n + 6, 3);
-  p.topRows(n) = target.positions;
-  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  for (int i = 0; i < 6; ++i) p.row(n + i) = (c + d[i]).transpose();
-  for (const auto& t : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
-    polygons.push_back({n + t[0], n + t[1], n + t[2]});
-  }
-  target.positions = p;
-  target.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  const Vec3 c = head.positions.colwise().mean().transpose() + Vec3(3, 2, 4);
+  const Mesh target = test::WithOctahedra(head, {{c, 1.0, Mat3::Identity()}});
+  const Vertices& p = target.positions;
   const std::string with_eye = (dir / "with_eye.obj").string();
   WriteMesh(with_eye, target);
   auto args = [&](std::vector<std::string> more) {

@@ -17,22 +17,34 @@
 namespace exclone::clone {
 namespace {
 
+// The test head as source and a translated copy as target, written with
+// their landmark files to dir/{s,t}.obj and dir/{s,t}.json.
+struct TranslatedCase {
+  std::filesystem::path dir = test::CreateTestDir();
+  test::TestHead head = test::MakeTestHead(14, 18, false);
+  Vec3 shift{2, 0, -1};
+  Mesh target;
+  TranslatedCase() {
+    target = head.mesh;
+    target.positions.rowwise() += shift.transpose();
+    WriteObj(dir / "s.obj", head.mesh);
+    WriteObj(dir / "t.obj", target);
+    WriteLandmarks(dir / "s.json", test::TestHeadLandmarks(head.mesh));
+    WriteLandmarks(dir / "t.json", test::TestHeadLandmarks(
+                                       target, Eigen::Matrix3d::Identity(), shift));
+  }
+};
+
 // A source shape that folds a patch of the face (one vertex pushed past its
 // neighbour, turning its triangles inside out) cloned onto a translated
 // copy: with the repair the outputs (a blendshape, an animation frame) have
 // no inverted triangle and match the linear clone away from the fold; with
 // --flip-repair-rings 0 they are the linear clone.
 TEST(CloneJob, InvertedTrianglesOfTheOutputsAreRepaired) {
-  const auto dir = test::CreateTestDir();
-  const test::TestHead head = test::MakeTestHead(14, 18, false);
-  const Vec3 shift(2, 0, -1);
-  Mesh target = head.mesh;
-  target.positions.rowwise() += shift.transpose();
-  WriteObj(dir / "s.obj", head.mesh);
-  WriteObj(dir / "t.obj", target);
-  WriteLandmarks(dir / "s.json", test::TestHeadLandmarks(head.mesh));
-  WriteLandmarks(dir / "t.json", test::TestHeadLandmarks(
-                                     target, Eigen::Matrix3d::Identity(), shift));
+  const TranslatedCase c;
+  const auto& dir = c.dir;
+  const test::TestHead& head = c.head;
+  const Mesh& target = c.target;
   // Vertex v pushed 1.6 times across to its neighbour u.
   const int v = head.Id(7, 0);
   const int u = head.Id(7, 1);
@@ -92,7 +104,9 @@ TEST(CloneJob, InvertedTrianglesOfTheOutputsAreRepaired) {
       near.swap(grown);
     }
     for (int w = 0; w < target.num_vertices(); ++w) {
-      if (!near[w]) EXPECT_EQ((a.row(w) - b.row(w)).norm(), 0.0) << w;
+      if (!near[w]) {
+        EXPECT_EQ((a.row(w) - b.row(w)).norm(), 0.0) << w;
+      }
     }
     std::ifstream in(repaired.summary_path);
     const nlohmann::json summary = nlohmann::json::parse(in);
@@ -102,16 +116,11 @@ TEST(CloneJob, InvertedTrianglesOfTheOutputsAreRepaired) {
 }
 
 TEST(CloneJob, BlendshapesToTranslatedTargetAndScore) {
-  const auto dir = test::CreateTestDir();
-  const test::TestHead head = test::MakeTestHead(14, 18, false);
-  const Vec3 shift(2, 0, -1);
-  Mesh target = head.mesh;
-  target.positions.rowwise() += shift.transpose();
-  WriteObj(dir / "s.obj", head.mesh);
-  WriteObj(dir / "t.obj", target);
-  WriteLandmarks(dir / "s.json", test::TestHeadLandmarks(head.mesh));
-  WriteLandmarks(dir / "t.json", test::TestHeadLandmarks(
-                                     target, Eigen::Matrix3d::Identity(), shift));
+  const TranslatedCase c;
+  const auto& dir = c.dir;
+  const test::TestHead& head = c.head;
+  const Vec3& shift = c.shift;
+  const Mesh& target = c.target;
   // Two blendshapes: a uniform lift and a sideways shear.
   std::filesystem::create_directories(dir / "shapes");
   std::filesystem::create_directories(dir / "reference");

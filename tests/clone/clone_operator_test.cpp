@@ -14,17 +14,6 @@
 namespace exclone::clone {
 namespace {
 
-// A smooth motion field over the head (mesh units ~0.1–0.5).
-Vertices SmoothMotion(const Vertices& p) {
-  Vertices m(p.rows(), 3);
-  for (int i = 0; i < p.rows(); ++i) {
-    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
-    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
-                                  0.1 + 0.05 * std::sin(0.4 * z));
-  }
-  return m;
-}
-
 CloneOptions WithAffine() {
   CloneOptions o;
   o.morph.affine = true;
@@ -43,7 +32,7 @@ TEST(CloneOperator, SelfCloneReproducesTheMotion) {
   CloneSummary s;
   const CloneOperator op =
       CloneOperator::Build(head.mesh, lm, head.mesh, lm, WithAffine(), &s);
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   // float operator: relative rounding ~1e-7 of motions ~0.3.
   EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 1e-5));
   EXPECT_EQ(s.forward_misses, 0);
@@ -61,7 +50,7 @@ TEST(CloneOperator, ClosestPointRefinementKeepsASelfCloneExact) {
   o.icp_samples = 40;
   ASSERT_TRUE(o.Check());
   const CloneOperator op = CloneOperator::Build(head.mesh, lm, head.mesh, lm, o);
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 1e-5));
   o.icp_iterations = -1;
   EXPECT_FALSE(o.Check());
@@ -88,7 +77,7 @@ TEST(CloneOperator, AnnealedRefinementKeepsASelfCloneExact) {
   ASSERT_GT(o.icp_lambda_start, o.icp_lambda_end);
   const CloneOperator op = CloneOperator::Build(head.mesh, lm, head.mesh, lm, o);
   EXPECT_TRUE(test::MatrixNear(op.deformed_source(), head.mesh.positions, 1e-6));
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m, /*lip_contact=*/false), m, 1e-5));
 }
 
@@ -106,7 +95,7 @@ TEST(CloneOperator, RotatedScaledTargetGetsRotatedScaledMotion) {
   const CloneOperator op = CloneOperator::Build(
       head.mesh, test::TestHeadLandmarks(head.mesh), target,
       test::TestHeadLandmarks(target, A, t), WithAffine());
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   const Vertices expected = m * A.transpose();
   EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), expected, 2e-5));
   for (const Mat3& T : op.transforms()) {
@@ -133,7 +122,7 @@ TEST(CloneOperator, AnisotropicTargetIsFollowedByTheAdjustments) {
   const Mesh target = Transformed(head.mesh, A, t);
   const LandmarkSet sl = test::TestHeadLandmarks(head.mesh);
   const LandmarkSet tl = test::TestHeadLandmarks(target, A, t);
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   const Vertices expected = m * A.transpose();
   auto rms = [&](const Vertices& got) {
     return std::sqrt((got - expected).rowwise().squaredNorm().mean());
@@ -180,7 +169,7 @@ TEST(CloneOperator, ApplyEqualsThePerVertexFormula) {
                            test::TestHeadLandmarks(dst.mesh, L), o, &s);
   EXPECT_GT(s.lambda.minCoeff(), 0);
   EXPECT_GT(s.gcv.minCoeff(), 0);
-  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
   const Vertices got = op.ApplyMotion(m);
   const Triangles& tris = src.mesh.topology.triangles();
   ASSERT_EQ(op.target_bindings().size(), static_cast<std::size_t>(dst.mesh.num_vertices()));
@@ -216,7 +205,7 @@ TEST(CloneOperator, AnimationIsClonedFrameByFrame) {
       WithAffine());
   Animation a;
   // (Animation's own helpers live in core I/O; set the frames directly.)
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   a.frames.resize(3, 3 * head.mesh.num_vertices());
   for (int f = 0; f < 3; ++f) {
     const Vertices frame = head.mesh.positions + f * m;
@@ -483,7 +472,7 @@ TEST(CloneOperator, SameFacesInOtherUnitsGiveTheSameOperator) {
       CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &base_summary);
   EXPECT_EQ(base_summary.source_unit, 1.0);
   EXPECT_EQ(base_summary.target_unit, 1.0);
-  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
   const Vertices expected = base.ApplyMotion(m);
   const double size = expected.cwiseAbs().maxCoeff();
   ASSERT_GT(size, 0.05);
@@ -511,7 +500,7 @@ TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
   const CloneOperator op = CloneOperator::Build(
       head.mesh, test::TestHeadLandmarks(head.mesh), target,
       test::TestHeadLandmarks(target, A), NaiveBaselineOptions());
-  const Vertices m = SmoothMotion(head.mesh.positions);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
   EXPECT_TRUE(test::MatrixNear(op.ApplyMotion(m), m, 2e-5));
 }
 

@@ -260,18 +260,6 @@ TEST(MotionGradient, DegenerateRingsAndBadInputs) {
                InvalidInputError);
 }
 
-// A smooth motion over the test heads (mesh units ~0.1–0.5), as in
-// clone_operator_test.cpp.
-Vertices SmoothMotion(const Vertices& p) {
-  Vertices m(p.rows(), 3);
-  for (int i = 0; i < p.rows(); ++i) {
-    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
-    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
-                                  0.1 + 0.05 * std::sin(0.4 * z));
-  }
-  return m;
-}
-
 CloneOptions Corrected() {
   CloneOptions o;
   o.interpolation = MotionInterpolation::kGradientCorrected;
@@ -294,7 +282,7 @@ TEST(GradientCorrectedOperator, RowsAreTheFormulaAndSurviveSaveAndLoad) {
   EXPECT_EQ(op.compact_bytes(), 0u);
   EXPECT_GT(s.nonzeros, 27u * dst.mesh.num_vertices());
   const GradientStencil st = ComputeGradientStencil(src.mesh.topology, src.mesh.positions);
-  const Vertices m = SmoothMotion(src.mesh.positions);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
   const Triangles& tris = src.mesh.topology.triangles();
   Vertices expected(dst.mesh.num_vertices(), 3);
   for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
@@ -416,8 +404,8 @@ TEST(GradientCorrectedOperator, CrossTessellationIsCloserToTheTruth) {
   linear.interpolation = MotionInterpolation::kLinear;
   const CloneOperator a = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, linear);
   const CloneOperator b = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, Corrected());
-  const Vertices m = SmoothMotion(src.mesh.positions);
-  const Vertices truth = SmoothMotion(dst.mesh.positions);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  const Vertices truth = test::SmoothMotion(dst.mesh.positions);
   const double el = (a.ApplyMotion(m) - truth).rowwise().norm().mean();
   const double eg = (b.ApplyMotion(m) - truth).rowwise().norm().mean();
   // Measured: 3.9e-3 linear, 8.0e-4 corrected (the rest: the binding and

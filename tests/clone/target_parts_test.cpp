@@ -22,55 +22,35 @@
 #include "exclone/core/mesh_io.h"
 #include "exclone/core/transform.h"
 #include "test_heads.h"
+#include "shapes.h"
 #include "test_support.h"
 
 namespace exclone::clone {
 namespace {
 
-// A closed octahedron of radius r around c: 6 vertices from `first`.
-void AddOctahedron(const Vec3& c, double r, int first, std::vector<Vec3>* points,
-                   std::vector<Eigen::Vector3i>* tris) {
-  const Vec3 d[6] = {{r, 0, 0}, {-r, 0, 0}, {0, r, 0}, {0, -r, 0}, {0, 0, r}, {0, 0, -r}};
-  for (const Vec3& o : d) points->push_back(c + o);
-  const int f[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                       {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
-  for (const auto& t : f) tris->push_back({first + t[0], first + t[1], first + t[2]});
-}
-
-// `head` with parts appended after its vertices (so the head keeps its ids).
+// `head` with octahedral parts appended after its vertices (so the head
+// keeps its ids).
 Mesh WithParts(const Mesh& head, const std::vector<std::pair<Vec3, double>>& octahedra) {
-  std::vector<Vec3> points;
-  std::vector<Eigen::Vector3i> tris;
-  const int n = head.num_vertices();
-  for (const auto& [c, r] : octahedra) {
-    AddOctahedron(c, r, n + static_cast<int>(points.size()), &points, &tris);
-  }
-  const Triangles& t0 = head.topology.triangles();
-  Triangles t(t0.rows() + static_cast<Eigen::Index>(tris.size()), 3);
-  t.topRows(t0.rows()) = t0;
-  for (std::size_t k = 0; k < tris.size(); ++k) t.row(t0.rows() + k) = tris[k].transpose();
-  Mesh out;
-  out.positions.resize(n + static_cast<Eigen::Index>(points.size()), 3);
-  out.positions.topRows(n) = head.positions;
-  for (std::size_t k = 0; k < points.size(); ++k) out.positions.row(n + k) = points[k].transpose();
-  out.topology = MeshTopology::FromTriangles(static_cast<int>(out.positions.rows()), t);
-  return out;
+  std::vector<test::Octahedron> o;
+  for (const auto& [c, r] : octahedra) o.push_back({c, r, Mat3::Identity()});
+  return test::WithOctahedra(head, o);
 }
 
 TEST(TargetParts, PartsAreListedLargestFirstWithoutIsolatedVertices) {
   // Octahedron (6), triangle (3), an isolated vertex, octahedron (6).
-  std::vector<Vec3> p;
-  std::vector<Eigen::Vector3i> t;
-  AddOctahedron(Vec3(0, 0, 0), 1, 0, &p, &t);
-  p.push_back(Vec3(5, 0, 0));
-  p.push_back(Vec3(6, 0, 0));
-  p.push_back(Vec3(5, 1, 0));
-  t.push_back({6, 7, 8});
-  p.push_back(Vec3(9, 9, 9));  // vertex 9, isolated
-  AddOctahedron(Vec3(0, 5, 0), 1, 10, &p, &t);
-  Triangles tris(t.size(), 3);
-  for (std::size_t k = 0; k < t.size(); ++k) tris.row(k) = t[k].transpose();
-  const MeshTopology topo = MeshTopology::FromTriangles(static_cast<int>(p.size()), tris);
+  const Mesh octahedron = WithParts(Mesh{}, {{Vec3(0, 0, 0), 1.0}});
+  Mesh middle;
+  middle.positions.resize(10, 3);
+  middle.positions.topRows(6) = octahedron.positions;
+  middle.positions.bottomRows(4) << 5, 0, 0, 6, 0, 0, 5, 1, 0, 9, 9, 9;  // 9: isolated
+  std::vector<std::vector<int>> polygons;
+  for (int f = 0; f < octahedron.topology.num_faces(); ++f) {
+    const IndexRange face = octahedron.topology.FaceVertices(FaceId(f));
+    polygons.emplace_back(face.begin(), face.end());
+  }
+  polygons.push_back({6, 7, 8});
+  middle.topology = MeshTopology::FromPolygons(10, polygons);
+  const MeshTopology topo = WithParts(middle, {{Vec3(0, 5, 0), 1.0}}).topology;
   const std::vector<std::vector<int>> parts = MeshParts(topo);
   ASSERT_EQ(parts.size(), 3u);
   EXPECT_EQ(parts[0], (std::vector<int>{0, 1, 2, 3, 4, 5}));  // equal size: lower id first
@@ -176,17 +156,6 @@ TEST(TargetParts, BadPartsAreRefused) {
   EXPECT_THROW(PartMotionRules({{{}, PartMotion::kRigid}}, neutral), InvalidInputError);
 }
 
-// A smooth motion field over the head (mesh units ~0.1–0.5).
-Vertices SmoothMotion(const Vertices& p) {
-  Vertices m(p.rows(), 3);
-  for (int i = 0; i < p.rows(); ++i) {
-    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
-    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
-                                  0.1 + 0.05 * std::sin(0.4 * z));
-  }
-  return m;
-}
-
 // The built-in test head with an "eyeball" poking out of the surface in
 // front (where the ICP samples of the morph would be drawn to it) and a
 // smaller part inside the head.
@@ -198,7 +167,7 @@ TEST(CloneOperator, SecondaryPartsMoveByTheirRuleAndLeaveTheSkinAlone) {
   const Vec3 eye = test::TestHeadPoint(1.2, 0.35, 8.5, 10.5, 9.2);
   const Mesh target = WithParts(dst.mesh, {{eye, 0.9}, {Vec3(0, -2, 2), 0.6}});
   const int n = dst.mesh.num_vertices();
-  const Vertices motion = SmoothMotion(src.mesh.positions);
+  const Vertices motion = test::SmoothMotion(src.mesh.positions);
 
   CloneOptions options;
   options.num_threads = 1;
@@ -304,7 +273,7 @@ TEST(CloneOperator, ASourcePartDrivesNothing) {
   const CloneOperator with_part = CloneOperator::Build(source, sl, dst.mesh, tl, o, &summary);
   const CloneOperator alone = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o);
   Vertices motion = Vertices::Zero(n + 6, 3);
-  motion.topRows(n) = SmoothMotion(src.mesh.positions);
+  motion.topRows(n) = test::SmoothMotion(src.mesh.positions);
   const Vertices expected = alone.ApplyMotion(motion.topRows(n));
   const double scale = expected.cwiseAbs().maxCoeff();
   EXPECT_LT((with_part.ApplyMotion(motion) - expected).cwiseAbs().maxCoeff(), 1e-6 * scale);

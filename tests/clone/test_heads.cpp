@@ -120,4 +120,14 @@ std::vector<float> RandomMotion(int n, unsigned seed) {
   return x;
 }
 
+Vertices SmoothMotion(const Vertices& p) {
+  Vertices m(p.rows(), 3);
+  for (int i = 0; i < p.rows(); ++i) {
+    const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
+    m.row(i) = Eigen::RowVector3d(0.3 * std::sin(0.3 * y), 0.2 * std::cos(0.2 * x),
+                                  0.1 + 0.05 * std::sin(0.4 * z));
+  }
+  return m;
+}
+
 }  // namespace exclone::test

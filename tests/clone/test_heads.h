@@ -45,6 +45,10 @@ clone::LandmarkSet TestHeadLandmarks(const Mesh& mesh,
                                          Eigen::Matrix3d::Identity(),
                                      const Vec3& offset = Vec3::Zero());
 
+/// A smooth motion field over the test heads (#V×3, mesh units 0.1–0.5):
+/// (0.3 sin 0.3y, 0.2 cos 0.2x, 0.1 + 0.05 sin 0.4z) at each position.
+Vertices SmoothMotion(const Vertices& positions);
+
 /// A motion of n vertices (3n floats, xyz interleaved), each coordinate
 /// uniform in [−0.5, 0.5) from std::mt19937(seed): the kernel tests' input.
 std::vector<float> RandomMotion(int n, unsigned seed);

@@ -23,6 +23,7 @@
 #include "exclone/pipeline/stages.h"
 #include "exclone/synth/procedural_head.h"
 #include "run_command.h"
+#include "shapes.h"
 #include "test_support.h"
 
 namespace exclone::pipeline {
@@ -300,21 +301,7 @@ TEST(BatchJobFile, ATargetsPartRuleReachesItsAnimation) {
   const Mesh head = synth::MakeHead(ho).mesh;
   const int n = head.num_vertices();
   const Vec3 c = head.positions.colwise().mean().transpose() + Vec3(2, 2, 3);
-  std::vector<std::vector<int>> polygons;
-  for (int f = 0; f < head.topology.num_faces(); ++f) {
-    const auto face = head.topology.FaceVertices(FaceId(f));
-    polygons.emplace_back(face.begin(), face.end());
-  }
-  Mesh target;
-  target.positions.resize(n + 6, 3);
-  target.positions.topRows(n) = head.positions;
-  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  for (int i = 0; i < 6; ++i) target.positions.row(n + i) = (c + d[i]).transpose();
-  for (const auto& t : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
-    polygons.push_back({n + t[0], n + t[1], n + t[2]});
-  }
-  target.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  const Mesh target = test::WithOctahedra(head, {{c, 1.0, Mat3::Identity()}});
   WriteMesh(dir / "eye.obj", target);
   const BatchJob job = ParseBatchJob(
       R"({"source": "builtin:human,resolution=32",

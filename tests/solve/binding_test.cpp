@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "exclone/core/errors.h"
+#include "shapes.h"
 #include "synthetic_face.h"
 
 namespace exclone::solve {
@@ -103,19 +104,11 @@ TEST_F(BindingTest, BindsToTheSkinOfASourceWithSeveralParts) {
   if (normal.dot(site - face.positions.colwise().mean().transpose()) < 0) normal = -normal;
   const Vec3 centre = site + 0.5 * normal;
   const double r = 0.15;
-  Mesh with_part;
-  with_part.positions.resize(n + 6, 3);
-  with_part.positions.topRows(n) = face.positions;
-  const Vec3 a = normal.unitOrthogonal(), b = normal.cross(a);
-  const Vec3 d[6] = {r * a, -r * a, r * b, -r * b, r * normal, -r * normal};
-  for (int i = 0; i < 6; ++i) with_part.positions.row(n + i) = (centre + d[i]).transpose();
-  std::vector<std::vector<int>> polygons;
-  for (Eigen::Index i = 0; i < tris.rows(); ++i) polygons.push_back({tris(i, 0), tris(i, 1), tris(i, 2)});
-  for (const auto& f : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
-    polygons.push_back({n + f[0], n + f[1], n + f[2]});
-  }
-  with_part.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  Mat3 axes;
+  axes.col(0) = normal.unitOrthogonal();
+  axes.col(1) = normal.cross(axes.col(0));
+  axes.col(2) = normal;  // vertex n + 4 is the outer tip
+  const Mesh with_part = test::WithOctahedra(face, {{centre, r, axes}});
   MarkerSequence seq = take_->sequence;
   const MarkerId id = *seq.FindMarker(take_->face_labels[j]);
   seq.SetPosition(0, id, take_->capture_from_source.Apply(Vec3(centre + r * normal)));

@@ -12,6 +12,7 @@
 
 #include "exclone/core/errors.h"
 #include "exclone/solve/binding.h"
+#include "shapes.h"
 #include "synthetic_face.h"
 #include "test_support.h"
 
@@ -97,19 +98,7 @@ TEST_F(TakeTest, ASeparatePartOfTheSourceStaysStill) {
   const Mesh& face = face_->mesh;
   const int n = face.num_vertices();
   const Vec3 c = face.positions.colwise().mean().transpose();
-  Mesh with_part;
-  with_part.positions.resize(n + 6, 3);
-  with_part.positions.topRows(n) = face.positions;
-  const Vec3 d[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  for (int i = 0; i < 6; ++i) with_part.positions.row(n + i) = (c + d[i]).transpose();
-  std::vector<std::vector<int>> polygons;
-  const Triangles& t = face.topology.triangles();
-  for (Eigen::Index i = 0; i < t.rows(); ++i) polygons.push_back({t(i, 0), t(i, 1), t(i, 2)});
-  for (const auto& f : {std::vector<int>{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                        {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
-    polygons.push_back({n + f[0], n + f[1], n + f[2]});
-  }
-  with_part.topology = MeshTopology::FromPolygons(n + 6, polygons);
+  const Mesh with_part = test::WithOctahedra(face, {{c, 1.0, Mat3::Identity()}});
   MarkerMap map = TrueMap(*face_, take);
   const TakeSolution alone = SolveTake(take.sequence, face, map);
   map.mesh = MeshSignature::Of(with_part.topology, with_part.positions);

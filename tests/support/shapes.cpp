@@ -78,4 +78,31 @@ Mesh MakeGrid(int n, int m) {
   return g;
 }
 
+Mesh WithOctahedra(const Mesh& mesh, const std::vector<Octahedron>& octahedra) {
+  const int n = mesh.num_vertices();
+  std::vector<std::vector<int>> polygons;
+  for (int f = 0; f < mesh.topology.num_faces(); ++f) {
+    const IndexRange face = mesh.topology.FaceVertices(FaceId(f));
+    polygons.emplace_back(face.begin(), face.end());
+  }
+  Mesh out;
+  out.positions.resize(n + 6 * static_cast<Eigen::Index>(octahedra.size()), 3);
+  out.positions.topRows(n) = mesh.positions;
+  // Outward with a right-handed frame: (+a0, +a1, +a2) is counter-clockwise.
+  const int tris[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                          {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  for (std::size_t k = 0; k < octahedra.size(); ++k) {
+    const Octahedron& o = octahedra[k];
+    const int first = n + 6 * static_cast<int>(k);
+    for (int i = 0; i < 6; ++i) {
+      const double sign = i % 2 == 0 ? 1.0 : -1.0;
+      out.positions.row(first + i) =
+          (o.centre + sign * o.radius * o.axes.col(i / 2)).transpose();
+    }
+    for (const auto& t : tris) polygons.push_back({first + t[0], first + t[1], first + t[2]});
+  }
+  out.topology = MeshTopology::FromPolygons(static_cast<int>(out.positions.rows()), polygons);
+  return out;
+}
+
 }  // namespace exclone::test
