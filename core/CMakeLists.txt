@@ -9,6 +9,7 @@ exclone_add_library(NAME core
     src/geometry.cpp
     src/log.cpp
     src/markers.cpp
+    src/mesh_parts.cpp
     src/mesh_io.cpp
     src/mesh_topology.cpp
     src/obj_io.cpp

@@ -126,11 +126,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "jacobian_smoothing_passes must be >= 0";
     return false;
   }
-  for (const auto& [part, rule] : part_motion_overrides) {
-    (void)rule;
-    if (part < 1) {
+  for (const auto& override_rule : part_motion_overrides) {
+    if (override_rule.first < 1) {
       if (why) *why = "part_motion_overrides: parts are numbered from 1 (got " +
-                      std::to_string(part) + ")";
+                      std::to_string(override_rule.first) + ")";
       return false;
     }
   }

@@ -3,6 +3,8 @@
 // ICP onto the surface → closest-point binding → report.
 #include "exclone/solve/binding.h"
 
+#include "exclone/core/mesh_parts.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -76,21 +78,13 @@ Target MakeTarget(const Mesh& source, const std::vector<int>& allowed,
   if (allowed.empty()) {
     // A source of several parts (a head with eyeballs, teeth): markers sit
     // on the skin, the largest part.
-    std::vector<int> label;
-    const int n = source.topology.ConnectedComponents(&label);
-    std::vector<int> size(n, 0);
-    for (int v = 0; v < source.num_vertices(); ++v) {
-      if (!source.topology.VertexFaces(VertexId(v)).empty()) ++size[label[v]];
-    }
-    const int parts = static_cast<int>(std::count_if(size.begin(), size.end(),
-                                                     [](int c) { return c > 0; }));
-    if (parts > 1) {
-      const int skin = static_cast<int>(std::max_element(size.begin(), size.end()) -
-                                        size.begin());
-      for (int v = 0; v < source.num_vertices(); ++v) ok[v] = label[v] == skin;
-      *note = "source mesh has " + std::to_string(parts) +
+    const std::vector<std::vector<int>> parts = MeshParts(source.topology);
+    if (parts.size() > 1) {
+      std::fill(ok.begin(), ok.end(), 0);
+      for (int v : parts.front()) ok[v] = 1;
+      *note = "source mesh has " + std::to_string(parts.size()) +
               " separate parts: markers are bound to the largest (" +
-              std::to_string(size[skin]) + " vertices)";
+              std::to_string(parts.front().size()) + " vertices)";
     }
   }
   for (int v : allowed) {
