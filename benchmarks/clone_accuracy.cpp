@@ -322,6 +322,8 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "all") g_all_expressions = b;
   else if (k == "affine") o.morph.affine = b;
   else if (k == "gcv") o.morph.estimate_lambda = b;
+  else if (k == "lambda_source_axes") o.lambda_along_source_axes = b;
+  else if (k == "icp_reject_boundary") o.icp_reject_boundary = b;
   else if (k == "lambda") o.morph.lambda = x;
   else if (k == "gcv_tolerance") o.morph.gcv_tolerance = x;
   else if (k == "shape") o.morph.shape = x;

@@ -81,6 +81,10 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.use_lip_contact_line = b;
   } else if (k == "icp") {
     o.icp_iterations = std::atoi(v.c_str());
+  } else if (k == "icp_reject_boundary") {
+    o.icp_reject_boundary = b;
+  } else if (k == "lambda_source_axes") {
+    o.lambda_along_source_axes = b;
   } else if (k == "icp_lambda_start") {
     o.icp_lambda_start = std::atof(v.c_str());
   } else if (k == "icp_lambda_end") {

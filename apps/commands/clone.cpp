@@ -26,7 +26,7 @@ int RunClone(int argc, char** argv) {
   double lambda = -1;
   std::string estimator, interpolation;
   bool paper = false, pure = false, cylindrical = false, no_loops = false;
-  bool no_lip_points = false, gcv = false;
+  bool no_lip_points = false, gcv = false, lambda_target_axes = false;
   int icp_iterations = -1, icp_samples = 0, dense_iterations = -1;
   int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
@@ -97,6 +97,10 @@ int RunClone(int argc, char** argv) {
                  "the target before the binding (default 0: off; 10 measured, "
                  "clone/README.md)");
   app.add_flag("--gcv", gcv, "estimate lambda by GCV (the default; use with --naive)");
+  app.add_flag("--lambda-target-axes", lambda_target_axes,
+               "estimate the morph's lambda per x, y, z of the target file, as the paper (and "
+               "--paper) does; the default estimates them along the source's axes carried onto "
+               "the target by the landmarks, so a target turned in its file gets the turned clone");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
                "unadjusted motion");
@@ -180,6 +184,7 @@ int RunClone(int argc, char** argv) {
     o.clone.morph.estimate_lambda = true;
     o.clone.morph.lambda = 1e-2;
   }
+  if (lambda_target_axes) o.clone.lambda_along_source_axes = false;
   if (lambda >= 0) {
     o.clone.morph.estimate_lambda = false;
     o.clone.morph.lambda = lambda;

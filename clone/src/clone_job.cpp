@@ -139,6 +139,7 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     }
     if (!o.target_up.empty()) {
       co.target_up = RotationFromAxisNames(o.target_up, o.target_forward).row(1).transpose();
+      co.target_up_from_landmarks = false;
       if (co.projection.axis_direction == Vec3::UnitY()) {
         co.projection.axis_direction = co.target_up;
       }
@@ -346,6 +347,7 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
               {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),
                                   s.gcv_iterations.z()}},
               {"max_landmark_residual", s.max_landmark_residual}};
+  j["icp"] = {{"samples", s.icp_samples}, {"on_target_boundary", s.icp_boundary_samples}};
   j["dense_refinement"] = {{"iterations", s.dense.iterations},
                            {"rejected", s.dense.rejected},
                            {"mean_distance_before", s.dense.mean_distance_before},

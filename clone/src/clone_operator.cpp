@@ -93,6 +93,15 @@ std::vector<char> AllowedTriangles(const MeshTopology& topo,
   return ok;
 }
 
+// The signed coordinate axis nearest the unit vector d when within
+// max_angle_deg of it, else d.
+Vec3 SnappedToAxis(const Vec3& d, double max_angle_deg) {
+  Eigen::Index k = 0;
+  d.cwiseAbs().maxCoeff(&k);
+  const Vec3 axis = (d[k] < 0 ? -1.0 : 1.0) * Vec3::Unit(k);
+  return d.dot(axis) >= std::cos(max_angle_deg * M_PI / 180) ? axis : d;
+}
+
 }  // namespace
 
 double DetectFaceUnit(const Vertices& landmarks) {
@@ -198,6 +207,8 @@ CloneOptions NaiveBaselineOptions() {
 CloneOptions PaperOptions() {
   CloneOptions o;
   o.morph = RbfMorphOptions{};  // pure multiquadrics, Hardy s_j, GCV λ
+  o.lambda_along_source_axes = false;  // λ per x, y, z of the target
+  o.target_up_from_landmarks = false;
   o.project_source = true;
   o.reverse = ReverseProjection::kCylindrical;
   o.estimator = AdjustmentEstimator::kFramesAndBoxes;
@@ -596,12 +607,17 @@ class CloneBuilder {
     morph_options_ = o_.morph;
     morph_options_.lambda *= s_.source_unit * s_.source_unit;
     morph_options_.gcv_tolerance *= s_.target_unit * s_.target_unit;
+    const Mat3 source_axes_on_target = SourceAxesOnTarget();
+    if (o_.lambda_along_source_axes) morph_options_.lambda_frame = source_axes_on_target;
     source_lips_options_ = o_.lips;
     source_lips_options_.duplicate_tolerance *= s_.source_unit;
     source_lips_options_.up = o_.source_up.normalized();
     target_lips_options_ = o_.lips;
     target_lips_options_.duplicate_tolerance *= s_.target_unit;
-    target_lips_options_.up = o_.target_up.normalized();
+    target_lips_options_.up =
+        o_.target_up_from_landmarks
+            ? SnappedToAxis(source_axes_on_target * o_.source_up.normalized(), 45.0)
+            : Vec3(o_.target_up.normalized());
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
   }
@@ -954,6 +970,37 @@ class CloneBuilder {
                                  ? VertexNormals(Skin().topology, Skin().positions)
                                  : Vertices();
     const Triangles& tt = Skin().topology.triangles();
+    // Boundary vertices and edges of the target skin: a closest point on
+    // one of them is a sample past the target's extent.
+    const MeshTopology& skin_topology = Skin().topology;
+    std::vector<char> boundary_vertex(static_cast<std::size_t>(skin_topology.num_vertices()), 0);
+    for (const Edge& e : skin_topology.edges()) {
+      if (e.num_faces == 1) boundary_vertex[e.v0] = boundary_vertex[e.v1] = 1;
+    }
+    const auto on_boundary = [&](const ClosestPointHit& hit) {
+      constexpr double kOnEdge = 1e-9;
+      const int t = hit.triangle.value();
+      int zeros = 0, inside = -1;
+      for (int k = 0; k < 3; ++k) {
+        if (hit.barycentric[k] <= kOnEdge) {
+          ++zeros;
+        } else {
+          inside = k;
+        }
+      }
+      if (zeros == 0) return false;
+      if (zeros >= 2) return inside >= 0 && boundary_vertex[tt(t, inside)] != 0;
+      // On the edge opposite the zero corner: a boundary edge of a polygon
+      // (a fan diagonal is not in edges(): interior).
+      int a = -1, b = -1;
+      for (int k = 0; k < 3; ++k) {
+        if (hit.barycentric[k] > kOnEdge) (a < 0 ? a : b) = tt(t, k);
+      }
+      const int e = skin_topology.FindEdge(a, b);
+      return e >= 0 && skin_topology.edges()[static_cast<std::size_t>(e)].num_faces == 1;
+    };
+    // Per sample: its closest point lay on the boundary (this iteration).
+    std::vector<char> past_boundary(static_cast<std::size_t>(m), 0);
     // The centres (landmarks and samples) stay the same in every
     // iteration, so the system (H and its decomposition, nearly all of a
     // refit's cost) is built once and each refit is O(n²).
@@ -977,8 +1024,10 @@ class CloneBuilder {
       for (int i = begin; i < end; ++i) {
         const Vec3 q = morphed_samples.row(i).transpose();
         const auto hit = tree.ClosestPoint(q);
-        Vec3 goal = hit ? hit->point : q;
-        if (hit && o_.icp_point_to_plane) {
+        const bool past = hit && on_boundary(*hit);
+        past_boundary[static_cast<std::size_t>(i)] = past;
+        Vec3 goal = hit && !(past && o_.icp_reject_boundary) ? hit->point : q;
+        if (hit && o_.icp_point_to_plane && !(past && o_.icp_reject_boundary)) {
           // Move only along the target's (interpolated) normal: the
           // tangential position stays the smooth morph's, instead of the
           // closest point's, which jumps across facets.
@@ -1019,6 +1068,9 @@ class CloneBuilder {
       s_.lambda = ms.lambda;
       s_.gcv = ms.gcv;
       s_.gcv_iterations = ms.iterations;
+      s_.icp_samples = m;
+      s_.icp_boundary_samples =
+          static_cast<int>(std::count(past_boundary.begin(), past_boundary.end(), char{1}));
     }
   }
 
@@ -1129,6 +1181,17 @@ class CloneBuilder {
     s_.reverse_misses = r.num_misses;
     s_.reverse_far_hits = r.num_far_hits;
     s_.seconds_reverse = Seconds(start);
+  }
+
+  // The source's axes carried onto the target: the rotation of the polar
+  // split of LandmarkAffine (orthonormal; the identity when the fit is not
+  // finite, e.g. fewer landmarks than MatchLandmarks lets through here:
+  // the morph then refuses them itself).
+  Mat3 SourceAxesOnTarget() const {
+    const Mat3 A = LandmarkAffine();
+    if (!A.allFinite()) return Mat3::Identity();
+    const Mat3 R = PolarRotation(A);
+    return R.allFinite() && (R.transpose() * R).isIdentity(1e-9) ? R : Mat3::Identity();
   }
 
   // Least squares [A | t] over the landmark pairs.

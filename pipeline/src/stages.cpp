@@ -98,7 +98,8 @@ double MeanReferenceError(const Vertices& neutral,
 std::string CloneOptionsKey(const clone::CloneOptions& o) {
   json j;
   j["morph"] = {o.morph.estimate_lambda, o.morph.lambda, o.morph.gcv_tolerance,
-                o.morph.gcv_max_iterations, o.morph.affine, o.morph.shape};
+                o.morph.gcv_max_iterations, o.morph.affine, o.morph.shape,
+                o.lambda_along_source_axes};
   const auto& p = o.projection;
   j["projection"] = {p.axis_through_centroid,
                      {p.axis_point.x(), p.axis_point.y(), p.axis_point.z()},
@@ -123,7 +124,12 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
   j["interpolation"] = {static_cast<int>(o.interpolation),
                         o.gradient.min_eigenvalue_ratio,
                         o.gradient.boundary_vertices};
-  j["icp"] = {o.icp_point_to_plane, o.icp_lambda_start, o.icp_lambda_end};
+  j["icp"] = {o.icp_point_to_plane, o.icp_lambda_start, o.icp_lambda_end,
+              o.icp_reject_boundary};
+  // The lips' up (which lip is which, the contact's push).
+  j["up"] = {{o.source_up.x(), o.source_up.y(), o.source_up.z()},
+             {o.target_up.x(), o.target_up.y(), o.target_up.z()},
+             o.target_up_from_landmarks};
   j["boundary"] = {o.boundary_loop_points, o.boundary.spacing,
                    o.boundary.max_centroid_distance};
   j["contact"] = {o.lip_contact, o.contact.samples, o.contact.falloff,

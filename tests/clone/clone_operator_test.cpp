@@ -493,6 +493,134 @@ TEST(CloneOperator, SameFacesInOtherUnitsGiveTheSameOperator) {
   }
 }
 
+// The default estimates the morph's λ along the source's axes carried onto
+// the target, and takes the target's up for its lips from the landmarks, so
+// a target turned in its file gets the turned clone (the paper's λ per
+// x, y, z of the file does not: the same faces turned by 30° got a clone 8 %
+// of its largest motion off on MakeHuman).
+TEST(CloneOperator, TurnedTargetGetsTheTurnedClone) {
+  const test::TestHead src = test::MakeTestHead(20, 28, true, 3);
+  test::TestHead dst = test::MakeTestHead(24, 34, true, 4);
+  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
+  LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
+  // A non-affine, anisotropic change of shape, so that the λ differ per axis.
+  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
+    const Vec3 p = dst.mesh.positions.row(i).transpose();
+    dst.mesh.positions.row(i) +=
+        Eigen::RowVector3d(0.9 * std::sin(0.35 * p.y()), 0.2 * std::cos(0.3 * p.x()),
+                           0.5 * std::sin(0.2 * p.x() + 0.1 * p.y()));
+  }
+  for (Landmark& l : tl.landmarks) {
+    l.position = Evaluate(dst.mesh.topology, dst.mesh.positions, l.point);
+  }
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  // Turned by 30° about its up; and into Z-up (+Y → +Z), as some tools
+  // export: its lips' up then comes from the landmarks too.
+  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(30.0 * M_PI / 180, Vec3::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d z_up =
+      (Eigen::AngleAxisd(M_PI / 2, Vec3::UnitX()) * Eigen::AngleAxisd(0.3, Vec3::UnitY()))
+          .toRotationMatrix();
+  for (const auto& [q, along_source] : std::vector<std::pair<Eigen::Matrix3d, bool>>{
+           {yaw, true}, {yaw, false}, {z_up, true}}) {
+    SCOPED_TRACE(testing::Message() << "turn\n" << q << "\nlambda_along_source_axes " << along_source);
+    const Vec3 t(2, -1, 4);
+    const Mesh turned = Transformed(dst.mesh, q, t);
+    LandmarkSet tl_turned = tl;
+    for (Landmark& l : tl_turned.landmarks) l.position = q * l.position + t;
+    CloneOptions o;
+    o.lambda_along_source_axes = along_source;
+    CloneSummary s, st;
+    const Vertices upright =
+        CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s).ApplyMotion(m);
+    const Vertices got =
+        CloneOperator::Build(src.mesh, sl, turned, tl_turned, o, &st).ApplyMotion(m);
+    const double size = upright.cwiseAbs().maxCoeff();
+    ASSERT_GT(size, 0.05);
+    // Vertices off the turned clone by more than the float entries' rounding.
+    const Eigen::VectorXd off = (got - upright * q.transpose()).rowwise().norm();
+    const int num_off = static_cast<int>((off.array() > 1e-5 * size).count());
+    if (along_source) {
+      EXPECT_TRUE(test::MatrixNear(st.lambda, s.lambda, 1e-6 * s.lambda.maxCoeff()))
+          << st.lambda.transpose() << " vs " << s.lambda.transpose();
+      // A target vertex equidistant from two deformed-source triangles may
+      // take the other one in the turned frame (the search tree's ties):
+      // a handful of vertices, by a fraction of a percent.
+      EXPECT_LE(num_off, got.rows() / 200) << num_off << " of " << got.rows();
+      EXPECT_LT(off.maxCoeff(), 5e-3 * size);
+    } else {
+      EXPECT_GT(num_off, got.rows() / 10) << "the paper's per-file-axis λ should see the turn";
+    }
+  }
+}
+
+// A source that reaches past the target's boundary (a whole head onto one
+// cut below the mouth): the ICP samples whose closest target point is on
+// the cut have no partner and are not pulled onto it. The target is the
+// source's own surface above the cut, so the clone is the source's motion
+// at the same vertices; pulled onto the cut, the samples below it drag the
+// skin above it down.
+TEST(CloneOperator, SourcePastTheTargetsBoundaryIsNotPulledOntoIt) {
+  const test::TestHead head = test::MakeTestHead(24, 32, false);
+  const double cut = -4.0;
+  std::vector<int> new_id(static_cast<std::size_t>(head.mesh.num_vertices()), -1);
+  std::vector<int> old_id;
+  std::vector<std::vector<int>> faces;
+  for (int f = 0; f < head.mesh.topology.num_faces(); ++f) {
+    std::vector<int> poly;
+    bool keep = true;
+    for (int v : head.mesh.topology.FaceVertices(FaceId(f))) {
+      keep = keep && head.mesh.positions(v, 1) > cut;
+      poly.push_back(v);
+    }
+    if (!keep) continue;
+    for (int& v : poly) {
+      if (new_id[v] < 0) {
+        new_id[v] = static_cast<int>(old_id.size());
+        old_id.push_back(v);
+      }
+      v = new_id[v];
+    }
+    faces.push_back(poly);
+  }
+  Mesh target;
+  target.positions.resize(static_cast<Eigen::Index>(old_id.size()), 3);
+  for (std::size_t i = 0; i < old_id.size(); ++i) {
+    target.positions.row(static_cast<Eigen::Index>(i)) = head.mesh.positions.row(old_id[i]);
+  }
+  target.topology = MeshTopology::FromPolygons(static_cast<int>(old_id.size()), faces);
+  ASSERT_EQ(target.topology.BoundaryLoops().size(), 1u);
+  // Sparse landmarks on the kept part, the same points on both meshes.
+  std::vector<int> src_ids, dst_ids;
+  for (std::size_t i = 0; i < old_id.size(); i += 37) {
+    src_ids.push_back(old_id[i]);
+    dst_ids.push_back(static_cast<int>(i));
+  }
+  const LandmarkSet sl = LandmarksFromVertices(head.mesh, src_ids);
+  const LandmarkSet tl = LandmarksFromVertices(target, dst_ids);
+  const Vertices m = test::SmoothMotion(head.mesh.positions);
+  Vertices truth(target.num_vertices(), 3);
+  for (std::size_t i = 0; i < old_id.size(); ++i) {
+    truth.row(static_cast<Eigen::Index>(i)) = m.row(old_id[i]);
+  }
+  const double size = truth.cwiseAbs().maxCoeff();
+  double error[2] = {0, 0};
+  int on_boundary[2] = {0, 0};
+  for (const bool reject : {true, false}) {
+    CloneOptions o;
+    o.icp_reject_boundary = reject;
+    o.boundary_loop_points = false;  // the cut is not on the source
+    CloneSummary s;
+    const Vertices got =
+        CloneOperator::Build(head.mesh, sl, target, tl, o, &s).ApplyMotion(m);
+    error[reject] = (got - truth).rowwise().norm().maxCoeff() / size;
+    on_boundary[reject] = s.icp_boundary_samples;
+  }
+  EXPECT_GT(on_boundary[1], 0);
+  EXPECT_GT(on_boundary[0], 0);
+  EXPECT_LT(error[1], 0.02) << "rejecting: " << error[1] << ", pulling: " << error[0];
+  EXPECT_LT(error[1], 0.5 * error[0]) << "rejecting: " << error[1] << ", pulling: " << error[0];
+}
+
 TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
   const test::TestHead head = test::MakeTestHead(16, 20, false);
   const Eigen::Matrix3d A = 2.0 * Eigen::Matrix3d::Identity();

@@ -4,6 +4,7 @@
 #include <random>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <gtest/gtest.h>
 
@@ -235,6 +236,56 @@ TEST(RbfMorph, LambdaScaleStiffensTowardsTheAffineFit) {
   }
   EXPECT_THROW(system.Fit(dst, nullptr, 0.0), InvalidInputError);
   EXPECT_THROW(system.Fit(dst, nullptr, std::nan("")), InvalidInputError);
+}
+
+// lambda_frame: the λ per coordinate along the columns of a rotation. A
+// target turned by Q, fitted along the turned frame Q·F, gives the same λ
+// per column and the turned morph; along the fixed axes (the paper) the λ
+// change with the turn and the morph of the turned target is not the
+// turned morph. A frame that is not orthonormal is refused.
+TEST(RbfMorph, LambdaFrameTurnsWithTheTarget) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.2);
+  const int n = 40;
+  const Vertices src = RandomPoints(n, 9);
+  Vertices dst = SmoothWarp(src);
+  // Anisotropic noise: the per-coordinate λ then differ clearly.
+  for (int i = 0; i < n; ++i) {
+    dst(i, 0) += noise(rng);
+    dst(i, 1) += 0.2 * noise(rng);
+  }
+  for (const bool affine : {false, true}) {
+    RbfMorphOptions o;
+    o.lambda = 1.0;
+    o.affine = affine;
+    RbfMorphSummary s;
+    const RbfMorph m = RbfMorph::Fit(src, dst, o, &s);
+    ASSERT_GT(s.lambda.maxCoeff(), 2 * s.lambda.minCoeff()) << "affine " << affine;
+
+    const Mat3 q = (Eigen::AngleAxisd(0.52, Vec3(0.2, 1, 0.1).normalized()) *
+                    Eigen::AngleAxisd(-0.3, Vec3::UnitX()))
+                       .toRotationMatrix();
+    const Vertices turned = dst * q.transpose();
+    const Vertices probe = RandomPoints(30, 21);
+    RbfMorphOptions ot = o;
+    ot.lambda_frame = q;
+    RbfMorphSummary st;
+    const RbfMorph mt = RbfMorph::Fit(src, turned, ot, &st);
+    EXPECT_TRUE(test::MatrixNear(st.lambda, s.lambda, 1e-6 * s.lambda.maxCoeff()))
+        << st.lambda.transpose() << " vs " << s.lambda.transpose();
+    EXPECT_TRUE(test::MatrixNear(mt.Apply(probe), m.Apply(probe) * q.transpose(), 1e-7))
+        << "affine " << affine;
+
+    RbfMorphSummary sf;
+    const RbfMorph mf = RbfMorph::Fit(src, turned, o, &sf);
+    EXPECT_GT((sf.lambda - s.lambda).cwiseAbs().maxCoeff(), 0.1 * s.lambda.maxCoeff());
+    EXPECT_GT((mf.Apply(probe) - m.Apply(probe) * q.transpose()).cwiseAbs().maxCoeff(), 1e-4);
+  }
+  RbfMorphOptions bad;
+  bad.lambda_frame = 1.1 * Mat3::Identity();
+  std::string why;
+  EXPECT_FALSE(bad.Check(&why));
+  EXPECT_NE(why.find("orthonormal"), std::string::npos) << why;
 }
 
 TEST(RbfMorph, BadLandmarksGiveClearErrors) {

@@ -90,6 +90,14 @@ struct CloneOptions {
   RbfMorphOptions morph{/*estimate_lambda=*/true, /*lambda=*/1e-2,
                         /*gcv_tolerance=*/1e-6, /*gcv_max_iterations=*/500,
                         /*affine=*/true, /*shape=*/-1.0};
+  /// Estimate the morph's three λ along the source's axes carried onto the
+  /// target (morph.lambda_frame = the rotation of the polar split of the
+  /// landmarks' least-squares affine map), not along the target file's
+  /// x, y, z (the paper; PaperOptions()): a target turned in its file gets
+  /// the same clone, turned (before, 8 % of the largest motion off for a
+  /// 30° turn), and an upright target the paper's λ along its upright
+  /// axes. Overrides morph.lambda_frame.
+  bool lambda_along_source_axes = true;
   CylindricalProjectionOptions projection;
   MotionAdjustmentOptions adjustment;
   /// Default: kGlobalAffine (measured best on issue 3's cases 3–4 and the
@@ -108,6 +116,17 @@ struct CloneOptions {
   /// Z-up export has (0, 0, 1) (`exclone clone --target-up z`).
   Vec3 source_up = Vec3::UnitY();
   Vec3 target_up = Vec3::UnitY();
+  /// Take the target's up from the landmarks instead of target_up: source_up
+  /// carried onto the target by the landmarks' rotation (the rotation of
+  /// the polar split of their least-squares affine map), snapped to the
+  /// nearest signed coordinate axis when within 45° of it (meshes come out
+  /// of modelling tools axis-aligned; a head's own pitch against the source
+  /// should not tilt its lips' push). A Z-up export given with landmark
+  /// files then gets its upper and lower lips told apart and pushed apart
+  /// along +Z (before: along +Y, sideways across the lips), and the clone
+  /// of a target turned by a multiple of 90° is the turned clone. CloneJob
+  /// sets it false when the target's axes are named (`--target-up`).
+  bool target_up_from_landmarks = true;
   /// Project the morphed source onto the target (§2.1.2). false: the
   /// deformed source is the morph alone.
   /// Default off: the morph alone is the deformed source and each target
@@ -147,6 +166,15 @@ struct CloneOptions {
   /// ICP targets move the morphed sample along the target normal at its
   /// closest point only (point-to-plane) instead of onto the closest point.
   bool icp_point_to_plane = false;
+  /// A sample whose closest target point lies on the target's boundary (a
+  /// neck cut, a face mask's rim, the mouth slit's or an eye's edge) has
+  /// no partner on the target: the source reaches past the target there
+  /// (ICT's neck onto a head cut at the jaw). Such a sample stays where the
+  /// current morph puts it in that iteration instead of being pulled onto
+  /// the boundary curve, along which its closest point slides by
+  /// centimetres between iterations and from one rounding to the next
+  /// (Turk & Levoy 1994 discard such pairs).
+  bool icp_reject_boundary = true;
   /// Stiffness annealing: ICP iteration k of K (k = 0 … K−1) refits with
   /// the GCV λ scaled by icp_lambda_start^(1−k/(K−1)) ·
   /// icp_lambda_end^(k/(K−1)): a stiff morph first (the large-scale
@@ -236,6 +264,11 @@ struct CloneSummary {
   Eigen::Vector3d gcv = Eigen::Vector3d::Zero();     ///< RBF GCV per x, y, z
   Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
   double max_landmark_residual = 0;  ///< of the morph, mesh units
+  /// ICP samples, and those of its last iteration whose closest target
+  /// point lay on the target's boundary (left where the morph put them
+  /// with CloneOptions::icp_reject_boundary, else pulled onto it).
+  int icp_samples = 0;
+  int icp_boundary_samples = 0;
   int forward_ray_hits = 0;          ///< morphed source → target
   int forward_misses = 0;            ///< rays missed: closest point used
   int forward_far_hits = 0;          ///< hits rejected: closest point used

@@ -16,7 +16,7 @@
 namespace exclone::clone {
 
 struct RbfMorphOptions {
-  /// Re-estimate λ per coordinate by GCV (eq. 5) until GCV changes by less
+  /// Re-estimate λ per coordinate (see lambda_frame) by GCV (eq. 5) until GCV changes by less
   /// than gcv_tolerance (the paper: 1e-6). false: use `lambda` as given.
   bool estimate_lambda = true;
   /// Fixed λ (estimate_lambda = false) or the start of the GCV iteration.
@@ -36,13 +36,25 @@ struct RbfMorphOptions {
   /// Hardy shape s_j: ≤ 0 → the distance to the nearest other centre (the
   /// paper's eq. 3); > 0 → this constant for every centre (mesh units).
   double shape = -1.0;
+  /// The directions along which the three λ are estimated (the paper:
+  /// the target frame's x, y, z, i.e. the identity): column c is the unit
+  /// direction, in the target frame, of "coordinate" c; the targets'
+  /// components along the columns are regressed with a λ each, and the
+  /// morph is put back into the target frame. Orthonormal (checked). A
+  /// frame that turns with the target (CloneOptions::
+  /// lambda_along_source_axes) makes the morph the same whatever way the
+  /// target is turned, which per-axis λ along fixed axes is not: a target
+  /// turned by 30° about +Y got a clone 8 % of its largest motion off the
+  /// turned clone. The summary's λ and GCV are per column of this frame.
+  Mat3 lambda_frame = Mat3::Identity();
 
   bool Check(std::string* why = nullptr) const;
 };
 
 struct RbfMorphSummary {
-  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();  ///< final λ per x, y, z
-  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();  ///< final GCV per x, y, z
+  /// Final λ per x, y, z (per column of RbfMorphOptions::lambda_frame).
+  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();  ///< final GCV, as lambda
   Eigen::Vector3i iterations = Eigen::Vector3i::Zero();
   /// max over landmarks of ‖f(x_i) − y_i‖ (mesh units): 0 for interpolation.
   double max_landmark_residual = 0;
