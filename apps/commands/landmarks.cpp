@@ -34,7 +34,8 @@ int RunLandmarks(int argc, char** argv) {
                  "lip-line points per lip (lip_upper_NN / lip_lower_NN)");
   app.add_flag("--no-orientation-check", [&](int) {
     options.check_orientation = false;
-  }, "do not refuse meshes that look rotated");
+  }, "search the mesh as it is: neither turn back a mesh that looks turned into another "
+     "axis-aligned frame (e.g. Z up) nor refuse one that looks rotated");
   if (int rc = Parse(app, argc, argv); rc >= 0) return rc;
   std::string why;
   if (!options.search.Check(&why)) {

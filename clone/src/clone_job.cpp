@@ -100,6 +100,7 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     source = ReadMesh(o.source);
     target = ReadMesh(o.target);
     LandmarkSet sl, tl;
+    std::string source_auto_up, source_auto_forward, target_auto_up, target_auto_forward;
     if (o.source_landmarks.empty()) {
       // No landmark files: the paper's §3 search on both meshes.
       AutomaticCorrespondences c;
@@ -125,6 +126,10 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       WriteLandmarkSearch(o.out / "source_landmarks.json", c.source_search);
       WriteLandmarkSearch(o.out / "target_landmarks.json", c.target_search);
       result.automatic_landmarks = c.BriefReport();
+      source_auto_up = c.source_search.auto_up;
+      source_auto_forward = c.source_search.auto_forward;
+      target_auto_up = c.target_search.auto_up;
+      target_auto_forward = c.target_search.auto_forward;
       sl = c.source;
       tl = c.target;
     } else {
@@ -134,6 +139,22 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
     // Meshes named as not +Y up: their lips' up, and the projection axis
     // (vertical in the paper) along the target's up unless one was given.
     CloneOptions co = o.clone;
+    // A mesh the search turned on its own (auto_orient) is treated as if
+    // its axes had been named: its lips' up, the target's projection axis.
+    if (o.source_up.empty() && !source_auto_up.empty()) {
+      co.source_up = RotationFromAxisNames(source_auto_up, source_auto_forward)
+                         .row(1)
+                         .transpose();
+    }
+    if (o.target_up.empty() && !target_auto_up.empty()) {
+      co.target_up = RotationFromAxisNames(target_auto_up, target_auto_forward)
+                         .row(1)
+                         .transpose();
+      co.target_up_from_landmarks = false;
+      if (co.projection.axis_direction == Vec3::UnitY()) {
+        co.projection.axis_direction = co.target_up;
+      }
+    }
     if (!o.source_up.empty()) {
       co.source_up = RotationFromAxisNames(o.source_up, o.source_forward).row(1).transpose();
     }

@@ -1618,6 +1618,30 @@ namespace {
 
 LandmarkSearchResult FindLandmarksOnOnePart(const Mesh& mesh,
                                             const FindLandmarksOptions& options) {
+  // A part wound inward (normals into the head): the rules read normals
+  // (the nose's overhang gives up, the lips' and sockets' sides), so the
+  // search runs with the winding reversed; vertices and positions are the
+  // same, surface points are carried back.
+  if (!mesh.topology.empty() && mesh.positions.allFinite() &&
+      mesh.num_vertices() == mesh.topology.num_vertices()) {
+    const double fraction = OutwardFacingFraction(mesh.topology, mesh.positions);
+    if (fraction < 0.5) {
+      const Mesh flipped{ReversedWinding(mesh.topology), mesh.positions};
+      LandmarkSearchResult r = FindLandmarksOnOnePart(flipped, options);
+      for (FoundLandmark& l : r.found) {
+        const int t = l.point.triangle.value();
+        if (t >= 0 && t < flipped.topology.num_triangles()) {
+          l.point = ReversedWindingPoint(flipped.topology, l.point);
+        }
+      }
+      std::ostringstream os;
+      os.precision(3);
+      os << "the mesh seems wound inward (" << 100 * fraction
+         << " % of its area faces outward): searched with its winding reversed";
+      r.warnings.insert(r.warnings.begin(), os.str());
+      return r;
+    }
+  }
   if (options.up.empty() != options.forward.empty()) {
     throw InvalidInputError("give both --up and --forward, or neither");
   }
@@ -1643,7 +1667,34 @@ LandmarkSearchResult FindLandmarksOnOnePart(const Mesh& mesh,
   }
   const OrientationEstimate e = EstimateOrientation(mesh);
   std::string why;
-  if (ClearlyNotInConvention(e, &why)) throw InvalidInputError(why);
+  if (ClearlyNotInConvention(e, &why)) {
+    std::string up, forward;
+    if (!options.auto_orient ||
+        !SnapToAxes(e, options.auto_orient_max_deg, &up, &forward)) {
+      throw InvalidInputError(why);
+    }
+    // The turned copy goes through the whole check (small tilts, pitch);
+    // ids and surface points are shared, positions come from this mesh.
+    FindLandmarksOptions turned_options = options;
+    turned_options.auto_orient = false;
+    LandmarkSearchResult r = FindLandmarksOnOnePart(
+        RotateMesh(mesh, RotationFromAxisNames(up, forward), Vec3::Zero()), turned_options);
+    for (FoundLandmark& f : r.found) {
+      f.position = f.vertex >= 0 ? Vec3(mesh.positions.row(f.vertex).transpose())
+                                 : Evaluate(mesh.topology, mesh.positions, f.point);
+    }
+    std::ostringstream os;
+    os.precision(3);
+    os << "the mesh is not +Y up / +Z forward: searched on it turned from up " << up
+       << ", forward " << forward << " (detected " << e.report
+       << "); positions stay in the mesh's frame. If that is wrong, give the axes (`--up` / "
+          "`--forward`, `exclone clone --target-up` / `--source-up`) or rotate it with "
+          "`exclone orient`";
+    r.warnings.insert(r.warnings.begin(), os.str());
+    r.auto_up = up;
+    r.auto_forward = forward;
+    return r;
+  }
   const Mat3 tilt = SmallTiltCorrection(e, options);
   LandmarkSearchResult r = tilt.isIdentity(0)
                                ? SearchLandmarks(mesh, options.search)

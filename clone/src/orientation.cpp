@@ -64,6 +64,16 @@ OrientationEstimate EstimateOrientation(const Mesh& mesh) {
   if (!mesh.positions.allFinite()) {
     throw InvalidInputError("orientation: non-finite vertex positions");
   }
+  // Wound inward (normals into the head): the up cue reads normals, so it
+  // is read with the winding reversed (directions and vertices are the
+  // same either way).
+  if (mesh.num_vertices() == mesh.topology.num_vertices() &&
+      OutwardFacingFraction(mesh.topology, mesh.positions) < 0.5) {
+    OrientationEstimate e =
+        EstimateOrientation(Mesh{ReversedWinding(mesh.topology), mesh.positions});
+    e.report += "; faces wound inward, read with the winding reversed";
+    return e;
+  }
   const Vertices& p = mesh.positions;
   const Triangles& tris = mesh.topology.triangles();
   const double diagonal = BoundingBox(p).diagonal().norm();

@@ -213,6 +213,33 @@ std::vector<VertexId> MeshTopology::IsolatedVertices() const {
   return out;
 }
 
+MeshTopology ReversedWinding(const MeshTopology& topology) {
+  std::vector<int> offsets(static_cast<std::size_t>(topology.num_faces()) + 1, 0);
+  std::vector<int> indices;
+  indices.reserve(static_cast<std::size_t>(topology.num_triangles()) +
+                  2 * static_cast<std::size_t>(topology.num_faces()));
+  for (int f = 0; f < topology.num_faces(); ++f) {
+    const IndexRange c = topology.FaceVertices(FaceId(f));
+    indices.push_back(c[0]);
+    for (std::size_t k = c.size() - 1; k >= 1; --k) indices.push_back(c[k]);
+    offsets[static_cast<std::size_t>(f) + 1] = static_cast<int>(indices.size());
+  }
+  return MeshTopology(topology.num_vertices(), std::move(offsets), std::move(indices));
+}
+
+SurfacePoint ReversedWindingPoint(const MeshTopology& topology,
+                                  const SurfacePoint& point) {
+  // Fan triangle k of polygon (v0 … v_{n−1}) is (v0, v_{k+1}, v_{k+2}); of
+  // the reversed polygon, triangle n−3−k is (v0, v_{k+2}, v_{k+1}).
+  const FaceId f = topology.TriangleFace(point.triangle);
+  const int first = topology.FaceFirstTriangle(f).value();
+  const int k = point.triangle.value() - first;
+  SurfacePoint out;
+  out.triangle = TriangleId(first + topology.FaceSize(f) - 3 - k);
+  out.barycentric = Vec3(point.barycentric[0], point.barycentric[2], point.barycentric[1]);
+  return out;
+}
+
 Vec3 Evaluate(const MeshTopology& topology, const Vertices& positions,
               const SurfacePoint& point) {
   const auto tri = topology.triangles().row(point.triangle.value());

@@ -283,14 +283,14 @@ TEST(Cli, CloneOntoAZUpTargetEqualsTheTurnedUprightClone) {
   };
   ASSERT_EQ(RunCommand("clone", args({"--target", b + "/head.obj", "--out",
                                       (dir / "up").string()})), 0);
-  try {
-    RunCommand("clone", args({"--target", (dir / "zup.obj").string(), "--out",
-                              (dir / "refused").string()}));
-    ADD_FAILURE() << "a Z-up target without --target-up was not refused";
-  } catch (const InvalidInputError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("zup.obj"), std::string::npos) << m;
-    EXPECT_NE(m.find("--target-up z --target-forward -y"), std::string::npos) << m;
+  // Without axes the search finds the Z-up frame itself (and says so);
+  // with --target-up / --target-forward it is told. Both: the turned clone.
+  ASSERT_EQ(RunCommand("clone", args({"--target", (dir / "zup.obj").string(), "--out",
+                                      (dir / "zup_auto").string()})), 0);
+  {
+    std::ifstream in(dir / "zup_auto" / "target_landmarks.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_NE(j.dump().find("turned from up z, forward -y"), std::string::npos);
   }
   ASSERT_EQ(RunCommand("clone", args({"--target", (dir / "zup.obj").string(),
                                       "--target-up", "z", "--target-forward", "-y",
@@ -299,7 +299,9 @@ TEST(Cli, CloneOntoAZUpTargetEqualsTheTurnedUprightClone) {
   for (const auto& entry : std::filesystem::directory_iterator(a + "/expressions")) {
     const std::string name = entry.path().filename().string();
     const Mesh u = ReadMesh(dir / "up" / name);
+    const Mesh za = ReadMesh(dir / "zup_auto" / name);
     const Mesh z = ReadMesh(dir / "zup" / name);
+    EXPECT_LT((za.positions - z.positions).cwiseAbs().maxCoeff(), 1e-5) << name;
     double motion = 0, diff = 0;
     for (int v = 0; v < u.num_vertices(); ++v) {
       const Vec3 pz = z.positions.row(v).transpose();

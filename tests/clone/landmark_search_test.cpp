@@ -670,10 +670,12 @@ TEST(LandmarkSearch, CloneJobNamesTheMeshTheSearchRefuses) {
   flat.positions.col(1).setZero();
   flat.positions.col(2).setZero();
   WriteObj(dir / "flat_target.obj", flat);
-  Mesh upside_down = head.mesh;
-  upside_down.positions.col(1) *= -1;
-  upside_down.positions.col(2) *= -1;
-  WriteObj(dir / "upside_down.obj", upside_down);
+  // Rolled 50° about +Z: clearly not upright, and not axis-aligned either
+  // (an axis-aligned turn, a Z-up export, is searched turned back).
+  const Mesh tilted = RotateMesh(
+      head.mesh, Eigen::AngleAxisd(50 * M_PI / 180, Vec3::UnitZ()).toRotationMatrix(),
+      Vec3::Zero());
+  WriteObj(dir / "tilted.obj", tilted);
   std::filesystem::create_directories(dir / "shapes");
   ObjWriteOptions v_only;
   v_only.write_faces = false;
@@ -696,8 +698,7 @@ TEST(LandmarkSearch, CloneJobNamesTheMeshTheSearchRefuses) {
     }
   };
   expect_named("head.obj", "flat_target.obj", "flat_target.obj", "zero area");
-  expect_named("upside_down.obj", "head.obj", "upside_down.obj",
-               "exclone orient");
+  expect_named("tilted.obj", "head.obj", "tilted.obj", "exclone orient");
 }
 
 TEST(LandmarkSearchDebug, DumpWalks) {
@@ -785,6 +786,109 @@ TEST(LandmarkSearch, SeparatePartsDoNotChangeTheLandmarks) {
   EXPECT_TRUE(said);
 }
 
+// A head whose faces are wound inward (normals into the head) gets the
+// landmarks and the orientation of the outward head: the rules' normal cues
+// are read with the winding reversed, and the search says so.
+TEST(LandmarkSearch, InwardWoundHeadGivesTheSameLandmarks) {
+  const synth::SynthHead head = synth::MakeHead();
+  const Mesh inward{ReversedWinding(head.mesh.topology), head.mesh.positions};
+  const LandmarkSearchResult a = FindLandmarks(head.mesh);
+  const LandmarkSearchResult b = FindLandmarks(inward);
+  ASSERT_GE(a.found.size(), 10u);
+  ASSERT_EQ(b.found.size(), a.found.size());
+  for (std::size_t k = 0; k < a.found.size(); ++k) {
+    EXPECT_EQ(b.found[k].name, a.found[k].name);
+    EXPECT_LT((b.found[k].position - a.found[k].position).norm(), 1e-12) << a.found[k].name;
+    EXPECT_EQ(b.found[k].vertex, a.found[k].vertex) << a.found[k].name;
+    EXPECT_LT((Evaluate(inward.topology, inward.positions, b.found[k].point) -
+               a.found[k].position).norm(), 1e-9)
+        << a.found[k].name;
+  }
+  bool said = false;
+  for (const std::string& w : b.warnings) said |= w.find("wound inward") != std::string::npos;
+  EXPECT_TRUE(said);
+  const OrientationEstimate oa = EstimateOrientation(head.mesh);
+  const OrientationEstimate ob = EstimateOrientation(inward);
+  EXPECT_LT((oa.up_in_mesh - ob.up_in_mesh).norm(), 1e-12);
+  EXPECT_LT((oa.forward_in_mesh - ob.forward_in_mesh).norm(), 1e-12);
+  EXPECT_EQ(oa.nose_vertex, ob.nose_vertex);
+}
+
+// Meshes exported in another axis-aligned frame (Z up, upside down, facing
+// +X) get the upright mesh's landmarks, found on them turned back, and a
+// warning naming the axes; with auto_orient off they are refused.
+TEST(LandmarkSearch, AxisAlignedTurnsAreSearchedTurnedBack) {
+  const synth::SynthHead head = synth::MakeHead();
+  const LandmarkSearchResult upright = FindLandmarks(head.mesh);
+  ASSERT_GE(upright.found.size(), 10u);
+  EXPECT_TRUE(upright.auto_up.empty());
+  for (const auto& [up, forward] : std::vector<std::pair<std::string, std::string>>{
+           {"z", "-y"}, {"-y", "-z"}, {"y", "x"}}) {
+    SCOPED_TRACE(up + " / " + forward);
+    // Turned from the convention into a mesh with these axes.
+    const Mat3 to_mesh = RotationFromAxisNames(up, forward).transpose();
+    Mesh turned = head.mesh;
+    turned.positions = (head.mesh.positions * to_mesh.transpose()).eval();
+    const LandmarkSearchResult r = FindLandmarks(turned);
+    EXPECT_EQ(r.auto_up, up);
+    EXPECT_EQ(r.auto_forward, forward);
+    ASSERT_EQ(r.found.size(), upright.found.size());
+    for (std::size_t k = 0; k < r.found.size(); ++k) {
+      EXPECT_EQ(r.found[k].name, upright.found[k].name);
+      EXPECT_LT((r.found[k].position - to_mesh * upright.found[k].position).norm(), 1e-9)
+          << r.found[k].name;
+    }
+    ASSERT_FALSE(r.warnings.empty());
+    EXPECT_NE(r.warnings[0].find("turned from up " + up), std::string::npos) << r.warnings[0];
+    FindLandmarksOptions off;
+    off.auto_orient = false;
+    EXPECT_THROW(FindLandmarks(turned, off), InvalidInputError);
+  }
+}
+
+// `exclone clone` without landmark files onto a target whose faces are wound
+// inward: the same outputs as onto the outward file, and they keep the
+// file's winding (before, the search read the nose's overhang upside down
+// and refused the mesh as "178 deg from +Y up").
+TEST(LandmarkSearch, CloneJobOntoAnInwardWoundTargetClonesAsOntoTheOutwardOne) {
+  const auto dir = test::CreateTestDir();
+  const synth::SynthHead source = synth::MakeHead({});
+  synth::HeadOptions ho;
+  ho.style = synth::HeadStyle::kBigEars;
+  const synth::SynthHead target = synth::MakeHead(ho);
+  WriteObj(dir / "source.obj", source.mesh);
+  WriteObj(dir / "target.obj", target.mesh);
+  const Mesh inward{ReversedWinding(target.mesh.topology), target.mesh.positions};
+  WriteObj(dir / "target_inward.obj", inward);
+  std::filesystem::create_directories(dir / "shapes");
+  ObjWriteOptions v_only;
+  v_only.write_faces = false;
+  const int jaw = source.expressions.Find("jaw_open");
+  ASSERT_GE(jaw, 0);
+  WriteObj(dir / "shapes/jaw_open.obj", source.mesh.topology,
+           Vertices(source.mesh.positions + source.expressions.deltas[jaw]), v_only);
+  Vertices out[2];
+  for (const bool flipped : {false, true}) {
+    CloneJobOptions o;
+    o.source = dir / "source.obj";
+    o.target = dir / (flipped ? "target_inward.obj" : "target.obj");
+    o.blendshapes = dir / "shapes";
+    o.out = dir / (flipped ? "out_inward" : "out");
+    RunCloneJob(o);
+    const Mesh m = ReadMesh(o.out / "jaw_open.obj");
+    out[flipped] = m.positions;
+    // The output has the file's faces.
+    const MeshTopology& want = flipped ? inward.topology : target.mesh.topology;
+    ASSERT_EQ(m.topology.num_faces(), want.num_faces());
+    for (int f = 0; f < want.num_faces(); f += 97) {
+      EXPECT_EQ(m.topology.FaceVertices(FaceId(f))[1], want.FaceVertices(FaceId(f))[1]);
+    }
+  }
+  const double motion = (out[0] - target.mesh.positions).cwiseAbs().maxCoeff();
+  ASSERT_GT(motion, 0.5);
+  EXPECT_LT((out[1] - out[0]).cwiseAbs().maxCoeff(), 1e-6 * motion);
+}
+
 // The orientation of a head with a separate part is the head's: a slab
 // beside it (a prop, a shoulder pad) would tilt the principal axes.
 TEST(Orientation, ASeparatePartDoesNotTiltTheHead) {
@@ -870,15 +974,22 @@ TEST(FaceRegion, HoldsTheFaceAndLeavesTheChestOut) {
   }
 }
 
-// A Z-up export: refused without axes (found = false, the report says why,
-// nothing thrown); with --up z --forward -y the same region as upright.
+// A Z-up export: the same region as upright, found on its own (auto_orient)
+// or with --up z --forward -y; with auto_orient off it is refused (found =
+// false, the report says why, nothing thrown).
 TEST(FaceRegion, NamedAxesFindTheRegionOfATurnedMesh) {
   const synth::SynthHead head = synth::MakeHead();
   Mesh turned = head.mesh;
   const Mat3 R = RotationFromAxisNames("z", "-y").transpose();  // upright → Z up
   turned.positions = (head.mesh.positions * R.transpose()).eval();
   const FaceRegion upright = FindFaceRegion(head.mesh);
-  const FaceRegion refused = FindFaceRegion(turned);
+  const FaceRegion found = FindFaceRegion(turned);
+  ASSERT_TRUE(found.found) << found.report;
+  EXPECT_NEAR(found.radius, upright.radius, 1e-9 * upright.radius);
+  EXPECT_EQ(found.vertices, upright.vertices);
+  FaceRegionOptions off;
+  off.landmarks.auto_orient = false;
+  const FaceRegion refused = FindFaceRegion(turned, off);
   EXPECT_FALSE(refused.found);
   EXPECT_NE(refused.report.find("refused"), std::string::npos) << refused.report;
   FaceRegionOptions o;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "exclone/core/errors.h"
+#include "exclone/core/geometry.h"
 #include "shapes.h"
 
 namespace exclone {
@@ -90,4 +91,40 @@ TEST(MeshTopology, EvaluatesSurfacePoints) {
 }
 
 }  // namespace
+// Reversing the winding keeps every polygon's first corner, so the fan
+// triangulation has the same triangles (corners swapped: normals flipped)
+// and surface points carry over exactly, both ways.
+TEST(MeshTopology, ReversedWindingKeepsTheTrianglesAndFlipsTheNormals) {
+  // A pentagon, a quad and a triangle, non-planar.
+  Vertices p(8, 3);
+  p << 0, 0, 0, 1, 0, 0.2, 1.5, 1, 0, 0.5, 1.6, 0.3, -0.4, 1, 0, 1, -1, 0.4, 0, -1.2, 0.1,
+      2.2, 0.3, 0.5;
+  const MeshTopology t =
+      MeshTopology::FromPolygons(8, {{0, 1, 2, 3, 4}, {0, 6, 5, 1}, {1, 7, 2}});
+  const MeshTopology r = ReversedWinding(t);
+  ASSERT_EQ(r.num_faces(), t.num_faces());
+  ASSERT_EQ(r.num_triangles(), t.num_triangles());
+  EXPECT_EQ(r.FaceVertices(FaceId(0))[0], 0);
+  EXPECT_EQ(r.FaceVertices(FaceId(0))[1], 4);
+  const Vertices nt = TriangleNormals(t, p), nr = TriangleNormals(r, p);
+  for (int k = 0; k < t.num_triangles(); ++k) {
+    const SurfacePoint a{TriangleId(k), Vec3(0.2, 0.3, 0.5)};
+    const SurfacePoint b = ReversedWindingPoint(t, a);
+    EXPECT_EQ(r.TriangleFace(b.triangle).value(), t.TriangleFace(a.triangle).value());
+    EXPECT_LT((Evaluate(r, p, b) - Evaluate(t, p, a)).norm(), 1e-15) << "triangle " << k;
+    // The same triangle, wound the other way.
+    EXPECT_LT((nr.row(b.triangle.value()) + nt.row(k)).norm(), 1e-12) << "triangle " << k;
+    const SurfacePoint back = ReversedWindingPoint(r, b);
+    EXPECT_EQ(back.triangle.value(), k);
+    EXPECT_EQ(back.barycentric, a.barycentric);
+  }
+  // Twice is the original.
+  const MeshTopology rr = ReversedWinding(r);
+  for (int f = 0; f < t.num_faces(); ++f) {
+    const IndexRange x = t.FaceVertices(FaceId(f)), y = rr.FaceVertices(FaceId(f));
+    ASSERT_EQ(x.size(), y.size());
+    for (std::size_t k = 0; k < x.size(); ++k) EXPECT_EQ(x[k], y[k]);
+  }
+}
+
 }  // namespace exclone

@@ -140,6 +140,10 @@ struct LandmarkSearchResult {
   double diagonal = 0;           ///< bounding-box diagonal, mesh units
   std::vector<std::string> warnings;
   std::vector<LandmarkWalk> walks;  ///< only with record_walks
+  /// The mesh's up and forward axes ("z", "-y", …) when FindLandmarks
+  /// turned it from them into the convention on its own (auto_orient);
+  /// empty otherwise (in the convention, small tilts, or axes given).
+  std::string auto_up, auto_forward;
 
   /// Index into `found` of a name, or -1.
   int Find(const std::string& name) const;
@@ -169,6 +173,19 @@ struct FindLandmarksOptions {
   /// max_roll_yaw_deg off (roll and yaw; pitch: see max_pitch_deg). A
   /// warning in the result says so; positions are in the mesh's own frame.
   bool check_orientation = true;
+  /// A mesh the check finds clearly in another orientation whose detected
+  /// up and forward both lie within auto_orient_max_deg of signed
+  /// coordinate axes (a Z-up export: up +z, forward -y; a head upside down)
+  /// is searched turned by those axes, with a warning naming them, instead
+  /// of refused. Meshes come out of modelling tools axis-aligned; one
+  /// turned by an odd angle is still refused (`exclone orient`, --up and
+  /// --forward). Positions stay in the mesh's own frame.
+  bool auto_orient = true;
+  /// As `exclone orient --snap`: a head's principal axes lean 20–25° in
+  /// its sagittal plane (the built-in heads 21.5°), which the estimate
+  /// keeps; the turned copy then gets the usual small-tilt and pitch
+  /// corrections.
+  double auto_orient_max_deg = 35.0;
   double max_roll_yaw_deg = 2.0;
   /// Pitch (a nod about +X, after roll and yaw): a mesh whose E-line (nose
   /// tip to chin, in the y-z plane) is more than max_pitch_deg off
@@ -188,7 +205,9 @@ struct FindLandmarksOptions {
 };
 
 /// The search as the CLI runs it: rotates the mesh by --up/--forward if
-/// given (else refuses a mesh clearly not in the convention), runs
+/// given (else turns a mesh clearly in another axis-aligned orientation
+/// into the convention, see auto_orient, and refuses one that is clearly
+/// not in it otherwise), runs
 /// SearchLandmarks, and reports positions in the mesh's own frame. A mesh
 /// of several connected parts (eyeballs, teeth) is searched on a copy of
 /// its largest part alone (orientation, size and rules see nothing else);

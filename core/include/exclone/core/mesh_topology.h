@@ -149,4 +149,17 @@ struct SurfacePoint {
 Vec3 Evaluate(const MeshTopology& topology, const Vertices& positions,
               const SurfacePoint& point);
 
+/// The same polygons wound the other way (normals flipped), each keeping
+/// its first corner: (v0, v1, …, v_{n−1}) → (v0, v_{n−1}, …, v1). Its fan
+/// triangulation has the same triangles, polygon by polygon, with two
+/// corners swapped and in reverse order within the polygon, so surface
+/// points carry over exactly (ReversedWindingPoint). Same vertices.
+MeshTopology ReversedWinding(const MeshTopology& topology);
+
+/// `point` of `topology` as the same surface point of
+/// ReversedWinding(topology); the map is its own inverse.
+/// \pre point.triangle is a triangle of topology.
+SurfacePoint ReversedWindingPoint(const MeshTopology& topology,
+                                  const SurfacePoint& point);
+
 }  // namespace exclone
