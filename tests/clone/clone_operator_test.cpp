@@ -26,6 +26,28 @@ Mesh Transformed(const Mesh& m, const Eigen::Matrix3d& A, const Vec3& t) {
   return out;
 }
 
+// Two closed-mouth test heads and their landmarks, the target's shape
+// changed non-affinely: + (ax sin(kx y), ay cos 0.3x, 0.5 sin(0.2x + 0.1y)).
+struct HeadPair {
+  test::TestHead src, dst;
+  LandmarkSet sl, tl;
+};
+HeadPair WarpedPair(double ax, double kx, double ay) {
+  HeadPair h{test::MakeTestHead(20, 28, true, 3), test::MakeTestHead(24, 34, true, 4), {}, {}};
+  for (int i = 0; i < h.dst.mesh.num_vertices(); ++i) {
+    const Vec3 p = h.dst.mesh.positions.row(i).transpose();
+    h.dst.mesh.positions.row(i) +=
+        Eigen::RowVector3d(ax * std::sin(kx * p.y()), ay * std::cos(0.3 * p.x()),
+                           0.5 * std::sin(0.2 * p.x() + 0.1 * p.y()));
+  }
+  h.sl = test::TestHeadLandmarks(h.src.mesh);
+  h.tl = test::TestHeadLandmarks(h.dst.mesh);
+  for (Landmark& l : h.tl.landmarks) {
+    l.position = Evaluate(h.dst.mesh.topology, h.dst.mesh.positions, l.point);
+  }
+  return h;
+}
+
 TEST(CloneOperator, SelfCloneReproducesTheMotion) {
   const test::TestHead head = test::MakeTestHead(20, 28, false);
   const LandmarkSet lm = test::TestHeadLandmarks(head.mesh);
@@ -452,20 +474,8 @@ TEST(CloneOperator, DetectFaceUnitFindsThePowerOfTen) {
 // faces in cm and follow the detected units; before, the GCV iteration of
 // the same faces ran a different number of steps in mm.
 TEST(CloneOperator, SameFacesInOtherUnitsGiveTheSameOperator) {
-  const test::TestHead src = test::MakeTestHead(20, 28, true, 3);
-  test::TestHead dst = test::MakeTestHead(24, 34, true, 4);
-  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
-  LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
   // A non-affine change of shape, so that the RBF's λ matters.
-  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
-    const Vec3 p = dst.mesh.positions.row(i).transpose();
-    dst.mesh.positions.row(i) +=
-        Eigen::RowVector3d(0.6 * std::sin(0.25 * p.y()), 0.4 * std::cos(0.3 * p.x()),
-                           0.5 * std::sin(0.2 * p.x() + 0.1 * p.y()));
-  }
-  for (Landmark& l : tl.landmarks) {
-    l.position = Evaluate(dst.mesh.topology, dst.mesh.positions, l.point);
-  }
+  const auto [src, dst, sl, tl] = WarpedPair(0.6, 0.25, 0.4);
   const CloneOptions o;  // the default pipeline
   CloneSummary base_summary;
   const CloneOperator base =
@@ -499,20 +509,8 @@ TEST(CloneOperator, SameFacesInOtherUnitsGiveTheSameOperator) {
 // x, y, z of the file does not: the same faces turned by 30° got a clone 8 %
 // of its largest motion off on MakeHuman).
 TEST(CloneOperator, TurnedTargetGetsTheTurnedClone) {
-  const test::TestHead src = test::MakeTestHead(20, 28, true, 3);
-  test::TestHead dst = test::MakeTestHead(24, 34, true, 4);
-  const LandmarkSet sl = test::TestHeadLandmarks(src.mesh);
-  LandmarkSet tl = test::TestHeadLandmarks(dst.mesh);
   // A non-affine, anisotropic change of shape, so that the λ differ per axis.
-  for (int i = 0; i < dst.mesh.num_vertices(); ++i) {
-    const Vec3 p = dst.mesh.positions.row(i).transpose();
-    dst.mesh.positions.row(i) +=
-        Eigen::RowVector3d(0.9 * std::sin(0.35 * p.y()), 0.2 * std::cos(0.3 * p.x()),
-                           0.5 * std::sin(0.2 * p.x() + 0.1 * p.y()));
-  }
-  for (Landmark& l : tl.landmarks) {
-    l.position = Evaluate(dst.mesh.topology, dst.mesh.positions, l.point);
-  }
+  const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
   const Vertices m = test::SmoothMotion(src.mesh.positions);
   // Turned by 30° about its up; and into Z-up (+Y → +Z), as some tools
   // export: its lips' up then comes from the landmarks too.
