@@ -14,7 +14,6 @@
 #include <limits>
 #include <optional>
 #include <sstream>
-#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
@@ -333,75 +332,62 @@ class BidiagonalRidge {
   GcvRegression SolveProjected(const Eigen::VectorXd& c,
                                const RbfMorphOptions& options,
                                double lambda_scale) const {
-    Workspace ws(d_.size());
-    auto terms = [&](double lambda) { return Terms(c, lambda, &ws); };
+    const Eigen::Index m = d_.size();
+    Eigen::VectorXd x(m), rd(m), re(std::max<Eigen::Index>(m - 1, 0)), rc(m);
+    // x(λ) and R(λ) into x, rd, re.
+    auto solve = [&](double lambda) {
+      const double mu = std::sqrt(lambda);
+      double t = mu, g = 0;  // the λ-row's entry at column i and its rhs
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double r = Norm2(d_[i], t);
+        const double cs = d_[i] / r, sn = t / r;
+        rd[i] = r;
+        rc[i] = cs * c[i] + sn * g;
+        g = cs * g - sn * c[i];
+        if (i + 1 < m) {
+          re[i] = cs * e_[i];
+          const double f = -sn * e_[i];  // fill of the λ-row at column i+1
+          const double t2 = Norm2(f, mu);
+          g *= f / t2;  // merged with the next λ-row (rhs 0)
+          t = t2;
+        }
+      }
+      x[m - 1] = rc[m - 1] / rd[m - 1];
+      for (Eigen::Index i = m - 2; i >= 0; --i) {
+        x[i] = (rc[i] - re[i] * x[i + 1]) / rd[i];
+      }
+    };
+    auto terms = [&](double lambda) {
+      GcvTerms t;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double dd = u_[i] + lambda;
+        t.eta += u_[i] / (dd * dd);     // (6)
+        t.n_minus_gamma += lambda / dd;  // (9)
+      }
+      solve(lambda);
+      double v = 0;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double bx = d_[i] * x[i] + (i + 1 < m ? e_[i] * x[i + 1] : 0.0);
+        const double res = c[i] - bx;
+        t.ete += res * res;  // (7): ‖y − Hw‖²
+        v = (x[i] - (i > 0 ? re[i - 1] * v : 0.0)) / rd[i];
+        t.wAw += v * v;  // (8): ‖R⁻ᵀx‖²
+      }
+      t.gcv = static_cast<double>(m) * t.ete /
+              (t.n_minus_gamma * t.n_minus_gamma);  // (4)
+      return t;
+    };
     GcvRegression r = IterateGcv(terms, u_max_, options);
     if (lambda_scale != 1.0) {
       r.lambda *= lambda_scale;
       r.gcv = terms(r.lambda).gcv;
     }
-    Solve(c, r.lambda, &ws);
-    r.weights = ws.x;
+    solve(r.lambda);
+    r.weights = x;
     return r;
   }
 
  private:
-  struct Workspace {
-    explicit Workspace(Eigen::Index m)
-        : x(m), rd(m), re(std::max<Eigen::Index>(m - 1, 0)), rc(m) {}
-    Eigen::VectorXd x, rd, re, rc;
-  };
-
-  // x(λ) = (BᵀB + λI)⁻¹Bᵀc and R(λ) (rd, re) into the workspace.
-  void Solve(const Eigen::VectorXd& c, double lambda, Workspace* ws) const {
-    const Eigen::Index m = d_.size();
-    Eigen::VectorXd &x = ws->x, &rd = ws->rd, &re = ws->re, &rc = ws->rc;
-    const double mu = std::sqrt(lambda);
-    double t = mu, g = 0;  // the λ-row's entry at column i and its rhs
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const double r = Norm2(d_[i], t);
-      const double cs = d_[i] / r, sn = t / r;
-      rd[i] = r;
-      rc[i] = cs * c[i] + sn * g;
-      g = cs * g - sn * c[i];
-      if (i + 1 < m) {
-        re[i] = cs * e_[i];
-        const double f = -sn * e_[i];  // fill of the λ-row at column i+1
-        const double t2 = Norm2(f, mu);
-        g *= f / t2;  // merged with the next λ-row (rhs 0)
-        t = t2;
-      }
-    }
-    x[m - 1] = rc[m - 1] / rd[m - 1];
-    for (Eigen::Index i = m - 2; i >= 0; --i) {
-      x[i] = (rc[i] - re[i] * x[i + 1]) / rd[i];
-    }
-  }
-
-  // The GCV terms of eqs 4 and 6–9 at λ; leaves x(λ) in the workspace.
-  GcvTerms Terms(const Eigen::VectorXd& c, double lambda, Workspace* ws) const {
-    const Eigen::Index m = d_.size();
-    GcvTerms t;
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const double dd = u_[i] + lambda;
-      t.eta += u_[i] / (dd * dd);     // (6)
-      t.n_minus_gamma += lambda / dd;  // (9)
-    }
-    Solve(c, lambda, ws);
-    const Eigen::VectorXd &x = ws->x, &rd = ws->rd, &re = ws->re;
-    double v = 0;
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const double bx = d_[i] * x[i] + (i + 1 < m ? e_[i] * x[i + 1] : 0.0);
-      const double res = c[i] - bx;
-      t.ete += res * res;  // (7): ‖y − Hw‖²
-      v = (x[i] - (i > 0 ? re[i - 1] * v : 0.0)) / rd[i];
-      t.wAw += v * v;  // (8): ‖R⁻ᵀx‖²
-    }
-    t.gcv = static_cast<double>(m) * t.ete /
-            (t.n_minus_gamma * t.n_minus_gamma);  // (4)
-    return t;
-  }
-
   // householderV() is not const in Eigen 3.4.
   mutable Eigen::internal::UpperBidiagonalization<Eigen::MatrixXd> bd_;
   // hᵀ: V's reflectors (rows of h) as contiguous columns.

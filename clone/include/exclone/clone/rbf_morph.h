@@ -16,8 +16,9 @@
 namespace exclone::clone {
 
 struct RbfMorphOptions {
-  /// Re-estimate λ per coordinate (see lambda_frame) by GCV (eq. 5) until GCV changes by less
-  /// than gcv_tolerance (the paper: 1e-6). false: use `lambda` as given.
+  /// Re-estimate λ per coordinate (see lambda_frame) by GCV (eq. 5) until
+  /// GCV changes by less than gcv_tolerance (the paper: 1e-6). false: use
+  /// `lambda` as given.
   bool estimate_lambda = true;
   /// Fixed λ (estimate_lambda = false) or the start of the GCV iteration.
   /// Units: those of HᵀH (source mesh units²). 0 with estimate_lambda =
