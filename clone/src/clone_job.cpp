@@ -89,6 +89,21 @@ bool CloneJobOptions::Check(std::string* why) const {
   return true;
 }
 
+void SetMeshAxes(const std::string& source_up, const std::string& source_forward,
+                 const std::string& target_up, const std::string& target_forward,
+                 CloneOptions* options) {
+  if (!source_up.empty()) {
+    options->source_up = RotationFromAxisNames(source_up, source_forward).row(1).transpose();
+  }
+  if (!target_up.empty()) {
+    options->target_up = RotationFromAxisNames(target_up, target_forward).row(1).transpose();
+    options->target_up_from_landmarks = false;
+    if (options->projection.axis_direction == Vec3::UnitY()) {
+      options->projection.axis_direction = options->target_up;
+    }
+  }
+}
+
 CloneJobResult RunCloneJob(const CloneJobOptions& o,
                            const ProgressCallback& progress) {
   std::string why;
@@ -136,35 +151,14 @@ CloneJobResult RunCloneJob(const CloneJobOptions& o,
       sl = ReadLandmarks(o.source_landmarks, source);
       tl = ReadLandmarks(o.target_landmarks, target);
     }
-    // Meshes named as not +Y up: their lips' up, and the projection axis
-    // (vertical in the paper) along the target's up unless one was given.
+    // Axes named (--source-up …) or found by the search on its own
+    // (auto_orient): the lips' up, the target's projection axis.
     CloneOptions co = o.clone;
-    // A mesh the search turned on its own (auto_orient) is treated as if
-    // its axes had been named: its lips' up, the target's projection axis.
-    if (o.source_up.empty() && !source_auto_up.empty()) {
-      co.source_up = RotationFromAxisNames(source_auto_up, source_auto_forward)
-                         .row(1)
-                         .transpose();
-    }
-    if (o.target_up.empty() && !target_auto_up.empty()) {
-      co.target_up = RotationFromAxisNames(target_auto_up, target_auto_forward)
-                         .row(1)
-                         .transpose();
-      co.target_up_from_landmarks = false;
-      if (co.projection.axis_direction == Vec3::UnitY()) {
-        co.projection.axis_direction = co.target_up;
-      }
-    }
-    if (!o.source_up.empty()) {
-      co.source_up = RotationFromAxisNames(o.source_up, o.source_forward).row(1).transpose();
-    }
-    if (!o.target_up.empty()) {
-      co.target_up = RotationFromAxisNames(o.target_up, o.target_forward).row(1).transpose();
-      co.target_up_from_landmarks = false;
-      if (co.projection.axis_direction == Vec3::UnitY()) {
-        co.projection.axis_direction = co.target_up;
-      }
-    }
+    const bool named_source = !o.source_up.empty(), named_target = !o.target_up.empty();
+    SetMeshAxes(named_source ? o.source_up : source_auto_up,
+                named_source ? o.source_forward : source_auto_forward,
+                named_target ? o.target_up : target_auto_up,
+                named_target ? o.target_forward : target_auto_forward, &co);
     op = CloneOperator::Build(source, sl, target, tl, co, &result.summary);
     if (!o.save_operator.empty()) op.Save(o.save_operator);
   } else {

@@ -322,10 +322,10 @@ std::string OperatorKey(const FaceInput& source, const FaceInput& target,
 
 OperatorEntry BuildOrLoadOperator(const FaceInput& source,
                                   const FaceInput& target,
-                                  const clone::CloneOptions& options,
+                                  const clone::CloneOptions& base_options,
                                   const fs::path& cache_dir) {
   OperatorEntry e;
-  e.key = OperatorKey(source, target, options);
+  e.key = OperatorKey(source, target, base_options);
   const fs::path entry = cache_dir.empty() ? fs::path() : cache_dir / e.key;
   std::error_code ec;
   if (!entry.empty() && fs::exists(entry / "entry.json", ec)) {
@@ -354,11 +354,16 @@ OperatorEntry BuildOrLoadOperator(const FaceInput& source,
         "(then both are searched automatically)");
   }
   clone::LandmarkSet sl, tl;
+  clone::CloneOptions options = base_options;
   if (source.landmarks.empty()) {
     const clone::AutomaticCorrespondences c =
         clone::FindCorrespondences(source.mesh, target.mesh);
     sl = c.source;
     tl = c.target;
+    // Meshes the search turned on its own (a Z-up export), as exclone
+    // clone treats them: their lips' up, the projection axis.
+    clone::SetMeshAxes(c.source_search.auto_up, c.source_search.auto_forward,
+                       c.target_search.auto_up, c.target_search.auto_forward, &options);
     e.source_landmarks_json = clone::LandmarkSearchJson(c.source_search);
     e.target_landmarks_json = clone::LandmarkSearchJson(c.target_search);
     e.figures.landmark_report = c.BriefReport();

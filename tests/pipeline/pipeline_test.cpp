@@ -12,6 +12,7 @@
 #include <map>
 #include <set>
 
+#include "exclone/clone/orientation.h"
 #include "exclone/core/animation.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -378,6 +379,13 @@ TEST(OperatorKey, EveryOptionThatShapesTheOperatorChangesTheKey) {
        [](clone::CloneOptions& o) { o.part_motion_overrides = {{1, clone::PartMotion::kStill}}; }},
       {"correspond_on_skin_only",
        [](clone::CloneOptions& o) { o.correspond_on_skin_only ^= true; }},
+      {"lambda_along_source_axes",
+       [](clone::CloneOptions& o) { o.lambda_along_source_axes ^= true; }},
+      {"icp_reject_boundary", [](clone::CloneOptions& o) { o.icp_reject_boundary ^= true; }},
+      {"target_up", [](clone::CloneOptions& o) { o.target_up = Vec3::UnitZ(); }},
+      {"source_up", [](clone::CloneOptions& o) { o.source_up = Vec3::UnitZ(); }},
+      {"target_up_from_landmarks",
+       [](clone::CloneOptions& o) { o.target_up_from_landmarks ^= true; }},
   };
   for (const auto& [name, change] : changes) {
     clone::CloneOptions o = base;
@@ -389,6 +397,38 @@ TEST(OperatorKey, EveryOptionThatShapesTheOperatorChangesTheKey) {
   threads.dense.num_threads = 3;
   EXPECT_EQ(OperatorKey(source, target, threads), key)
       << "thread counts do not change the operator";
+}
+
+// A batch's operator between a source and a target both exported Z-up (no
+// landmark files): the operator of the upright pair, in the turned frame
+// (the search turns each back on its own; the lips' up follows).
+TEST(OperatorBuild, ZUpSourceAndTargetGiveTheTurnedOperator) {
+  FaceInput source, target;
+  synth::HeadOptions small;
+  small.resolution = 48;
+  source.mesh = synth::MakeHead(small).mesh;
+  small.style = synth::HeadStyle::kWideMouth;
+  target.mesh = synth::MakeHead(small).mesh;
+  const Mat3 to_zup = clone::RotationFromAxisNames("z", "-y").transpose();
+  FaceInput source_zup = source, target_zup = target;
+  source_zup.mesh.positions = (source.mesh.positions * to_zup.transpose()).eval();
+  target_zup.mesh.positions = (target.mesh.positions * to_zup.transpose()).eval();
+  const clone::CloneOptions o;
+  const OperatorEntry upright = BuildOrLoadOperator(source, target, o, {});
+  const OperatorEntry turned = BuildOrLoadOperator(source_zup, target_zup, o, {});
+  const synth::SynthHead head = synth::MakeHead([] {
+    synth::HeadOptions h;
+    h.resolution = 48;
+    return h;
+  }());
+  const int jaw = head.expressions.Find("jaw_open");
+  ASSERT_GE(jaw, 0);
+  const Vertices m = head.expressions.deltas[jaw];
+  const Vertices a = upright.op.ApplyMotion(m);
+  const Vertices b = turned.op.ApplyMotion(m * to_zup.transpose());
+  const double size = a.cwiseAbs().maxCoeff();
+  ASSERT_GT(size, 0.5);
+  EXPECT_LT((b - a * to_zup.transpose()).cwiseAbs().maxCoeff(), 1e-4 * size);
 }
 
 TEST(Shard, ParsesZeroBasedIndices) {

@@ -80,6 +80,16 @@ struct CloneJobResult {
   std::string automatic_landmarks;
 };
 
+/// The clone options of meshes whose up and forward axes are named ("z",
+/// "-y", …; empty: not named), as `exclone clone --source-up/--target-up`
+/// or the landmark search's auto_orient give them: the lips' up of each
+/// (source_up / target_up, target_up_from_landmarks off), and the target's
+/// projection axis along its up when it was the default +Y.
+/// \throws InvalidInputError for an unknown name or parallel axes.
+void SetMeshAxes(const std::string& source_up, const std::string& source_forward,
+                 const std::string& target_up, const std::string& target_forward,
+                 CloneOptions* options);
+
 /// Runs the job and writes <out>/<blendshape>.obj (target topology) or
 /// <out>/<animation stem>.pc2, plus <out>/summary.json.
 /// \throws InvalidInputError / IoError naming the file or the option.
