@@ -28,6 +28,7 @@
 
 #include "exclone/clone/boundary_correspondence.h"
 #include "exclone/clone/motion_gradient.h"
+#include "exclone/clone/orientation.h"
 #include "exclone/core/aabb_tree.h"
 #include "exclone/core/atomic_file.h"
 #include "exclone/core/errors.h"
@@ -96,9 +97,7 @@ std::vector<char> AllowedTriangles(const MeshTopology& topo,
 // The signed coordinate axis nearest the unit vector d when within
 // max_angle_deg of it, else d.
 Vec3 SnappedToAxis(const Vec3& d, double max_angle_deg) {
-  Eigen::Index k = 0;
-  d.cwiseAbs().maxCoeff(&k);
-  const Vec3 axis = (d[k] < 0 ? -1.0 : 1.0) * Vec3::Unit(k);
+  const Vec3 axis = NearestSignedAxis(d);
   return d.dot(axis) >= std::cos(max_angle_deg * M_PI / 180) ? axis : d;
 }
 
@@ -973,10 +972,7 @@ class CloneBuilder {
     // Boundary vertices and edges of the target skin: a closest point on
     // one of them is a sample past the target's extent.
     const MeshTopology& skin_topology = Skin().topology;
-    std::vector<char> boundary_vertex(static_cast<std::size_t>(skin_topology.num_vertices()), 0);
-    for (const Edge& e : skin_topology.edges()) {
-      if (e.num_faces == 1) boundary_vertex[e.v0] = boundary_vertex[e.v1] = 1;
-    }
+    const std::vector<char> boundary_vertex = skin_topology.BoundaryVertexMask();
     const auto on_boundary = [&](const ClosestPointHit& hit) {
       constexpr double kOnEdge = 1e-9;
       const int t = hit.triangle.value();
@@ -990,14 +986,12 @@ class CloneBuilder {
       }
       if (zeros == 0) return false;
       if (zeros >= 2) return inside >= 0 && boundary_vertex[tt(t, inside)] != 0;
-      // On the edge opposite the zero corner: a boundary edge of a polygon
-      // (a fan diagonal is not in edges(): interior).
+      // On the edge opposite the zero corner (a fan diagonal is interior).
       int a = -1, b = -1;
       for (int k = 0; k < 3; ++k) {
         if (hit.barycentric[k] > kOnEdge) (a < 0 ? a : b) = tt(t, k);
       }
-      const int e = skin_topology.FindEdge(a, b);
-      return e >= 0 && skin_topology.edges()[static_cast<std::size_t>(e)].num_faces == 1;
+      return skin_topology.IsBoundaryEdge(a, b);
     };
     // Per sample: its closest point lay on the boundary (this iteration).
     std::vector<char> past_boundary(static_cast<std::size_t>(m), 0);

@@ -52,12 +52,9 @@ GradientStencil ComputeGradientStencil(const MeshTopology& topology,
   const Vertices normals = VertexNormals(topology, positions);
   GradientStencil s;
   s.offset.reserve(static_cast<std::size_t>(n) + 1);
-  std::vector<char> boundary(static_cast<std::size_t>(n), 0);
-  if (!options.boundary_vertices) {
-    for (const Edge& e : topology.edges()) {
-      if (e.num_faces == 1) boundary[e.v0] = boundary[e.v1] = 1;
-    }
-  }
+  const std::vector<char> boundary = options.boundary_vertices
+                                         ? std::vector<char>(static_cast<std::size_t>(n), 0)
+                                         : topology.BoundaryVertexMask();
   std::vector<Eigen::Vector2d> a;
   std::vector<int> ring;
   for (int i = 0; i < n; ++i) {

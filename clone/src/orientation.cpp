@@ -114,10 +114,7 @@ OrientationEstimate EstimateOrientation(const Mesh& mesh) {
   const Vec3 normal = axes.col(sym);
 
   // 3. Facing: the sharpest furthest point among ± the two other axes.
-  std::vector<bool> boundary(mesh.num_vertices(), false);
-  for (const Edge& e : mesh.topology.edges()) {
-    if (e.num_faces == 1) boundary[e.v0] = boundary[e.v1] = true;
-  }
+  const std::vector<char> boundary = mesh.topology.BoundaryVertexMask();
   struct Candidate {
     Vec3 direction;
     int vertex = -1;
@@ -232,13 +229,19 @@ bool ClearlyNotInConvention(const OrientationEstimate& e, std::string* why,
   return true;
 }
 
+Vec3 NearestSignedAxis(const Vec3& d) {
+  Eigen::Index k = 0;
+  d.cwiseAbs().maxCoeff(&k);
+  return (d[k] < 0 ? -1.0 : 1.0) * Vec3::Unit(k);
+}
+
 bool SnapToAxes(const OrientationEstimate& e, double max_angle_deg,
                 std::string* up_name, std::string* forward_name) {
   const auto nearest = [&](const Vec3& d, int* axis) -> std::string {
     Eigen::Index k = 0;
     d.cwiseAbs().maxCoeff(&k);
     *axis = static_cast<int>(k);
-    const Vec3 a = (d[k] < 0 ? -1.0 : 1.0) * Vec3::Unit(k);
+    const Vec3 a = NearestSignedAxis(d);
     if (AngleDeg(d, a) > max_angle_deg) return "";
     return std::string(d[k] < 0 ? "-" : "") + "xyz"[k];
   };

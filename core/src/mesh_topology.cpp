@@ -141,6 +141,14 @@ int MeshTopology::FindEdge(int a, int b) const {
   return -1;
 }
 
+std::vector<char> MeshTopology::BoundaryVertexMask() const {
+  std::vector<char> mask(static_cast<std::size_t>(num_vertices_), 0);
+  for (const Edge& e : edges_) {
+    if (e.num_faces == 1) mask[e.v0] = mask[e.v1] = 1;
+  }
+  return mask;
+}
+
 std::vector<std::vector<VertexId>> MeshTopology::BoundaryLoops() const {
   // Directed boundary half-edges a->b as the polygons traverse them.
   std::vector<int> next_offsets(num_vertices_ + 1, 0);

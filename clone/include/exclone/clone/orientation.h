@@ -69,6 +69,10 @@ Mesh RotateMesh(const Mesh& mesh, const Mat3& rotation, const Vec3& center);
 bool ClearlyNotInConvention(const OrientationEstimate& estimate,
                             std::string* why, double max_angle_deg = 45);
 
+/// The signed coordinate axis (±x, ±y, ±z, unit) nearest the direction d.
+/// \pre d is non-zero.
+Vec3 NearestSignedAxis(const Vec3& d);
+
 /// The detected up and forward snapped to signed coordinate axes, when
 /// both lie within `max_angle_deg` of one (distinct axes): meshes come out
 /// of modelling tools axis-aligned (+Y or +Z up), while a head's principal

@@ -99,6 +99,14 @@ class MeshTopology {
   const std::vector<Edge>& edges() const { return edges_; }
   /// Index into edges() of the edge {a, b}, or -1.
   int FindEdge(int a, int b) const;
+  /// True if {a, b} is an edge of exactly one polygon (a fan diagonal is
+  /// not an edge).
+  bool IsBoundaryEdge(int a, int b) const {
+    const int e = FindEdge(a, b);
+    return e >= 0 && edges_[static_cast<std::size_t>(e)].num_faces == 1;
+  }
+  /// 1 for every vertex on a boundary edge, else 0 (#V).
+  std::vector<char> BoundaryVertexMask() const;
 
   /// Boundary loops (edges with one polygon), each ordered along the
   /// boundary in the direction of its polygons' edges. Loops that cannot be
