@@ -1,6 +1,8 @@
 // exclone clone: expression cloning (Noh & Neumann 2001) of blendshapes or
 // a PC2 animation from a source face onto a target face, or applying a
 // saved cloning operator.
+#include <cmath>
+#include <limits>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -28,6 +30,7 @@ int RunClone(int argc, char** argv) {
   bool paper = false, pure = false, cylindrical = false, no_loops = false;
   bool no_lip_points = false, gcv = false, lambda_target_axes = false;
   int icp_iterations = -1, icp_samples = 0, dense_iterations = -1;
+  double icp_lambda = std::numeric_limits<double>::quiet_NaN();
   int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
@@ -89,6 +92,11 @@ int RunClone(int argc, char** argv) {
                  "closest-point refinement passes of the RBF morph (default " +
                      std::to_string(clone::CloneOptions{}.icp_iterations) +
                      ", stiffness annealed; 0: off)");
+  app.add_option("--icp-lambda", icp_lambda,
+                 "ridge lambda of the closest-point refits before the annealing factor, one "
+                 "for x, y, z, for a face in cm (rescaled by the detected units; default " +
+                     std::to_string(clone::CloneOptions{}.icp_lambda) +
+                     "; 0: re-estimate it by GCV at every refit, as before session 12)");
   app.add_option("--icp-samples", icp_samples,
                  "farthest-point source samples added (default " +
                      std::to_string(clone::CloneOptions{}.icp_samples) + ")");
@@ -191,6 +199,7 @@ int RunClone(int argc, char** argv) {
   }
   if (icp_iterations >= 0) o.clone.icp_iterations = icp_iterations;
   if (icp_samples > 0) o.clone.icp_samples = icp_samples;
+  if (!std::isnan(icp_lambda)) o.clone.icp_lambda = icp_lambda;
   if (dense_iterations >= 0) o.clone.dense.iterations = dense_iterations;
   if (no_lips) o.clone.use_lip_contact_line = false;
   if (no_lip_points) o.clone.lip_points_in_morph = false;

@@ -362,7 +362,9 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
               {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),
                                   s.gcv_iterations.z()}},
               {"max_landmark_residual", s.max_landmark_residual}};
-  j["icp"] = {{"samples", s.icp_samples}, {"on_target_boundary", s.icp_boundary_samples}};
+  j["icp"] = {{"samples", s.icp_samples},
+              {"on_target_boundary", s.icp_boundary_samples},
+              {"lambda", Vec(s.icp_lambda)}};
   j["dense_refinement"] = {{"iterations", s.dense.iterations},
                            {"rejected", s.dense.rejected},
                            {"mean_distance_before", s.dense.mean_distance_before},

@@ -156,6 +156,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "icp_lambda_start and icp_lambda_end must be finite and > 0";
     return false;
   }
+  if (!std::isfinite(icp_lambda)) {
+    if (why) *why = "icp_lambda must be finite";
+    return false;
+  }
   if (!dense.Check(&w)) {
     if (why) *why = "dense: " + w;
     return false;
@@ -1011,6 +1015,12 @@ class CloneBuilder {
     Vertices fitted;
     const double target_gap = 1e-3 * BoundingBox(SkinPoints()).diagonal().norm();
     const double target_gap2 = target_gap * target_gap;
+    // One λ for every refit and coordinate (CloneOptions::icp_lambda), in
+    // the source's units like morph_options_.lambda.
+    const double fixed_lambda =
+        morph_options_.estimate_lambda && o_.icp_lambda > 0
+            ? o_.icp_lambda * s_.source_unit * s_.source_unit
+            : 0.0;
     for (int it = 0; it < o_.icp_iterations; ++it) {
       // Independent queries, each into its own row: the result does not
       // depend on the threads.
@@ -1057,11 +1067,9 @@ class CloneBuilder {
       const double scale = std::pow(o_.icp_lambda_start, 1.0 - frac) *
                            std::pow(o_.icp_lambda_end, frac);
       RbfMorphSummary ms;
-      morph_ = system.Fit(D2, &ms, scale, &fitted);
+      morph_ = system.Fit(D2, &ms, scale, &fitted, fixed_lambda);
       morphed_samples = fitted.bottomRows(m);
-      s_.lambda = ms.lambda;
-      s_.gcv = ms.gcv;
-      s_.gcv_iterations = ms.iterations;
+      s_.icp_lambda = ms.lambda;
       s_.icp_samples = m;
       s_.icp_boundary_samples =
           static_cast<int>(std::count(past_boundary.begin(), past_boundary.end(), char{1}));

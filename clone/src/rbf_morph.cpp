@@ -484,10 +484,24 @@ const Vertices& RbfMorphSystem::centres() const { return impl_->centres; }
 RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
                              RbfMorphSummary* summary,
                              double lambda_scale,
-                             Vertices* fitted_centres) const {
+                             Vertices* fitted_centres,
+                             double fixed_lambda) const {
   const Impl& s = *impl_;
   if (!(lambda_scale > 0) || !std::isfinite(lambda_scale)) {
     throw InvalidInputError("RBF morph: lambda_scale must be finite and > 0");
+  }
+  if (!std::isfinite(fixed_lambda)) {
+    throw InvalidInputError("RBF morph: fixed_lambda must be finite");
+  }
+  if (fixed_lambda > 0 && !s.ridge) {
+    throw InvalidInputError(
+        "RBF morph: a fixed lambda needs a system built for a ridge "
+        "(estimate_lambda or lambda > 0)");
+  }
+  RbfMorphOptions column_options = s.options;
+  if (fixed_lambda > 0) {
+    column_options.estimate_lambda = false;
+    column_options.lambda = fixed_lambda;
   }
   const Eigen::Index n = s.centres.rows();
   if (target_points.rows() != n) {
@@ -522,7 +536,7 @@ RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
   for (int c = 0; c < 3; ++c) {
     // λ = 0 (the SVD path) is exact interpolation: no scale applies.
     const GcvRegression r =
-        s.ridge ? s.ridge->SolveProjected(C.col(c), s.options, lambda_scale)
+        s.ridge ? s.ridge->SolveProjected(C.col(c), column_options, lambda_scale)
                 : RidgeGcvFromSvd(*s.svd, m, Y_fit.col(c), s.options);
     if (!r.weights.allFinite()) {
       throw SolverError("RBF morph: the regression for coordinate " +

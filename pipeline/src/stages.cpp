@@ -125,7 +125,7 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
                         o.gradient.min_eigenvalue_ratio,
                         o.gradient.boundary_vertices};
   j["icp"] = {o.icp_point_to_plane, o.icp_lambda_start, o.icp_lambda_end,
-              o.icp_reject_boundary};
+              o.icp_reject_boundary, o.icp_lambda};
   // The lips' up (which lip is which, the contact's push).
   j["up"] = {{o.source_up.x(), o.source_up.y(), o.source_up.z()},
              {o.target_up.x(), o.target_up.y(), o.target_up.z()},

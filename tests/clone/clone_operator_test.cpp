@@ -632,3 +632,64 @@ TEST(CloneOperator, NaiveBaselineCopiesMotionWithoutAdjustment) {
 
 }  // namespace
 }  // namespace exclone::clone
+namespace exclone::clone {
+namespace {
+
+// The same surface points triangulated the other way: every quad of the
+// test head's grid (emitted as triangles (a, d, c), (a, c, b)) split along
+// its other diagonal, as another modelling tool's export of the same quads.
+Mesh OtherDiagonals(const Mesh& m) {
+  const Triangles& t = m.topology.triangles();
+  std::vector<std::vector<int>> polys;
+  for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    if (i + 1 < t.rows() && t(i, 0) == t(i + 1, 0) && t(i, 2) == t(i + 1, 1)) {
+      const int a = t(i, 0), d = t(i, 1), c = t(i, 2), b = t(i + 1, 2);
+      polys.push_back({a, d, b});
+      polys.push_back({d, c, b});
+      ++i;
+    } else {
+      polys.push_back({t(i, 0), t(i, 1), t(i, 2)});
+    }
+  }
+  Mesh out = m;
+  out.topology = MeshTopology::FromPolygons(m.num_vertices(), polys);
+  return out;
+}
+
+// A target whose quads are split along the other diagonals is the same
+// face: its clone should be the same up to the small change of surface.
+// The ICP refits at one fixed λ (the default) keep it within 0.15 % of the
+// RMS motion; re-estimating λ by GCV at every refit (icp_lambda = 0, the
+// rule before) picks other λ on the two triangulations and is 3× further.
+TEST(CloneOperator, TargetTriangulatedTheOtherWayGetsTheSameClone) {
+  const auto [src, dst, sl, tl] = WarpedPair(1.2, 0.3, 0.6);
+  const Mesh other = OtherDiagonals(dst.mesh);
+  ASSERT_EQ(other.topology.num_triangles(), dst.mesh.topology.num_triangles());
+  ASSERT_GT((other.topology.triangles() - dst.mesh.topology.triangles()).cwiseAbs().sum(), 0);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  for (double icp_lambda : {CloneOptions{}.icp_lambda, 0.0}) {
+    SCOPED_TRACE(testing::Message() << "icp_lambda " << icp_lambda);
+    CloneOptions o;
+    o.icp_lambda = icp_lambda;
+    CloneSummary s;
+    const Vertices a = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s).ApplyMotion(m);
+    const Vertices b = CloneOperator::Build(src.mesh, sl, other, tl, o).ApplyMotion(m);
+    const double rms = (a - b).norm() / a.norm();
+    const double worst = (a - b).rowwise().norm().maxCoeff() / a.rowwise().norm().maxCoeff();
+    std::cout << "[diagonals] icp_lambda " << icp_lambda << ": RMS difference " << 100 * rms
+              << " % of the motion, largest " << 100 * worst << " %\n";
+    if (icp_lambda > 0) {
+      // One λ, the annealing's end factor × icp_lambda, for x, y and z.
+      EXPECT_TRUE(test::MatrixNear(s.icp_lambda, Eigen::Vector3d::Constant(o.icp_lambda_end * icp_lambda),
+                                   1e-12));
+      EXPECT_LT(rms, 1.5e-3);
+      EXPECT_LT(worst, 1.5e-2);
+    } else {
+      EXPECT_GT(s.icp_lambda.maxCoeff(), s.icp_lambda.minCoeff() * 1.5);
+      EXPECT_GT(worst, 1.5e-2);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace exclone::clone

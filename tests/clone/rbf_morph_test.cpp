@@ -288,6 +288,49 @@ TEST(RbfMorph, LambdaFrameTurnsWithTheTarget) {
   EXPECT_NE(why.find("orthonormal"), std::string::npos) << why;
 }
 
+// Fit's fixed_lambda (the ICP refits): the morph equals a fresh fit with
+// that λ given as the options' fixed λ (the ridge solution at λ, no GCV),
+// times lambda_scale; being one λ for the three coordinates, it does not
+// depend on the λ frame, so a turned target gets the turned morph whatever
+// the frame. A system without a ridge (λ = 0, no GCV) refuses it.
+TEST(RbfMorph, FixedLambdaIsOneRidgeForEveryCoordinate) {
+  const Vertices src = RandomPoints(45, 31);
+  const Vertices probe = RandomPoints(20, 32);
+  std::mt19937 rng(33);
+  std::normal_distribution<double> noise(0, 0.1);
+  Vertices dst = SmoothWarp(src);
+  for (int i = 0; i < dst.rows(); ++i) dst(i, 0) += noise(rng);
+  for (const bool affine : {false, true}) {
+    RbfMorphOptions gcv;
+    gcv.affine = affine;
+    RbfMorphOptions fixed = gcv;
+    fixed.estimate_lambda = false;
+    fixed.lambda = 0.7 * 4.0;
+    RbfMorphSummary s, f;
+    const RbfMorphSystem system(src, gcv);
+    const Vertices got = system.Fit(dst, &s, 4.0, nullptr, 0.7).Apply(probe);
+    const Vertices want = RbfMorph::Fit(src, dst, fixed, &f).Apply(probe);
+    EXPECT_TRUE(test::MatrixNear(got, want, 1e-9 * want.norm())) << "affine " << affine;
+    EXPECT_TRUE(test::MatrixNear(s.lambda, Eigen::Vector3d::Constant(2.8), 1e-12));
+
+    const Mat3 q = Eigen::AngleAxisd(0.8, Vec3(0.3, 1, -0.2).normalized()).toRotationMatrix();
+    RbfMorphOptions framed = gcv;
+    framed.lambda_frame = Eigen::AngleAxisd(-0.4, Vec3::UnitZ()).toRotationMatrix();
+    const RbfMorphSystem framed_system(src, framed);
+    const Vertices turned =
+        framed_system.Fit(dst * q.transpose(), nullptr, 4.0, nullptr, 0.7).Apply(probe);
+    EXPECT_TRUE(test::MatrixNear(turned, want * q.transpose(), 1e-8 * want.norm()))
+        << "affine " << affine;
+  }
+  RbfMorphOptions exact;
+  exact.estimate_lambda = false;
+  exact.lambda = 0;
+  const RbfMorphSystem interpolating(src, exact);
+  EXPECT_THROW(interpolating.Fit(dst, nullptr, 1.0, nullptr, 0.5), InvalidInputError);
+  EXPECT_THROW(RbfMorphSystem(src).Fit(dst, nullptr, 1.0, nullptr, std::nan("")),
+               InvalidInputError);
+}
+
 TEST(RbfMorph, BadLandmarksGiveClearErrors) {
   Vertices three = RandomPoints(3, 5);
   EXPECT_THROW(RbfMorph::Fit(three, three), InvalidInputError);

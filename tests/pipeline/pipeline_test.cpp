@@ -362,6 +362,7 @@ TEST(OperatorKey, EveryOptionThatShapesTheOperatorChangesTheKey) {
   const std::vector<std::pair<std::string, std::function<void(clone::CloneOptions&)>>> changes = {
       {"icp_lambda_start", [](clone::CloneOptions& o) { o.icp_lambda_start *= 2; }},
       {"icp_lambda_end", [](clone::CloneOptions& o) { o.icp_lambda_end *= 2; }},
+      {"icp_lambda", [](clone::CloneOptions& o) { o.icp_lambda *= 2; }},
       {"icp_point_to_plane", [](clone::CloneOptions& o) { o.icp_point_to_plane ^= true; }},
       {"icp_iterations", [](clone::CloneOptions& o) { o.icp_iterations += 1; }},
       {"boundary_loop_points", [](clone::CloneOptions& o) { o.boundary_loop_points ^= true; }},

@@ -156,8 +156,8 @@ struct CloneOptions {
   /// landmark morph, icp_samples farthest-point-sampled source vertices are
   /// added as extra RBF centres whose targets are the closest target-surface
   /// points to their morphed positions; the morph is refitted (λ as in
-  /// `morph`) icp_iterations times. 0 iterations: the paper's landmark morph.
-  /// Default: 8 iterations annealed from 1e7 to 10 × the GCV λ (measured
+  /// icp_lambda) icp_iterations times. 0 iterations: the paper's landmark
+  /// morph. Default: 8 iterations annealed from 1e7 to 10 × icp_lambda (measured
   /// on issue 3's cases 2–5 and the flipped triangles of the targets
   /// without a reference, 2026-12-13: clone/README.md "Correspondence
   /// refinement").
@@ -176,13 +176,26 @@ struct CloneOptions {
   /// (Turk & Levoy 1994 discard such pairs).
   bool icp_reject_boundary = true;
   /// Stiffness annealing: ICP iteration k of K (k = 0 … K−1) refits with
-  /// the GCV λ scaled by icp_lambda_start^(1−k/(K−1)) ·
+  /// icp_lambda scaled by icp_lambda_start^(1−k/(K−1)) ·
   /// icp_lambda_end^(k/(K−1)): a stiff morph first (the large-scale
   /// alignment, the landmarks held only loosely), relaxed towards
-  /// icp_lambda_end × the GCV λ (GCV alone over-fits the closest points'
-  /// tangential noise). Both 1: every iteration at the GCV λ.
+  /// icp_lambda_end × icp_lambda. Both 1: every iteration at icp_lambda.
   double icp_lambda_start = 1e7;
   double icp_lambda_end = 10.0;
+  /// The ridge λ of the ICP refits before the annealing factor, one for
+  /// all three coordinates, in the units of morph.lambda (given for faces
+  /// in cm; Build rescales it by the source's detected unit², as it does
+  /// morph.lambda). The landmark morph's λ stays the GCV estimate (the
+  /// paper's); GCV is not re-run on the closest-point goals: their error
+  /// is tangential and correlated, not the white noise GCV assumes, and
+  /// their GCV has several basins (on MakeHuman: λ_y ≈ 0.03 and ≈ 3e-5)
+  /// from which the re-estimation picked one by the mesh's rounding and
+  /// triangulation (the same head with its quads split along the other
+  /// diagonal gave a clone 7 % of the RMS motion off; 1.8 % with a fixed
+  /// λ). One λ for the three coordinates is also independent of the
+  /// target's axes. ≤ 0: re-estimate by GCV at every refit (sessions 4–11).
+  /// With a fixed morph λ (morph.estimate_lambda false) the refits use it.
+  double icp_lambda = 3e-2;
   /// Dense refinement of the morphed source onto the target before the
   /// binding (dense_refinement.h: one smooth displacement per source
   /// vertex; lip-line vertices paired by eq. 19 keep their place). Not in
@@ -260,8 +273,10 @@ struct CloneSummary {
   int num_lip_correspondences = 0;   ///< added by eq. 19
   int num_boundary_loops = 0;        ///< boundary loops matched
   int num_boundary_correspondences = 0;  ///< loop points added
-  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();  ///< RBF λ per x, y, z
-  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();     ///< RBF GCV per x, y, z
+  /// The landmark morph's λ and GCV per coordinate (per column of
+  /// morph.lambda_frame), before the ICP refits (icp_lambda below).
+  Eigen::Vector3d lambda = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gcv = Eigen::Vector3d::Zero();
   Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
   double max_landmark_residual = 0;  ///< of the morph, mesh units
   /// ICP samples, and those of its last iteration whose closest target
@@ -269,6 +284,9 @@ struct CloneSummary {
   /// with CloneOptions::icp_reject_boundary, else pulled onto it).
   int icp_samples = 0;
   int icp_boundary_samples = 0;
+  /// The λ of the last ICP refit per coordinate (after the annealing
+  /// factor; 0 without ICP). lambda / gcv above are the landmark morph's.
+  Eigen::Vector3d icp_lambda = Eigen::Vector3d::Zero();
   int forward_ray_hits = 0;          ///< morphed source → target
   int forward_misses = 0;            ///< rays missed: closest point used
   int forward_far_hits = 0;          ///< hits rejected: closest point used

@@ -151,10 +151,17 @@ class RbfMorphSystem {
   ///        ICP's early iterations), 1 the options' λ. Must be > 0.
   /// \param fitted_centres if not null: the morph at the centres (#n×3,
   ///        = Apply(centres()) up to rounding), from H·W.
+  /// \param fixed_lambda > 0: every coordinate's λ (before lambda_scale),
+  ///        instead of the options' rule (GCV or options.lambda); as it is
+  ///        the same for all three, the fit does not depend on
+  ///        options.lambda_frame. Needs a system built for a ridge
+  ///        (estimate_lambda or lambda > 0), else InvalidInputError.
+  ///        ≤ 0: the options' rule.
   RbfMorph Fit(const Vertices& target_points,
                RbfMorphSummary* summary = nullptr,
                double lambda_scale = 1.0,
-               Vertices* fitted_centres = nullptr) const;
+               Vertices* fitted_centres = nullptr,
+               double fixed_lambda = 0.0) const;
 
   const Vertices& centres() const;
 
