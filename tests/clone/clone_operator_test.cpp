@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include <Eigen/Geometry>
@@ -689,6 +690,60 @@ TEST(CloneOperator, TargetTriangulatedTheOtherWayGetsTheSameClone) {
       EXPECT_GT(worst, 1.5e-2);
     }
   }
+}
+
+// Every triangle split into four at its edge midpoints: the same surface,
+// four times the triangles, the original vertices first. The operator only
+// sees the surface (morph, closest points, lip lines), so the clone at the
+// original vertices is the same.
+Mesh MidpointSubdivided(const Mesh& m) {
+  const Triangles& t = m.topology.triangles();
+  std::map<std::pair<int, int>, int> mid;
+  std::vector<Vec3> extra;
+  auto at = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    const auto [it, added] =
+        mid.emplace(key, m.num_vertices() + static_cast<int>(extra.size()));
+    if (added) {
+      extra.push_back(0.5 * (m.positions.row(a) + m.positions.row(b)).transpose());
+    }
+    return it->second;
+  };
+  std::vector<std::vector<int>> polys;
+  for (Eigen::Index i = 0; i < t.rows(); ++i) {
+    const int a = t(i, 0), b = t(i, 1), c = t(i, 2);
+    const int ab = at(a, b), bc = at(b, c), ca = at(c, a);
+    polys.push_back({a, ab, ca});
+    polys.push_back({ab, b, bc});
+    polys.push_back({ca, bc, c});
+    polys.push_back({ab, bc, ca});
+  }
+  Mesh out;
+  out.positions.resize(m.num_vertices() + static_cast<Eigen::Index>(extra.size()), 3);
+  out.positions.topRows(m.num_vertices()) = m.positions;
+  for (std::size_t k = 0; k < extra.size(); ++k) {
+    out.positions.row(m.num_vertices() + static_cast<Eigen::Index>(k)) = extra[k].transpose();
+  }
+  out.topology = MeshTopology::FromPolygons(static_cast<int>(out.positions.rows()), polys);
+  return out;
+}
+
+TEST(CloneOperator, SubdividedTargetGetsTheSameCloneAtItsOriginalVertices) {
+  const auto [src, dst, sl, tl] = WarpedPair(1.2, 0.3, 0.6);
+  const Mesh fine = MidpointSubdivided(dst.mesh);
+  ASSERT_EQ(fine.topology.num_triangles(), 4 * dst.mesh.topology.num_triangles());
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  CloneSummary s, sf;
+  const Vertices coarse_clone =
+      CloneOperator::Build(src.mesh, sl, dst.mesh, tl, CloneOptions{}, &s).ApplyMotion(m);
+  const Vertices fine_clone =
+      CloneOperator::Build(src.mesh, sl, fine, tl, CloneOptions{}, &sf).ApplyMotion(m);
+  const Vertices at_original = fine_clone.topRows(dst.mesh.num_vertices());
+  const double diff = (at_original - coarse_clone).rowwise().norm().maxCoeff();
+  std::cout << "[subdivided] largest difference " << diff << " of the largest motion "
+            << coarse_clone.rowwise().norm().maxCoeff() << "\n";
+  EXPECT_EQ(sf.target_lips, s.target_lips);
+  EXPECT_LT(diff, 1e-6 * coarse_clone.rowwise().norm().maxCoeff());
 }
 
 }  // namespace
