@@ -33,6 +33,17 @@ Vertices SmoothWarp(const Vertices& p) {
   return q;
 }
 
+// SmoothWarp(src) plus N(0, sigma²) noise on its first `columns` coordinates.
+Vertices NoisyWarp(const Vertices& src, unsigned seed, double sigma, int columns = 3) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, sigma);
+  Vertices dst = SmoothWarp(src);
+  for (int i = 0; i < dst.rows(); ++i) {
+    for (int c = 0; c < columns; ++c) dst(i, c) += noise(rng);
+  }
+  return dst;
+}
+
 TEST(RbfMorph, InterpolatesLandmarksExactlyAtZeroLambda) {
   const Vertices src = RandomPoints(25, 1);
   const Vertices dst = SmoothWarp(src);
@@ -198,12 +209,7 @@ TEST(RbfMorph, SystemRefitsEqualFreshFits) {
 TEST(RbfMorph, LambdaScaleStiffensTowardsTheAffineFit) {
   const Vertices src = RandomPoints(60, 11);
   const Vertices probe = RandomPoints(25, 12);
-  std::mt19937 rng(13);
-  std::normal_distribution<double> noise(0, 0.05);
-  Vertices dst = SmoothWarp(src);
-  for (int i = 0; i < dst.rows(); ++i) {
-    for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
-  }
+  const Vertices dst = NoisyWarp(src, 13, 0.05);
   RbfMorphOptions o;
   o.affine = true;
   const RbfMorphSystem system(src, o);
@@ -296,10 +302,7 @@ TEST(RbfMorph, LambdaFrameTurnsWithTheTarget) {
 TEST(RbfMorph, FixedLambdaIsOneRidgeForEveryCoordinate) {
   const Vertices src = RandomPoints(45, 31);
   const Vertices probe = RandomPoints(20, 32);
-  std::mt19937 rng(33);
-  std::normal_distribution<double> noise(0, 0.1);
-  Vertices dst = SmoothWarp(src);
-  for (int i = 0; i < dst.rows(); ++i) dst(i, 0) += noise(rng);
+  const Vertices dst = NoisyWarp(src, 33, 0.1, /*columns=*/1);
   for (const bool affine : {false, true}) {
     RbfMorphOptions gcv;
     gcv.affine = affine;
