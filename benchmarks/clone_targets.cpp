@@ -13,7 +13,7 @@
 // NAME: makehuman, mediapipe, suzanne, suzanne_original, lee_perry_smith, demosthenes,
 // builtin-human, builtin-big-ears, builtin-wide-mouth, builtin-long-snout
 // (default: all). key=value: estimator=global-affine|none|jacobian|paper,
-// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, icp_lambda=X, dense=N,
+// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, icp_lambda=X, icp_plane=0|1, dense=N,
 // dense_start=X, dense_end=X. Data from $EXCLONE_SHARED_DATA, else the configured
 // EXCLONE_SHARED_DATA.
 #include <algorithm>
@@ -91,6 +91,8 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.icp_lambda_end = std::atof(v.c_str());
   } else if (k == "icp_lambda") {
     o.icp_lambda = std::atof(v.c_str());
+  } else if (k == "icp_plane") {
+    o.icp_point_to_plane = b;
   } else if (k == "dense") {
     o.dense.iterations = std::atoi(v.c_str());
   } else if (k == "dense_start") {

@@ -31,6 +31,7 @@ int RunClone(int argc, char** argv) {
   bool no_lip_points = false, gcv = false, lambda_target_axes = false;
   int icp_iterations = -1, icp_samples = 0, dense_iterations = -1;
   double icp_lambda = std::numeric_limits<double>::quiet_NaN();
+  bool icp_point_to_plane = false;
   int jacobian_smoothing = 0;
   std::vector<double> axis_point, axis_direction;
   app.add_option("--source", source, "source neutral mesh (OBJ/PLY)");
@@ -97,6 +98,9 @@ int RunClone(int argc, char** argv) {
                  "for x, y, z, for a face in cm (rescaled by the detected units; default " +
                      std::to_string(clone::CloneOptions{}.icp_lambda) +
                      "; 0: re-estimate it by GCV at every refit, as before session 12)");
+  app.add_flag("--icp-point-to-plane", icp_point_to_plane,
+               "closest-point refinement moves each sample along the target's normal at its "
+               "closest point only (point-to-plane), not onto the point");
   app.add_option("--icp-samples", icp_samples,
                  "farthest-point source samples added (default " +
                      std::to_string(clone::CloneOptions{}.icp_samples) + ")");
@@ -200,6 +204,7 @@ int RunClone(int argc, char** argv) {
   if (icp_iterations >= 0) o.clone.icp_iterations = icp_iterations;
   if (icp_samples > 0) o.clone.icp_samples = icp_samples;
   if (!std::isnan(icp_lambda)) o.clone.icp_lambda = icp_lambda;
+  if (icp_point_to_plane) o.clone.icp_point_to_plane = true;
   if (dense_iterations >= 0) o.clone.dense.iterations = dense_iterations;
   if (no_lips) o.clone.use_lip_contact_line = false;
   if (no_lip_points) o.clone.lip_points_in_morph = false;
