@@ -157,6 +157,35 @@ TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
   EXPECT_LT(on["mean_eq20_percent"].get<double>(), off["mean_eq20_percent"].get<double>());
 }
 
+// --icp-lambda sets the one ridge λ of the closest-point refits: the last
+// refit's λ (summary icp.lambda) is it × the annealing's end factor (10) ×
+// the source's unit², the same for x, y and z; the landmark morph's GCV λ
+// (rbf.lambda) does not change. --icp-lambda 0 re-estimates λ by GCV at
+// every refit, a λ per coordinate.
+TEST(Cli, CloneIcpLambdaReachesTheRefits) {
+  const auto dir = test::CreateTestDir();
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
+  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  auto run = [&](const std::string& lambda) {
+    const std::string out = (dir / ("out_" + lambda)).string();
+    EXPECT_EQ(RunCommand("clone", {"--source", a + "/head.obj", "--source-landmarks",
+                                   a + "/landmarks.json", "--target", b + "/head.obj",
+                                   "--target-landmarks", b + "/landmarks.json", "--blendshapes",
+                                   a + "/expressions", "--out", out, "--icp-lambda", lambda}),
+              0);
+    std::ifstream in(out + "/summary.json");
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json fixed = run("0.05"), gcv = run("0");
+  const double unit = fixed["units"]["source_per_cm"];
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(fixed["icp"]["lambda"][c].get<double>(), 0.05 * 10 * unit * unit, 1e-12);
+    EXPECT_EQ(fixed["rbf"]["lambda"][c], gcv["rbf"]["lambda"][c]);
+  }
+  EXPECT_NE(gcv["icp"]["lambda"][0], gcv["icp"]["lambda"][1]);
+}
+
 // A target exported Z up (Blender's convention: +Z up, the face toward −Y)
 // and named so with --target-up z --target-forward -y clones exactly as the
 // same head in the +Y-up convention, turned: the landmark search runs on a
