@@ -97,7 +97,8 @@ int RunClone(int argc, char** argv) {
                  "ridge lambda of the closest-point refits before the annealing factor, one "
                  "for x, y, z, for a face in cm (rescaled by the detected units; default " +
                      std::to_string(clone::CloneOptions{}.icp_lambda) +
-                     "; 0: re-estimate it by GCV at every refit, as before session 12)");
+                     "; 0: re-estimate it by GCV at every refit, as before session 12; with "
+                     "--lambda the refits use that lambda instead)");
   app.add_flag("--icp-point-to-plane", icp_point_to_plane,
                "closest-point refinement moves each sample along the target's normal at its "
                "closest point only (point-to-plane), not onto the point");
