@@ -1070,10 +1070,11 @@ class CloneBuilder {
       morph_ = system.Fit(D2, &ms, scale, &fitted, fixed_lambda);
       morphed_samples = fitted.bottomRows(m);
       s_.icp_lambda = ms.lambda;
-      s_.icp_samples = m;
-      s_.icp_boundary_samples =
-          static_cast<int>(std::count(past_boundary.begin(), past_boundary.end(), char{1}));
     }
+    // What the last iteration saw.
+    s_.icp_samples = m;
+    s_.icp_boundary_samples =
+        static_cast<int>(std::count(past_boundary.begin(), past_boundary.end(), char{1}));
   }
 
   // Projects the points with lip labels onto the surface, each lip side on

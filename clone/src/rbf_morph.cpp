@@ -528,9 +528,10 @@ RbfMorph RbfMorphSystem::Fit(const Vertices& target_points,
   }
   Eigen::MatrixXd W_fit(m, 3);
   // The components along the λ frame's axes (Y·F), each with its own λ;
-  // the weights go back to the target frame at the end (W = W'·Fᵀ).
+  // the weights go back to the target frame at the end (W = W'·Fᵀ). One
+  // fixed λ for all three needs no frame.
   const Mat3& frame = s.options.lambda_frame;
-  const bool framed = !frame.isIdentity(0.0);
+  const bool framed = !(fixed_lambda > 0) && !frame.isIdentity(0.0);
   if (framed) Y_fit = Y_fit * frame;
   const Eigen::MatrixXd C = s.ridge ? s.ridge->ApplyUt(Y_fit) : Eigen::MatrixXd();
   for (int c = 0; c < 3; ++c) {

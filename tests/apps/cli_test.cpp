@@ -21,6 +21,46 @@
 namespace exclone::cli {
 namespace {
 
+// The built-in head written twice by `exclone synth head`: regular in a,
+// jittered tessellation in b (each with head.obj, landmarks.json and
+// expressions/).
+struct TessellationPair {
+  std::string a, b;
+};
+TessellationPair SynthTessellationPair(const std::filesystem::path& dir) {
+  TessellationPair p{(dir / "a").string(), (dir / "b").string()};
+  EXPECT_EQ(RunCommand("synth head", {"--out", p.a}), 0);
+  EXPECT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", p.b}), 0);
+  return p;
+}
+
+// `exclone clone` arguments: a's expressions cloned onto b into out.
+std::vector<std::string> CloneArgs(const TessellationPair& p, const std::string& out) {
+  return {"--source", p.a + "/head.obj", "--source-landmarks", p.a + "/landmarks.json",
+          "--target", p.b + "/head.obj", "--target-landmarks", p.b + "/landmarks.json",
+          "--blendshapes", p.a + "/expressions", "--out", out};
+}
+
+// `exclone clone` (CloneArgs plus extra) into out; its summary.json.
+nlohmann::json CloneSummary(const TessellationPair& p, const std::string& out,
+                            const std::vector<std::string>& extra) {
+  std::vector<std::string> args = CloneArgs(p, out);
+  args.insert(args.end(), extra.begin(), extra.end());
+  EXPECT_EQ(RunCommand("clone", args), 0);
+  std::ifstream in(out + "/summary.json");
+  return nlohmann::json::parse(in);
+}
+
+// `exclone evaluate --json` of out against b's expressions.
+nlohmann::json EvaluateAgainstB(const TessellationPair& p, const std::string& out) {
+  ::testing::internal::CaptureStdout();
+  const int rc = RunCommand("evaluate", {"--result", out, "--reference", p.b + "/expressions",
+                                         "--mesh", p.b + "/head.obj", "--json"});
+  const std::string text = ::testing::internal::GetCapturedStdout();
+  EXPECT_EQ(rc, 0);
+  return nlohmann::json::parse(text);
+}
+
 
 
 TEST(Cli, EveryCommandAnswersHelp) {
@@ -76,28 +116,17 @@ TEST(Cli, InfoNamesTheFileOfABrokenMesh) {
 // same as with --interpolation gradient.
 TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
   const auto dir = test::CreateTestDir();
-  const std::string a = (dir / "a").string(), b = (dir / "b").string();
-  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
-  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  const TessellationPair heads = SynthTessellationPair(dir);
   auto mean_eq20 = [&](const std::string& interpolation) {
     const std::string out =
         (dir / ("out_" + (interpolation.empty() ? "default" : interpolation))).string();
-    std::vector<std::string> args = {"--source", a + "/head.obj", "--source-landmarks",
-                                     a + "/landmarks.json", "--target", b + "/head.obj",
-                                     "--target-landmarks", b + "/landmarks.json",
-                                     "--blendshapes", a + "/expressions", "--out", out};
+    std::vector<std::string> args = CloneArgs(heads, out);
     if (!interpolation.empty()) {
       args.push_back("--interpolation");
       args.push_back(interpolation);
     }
     EXPECT_EQ(RunCommand("clone", args), 0);
-    ::testing::internal::CaptureStdout();
-    const int rc = RunCommand("evaluate", {"--result", out, "--reference",
-                                           b + "/expressions", "--mesh",
-                                           b + "/head.obj", "--json"});
-    const std::string text = ::testing::internal::GetCapturedStdout();
-    EXPECT_EQ(rc, 0);
-    return nlohmann::json::parse(text);
+    return EvaluateAgainstB(heads, out);
   };
   const nlohmann::json linear = mean_eq20("linear");
   const nlohmann::json gradient = mean_eq20("gradient");
@@ -125,26 +154,11 @@ TEST(Cli, CloneGradientInterpolationBeatsLinearAcrossTessellations) {
 // eq. 20 improves (measured by clone_accuracy, session 6: 3.68 → 3.54 %).
 TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
   const auto dir = test::CreateTestDir();
-  const std::string a = (dir / "a").string(), b = (dir / "b").string();
-  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
-  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  const TessellationPair heads = SynthTessellationPair(dir);
   auto run = [&](const std::string& iterations) {
     const std::string out = (dir / ("out_" + iterations)).string();
-    std::vector<std::string> args = {"--source", a + "/head.obj", "--source-landmarks",
-                                     a + "/landmarks.json", "--target", b + "/head.obj",
-                                     "--target-landmarks", b + "/landmarks.json",
-                                     "--blendshapes", a + "/expressions", "--out", out,
-                                     "--dense-refinement", iterations};
-    EXPECT_EQ(RunCommand("clone", args), 0);
-    std::ifstream in(out + "/summary.json");
-    const nlohmann::json summary = nlohmann::json::parse(in);
-    ::testing::internal::CaptureStdout();
-    const int rc = RunCommand("evaluate", {"--result", out, "--reference",
-                                           b + "/expressions", "--mesh",
-                                           b + "/head.obj", "--json"});
-    const std::string text = ::testing::internal::GetCapturedStdout();
-    EXPECT_EQ(rc, 0);
-    return std::make_pair(summary, nlohmann::json::parse(text));
+    const nlohmann::json summary = CloneSummary(heads, out, {"--dense-refinement", iterations});
+    return std::make_pair(summary, EvaluateAgainstB(heads, out));
   };
   const auto [off_summary, off] = run("0");
   const auto [on_summary, on] = run("10");
@@ -164,18 +178,9 @@ TEST(Cli, CloneDenseRefinementClosesTheGapAndHelpsAcrossTessellations) {
 // every refit, a λ per coordinate.
 TEST(Cli, CloneIcpLambdaReachesTheRefits) {
   const auto dir = test::CreateTestDir();
-  const std::string a = (dir / "a").string(), b = (dir / "b").string();
-  ASSERT_EQ(RunCommand("synth head", {"--out", a}), 0);
-  ASSERT_EQ(RunCommand("synth head", {"--tessellation", "jittered", "--out", b}), 0);
+  const TessellationPair heads = SynthTessellationPair(dir);
   auto run = [&](const std::string& lambda) {
-    const std::string out = (dir / ("out_" + lambda)).string();
-    EXPECT_EQ(RunCommand("clone", {"--source", a + "/head.obj", "--source-landmarks",
-                                   a + "/landmarks.json", "--target", b + "/head.obj",
-                                   "--target-landmarks", b + "/landmarks.json", "--blendshapes",
-                                   a + "/expressions", "--out", out, "--icp-lambda", lambda}),
-              0);
-    std::ifstream in(out + "/summary.json");
-    return nlohmann::json::parse(in);
+    return CloneSummary(heads, (dir / ("out_" + lambda)).string(), {"--icp-lambda", lambda});
   };
   const nlohmann::json fixed = run("0.05"), gcv = run("0");
   const double unit = fixed["units"]["source_per_cm"];

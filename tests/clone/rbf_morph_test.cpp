@@ -33,13 +33,14 @@ Vertices SmoothWarp(const Vertices& p) {
   return q;
 }
 
-// SmoothWarp(src) plus N(0, sigma²) noise on its first `columns` coordinates.
-Vertices NoisyWarp(const Vertices& src, unsigned seed, double sigma, int columns = 3) {
+// SmoothWarp(src) plus noise: coordinate c of every point gets
+// sigma[c]·N(0, 1), for the columns sigma lists, drawn point by point.
+Vertices NoisyWarp(const Vertices& src, unsigned seed, const std::vector<double>& sigma) {
   std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0, sigma);
+  std::normal_distribution<double> noise(0, 1);
   Vertices dst = SmoothWarp(src);
   for (int i = 0; i < dst.rows(); ++i) {
-    for (int c = 0; c < columns; ++c) dst(i, c) += noise(rng);
+    for (std::size_t c = 0; c < sigma.size(); ++c) dst(i, c) += sigma[c] * noise(rng);
   }
   return dst;
 }
@@ -143,14 +144,9 @@ TEST(RbfMorph, GcvIterationFindsTheBruteForceMinimum) {
 // itself, so the two must find the same λ, GCV and weights, and the morph
 // evaluated at the centres must equal H·w.
 TEST(RbfMorph, BidiagonalGcvAgreesWithTheSvdRoute) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> noise(0, 0.3);
   const int n = 60;
   const Vertices src = RandomPoints(n, 5);
-  Vertices dst = SmoothWarp(src);
-  for (int i = 0; i < n; ++i) {
-    for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
-  }
+  const Vertices dst = NoisyWarp(src, 11, {0.3, 0.3, 0.3});
   RbfMorphOptions o;
   o.lambda = 1.0;
   RbfMorphSummary summary;
@@ -185,12 +181,7 @@ TEST(RbfMorph, SystemRefitsEqualFreshFits) {
     o.affine = affine;
     const RbfMorphSystem system(src, o);
     for (unsigned seed : {21u, 22u}) {
-      std::mt19937 rng(seed);
-      std::normal_distribution<double> noise(0, 0.2);
-      Vertices dst = SmoothWarp(src);
-      for (int i = 0; i < dst.rows(); ++i) {
-        for (int c = 0; c < 3; ++c) dst(i, c) += noise(rng);
-      }
+      const Vertices dst = NoisyWarp(src, seed, {0.2, 0.2, 0.2});
       RbfMorphSummary a, b;
       const Vertices from_system = system.Fit(dst, &a).Apply(probe);
       const Vertices fresh = RbfMorph::Fit(src, dst, o, &b).Apply(probe);
@@ -209,7 +200,7 @@ TEST(RbfMorph, SystemRefitsEqualFreshFits) {
 TEST(RbfMorph, LambdaScaleStiffensTowardsTheAffineFit) {
   const Vertices src = RandomPoints(60, 11);
   const Vertices probe = RandomPoints(25, 12);
-  const Vertices dst = NoisyWarp(src, 13, 0.05);
+  const Vertices dst = NoisyWarp(src, 13, {0.05, 0.05, 0.05});
   RbfMorphOptions o;
   o.affine = true;
   const RbfMorphSystem system(src, o);
@@ -250,16 +241,10 @@ TEST(RbfMorph, LambdaScaleStiffensTowardsTheAffineFit) {
 // change with the turn and the morph of the turned target is not the
 // turned morph. A frame that is not orthonormal is refused.
 TEST(RbfMorph, LambdaFrameTurnsWithTheTarget) {
-  std::mt19937 rng(5);
-  std::normal_distribution<double> noise(0, 0.2);
   const int n = 40;
   const Vertices src = RandomPoints(n, 9);
-  Vertices dst = SmoothWarp(src);
   // Anisotropic noise: the per-coordinate λ then differ clearly.
-  for (int i = 0; i < n; ++i) {
-    dst(i, 0) += noise(rng);
-    dst(i, 1) += 0.2 * noise(rng);
-  }
+  const Vertices dst = NoisyWarp(src, 5, {0.2, 0.04});
   for (const bool affine : {false, true}) {
     RbfMorphOptions o;
     o.lambda = 1.0;
@@ -302,7 +287,7 @@ TEST(RbfMorph, LambdaFrameTurnsWithTheTarget) {
 TEST(RbfMorph, FixedLambdaIsOneRidgeForEveryCoordinate) {
   const Vertices src = RandomPoints(45, 31);
   const Vertices probe = RandomPoints(20, 32);
-  const Vertices dst = NoisyWarp(src, 33, 0.1, /*columns=*/1);
+  const Vertices dst = NoisyWarp(src, 33, {0.1});
   for (const bool affine : {false, true}) {
     RbfMorphOptions gcv;
     gcv.affine = affine;
