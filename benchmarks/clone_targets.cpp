@@ -91,6 +91,12 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.icp_lambda_end = std::atof(v.c_str());
   } else if (k == "icp_lambda") {
     o.icp_lambda = std::atof(v.c_str());
+  } else if (k == "source_frame") {
+    o.correspond_in_source_frame = b;
+  } else if (k == "frame_max_change") {
+    o.source_frame_max_change = std::atof(v.c_str());
+  } else if (k == "source_frame") {
+    o.correspond_in_source_frame = b;
   } else if (k == "icp_plane") {
     o.icp_point_to_plane = b;
   } else if (k == "dense") {

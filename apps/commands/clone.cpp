@@ -28,7 +28,8 @@ int RunClone(int argc, char** argv) {
   double lambda = -1;
   std::string estimator, interpolation;
   bool paper = false, pure = false, cylindrical = false, no_loops = false;
-  bool no_lip_points = false, gcv = false, lambda_target_axes = false;
+  bool no_lip_points = false, gcv = false, lambda_target_axes = false,
+       correspond_in_target_frame = false;
   int icp_iterations = -1, icp_samples = 0, dense_iterations = -1;
   double icp_lambda = std::numeric_limits<double>::quiet_NaN();
   bool icp_point_to_plane = false;
@@ -114,6 +115,11 @@ int RunClone(int argc, char** argv) {
                "estimate the morph's lambda per x, y, z of the target file, as the paper (and "
                "--paper) does; the default estimates them along the source's axes carried onto "
                "the target by the landmarks, so a target turned in its file gets the turned clone");
+  app.add_flag("--correspond-in-target-frame", correspond_in_target_frame,
+               "compute the correspondence in the target file's own frame, as the paper (and "
+               "--paper) does; the default maps the target into the source's frame by the "
+               "inverse of the landmarks' affine map first, so a target moved by any affine "
+               "map (turned, stretched per axis, in other units) gets the moved clone");
   app.add_flag("--naive", naive,
                "the naive baseline: affine RBF warp, closest point, "
                "unadjusted motion");
@@ -198,6 +204,7 @@ int RunClone(int argc, char** argv) {
     o.clone.morph.lambda = 1e-2;
   }
   if (lambda_target_axes) o.clone.lambda_along_source_axes = false;
+  if (correspond_in_target_frame) o.clone.correspond_in_source_frame = false;
   if (lambda >= 0) {
     o.clone.morph.estimate_lambda = false;
     o.clone.morph.lambda = lambda;

@@ -357,6 +357,21 @@ std::string CloneSummaryJson(const CloneJobResult& r) {
   j["lip_correspondences"] = s.num_lip_correspondences;
   // Mesh units per centimetre of a face (DetectFaceUnit: 10 = mm).
   j["units"] = {{"source_per_cm", s.source_unit}, {"target_per_cm", s.target_unit}};
+  // The landmarks' affine map target = A·source + t
+  // (CloneOptions::correspond_in_source_frame), A row-major, whether the
+  // correspondence used it ("used") and its leave-one-out change; null when
+  // the option is off.
+  if (s.frame_fitted) {
+    const Mat3& A = s.frame_linear;
+    j["correspondence_frame"] = {
+        {"used", s.in_source_frame},
+        {"linear", {A(0, 0), A(0, 1), A(0, 2), A(1, 0), A(1, 1), A(1, 2), A(2, 0), A(2, 1), A(2, 2)}},
+        {"translation", Vec(s.frame_translation)},
+        {"leave_one_out_change", std::isfinite(s.frame_change) ? nlohmann::json(s.frame_change)
+                                                                : nlohmann::json(nullptr)}};
+  } else {
+    j["correspondence_frame"] = nullptr;
+  }
   j["rbf"] = {{"lambda", Vec(s.lambda)},
               {"gcv", Vec(s.gcv)},
               {"gcv_iterations", {s.gcv_iterations.x(), s.gcv_iterations.y(),

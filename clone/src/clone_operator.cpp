@@ -13,6 +13,8 @@
 #include <exception>
 #include <functional>
 #include <future>
+#include <iomanip>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -23,6 +25,7 @@
 #endif
 
 #include <Eigen/QR>
+#include <Eigen/SVD>
 
 #include <Eigen/Geometry>  // aabb_tree.h uses AlignedBox3d without including it
 
@@ -156,6 +159,10 @@ bool CloneOptions::Check(std::string* why) const {
     if (why) *why = "icp_lambda_start and icp_lambda_end must be finite and > 0";
     return false;
   }
+  if (!(source_frame_max_change >= 0)) {
+    if (why) *why = "source_frame_max_change must be >= 0";
+    return false;
+  }
   if (!std::isfinite(icp_lambda)) {
     if (why) *why = "icp_lambda must be finite";
     return false;
@@ -189,6 +196,7 @@ bool CloneOptions::Check(std::string* why) const {
 
 CloneOptions NaiveBaselineOptions() {
   CloneOptions o;
+  o.correspond_in_source_frame = false;
   o.morph.affine = true;
   o.morph.estimate_lambda = false;
   o.morph.lambda = 0.0;
@@ -211,6 +219,7 @@ CloneOptions PaperOptions() {
   CloneOptions o;
   o.morph = RbfMorphOptions{};  // pure multiquadrics, Hardy s_j, GCV λ
   o.lambda_along_source_axes = false;  // λ per x, y, z of the target
+  o.correspond_in_source_frame = false;  // the target's own frame
   o.target_up_from_landmarks = false;
   o.project_source = true;
   o.reverse = ReverseProjection::kCylindrical;
@@ -234,8 +243,14 @@ std::string CloneSummary::BriefReport() const {
      << " v, " << num_landmarks << " landmarks + " << num_lip_correspondences
      << " lip points\n"
      << "units per cm of a face: source " << source_unit << ", target "
-     << target_unit << "\n"
-     << "RBF lambda (x,y,z) = " << lambda.transpose()
+     << target_unit << "\n";
+  if (frame_fitted) {
+    Eigen::JacobiSVD<Mat3> svd(frame_linear);
+    os << "correspondence " << (in_source_frame ? "in the source's" : "in the target's own")
+       << " frame: the landmarks' affine map has scales " << svd.singularValues().transpose()
+       << ", leave-one-out change " << frame_change << "\n";
+  }
+  os << "RBF lambda (x,y,z) = " << lambda.transpose()
      << ", GCV = " << gcv.transpose() << ", max landmark residual "
      << max_landmark_residual << "\n"
      << "projection: forward " << forward_ray_hits << " hits, "
@@ -545,11 +560,23 @@ const CloneOperator::Matrix& CloneOperator::matrix() const {
                            source_labels_, target_labels_);
 }
 
+// CloneOptions::correspond_in_source_frame: the target the builder works
+// on is the user's mapped by x ↦ linear⁻¹ (x − translation); the outputs are
+// carried back to `original` (the user's target positions).
+struct TargetFrame {
+  const Vertices* original = nullptr;
+  Mat3 linear = Mat3::Identity();
+  Vec3 translation = Vec3::Zero();
+  Vec3 target_up = Vec3::UnitY();  ///< the user's target_up (original frame)
+};
+
 class CloneBuilder {
  public:
   CloneBuilder(const Mesh& source, const LandmarkSet& sl, const Mesh& target,
-               const LandmarkSet& tl, const CloneOptions& o, CloneSummary* s)
-      : source_(source), target_(target), sl_(sl), tl_(tl), o_(o), s_(*s) {}
+               const LandmarkSet& tl, const CloneOptions& o, CloneSummary* s,
+               const TargetFrame* frame = nullptr)
+      : source_(source), target_(target), sl_(sl), tl_(tl), o_(o), s_(*s),
+        frame_(frame) {}
 
   CloneOperator Run() {
     const auto start = Clock::now();
@@ -570,6 +597,12 @@ class CloneBuilder {
     Adjust();
     Assemble();
     SetPartRules();
+    if (frame_) {
+      for (Eigen::Index i = 0; i < op_.deformed_source_.rows(); ++i) {
+        const Vec3 p = op_.deformed_source_.row(i).transpose();
+        op_.deformed_source_.row(i) = (frame_->linear * p + frame_->translation).transpose();
+      }
+    }
     joiner.Join();
     FinishValidation();
     s_.seconds_total = Seconds(start);
@@ -621,8 +654,22 @@ class CloneBuilder {
         o_.target_up_from_landmarks
             ? SnappedToAxis(source_axes_on_target * o_.source_up.normalized(), 45.0)
             : Vec3(o_.target_up.normalized());
+    // The lip contact runs on the outputs, in the user's target frame.
+    contact_up_ = target_lips_options_.up;
+    if (frame_) {
+      contact_up_ = o_.target_up_from_landmarks
+                        ? SnappedToAxis(PolarRotation(frame_->linear * LandmarkAffine()) *
+                                            o_.source_up.normalized(),
+                                        45.0)
+                        : Vec3(frame_->target_up.normalized());
+    }
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
+  }
+
+  // The user's target positions (the outputs' neutral).
+  const Vertices& OriginalTarget() const {
+    return frame_ ? *frame_->original : target_.positions;
   }
 
   // Target-only jobs (possibly on the background thread): touches only
@@ -712,7 +759,7 @@ class CloneBuilder {
       rules.push_back({parts_[k + 1], part_rule_[k]});
       s_.parts.push_back({static_cast<int>(parts_[k + 1].size()), part_rule_[k]});
     }
-    if (!rules.empty()) op_.parts_ = PartMotionRules(std::move(rules), target_.positions);
+    if (!rules.empty()) op_.parts_ = PartMotionRules(std::move(rules), OriginalTarget());
   }
 
   // What the user should know about a target of several parts.
@@ -808,8 +855,10 @@ class CloneBuilder {
               LabelLipRegions(Skin(), op_.target_lips_, target_lips_options_);
         });
     if (o_.lip_contact && op_.target_lips_.found()) {
-      op_.lip_contact_ = BuildLipContact(Skin(), op_.target_lips_,
-                                         target_lips_options_.up, o_.contact);
+      op_.lip_contact_ =
+          frame_ ? BuildLipContact(Mesh{Skin().topology, OriginalTarget()},
+                                   op_.target_lips_, contact_up_, o_.contact)
+                 : BuildLipContact(Skin(), op_.target_lips_, contact_up_, o_.contact);
       s_.lip_contact_vertices = static_cast<int>(op_.lip_contact_.vertex.size());
     }
     s_.seconds_lips += Seconds(start);
@@ -1090,13 +1139,6 @@ class CloneBuilder {
     CylindricalProjectionOptions po = o_.projection;
     po.num_threads = o_.num_threads;
     ProjectionAxis axis = MakeAxis(po, SkinPoints());
-    if (closest_only) {
-      // A zero-length radial ray never hits: every point takes its closest
-      // point. Done by putting the axis through each point is not possible,
-      // so ask for the closest point directly.
-      po.max_hit_distance_ratio = 1.0;
-      po.max_hit_distance_floor = 0.0;
-    }
     std::vector<int> groups[3];
     for (int i = 0; i < points.rows(); ++i) groups[point_labels[i] + 1].push_back(i);
     ProjectionResult all;
@@ -1120,7 +1162,9 @@ class CloneBuilder {
         own.emplace(onto_topo, onto_pos, std::move(allowed));
       }
       const ProjectionSurface& surface = own ? *own : *full_surface;
-      ProjectionResult r = ProjectCylindrical(points, which, surface, axis, po);
+      ProjectionResult r = closest_only
+                               ? ProjectClosest(points, which, surface, o_.num_threads)
+                               : ProjectCylindrical(points, which, surface, axis, po);
       for (int i : which) {
         all.points[i] = r.points[i];
         all.positions.row(i) = r.positions.row(i);
@@ -1128,12 +1172,6 @@ class CloneBuilder {
       all.num_ray_hits += r.num_ray_hits;
       all.num_misses += r.num_misses;
       all.num_far_hits += r.num_far_hits;
-    }
-    if (closest_only) {
-      // The closest point is the method here, not a fallback: no misses.
-      all.num_far_hits = 0;
-      all.num_ray_hits = 0;
-      all.num_misses = 0;
     }
     return all;
   }
@@ -1210,6 +1248,13 @@ class CloneBuilder {
 
   void Adjust() {
     const auto start = Clock::now();
+    // In the source's frame the full local map is estimated (both
+    // adjustments), carried back by the frame's linear map, and only then
+    // split into what the options keep: the direction adjustment is the
+    // rotation, the magnitude adjustment the stretch of the whole map from
+    // the source to the user's target, as without the frame.
+    MotionAdjustmentOptions adjustment = o_.adjustment;
+    if (frame_) adjustment.adjust_direction = adjustment.adjust_magnitude = true;
     std::vector<std::vector<int>> shared;
     for (const auto& g : DuplicateVertexGroups(
              source_.positions, source_lips_options_.duplicate_tolerance)) {
@@ -1242,8 +1287,8 @@ class CloneBuilder {
         Mat3 stretch;
         const Mat3 R = PolarRotation(J[v], &stretch);
         Mat3 T = Mat3::Identity();
-        if (o_.adjustment.adjust_magnitude) T = stretch;
-        if (o_.adjustment.adjust_direction) T = T * R;
+        if (adjustment.adjust_magnitude) T = stretch;
+        if (adjustment.adjust_direction) T = T * R;
         op_.transforms_[v] = T;
       }
       // Duplicates share the first member's transform (they coincide, so
@@ -1254,8 +1299,19 @@ class CloneBuilder {
     } else {
       op_.transforms_ =
           ComputeMotionTransforms(source_.topology, source_.positions,
-                                  op_.deformed_source_, shared, o_.adjustment,
+                                  op_.deformed_source_, shared, adjustment,
                                   &s_.adjustment);
+    }
+    if (frame_) {
+      const bool direction = o_.adjustment.adjust_direction;
+      const bool magnitude = o_.adjustment.adjust_magnitude;
+      for (Mat3& T : op_.transforms_) {
+        T = frame_->linear * T;
+        if (direction && magnitude) continue;
+        Mat3 stretch;
+        const Mat3 R = PolarRotation(T, &stretch);
+        T = (magnitude ? stretch : Mat3::Identity()) * (direction ? R : Mat3::Identity());
+      }
     }
     s_.seconds_adjustment = Seconds(start);
   }
@@ -1263,7 +1319,7 @@ class CloneBuilder {
   void Assemble() {
     const auto start = Clock::now();
     op_.source_neutral_ = source_.positions;
-    op_.target_neutral_ = target_.positions;
+    op_.target_neutral_ = OriginalTarget();
     if (o_.interpolation != MotionInterpolation::kGradientCorrected) {
       // swap: Eigen 3.4's SparseMatrix has no move assignment (a copy of
       // tens of MB of fresh pages otherwise).
@@ -1331,7 +1387,60 @@ class CloneBuilder {
   RbfMorph morph_;
   Vertices morphed_;
   CloneOperator op_;
+  const TargetFrame* frame_ = nullptr;
+  Vec3 contact_up_ = Vec3::UnitY();  // the lip contact's up, user's frame
 };
+
+namespace {
+
+// The least-squares affine map target = linear·source + translation of the
+// landmark pairs, and how much one landmark decides it: the largest
+// ‖linear⁻¹·linear₋ᵢ − I‖_F over the maps fitted without landmark i
+// (infinity with 4 landmarks: without one the map is not determined).
+struct LandmarkFrame {
+  Mat3 linear = Mat3::Identity();
+  Vec3 translation = Vec3::Zero();
+  Vec3 singular_values = Vec3::Ones();
+  double change = 0;
+  std::string most_influential;
+};
+
+LandmarkFrame FitLandmarkFrame(const LandmarkPairs& pairs) {
+  const int m = static_cast<int>(pairs.source.rows());
+  auto fit = [&](int skip, Mat3* linear, Vec3* translation) {
+    Eigen::MatrixXd P(m - (skip >= 0), 4), Y(m - (skip >= 0), 3);
+    for (int i = 0, k = 0; i < m; ++i) {
+      if (i == skip) continue;
+      P(k, 0) = 1;
+      P.row(k).tail<3>() = pairs.source.row(i);
+      Y.row(k) = pairs.target.row(i);
+      ++k;
+    }
+    const Eigen::MatrixXd X = P.colPivHouseholderQr().solve(Y);
+    *linear = X.bottomRows(3).transpose();
+    if (translation) *translation = X.row(0).transpose();
+  };
+  LandmarkFrame f;
+  fit(-1, &f.linear, &f.translation);
+  f.singular_values = f.linear.jacobiSvd().singularValues();
+  if (m <= 4) {
+    f.change = std::numeric_limits<double>::infinity();
+    return f;
+  }
+  const Mat3 inverse = f.linear.inverse();
+  for (int i = 0; i < m; ++i) {
+    Mat3 without;
+    fit(i, &without, nullptr);
+    const double c = (inverse * without - Mat3::Identity()).norm();
+    if (!(c <= f.change)) {
+      f.change = c;
+      f.most_influential = pairs.names[i];
+    }
+  }
+  return f;
+}
+
+}  // namespace
 
 CloneOperator CloneOperator::Build(const Mesh& source,
                                    const LandmarkSet& source_landmarks,
@@ -1342,6 +1451,79 @@ CloneOperator CloneOperator::Build(const Mesh& source,
   CloneSummary local;
   CloneSummary* s = summary ? summary : &local;
   *s = CloneSummary{};
+  if (options.correspond_in_source_frame) {
+    std::string why;
+    if (!options.Check(&why)) throw InvalidInputError("clone options: " + why);
+    const LandmarkPairs pairs = MatchLandmarks(source_landmarks, target_landmarks);
+    // Fewer landmarks, or coplanar ones: the plain build reports them.
+    if (pairs.names.size() >= 4) {
+      const LandmarkFrame fit = FitLandmarkFrame(pairs);
+      std::string refused;
+      if (!fit.linear.allFinite() || !fit.translation.allFinite()) {
+        refused = "it is not finite";
+      } else if (!(fit.linear.determinant() > 0)) {
+        refused = "det <= 0: mirrored landmarks?";
+      } else if (!(fit.singular_values(2) > 1e-3 * fit.singular_values(0))) {
+        refused = "condition number above 1e3";
+      } else if (!std::isfinite(fit.change)) {
+        refused = "4 landmarks: without any one of them no map is determined";
+      } else if (!(fit.change <= options.source_frame_max_change)) {
+        std::ostringstream os;
+        os << std::setprecision(3) << "the landmarks do not determine it: without "
+           << fit.most_influential << " it changes by " << fit.change << ", more than "
+           << options.source_frame_max_change;
+        refused = os.str();
+      }
+      if (refused.empty()) {
+        TargetFrame frame;
+        frame.original = &target.positions;
+        frame.linear = fit.linear;
+        frame.translation = fit.translation;
+        frame.target_up = options.target_up;
+        const Mat3 inverse = frame.linear.inverse();
+        // Vertex by vertex (a matrix product's blocking depends on the
+        // number of rows, and with it the rounding: a vertex must map to
+        // the same point whatever else the mesh holds).
+        Mesh mapped{target.topology, Vertices(target.positions.rows(), 3)};
+        for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+          const Vec3 p = target.positions.row(i).transpose();
+          mapped.positions.row(i) = (inverse * (p - frame.translation)).transpose();
+        }
+        LandmarkSet mapped_landmarks = target_landmarks;
+        for (Landmark& l : mapped_landmarks.landmarks) {
+          l.position = inverse * (l.position - frame.translation);
+        }
+        // What the options say in the target's frame, in the source's.
+        CloneOptions o = options;
+        o.target_up = (inverse * options.target_up).normalized();
+        o.projection.axis_direction = (inverse * options.projection.axis_direction).normalized();
+        o.projection.axis_point = inverse * (options.projection.axis_point - frame.translation);
+        CloneOperator op = CloneBuilder(source, source_landmarks, mapped, mapped_landmarks,
+                                        o, s, &frame)
+                               .Run();
+        s->frame_fitted = true;
+        s->in_source_frame = true;
+        s->frame_linear = frame.linear;
+        s->frame_translation = frame.translation;
+        s->frame_change = fit.change;
+        s->target_unit = DetectFaceUnit(pairs.target);
+        return op;
+      }
+      const std::string w = "the landmarks' affine map onto the target is not used as the "
+                            "correspondence frame (" + refused +
+                            "): the correspondence is computed in the target's own frame";
+      CloneOperator op = CloneBuilder(source, source_landmarks, target, target_landmarks,
+                                      options, s)
+                             .Run();
+      s->frame_fitted = true;
+      s->frame_linear = fit.linear;
+      s->frame_translation = fit.translation;
+      s->frame_change = fit.change;
+      s->warnings.push_back(w);
+      LogWarning(w);
+      return op;
+    }
+  }
   return CloneBuilder(source, source_landmarks, target, target_landmarks,
                       options, s)
       .Run();

@@ -190,6 +190,29 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
   return result;
 }
 
+ProjectionResult ProjectClosest(const Vertices& points, const std::vector<int>& which,
+                                const ProjectionSurface& surface, int num_threads) {
+  ProjectionResult result;
+  result.points.resize(points.rows());
+  result.positions = points;
+  internal::ParallelChunks(
+      static_cast<int>(which.size()), num_threads, 256, [&](int, int begin, int end) {
+        for (int w = begin; w < end; ++w) {
+          const int i = which[w];
+          const Vec3 p = points.row(i).transpose();
+          if (!p.allFinite()) {
+            throw InvalidInputError("closest-point projection: point " + std::to_string(i) +
+                                    " is not finite");
+          }
+          const std::optional<ClosestPointHit> c = surface.tree().ClosestPoint(p);
+          if (!c) throw InvalidInputError("closest-point projection: empty surface");
+          result.points[i] = {surface.FullTriangle(c->triangle), ClampBarycentric(c->barycentric)};
+          result.positions.row(i) = c->point.transpose();
+        }
+      });
+  return result;
+}
+
 ProjectionResult ProjectCylindrical(const Vertices& points,
                                     const ProjectionSurface& surface,
                                     const ProjectionAxis& axis,

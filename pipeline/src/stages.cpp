@@ -100,6 +100,7 @@ std::string CloneOptionsKey(const clone::CloneOptions& o) {
   j["morph"] = {o.morph.estimate_lambda, o.morph.lambda, o.morph.gcv_tolerance,
                 o.morph.gcv_max_iterations, o.morph.affine, o.morph.shape,
                 o.lambda_along_source_axes};
+  j["frame"] = {o.correspond_in_source_frame, o.source_frame_max_change};
   const auto& p = o.projection;
   j["projection"] = {p.axis_through_centroid,
                      {p.axis_point.x(), p.axis_point.y(), p.axis_point.z()},

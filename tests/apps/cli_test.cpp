@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "command_registry.h"
@@ -189,6 +190,56 @@ TEST(Cli, CloneIcpLambdaReachesTheRefits) {
     EXPECT_EQ(fixed["rbf"]["lambda"][c], gcv["rbf"]["lambda"][c]);
   }
   EXPECT_NE(gcv["icp"]["lambda"][0], gcv["icp"]["lambda"][1]);
+}
+
+// summary.json names the landmarks' affine map the correspondence undid
+// (correspondence_frame): for a target stretched and moved by A, t it is
+// A times the plain target's map (and t added); with
+// --correspond-in-target-frame it is null.
+TEST(Cli, CloneReportsTheCorrespondenceFrame) {
+  const auto dir = test::CreateTestDir();
+  const TessellationPair heads = SynthTessellationPair(dir);
+  const Mat3 A = Eigen::AngleAxisd(0.3, Vec3::UnitY()).toRotationMatrix() *
+                 Vec3(1.5, 0.8, 1.1).asDiagonal();
+  const Vec3 t(4, -3, 2);
+  Mesh moved = ReadMesh(heads.b + "/head.obj");
+  moved.positions = (moved.positions * A.transpose()).rowwise() + t.transpose();
+  const TessellationPair stretched{heads.a, (dir / "stretched").string()};
+  std::filesystem::create_directories(stretched.b);
+  WriteMesh(stretched.b + "/head.obj", moved);
+  // The landmarks as positions, moved with the mesh.
+  std::ifstream in(heads.b + "/landmarks.json");
+  nlohmann::json lm = nlohmann::json::parse(in);
+  nlohmann::json out = {{"landmarks", nlohmann::json::array()}};
+  for (const auto& l : lm["landmarks"]) {
+    const Vec3 p(l["position"][0].get<double>(), l["position"][1].get<double>(),
+                 l["position"][2].get<double>());
+    const Vec3 q = A * p + t;
+    out["landmarks"].push_back({{"name", l["name"]}, {"position", {q.x(), q.y(), q.z()}}});
+  }
+  std::ofstream(stretched.b + "/landmarks.json") << out.dump();
+  auto frame = [](const nlohmann::json& j) {
+    Mat3 L;
+    for (int k = 0; k < 9; ++k) L(k / 3, k % 3) = j["correspondence_frame"]["linear"][k];
+    Vec3 v;
+    for (int k = 0; k < 3; ++k) v(k) = j["correspondence_frame"]["translation"][k];
+    return std::make_pair(L, v);
+  };
+  const nlohmann::json plain = CloneSummary(heads, (dir / "plain").string(), {});
+  const nlohmann::json moved_summary = CloneSummary(stretched, (dir / "moved").string(), {});
+  EXPECT_EQ(plain["correspondence_frame"]["used"], true);
+  EXPECT_EQ(moved_summary["correspondence_frame"]["used"], true);
+  EXPECT_LT(plain["correspondence_frame"]["leave_one_out_change"].get<double>(), 0.5);
+  const auto [L0, t0] = frame(plain);
+  const auto [L1, t1] = frame(moved_summary);
+  // The two regular/jittered heads are the same surface: nearly the identity.
+  EXPECT_TRUE(test::MatrixNear(L0, Mat3::Identity(), 0.05)) << L0;
+  // Landmarks snapped to the moved surface: the same points, moved.
+  EXPECT_TRUE(test::MatrixNear(L1, A * L0, 1e-6)) << L1 << "\nvs\n" << A * L0;
+  EXPECT_TRUE(test::MatrixNear(t1, A * t0 + t, 1e-5)) << t1.transpose();
+  const nlohmann::json own =
+      CloneSummary(stretched, (dir / "own").string(), {"--correspond-in-target-frame"});
+  EXPECT_TRUE(own["correspondence_frame"].is_null());
 }
 
 // A target exported Z up (Blender's convention: +Z up, the face toward −Y)

@@ -62,6 +62,15 @@ class ViewSceneTest : public ::testing::Test {
     Eigen::Matrix3d a = Eigen::Vector3d(1.2, 1.0, 0.9).asDiagonal();
     target_.positions = (source_.positions * a.transpose()).rowwise() +
                         Eigen::RowVector3d(0, 0.5, 0);
+    // And a change of shape no affine map makes: the correspondence is
+    // computed with the target mapped into the source's frame by the
+    // landmarks' affine map, where a purely affine target is the source
+    // itself whatever the landmarks (the editing test needs them to matter).
+    for (int i = 0; i < target_.num_vertices(); ++i) {
+      const Eigen::RowVector3d p = source_.positions.row(i);
+      target_.positions.row(i) +=
+          Eigen::RowVector3d(0.4 * std::sin(0.35 * p.y()), 0.3 * std::cos(0.3 * p.x()), 0.0);
+    }
     WriteObj(dir_ / "source.obj", source_);
     WriteObj(dir_ / "target.obj", target_);
     // What the scene reads (OBJ text), so direct builds see the same input.
@@ -341,9 +350,10 @@ TEST_F(ViewSceneTest, EditingLoopAddsSavesAndReclones) {
   const clone::CloneOperator without_nose = DirectBuild(kMissing);
   EXPECT_LT((direct.matrix() - after->matrix()).norm(), 1e-6);
   // The edit changes the operator by far more than the 1e-6 the two
-  // equalities allow (measured 1.05e-5 with the ICP refinement on by
-  // default, which carries most of the correspondence; above 1e-4 before it).
-  EXPECT_GT((without_nose.matrix() - after->matrix()).norm(), 5e-6);
+  // equalities allow (measured 0.14 on this warped target; on the purely
+  // affine target used before session 13 it was 1.05e-5, and 3.8e-6 with the
+  // correspondence in the source's frame, where that target is the source).
+  EXPECT_GT((without_nose.matrix() - after->matrix()).norm(), 1e-3);
   EXPECT_LT((without_nose.matrix() - before->matrix()).norm(), 1e-6);
   // Playback continues with the new operator.
   view.ShowFrame(2);

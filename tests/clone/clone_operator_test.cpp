@@ -528,6 +528,9 @@ TEST(CloneOperator, TurnedTargetGetsTheTurnedClone) {
     for (Landmark& l : tl_turned.landmarks) l.position = q * l.position + t;
     CloneOptions o;
     o.lambda_along_source_axes = along_source;
+    // The paper's frame: the target's own (in the source's frame, the
+    // default, the turn is undone before any λ is estimated).
+    o.correspond_in_source_frame = along_source;
     CloneSummary s, st;
     const Vertices upright =
         CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s).ApplyMotion(m);
@@ -550,6 +553,142 @@ TEST(CloneOperator, TurnedTargetGetsTheTurnedClone) {
       EXPECT_GT(num_off, got.rows() / 10) << "the paper's per-file-axis λ should see the turn";
     }
   }
+}
+
+// The correspondence is computed with the target mapped into the source's
+// frame by the inverse of the landmarks' affine map (default), so a target
+// moved by any affine map (turned, stretched per axis, translated) gets the
+// moved clone: the copy of the target the builder works on is the same
+// whatever the map. In the target's own frame (the paper's) closest points
+// and GCV see the stretch.
+TEST(CloneOperator, AffinelyMovedTargetGetsTheMovedClone) {
+  const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  const Eigen::Matrix3d A =
+      Eigen::AngleAxisd(20.0 * M_PI / 180, Vec3(0.2, 1, 0.1).normalized()).toRotationMatrix() *
+      Vec3(1.3, 0.8, 1.15).asDiagonal();
+  const Vec3 t(3, -2, 1);
+  const Mesh moved = Transformed(dst.mesh, A, t);
+  LandmarkSet tl_moved = tl;
+  for (Landmark& l : tl_moved.landmarks) l.position = A * l.position + t;
+  for (const bool in_source_frame : {true, false}) {
+    SCOPED_TRACE(testing::Message() << "correspond_in_source_frame " << in_source_frame);
+    CloneOptions o;
+    o.correspond_in_source_frame = in_source_frame;
+    CloneSummary s, sm;
+    const Vertices plain = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s).ApplyMotion(m);
+    const Vertices got =
+        CloneOperator::Build(src.mesh, sl, moved, tl_moved, o, &sm).ApplyMotion(m);
+    EXPECT_EQ(sm.in_source_frame, in_source_frame);
+    const double size = plain.cwiseAbs().maxCoeff();
+    ASSERT_GT(size, 0.05);
+    const Eigen::VectorXd off = (got - plain * A.transpose()).rowwise().norm();
+    const int num_off = static_cast<int>((off.array() > 1e-5 * size).count());
+    std::cout << "[affine target] in_source_frame " << in_source_frame << ": " << num_off
+              << " of " << got.rows() << " vertices off, largest " << off.maxCoeff() / size
+              << " of the largest motion\n";
+    if (in_source_frame) {
+      // The frame the builder found is the moved one: A times the plain one.
+      EXPECT_TRUE(test::MatrixNear(sm.frame_linear, A * s.frame_linear, 1e-9));
+      EXPECT_TRUE(test::MatrixNear(sm.frame_translation, A * s.frame_translation + t, 1e-9));
+      // Equidistant ties of the closest-point searches may go the other way.
+      EXPECT_LE(num_off, got.rows() / 200) << num_off << " of " << got.rows();
+      EXPECT_LT(off.maxCoeff(), 5e-3 * size);
+    } else {
+      EXPECT_GT(num_off, got.rows() / 10) << "the target's own frame should see the stretch";
+    }
+  }
+}
+
+// Without the adjustments the motion is copied in the target's frame, with
+// the correspondence in the source's frame too: the direction adjustment
+// is the rotation of the whole map, the magnitude adjustment its stretch.
+TEST(CloneOperator, SourceFrameKeepsTheAdjustmentsMeaning) {
+  const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  const Eigen::Matrix3d A =
+      Eigen::AngleAxisd(25.0 * M_PI / 180, Vec3::UnitY()).toRotationMatrix() *
+      Vec3(1.4, 0.9, 1.2).asDiagonal();
+  const Mesh moved = Transformed(dst.mesh, A, Vec3(1, 2, -3));
+  LandmarkSet tl_moved = tl;
+  for (Landmark& l : tl_moved.landmarks) l.position = A * l.position + Vec3(1, 2, -3);
+  CloneOptions full;
+  CloneOptions copy;
+  copy.adjustment.adjust_direction = copy.adjustment.adjust_magnitude = false;
+  CloneOptions turn = copy;
+  turn.adjustment.adjust_direction = true;
+  const CloneOperator op_full = CloneOperator::Build(src.mesh, sl, moved, tl_moved, full);
+  const CloneOperator op_copy = CloneOperator::Build(src.mesh, sl, moved, tl_moved, copy);
+  const CloneOperator op_turn = CloneOperator::Build(src.mesh, sl, moved, tl_moved, turn);
+  const Mat3 G = op_full.transforms()[0];  // the global-affine T: one for all
+  const Mat3 R = PolarRotation(G);
+  for (int v = 0; v < src.mesh.num_vertices(); v += 97) {
+    EXPECT_TRUE(test::MatrixNear(op_full.transforms()[v], G, 1e-12));
+    EXPECT_TRUE(test::MatrixNear(op_copy.transforms()[v], Mat3::Identity(), 1e-12));
+    EXPECT_TRUE(test::MatrixNear(op_turn.transforms()[v], R, 1e-9));
+  }
+  // The global-affine T is the landmarks' map: A times the unmoved one's.
+  const CloneOperator op_plain = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, full);
+  EXPECT_TRUE(test::MatrixNear(G, A * op_plain.transforms()[0], 1e-9));
+  // The copied motion is the unmoved target's copy (the same bindings): the
+  // source motion unchanged, in the moved target's frame too.
+  const Vertices a = op_copy.ApplyMotion(m);
+  const Vertices b = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, copy).ApplyMotion(m);
+  const double size = b.cwiseAbs().maxCoeff();
+  const Eigen::VectorXd off = (a - b).rowwise().norm();
+  EXPECT_LE((off.array() > 1e-5 * size).count(), a.rows() / 200);
+  EXPECT_LT(off.maxCoeff(), 5e-3 * size);
+}
+
+// A landmark set mirrored against the source's (det < 0) is no proper map
+// into the source's frame: the build says so and uses the target's frame.
+TEST(CloneOperator, MirroredLandmarksFallBackToTheTargetsFrame) {
+  const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
+  const Eigen::Matrix3d M = Vec3(-1, 1, 1).asDiagonal();
+  Mesh mirrored = Transformed(dst.mesh, M, Vec3::Zero());
+  LandmarkSet tl_mirrored = tl;
+  for (Landmark& l : tl_mirrored.landmarks) l.position = M * l.position;
+  CloneSummary s;
+  CloneOptions o;
+  o.use_lip_contact_line = false;
+  const CloneOperator op = CloneOperator::Build(src.mesh, sl, mirrored, tl_mirrored, o, &s);
+  EXPECT_FALSE(s.in_source_frame);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.find("det <= 0") != std::string::npos;
+  })) << ::testing::PrintToString(s.warnings);
+  CloneOptions plain = o;
+  plain.correspond_in_source_frame = false;
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  EXPECT_TRUE(test::MatrixNear(
+      op.ApplyMotion(m),
+      CloneOperator::Build(src.mesh, sl, mirrored, tl_mirrored, plain).ApplyMotion(m), 0.0));
+}
+
+// A map that one landmark decides (leave-one-out change above
+// source_frame_max_change) is no frame to measure distances in either: the
+// build names the landmark, says so and uses the target's frame.
+TEST(CloneOperator, UndeterminedLandmarkMapFallsBackToTheTargetsFrame) {
+  const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
+  const Vertices m = test::SmoothMotion(src.mesh.positions);
+  CloneOptions o;
+  CloneSummary s;
+  const Vertices used = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &s).ApplyMotion(m);
+  ASSERT_TRUE(s.in_source_frame);
+  ASSERT_GT(s.frame_change, 0);
+  ASSERT_LT(s.frame_change, o.source_frame_max_change);
+  o.source_frame_max_change = 0.5 * s.frame_change;
+  CloneSummary r;
+  const Vertices refused = CloneOperator::Build(src.mesh, sl, dst.mesh, tl, o, &r).ApplyMotion(m);
+  EXPECT_TRUE(r.frame_fitted);
+  EXPECT_FALSE(r.in_source_frame);
+  EXPECT_EQ(r.frame_change, s.frame_change);
+  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+    return w.find("the landmarks do not determine it: without ") != std::string::npos;
+  })) << ::testing::PrintToString(r.warnings);
+  CloneOptions plain;
+  plain.correspond_in_source_frame = false;
+  EXPECT_TRUE(test::MatrixNear(
+      refused, CloneOperator::Build(src.mesh, sl, dst.mesh, tl, plain).ApplyMotion(m), 0.0));
 }
 
 // A source that reaches past the target's boundary (a whole head onto one

@@ -7,11 +7,13 @@
 //                                           target, target_landmarks);
 //   Vertices target_motion = op.ApplyMotion(source_motion);  // per frame
 //
-// Build runs: landmark matching → lip contact lines (§2.3, eq. 19) → RBF
-// morph (§2.1.1) → cylindrical projection onto the target (§2.1.2) →
-// temporary lip alignment → projection of the target vertices onto the
-// deformed source (eq. 18) → direction and magnitude adjustment (§2.2) →
-// assembly of m_t = Σ_k b_k T_k m_k (eqs 16–18) as a sparse matrix.
+// Build runs: landmark matching (and, by default, the target mapped into
+// the source's frame by the landmarks' affine map) → lip contact lines
+// (§2.3, eq. 19) → RBF morph (§2.1.1) → cylindrical projection onto the
+// target (§2.1.2) → temporary lip alignment → projection of the target
+// vertices onto the deformed source (eq. 18) → direction and magnitude
+// adjustment (§2.2) → assembly of m_t = Σ_k b_k T_k m_k (eqs 16–18) as a
+// sparse matrix.
 #pragma once
 
 #include <cstdint>
@@ -196,6 +198,27 @@ struct CloneOptions {
   /// target's axes. ≤ 0: re-estimate by GCV at every refit (sessions 4–11).
   /// With a fixed morph λ (morph.estimate_lambda false) the refits use it.
   double icp_lambda = 3e-2;
+  /// Compute the correspondence (lips, morph, ICP, projection, binding,
+  /// local transforms) with the target mapped into the source's frame by
+  /// the inverse of the landmarks' least-squares affine map x ↦ A x + t,
+  /// then carry the result back: every T becomes A·T, the outputs are in
+  /// the target's own frame. The clone of a target moved by any affine map
+  /// (a turn, a translation, an anisotropic scale, other units) is then the
+  /// moved clone (closest points, distances and the GCV are measured in
+  /// the same frame whatever the target's pose and proportions); before,
+  /// only turns were followed (lambda_along_source_axes). Not in the paper
+  /// (PaperOptions(), NaiveBaselineOptions(): false). Skipped, with a
+  /// warning, when A is not a proper map (det ≤ 0: a mirrored landmark set;
+  /// condition number > 1e3) or the landmarks do not determine it (below).
+  bool correspond_in_source_frame = true;
+  /// The landmarks determine A when no single one decides it: the maps
+  /// fitted without landmark i, A₋ᵢ, all satisfy ‖A⁻¹A₋ᵢ − I‖_F ≤ this
+  /// (4 landmarks never do). Measured with the §3 automatic landmarks
+  /// (clone/README.md, session 13): built-in heads 0.08–0.21, MakeHuman
+  /// 0.15, Lee Perry-Smith 0.27, MediaPipe 0.70, Demosthenes 1.4 (without
+  /// its side_left the map's x scale doubles), Suzanne 2.5; the 70
+  /// hand-given landmarks of issue 3's cases are far below.
+  double source_frame_max_change = 0.5;
   /// Dense refinement of the morphed source onto the target before the
   /// binding (dense_refinement.h: one smooth displacement per source
   /// vertex; lip-line vertices paired by eq. 19 keep their place). Not in
@@ -278,7 +301,19 @@ struct CloneSummary {
   Eigen::Vector3d lambda = Eigen::Vector3d::Zero();
   Eigen::Vector3d gcv = Eigen::Vector3d::Zero();
   Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
-  double max_landmark_residual = 0;  ///< of the morph, mesh units
+  double max_landmark_residual = 0;  ///< of the morph, correspondence-frame units
+  /// CloneOptions::correspond_in_source_frame: whether it was used, and the
+  /// landmarks' affine map target = A·source + t it undid (target units;
+  /// identity and zero otherwise). lambda, gcv, icp_lambda and
+  /// max_landmark_residual are then in the source's frame and units.
+  /// frame_linear / frame_translation are the landmarks' map when it was
+  /// fitted, used or not; frame_change its leave-one-out change
+  /// (CloneOptions::source_frame_max_change).
+  bool frame_fitted = false;     ///< the option was on and ≥ 4 landmarks
+  bool in_source_frame = false;  ///< and the map was used
+  Mat3 frame_linear = Mat3::Identity();
+  Vec3 frame_translation = Vec3::Zero();
+  double frame_change = 0;
   /// ICP samples, and those of its last iteration whose closest target
   /// point lay on the target's boundary (left where the morph put them
   /// with CloneOptions::icp_reject_boundary, else pulled onto it).

@@ -105,6 +105,18 @@ ProjectionResult ProjectCylindrical(const Vertices& points,
                                     const ProjectionAxis& axis,
                                     const CylindricalProjectionOptions& options);
 
+/// The closest surface point of each listed point (others get an invalid
+/// triangle): the default reverse binding (eq. 18 by closest point). No
+/// rays: a ray hit accepted within the barycentric tolerance lies on the
+/// plane beyond its triangle and can be nearer than the true closest point,
+/// which made the old ray-then-compare route pick between the two by
+/// rounding. Counts nothing (no hits, misses or far hits).
+/// \param num_threads 0: one per hardware thread; the result does not
+///        depend on it.
+/// \throws InvalidInputError for non-finite points.
+ProjectionResult ProjectClosest(const Vertices& points, const std::vector<int>& which,
+                                const ProjectionSurface& surface, int num_threads = 0);
+
 /// The axis the options describe for a mesh with these positions.
 ProjectionAxis MakeAxis(const CylindricalProjectionOptions& options,
                         const Vertices& mesh_positions);
