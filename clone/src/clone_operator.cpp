@@ -560,6 +560,62 @@ const CloneOperator::Matrix& CloneOperator::matrix() const {
                            source_labels_, target_labels_);
 }
 
+namespace {
+
+// The least-squares affine map target = linear·source + translation of the
+// landmark pairs, and how much one landmark decides it: the largest
+// ‖linear⁻¹·linear₋ᵢ − I‖_F over the maps fitted without landmark i
+// (infinity with 4 landmarks: without one the map is not determined).
+struct LandmarkFrame {
+  Mat3 linear = Mat3::Identity();
+  Vec3 translation = Vec3::Zero();
+  Vec3 singular_values = Vec3::Ones();
+  double change = 0;
+  std::string most_influential;
+};
+
+// Least squares [linear | translation] over the landmark pairs, without
+// pair `skip` (−1: all of them).
+void FitLandmarkAffine(const LandmarkPairs& pairs, int skip, Mat3* linear,
+                       Vec3* translation = nullptr) {
+  const int m = static_cast<int>(pairs.source.rows());
+  Eigen::MatrixXd P(m - (skip >= 0), 4), Y(m - (skip >= 0), 3);
+  for (int i = 0, k = 0; i < m; ++i) {
+    if (i == skip) continue;
+    P(k, 0) = 1;
+    P.row(k).tail<3>() = pairs.source.row(i);
+    Y.row(k) = pairs.target.row(i);
+    ++k;
+  }
+  const Eigen::MatrixXd X = P.colPivHouseholderQr().solve(Y);
+  *linear = X.bottomRows(3).transpose();
+  if (translation) *translation = X.row(0).transpose();
+}
+
+LandmarkFrame FitLandmarkFrame(const LandmarkPairs& pairs) {
+  const int m = static_cast<int>(pairs.source.rows());
+  LandmarkFrame f;
+  FitLandmarkAffine(pairs, -1, &f.linear, &f.translation);
+  f.singular_values = f.linear.jacobiSvd().singularValues();
+  if (m <= 4) {
+    f.change = std::numeric_limits<double>::infinity();
+    return f;
+  }
+  const Mat3 inverse = f.linear.inverse();
+  for (int i = 0; i < m; ++i) {
+    Mat3 without;
+    FitLandmarkAffine(pairs, i, &without);
+    const double c = (inverse * without - Mat3::Identity()).norm();
+    if (!(c <= f.change)) {
+      f.change = c;
+      f.most_influential = pairs.names[i];
+    }
+  }
+  return f;
+}
+
+}  // namespace
+
 // CloneOptions::correspond_in_source_frame: the target the builder works
 // on is the user's mapped by x ↦ linear⁻¹ (x − translation); the outputs are
 // carried back to `original` (the user's target positions).
@@ -1235,15 +1291,11 @@ class CloneBuilder {
     return R.allFinite() && (R.transpose() * R).isIdentity(1e-9) ? R : Mat3::Identity();
   }
 
-  // Least squares [A | t] over the landmark pairs.
+  // Least squares [A | t] over the landmark pairs: A.
   Mat3 LandmarkAffine() const {
-    const int m = static_cast<int>(pairs_.source.rows());
-    Eigen::MatrixXd P(m, 4);
-    P.col(0).setOnes();
-    P.rightCols(3) = pairs_.source;
-    const Eigen::MatrixXd X =
-        P.colPivHouseholderQr().solve(Eigen::MatrixXd(pairs_.target));
-    return X.bottomRows(3).transpose();
+    Mat3 A;
+    FitLandmarkAffine(pairs_, -1, &A);
+    return A;
   }
 
   void Adjust() {
@@ -1390,57 +1442,6 @@ class CloneBuilder {
   const TargetFrame* frame_ = nullptr;
   Vec3 contact_up_ = Vec3::UnitY();  // the lip contact's up, user's frame
 };
-
-namespace {
-
-// The least-squares affine map target = linear·source + translation of the
-// landmark pairs, and how much one landmark decides it: the largest
-// ‖linear⁻¹·linear₋ᵢ − I‖_F over the maps fitted without landmark i
-// (infinity with 4 landmarks: without one the map is not determined).
-struct LandmarkFrame {
-  Mat3 linear = Mat3::Identity();
-  Vec3 translation = Vec3::Zero();
-  Vec3 singular_values = Vec3::Ones();
-  double change = 0;
-  std::string most_influential;
-};
-
-LandmarkFrame FitLandmarkFrame(const LandmarkPairs& pairs) {
-  const int m = static_cast<int>(pairs.source.rows());
-  auto fit = [&](int skip, Mat3* linear, Vec3* translation) {
-    Eigen::MatrixXd P(m - (skip >= 0), 4), Y(m - (skip >= 0), 3);
-    for (int i = 0, k = 0; i < m; ++i) {
-      if (i == skip) continue;
-      P(k, 0) = 1;
-      P.row(k).tail<3>() = pairs.source.row(i);
-      Y.row(k) = pairs.target.row(i);
-      ++k;
-    }
-    const Eigen::MatrixXd X = P.colPivHouseholderQr().solve(Y);
-    *linear = X.bottomRows(3).transpose();
-    if (translation) *translation = X.row(0).transpose();
-  };
-  LandmarkFrame f;
-  fit(-1, &f.linear, &f.translation);
-  f.singular_values = f.linear.jacobiSvd().singularValues();
-  if (m <= 4) {
-    f.change = std::numeric_limits<double>::infinity();
-    return f;
-  }
-  const Mat3 inverse = f.linear.inverse();
-  for (int i = 0; i < m; ++i) {
-    Mat3 without;
-    fit(i, &without, nullptr);
-    const double c = (inverse * without - Mat3::Identity()).norm();
-    if (!(c <= f.change)) {
-      f.change = c;
-      f.most_influential = pairs.names[i];
-    }
-  }
-  return f;
-}
-
-}  // namespace
 
 CloneOperator CloneOperator::Build(const Mesh& source,
                                    const LandmarkSet& source_landmarks,
