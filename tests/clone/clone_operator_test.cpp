@@ -691,6 +691,36 @@ TEST(CloneOperator, UndeterminedLandmarkMapFallsBackToTheTargetsFrame) {
       refused, CloneOperator::Build(src.mesh, sl, dst.mesh, tl, plain).ApplyMotion(m), 0.0));
 }
 
+// Four landmarks fix an affine map exactly, and without any one of them
+// none is fixed: that map is not used as the frame either.
+TEST(CloneOperator, FourLandmarksKeepTheTargetsFrame) {
+  auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
+  ASSERT_GT(sl.size(), 4);
+  // Four spread, non-coplanar landmarks of the set.
+  std::vector<std::string> keep = {sl.landmarks[0].name, sl.landmarks[sl.size() / 3].name,
+                                   sl.landmarks[2 * sl.size() / 3].name,
+                                   sl.landmarks[sl.size() - 1].name};
+  auto only = [&](const LandmarkSet& set) {
+    LandmarkSet out;
+    for (const Landmark& l : set.landmarks) {
+      if (std::find(keep.begin(), keep.end(), l.name) != keep.end()) out.landmarks.push_back(l);
+    }
+    return out;
+  };
+  CloneOptions o;
+  o.use_lip_contact_line = false;  // no lip points: the four landmarks alone
+  o.boundary_loop_points = false;
+  o.morph.affine = false;  // the affine term needs a fifth centre
+  CloneSummary s;
+  CloneOperator::Build(src.mesh, only(sl), dst.mesh, only(tl), o, &s);
+  EXPECT_TRUE(s.frame_fitted);
+  EXPECT_FALSE(s.in_source_frame);
+  EXPECT_FALSE(std::isfinite(s.frame_change));
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.find("4 landmarks") != std::string::npos;
+  })) << ::testing::PrintToString(s.warnings);
+}
+
 // A source that reaches past the target's boundary (a whole head onto one
 // cut below the mouth): the ICP samples whose closest target point is on
 // the cut have no partner and are not pulled onto it. The target is the
