@@ -301,16 +301,18 @@ struct CloneSummary {
   Eigen::Vector3d lambda = Eigen::Vector3d::Zero();
   Eigen::Vector3d gcv = Eigen::Vector3d::Zero();
   Eigen::Vector3i gcv_iterations = Eigen::Vector3i::Zero();
-  double max_landmark_residual = 0;  ///< of the morph, correspondence-frame units
-  /// CloneOptions::correspond_in_source_frame: whether it was used, and the
-  /// landmarks' affine map target = A·source + t it undid (target units;
-  /// identity and zero otherwise). lambda, gcv, icp_lambda and
-  /// max_landmark_residual are then in the source's frame and units.
-  /// frame_linear / frame_translation are the landmarks' map when it was
-  /// fitted, used or not; frame_change its leave-one-out change
-  /// (CloneOptions::source_frame_max_change).
-  bool frame_fitted = false;     ///< the option was on and ≥ 4 landmarks
-  bool in_source_frame = false;  ///< and the map was used
+  /// Of the morph, in the units of the frame the correspondence ran in
+  /// (the source's with in_source_frame, else the target's).
+  double max_landmark_residual = 0;
+  /// CloneOptions::correspond_in_source_frame. frame_fitted: the option was
+  /// on and ≥ 4 landmarks matched; frame_linear / frame_translation are
+  /// then the landmarks' least-squares map target = A·source + t (target
+  /// units), frame_change its leave-one-out change (infinite with 4
+  /// landmarks; CloneOptions::source_frame_max_change). in_source_frame:
+  /// the correspondence used it; lambda, gcv and icp_lambda are then in the
+  /// source's frame and units.
+  bool frame_fitted = false;
+  bool in_source_frame = false;
   Mat3 frame_linear = Mat3::Identity();
   Vec3 frame_translation = Vec3::Zero();
   double frame_change = 0;
