@@ -345,7 +345,6 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
   else if (k == "icp_lambda") o.icp_lambda = x;
   else if (k == "source_frame") o.correspond_in_source_frame = b;
   else if (k == "frame_max_change") o.source_frame_max_change = x;
-  else if (k == "source_frame") o.correspond_in_source_frame = b;
   else if (k == "dense") o.dense.iterations = static_cast<int>(x);
   else if (k == "dense_start") o.dense.stiffness_start = x;
   else if (k == "dense_end") o.dense.stiffness_end = x;

@@ -13,7 +13,8 @@
 // NAME: makehuman, mediapipe, suzanne, suzanne_original, lee_perry_smith, demosthenes,
 // builtin-human, builtin-big-ears, builtin-wide-mouth, builtin-long-snout
 // (default: all). key=value: estimator=global-affine|none|jacobian|paper,
-// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, icp_lambda=X, icp_plane=0|1, dense=N,
+// lips=0|1, icp=N, icp_lambda_start=X, icp_lambda_end=X, icp_lambda=X, icp_plane=0|1,
+// source_frame=0|1, frame_max_change=X, dense=N,
 // dense_start=X, dense_end=X. Data from $EXCLONE_SHARED_DATA, else the configured
 // EXCLONE_SHARED_DATA.
 #include <algorithm>
@@ -95,8 +96,6 @@ bool Override(clone::CloneOptions& o, const std::string& kv) {
     o.correspond_in_source_frame = b;
   } else if (k == "frame_max_change") {
     o.source_frame_max_change = std::atof(v.c_str());
-  } else if (k == "source_frame") {
-    o.correspond_in_source_frame = b;
   } else if (k == "icp_plane") {
     o.icp_point_to_plane = b;
   } else if (k == "dense") {

@@ -614,6 +614,25 @@ LandmarkFrame FitLandmarkFrame(const LandmarkPairs& pairs) {
   return f;
 }
 
+// Why the fitted map is no frame for the correspondence (empty: it is one).
+std::string WhyNotAFrame(const LandmarkFrame& fit, double max_change) {
+  if (!fit.linear.allFinite() || !fit.translation.allFinite()) return "it is not finite";
+  if (!(fit.linear.determinant() > 0)) return "det <= 0: mirrored landmarks?";
+  if (!(fit.singular_values(2) > 1e-3 * fit.singular_values(0))) {
+    return "condition number above 1e3";
+  }
+  if (!std::isfinite(fit.change)) {
+    return "4 landmarks: without any one of them no map is determined";
+  }
+  if (!(fit.change <= max_change)) {
+    std::ostringstream os;
+    os << std::setprecision(3) << "the landmarks do not determine it: without "
+       << fit.most_influential << " it changes by " << fit.change << ", more than " << max_change;
+    return os.str();
+  }
+  return "";
+}
+
 }  // namespace
 
 // CloneOptions::correspond_in_source_frame: the target the builder works
@@ -623,7 +642,6 @@ struct TargetFrame {
   const Vertices* original = nullptr;
   Mat3 linear = Mat3::Identity();
   Vec3 translation = Vec3::Zero();
-  Vec3 target_up = Vec3::UnitY();  ///< the user's target_up (original frame)
 };
 
 class CloneBuilder {
@@ -717,7 +735,7 @@ class CloneBuilder {
                         ? SnappedToAxis(PolarRotation(frame_->linear * LandmarkAffine()) *
                                             o_.source_up.normalized(),
                                         45.0)
-                        : Vec3(frame_->target_up.normalized());
+                        : Vec3((frame_->linear * o_.target_up).normalized());
     }
     s_.num_source_vertices = source_.num_vertices();
     s_.num_target_vertices = target_.num_vertices();
@@ -1194,7 +1212,7 @@ class CloneBuilder {
                                  const std::vector<char>* onto_mask = nullptr) {
     CylindricalProjectionOptions po = o_.projection;
     po.num_threads = o_.num_threads;
-    ProjectionAxis axis = MakeAxis(po, SkinPoints());
+    const ProjectionAxis axis = closest_only ? ProjectionAxis{} : MakeAxis(po, SkinPoints());
     std::vector<int> groups[3];
     for (int i = 0; i < points.rows(); ++i) groups[point_labels[i] + 1].push_back(i);
     ProjectionResult all;
@@ -1459,67 +1477,40 @@ CloneOperator CloneOperator::Build(const Mesh& source,
     // Fewer landmarks, or coplanar ones: the plain build reports them.
     if (pairs.names.size() >= 4) {
       const LandmarkFrame fit = FitLandmarkFrame(pairs);
-      std::string refused;
-      if (!fit.linear.allFinite() || !fit.translation.allFinite()) {
-        refused = "it is not finite";
-      } else if (!(fit.linear.determinant() > 0)) {
-        refused = "det <= 0: mirrored landmarks?";
-      } else if (!(fit.singular_values(2) > 1e-3 * fit.singular_values(0))) {
-        refused = "condition number above 1e3";
-      } else if (!std::isfinite(fit.change)) {
-        refused = "4 landmarks: without any one of them no map is determined";
-      } else if (!(fit.change <= options.source_frame_max_change)) {
-        std::ostringstream os;
-        os << std::setprecision(3) << "the landmarks do not determine it: without "
-           << fit.most_influential << " it changes by " << fit.change << ", more than "
-           << options.source_frame_max_change;
-        refused = os.str();
-      }
+      s->frame_fitted = true;
+      s->frame_linear = fit.linear;
+      s->frame_translation = fit.translation;
+      s->frame_change = fit.change;
+      const std::string refused = WhyNotAFrame(fit, options.source_frame_max_change);
       if (refused.empty()) {
-        TargetFrame frame;
-        frame.original = &target.positions;
-        frame.linear = fit.linear;
-        frame.translation = fit.translation;
-        frame.target_up = options.target_up;
-        const Mat3 inverse = frame.linear.inverse();
+        const TargetFrame frame{&target.positions, fit.linear, fit.translation};
+        const Mat3 inverse = fit.linear.inverse();
+        auto into_source = [&](const Vec3& x) -> Vec3 { return inverse * (x - fit.translation); };
         // Vertex by vertex (a matrix product's blocking depends on the
         // number of rows, and with it the rounding: a vertex must map to
         // the same point whatever else the mesh holds).
         Mesh mapped{target.topology, Vertices(target.positions.rows(), 3)};
         for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
-          const Vec3 p = target.positions.row(i).transpose();
-          mapped.positions.row(i) = (inverse * (p - frame.translation)).transpose();
+          mapped.positions.row(i) = into_source(target.positions.row(i).transpose()).transpose();
         }
         LandmarkSet mapped_landmarks = target_landmarks;
-        for (Landmark& l : mapped_landmarks.landmarks) {
-          l.position = inverse * (l.position - frame.translation);
-        }
+        for (Landmark& l : mapped_landmarks.landmarks) l.position = into_source(l.position);
         // What the options say in the target's frame, in the source's.
         CloneOptions o = options;
         o.target_up = (inverse * options.target_up).normalized();
         o.projection.axis_direction = (inverse * options.projection.axis_direction).normalized();
-        o.projection.axis_point = inverse * (options.projection.axis_point - frame.translation);
-        CloneOperator op = CloneBuilder(source, source_landmarks, mapped, mapped_landmarks,
-                                        o, s, &frame)
-                               .Run();
-        s->frame_fitted = true;
+        o.projection.axis_point = into_source(options.projection.axis_point);
+        CloneOperator op =
+            CloneBuilder(source, source_landmarks, mapped, mapped_landmarks, o, s, &frame).Run();
         s->in_source_frame = true;
-        s->frame_linear = frame.linear;
-        s->frame_translation = frame.translation;
-        s->frame_change = fit.change;
-        s->target_unit = DetectFaceUnit(pairs.target);
+        s->target_unit = DetectFaceUnit(pairs.target);  // the user's, not the mapped one's
         return op;
       }
+      CloneOperator op =
+          CloneBuilder(source, source_landmarks, target, target_landmarks, options, s).Run();
       const std::string w = "the landmarks' affine map onto the target is not used as the "
                             "correspondence frame (" + refused +
                             "): the correspondence is computed in the target's own frame";
-      CloneOperator op = CloneBuilder(source, source_landmarks, target, target_landmarks,
-                                      options, s)
-                             .Run();
-      s->frame_fitted = true;
-      s->frame_linear = fit.linear;
-      s->frame_translation = fit.translation;
-      s->frame_change = fit.change;
       s->warnings.push_back(w);
       LogWarning(w);
       return op;
