@@ -27,6 +27,13 @@ Mesh Transformed(const Mesh& m, const Eigen::Matrix3d& A, const Vec3& t) {
   return out;
 }
 
+// Landmark positions moved by x ↦ A x + t with their mesh (Transformed).
+LandmarkSet Transformed(const LandmarkSet& set, const Eigen::Matrix3d& A, const Vec3& t) {
+  LandmarkSet out = set;
+  for (Landmark& l : out.landmarks) l.position = A * l.position + t;
+  return out;
+}
+
 // Two closed-mouth test heads and their landmarks, the target's shape
 // changed non-affinely: + (ax sin(kx y), ay cos 0.3x, 0.5 sin(0.2x + 0.1y)).
 struct HeadPair {
@@ -524,8 +531,7 @@ TEST(CloneOperator, TurnedTargetGetsTheTurnedClone) {
     SCOPED_TRACE(testing::Message() << "turn\n" << q << "\nlambda_along_source_axes " << along_source);
     const Vec3 t(2, -1, 4);
     const Mesh turned = Transformed(dst.mesh, q, t);
-    LandmarkSet tl_turned = tl;
-    for (Landmark& l : tl_turned.landmarks) l.position = q * l.position + t;
+    const LandmarkSet tl_turned = Transformed(tl, q, t);
     CloneOptions o;
     o.lambda_along_source_axes = along_source;
     // The paper's frame: the target's own (in the source's frame, the
@@ -569,8 +575,7 @@ TEST(CloneOperator, AffinelyMovedTargetGetsTheMovedClone) {
       Vec3(1.3, 0.8, 1.15).asDiagonal();
   const Vec3 t(3, -2, 1);
   const Mesh moved = Transformed(dst.mesh, A, t);
-  LandmarkSet tl_moved = tl;
-  for (Landmark& l : tl_moved.landmarks) l.position = A * l.position + t;
+  const LandmarkSet tl_moved = Transformed(tl, A, t);
   for (const bool in_source_frame : {true, false}) {
     SCOPED_TRACE(testing::Message() << "correspond_in_source_frame " << in_source_frame);
     CloneOptions o;
@@ -610,8 +615,7 @@ TEST(CloneOperator, SourceFrameKeepsTheAdjustmentsMeaning) {
       Eigen::AngleAxisd(25.0 * M_PI / 180, Vec3::UnitY()).toRotationMatrix() *
       Vec3(1.4, 0.9, 1.2).asDiagonal();
   const Mesh moved = Transformed(dst.mesh, A, Vec3(1, 2, -3));
-  LandmarkSet tl_moved = tl;
-  for (Landmark& l : tl_moved.landmarks) l.position = A * l.position + Vec3(1, 2, -3);
+  const LandmarkSet tl_moved = Transformed(tl, A, Vec3(1, 2, -3));
   CloneOptions full;
   CloneOptions copy;
   copy.adjustment.adjust_direction = copy.adjustment.adjust_magnitude = false;
@@ -646,8 +650,7 @@ TEST(CloneOperator, MirroredLandmarksFallBackToTheTargetsFrame) {
   const auto [src, dst, sl, tl] = WarpedPair(0.9, 0.35, 0.2);
   const Eigen::Matrix3d M = Vec3(-1, 1, 1).asDiagonal();
   Mesh mirrored = Transformed(dst.mesh, M, Vec3::Zero());
-  LandmarkSet tl_mirrored = tl;
-  for (Landmark& l : tl_mirrored.landmarks) l.position = M * l.position;
+  const LandmarkSet tl_mirrored = Transformed(tl, M, Vec3::Zero());
   CloneSummary s;
   CloneOptions o;
   o.use_lip_contact_line = false;
